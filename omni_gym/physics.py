@@ -56,7 +56,9 @@ substeps of ``h = T/S``, each the following sequence (every constant is in
    :data:`COLLISION_BIAS`). A period in which the chassis provably cannot reach a wall (travel
    ``≤ (|v| + μ g T) T``, since the traction bounds the acceleration by ``μ g`` and the roller
    damping only brakes) does the same float operations without calling pymunk: bit-identical
-   to pymunk's integrator for a free body (tested) and several times cheaper.
+   to pymunk's integrator for a free body (tested) and several times cheaper. For a three-wheel
+   robot such a period runs compiled (:mod:`omni_gym.physics_jit`, numba), the same
+   operations in the same order, bit for bit (tested), about 20 times faster again.
 
 Determinism: single-threaded pymunk, fixed substeps and fixed solver sweeps, so the same inputs
 give bit-identical results; :meth:`OmniPhysics.snapshot` / :meth:`OmniPhysics.restore` and pickling
@@ -76,6 +78,7 @@ import numpy as np
 import pymunk
 from numpy.typing import ArrayLike
 
+from omni_gym import physics_jit
 from omni_gym.robot import FloatArray, OmniRobot
 from omni_gym.validation import finite_vector as _finite_vector
 
@@ -527,6 +530,7 @@ class _KernelTables:
     as_consts: tuple[float, float, float, float, float, float, float]
     force_consts: tuple[float, float, float, float]
     k3: F3 | None
+    jit: FloatArray | None
 
 
 def _floats(a: FloatArray) -> F3:
@@ -574,6 +578,29 @@ def _kernel_tables(robot: OmniRobot, params: PhysicsParams) -> _KernelTables:
             c.impulse_limit_n_s,
             c.torque_limit_nm,
         )
+    as_consts = (
+        c.wheel_radius_m,
+        c.drive_gain_rad_s_per_nm * c.torque_limit_nm,
+        c.wheel_compliance_linear,
+        c.wheel_compliance_saturated,
+        c.speed_loop_kp,
+        c.torque_limit_nm,
+        c.impulse_limit_n_s,
+    )
+    # Velocity change -> force (m/h, I/h), and pymunk's inverse mass and moment.
+    force_consts = (
+        c.mass_kg / c.substep_s,
+        c.moment_kg_m2 / c.substep_s,
+        1.0 / c.mass_kg,
+        1.0 / c.moment_kg_m2,
+    )
+    w3 = tuple(v for row in w_mat for v in row)
+    diag_lin, diag_sat = _floats(c.diagonal_linear), _floats(c.diagonal_saturated)
+    jit = None
+    if k3 is not None and ops3 is not None:
+        jit = physics_jit.kernel_constants(
+            k3, as_consts, force_consts, w3, diag_lin, diag_sat, ops3
+        )
     return _KernelTables(
         constants=c,
         dx=dx,
@@ -581,29 +608,16 @@ def _kernel_tables(robot: OmniRobot, params: PhysicsParams) -> _KernelTables:
         kinv=kinv,
         resp=resp,
         w_mat=w_mat,
-        w3=tuple(v for row in w_mat for v in row),
-        diag_lin=_floats(c.diagonal_linear),
-        diag_sat=_floats(c.diagonal_saturated),
+        w3=w3,
+        diag_lin=diag_lin,
+        diag_sat=diag_sat,
         damp=damp,
         ops=ops,
         ops3=ops3,
-        as_consts=(
-            c.wheel_radius_m,
-            c.drive_gain_rad_s_per_nm * c.torque_limit_nm,
-            c.wheel_compliance_linear,
-            c.wheel_compliance_saturated,
-            c.speed_loop_kp,
-            c.torque_limit_nm,
-            c.impulse_limit_n_s,
-        ),
-        # Velocity change -> force (m/h, I/h), and pymunk's inverse mass and moment.
-        force_consts=(
-            c.mass_kg / c.substep_s,
-            c.moment_kg_m2 / c.substep_s,
-            1.0 / c.mass_kg,
-            1.0 / c.moment_kg_m2,
-        ),
+        as_consts=as_consts,
+        force_consts=force_consts,
         k3=k3,
+        jit=jit,
     )
 
 
@@ -652,6 +666,9 @@ class OmniPhysics:
         params: Physical parameters.
         contact_free_fast_path: Integrate contact-free periods in floats instead of calling
             pymunk (same numbers, faster). ``False`` steps pymunk every substep.
+        compiled_kernel: Run contact-free periods of a three-wheel robot with the compiled
+            kernel of :mod:`omni_gym.physics_jit` when numba is available (same numbers, about
+            20x faster). ``False`` always interprets.
 
     Raises:
         ValueError: If ``params.chassis_radius_m`` does not exceed ``robot.wheel_distance_m``.
@@ -671,6 +688,7 @@ class OmniPhysics:
         params: PhysicsParams = PhysicsParams(),  # frozen, so a shared default is safe
         *,
         contact_free_fast_path: bool = True,
+        compiled_kernel: bool = True,
     ) -> None:
         if not isinstance(robot, OmniRobot):
             raise ValueError(f"robot must be an OmniRobot, got {type(robot).__name__}")
@@ -685,6 +703,7 @@ class OmniPhysics:
         self._robot = robot
         self._params = params
         self._fast_path = bool(contact_free_fast_path)
+        self._compiled = bool(compiled_kernel)
         self._build_kernel_constants()
         n = robot.n_wheels
         self._x = self._y = self._a = 0.0
@@ -713,6 +732,7 @@ class OmniPhysics:
         )
         self._damp, self._ops, self._ops3 = k.damp, k.ops, k.ops3
         self._as_consts, self._force_consts, self._k3 = k.as_consts, k.force_consts, k.k3
+        self._jit = k.jit if self._compiled and physics_jit.JIT_ENABLED else None
         # Distance a chassis centre may be from the origin along x or y without touching a wall.
         self._free_limit = p.arena_half_size_m - p.chassis_radius_m
         self._contact_limit = self._free_limit - CONTACT_TOLERANCE_M
@@ -824,7 +844,9 @@ class OmniPhysics:
         )
         if use_pymunk:
             self._sync_body()
-        if self._k3 is not None:
+        if self._jit is not None and not use_pymunk:
+            self._run_period_compiled()
+        elif self._k3 is not None:
             self._run_period_3(self._u, use_pymunk)
         else:
             self._run_period_n(self._u, use_pymunk)
@@ -941,6 +963,7 @@ class OmniPhysics:
         "_robot",
         "_params",
         "_fast_path",
+        "_compiled",
         "_x",
         "_y",
         "_a",
@@ -977,6 +1000,23 @@ class OmniPhysics:
             body.velocity = (self._vx, self._vy)
             body.angular_velocity = self._w
             self._body_dirty = False
+
+    def _run_period_compiled(self) -> None:
+        """A contact-free period of a three-wheel robot by :mod:`omni_gym.physics_jit`.
+
+        The same operations as :meth:`_run_period_3` with ``use_pymunk=False``, compiled.
+        """
+        q0, q1, q2 = self._q
+        y0, y1, y2 = self._yi
+        u0, u1, u2 = self._u
+        (
+            self._x, self._y, self._a, self._vx, self._vy, self._w, q0, q1, q2, y0, y1, y2,
+        ) = physics_jit.period3(
+            self._jit, self._x, self._y, self._a, self._vx, self._vy, self._w,
+            q0, q1, q2, y0, y1, y2, u0, u1, u2, self._params.substeps,
+        )  # fmt: skip
+        self._q = [q0, q1, q2]
+        self._yi = [y0, y1, y2]
 
     def _run_period_3(self, u: tuple[float, ...], use_pymunk: bool) -> None:
         """Control period of a three-wheel robot: the substep sequence unrolled (hot path)."""

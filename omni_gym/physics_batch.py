@@ -25,6 +25,7 @@ import numpy as np
 import pymunk
 from numpy.typing import ArrayLike, NDArray
 
+from omni_gym import physics_jit
 from omni_gym.physics import (
     _FAST_IO,
     BUMPER_FRICTION,
@@ -260,6 +261,13 @@ class BatchOmniPhysics:
     physics makes, and a free robot (nearly all of them) needs no pymunk at all, because its
     integration is reproduced operation for operation.
 
+    Compiled kernel (three wheels, numba available, ``compiled_kernel=True``, the default): the
+    contact-free robots' periods run in one call of :func:`omni_gym.physics_jit.period3_batch`,
+    the single physics' compiled kernel in a loop over those robots, so they are bit-identical
+    to the single env by construction; the robots that may reach a wall are stepped one by one
+    by the single physics' own code on their pymunk spaces. ``vectorize_from`` is not used then.
+    The numpy kernel described above is the fallback without numba and for other wheel counts.
+
     Small batches: below ``vectorize_from`` robots numpy's fixed cost per call outweighs the
     arithmetic, so :meth:`step` then runs each robot's whole ``OmniPhysics.step`` (actuator
     clip, contact-free test, period) on a helper :class:`OmniPhysics` (its state loaded from
@@ -277,8 +285,11 @@ class BatchOmniPhysics:
         robot: Wheel geometry and actuator limit, shared by every robot.
         params: Physical parameters, shared by every robot.
         num_envs: Number of robots ``N``.
-        vectorize_from: Use the vectorized kernel from this many robots on (``None``: the
-            module's :data:`VECTORIZE_FROM` at construction); 1 always vectorizes.
+        vectorize_from: Use the vectorized numpy kernel from this many robots on (``None``:
+            the module's :data:`VECTORIZE_FROM` at construction); 1 always vectorizes. Without
+            effect while the compiled kernel runs.
+        compiled_kernel: Use the compiled kernel where available (see above); ``False`` runs
+            the numpy kernel (or the small-batch loop).
 
     Raises:
         ValueError: On a bad ``num_envs`` or the robot/params errors of :class:`OmniPhysics`.
@@ -298,12 +309,16 @@ class BatchOmniPhysics:
         num_envs: int = 1,
         *,
         vectorize_from: int | None = None,
+        compiled_kernel: bool = True,
     ) -> None:
         self.num_envs = nenv = check_num_envs(num_envs)
         #: Fewer robots than this are stepped one by one with the single physics' code.
         self.vectorize_from = VECTORIZE_FROM if vectorize_from is None else int(vectorize_from)
         self._loop_sims: list[OmniPhysics] = []
-        helper = OmniPhysics(robot, params)  # validates; constants, scalar solvers, spaces
+        # Validates; constants, scalar solvers, spaces; steps the walled robots of the
+        # compiled path.
+        helper = OmniPhysics(robot, params, compiled_kernel=compiled_kernel)
+        self._jit = helper._jit
         self.robot = robot
         self.params = params
         self._helper = helper
@@ -506,6 +521,9 @@ class BatchOmniPhysics:
             ValueError: On a wrong shape, or NaN/inf in the command of some env (named); the
                 state is then unchanged.
         """
+        if self._jit is not None:
+            self._step_compiled(_check_commands(wheel_cmd, self.num_envs, self._n))
+            return
         if self.num_envs < self.vectorize_from:
             self._step_looped(_check_commands(wheel_cmd, self.num_envs, self._n))
             return
@@ -529,6 +547,68 @@ class BatchOmniPhysics:
         self._run_period(walled)
         self._dirty = ~use_pymunk
         self._steps += 1
+
+    def _step_compiled(self, cmd: FloatArray) -> None:
+        """:meth:`step` with the compiled kernel (three wheels, numba available).
+
+        The actuator clip and the contact-free test as in :meth:`step`; the free robots' periods
+        in one compiled call, the others one by one on their pymunk spaces by the single
+        physics' code (:meth:`_step_walled`).
+
+        Args:
+            cmd: The validated ``(N, n)`` commands.
+        """
+        rows = np.ascontiguousarray(cmd.T)
+        lim = self._c.wheel_speed_limit_rad_s
+        u = np.minimum(np.maximum(rows, -lim), lim)
+        self._clipped = np.logical_or.reduce(u != rows, axis=0)
+        self._u = u
+        period = self.params.control_period_s
+        vel, pos = self._vel, self._pos
+        reach = (np.abs(vel[0]) + np.abs(vel[1]) + self._accel_bound * period) * period
+        near = np.maximum(np.abs(pos[0]), np.abs(pos[1])) + reach + CONTACT_MARGIN_M
+        use_pymunk = near >= self._free_limit
+        free = np.flatnonzero(~use_pymunk)
+        substeps = self.params.substeps
+        physics_jit.period3_batch(self._jit, pos, vel, self._q, self._yi, u, free, substeps)
+        self._contact = np.zeros(self.num_envs, dtype=bool)
+        walled = np.flatnonzero(use_pymunk)
+        if walled.size:
+            self._step_walled(walled, cmd)
+        self._dirty = ~use_pymunk
+        self._steps += 1
+        for key in self.stats:
+            self.stats[key] = 0
+        self.stats["substeps"] = substeps * self.num_envs
+
+    def _step_walled(self, walled: IntArray, cmd: FloatArray) -> None:
+        """Robots ``walled`` one by one through ``OmniPhysics.step`` on their pymunk spaces.
+
+        Each robot's state is loaded into the helper :class:`OmniPhysics`, whose ``step`` makes
+        the same clip and contact-free test (so it steps pymunk, as the single env does), and is
+        read back.
+
+        Args:
+            walled: The robots that may reach a wall in this period.
+            cmd: The validated ``(N, n)`` commands.
+        """
+        sim = self._helper
+        pos, vel, q, yi = self._pos, self._vel, self._q, self._yi
+        for i in walled.tolist():
+            self._sync_body(i)
+            entry = self._spaces[i]
+            assert entry is not None
+            sim._space, sim._body = entry
+            sim._body_dirty = False
+            sim._x, sim._y, sim._a = pos[:, i].tolist()
+            sim._vx, sim._vy, sim._w = vel[:, i].tolist()
+            sim._q, sim._yi = q[:, i].tolist(), yi[:, i].tolist()
+            sim.step(cmd[i])
+            pos[:, i] = sim.pose
+            vel[:, i] = (sim._vx, sim._vy, sim._w)
+            q[:, i] = sim._q
+            yi[:, i] = sim._yi
+            self._contact[i] = sim._contact
 
     def _step_looped(self, cmd: FloatArray) -> None:
         """:meth:`step` robot by robot with the single physics' own code (small ``N``).

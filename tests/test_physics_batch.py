@@ -15,6 +15,12 @@ from omni_gym.robot import OmniRobot
 ROBOT = OmniRobot.paper()
 QMAX = ROBOT.wheel_speed_limit_rad_s
 FOUR_WHEELS = OmniRobot(wheel_angles_rad=(0.3, 0.3 + math.pi / 2, 0.3 + math.pi, 0.3 - math.pi / 2))
+#: The batch's kernels: compiled (numba), vectorized numpy, and the small-batch loop.
+KERNELS: dict[str, dict[str, Any]] = {
+    "compiled": {"compiled_kernel": True},
+    "numpy": {"compiled_kernel": False, "vectorize_from": 1},
+    "loop": {"compiled_kernel": False, "vectorize_from": 1000},
+}
 STATE = (
     "poses",
     "velocity_world",
@@ -63,11 +69,11 @@ def run_pair(
     seed: int = 0,
     reach: float = 2.0,
     reset_every: int = 0,
-    vectorize_from: int = 1,
+    kernel: str = "numpy",
 ) -> tuple[BatchOmniPhysics, LoopedBatchPhysics, int]:
     """Step both with the same commands, comparing every period; returns the contact count."""
     rng = np.random.default_rng(seed)
-    batch = BatchOmniPhysics(robot, params, n_envs, vectorize_from=vectorize_from)
+    batch = BatchOmniPhysics(robot, params, n_envs, **KERNELS[kernel])
     looped = LoopedBatchPhysics(robot, params, n_envs)
     poses = random_poses(rng, n_envs, reach)
     batch.reset(range(n_envs), poses)
@@ -97,8 +103,8 @@ def uniform_commands(n_envs: int, n_wheels: int, scale: float) -> Any:
     return draw
 
 
-@pytest.mark.parametrize("vectorize_from", [1, 1000])  # the kernel, the small-N loop
-def test_random_saturating_commands_bit_for_bit_with_partial_resets(vectorize_from: int) -> None:
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_random_saturating_commands_bit_for_bit_with_partial_resets(kernel: str) -> None:
     n_envs = 12
 
     def draw(rng: np.random.Generator, k: int) -> np.ndarray:
@@ -108,16 +114,18 @@ def test_random_saturating_commands_bit_for_bit_with_partial_resets(vectorize_fr
         return cmd
 
     batch, _, _ = run_pair(
-        ROBOT, PhysicsParams(), n_envs, 1000, draw, reset_every=97, vectorize_from=vectorize_from
+        ROBOT, PhysicsParams(), n_envs, 1000, draw, reset_every=97, kernel=kernel
     )
     assert batch.last_clipped.any()
 
 
-def test_sliding_wheels_small_friction_bit_for_bit() -> None:
+@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
+def test_sliding_wheels_small_friction_bit_for_bit(kernel: str) -> None:
     params = PhysicsParams(friction_coefficient=0.05)
     batch, _, _ = run_pair(params=params, robot=ROBOT, n_envs=8, periods=1000, seed=1,
-                           commands=uniform_commands(8, 3, 3.0))  # fmt: skip
-    assert batch.stats["multi_round"] > 0
+                           commands=uniform_commands(8, 3, 3.0), kernel=kernel)  # fmt: skip
+    if kernel == "numpy":
+        assert batch.stats["multi_round"] > 0
 
 
 def test_robots_driven_into_walls_bit_for_bit() -> None:
@@ -135,11 +143,10 @@ def test_robots_driven_into_walls_bit_for_bit() -> None:
             return rng.uniform(-1.5 * QMAX, 1.5 * QMAX, (n_envs, 3))
         return base + rng.normal(0.0, 0.2 * QMAX, base.shape)
 
-    for vectorize_from in (1, 1000):
+    for kernel in KERNELS:
         _, _, contacts = run_pair(
-            ROBOT, PhysicsParams(), n_envs, 600, draw, seed=2, reach=2.4,
-            vectorize_from=vectorize_from,
-        )  # fmt: skip
+            ROBOT, PhysicsParams(), n_envs, 600, draw, seed=2, reach=2.4, kernel=kernel
+        )
         assert contacts > 50
 
 
@@ -152,8 +159,11 @@ def test_walls_with_sliding_and_fresh_spaces_after_reset() -> None:
             0.0, QMAX, (n_envs, 3)
         )
 
-    _, _, contacts = run_pair(ROBOT, params, n_envs, 400, draw, seed=3, reach=2.6, reset_every=50)
-    assert contacts > 0
+    for kernel in ("numpy", "compiled"):
+        _, _, contacts = run_pair(
+            ROBOT, params, n_envs, 400, draw, seed=3, reach=2.6, reset_every=50, kernel=kernel
+        )
+        assert contacts > 0
 
 
 def test_four_wheels_bit_for_bit() -> None:
@@ -174,7 +184,7 @@ def test_scalar_fallback_gives_the_same_bits(rounds: int) -> None:
     n_envs = 6
     rng = np.random.default_rng(8)
     for params in (PhysicsParams(), PhysicsParams(friction_coefficient=0.05)):
-        batch = BatchOmniPhysics(ROBOT, params, n_envs, vectorize_from=1)
+        batch = BatchOmniPhysics(ROBOT, params, n_envs, **KERNELS["numpy"])
         batch._max_rounds = rounds
         looped = LoopedBatchPhysics(ROBOT, params, n_envs)
         poses = random_poses(rng, n_envs, 1.5)
@@ -190,8 +200,9 @@ def test_scalar_fallback_gives_the_same_bits(rounds: int) -> None:
         assert scalar > 0
 
 
-def test_reset_matches_single_reset_with_twists_and_wheel_speeds() -> None:
-    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 4, vectorize_from=1)
+@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
+def test_reset_matches_single_reset_with_twists_and_wheel_speeds(kernel: str) -> None:
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 4, **KERNELS[kernel])
     looped = LoopedBatchPhysics(ROBOT, PhysicsParams(), 4)
     poses = [[0.1, -0.2, 0.3], [1.0, 1.0, -2.0], [-1.5, 0.5, 7.0], [0.0, -0.0, -0.0]]
     twists = [[0.2, -0.1, 0.5], [0.0, 0.0, -0.0], [-0.3, 0.4, 1.0], [0.0, 0.0, 0.0]]
@@ -208,9 +219,9 @@ def test_reset_matches_single_reset_with_twists_and_wheel_speeds() -> None:
     assert batch.steps.tolist() == [1, 1, 1, 1]
 
 
-@pytest.mark.parametrize("vectorize_from", [1, 1000])
-def test_single_copy_continues_identically(vectorize_from: int) -> None:
-    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 3, vectorize_from=vectorize_from)
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_single_copy_continues_identically(kernel: str) -> None:
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 3, **KERNELS[kernel])
     rng = np.random.default_rng(9)
     batch.reset(range(3), [[2.6, 0.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 2.0, 0.0]])
     push = np.tile(ROBOT.IK @ np.array([1.0, 0.0, 0.0]) * 2.0, (3, 1))
@@ -272,11 +283,11 @@ def test_bare_physics_rate_is_a_positive_rate() -> None:
     assert math.isfinite(rate) and rate > 0.0
 
 
-@pytest.mark.parametrize("vectorize_from", [1, 1000])
-def test_pickled_copy_continues_bit_for_bit_near_walls(vectorize_from: int) -> None:
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_pickled_copy_continues_bit_for_bit_near_walls(kernel: str) -> None:
     import pickle
 
-    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 4, vectorize_from=vectorize_from)
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 4, **KERNELS[kernel])
     batch.reset(range(4), [[2.6, 0.0, 0.0], [0.0, -2.6, 1.0], [0.0, 0.0, 0.0], [1.0, 1.0, 2.0]])
     rng = np.random.default_rng(11)
     push = np.tile(ROBOT.IK @ np.array([1.0, -1.0, 0.0]) * 2.0, (4, 1))
