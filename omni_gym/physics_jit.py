@@ -13,46 +13,25 @@ neither reorder nor fuse them (no FMA contraction), and ``math.cos`` / ``math.si
 same C library functions as CPython's. The tests compare the compiled and interpreted kernels
 bit for bit on random saturating, sliding and wall-bound episodes.
 
-numba is optional: without it, or with the environment variable ``OMNI_GYM_JIT=0`` set before
-``omni_gym`` is imported, the interpreted kernel runs (same numbers, slower). The compiled code
-is cached next to this file (numba's ``cache=True``), so only the first process compiles
-(a few seconds).
+Without numba, or with ``OMNI_GYM_JIT=0`` (see :mod:`omni_gym.jit`), the physics runs its
+interpreted kernel instead.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from omni_gym import jit as _jit_module
 from omni_gym.robot import FloatArray
 
 __all__ = ["JIT_ENABLED", "kernel_constants", "period3", "period3_batch"]
 
-numba: Any
-try:  # pragma: no cover - exercised by whichever environment the tests run in
-    import numba
-
-    _HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    numba = None
-    _HAVE_NUMBA = False
-
-#: Whether the compiled kernel is used (numba importable and ``OMNI_GYM_JIT`` not ``"0"``).
-JIT_ENABLED: bool = _HAVE_NUMBA and os.environ.get("OMNI_GYM_JIT", "1") != "0"
-
-
-def _identity(func: Callable[..., Any]) -> Callable[..., Any]:
-    return func
-
-
-#: numba's compiler without fast-math (no reordering, no FMA), cached on disk; or nothing.
-_jit: Callable[[Callable[..., Any]], Callable[..., Any]] = (
-    numba.njit(cache=True, fastmath=False) if JIT_ENABLED else _identity
-)
+JIT_ENABLED = _jit_module.JIT_ENABLED
+_jit = _jit_module.jit
 
 #: Gauss-Seidel sweeps of step 6b; equal to :data:`omni_gym.physics.PGS_SWEEPS` (tested).
 _PGS_SWEEPS = 4

@@ -490,7 +490,9 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
         x, y, phi = self.physics.pose
         k = self._step_count
         rx, ry = self._ref_list["pos"][k]
-        return math.hypot(rx - x, ry - y), _wrap(self._ref_list["heading"][k] - phi)
+        ex, ey = rx - x, ry - y
+        # sqrt(ex² + ey²) with plain products: the vector env's numpy gives the same bits.
+        return math.sqrt(ex * ex + ey * ey), _wrap(self._ref_list["heading"][k] - phi)
 
     def _reward_terms(
         self, e_pos: float, e_head: float, wheel_cmd: FloatArray, a: tuple[float, float, float]
@@ -499,7 +501,8 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
         peak = max(map(abs, wheel_cmd.tolist()))
         excess = max(0.0, peak - self._limit) / self._limit
         p = self._prev_action
-        da2 = (a[0] - p[0]) ** 2 + (a[1] - p[1]) ** 2 + (a[2] - p[2]) ** 2
+        d0, d1, d2 = a[0] - p[0], a[1] - p[1], a[2] - p[2]
+        da2 = d0 * d0 + d1 * d1 + d2 * d2  # products, not ** (C's pow), for the vector env
         return {
             "position": w.position * (1.0 - math.tanh(e_pos / POSITION_REWARD_SCALE_M)),
             "heading": w.heading * (1.0 - math.tanh(abs(e_head) / HEADING_REWARD_SCALE_RAD)),

@@ -36,10 +36,7 @@ from omni_gym.config import EnvConfig
 from omni_gym.controller import TrackingController
 from omni_gym.envs.batch_math import (
     controller_contributions,
-    hypot_like_math,
     python_sum_over_tasks,
-    square_like_python,
-    tanh_like_math,
     twist_task_contributions,
     wrap_angles,
 )
@@ -60,6 +57,7 @@ from omni_gym.envs.omni_track import (
     action_scales,
     env_spaces,
 )
+from omni_gym.jit import tanh_array
 from omni_gym.physics import PhysicsParams
 from omni_gym.physics_batch import BatchOmniPhysics, _count_nonzero, check_num_envs
 from omni_gym.robot import OmniRobot
@@ -708,7 +706,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         head = self._flat_heading.take(flat)
         if len(flat) < SCALAR_BELOW:  # the single env's formulas
             pairs = [
-                (math.hypot(rx - x, ry - y), _wrap(h - phi))
+                (math.sqrt((rx - x) * (rx - x) + (ry - y) * (ry - y)), _wrap(h - phi))
                 for (rx, ry), h, (x, y, phi) in zip(
                     ref.tolist(), head.tolist(), poses.tolist(), strict=True
                 )
@@ -716,7 +714,8 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             e_pos = np.array([p[0] for p in pairs], dtype=np.float64)
             e_head = np.array([p[1] for p in pairs], dtype=np.float64)
         else:
-            e_pos = hypot_like_math(ref[:, 0] - poses[:, 0], ref[:, 1] - poses[:, 1])
+            ex, ey = ref[:, 0] - poses[:, 0], ref[:, 1] - poses[:, 1]
+            e_pos = np.sqrt(ex * ex + ey * ey)
             e_head = wrap_angles(head - poses[:, 2])
         if idx is None:
             self._e_pos, self._e_heading = e_pos, e_head
@@ -955,7 +954,8 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
                 strict=True,
             ):
                 excess = max(0.0, max(map(abs, cmd)) - limit) / limit
-                da2 = (a0 - p0) ** 2 + (a1 - p1) ** 2 + (a2 - p2) ** 2
+                d0, d1, d2 = a0 - p0, a1 - p1, a2 - p2
+                da2 = d0 * d0 + d1 * d1 + d2 * d2
                 terms.append(
                     (
                         w.position * (1.0 - math.tanh(ep / POSITION_REWARD_SCALE_M)),
@@ -977,11 +977,11 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             peak = np.maximum(peak, mag[:, j])
         excess = np.maximum(0.0, peak - limit) / limit
         d = a - prev
-        sq = square_like_python(d)
+        sq = d * d
         da2 = sq[:, 0] + sq[:, 1] + sq[:, 2]
         n = self.num_envs
         scaled = [e_pos / POSITION_REWARD_SCALE_M, np.abs(e_head) / HEADING_REWARD_SCALE_RAD]
-        th = tanh_like_math(np.concatenate(scaled))
+        th = tanh_array(np.concatenate(scaled))
         return {
             "position": w.position * (1.0 - th[:n]),
             "heading": w.heading * (1.0 - th[n:]),
@@ -1045,9 +1045,7 @@ __all__ = [
     "OmniTrackSafeVectorEnv",
     "OmniTrackVectorEnv",
     "controller_contributions",
-    "hypot_like_math",
     "python_sum_over_tasks",
-    "tanh_like_math",
     "twist_task_contributions",
     "wrap_angles",
 ]

@@ -18,10 +18,7 @@ import omni_gym.physics_batch as physics_batch
 from omni_gym.controller import TrackingController
 from omni_gym.envs.batch_math import (
     controller_contributions,
-    hypot_like_math,
     python_sum_over_tasks,
-    square_like_python,
-    tanh_like_math,
     twist_task_contributions,
     wrap_angles,
 )
@@ -31,6 +28,7 @@ from omni_gym.envs.vector import (
     OmniTrackSafeVectorEnv,
     OmniTrackVectorEnv,
 )
+from omni_gym.jit import tanh_array
 from omni_gym.registration import ENV_IDS
 from omni_gym.robot import OmniRobot
 from omni_gym.safety import SafetyLayer
@@ -449,24 +447,11 @@ def test_rgb_array_renders_sub_env_zero() -> None:
 # ------------------------------------------------------------------------------------------
 
 
-def test_hypot_like_math_equals_math_hypot() -> None:
-    rng = np.random.default_rng(0)
-    x = np.concatenate([rng.normal(0, 2, 200_000), np.exp(rng.uniform(-740, 700, 20_000))])
-    y = np.concatenate([rng.normal(0, 2, 200_000), -np.exp(rng.uniform(-740, 700, 20_000))])
-    specials = [0.0, -0.0, 5e-324, 1e-310, 1.7e308, np.inf, -np.inf, np.nan, 3.0]
-    x = np.concatenate([x, specials, [4.0] * len(specials)])
-    y = np.concatenate([y, [4.0] * len(specials), specials])
-    expected = np.array([math.hypot(a, b) for a, b in zip(x.tolist(), y.tolist(), strict=True)])
-    np.testing.assert_array_equal(hypot_like_math(x, y), expected)
-    assert not np.array_equal(np.sqrt(x[:1000] ** 2 + y[:1000] ** 2), expected[:1000])
-
-
-def test_square_tanh_wrap_and_sum_equal_pythons_float_arithmetic() -> None:
+def test_tanh_wrap_and_sum_equal_pythons_float_arithmetic() -> None:
     rng = np.random.default_rng(1)
-    d = np.concatenate([rng.uniform(-2, 2, 300_000), [0.0, -0.0, 1e-200, 3e100, -1e-300]])
-    np.testing.assert_array_equal(square_like_python(d), [v**2 for v in d.tolist()])
-    t = rng.uniform(0, 30, 10_000)
-    np.testing.assert_array_equal(tanh_like_math(t), [math.tanh(v) for v in t.tolist()])
+    t = np.concatenate([rng.uniform(0, 30, 100_000), rng.exponential(0.5, 100_000), [0.0, -0.0]])
+    expected = [math.tanh(v) for v in t.tolist()]
+    np.testing.assert_array_equal(tanh_array(t), expected)
     angles = np.concatenate([rng.uniform(-50, 50, 100_000), [-math.pi, math.pi, 0.0, -0.0]])
     np.testing.assert_array_equal(wrap_angles(angles), [_wrap(v) for v in angles.tolist()])
     q = rng.normal(0, 5, (5_000, 5, 3))
