@@ -319,6 +319,15 @@ class BatchOmniPhysics:
         # compiled path.
         helper = OmniPhysics(robot, params, compiled_kernel=compiled_kernel)
         self._jit = helper._jit
+        self._jit_limits = np.array(
+            [
+                robot.wheel_speed_limit_rad_s,
+                params.control_period_s,
+                params.friction_coefficient * params.gravity_m_s2,
+                CONTACT_MARGIN_M,
+                params.arena_half_size_m - params.chassis_radius_m,
+            ]
+        )
         self.robot = robot
         self.params = params
         self._helper = helper
@@ -558,19 +567,17 @@ class BatchOmniPhysics:
         Args:
             cmd: The validated ``(N, n)`` commands.
         """
-        rows = np.ascontiguousarray(cmd.T)
-        lim = self._c.wheel_speed_limit_rad_s
-        u = np.minimum(np.maximum(rows, -lim), lim)
-        self._clipped = np.logical_or.reduce(u != rows, axis=0)
-        self._u = u
-        period = self.params.control_period_s
-        vel, pos = self._vel, self._pos
-        reach = (np.abs(vel[0]) + np.abs(vel[1]) + self._accel_bound * period) * period
-        near = np.maximum(np.abs(pos[0]), np.abs(pos[1])) + reach + CONTACT_MARGIN_M
-        use_pymunk = near >= self._free_limit
-        free = np.flatnonzero(~use_pymunk)
+        nenv = self.num_envs
+        u = np.empty((self._n, nenv))
+        clipped = np.empty(nenv, dtype=bool)
+        use_pymunk = np.empty(nenv, dtype=bool)
+        cmd = np.ascontiguousarray(cmd, dtype=np.float64)
         substeps = self.params.substeps
-        physics_jit.period3_batch(self._jit, pos, vel, self._q, self._yi, u, free, substeps)
+        pos, vel, q, yi, limits = self._pos, self._vel, self._q, self._yi, self._jit_limits
+        physics_jit.step3_batch(
+            self._jit, cmd, limits, pos, vel, q, yi, u, clipped, use_pymunk, substeps
+        )
+        self._u, self._clipped = u, clipped
         self._contact = np.zeros(self.num_envs, dtype=bool)
         walled = np.flatnonzero(use_pymunk)
         if walled.size:

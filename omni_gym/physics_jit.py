@@ -28,7 +28,7 @@ import numpy as np
 from omni_gym import jit as _jit_module
 from omni_gym.robot import FloatArray
 
-__all__ = ["JIT_ENABLED", "kernel_constants", "period3", "period3_batch"]
+__all__ = ["JIT_ENABLED", "kernel_constants", "period3", "step3_batch"]
 
 JIT_ENABLED = _jit_module.JIT_ENABLED
 _jit = _jit_module.jit
@@ -472,32 +472,71 @@ def _period(
 
 
 @_jit
-def _period3_batch(
+def _step3_batch(
     k: FloatArray,
+    cmd: FloatArray,
+    limits: FloatArray,
     pos: FloatArray,
     vel: FloatArray,
     q: FloatArray,
     yi: FloatArray,
     u: FloatArray,
-    free: Any,
+    clipped: Any,
+    walled: Any,
     substeps: int,
-) -> None:
-    """The contact-free period of robots ``free``, in place on the batch's ``(rows, N)`` arrays."""
-    for j in range(free.shape[0]):
-        i = free[j]
+) -> int:
+    """``BatchOmniPhysics.step`` of every robot that cannot reach a wall in this period.
+
+    For each robot: the actuator clip of ``OmniPhysics.step`` (into ``u``, ``clipped``), its
+    contact-free test (into ``walled``), and for a free robot the compiled period, in place.
+
+    Args:
+        k: :func:`kernel_constants`.
+        cmd: Commands (N, 3).
+        limits: ``(q̇_max, T, μ g, contact margin, free limit)``.
+        pos: Poses (3, N), updated for the free robots (as are the next three).
+        vel: World velocities (3, N).
+        q: Wheel speeds (3, N).
+        yi: PI integrators (3, N).
+        u: Out: the clipped commands (3, N).
+        clipped: Out: whether the actuator clipped (N,), bool.
+        walled: Out: whether the robot may reach a wall and must be stepped with pymunk (N,).
+        substeps: Substeps per period.
+
+    Returns:
+        The number of walled robots.
+    """
+    lim, period, accel, margin, free_limit = limits[0], limits[1], limits[2], limits[3], limits[4]
+    n_walled = 0
+    for i in range(cmd.shape[0]):
+        any_clip = False
+        for j in range(3):
+            v = cmd[i, j]
+            uj = lim if v > lim else (-lim if v < -lim else v)
+            any_clip = any_clip or uj != v
+            u[j, i] = uj
+        clipped[i] = any_clip
+        x, y, vx, vy = pos[0, i], pos[1, i], vel[0, i], vel[1, i]
+        reach = (abs(vx) + abs(vy) + accel * period) * period
+        near = max(abs(x), abs(y)) + reach + margin >= free_limit
+        walled[i] = near
+        if near:
+            n_walled += 1
+            continue
         out = _period(
-            k, pos[0, i], pos[1, i], pos[2, i], vel[0, i], vel[1, i], vel[2, i],
-            q[0, i], q[1, i], q[2, i], yi[0, i], yi[1, i], yi[2, i],
-            u[0, i], u[1, i], u[2, i], substeps,
+            k, x, y, pos[2, i], vx, vy, vel[2, i], q[0, i], q[1, i], q[2, i],
+            yi[0, i], yi[1, i], yi[2, i], u[0, i], u[1, i], u[2, i], substeps,
         )  # fmt: skip
         pos[0, i], pos[1, i], pos[2, i] = out[0], out[1], out[2]
         vel[0, i], vel[1, i], vel[2, i] = out[3], out[4], out[5]
         q[0, i], q[1, i], q[2, i] = out[6], out[7], out[8]
         yi[0, i], yi[1, i], yi[2, i] = out[9], out[10], out[11]
+    return n_walled
 
 
+#: ``step3_batch(constants, cmd, limits, pos, vel, q, yi, u, clipped, walled, substeps)``: the
+#: clip, the contact-free test and the free robots' periods of a batch (see ``_step3_batch``).
+step3_batch: Callable[..., int] = _step3_batch
 #: ``period3(constants, x, y, φ, v_x, v_y, ω, q̇₀..₂, y₀..₂, ū₀..₂, substeps)``: one robot's
 #: contact-free period, returning the new ``(x, y, φ, v_x, v_y, ω, q̇₀..₂, y₀..₂)``.
 period3: Callable[..., tuple[float, ...]] = _period
-#: ``period3_batch(constants, pos, vel, q, yi, u, free, substeps)``: robots ``free``, in place.
-period3_batch: Callable[..., None] = _period3_batch

@@ -20,9 +20,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omni_gym.controller import Gains
+from omni_gym.jit import jit
 from omni_gym.robot import OmniRobot
 
 FloatArray = NDArray[np.float64]
+Float32Array = NDArray[np.float32]
+IntArray = NDArray[np.int64]
 
 TWO_PI = 2.0 * math.pi
 
@@ -160,3 +163,79 @@ def controller_contributions(
         else (q_head_ff, q_head_fb, q_pos_ff, q_pos_fb)
     )
     return np.stack(rows, axis=1)
+
+
+@jit
+def _wrap_scalar(angle: float) -> float:
+    """The single env's ``_wrap``: numba's float ``%`` is CPython's (``fmod``, sign fixed)."""
+    return (angle + math.pi) % TWO_PI - math.pi
+
+
+@jit
+def observe_compiled(
+    meas: FloatArray,
+    c: FloatArray,
+    s: FloatArray,
+    wheels: FloatArray,
+    prev: FloatArray,
+    flat: IntArray,
+    points: IntArray,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    scales: FloatArray,
+    out: Float32Array,
+) -> None:
+    """The single env's observation of ``B`` robots into ``out`` (B, obs_dim), compiled.
+
+    Row ``b`` holds, with the single env's float operations and order: the body-frame position
+    error and the wrapped heading error at the reference point, the feed-forward velocities,
+    the same errors at each look-ahead point, the wheel speeds, the previous action and
+    ``(cos φ, sin φ)``, scaled, cast to float32 and clipped to ``±scales[5]``.
+
+    Args:
+        meas: Measured poses (B, 3).
+        c: ``cos φ`` of the measured headings (B,).
+        s: ``sin φ`` of the measured headings (B,).
+        wheels: Measured wheel speeds (B, n).
+        prev: Previous actions (B, 3).
+        flat: Row of each robot's current reference point in the flat reference arrays (B,).
+        points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
+        ref_pos: Flat reference positions (R, 2).
+        ref_heading: Flat reference headings (R,).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_rate: Flat reference heading rates (R,).
+        scales: ``(1/position scale, 1/π, 1/max speed, max angular speed, 1/q̇_max, bound)``.
+        out: Destination, float32 (B, 6 + 3 L + n + 5).
+    """
+    inv_p, inv_pi, inv_v, max_rate, inv_lim = scales[0], scales[1], scales[2], scales[3], scales[4]
+    bound = np.float32(scales[5])
+    n_pts = points.shape[0]
+    nw = wheels.shape[1]
+    col_w = 3 + 3 * n_pts
+    row = np.empty(out.shape[1])
+    for b in range(flat.shape[0]):
+        x, y, phi = meas[b, 0], meas[b, 1], meas[b, 2]
+        cb, sb = c[b], s[b]
+        k = flat[b]
+        for j in range(n_pts):
+            p = k + points[j]
+            ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
+            col = 0 if j == 0 else 3 + 3 * j
+            row[col] = (cb * ex + sb * ey) * inv_p
+            row[col + 1] = (-sb * ex + cb * ey) * inv_p
+            row[col + 2] = _wrap_scalar(ref_heading[p] - phi) * inv_pi
+        vx, vy = ref_vel[k, 0], ref_vel[k, 1]
+        row[3] = (cb * vx + sb * vy) * inv_v
+        row[4] = (-sb * vx + cb * vy) * inv_v
+        row[5] = ref_rate[k] / max_rate
+        for i in range(nw):
+            row[col_w + i] = wheels[b, i] * inv_lim
+        for i in range(3):
+            row[col_w + nw + i] = prev[b, i]
+        row[col_w + nw + 3] = cb
+        row[col_w + nw + 4] = sb
+        for i in range(out.shape[1]):
+            v = np.float32(row[i])
+            out[b, i] = max(min(v, bound), -bound)

@@ -36,6 +36,7 @@ from omni_gym.config import EnvConfig
 from omni_gym.controller import TrackingController
 from omni_gym.envs.batch_math import (
     controller_contributions,
+    observe_compiled,
     python_sum_over_tasks,
     twist_task_contributions,
     wrap_angles,
@@ -57,7 +58,7 @@ from omni_gym.envs.omni_track import (
     action_scales,
     env_spaces,
 )
-from omni_gym.jit import tanh_array
+from omni_gym.jit import JIT_ENABLED, tanh_array
 from omni_gym.physics import PhysicsParams
 from omni_gym.physics_batch import BatchOmniPhysics, _count_nonzero, check_num_envs
 from omni_gym.robot import OmniRobot
@@ -272,6 +273,11 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         self._col_wheels = 6 + 3 * n_look
         #: Offsets of the observed reference points from step k: 0 and the look-ahead steps.
         self._points = np.concatenate([[0], self._look]).astype(np.int64)[:, None]
+        self._points_row = np.ascontiguousarray(self._points[:, 0])
+        max_rate = cfg.max_angular_speed_rad_s
+        self._obs_scales = np.array(
+            [self._inv_p, self._inv_pi, self._inv_v, max_rate, self._inv_lim, OBS_BOUND]
+        )
         # Per-env state, with a leading batch axis.
         self._ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
         self._ref_pos = np.zeros((n_envs, steps, 2))
@@ -738,6 +744,13 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             meas, c, s = self._measured[idx], self._cos[idx], self._sin[idx]
             wheels, prev = self._wheels[idx], self._prev_action[idx]
         flat = self._flat(idx)
+        if JIT_ENABLED:
+            obs = np.empty((len(flat), self._obs_dim), dtype=np.float32)
+            observe_compiled(
+                meas, c, s, wheels, prev, flat, self._points_row, self._flat_pos,
+                self._flat_heading, self._flat_vel, self._flat_rate, self._obs_scales, obs,
+            )  # fmt: skip
+            return obs
         if len(flat) < SCALAR_BELOW:
             return self._observe_scalar(flat, meas, c, s, wheels, prev)
         nb, n_look, nw = len(flat), len(self._look), self._n

@@ -17,6 +17,7 @@ import omni_gym.envs.vector as vector_module
 import omni_gym.physics_batch as physics_batch
 from omni_gym.controller import TrackingController
 from omni_gym.envs.batch_math import (
+    _wrap_scalar,
     controller_contributions,
     python_sum_over_tasks,
     twist_task_contributions,
@@ -454,6 +455,8 @@ def test_tanh_wrap_and_sum_equal_pythons_float_arithmetic() -> None:
     np.testing.assert_array_equal(tanh_array(t), expected)
     angles = np.concatenate([rng.uniform(-50, 50, 100_000), [-math.pi, math.pi, 0.0, -0.0]])
     np.testing.assert_array_equal(wrap_angles(angles), [_wrap(v) for v in angles.tolist()])
+    compiled = [_wrap_scalar(v) for v in angles.tolist()]  # the compiled observation's wrap
+    assert np.array(compiled).tobytes() == np.array([_wrap(v) for v in angles.tolist()]).tobytes()
     q = rng.normal(0, 5, (5_000, 5, 3))
     expected = [[sum(col) for col in zip(*rows, strict=True)] for rows in q.tolist()]
     np.testing.assert_array_equal(python_sum_over_tasks(q), expected)
