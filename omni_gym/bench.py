@@ -74,8 +74,14 @@ class Budget:
     quick: bool = False
 
     def batched_steps(self, n: int) -> int:
-        """Batched steps per measurement at ``n`` robots (about ``4·steps`` env steps)."""
-        return max(3, min(self.steps, 4 * self.steps // n))
+        """Batched steps per measurement at ``n`` robots.
+
+        About ``4·steps`` env steps, and outside ``--quick`` at least one default episode (400
+        steps), so that every measurement includes the step in which robots that started
+        together reset together.
+        """
+        steps = max(3, min(self.steps, 4 * self.steps // n))
+        return steps if self.quick else max(steps, 400)
 
     def sync_steps(self, n: int) -> int:
         """``SyncVectorEnv`` steps per measurement: fewer, it is slow at large ``n``."""

@@ -1157,8 +1157,10 @@ def bare_physics_rate(robot: OmniRobot, params: PhysicsParams, num_envs: int, st
     substeps of a period writes all forces and torques with ``pymunk.batch``, calls
     ``space.step(h)`` and reads all positions, angles and velocities back with
     ``pymunk.batch`` (step 9 of :mod:`omni_gym.physics` without steps 1-8): no motors, no
-    traction, no env logic. Bodies start inside their arenas with a small random force, so
-    they drift.
+    traction, no env logic. Bodies start in the middle half of their arenas with a small random
+    force (σ = 5 N) whose sign flips every half second, so they drift back and forth by a few
+    centimetres to half a metre without reaching a wall, as free robots do: contacts would make
+    pymunk, and so the yardstick, slower.
 
     Args:
         robot: The robot (only its identity; the chassis comes from ``params``).
@@ -1208,8 +1210,12 @@ def bare_physics_rate(robot: OmniRobot, params: PhysicsParams, num_envs: int, st
     inp.set_float_buf(forces)
     h = params.control_period_s / params.substeps
     state = np.zeros((0, 0))
+    flip = max(1, round(0.5 / params.control_period_s))
     start = time.perf_counter()
-    for _ in range(steps):
+    for k in range(steps):
+        if k and k % flip == 0:
+            forces[:, :2] *= -1.0
+            inp.set_float_buf(forces)
         for _ in range(params.substeps):
             pb.set_space_bodies(space, write, inp)
             space.step(h)

@@ -21,6 +21,7 @@ scalar formulas (numpy's per-call cost exceeds the arithmetic there), and the ph
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, cast
@@ -35,10 +36,13 @@ from numpy.typing import NDArray
 from omni_gym.config import EnvConfig
 from omni_gym.controller import TrackingController
 from omni_gym.envs.batch_math import (
+    COMPILED_STRATEGIES,
+    certify_compiled,
     controller_contributions,
     observe_compiled,
     python_sum_over_tasks,
     twist_task_contributions,
+    twist_tasks_compiled,
     wrap_angles,
 )
 from omni_gym.envs.episode_start import (
@@ -264,6 +268,17 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         if self.mode != "direct":
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
         self._position_first = cfg.priority == "position"
+        #: The safety layer's batched certificate runs compiled (numba, paper or margin).
+        self._compiled_certify = (
+            JIT_ENABLED
+            and self.safety_layer is not None
+            and self.safety_layer.strategy in COMPILED_STRATEGIES
+        )
+        mr = self.model_robot
+        self._pinv_rows = (
+            np.ascontiguousarray(mr.J_lv_pinv, dtype=np.float64),
+            np.ascontiguousarray(mr.J_w_pinv[:, 0], dtype=np.float64),
+        )
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
         # Constants of the observation, as the single env computes them.
         self._inv_v = 1.0 / cfg.max_linear_speed_m_s
@@ -846,7 +861,12 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             ff = ff_t.T
             if layer.strategy == "sns":
                 return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))
-            q = twist_task_contributions(scaled, ff, self.model_robot, self._position_first)
+            if self._compiled_certify:
+                q = np.empty((len(flat), 4, self._n))
+                plv, pw = self._pinv_rows
+                twist_tasks_compiled(scaled, ff, plv, pw, self._position_first, q)
+            else:
+                q = twist_task_contributions(scaled, ff, self.model_robot, self._position_first)
             return self._certify_batch(layer.task_names, q)
         contributions = controller_contributions(
             self._measured,
@@ -893,6 +913,15 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
     ) -> tuple[FloatArray, dict[str, Any]]:
         layer = self.safety_layer
         assert layer is not None
+        if self._compiled_certify:
+            rows, tasks = q.shape[0], q.shape[1]
+            qdot, scales = np.empty((rows, self._n)), np.empty((rows, tasks))
+            correction, intervened = np.empty(rows), np.empty(rows, dtype=bool)
+            certify_compiled(
+                np.ascontiguousarray(q), self._limit, COMPILED_STRATEGIES[layer.strategy],
+                sys.version_info >= (3, 12), qdot, scales, correction, intervened,
+            )  # fmt: skip
+            return qdot, self._safety_info(names, scales, correction, intervened)
         result = saturate_batch(q, self._limit, layer.strategy)
         raw = python_sum_over_tasks(q)
         gap = np.abs(result.qdot - raw)

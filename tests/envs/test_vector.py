@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from typing import Any
 
 import gymnasium as gym
@@ -17,10 +18,13 @@ import omni_gym.envs.vector as vector_module
 import omni_gym.physics_batch as physics_batch
 from omni_gym.controller import TrackingController
 from omni_gym.envs.batch_math import (
+    COMPILED_STRATEGIES,
     _wrap_scalar,
+    certify_compiled,
     controller_contributions,
     python_sum_over_tasks,
     twist_task_contributions,
+    twist_tasks_compiled,
     wrap_angles,
 )
 from omni_gym.envs.omni_track import _wrap
@@ -29,7 +33,7 @@ from omni_gym.envs.vector import (
     OmniTrackSafeVectorEnv,
     OmniTrackVectorEnv,
 )
-from omni_gym.jit import tanh_array
+from omni_gym.jit import JIT_ENABLED, tanh_array
 from omni_gym.registration import ENV_IDS
 from omni_gym.robot import OmniRobot
 from omni_gym.safety import SafetyLayer
@@ -530,3 +534,35 @@ def test_a_failed_reset_changes_nothing(seed: Any, options: Any) -> None:
         np.testing.assert_array_equal(got[0], want[0])
     for k in range(3):
         assert envs.np_randoms[k].bit_generator.state == twin.np_randoms[k].bit_generator.state
+
+
+@pytest.mark.skipif(not JIT_ENABLED, reason="numba kernels disabled")
+@pytest.mark.parametrize("strategy", ["paper", "margin"])
+@pytest.mark.parametrize("priority", ["position", "heading"])
+def test_compiled_certificate_equals_the_single_safety_layer(strategy: str, priority: str) -> None:
+    """Task contributions, saturation, raw sum and correction, row by row, bit for bit."""
+    robot = OmniRobot.paper()
+    layer = SafetyLayer(robot, priority, strategy)  # type: ignore[arg-type]
+    rng = np.random.default_rng(12)
+    rows = 2000
+    cmd = rng.normal(0.0, 1.5, (rows, 3)) * rng.choice([0.01, 1.0, 30.0], (rows, 1))
+    ff = rng.normal(0.0, 0.5, (rows, 3))
+    cmd[:50] = 0.0  # zero tasks (the paper's scale-1 convention)
+    ff[25:75] = 0.0
+    q = np.empty((rows, 4, 3))
+    plv = np.ascontiguousarray(robot.J_lv_pinv)
+    pw = np.ascontiguousarray(robot.J_w_pinv[:, 0])
+    twist_tasks_compiled(cmd, ff, plv, pw, priority == "position", q)
+    qdot, scales = np.empty((rows, 3)), np.empty((rows, 4))
+    correction, intervened = np.empty(rows), np.empty(rows, dtype=bool)
+    code = COMPILED_STRATEGIES[strategy]
+    limit = robot.wheel_speed_limit_rad_s
+    neumaier = sys.version_info >= (3, 12)
+    certify_compiled(q, limit, code, neumaier, qdot, scales, correction, intervened)
+    for b in range(rows):
+        expected_q, report = layer.certify(cmd[b], ff[b])
+        assert q[b].tobytes() == layer.twist_contributions(cmd[b], ff[b]).tobytes(), b
+        assert qdot[b].tobytes() == expected_q.tobytes(), b
+        assert scales[b].tobytes() == report.scales.tobytes(), b
+        assert correction[b] == report.correction_rad_s and intervened[b] == report.intervened
+    assert intervened.any() and not intervened.all()
