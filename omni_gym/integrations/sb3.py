@@ -210,24 +210,34 @@ def _split_info(
     info: dict[str, Any], n: int, rows: Iterable[int] | None = None
 ) -> list[dict[str, Any]]:
     """Gymnasium's batched info (arrays and ``_key`` masks) as one dict per sub-env."""
+    every = rows is None
     wanted = list(range(n)) if rows is None else [int(i) for i in rows]
     out: list[dict[str, Any]] = [{} for _ in wanted]
     for key, value in info.items():
         if key.startswith("_"):
             continue
         mask = info.get("_" + key)
-        present = [True] * n if mask is None else mask.tolist()
         if isinstance(value, dict):
-            subs = _split_info(value, n, wanted)
-            for j, i in enumerate(wanted):
-                if present[i]:
-                    out[j][key] = subs[j]
+            items: Any = _split_info(value, n, wanted)
+            picked = range(len(wanted))  # subs are already in the order of wanted
+        else:
+            arr = np.asarray(value)
+            # Python scalars for 1-D numeric values, row views for the rest (as a single env's
+            # info holds them).
+            items = arr.tolist() if arr.ndim == 1 and arr.dtype != object else list(arr)
+            picked = wanted
+        if mask is None or mask.all():
+            if every or isinstance(value, dict):
+                for d, v in zip(out, items, strict=True):
+                    d[key] = v
+            else:
+                for d, i in zip(out, picked, strict=True):
+                    d[key] = items[i]
             continue
-        arr = np.asarray(value)
-        items: Any = arr.tolist() if arr.ndim == 1 and arr.dtype != object else arr
-        for j, i in enumerate(wanted):
+        present = mask.tolist()
+        for d, i, j in zip(out, wanted, picked, strict=True):
             if present[i]:
-                out[j][key] = items[i]
+                d[key] = items[j]
     return out
 
 
