@@ -22,7 +22,7 @@ import numpy as np
 
 from omni_gym.robot import FloatArray
 
-__all__ = ["JIT_ENABLED", "jit", "tanh_array"]
+__all__ = ["JIT_ENABLED", "jit", "jit_inline", "tanh_array"]
 
 numba: Any
 try:  # pragma: no cover - exercised by whichever environment the tests run in
@@ -44,6 +44,13 @@ def _identity(func: Callable[..., Any]) -> Callable[..., Any]:
 #: numba's compiler without fast-math (no reordering, no FMA), cached on disk; or the identity.
 jit: Callable[[Callable[..., Any]], Callable[..., Any]] = (
     numba.njit(cache=True, fastmath=False) if JIT_ENABLED else _identity
+)
+#: :data:`jit` for helpers that compiled callers inline (numba's ``inline="always"``): a call
+#: between compiled functions passes every array as a reference-counted struct, which costs
+#: more than a short helper's arithmetic. Source files of inlined helpers and their callers
+#: must be the same, since numba's cache checks only the caller's file.
+jit_inline: Callable[[Callable[..., Any]], Callable[..., Any]] = (
+    numba.njit(cache=True, fastmath=False, inline="always") if JIT_ENABLED else _identity
 )
 
 

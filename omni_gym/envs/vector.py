@@ -40,6 +40,7 @@ from omni_gym.envs.batch_math import (
     certify_compiled,
     controller_contributions,
     observe_compiled,
+    post_step_compiled,
     python_sum_over_tasks,
     twist_task_contributions,
     twist_tasks_compiled,
@@ -290,6 +291,13 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         self._points = np.concatenate([[0], self._look]).astype(np.int64)[:, None]
         self._points_row = np.ascontiguousarray(self._points[:, 0])
         max_rate = cfg.max_angular_speed_rad_s
+        w = cfg.reward_weights
+        self._reward_consts = np.array(
+            [
+                w.position, w.heading, w.clip, w.command_rate, POSITION_REWARD_SCALE_M,
+                HEADING_REWARD_SCALE_RAD, self._limit, cfg.max_position_error_m,
+            ]
+        )  # fmt: skip
         self._obs_scales = np.array(
             [self._inv_p, self._inv_pi, self._inv_v, max_rate, self._inv_lim, OBS_BOUND]
         )
@@ -442,17 +450,20 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         applied = np.asarray(phys.last_applied_cmd, dtype=np.float64)
         clipped = np.asarray(phys.last_clipped, dtype=bool)
         wall = np.asarray(phys.wall_contact, dtype=bool)
-        self._measure(None)
-        e_pos, e_head = self._true_errors(None)
-        terms = self._reward_terms(e_pos, e_head, cmd, a, prev)
-        reward = terms["position"] + terms["heading"] + terms["clip"] + terms["command_rate"]
-        terminated = e_pos > self.config.max_position_error_m
+        if JIT_ENABLED:
+            e_pos, e_head, terms, reward, terminated, obs = self._post_step_compiled(cmd, a, prev)
+        else:
+            self._measure(None)
+            e_pos, e_head = self._true_errors(None)
+            terms = self._reward_terms(e_pos, e_head, cmd, a, prev)
+            reward = terms["position"] + terms["heading"] + terms["clip"] + terms["command_rate"]
+            terminated = e_pos > self.config.max_position_error_m
+            obs = self._observe(None)
         truncated = (self._step_count >= self.config.episode_steps) & ~terminated
         if n_reset:
             reward[resetting] = 0.0
             terminated &= active
             truncated &= active
-        obs = self._observe(None)
         self._obs = obs.copy()
         self._autoreset = terminated | truncated
         self._last_cmd = cmd
@@ -692,6 +703,49 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         self._has_cmd[idx] = False
         if self._renderer is not None and idx.size and idx[0] == 0:
             self._renderer.reset()
+
+    def _post_step_compiled(
+        self, cmd: FloatArray, a: FloatArray, prev: FloatArray
+    ) -> tuple[FloatArray, FloatArray, dict[str, FloatArray], FloatArray, BoolArray, ObsBatch]:
+        """Everything after the physics for every sub-env, in one compiled call.
+
+        :meth:`_measure`, :meth:`_true_errors`, :meth:`_reward_terms`, the reward, the
+        termination and :meth:`_observe` with the same operations
+        (:func:`~omni_gym.envs.batch_math.post_step_compiled`).
+
+        Returns:
+            ``(e_pos, e_heading, reward terms, reward, terminated, observations)``.
+        """
+        n = self.num_envs
+        noise = self._noise_rows(None)
+        measured, cs, errors = np.empty((n, 3)), np.empty((2, n)), np.empty((2, n))
+        terms, reward = np.empty((4, n)), np.empty(n)
+        terminated = np.empty(n, dtype=bool)
+        obs = np.empty((n, self._obs_dim), dtype=np.float32)
+        post_step_compiled(
+            self._poses, self._bias, noise, self._wheels, np.ascontiguousarray(cmd), a, prev,
+            self._flat(None), self._points_row, self._flat_pos, self._flat_heading,
+            self._flat_vel, self._flat_rate, self._obs_scales, self._reward_consts,
+            measured, cs, errors, terms, reward, terminated, obs,
+            self._prev_action,
+        )  # fmt: skip
+        self._measured, self._cos, self._sin = measured, cs[0], cs[1]
+        self._e_pos, self._e_heading = errors[0], errors[1]
+        names = ("position", "heading", "clip", "command_rate")
+        return errors[0], errors[1], dict(zip(names, terms, strict=True)), reward, terminated, obs
+
+    def _noise_rows(self, idx: IntArray | None) -> FloatArray:
+        """The scaled pose noise of this step (one draw per sub-env), or ``(0, 3)`` for none."""
+        if not self._noise:
+            return np.zeros((0, 3))
+        rows = range(self.num_envs) if idx is None else idx.tolist()
+        noise = np.array([self._rng(i).normal(size=3) for i in rows]).reshape(-1, 3)
+        cfg = self.config
+        scaled = np.empty_like(noise)
+        scaled[:, 0] = cfg.pose_noise_std_m * noise[:, 0]
+        scaled[:, 1] = cfg.pose_noise_std_m * noise[:, 1]
+        scaled[:, 2] = cfg.heading_noise_std_rad * noise[:, 2]
+        return scaled
 
     def _measure(self, idx: IntArray | None) -> None:
         """The sensed poses: true pose plus white noise (one draw per sub-env) plus bias."""

@@ -219,7 +219,7 @@ def _split_info(
         mask = info.get("_" + key)
         if isinstance(value, dict):
             items: Any = _split_info(value, n, wanted)
-            picked = range(len(wanted))  # subs are already in the order of wanted
+            picked: Sequence[int] = range(len(wanted))  # subs: already in the order of wanted
         else:
             arr = np.asarray(value)
             # Python scalars for 1-D numeric values, row views for the rest (as a single env's

@@ -1,0 +1,31 @@
+"""Without numba's kernels (``OMNI_GYM_JIT=0``) the interpreted paths give the same bits."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from omni_gym.jit import JIT_ENABLED
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The test files that compare the batched physics and envs with the single ones bit for bit.
+EQUIVALENCE_TESTS = (
+    "tests/test_physics_batch.py",
+    "tests/envs/test_vector.py",
+    "tests/integrations/test_sb3.py",
+)
+
+
+@pytest.mark.skipif(not JIT_ENABLED, reason="this run already is the interpreted one")
+def test_interpreted_fallback_passes_the_equivalence_tests() -> None:
+    env = {**os.environ, "OMNI_GYM_JIT": "0"}
+    cmd = [sys.executable, "-m", "pytest", "-o", "addopts=", "-q", "-x", "-p", "no:cacheprovider"]
+    result = subprocess.run(
+        [*cmd, *EQUIVALENCE_TESTS], cwd=ROOT, env=env, capture_output=True, text=True, check=False
+    )
+    assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
+    assert " passed" in result.stdout
