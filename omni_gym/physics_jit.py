@@ -32,6 +32,7 @@ __all__ = ["JIT_ENABLED", "kernel_constants", "period3", "step3_batch"]
 
 JIT_ENABLED = _jit_module.JIT_ENABLED
 _jit = _jit_module.jit
+_jit_inline = _jit_module.jit_inline
 
 #: Gauss-Seidel sweeps of step 6b; equal to :data:`omni_gym.physics.PGS_SWEEPS` (tested).
 _PGS_SWEEPS = 4
@@ -305,7 +306,7 @@ def _pgs_state(li: float, gi: int, lmax: float) -> int:
     return gi
 
 
-@_jit
+@_jit_inline
 def _period(
     k: FloatArray,
     px: float,
