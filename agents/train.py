@@ -17,8 +17,9 @@ monitor files.
 With ``vectorized: true`` in the config (or ``--set vectorized=true``) the training env is the
 batched env (:func:`omni_gym.integrations.sb3.make_sb3_vec_env`) with ``n_envs`` robots: one
 batch per training scenario, the robots split evenly, concatenated into one SB3 ``VecEnv`` by
-:class:`agents.vec_env.ConcatVecEnv` (PPO: about 6-9k steps/s instead of about 0.6-4k with
-single envs). The periodic evaluations and the behaviour-cloning warm start keep single envs.
+:class:`agents.vec_env.ConcatVecEnv` (``ppo_safe.yaml``: PPO at about 20k steps/s, against about
+7k with 8 single envs; ``docs/training.md``). The periodic evaluations and the behaviour-cloning
+warm start keep single envs.
 
 A run folder that already holds a run (any of :data:`RUN_FILES`) is refused, since the old
 evaluations, best model and checkpoints would mix into the new run; ``--overwrite`` deletes
