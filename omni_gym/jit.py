@@ -22,7 +22,11 @@ import numpy as np
 
 from omni_gym.robot import FloatArray
 
-__all__ = ["JIT_ENABLED", "jit", "jit_inline", "tanh_array"]
+__all__ = ["JIT_ENABLED", "cos_sin_array", "jit", "jit_inline", "tanh_array"]
+
+# Intel's SVML would vectorize loops of math functions with its own implementations, which are
+# not the C library's to the last bit; numba reads this before it is first imported.
+os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
 
 numba: Any
 try:  # pragma: no cover - exercised by whichever environment the tests run in
@@ -41,23 +45,59 @@ def _identity(func: Callable[..., Any]) -> Callable[..., Any]:
     return func
 
 
+def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Compile with numba without fast-math, cached on disk where numba finds a writable place.
+
+    Without one (a read-only install and no writable cache directory) numba refuses
+    ``cache=True`` when the function is decorated; the function is then compiled in memory at
+    its first call in every process instead.
+    """
+
+    def compile_(func: Callable[..., Any]) -> Callable[..., Any]:
+        if not JIT_ENABLED:
+            return func
+        compiled: Callable[..., Any]
+        try:
+            compiled = numba.njit(cache=True, fastmath=False, **options)(func)
+        except RuntimeError:  # "cannot cache function ...: no locator available"
+            compiled = numba.njit(cache=False, fastmath=False, **options)(func)
+        return compiled
+
+    return compile_
+
+
 #: numba's compiler without fast-math (no reordering, no FMA), cached on disk; or the identity.
-jit: Callable[[Callable[..., Any]], Callable[..., Any]] = (
-    numba.njit(cache=True, fastmath=False) if JIT_ENABLED else _identity
-)
+jit = _compiler()
 #: :data:`jit` for helpers that compiled callers inline (numba's ``inline="always"``): a call
 #: between compiled functions passes every array as a reference-counted struct, which costs
 #: more than a short helper's arithmetic. Source files of inlined helpers and their callers
 #: must be the same, since numba's cache checks only the caller's file.
-jit_inline: Callable[[Callable[..., Any]], Callable[..., Any]] = (
-    numba.njit(cache=True, fastmath=False, inline="always") if JIT_ENABLED else _identity
-)
+jit_inline = _compiler(inline="always")
 
 
 @jit
 def _tanh_into(x: FloatArray, out: FloatArray) -> None:
     for i in range(x.size):
         out[i] = math.tanh(x[i])
+
+
+@jit
+def _cos_sin_into(x: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
+    for i in range(x.size):
+        cos[i] = math.cos(x[i])
+        sin[i] = math.sin(x[i])
+
+
+def cos_sin_array(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``math.cos`` and ``math.sin`` elementwise (of a 1-D array), to the last bit."""
+    flat = np.ascontiguousarray(x, dtype=np.float64).ravel()
+    if not JIT_ENABLED:
+        values = flat.tolist()
+        cos = np.fromiter(map(math.cos, values), dtype=np.float64, count=flat.size)
+        return cos, np.fromiter(map(math.sin, values), dtype=np.float64, count=flat.size)
+    cos, sin = np.empty_like(flat), np.empty_like(flat)
+    _cos_sin_into(flat, cos, sin)
+    return cos, sin
 
 
 def tanh_array(x: FloatArray) -> FloatArray:

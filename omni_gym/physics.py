@@ -984,6 +984,7 @@ class OmniPhysics:
         return {name: getattr(self, name) for name in self._STATE_ATTRS}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        state.setdefault("_compiled", True)  # pickles from before the compiled kernel
         for name in self._STATE_ATTRS:
             setattr(self, name, state[name])
         # The constants are recomputed by the same code, hence to the same bits.
@@ -1009,14 +1010,19 @@ class OmniPhysics:
         q0, q1, q2 = self._q
         y0, y1, y2 = self._yi
         u0, u1, u2 = self._u
-        (
-            self._x, self._y, self._a, self._vx, self._vy, self._w, q0, q1, q2, y0, y1, y2,
-        ) = physics_jit.period3(
+        out = physics_jit.period3(
             self._jit, self._x, self._y, self._a, self._vx, self._vy, self._w,
             q0, q1, q2, y0, y1, y2, u0, u1, u2, self._params.substeps,
         )  # fmt: skip
-        self._q = [q0, q1, q2]
-        self._yi = [y0, y1, y2]
+        if not all(map(math.isfinite, out)):
+            # The interpreted kernel stops at math.cos(inf); numba's returns NaN instead.
+            raise ValueError(
+                "the simulation diverged (non-finite state) from the state "
+                f"{(self._x, self._y, self._a, self._vx, self._vy, self._w)}; it is unchanged"
+            )
+        self._x, self._y, self._a, self._vx, self._vy, self._w = out[:6]
+        self._q = [out[6], out[7], out[8]]
+        self._yi = [out[9], out[10], out[11]]
 
     def _run_period_3(self, u: tuple[float, ...], use_pymunk: bool) -> None:
         """Control period of a three-wheel robot: the substep sequence unrolled (hot path)."""

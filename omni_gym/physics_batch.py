@@ -318,18 +318,11 @@ class BatchOmniPhysics:
         # Validates; constants, scalar solvers, spaces; steps the walled robots of the
         # compiled path.
         helper = OmniPhysics(robot, params, compiled_kernel=compiled_kernel)
+        self._compiled_kernel = bool(compiled_kernel)
         self._jit = helper._jit
-        self._jit_limits = np.array(
-            [
-                robot.wheel_speed_limit_rad_s,
-                params.control_period_s,
-                params.friction_coefficient * params.gravity_m_s2,
-                CONTACT_MARGIN_M,
-                params.arena_half_size_m - params.chassis_radius_m,
-            ]
-        )
         self.robot = robot
         self.params = params
+        self._jit_limits = self._kernel_limits()
         self._helper = helper
         c = helper.constants
         self._c = c
@@ -436,7 +429,8 @@ class BatchOmniPhysics:
         self._spaces: list[tuple[pymunk.Space, pymunk.Body] | None] = [None] * nenv
         self._dirty = np.ones(nenv, dtype=bool)
         self._zero_q = self._rolling_speeds((0.0, 0.0, 0.0))
-        #: Counts of the last :meth:`step` (vectorized kernel only; zero for small batches):
+        #: Counts of the last :meth:`step` (the numpy kernel only; zero for small batches and,
+        #: but for ``substeps``, with the compiled kernel):
         #: robot-substeps, active-set rounds solved (robot-rounds), robot-substeps that needed
         #: more than one round, and those that needed the scalar solve (benchmark diagnostics).
         self.stats = {"substeps": 0, "rounds": 0, "multi_round": 0, "scalar": 0}
@@ -557,6 +551,28 @@ class BatchOmniPhysics:
         self._dirty = ~use_pymunk
         self._steps += 1
 
+    def _kernel_limits(self) -> FloatArray:
+        """``(q̇_max, T, μ g, contact margin, free limit)`` for the compiled kernel."""
+        p = self.params
+        return np.array(
+            [
+                self.robot.wheel_speed_limit_rad_s,
+                p.control_period_s,
+                p.friction_coefficient * p.gravity_m_s2,
+                CONTACT_MARGIN_M,
+                p.arena_half_size_m - p.chassis_radius_m,
+            ]
+        )
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        # Pickles from before the compiled kernel lack these.
+        self._compiled_kernel = state.get("_compiled_kernel", True)
+        self._jit_limits = self._kernel_limits()
+        # Whether to run compiled is this process's choice (OMNI_GYM_JIT, numba installed); the
+        # unpickled helper has made it.
+        self._jit = self._helper._jit
+
     def _step_compiled(self, cmd: FloatArray) -> None:
         """:meth:`step` with the compiled kernel (three wheels, numba available).
 
@@ -632,7 +648,10 @@ class BatchOmniPhysics:
         """
         sims = self._loop_sims
         if not sims:
-            sims.extend(OmniPhysics(self.robot, self.params) for _ in range(self.num_envs))
+            sims.extend(
+                OmniPhysics(self.robot, self.params, compiled_kernel=self._compiled_kernel)
+                for _ in range(self.num_envs)
+            )
         pos, vel = self._pos.T.tolist(), self._vel.T.tolist()
         qs, ys = self._q.T.tolist(), self._yi.T.tolist()
         period = self.params.control_period_s
@@ -1158,9 +1177,9 @@ def bare_physics_rate(robot: OmniRobot, params: PhysicsParams, num_envs: int, st
     ``space.step(h)`` and reads all positions, angles and velocities back with
     ``pymunk.batch`` (step 9 of :mod:`omni_gym.physics` without steps 1-8): no motors, no
     traction, no env logic. Bodies start in the middle half of their arenas with a small random
-    force (σ = 5 N) whose sign flips every half second, so they drift back and forth by a few
-    centimetres to half a metre without reaching a wall, as free robots do: contacts would make
-    pymunk, and so the yardstick, slower.
+    force (σ = 5 N) whose sign flips at 0.5 s and then every second, so they swing back and
+    forth by a few centimetres to half a metre without reaching a wall, as free robots do:
+    contacts would make pymunk, and so the yardstick, slower.
 
     Args:
         robot: The robot (only its identity; the chassis comes from ``params``).
@@ -1210,10 +1229,12 @@ def bare_physics_rate(robot: OmniRobot, params: PhysicsParams, num_envs: int, st
     inp.set_float_buf(forces)
     h = params.control_period_s / params.substeps
     state = np.zeros((0, 0))
-    flip = max(1, round(0.5 / params.control_period_s))
+    # Flips at 0.5 s, 1.5 s, 2.5 s, ...: the velocity swings between ±v, the body between its
+    # start and at most a·(0.5 s)² away (half a metre for the largest forces drawn).
+    flip = max(1, round(1.0 / params.control_period_s))
     start = time.perf_counter()
     for k in range(steps):
-        if k and k % flip == 0:
+        if (k + flip // 2) % flip == 0:
             forces[:, :2] *= -1.0
             inp.set_float_buf(forces)
         for _ in range(params.substeps):

@@ -300,3 +300,22 @@ def test_pickled_copy_continues_bit_for_bit_near_walls(kernel: str) -> None:
         batch.step(cmd)
         copy.step(cmd)
         assert snapshot(batch) == snapshot(copy)
+
+
+def test_unpickled_batch_takes_the_kernel_choice_of_the_loading_process() -> None:
+    import pickle
+
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 3)
+    batch.reset(range(3), np.zeros((3, 3)))
+    state = pickle.loads(pickle.dumps(batch.__dict__))  # a deep copy
+    for name in ("_compiled_kernel", "_jit_limits"):  # absent in pickles of older versions
+        del state[name]
+    old = BatchOmniPhysics.__new__(BatchOmniPhysics)
+    old.__setstate__(state)
+    copy = pickle.loads(pickle.dumps(batch))
+    for sim in (old, copy):
+        assert sim._jit is sim._helper._jit  # decided by OMNI_GYM_JIT here, not in the pickle
+    cmd = np.full((3, 3), 4.0)
+    for sim in (batch, old, copy):
+        sim.step(cmd)
+    assert snapshot(old) == snapshot(batch) == snapshot(copy)

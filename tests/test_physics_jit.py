@@ -116,3 +116,28 @@ def test_environment_variable_disables_the_compiled_kernel() -> None:
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
     )
     assert out.stdout.split() == ["False", "True"]
+
+
+def test_pickles_from_before_the_compiled_kernel_still_load() -> None:
+    sim = OmniPhysics(ROBOT)
+    sim.reset((0.5, -0.5, 1.0))
+    sim.step([5.0, -2.0, 9.0])
+    saved = sim.__getstate__()
+    del saved["_compiled"]  # what an OmniPhysics pickled before this option held
+    old = OmniPhysics.__new__(OmniPhysics)
+    old.__setstate__(saved)
+    for _ in range(20):
+        sim.step([4.0, 4.0, -4.0])
+        old.step([4.0, 4.0, -4.0])
+        assert state(old) == state(sim)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_diverging_state_raises_and_leaves_the_state(compiled: bool) -> None:
+    sim = OmniPhysics(ROBOT, compiled_kernel=compiled)
+    sim.reset((0.0, 0.0, 0.0), twist_body=(0.0, 0.0, 1e307))  # finite, but absurd
+    with pytest.raises(ValueError):
+        for _ in range(500):
+            before = state(sim)
+            sim.step([0.0, 0.0, 0.0])
+    assert state(sim) == before

@@ -63,7 +63,7 @@ from omni_gym.envs.omni_track import (
     action_scales,
     env_spaces,
 )
-from omni_gym.jit import JIT_ENABLED, tanh_array
+from omni_gym.jit import JIT_ENABLED, cos_sin_array, tanh_array
 from omni_gym.physics import PhysicsParams
 from omni_gym.physics_batch import BatchOmniPhysics, _count_nonzero, check_num_envs
 from omni_gym.robot import OmniRobot
@@ -269,12 +269,6 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         if self.mode != "direct":
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
         self._position_first = cfg.priority == "position"
-        #: The safety layer's batched certificate runs compiled (numba, paper or margin).
-        self._compiled_certify = (
-            JIT_ENABLED
-            and self.safety_layer is not None
-            and self.safety_layer.strategy in COMPILED_STRATEGIES
-        )
         mr = self.model_robot
         self._pinv_rows = (
             np.ascontiguousarray(mr.J_lv_pinv, dtype=np.float64),
@@ -308,10 +302,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         self._ref_heading = np.zeros((n_envs, steps))
         self._ref_rate = np.zeros((n_envs, steps))
         # Flat views: row k·steps + t is env k at step t (one gather instead of a 2-D one).
-        self._flat_pos = self._ref_pos.reshape(n_envs * steps, 2)
-        self._flat_vel = self._ref_vel.reshape(n_envs * steps, 2)
-        self._flat_heading = self._ref_heading.reshape(n_envs * steps)
-        self._flat_rate = self._ref_rate.reshape(n_envs * steps)
+        self._bind_flat_views()
         self._row_base = np.arange(n_envs, dtype=np.int64) * steps
         self._trajectories: list[Trajectory | None] = [None] * n_envs
         self._rngs: list[np.random.Generator | None] = [None] * n_envs
@@ -704,6 +695,30 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         if self._renderer is not None and idx.size and idx[0] == 0:
             self._renderer.reset()
 
+    def _bind_flat_views(self) -> None:
+        """Flat views of the references: row ``k·steps + t`` is sub-env ``k`` at step ``t``."""
+        rows = self.num_envs * self._ref_steps
+        self._flat_pos = self._ref_pos.reshape(rows, 2)
+        self._flat_vel = self._ref_vel.reshape(rows, 2)
+        self._flat_heading = self._ref_heading.reshape(rows)
+        self._flat_rate = self._ref_rate.reshape(rows)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The flat views would unpickle as copies, detached from the references they view.
+        state = self.__dict__.copy()
+        for name in ("_flat_pos", "_flat_vel", "_flat_heading", "_flat_rate"):
+            del state[name]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_flat_views()
+
+    def _compiled_certify(self) -> bool:
+        """Whether the safety layer's batched certificate runs compiled (numba; paper, margin)."""
+        layer = self.safety_layer
+        return JIT_ENABLED and layer is not None and layer.strategy in COMPILED_STRATEGIES
+
     def _post_step_compiled(
         self, cmd: FloatArray, a: FloatArray, prev: FloatArray
     ) -> tuple[FloatArray, FloatArray, dict[str, FloatArray], FloatArray, BoolArray, ObsBatch]:
@@ -763,7 +778,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         np.add(x, bias[:, 0], out=measured[:, 0])
         np.add(y, bias[:, 1], out=measured[:, 1])
         measured[:, 2] = phi
-        c, s = np.cos(phi), np.sin(phi)
+        c, s = cos_sin_array(phi)  # math.cos / math.sin, as the single env
         if idx is None:
             self._measured, self._cos, self._sin = measured, c, s
         else:
@@ -915,7 +930,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             ff = ff_t.T
             if layer.strategy == "sns":
                 return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))
-            if self._compiled_certify:
+            if self._compiled_certify():
                 q = np.empty((len(flat), 4, self._n))
                 plv, pw = self._pinv_rows
                 twist_tasks_compiled(scaled, ff, plv, pw, self._position_first, q)
@@ -967,7 +982,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
     ) -> tuple[FloatArray, dict[str, Any]]:
         layer = self.safety_layer
         assert layer is not None
-        if self._compiled_certify:
+        if self._compiled_certify():
             rows, tasks = q.shape[0], q.shape[1]
             qdot, scales = np.empty((rows, self._n)), np.empty((rows, tasks))
             correction, intervened = np.empty(rows), np.empty(rows, dtype=bool)

@@ -566,3 +566,36 @@ def test_compiled_certificate_equals_the_single_safety_layer(strategy: str, prio
         assert scales[b].tobytes() == report.scales.tobytes(), b
         assert correction[b] == report.correction_rad_s and intervened[b] == report.intervened
     assert intervened.any() and not intervened.all()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_pickled_copy_continues_bit_for_bit_across_autoresets(env_id: str) -> None:
+    import copy
+    import pickle
+
+    kwargs = {**SHORT, "trajectory": "random_curve"}  # every episode draws a new reference
+    envs = make_batched(env_id, 4, **kwargs)
+    envs.reset(seed=3)
+    moves = actions_for(4, 120, seed=1, wild=3.0)
+    for a in moves[:15]:
+        envs.step(a)
+    copies = [pickle.loads(pickle.dumps(envs)), copy.deepcopy(envs)]
+    ends = 0
+    for a in moves[15:]:
+        want = envs.step(a)
+        ends += int(np.sum(want[2] | want[3]))
+        for twin in copies:
+            got = twin.step(a)
+            for x, y in zip(got[:4], want[:4], strict=True):
+                assert np.asarray(x).tobytes() == np.asarray(y).tobytes()
+    assert ends > 0  # the continuation crossed autoresets
+
+
+def test_a_replaced_safety_layer_is_used() -> None:
+    envs = make_batched("OmniTrackSafe-v0", 3, strategy="paper")
+    envs.reset(seed=0)
+    layer = SafetyLayer(envs.model_robot, "position", "uniform")
+    envs.set_attr("safety_layer", layer)
+    _, _, _, _, info = envs.step(np.ones((3, 3), dtype=np.float32))
+    scales = info["safety"]["scales"]
+    assert np.all(scales == scales[:, :1])  # uniform: one scale for every task
