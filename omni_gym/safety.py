@@ -26,6 +26,7 @@ environment.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -35,12 +36,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omni_gym.controller import Priority, task_order
+from omni_gym.jit import JIT_ENABLED
 from omni_gym.robot import OmniRobot
+from omni_gym.safety_jit import COMPILED_STRATEGIES, certify_compiled, twist_tasks_compiled
 from omni_gym.saturation import (
     STRATEGIES,
     SaturationResult,
     Strategy,
     Task,
+    _check_finite_rows,
     saturate,
     saturate_contributions,
 )
@@ -112,6 +116,9 @@ class SafetyLayer:
         # wheels Python arithmetic beats small-array numpy calls.
         self._plv = [tuple(row) for row in robot.J_lv_pinv.tolist()]
         self._pw = robot.J_w_pinv[:, 0].tolist()
+        # The same as arrays, for the compiled certificate (omni_gym.safety_jit).
+        self._plv_rows = np.ascontiguousarray(robot.J_lv_pinv, dtype=np.float64)
+        self._pw_row = np.ascontiguousarray(robot.J_w_pinv[:, 0], dtype=np.float64)
 
     def twist_contributions(
         self, command: ArrayLike, feedforward: ArrayLike = (0.0, 0.0, 0.0)
@@ -154,6 +161,8 @@ class SafetyLayer:
         """
         cmd = _check_twist("command", command)
         ff = _check_twist("feedforward", feedforward)
+        if not extra and JIT_ENABLED and self.strategy in COMPILED_STRATEGIES:
+            return self._certify_compiled(cmd, ff)
         rows = self._rows(cmd, ff)
         names = self.task_names
         if extra:
@@ -167,6 +176,25 @@ class SafetyLayer:
         else:
             result = saturate_contributions(np.array(rows), self._limit, strategy=self.strategy)
         return result.qdot, self._report(names, rows, result)
+
+    def _certify_compiled(
+        self, cmd: tuple[float, float, float], ff: tuple[float, float, float]
+    ) -> tuple[FloatArray, SafetyReport]:
+        """:meth:`certify` of the four twist tasks by :mod:`omni_gym.safety_jit` (same bits)."""
+        n = self._plv_rows.shape[0]
+        q = np.empty((1, 4, n))
+        twist_tasks_compiled(
+            np.array([cmd]), np.array([ff]), self._plv_rows, self._pw_row, self._position_first, q
+        )
+        _check_finite_rows(q[0], "qdots")  # as saturate_contributions checks them
+        qdot, scales, raw = np.empty((1, n)), np.empty((1, 4)), np.empty((1, n))
+        correction, intervened = np.empty(1), np.empty(1, dtype=bool)
+        code, neumaier = COMPILED_STRATEGIES[self.strategy], sys.version_info >= (3, 12)
+        certify_compiled(q, self._limit, code, neumaier, qdot, scales, correction, intervened, raw)
+        report = SafetyReport(
+            self.task_names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0])
+        )
+        return qdot[0], report
 
     def certify_contributions(
         self, names: Sequence[str], contributions: ArrayLike, tasks: Sequence[Task] | None = None

@@ -36,14 +36,11 @@ from numpy.typing import NDArray
 from omni_gym.config import EnvConfig
 from omni_gym.controller import TrackingController
 from omni_gym.envs.batch_math import (
-    COMPILED_STRATEGIES,
-    certify_compiled,
     controller_contributions,
     observe_compiled,
     post_step_compiled,
     python_sum_over_tasks,
     twist_task_contributions,
-    twist_tasks_compiled,
     wrap_angles,
 )
 from omni_gym.envs.episode_start import (
@@ -68,6 +65,7 @@ from omni_gym.physics import PhysicsParams
 from omni_gym.physics_batch import BatchOmniPhysics, _count_nonzero, check_num_envs
 from omni_gym.robot import OmniRobot
 from omni_gym.safety import SafetyLayer, SafetyReport
+from omni_gym.safety_jit import COMPILED_STRATEGIES, certify_compiled, twist_tasks_compiled
 from omni_gym.saturation import Task, saturate_batch
 from omni_gym.trajectories import ReferenceSample, Trajectory
 
@@ -989,6 +987,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             certify_compiled(
                 np.ascontiguousarray(q), self._limit, COMPILED_STRATEGIES[layer.strategy],
                 sys.version_info >= (3, 12), qdot, scales, correction, intervened,
+                np.empty((rows, self._n)),
             )  # fmt: skip
             return qdot, self._safety_info(names, scales, correction, intervened)
         result = saturate_batch(q, self._limit, layer.strategy)

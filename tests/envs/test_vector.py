@@ -18,13 +18,10 @@ import omni_gym.envs.vector as vector_module
 import omni_gym.physics_batch as physics_batch
 from omni_gym.controller import TrackingController
 from omni_gym.envs.batch_math import (
-    COMPILED_STRATEGIES,
     _wrap_scalar,
-    certify_compiled,
     controller_contributions,
     python_sum_over_tasks,
     twist_task_contributions,
-    twist_tasks_compiled,
     wrap_angles,
 )
 from omni_gym.envs.omni_track import _wrap
@@ -37,6 +34,8 @@ from omni_gym.jit import JIT_ENABLED, tanh_array
 from omni_gym.registration import ENV_IDS
 from omni_gym.robot import OmniRobot
 from omni_gym.safety import SafetyLayer
+from omni_gym.safety_jit import COMPILED_STRATEGIES, certify_compiled, twist_tasks_compiled
+from omni_gym.saturation import saturate_contributions
 from omni_gym.trajectories import ReferenceSample
 
 NOISE = {"pose_noise_std_m": 0.01, "pose_noise_bias_m": 0.02, "heading_noise_std_rad": 0.01}
@@ -558,13 +557,22 @@ def test_compiled_certificate_equals_the_single_safety_layer(strategy: str, prio
     code = COMPILED_STRATEGIES[strategy]
     limit = robot.wheel_speed_limit_rad_s
     neumaier = sys.version_info >= (3, 12)
-    certify_compiled(q, limit, code, neumaier, qdot, scales, correction, intervened)
+    raw = np.empty((rows, 3))
+    certify_compiled(q, limit, code, neumaier, qdot, scales, correction, intervened, raw)
     for b in range(rows):
-        expected_q, report = layer.certify(cmd[b], ff[b])
-        assert q[b].tobytes() == layer.twist_contributions(cmd[b], ff[b]).tobytes(), b
-        assert qdot[b].tobytes() == expected_q.tobytes(), b
-        assert scales[b].tobytes() == report.scales.tobytes(), b
-        assert correction[b] == report.correction_rad_s and intervened[b] == report.intervened
+        # The interpreted reference: Python-float task rows, the row kernels, Python's sum.
+        tasks = layer.twist_contributions(cmd[b], ff[b])
+        result = saturate_contributions(tasks, limit, strategy)  # type: ignore[arg-type]
+        expected_raw = [sum(col) for col in zip(*tasks.tolist(), strict=True)]
+        gaps = [abs(x - y) for x, y in zip(result.qdot.tolist(), expected_raw, strict=True)]
+        assert q[b].tobytes() == tasks.tobytes(), b
+        assert qdot[b].tobytes() == result.qdot.tobytes(), b
+        assert scales[b].tobytes() == result.scales.tobytes(), b
+        assert raw[b].tobytes() == np.array(expected_raw).tobytes(), b
+        assert correction[b] == max(gaps) and intervened[b] == (max(gaps) > 1e-12 * limit)
+        # The single layer (itself compiled here) reports the same.
+        single_q, report = layer.certify(cmd[b], ff[b])
+        assert single_q.tobytes() == result.qdot.tobytes() and report.correction_rad_s == max(gaps)
     assert intervened.any() and not intervened.all()
 
 
