@@ -187,12 +187,19 @@ class SafetyLayer:
             np.array([cmd]), np.array([ff]), self._plv_rows, self._pw_row, self._position_first, q
         )
         _check_finite_rows(q[0], "qdots")  # as saturate_contributions checks them
-        qdot, scales, raw = np.empty((1, n)), np.empty((1, 4)), np.empty((1, n))
+        return self._compiled_report(self.task_names, q)
+
+    def _compiled_report(
+        self, names: tuple[str, ...], q: FloatArray
+    ) -> tuple[FloatArray, SafetyReport]:
+        """Saturation, raw sum and correction of one finite stack ``q`` (1, T, n), compiled."""
+        _, tasks, n = q.shape
+        qdot, scales, raw = np.empty((1, n)), np.empty((1, tasks)), np.empty((1, n))
         correction, intervened = np.empty(1), np.empty(1, dtype=bool)
         code, neumaier = COMPILED_STRATEGIES[self.strategy], sys.version_info >= (3, 12)
         certify_compiled(q, self._limit, code, neumaier, qdot, scales, correction, intervened, raw)
         report = SafetyReport(
-            self.task_names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0])
+            names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0])
         )
         return qdot[0], report
 
@@ -205,6 +212,13 @@ class SafetyLayer:
             if tasks is None:
                 raise ValueError("the sns strategy needs the tasks with their Jacobians")
             result = saturate(list(tasks), self._limit, strategy="sns")
+        elif JIT_ENABLED and self.strategy in COMPILED_STRATEGIES:
+            if q.ndim != 2 or 0 in q.shape:
+                raise ValueError(
+                    f"qdots must be a non-empty 2-D array (N tasks, n joints), got {q.shape}"
+                )
+            _check_finite_rows(q, "qdots")  # saturate_contributions' checks
+            return self._compiled_report(tuple(names), np.ascontiguousarray(q[None]))
         else:
             result = saturate_contributions(q, self._limit, strategy=self.strategy)
         return result.qdot, self._report(tuple(names), q.tolist(), result)

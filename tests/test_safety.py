@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 import omni_gym  # noqa: F401
 from omni_gym.robot import OmniRobot
 from omni_gym.safety import SafetyLayer, SafetyWrapper
-from omni_gym.saturation import STRATEGIES
+from omni_gym.saturation import STRATEGIES, saturate_contributions
 
 ROBOT = OmniRobot.paper()
 LIMIT = ROBOT.wheel_speed_limit_rad_s
@@ -137,3 +137,31 @@ def test_wrapper_makes_the_plain_env_safe() -> None:
 def test_wrapper_refuses_foreign_envs() -> None:
     with pytest.raises(TypeError, match="OmniTrack env"):
         SafetyWrapper(gym.make("Pendulum-v1"))
+
+
+@pytest.mark.parametrize("strategy", ["paper", "margin", "uniform", "clip"])
+def test_certify_contributions_equals_the_row_kernels_and_pythons_sum(strategy: str) -> None:
+    """Compiled (paper, margin, where numba runs) or not, the report is the interpreted one."""
+    robot = OmniRobot.paper()
+    layer = SafetyLayer(robot, "position", strategy)  # type: ignore[arg-type]
+    limit = robot.wheel_speed_limit_rad_s
+    rng = np.random.default_rng(21)
+    names = ("a", "b", "c", "d", "e")
+    for k in range(1500):
+        q = rng.normal(0.0, 4.0, (5, 3)) * rng.choice([0.001, 1.0, 10.0], (5, 1))
+        if k % 10 == 0:
+            q[rng.integers(5)] = 0.0
+        qdot, report = layer.certify_contributions(names, q)
+        expected = saturate_contributions(q, limit, strategy)  # type: ignore[arg-type]
+        raw = [sum(col) for col in zip(*q.tolist(), strict=True)]
+        gap = max(abs(a - b) for a, b in zip(expected.qdot.tolist(), raw, strict=True))
+        assert qdot.tobytes() == expected.qdot.tobytes()
+        assert report.scales.tobytes() == expected.scales.tobytes()
+        assert report.raw_wheel_cmd.tobytes() == np.array(raw).tobytes()
+        assert report.correction_rad_s == gap and report.task_names == names
+    for bad, match in (
+        (np.ones((2, 3, 1)), "2-D"),
+        (np.full((2, 3), np.nan), r"qdots\[0\] has NaN"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            layer.certify_contributions(("a", "b"), bad)
