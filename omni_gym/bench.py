@@ -312,9 +312,10 @@ def bench_safety(budget: Budget) -> list[Row]:
 
 
 #: PPO settings of the ``sb3`` section: ``(label, batch_size, n_epochs, has the target)``. The
-#: first are those of the shipped vectorized configs (``configs/agents/ppo_safe.yaml``,
-#: ``ppo_residual.yaml``), the second SB3's default ``n_epochs`` with a small batch, where PPO's
-#: own update leaves an env almost no room (see the ceiling rows).
+#: first are the batch size and epochs of the shipped vectorized configs
+#: (``configs/agents/ppo_safe.yaml``, ``ppo_residual.yaml``; the bench trains ``OmniTrack-v0``
+#: with PPO's other defaults), the second SB3's default ``n_epochs`` with a small batch, where
+#: PPO's own update leaves an env almost no room (see the ceiling rows).
 SB3_SETTINGS = (
     ("batch 1024, 5 epochs", 1024, 5, True),
     ("batch 256, 10 epochs", 256, 10, False),
@@ -349,8 +350,8 @@ def bench_sb3(budget: Budget) -> list[Row]:
                 "MlpPolicy",
                 venv,
                 n_steps=rollout // n_envs,
-                batch_size=min(batch_size, rollout),
-                n_epochs=1 if budget.quick else epochs,
+                batch_size=batch_size,
+                n_epochs=epochs,
                 seed=0,
                 device="cpu",
                 verbose=0,
@@ -367,57 +368,63 @@ def bench_sb3(budget: Budget) -> list[Row]:
     spaces = (probe.observation_space, probe.action_space)
     probe.close()
     rows = []
-    for setting, batch_size, epochs, has_target in SB3_SETTINGS:
-        batched = learn_rate(
-            lambda: make_sb3_vec_env(env_id, batched_envs, seed=0), batched_envs, batch_size, epochs
-        )
-        dummy = learn_rate(
-            lambda: make_vec_env(env_id, n_envs=single_envs, seed=0, vec_env_cls=DummyVecEnv),
-            single_envs,
-            batch_size,
-            epochs,
-        )
-        subproc = learn_rate(
-            lambda: make_vec_env(env_id, n_envs=single_envs, seed=0, vec_env_cls=SubprocVecEnv),
-            single_envs,
-            batch_size,
-            epochs,
-        )
-        null = learn_rate(
-            lambda: _null_vec_env(VecEnv, batched_envs, *spaces), batched_envs, batch_size, epochs
-        )
-        label = f"PPO ({setting}) on OmniTrackSB3VecEnv ({batched_envs} robots)"
-        refs = [(f"PPO ({setting}) on DummyVecEnv ({single_envs} envs)", dummy, has_target)]
+    # --quick: one setting (both would shrink to the same smoke run).
+    for _, batch, epochs, has_target in SB3_SETTINGS[:1] if budget.quick else SB3_SETTINGS:
+        batch_size = min(batch, rollout)
+        n_epochs = 1 if budget.quick else epochs
+        setting = f"batch {batch_size}, {n_epochs} epoch{'s' if n_epochs > 1 else ''}"
+        runs = {
+            "batched": learn_rate(
+                lambda: make_sb3_vec_env(env_id, batched_envs, seed=0),
+                batched_envs, batch_size, n_epochs,
+            ),
+            "dummy": learn_rate(
+                lambda: make_vec_env(env_id, n_envs=single_envs, seed=0, vec_env_cls=DummyVecEnv),
+                single_envs, batch_size, n_epochs,
+            ),
+            "null": learn_rate(
+                lambda: _null_vec_env(VecEnv, batched_envs, *spaces),
+                batched_envs, batch_size, n_epochs,
+            ),
+        }  # fmt: skip
         if has_target:
-            refs.append((f"PPO ({setting}) on SubprocVecEnv ({single_envs} envs)", subproc, False))
-        for ref_name, ref, target in refs:
-            print(f"  sb3 against {ref_name}", file=sys.stderr, flush=True)
-            rate, ref_rate = compare(batched, ref, budget.rounds)
-            rows.append(
-                _row(
-                    "sb3",
-                    label,
-                    ref_name,
-                    rate,
-                    ref_rate,
-                    target=">= 2" if target else "",
-                    met=rate >= 2.0 * ref_rate if target else None,
-                )
-            )
-        # The ceiling: PPO alone (an env that costs nothing), against the same DummyVecEnv. No
-        # env can make PPO train faster than this, so it bounds the ratio the target asks for.
-        print(f"  sb3 ceiling ({setting}): PPO on a zero-cost VecEnv", file=sys.stderr, flush=True)
-        rate, ref_rate = compare(null, dummy, budget.rounds)
+            runs["subproc"] = learn_rate(
+                lambda: make_vec_env(
+                    env_id, n_envs=single_envs, seed=0, vec_env_cls=SubprocVecEnv
+                ),
+                single_envs, batch_size, n_epochs,
+            )  # fmt: skip
+        print(f"  sb3 ({setting}): {', '.join(runs)}", file=sys.stderr, flush=True)
+        rate = _interleaved_medians(runs, budget.rounds)
+        label = f"PPO ({setting}) on OmniTrackSB3VecEnv ({batched_envs} robots)"
+        dummy_name = f"PPO ({setting}) on DummyVecEnv ({single_envs} envs)"
+        target = ">= 2" if has_target else ""
         rows.append(
-            _row(
-                "sb3",
-                f"PPO ({setting}) on a zero-cost VecEnv ({batched_envs} envs, the ceiling)",
-                f"PPO ({setting}) on DummyVecEnv ({single_envs} envs)",
-                rate,
-                ref_rate,
-            )
-        )
+            _row("sb3", label, dummy_name, rate["batched"], rate["dummy"], target=target,
+                 met=rate["batched"] >= 2.0 * rate["dummy"] if has_target else None)
+        )  # fmt: skip
+        if has_target:
+            subproc_name = f"PPO ({setting}) on SubprocVecEnv ({single_envs} envs)"
+            rows.append(_row("sb3", label, subproc_name, rate["batched"], rate["subproc"]))
+        # The ceiling: PPO alone (an env that costs nothing), against the same DummyVecEnv
+        # measurements. No env can make PPO train faster than this, so it bounds the ratio.
+        null_name = f"PPO ({setting}) on a zero-cost VecEnv ({batched_envs} envs, the ceiling)"
+        rows.append(_row("sb3", null_name, dummy_name, rate["null"], rate["dummy"]))
     return rows
+
+
+def _interleaved_medians(runs: dict[str, Callable[[], float]], rounds: int) -> dict[str, float]:
+    """Each measurement's median over ``rounds`` rounds, run in turn within each round.
+
+    A first round that nobody keeps warms up what the first runs pay once (imports, caches).
+    """
+    for measure in runs.values():
+        measure()
+    rates: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, measure in runs.items():
+            rates[name].append(measure())
+    return {name: statistics.median(values) for name, values in rates.items()}
 
 
 def _null_vec_env(base: type, n_envs: int, observation_space: Any, action_space: Any) -> Any:

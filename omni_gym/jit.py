@@ -89,15 +89,17 @@ def _cos_sin_into(x: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
 
 
 def cos_sin_array(x: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``math.cos`` and ``math.sin`` elementwise (of a 1-D array), to the last bit."""
+    """``math.cos`` and ``math.sin`` elementwise, to the last bit (shape kept)."""
     flat = np.ascontiguousarray(x, dtype=np.float64).ravel()
+    shape = np.shape(x)
     if not JIT_ENABLED:
         values = flat.tolist()
         cos = np.fromiter(map(math.cos, values), dtype=np.float64, count=flat.size)
-        return cos, np.fromiter(map(math.sin, values), dtype=np.float64, count=flat.size)
+        sin = np.fromiter(map(math.sin, values), dtype=np.float64, count=flat.size)
+        return cos.reshape(shape), sin.reshape(shape)
     cos, sin = np.empty_like(flat), np.empty_like(flat)
     _cos_sin_into(flat, cos, sin)
-    return cos, sin
+    return cos.reshape(shape), sin.reshape(shape)
 
 
 def tanh_array(x: FloatArray) -> FloatArray:

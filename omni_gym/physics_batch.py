@@ -567,7 +567,7 @@ class BatchOmniPhysics:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         # Pickles from before the compiled kernel lack these.
-        self._compiled_kernel = state.get("_compiled_kernel", True)
+        self._compiled_kernel = state.get("_compiled_kernel", self._helper._compiled)
         self._jit_limits = self._kernel_limits()
         # Whether to run compiled is this process's choice (OMNI_GYM_JIT, numba installed); the
         # unpickled helper has made it.

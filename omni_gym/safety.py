@@ -120,6 +120,12 @@ class SafetyLayer:
         self._plv_rows = np.ascontiguousarray(robot.J_lv_pinv, dtype=np.float64)
         self._pw_row = np.ascontiguousarray(robot.J_w_pinv[:, 0], dtype=np.float64)
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if "_plv_rows" not in state:  # pickles of an earlier version
+            self._plv_rows = np.ascontiguousarray(self.robot.J_lv_pinv, dtype=np.float64)
+            self._pw_row = np.ascontiguousarray(self.robot.J_w_pinv[:, 0], dtype=np.float64)
+
     def twist_contributions(
         self, command: ArrayLike, feedforward: ArrayLike = (0.0, 0.0, 0.0)
     ) -> FloatArray:

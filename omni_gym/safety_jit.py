@@ -7,6 +7,10 @@ unfiltered sum and the correction, for a batch of stacks at once. Both perform t
 of the interpreted code (``saturation._paper_rows`` / ``_margin_rows``, Python's ``sum``) in the
 same order, so each row equals it bit for bit (tested). The single safety layer runs them with
 a batch of one, the vector envs with all robots.
+
+The kernels do not validate (numba does not check bounds): callers pass C-contiguous float64
+arrays of the documented shapes with at least one task and one wheel, and finite
+contributions (the callers check them as ``saturate_contributions`` does).
 """
 
 from __future__ import annotations

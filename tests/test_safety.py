@@ -165,3 +165,15 @@ def test_certify_contributions_equals_the_row_kernels_and_pythons_sum(strategy: 
     ):
         with pytest.raises(ValueError, match=match):
             layer.certify_contributions(("a", "b"), bad)
+
+
+def test_a_layer_pickled_by_the_previous_version_still_certifies() -> None:
+    layer = SafetyLayer(OmniRobot.paper(), "position", "margin")
+    state = dict(layer.__dict__)
+    del state["_plv_rows"], state["_pw_row"]  # added since
+    old = SafetyLayer.__new__(SafetyLayer)
+    old.__setstate__(state)
+    q_old, report_old = old.certify([1.5, -0.5, 6.0], [0.1, 0.0, 0.2])
+    q_new, report_new = layer.certify([1.5, -0.5, 6.0], [0.1, 0.0, 0.2])
+    assert q_old.tobytes() == q_new.tobytes()
+    assert report_old.scales.tobytes() == report_new.scales.tobytes()

@@ -67,6 +67,7 @@ from omni_gym.robot import OmniRobot
 from omni_gym.safety import SafetyLayer, SafetyReport
 from omni_gym.safety_jit import COMPILED_STRATEGIES, certify_compiled, twist_tasks_compiled
 from omni_gym.saturation import Task, saturate_batch
+from omni_gym.saturation import _check_finite as check_finite
 from omni_gym.trajectories import ReferenceSample, Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -267,11 +268,6 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         if self.mode != "direct":
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
         self._position_first = cfg.priority == "position"
-        mr = self.model_robot
-        self._pinv_rows = (
-            np.ascontiguousarray(mr.J_lv_pinv, dtype=np.float64),
-            np.ascontiguousarray(mr.J_w_pinv[:, 0], dtype=np.float64),
-        )
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
         # Constants of the observation, as the single env computes them.
         self._inv_v = 1.0 / cfg.max_linear_speed_m_s
@@ -281,18 +277,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         self._col_wheels = 6 + 3 * n_look
         #: Offsets of the observed reference points from step k: 0 and the look-ahead steps.
         self._points = np.concatenate([[0], self._look]).astype(np.int64)[:, None]
-        self._points_row = np.ascontiguousarray(self._points[:, 0])
-        max_rate = cfg.max_angular_speed_rad_s
-        w = cfg.reward_weights
-        self._reward_consts = np.array(
-            [
-                w.position, w.heading, w.clip, w.command_rate, POSITION_REWARD_SCALE_M,
-                HEADING_REWARD_SCALE_RAD, self._limit, cfg.max_position_error_m,
-            ]
-        )  # fmt: skip
-        self._obs_scales = np.array(
-            [self._inv_p, self._inv_pi, self._inv_v, max_rate, self._inv_lim, OBS_BOUND]
-        )
+        self._compiled_constants()
         # Per-env state, with a leading batch axis.
         self._ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
         self._ref_pos = np.zeros((n_envs, steps, 2))
@@ -701,6 +686,24 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         self._flat_heading = self._ref_heading.reshape(rows)
         self._flat_rate = self._ref_rate.reshape(rows)
 
+    def _compiled_constants(self) -> None:
+        """The constants of :meth:`_post_step_compiled`, derived from the config."""
+        cfg = self.config
+        self._points_row = np.ascontiguousarray(self._points[:, 0])
+        w = cfg.reward_weights
+        self._reward_consts = np.array(
+            [
+                w.position, w.heading, w.clip, w.command_rate, POSITION_REWARD_SCALE_M,
+                HEADING_REWARD_SCALE_RAD, self._limit, cfg.max_position_error_m,
+            ]
+        )  # fmt: skip
+        self._obs_scales = np.array(
+            [
+                self._inv_p, self._inv_pi, self._inv_v, cfg.max_angular_speed_rad_s,
+                self._inv_lim, OBS_BOUND,
+            ]
+        )  # fmt: skip
+
     def __getstate__(self) -> dict[str, Any]:
         # The flat views would unpickle as copies, detached from the references they view.
         state = self.__dict__.copy()
@@ -709,8 +712,10 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        state.pop("_compiled_certify", None)  # an attribute in pickles of an earlier version
         self.__dict__.update(state)
         self._bind_flat_views()
+        self._compiled_constants()
 
     def _compiled_certify(self) -> bool:
         """Whether the safety layer's batched certificate runs compiled (numba; paper, margin)."""
@@ -928,12 +933,14 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             ff = ff_t.T
             if layer.strategy == "sns":
                 return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))
+            # The layer's own robot and priority, as the single env's layer.certify uses them
+            # (a layer replaced with set_attr may differ from the config's).
+            first = layer.priority == "position"
             if self._compiled_certify():
                 q = np.empty((len(flat), 4, self._n))
-                plv, pw = self._pinv_rows
-                twist_tasks_compiled(scaled, ff, plv, pw, self._position_first, q)
+                twist_tasks_compiled(scaled, ff, layer._plv_rows, layer._pw_row, first, q)
             else:
-                q = twist_task_contributions(scaled, ff, self.model_robot, self._position_first)
+                q = twist_task_contributions(scaled, ff, layer.robot, first)
             return self._certify_batch(layer.task_names, q)
         contributions = controller_contributions(
             self._measured,
@@ -980,24 +987,26 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
     ) -> tuple[FloatArray, dict[str, Any]]:
         layer = self.safety_layer
         assert layer is not None
+        limit = layer.robot.wheel_speed_limit_rad_s  # the layer's, as layer.certify uses it
         if self._compiled_certify():
+            check_finite(q, "qdots")  # saturate_batch's check
             rows, tasks = q.shape[0], q.shape[1]
             qdot, scales = np.empty((rows, self._n)), np.empty((rows, tasks))
             correction, intervened = np.empty(rows), np.empty(rows, dtype=bool)
             certify_compiled(
-                np.ascontiguousarray(q), self._limit, COMPILED_STRATEGIES[layer.strategy],
+                np.ascontiguousarray(q), limit, COMPILED_STRATEGIES[layer.strategy],
                 sys.version_info >= (3, 12), qdot, scales, correction, intervened,
                 np.empty((rows, self._n)),
             )  # fmt: skip
             return qdot, self._safety_info(names, scales, correction, intervened)
-        result = saturate_batch(q, self._limit, layer.strategy)
+        result = saturate_batch(q, limit, layer.strategy)
         raw = python_sum_over_tasks(q)
         gap = np.abs(result.qdot - raw)
         correction = gap[:, 0]
         for j in range(1, gap.shape[1]):  # max over the wheels, cheaper than .max(axis=1)
             correction = np.maximum(correction, gap[:, j])
         return result.qdot, self._safety_info(
-            names, result.scales, correction, correction > 1e-12 * self._limit
+            names, result.scales, correction, correction > 1e-12 * limit
         )
 
     def _certify_each(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 from typing import Any
@@ -607,3 +608,36 @@ def test_a_replaced_safety_layer_is_used() -> None:
     _, _, _, _, info = envs.step(np.ones((3, 3), dtype=np.float32))
     scales = info["safety"]["scales"]
     assert np.all(scales == scales[:, :1])  # uniform: one scale for every task
+
+
+def test_a_replaced_layer_with_another_priority_acts_like_that_priority() -> None:
+    replaced = make_batched("OmniTrackSafe-v0", 3, strategy="paper", priority="position")
+    native = make_batched("OmniTrackSafe-v0", 3, strategy="paper", priority="heading")
+    replaced.set_attr("safety_layer", SafetyLayer(replaced.model_robot, "heading", "paper"))
+    replaced.reset(seed=4)
+    native.reset(seed=4)
+    for a in actions_for(3, 30, seed=2, wild=2.0):
+        got, want = replaced.step(a), native.step(a)
+        assert got[0].tobytes() == want[0].tobytes()
+        assert got[4]["wheel_cmd"].tobytes() == want[4]["wheel_cmd"].tobytes()
+        assert got[4]["safety"]["scales"].tobytes() == want[4]["safety"]["scales"].tobytes()
+
+
+def test_pickles_of_the_previous_version_load_and_continue() -> None:
+    envs = make_batched("OmniTrackSafe-v0", 3, strategy="margin")
+    envs.reset(seed=5)
+    state = envs.__getstate__()
+    state["_compiled_certify"] = True  # an attribute the previous version pickled
+    for name in ("_points_row", "_obs_scales", "_reward_consts"):  # ones it did not have
+        del state[name]
+    old = OmniTrackSafeVectorEnv.__new__(OmniTrackSafeVectorEnv)
+    old.__setstate__(copy.deepcopy(state))
+    for a in actions_for(3, 10, seed=3):
+        assert old.step(a)[0].tobytes() == envs.step(a)[0].tobytes()
+
+
+def test_overflowing_contributions_raise_the_layers_error() -> None:
+    envs = make_batched("OmniTrackSafe-v0", 2, strategy="paper", max_linear_speed_m_s=1e308)
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match="qdots"):
+        envs.step(np.ones((2, 3), dtype=np.float32))
