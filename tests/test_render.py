@@ -462,6 +462,33 @@ def test_human_mode_without_a_video_device_raises_a_clear_error() -> None:
     assert result.stdout.strip() == "raised"
 
 
+def test_human_mode_draws_into_the_display_surface_headless() -> None:
+    """The ``human`` path end to end on SDL's dummy video driver (no screen needed)."""
+    code = (
+        "import pygame\n"
+        "from omni_gym.render import Renderer\n"
+        "from tests.test_render import make_scene\n"
+        "r = Renderer('human', fps=1000)\n"
+        "assert r.draw(make_scene()) is None\n"
+        "surface = pygame.display.get_surface()\n"
+        "assert surface.get_size() == (800, 600), surface.get_size()\n"
+        "colours = {tuple(surface.get_at((x, 300))) for x in range(0, 800, 7)}\n"
+        "assert len(colours) > 3, colours  # something was drawn\n"
+        "r.close()\n"
+        "print('ok')\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=REPO,
+        env=subprocess_env(SDL_VIDEODRIVER="dummy"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().endswith("ok")
+
+
 @pytest.mark.skipif(
     not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")), reason="no display"
 )
