@@ -18,6 +18,7 @@ from omni_gym.controller import PRIORITIES, Gains, Priority
 from omni_gym.robot import OmniRobot
 from omni_gym.saturation import STRATEGIES, Strategy
 from omni_gym.trajectories import TRAJECTORIES, Trajectory, make_trajectory
+from omni_gym.validation import is_integer, is_real_number
 
 
 def check_keys(given: Mapping[str, Any], valid: list[str] | tuple[str, ...], what: str) -> None:
@@ -42,15 +43,8 @@ MAX_EPISODE_STEPS = 1_000_000
 MODEL_SCALE_RANGE = (0.5, 2.0)
 
 
-def _is_integer(value: Any) -> bool:
-    """A Python or numpy integer, not a bool."""
-    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
-
-
 def _finite(name: str, value: Any, *, positive: bool = False, non_negative: bool = False) -> float:
-    if isinstance(value, bool | np.bool_) or not isinstance(
-        value, int | float | np.integer | np.floating
-    ):
+    if not is_real_number(value):
         raise ValueError(f"{name} must be a number, got {value!r}")
     v = float(value)
     if not math.isfinite(v):
@@ -190,7 +184,7 @@ class EnvConfig:
         for name in ("pose_noise_std_m", "pose_noise_bias_m", "heading_noise_std_rad"):
             object.__setattr__(self, name, _finite(name, getattr(self, name), non_negative=True))
         steps = self.episode_steps
-        if not _is_integer(steps) or not 1 <= steps <= MAX_EPISODE_STEPS:
+        if not is_integer(steps) or not 1 <= steps <= MAX_EPISODE_STEPS:
             raise ValueError(
                 f"episode_steps must be an integer in [1, {MAX_EPISODE_STEPS}], got {steps!r}"
             )
@@ -208,7 +202,7 @@ class EnvConfig:
                 f"lookahead_steps must be a sequence of positive integers, got {raw!r}"
             )
         look = tuple(raw)
-        if not look or not all(_is_integer(k) and 1 <= k <= MAX_EPISODE_STEPS for k in look):
+        if not look or not all(is_integer(k) and 1 <= k <= MAX_EPISODE_STEPS for k in look):
             raise ValueError(
                 f"lookahead_steps must be a non-empty sequence of positive integers, got {raw!r}"
             )

@@ -42,7 +42,7 @@ from omni_gym.physics import (
     add_arena_walls,
 )
 from omni_gym.robot import FloatArray, OmniRobot
-from omni_gym.validation import finite_vector
+from omni_gym.validation import finite_vector, is_integer
 
 __all__ = [
     "VECTORIZE_FROM",
@@ -70,7 +70,7 @@ _count_nonzero: Any = getattr(
 
 def check_num_envs(num_envs: int) -> int:
     """``num_envs`` as a positive ``int``, or ``ValueError`` (the batched physics and envs)."""
-    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+    if not is_integer(num_envs) or num_envs < 1:
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
     return int(num_envs)
 

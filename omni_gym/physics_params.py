@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-import numpy as np
+from omni_gym.validation import is_integer, is_real_number
 
 __all__ = [
     "DEFAULT_WHEEL_INERTIA_KG_M2",
@@ -52,12 +52,6 @@ ASSUMED_WHEEL_MASS_KG = 0.25
 #: at impact (pymunk resolves contacts after moving the pose): 10 ms at 1 m/s is 1 cm, 4 % of
 #: the chassis radius. The default is 5 ms.
 MAX_SUBSTEP_S = 0.01
-
-
-def _is_real(value: object) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)
-    )
 
 
 def motor_torque_limit_from_rating(
@@ -100,7 +94,7 @@ def motor_torque_limit_from_rating(
         "gear_efficiency": gear_efficiency,
     }
     for name, value in values.items():
-        if not _is_real(value) or not math.isfinite(value) or value <= 0.0:
+        if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
             raise ValueError(f"{name} must be a finite positive number, got {value!r}")
     for name in ("nominal_speed_fraction", "gear_efficiency"):
         if values[name] > 1.0:
@@ -141,7 +135,7 @@ def wheel_inertia_from_parts(
         "gear_ratio": gear_ratio,
     }
     for name, value in values.items():
-        if not _is_real(value) or not math.isfinite(value) or value <= 0.0:
+        if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
             raise ValueError(f"{name} must be a finite positive number, got {value!r}")
     return float(0.5 * wheel_mass_kg * wheel_radius_m**2 + rotor_inertia_kg_m2 * gear_ratio**2)
 
@@ -222,7 +216,7 @@ class PhysicsParams:
             if f.name == "substeps":
                 continue
             value = getattr(self, f.name)
-            if not _is_real(value) or not math.isfinite(value):
+            if not is_real_number(value) or not math.isfinite(value):
                 raise ValueError(f"{f.name} must be a finite number, got {value!r}")
             value = float(value)
             if f.name in _POSITIVE_FIELDS and value <= 0.0:
@@ -231,7 +225,7 @@ class PhysicsParams:
                 raise ValueError(f"{f.name} must be non-negative, got {value!r}")
             object.__setattr__(self, f.name, value)
         substeps = self.substeps
-        if not isinstance(substeps, (int, np.integer)) or isinstance(substeps, (bool, np.bool_)):
+        if not is_integer(substeps):
             raise ValueError(f"substeps must be an integer, got {substeps!r}")
         if not 1 <= substeps <= 10_000:
             raise ValueError(f"substeps must be in [1, 10000], got {substeps!r}")

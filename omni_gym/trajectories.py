@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from omni_gym.robot import OmniRobot
+from omni_gym.validation import is_integer
 
 FloatArray = NDArray[np.float64]
 
@@ -317,7 +318,7 @@ class RandomCurve(Trajectory):
         max_extent_m: float = 1.5,
         extent_horizon_s: float = 600.0,
     ) -> None:
-        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        if not is_integer(seed) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
         if isinstance(n_harmonics, bool) or not isinstance(n_harmonics, int) or n_harmonics < 1:
             raise ValueError(f"n_harmonics must be a positive integer, got {n_harmonics!r}")

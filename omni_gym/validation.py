@@ -3,9 +3,22 @@
 from __future__ import annotations
 
 import math
+from typing import Any, TypeGuard
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+
+def is_integer(value: object) -> TypeGuard[int | np.integer[Any]]:
+    """A Python or numpy integer, not a bool."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
+def is_real_number(value: object) -> bool:
+    """A Python or numpy integer or float, not a bool (a real scalar a user may pass)."""
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
 
 
 def finite_vector(value: ArrayLike, size: int, name: str) -> list[float]:

@@ -69,6 +69,7 @@ from omni_gym.safety_jit import COMPILED_STRATEGIES, certify_compiled, twist_tas
 from omni_gym.saturation import Task, saturate_batch
 from omni_gym.saturation import _check_finite as check_finite
 from omni_gym.trajectories import ReferenceSample, Trajectory
+from omni_gym.validation import is_integer
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -567,7 +568,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         n = self.num_envs
         if seed is None:
             return [None] * n
-        if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+        if is_integer(seed):
             if seed < 0:
                 raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
             return [int(seed) + i for i in range(n)]
@@ -576,7 +577,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             if len(seeds) != n:
                 raise ValueError(f"seed list must have num_envs={n} entries, got {len(seeds)}")
             for k, s in enumerate(seeds):
-                ok = s is None or (isinstance(s, int | np.integer) and not isinstance(s, bool))
+                ok = s is None or is_integer(s)
                 if not ok or (s is not None and s < 0):
                     raise ValueError(
                         f"seed of sub-env {k} must be a non-negative integer or None, got {s!r}"
