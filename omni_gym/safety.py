@@ -45,6 +45,7 @@ from omni_gym.saturation import (
     Strategy,
     Task,
     _check_finite_rows,
+    _checked_contributions,
     saturate,
     saturate_contributions,
 )
@@ -219,11 +220,7 @@ class SafetyLayer:
                 raise ValueError("the sns strategy needs the tasks with their Jacobians")
             result = saturate(list(tasks), self._limit, strategy="sns")
         elif JIT_ENABLED and self.strategy in COMPILED_STRATEGIES:
-            if q.ndim != 2 or 0 in q.shape:
-                raise ValueError(
-                    f"qdots must be a non-empty 2-D array (N tasks, n joints), got {q.shape}"
-                )
-            _check_finite_rows(q, "qdots")  # saturate_contributions' checks
+            q = _checked_contributions(q)  # saturate_contributions' checks
             return self._compiled_report(tuple(names), np.ascontiguousarray(q[None]))
         else:
             result = saturate_contributions(q, self._limit, strategy=self.strategy)

@@ -334,11 +334,7 @@ def saturate_contributions(
         raise ValueError(_SNS_NEEDS_JACOBIANS)
     limit = _check_qdot_max(qdot_max)
     budget = _check_c1(c1, limit)
-    q = _float_array(qdots, "qdots")
-    if q.ndim != 2 or 0 in q.shape:
-        raise ValueError(f"qdots must be a non-empty 2-D array (N tasks, n joints), got {q.shape}")
-    _check_finite_rows(q, "qdots")
-    return _saturate_rows(q, budget, strategy)
+    return _saturate_rows(_checked_contributions(qdots), budget, strategy)
 
 
 def saturate_batch(
@@ -463,6 +459,15 @@ def _check_tasks(tasks: Sequence[Task]) -> None:
                 f"tasks[{k}] ({task.name!r}) has {task.n_joints} joints, "
                 f"but tasks[0] ({tasks[0].name!r}) has {n}"
             )
+
+
+def _checked_contributions(qdots: ArrayLike) -> FloatArray:
+    """``qdots`` as a finite, non-empty (N tasks, n joints) float64 array, or ``ValueError``."""
+    q = _float_array(qdots, "qdots")
+    if q.ndim != 2 or 0 in q.shape:
+        raise ValueError(f"qdots must be a non-empty 2-D array (N tasks, n joints), got {q.shape}")
+    _check_finite_rows(q, "qdots")
+    return q
 
 
 def _float_array(value: ArrayLike | float | None, what: str) -> FloatArray:
