@@ -772,12 +772,10 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         bias = self._bias if idx is None else self._bias[idx]
         x, y, phi = poses[:, 0], poses[:, 1], poses[:, 2]
         if self._noise:
-            rows = range(self.num_envs) if idx is None else idx.tolist()
-            noise = np.array([self._rng(i).normal(size=3) for i in rows]).reshape(-1, 3)
-            cfg = self.config
-            x = x + cfg.pose_noise_std_m * noise[:, 0]
-            y = y + cfg.pose_noise_std_m * noise[:, 1]
-            phi = phi + cfg.heading_noise_std_rad * noise[:, 2]
+            noise = self._noise_rows(idx)
+            x = x + noise[:, 0]
+            y = y + noise[:, 1]
+            phi = phi + noise[:, 2]
         measured = np.empty((len(poses), 3))
         np.add(x, bias[:, 0], out=measured[:, 0])
         np.add(y, bias[:, 1], out=measured[:, 1])
