@@ -259,10 +259,10 @@ def bench_bare(budget: Budget) -> list[Row]:
     for n in sizes:
         print(f"  bare N={n}", file=sys.stderr, flush=True)
         envs = _make_batched("OmniTrack-v0", n)
-        batched = vector_rate(envs, budget.batched_steps(n))
+        steps = budget.batched_steps(n)
+        batched = vector_rate(envs, steps)
         unwrapped: Any = envs.unwrapped
         robot, params = unwrapped.true_robot, unwrapped.physics_params
-        steps = budget.batched_steps(n)
 
         def bare(robot: Any = robot, params: Any = params, n: int = n, steps: int = steps) -> float:
             return bare_physics_rate(robot, params, n, steps)

@@ -262,7 +262,7 @@ class BatchOmniPhysics:
     integration is reproduced operation for operation.
 
     Compiled kernel (three wheels, numba available, ``compiled_kernel=True``, the default): the
-    contact-free robots' periods run in one call of :func:`omni_gym.physics_jit.period3_batch`,
+    contact-free robots' periods run in one call of :func:`omni_gym.physics_jit.step3_batch`,
     the single physics' compiled kernel in a loop over those robots, so they are bit-identical
     to the single env by construction; the robots that may reach a wall are stepped one by one
     by the single physics' own code on their pymunk spaces. ``vectorize_from`` is not used then.
@@ -322,7 +322,6 @@ class BatchOmniPhysics:
         self._jit = helper._jit
         self.robot = robot
         self.params = params
-        self._jit_limits = self._kernel_limits()
         self._helper = helper
         c = helper.constants
         self._c = c
@@ -371,6 +370,7 @@ class BatchOmniPhysics:
         self._free_limit = params.arena_half_size_m - params.chassis_radius_m
         self._contact_limit = self._free_limit - CONTACT_TOLERANCE_M
         self._accel_bound = params.friction_coefficient * params.gravity_m_s2
+        self._jit_limits = self._kernel_limits()
         self._pymunk_substep = _pymunk_substep_fast if _FAST_IO else _pymunk_substep_public
         # The state: rows are components, columns robots.
         self._pos = np.zeros((3, nenv))
@@ -553,14 +553,13 @@ class BatchOmniPhysics:
 
     def _kernel_limits(self) -> FloatArray:
         """``(q̇_max, T, μ g, contact margin, free limit)`` for the compiled kernel."""
-        p = self.params
         return np.array(
             [
                 self.robot.wheel_speed_limit_rad_s,
-                p.control_period_s,
-                p.friction_coefficient * p.gravity_m_s2,
+                self.params.control_period_s,
+                self._accel_bound,
                 CONTACT_MARGIN_M,
-                p.arena_half_size_m - p.chassis_radius_m,
+                self._free_limit,
             ]
         )
 
@@ -594,7 +593,7 @@ class BatchOmniPhysics:
             self._jit, cmd, limits, pos, vel, q, yi, u, clipped, use_pymunk, substeps
         )
         self._u, self._clipped = u, clipped
-        self._contact = np.zeros(self.num_envs, dtype=bool)
+        self._contact = np.zeros(nenv, dtype=bool)
         walled = np.flatnonzero(use_pymunk)
         if walled.size:
             self._step_walled(walled, cmd)
@@ -602,7 +601,7 @@ class BatchOmniPhysics:
         self._steps += 1
         for key in self.stats:
             self.stats[key] = 0
-        self.stats["substeps"] = substeps * self.num_envs
+        self.stats["substeps"] = substeps * nenv
 
     def _step_walled(self, walled: IntArray, cmd: FloatArray) -> None:
         """Robots ``walled`` one by one through ``OmniPhysics.step`` on their pymunk spaces.

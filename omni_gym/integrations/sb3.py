@@ -210,7 +210,6 @@ def _split_info(
     info: dict[str, Any], n: int, rows: Iterable[int] | None = None
 ) -> list[dict[str, Any]]:
     """Gymnasium's batched info (arrays and ``_key`` masks) as one dict per sub-env."""
-    every = rows is None
     wanted = list(range(n)) if rows is None else [int(i) for i in rows]
     out: list[dict[str, Any]] = [{} for _ in wanted]
     for key, value in info.items():
@@ -226,13 +225,9 @@ def _split_info(
             # info holds them).
             items = arr.tolist() if arr.ndim == 1 and arr.dtype != object else list(arr)
             picked = wanted
-        if mask is None or mask.all():
-            if every or isinstance(value, dict):
-                for d, v in zip(out, items, strict=True):
-                    d[key] = v
-            else:
-                for d, i in zip(out, picked, strict=True):
-                    d[key] = items[i]
+        if mask is None or mask.all():  # every sub-env has the key: no per-env mask lookups
+            for d, j in zip(out, picked, strict=True):
+                d[key] = items[j]
             continue
         present = mask.tolist()
         for d, i, j in zip(out, wanted, picked, strict=True):
