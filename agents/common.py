@@ -110,26 +110,25 @@ def check_output_dir(path: str | Path, option: str) -> Path:
     return p
 
 
-def non_negative_int(text: str) -> int:
-    """An argparse type: an integer >= 0 (reset seeds)."""
+def _int_at_least(text: str, minimum: int, too_small: str) -> int:
+    """``text`` as an integer >= ``minimum``; ``too_small`` (with ``{value}``) says otherwise."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{value} is negative; seeds must be integers >= 0")
+    if value < minimum:
+        raise argparse.ArgumentTypeError(too_small.format(value=value))
     return value
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0 (reset seeds)."""
+    return _int_at_least(text, 0, "{value} is negative; seeds must be integers >= 0")
 
 
 def positive_int(text: str) -> int:
     """An argparse type: an integer >= 1 (worker processes)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be an integer >= 1")
-    return value
+    return _int_at_least(text, 1, "{value} must be an integer >= 1")
 
 
 class ScenarioMixtureEnv(gym.Env[Any, Any]):
