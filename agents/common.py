@@ -14,10 +14,10 @@ import numpy as np
 
 import omni_gym  # noqa: F401  (registers the env ids)
 from agents.config import AgentConfig, ConfigError, EntryConfig, algo_class, read_yaml
-from omni_gym.config import EnvConfig
-from omni_gym.evaluation import EvaluationResult
-from omni_gym.policies import ClassicalPolicy
-from omni_gym.scenarios import Scenario, get_scenario
+from omni_gym.benchmark.evaluation import EvaluationResult
+from omni_gym.benchmark.policies import ClassicalPolicy
+from omni_gym.benchmark.scenarios import Scenario, get_scenario
+from omni_gym.envs.config import EnvConfig
 
 #: The repository root (``agents/..``): relative model paths are also looked up here.
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -428,7 +428,7 @@ def evaluate_entry(
     record: bool = False,
     callback: Callable[[int, Any], None] | None = None,
 ) -> EvaluationResult:
-    """Evaluate one entry on one scenario (see :func:`omni_gym.evaluation.evaluate`).
+    """Evaluate one entry on one scenario (see :func:`omni_gym.benchmark.evaluation.evaluate`).
 
     Args:
         entry: The entry.
@@ -440,9 +440,9 @@ def evaluate_entry(
         callback: Called after each episode with ``(seed, metrics)``.
 
     Returns:
-        The :class:`omni_gym.evaluation.EvaluationResult`.
+        The :class:`omni_gym.benchmark.evaluation.EvaluationResult`.
     """
-    from omni_gym.evaluation import evaluate
+    from omni_gym.benchmark.evaluation import evaluate
 
     if entry.kind == "model" and model is None:
         assert entry.model is not None

@@ -11,7 +11,7 @@ Every key is checked on load. An unknown key is refused with the file and the va
 (``unknown key 'lerning_rate' in configs/agents/ppo_safe.yaml; valid keys: ...``), a bad value
 with the key and what it must be. Hyperparameters are checked against the stable-baselines3
 algorithm's constructor signature, policy options against its policy class, env options by
-:class:`omni_gym.config.EnvConfig`.
+:class:`omni_gym.envs.config.EnvConfig`.
 """
 
 from __future__ import annotations
@@ -29,11 +29,11 @@ from typing import Any
 
 import yaml
 
-from omni_gym.config import EnvConfig
-from omni_gym.controller import PRIORITIES
-from omni_gym.registration import ENV_IDS
-from omni_gym.saturation import STRATEGIES
-from omni_gym.scenarios import DEFAULT_SCENARIOS, get_scenario
+from omni_gym.benchmark.scenarios import DEFAULT_SCENARIOS, get_scenario
+from omni_gym.control.controller import PRIORITIES
+from omni_gym.control.saturation import STRATEGIES
+from omni_gym.envs.config import EnvConfig
+from omni_gym.envs.registration import ENV_IDS
 
 #: The supported stable-baselines3 algorithms.
 ALGOS = ("PPO", "SAC", "TD3")
@@ -369,7 +369,7 @@ class AgentConfig:
         algo: ``PPO``, ``SAC`` or ``TD3``.
         env_id: The registered env id (``OmniTrack-v0``, ``OmniTrackSafe-v0``,
             ``OmniTrackResidual-v0``).
-        env_kwargs: Env options (every key a field of :class:`omni_gym.config.EnvConfig`); on
+        env_kwargs: Env options (every key a field of :class:`omni_gym.envs.config.EnvConfig`); on
             top of each training scenario's when ``train_scenarios`` is given.
         train_scenarios: If not empty, each training episode draws one of these scenarios
             uniformly (with training seeds, never the scenarios' evaluation seeds).
@@ -670,7 +670,7 @@ class LeaderboardConfig:
 
     Attributes:
         entries: The entries (rows).
-        scenarios: Scenario names (default: :data:`omni_gym.scenarios.DEFAULT_SCENARIOS`).
+        scenarios: Scenario names (default: :data:`omni_gym.benchmark.scenarios.DEFAULT_SCENARIOS`).
         seeds: Reset seeds for every scenario (default: each scenario's evaluation seeds).
         deterministic: Deterministic actions for learned entries.
         fig2: The Fig.-2-style plot.

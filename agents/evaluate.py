@@ -42,9 +42,9 @@ from agents.common import (
 )
 from agents.config import ConfigError, EntryConfig, parse_override
 from agents.plots import fig2_plot
-from omni_gym.evaluation import EvaluationResult, run_episode
-from omni_gym.metrics import METRIC_NAMES
-from omni_gym.scenarios import DEFAULT_SCENARIOS, Scenario, get_scenario
+from omni_gym.benchmark.evaluation import EvaluationResult, run_episode
+from omni_gym.benchmark.metrics import METRIC_NAMES
+from omni_gym.benchmark.scenarios import DEFAULT_SCENARIOS, Scenario, get_scenario
 
 
 def build_parser() -> argparse.ArgumentParser:

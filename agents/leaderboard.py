@@ -42,8 +42,8 @@ from agents.common import (
 from agents.config import EntryConfig, LeaderboardConfig, load_leaderboard_config
 from agents.plots import fig2_plot, leaderboard_bars
 from omni_gym import __version__
-from omni_gym.evaluation import EvaluationResult
-from omni_gym.scenarios import get_scenario
+from omni_gym.benchmark.evaluation import EvaluationResult
+from omni_gym.benchmark.scenarios import get_scenario
 
 DEFAULT_CONFIG = "configs/leaderboard.yaml"
 #: Columns of the per-scenario tables: (header, metric, format: "sig" = 3 significant digits,

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.evaluation import EpisodeRecord
+from omni_gym.benchmark.evaluation import EpisodeRecord
 
 
 def _plt() -> Any:

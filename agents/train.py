@@ -204,7 +204,7 @@ def classical_reference(cfg: AgentConfig, seed: int, episodes: int) -> tuple[flo
     ``seed``), the controller with the env's strategy and priority: the reference line of the
     learning curve.
     """
-    from omni_gym.policies import ClassicalPolicy
+    from omni_gym.benchmark.policies import ClassicalPolicy
 
     env = make_training_env_fn(cfg, round_robin=True)()
     returns = []
@@ -286,12 +286,12 @@ def collect_teacher_transitions(
 ) -> TeacherData:
     """Run the classical controller on the training envs and record its transitions.
 
-    The teacher is :class:`omni_gym.policies.ClassicalPolicy` with the env's strategy and
+    The teacher is :class:`omni_gym.benchmark.policies.ClassicalPolicy` with the env's strategy and
     priority (and, in a scenario mixture, the active member's model robot); the env executes
     its action plus Gaussian noise (``TEACHER_NOISE``) so the data covers states next to its
     path. The returns are the discounted rewards-to-go (``gamma``) within each episode.
     """
-    from omni_gym.policies import ClassicalPolicy
+    from omni_gym.benchmark.policies import ClassicalPolicy
 
     env = make_training_env_fn(cfg)()
     cols: dict[str, list[Any]] = {k: [] for k in TeacherData.__dataclass_fields__}

@@ -8,8 +8,8 @@ Trajectory Tracking for an Omni-wheeled Mobile Robot"; equation numbers in docst
 ``OmniTrackResidual-v0`` with Gymnasium; it imports neither stable-baselines3 nor torch.
 """
 
-from omni_gym.registration import ENV_IDS, register_envs
-from omni_gym.robot import OmniRobot
+from omni_gym.envs.registration import ENV_IDS, register_envs
+from omni_gym.model.robot import OmniRobot
 
 __version__ = "0.1.0"
 

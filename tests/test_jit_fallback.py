@@ -9,16 +9,16 @@ from pathlib import Path
 
 import pytest
 
-from omni_gym.jit import JIT_ENABLED
+from omni_gym.compiler import JIT_ENABLED
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The test files that compare the batched physics and envs with the single ones bit for bit,
 #: and the safety layer's properties.
 EQUIVALENCE_TESTS = (
-    "tests/test_physics_batch.py",
+    "tests/sim/test_batch.py",
     "tests/envs/test_vector.py",
     "tests/integrations/test_sb3.py",
-    "tests/test_safety.py",
+    "tests/control/test_safety.py",
 )
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.config import EnvConfig, check_keys
+from omni_gym.envs.config import EnvConfig, check_keys
 
 #: The options ``reset`` accepts (single and batched envs; the batch adds ``reset_mask``).
 RESET_OPTIONS = (

@@ -12,19 +12,19 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from omni_gym.config import EnvConfig, check_keys
-from omni_gym.controller import TrackingController
+from omni_gym.control.controller import TrackingController
+from omni_gym.control.safety import SafetyLayer, SafetyReport
+from omni_gym.control.saturation import Task
+from omni_gym.control.trajectories import Trajectory
+from omni_gym.envs.config import EnvConfig, check_keys
 from omni_gym.envs.episode_start import (
     draw_start_pose,
     episode_configs,
     given_start_pose,
     reset_options,
 )
-from omni_gym.physics import OmniPhysics, PhysicsParams
-from omni_gym.robot import OmniRobot
-from omni_gym.safety import SafetyLayer, SafetyReport
-from omni_gym.saturation import Task
-from omni_gym.trajectories import Trajectory
+from omni_gym.model.robot import OmniRobot
+from omni_gym.sim.physics import OmniPhysics, PhysicsParams
 from omni_gym.validation import finite_vector
 
 FloatArray = NDArray[np.float64]
@@ -50,7 +50,7 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
     """A three-wheeled omni robot tracks a position-and-heading reference under wheel saturation.
 
     The robot is the paper's Volksbot omni (ρ = 0.05 m, wheels at 0°, 120°, 240°, q̇_max =
-    8.7 rad/s) simulated in pymunk (:mod:`omni_gym.physics`): chassis dynamics, PI wheel-speed
+    8.7 rad/s) simulated in pymunk (:mod:`omni_gym.sim.physics`): chassis dynamics, PI wheel-speed
     loops with torque limits, wheel-floor traction bounded by friction, arena walls. Every motor
     clips its commanded speed to ``±q̇_max``: that saturation is what the benchmark is about.
 
@@ -63,8 +63,8 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
 
     - ``OmniTrack-v0``: ``IK·twist`` (the pseudo-inverse of ``J``); the actuators clip each
       wheel.
-    - ``OmniTrackSafe-v0``: the safety layer (:mod:`omni_gym.safety`), tasks by priority through
-      the strategy.
+    - ``OmniTrackSafe-v0``: the safety layer (:mod:`omni_gym.control.safety`), tasks by
+      priority through the strategy.
     - ``OmniTrackResidual-v0``: the classical controller's four tasks first, the action as a
       residual twist (scaled by ``residual_*``) at the lowest priority.
 
@@ -131,7 +131,7 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
 
     ## Arguments
 
-    Every field of :class:`omni_gym.config.EnvConfig` is a keyword argument (trajectory,
+    Every field of :class:`omni_gym.envs.config.EnvConfig` is a keyword argument (trajectory,
     priority, strategy, gains, episode length, initial offset, sensor noise, model mismatch,
     physics parameters, ...); an unknown one raises ``ValueError`` listing the valid ones.
     ``render_mode`` is ``None``, ``"rgb_array"`` or ``"human"``.
@@ -193,7 +193,7 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
 
     # ------------------------------------------------------------------ configuration hooks
     def install_safety_layer(self, layer: SafetyLayer) -> None:
-        """Certify every later action by ``layer`` (see :class:`~omni_gym.safety.SafetyWrapper`)."""
+        """Certify every later action by ``layer`` (see :class:`.wrappers.SafetyWrapper`)."""
         if layer.robot.n_wheels != self._n:
             raise ValueError("the safety layer's robot has a different number of wheels")
         self._safety = layer
@@ -303,12 +303,12 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
         return self._observation(measured), reward, terminated, truncated, info
 
     def render(self) -> NDArray[np.uint8] | None:
-        """Draw the arena, reference, robot and telemetry (see :mod:`omni_gym.render`)."""
+        """Draw the arena, reference, robot and telemetry (see :mod:`omni_gym.envs.render`)."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
         if self._renderer is None:
-            from omni_gym.render import Renderer
+            from omni_gym.envs.render import Renderer
 
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
         frame: NDArray[np.uint8] | None = self._renderer.draw(self.scene())
@@ -386,7 +386,7 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
 
         Raises:
             ValueError: If the snapshot comes from an env with another configuration, mode or
-                safety layer (e.g. taken before a :class:`~omni_gym.safety.SafetyWrapper` was
+                safety layer (e.g. taken before a :class:`~omni_gym.envs.wrappers.SafetyWrapper` was
                 installed); nothing is changed then.
         """
         if not isinstance(snapshot, Mapping) or "physics" not in snapshot:
@@ -602,7 +602,7 @@ def _layer_key(layer: SafetyLayer | None) -> tuple[Any, ...] | None:
 
 
 def _sample_at(ref: dict[str, FloatArray], k: int) -> Any:
-    from omni_gym.trajectories import ReferenceSample
+    from omni_gym.control.trajectories import ReferenceSample
 
     return ReferenceSample(
         0.0, ref["pos"][k], ref["vel"][k], float(ref["heading"][k]), float(ref["rate"][k])

@@ -2,20 +2,20 @@
 
 :class:`OmniTrackVectorEnv` (and its ``Safe`` / ``Residual`` variants) is a native
 :class:`gymnasium.vector.VectorEnv`: all robots live in one
-:class:`~omni_gym.physics_batch.BatchOmniPhysics`, and the motors' command, the safety layer, the
+:class:`~omni_gym.sim.batch.BatchOmniPhysics`, and the motors' command, the safety layer, the
 classical controller, the observations, rewards and terminations are computed for every robot at
 once on arrays with a leading batch axis. It serves
 ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` for the three ids.
 
 Robot ``k`` follows, bit for bit, the trajectory of a single :class:`OmniTrackEnv` reset with
 seed ``s + k``: every formula is the single env's, evaluated with the same IEEE operations in the
-same order (:mod:`omni_gym.envs.batch_math` holds the batched math and says where that needs
+same order (:mod:`omni_gym.envs.step_math` holds the batched math and says where that needs
 care; ``tests/envs/test_vector.py`` checks it across resets for every id). The only per-robot
 work of a step is the sensor-noise draws (each robot has its own generator) and the ``sns``
 strategy (which has no batched implementation); batches of fewer than :data:`SCALAR_BELOW`
 sub-envs compute their observations, errors and rewards per sub-env with the single env's
 scalar formulas (numpy's per-call cost exceeds the arithmetic there), and the physics below
-:data:`~omni_gym.physics_batch.VECTORIZE_FROM` robots runs per robot too.
+:data:`~omni_gym.sim.batch.VECTORIZE_FROM` robots runs per robot too.
 """
 
 from __future__ import annotations
@@ -33,16 +33,18 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from omni_gym.config import EnvConfig
-from omni_gym.controller import TrackingController
-from omni_gym.envs.batch_math import (
-    controller_contributions,
-    observe_compiled,
-    post_step_compiled,
-    python_sum_over_tasks,
-    twist_task_contributions,
-    wrap_angles,
+from omni_gym.compiler import JIT_ENABLED, cos_sin_array, tanh_array
+from omni_gym.control.controller import TrackingController
+from omni_gym.control.safety import SafetyLayer, SafetyReport
+from omni_gym.control.safety_kernels import (
+    COMPILED_STRATEGIES,
+    certify_compiled,
+    twist_tasks_compiled,
 )
+from omni_gym.control.saturation import Task, saturate_batch
+from omni_gym.control.saturation import _check_finite as check_finite
+from omni_gym.control.trajectories import ReferenceSample, Trajectory
+from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import (
     draw_start_pose,
     episode_configs,
@@ -60,15 +62,17 @@ from omni_gym.envs.omni_track import (
     action_scales,
     env_spaces,
 )
-from omni_gym.jit import JIT_ENABLED, cos_sin_array, tanh_array
-from omni_gym.physics import PhysicsParams
-from omni_gym.physics_batch import BatchOmniPhysics, _count_nonzero, check_num_envs
-from omni_gym.robot import OmniRobot
-from omni_gym.safety import SafetyLayer, SafetyReport
-from omni_gym.safety_jit import COMPILED_STRATEGIES, certify_compiled, twist_tasks_compiled
-from omni_gym.saturation import Task, saturate_batch
-from omni_gym.saturation import _check_finite as check_finite
-from omni_gym.trajectories import ReferenceSample, Trajectory
+from omni_gym.envs.step_math import (
+    controller_contributions,
+    observe_compiled,
+    post_step_compiled,
+    python_sum_over_tasks,
+    twist_task_contributions,
+    wrap_angles,
+)
+from omni_gym.model.robot import OmniRobot
+from omni_gym.sim.batch import BatchOmniPhysics, _count_nonzero, check_num_envs
+from omni_gym.sim.physics import PhysicsParams
 from omni_gym.validation import is_integer
 
 FloatArray = NDArray[np.float64]
@@ -212,7 +216,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
     ## Arguments
 
     ``num_envs`` and every keyword of the single env (the fields of
-    :class:`~omni_gym.config.EnvConfig`, validated the same way). ``reset`` takes the single
+    :class:`~omni_gym.envs.config.EnvConfig`, validated the same way). ``reset`` takes the single
     env's options for all reset sub-envs, plus ``reset_mask`` (a bool array of shape ``(N,)``)
     to reset only some. ``render_mode="rgb_array"`` renders sub-env 0 (:meth:`render` returns a
     one-frame tuple); ``"human"`` is not supported.
@@ -469,12 +473,12 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         return obs, reward, terminated, truncated, info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
-        """Draw sub-env 0 (see :mod:`omni_gym.render`); a one-frame tuple in ``rgb_array`` mode."""
+        """Draw sub-env 0 (see :mod:`.render`); a one-frame tuple in ``rgb_array`` mode."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
         if self._renderer is None:
-            from omni_gym.render import Renderer
+            from omni_gym.envs.render import Renderer
 
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
         frame: NDArray[np.uint8] = self._renderer.draw(self.scene(0))
@@ -730,7 +734,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
 
         :meth:`_measure`, :meth:`_true_errors`, :meth:`_reward_terms`, the reward, the
         termination and :meth:`_observe` with the same operations
-        (:func:`~omni_gym.envs.batch_math.post_step_compiled`).
+        (:func:`~omni_gym.envs.step_math.post_step_compiled`).
 
         Returns:
             ``(e_pos, e_heading, reward terms, reward, terminated, observations)``.
@@ -1138,9 +1142,9 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
 class OmniTrackSafeVectorEnv(OmniTrackVectorEnv):
     """``OmniTrackSafe-v0`` batched: the safety layer, batched, between actions and wheels.
 
-    The twist-task split of :class:`~omni_gym.safety.SafetyLayer` and the saturation
-    (:func:`~omni_gym.saturation.saturate_batch` for ``clip``/``uniform``/``paper``/``margin``;
-    ``sns`` runs the single layer per sub-env) act on all sub-envs at once. See
+    The twist-task split of :class:`~omni_gym.control.safety.SafetyLayer` and the saturation
+    (:func:`~omni_gym.control.saturation.saturate_batch` for ``clip``/``uniform``/``paper``/
+    ``margin``; ``sns`` runs the single layer per sub-env) act on all sub-envs at once. See
     :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
     """
 

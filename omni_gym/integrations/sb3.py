@@ -252,7 +252,7 @@ def make_sb3_vec_env(
         seed: Seeds sub-env ``k`` with ``seed + k`` at the first reset (as SB3's
             ``make_vec_env``).
         monitor: Wrap in ``VecMonitor`` so episode returns reach SB3's logger.
-        **kwargs: Options of the env (the fields of :class:`~omni_gym.config.EnvConfig`,
+        **kwargs: Options of the env (the fields of :class:`~omni_gym.envs.config.EnvConfig`,
             ``render_mode``).
 
     Returns:

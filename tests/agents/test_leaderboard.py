@@ -7,7 +7,7 @@ import yaml
 
 from agents import leaderboard
 from agents.config import LeaderboardConfig
-from omni_gym.scenarios import get_scenario
+from omni_gym.benchmark.scenarios import get_scenario
 
 SMALL = {
     "scenarios": ["heading_error"],

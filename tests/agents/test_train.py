@@ -188,7 +188,7 @@ def test_scenario_mixture_is_seeded_and_round_robin_covers_every_member() -> Non
 
 def test_behaviour_cloning_warm_start_imitates_the_classical_controller() -> None:
     from agents.config import AgentConfig
-    from omni_gym.policies import ClassicalPolicy
+    from omni_gym.benchmark.policies import ClassicalPolicy
 
     cfg = AgentConfig.from_dict(
         {
@@ -216,7 +216,7 @@ def test_off_policy_warm_start_imitates_the_teacher_and_fills_the_buffer(algo: s
     import torch
 
     from agents.config import AgentConfig
-    from omni_gym.policies import ClassicalPolicy
+    from omni_gym.benchmark.policies import ClassicalPolicy
 
     cfg = AgentConfig.from_dict(
         {

@@ -13,8 +13,8 @@ from agents import train
 from agents.common import load_model
 from agents.config import AgentConfig, ConfigError, algo_class
 from agents.vec_env import ConcatVecEnv, make_vectorized_training_env, split_envs
+from omni_gym.benchmark.scenarios import get_scenario
 from omni_gym.integrations.sb3 import make_sb3_vec_env
-from omni_gym.scenarios import get_scenario
 
 ENV_ID = "OmniTrackSafe-v0"
 # Two members with different options, short episodes so that resets happen within the test.

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from omni_gym.config import EnvConfig
+from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import START_DRAWS, draw_start_pose, given_start_pose
 
 INNER = 2.75

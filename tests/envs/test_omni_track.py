@@ -8,9 +8,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import omni_gym  # noqa: F401  (registers the ids)
-from omni_gym.policies import ClassicalPolicy
-from omni_gym.registration import ENV_IDS
-from omni_gym.saturation import STRATEGIES
+from omni_gym.benchmark.policies import ClassicalPolicy
+from omni_gym.control.saturation import STRATEGIES
+from omni_gym.envs.registration import ENV_IDS
 
 LIMIT = 8.7
 
@@ -373,7 +373,7 @@ def test_large_offsets_redraw_starts_that_would_hit_a_wall() -> None:
 
 
 def test_restore_refuses_a_snapshot_from_another_mode_or_config() -> None:
-    from omni_gym.safety import SafetyWrapper
+    from omni_gym.envs.wrappers import SafetyWrapper
 
     env = gym.make("OmniTrack-v0")
     env.reset(seed=0)

@@ -16,28 +16,32 @@ from gymnasium.vector.utils import batch_space
 
 import omni_gym  # noqa: F401  (registers the ids)
 import omni_gym.envs.vector as vector_module
-import omni_gym.physics_batch as physics_batch
-from omni_gym.controller import TrackingController
-from omni_gym.envs.batch_math import (
+import omni_gym.sim.batch as physics_batch
+from omni_gym.compiler import JIT_ENABLED, tanh_array
+from omni_gym.control.controller import TrackingController
+from omni_gym.control.safety import SafetyLayer
+from omni_gym.control.safety_kernels import (
+    COMPILED_STRATEGIES,
+    certify_compiled,
+    twist_tasks_compiled,
+)
+from omni_gym.control.saturation import saturate_contributions
+from omni_gym.control.trajectories import ReferenceSample
+from omni_gym.envs.omni_track import _wrap
+from omni_gym.envs.registration import ENV_IDS
+from omni_gym.envs.step_math import (
     _wrap_scalar,
     controller_contributions,
     python_sum_over_tasks,
     twist_task_contributions,
     wrap_angles,
 )
-from omni_gym.envs.omni_track import _wrap
 from omni_gym.envs.vector import (
     OmniTrackResidualVectorEnv,
     OmniTrackSafeVectorEnv,
     OmniTrackVectorEnv,
 )
-from omni_gym.jit import JIT_ENABLED, tanh_array
-from omni_gym.registration import ENV_IDS
-from omni_gym.robot import OmniRobot
-from omni_gym.safety import SafetyLayer
-from omni_gym.safety_jit import COMPILED_STRATEGIES, certify_compiled, twist_tasks_compiled
-from omni_gym.saturation import saturate_contributions
-from omni_gym.trajectories import ReferenceSample
+from omni_gym.model.robot import OmniRobot
 
 NOISE = {"pose_noise_std_m": 0.01, "pose_noise_bias_m": 0.02, "heading_noise_std_rad": 0.01}
 #: Short episodes that end by truncation and, for wild actions, by termination.

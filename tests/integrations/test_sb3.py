@@ -18,8 +18,8 @@ from stable_baselines3.common.utils import check_for_correct_spaces
 from stable_baselines3.common.vec_env import DummyVecEnv, VecCheckNan, VecMonitor
 
 import omni_gym  # noqa: F401
+from omni_gym.envs.registration import ENV_IDS
 from omni_gym.integrations.sb3 import OmniTrackSB3VecEnv, make_sb3_vec_env
-from omni_gym.registration import ENV_IDS
 
 SHORT = {"episode_steps": 25, "max_position_error_m": 0.9, "initial_position_offset_m": (0.5, 0.85)}
 

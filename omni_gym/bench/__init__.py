@@ -1,0 +1,1 @@
+"""Throughput benchmarks (not part of the runtime package): ``python -m omni_gym.bench``."""

@@ -1,0 +1,599 @@
+"""Throughput benchmark: ``python -m omni_gym.bench``.
+
+Every figure is a ratio against a reference measured in the same run, side by side, so that
+the shared, noisy machines still give comparable numbers. Each measurement is repeated
+``--rounds`` times, interleaved with its reference, and the median is kept. Rates are env steps
+per second (a batched step of ``N`` robots counts ``N``), with next-step autoresets included.
+
+Sections (``--only`` picks some):
+
+- ``single``: each single env (random actions, default settings) against Gymnasium's
+  ``LunarLanderContinuous-v3`` (Box2D). Target: ratio ≥ 1 for ``OmniTrack-v0``.
+- ``vector``: the batched env (``vectorization_mode="vector_entry_point"``) at ``N`` = 1, 16,
+  256, 1024 against ``gymnasium.vector.SyncVectorEnv`` of ``N`` single envs (which gets fewer
+  steps at large ``N``), and the three ids at ``N`` = 256. Target: ≥ 30 at ``N`` = 256.
+- ``bare``: the batched env against the bare physics limit at the same ``N``: one pymunk space
+  with the same bodies, each in its own walled arena, and the same substeps, bodies read and
+  written with ``pymunk.batch`` and stepped, no motors, traction or env logic
+  (:func:`omni_gym.sim.batch.bare_physics_rate`). Target: ≥ 0.4 at ``N`` = 256.
+- ``safety``: the batched ``OmniTrackSafe-v0`` against the batched ``OmniTrack-v0`` at the same
+  ``N`` (256): the layer's cost as a percentage of a step. Target: ≤ 10 %.
+- ``sb3``: stable-baselines3 PPO training throughput (env steps per second of wall time in
+  ``learn``, rollouts and updates) on :class:`~omni_gym.integrations.sb3.OmniTrackSB3VecEnv`
+  with 64 robots (``n_steps`` 256) against ``DummyVecEnv`` (and ``SubprocVecEnv``) of 8 single
+  envs (``n_steps`` 2048): same rollout size (16384), other hyperparameters default, one torch
+  thread; for each of :data:`SB3_SETTINGS` (``batch_size``, ``n_epochs``). Target: ≥ 2 against
+  ``DummyVecEnv`` with the settings of the shipped vectorized configs (batch 1024, 5 epochs).
+  A ceiling row per setting runs PPO on a ``VecEnv`` that costs nothing: PPO's own limit, which
+  bounds the ratio (with batch 256 and 10 epochs it is about 2 on these machines, so no env
+  could meet the target there). Needs the ``train`` extra.
+- ``memory``: peak resident memory of a fresh process that builds the batched env with 1024
+  robots and steps it (``resource.getrusage``), against a 1 GiB budget. Target: ratio < 1.
+
+``--quick`` shrinks every count for a smoke run (seconds, not minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import omni_gym  # noqa: F401  (registers the ids)
+from omni_gym.envs.registration import ENV_IDS
+
+#: The Box2D reference env of the single-env section.
+REFERENCE_ENV_ID = "LunarLanderContinuous-v3"
+#: Robot counts of the ``vector`` section.
+VECTOR_SIZES = (1, 16, 256, 1024)
+#: The size at which the targets of ``vector``, ``bare`` and ``safety`` are set.
+TARGET_N = 256
+#: Memory budget of the ``memory`` section (MiB) and its robot count.
+MEMORY_BUDGET_MIB = 1024.0
+MEMORY_N = 1024
+
+Row = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Step counts of one run (``--steps``, ``--rounds``, ``--quick``)."""
+
+    steps: int
+    rounds: int
+    quick: bool = False
+
+    def batched_steps(self, n: int) -> int:
+        """Batched steps per measurement at ``n`` robots.
+
+        About ``4·steps`` env steps, and outside ``--quick`` at least one default episode (400
+        steps), so that every measurement includes the step in which robots that started
+        together reset together.
+        """
+        steps = max(3, min(self.steps, 4 * self.steps // n))
+        return steps if self.quick else max(steps, 400)
+
+    def sync_steps(self, n: int) -> int:
+        """``SyncVectorEnv`` steps per measurement: fewer, it is slow at large ``n``."""
+        return max(2, self.steps // n)
+
+
+def steps_per_second(env: gym.Env[Any, Any], steps: int, seed: int = 0) -> float:
+    """Steps per second of ``env`` under uniformly random actions, resets included.
+
+    Args:
+        env: The environment (made with ``gym.make``, so wrappers count as they do for users).
+        steps: Number of ``step`` calls timed.
+        seed: Seed of the env and of the action sampler.
+    """
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def _median_rate(make: Callable[[], gym.Env[Any, Any]], steps: int) -> Callable[[], float]:
+    env = make()
+    steps_per_second(env, min(steps, 500))  # warm-up: imports, caches, first reset
+
+    def measure() -> float:
+        return steps_per_second(env, steps)
+
+    return measure
+
+
+def vector_rate(envs: gym.vector.VectorEnv[Any, Any, Any], steps: int) -> Callable[[], float]:
+    """A measurement of a vector env's env steps per second (it keeps running between calls).
+
+    The env is reset once here; each call times ``steps`` batched steps under uniformly random
+    actions (drawn before the clock starts), autoresets included.
+    """
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    shape = envs.action_space.shape
+    assert shape is not None
+
+    def measure() -> float:
+        actions = rng.uniform(-1.0, 1.0, (steps, *shape)).astype(np.float32)
+        start = time.perf_counter()
+        for a in actions:
+            envs.step(a)
+        return steps * envs.num_envs / (time.perf_counter() - start)
+
+    measure()  # warm-up
+    return measure
+
+
+def compare(
+    candidate: Callable[[], float], reference: Callable[[], float], rounds: int
+) -> tuple[float, float]:
+    """Median rates of a candidate and its reference, measured alternately."""
+    cand, ref = [], []
+    for _ in range(rounds):
+        ref.append(reference())
+        cand.append(candidate())
+    return statistics.median(cand), statistics.median(ref)
+
+
+def _row(
+    section: str,
+    name: str,
+    reference: str,
+    value: float,
+    reference_value: float,
+    *,
+    unit: str = "steps/s",
+    ratio: float | None = None,
+    target: str = "",
+    met: bool | None = None,
+) -> Row:
+    row: Row = {
+        "section": section,
+        "name": name,
+        "reference": reference,
+        "value": value,
+        "reference_value": reference_value,
+        "unit": unit,
+        "ratio": value / reference_value if ratio is None else ratio,
+        "target": target,
+        "met": met,
+    }
+    if unit == "steps/s":  # the single section's original keys
+        row["steps_per_s"] = value
+        row["reference_steps_per_s"] = reference_value
+    return row
+
+
+def _make_batched(env_id: str, n: int, **kwargs: Any) -> gym.vector.VectorEnv[Any, Any, Any]:
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def _make_sync(env_id: str, n: int) -> gym.vector.VectorEnv[Any, Any, Any]:
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="sync")
+
+
+# ------------------------------------------------------------------------------------------
+# Sections
+# ------------------------------------------------------------------------------------------
+
+
+def bench_single(budget: Budget) -> list[Row]:
+    """The single envs against ``LunarLanderContinuous-v3``."""
+    steps, rounds = budget.steps, budget.rounds
+    try:
+        reference = _median_rate(lambda: gym.make(REFERENCE_ENV_ID), steps)
+    except gym.error.DependencyNotInstalled as err:  # Box2D is an optional extra
+        print(f"skipping the single-env section: {err}", file=sys.stderr)
+        return []
+    rows = []
+    for env_id in ENV_IDS:
+        candidate = _median_rate(functools.partial(gym.make, env_id), steps)
+        rate, ref_rate = compare(candidate, reference, rounds)
+        primary = env_id == "OmniTrack-v0"
+        rows.append(
+            _row(
+                "single",
+                env_id,
+                REFERENCE_ENV_ID,
+                rate,
+                ref_rate,
+                target=">= 1" if primary else "",
+                met=rate >= ref_rate if primary else None,
+            )
+        )
+    return rows
+
+
+def bench_vector(budget: Budget) -> list[Row]:
+    """The batched env against ``SyncVectorEnv`` of single envs, at several ``N``."""
+    sizes = (1, 16) if budget.quick else VECTOR_SIZES
+    n_ids = 16 if budget.quick else TARGET_N
+    cases = [("OmniTrack-v0", n) for n in sizes]
+    cases += [(env_id, n_ids) for env_id in ENV_IDS if (env_id, n_ids) not in cases]
+    rows = []
+    for env_id, n in cases:
+        print(f"  vector {env_id} N={n}", file=sys.stderr, flush=True)
+        batched = vector_rate(_make_batched(env_id, n), budget.batched_steps(n))
+        sync_env = _make_sync(env_id, n)
+        sync = vector_rate(sync_env, budget.sync_steps(n))
+        rate, ref_rate = compare(batched, sync, budget.rounds)
+        sync_env.close()
+        is_target = n == TARGET_N
+        rows.append(
+            _row(
+                "vector",
+                f"{env_id} batched N={n}",
+                f"SyncVectorEnv N={n}",
+                rate,
+                ref_rate,
+                target=">= 30" if is_target else "",
+                met=rate >= 30 * ref_rate if is_target else None,
+            )
+        )
+    return rows
+
+
+def bench_bare(budget: Budget) -> list[Row]:
+    """The batched env against the bare pymunk limit at the same ``N``."""
+    sizes = (16,) if budget.quick else (TARGET_N, 1024)
+    from omni_gym.sim.batch import bare_physics_rate
+
+    rows = []
+    for n in sizes:
+        print(f"  bare N={n}", file=sys.stderr, flush=True)
+        envs = _make_batched("OmniTrack-v0", n)
+        steps = budget.batched_steps(n)
+        batched = vector_rate(envs, steps)
+        unwrapped: Any = envs.unwrapped
+        robot, params = unwrapped.true_robot, unwrapped.physics_params
+
+        def bare(robot: Any = robot, params: Any = params, n: int = n, steps: int = steps) -> float:
+            return bare_physics_rate(robot, params, n, steps)
+
+        rate, ref_rate = compare(batched, bare, budget.rounds)
+        is_target = n == TARGET_N
+        rows.append(
+            _row(
+                "bare",
+                f"OmniTrack-v0 batched N={n}",
+                f"bare pymunk N={n}",
+                rate,
+                ref_rate,
+                target=">= 0.4" if is_target else "",
+                met=rate >= 0.4 * ref_rate if is_target else None,
+            )
+        )
+    return rows
+
+
+def bench_safety(budget: Budget) -> list[Row]:
+    """The batched safe env's step against the batched plain env's, as a % overhead."""
+    n = 16 if budget.quick else TARGET_N
+    steps = budget.batched_steps(n)
+    rows = []
+    for strategy in ("paper",) if budget.quick else ("paper", "margin"):
+        print(f"  safety N={n} strategy={strategy}", file=sys.stderr, flush=True)
+        plain = vector_rate(_make_batched("OmniTrack-v0", n), steps)
+        safe = vector_rate(_make_batched("OmniTrackSafe-v0", n, strategy=strategy), steps)
+        rate, ref_rate = compare(safe, plain, budget.rounds)
+        overhead = 100.0 * (ref_rate / rate - 1.0)
+        target = "<= 10 %" if strategy == "paper" else ""
+        rows.append(
+            _row(
+                "safety",
+                f"OmniTrackSafe-v0 ({strategy}) batched N={n}",
+                f"OmniTrack-v0 batched N={n}",
+                rate,
+                ref_rate,
+                ratio=overhead,
+                unit="steps/s; ratio = % overhead",
+                target=target,
+                met=overhead <= 10.0 if target else None,
+            )
+        )
+    return rows
+
+
+#: PPO settings of the ``sb3`` section: ``(label, batch_size, n_epochs, has the target)``. The
+#: first are the batch size and epochs of the shipped vectorized configs
+#: (``configs/agents/ppo_safe.yaml``, ``ppo_residual.yaml``; the bench trains ``OmniTrack-v0``
+#: with PPO's other defaults), the second SB3's default ``n_epochs`` with a small batch, where
+#: PPO's own update leaves an env almost no room (see the ceiling rows).
+SB3_SETTINGS = (
+    ("batch 1024, 5 epochs", 1024, 5, True),
+    ("batch 256, 10 epochs", 256, 10, False),
+)
+
+
+def bench_sb3(budget: Budget) -> list[Row]:
+    """PPO training throughput on the batched adapter against Dummy/SubprocVecEnv."""
+    try:
+        import torch
+        from stable_baselines3 import PPO
+        from stable_baselines3.common.env_util import make_vec_env
+        from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+        from omni_gym.integrations.sb3 import make_sb3_vec_env
+    except ImportError as err:
+        print(f"skipping the sb3 section: {err}", file=sys.stderr)
+        return []
+    torch.set_num_threads(1)
+    if budget.quick:
+        batched_envs, single_envs, rollout = 16, 2, 256
+    else:
+        batched_envs, single_envs, rollout = 64, 8, 16384
+    env_id = "OmniTrack-v0"
+
+    def learn_rate(
+        make: Callable[[], VecEnv], n_envs: int, batch_size: int, epochs: int
+    ) -> Callable[[], float]:
+        def measure() -> float:
+            venv = make()
+            model = PPO(
+                "MlpPolicy",
+                venv,
+                n_steps=rollout // n_envs,
+                batch_size=batch_size,
+                n_epochs=epochs,
+                seed=0,
+                device="cpu",
+                verbose=0,
+            )
+            start = time.perf_counter()
+            model.learn(total_timesteps=rollout)
+            elapsed = time.perf_counter() - start
+            venv.close()
+            return model.num_timesteps / elapsed
+
+        return measure
+
+    probe = make_sb3_vec_env(env_id, 1)
+    spaces = (probe.observation_space, probe.action_space)
+    probe.close()
+    rows = []
+    # --quick: one setting (both would shrink to the same smoke run).
+    for _, batch, epochs, has_target in SB3_SETTINGS[:1] if budget.quick else SB3_SETTINGS:
+        batch_size = min(batch, rollout)
+        n_epochs = 1 if budget.quick else epochs
+        setting = f"batch {batch_size}, {n_epochs} epoch{'s' if n_epochs > 1 else ''}"
+        runs = {
+            "batched": learn_rate(
+                lambda: make_sb3_vec_env(env_id, batched_envs, seed=0),
+                batched_envs, batch_size, n_epochs,
+            ),
+            "dummy": learn_rate(
+                lambda: make_vec_env(env_id, n_envs=single_envs, seed=0, vec_env_cls=DummyVecEnv),
+                single_envs, batch_size, n_epochs,
+            ),
+            "null": learn_rate(
+                lambda: _null_vec_env(VecEnv, batched_envs, *spaces),
+                batched_envs, batch_size, n_epochs,
+            ),
+        }  # fmt: skip
+        if has_target:
+            runs["subproc"] = learn_rate(
+                # "omni_gym:" makes each worker import (and so register) the package: a worker
+                # does not re-import a package's __main__.
+                lambda: make_vec_env(
+                    f"omni_gym:{env_id}", n_envs=single_envs, seed=0, vec_env_cls=SubprocVecEnv
+                ),
+                single_envs, batch_size, n_epochs,
+            )  # fmt: skip
+        print(f"  sb3 ({setting}): {', '.join(runs)}", file=sys.stderr, flush=True)
+        rate = _interleaved_medians(runs, budget.rounds)
+        label = f"PPO ({setting}) on OmniTrackSB3VecEnv ({batched_envs} robots)"
+        dummy_name = f"PPO ({setting}) on DummyVecEnv ({single_envs} envs)"
+        target = ">= 2" if has_target else ""
+        rows.append(
+            _row("sb3", label, dummy_name, rate["batched"], rate["dummy"], target=target,
+                 met=rate["batched"] >= 2.0 * rate["dummy"] if has_target else None)
+        )  # fmt: skip
+        if has_target:
+            subproc_name = f"PPO ({setting}) on SubprocVecEnv ({single_envs} envs)"
+            rows.append(_row("sb3", label, subproc_name, rate["batched"], rate["subproc"]))
+        # The ceiling: PPO alone (an env that costs nothing), against the same DummyVecEnv
+        # measurements. No env can make PPO train faster than this, so it bounds the ratio.
+        null_name = f"PPO ({setting}) on a zero-cost VecEnv ({batched_envs} envs, the ceiling)"
+        rows.append(_row("sb3", null_name, dummy_name, rate["null"], rate["dummy"]))
+    return rows
+
+
+def _interleaved_medians(runs: dict[str, Callable[[], float]], rounds: int) -> dict[str, float]:
+    """Each measurement's median over ``rounds`` rounds, run in turn within each round.
+
+    A first round that nobody keeps warms up what the first runs pay once (imports, caches).
+    """
+    for measure in runs.values():
+        measure()
+    rates: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, measure in runs.items():
+            rates[name].append(measure())
+    return {name: statistics.median(values) for name, values in rates.items()}
+
+
+def _null_vec_env(base: type, n_envs: int, observation_space: Any, action_space: Any) -> Any:
+    """A stable-baselines3 ``VecEnv`` whose step costs (almost) nothing: PPO's own ceiling.
+
+    Observations are zeros, rewards zero, and every env ends its episode each 400 steps (the
+    default episode length), so PPO's bookkeeping of episode ends is exercised as with ours.
+    """
+
+    class NullVecEnv(base):  # type: ignore[misc]
+        def __init__(self) -> None:
+            super().__init__(n_envs, observation_space, action_space)
+            self._obs = np.zeros((n_envs, *observation_space.shape), dtype=np.float32)
+            self._t = 0
+
+        def reset(self) -> Any:
+            self._t = 0
+            return self._obs.copy()
+
+        def step_async(self, actions: Any) -> None:
+            self._t += 1
+
+        def step_wait(self) -> Any:
+            done = self._t % 400 == 0
+            dones = np.full(n_envs, done)
+            infos: list[dict[str, Any]] = [
+                {"terminal_observation": self._obs[0], "TimeLimit.truncated": True} if done else {}
+                for _ in range(n_envs)
+            ]
+            return self._obs.copy(), np.zeros(n_envs, dtype=np.float32), dones, infos
+
+        def close(self) -> None:
+            pass
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [None] * n_envs
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            pass
+
+        def env_method(self, method_name: str, *args: Any, indices: Any = None, **kw: Any) -> Any:
+            return [None] * n_envs
+
+        def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
+            return [False] * n_envs
+
+    return NullVecEnv()
+
+
+_MEMORY_PROBE = """
+import resource, sys
+import numpy as np, gymnasium as gym
+import omni_gym  # noqa: F401
+n, steps = int(sys.argv[1]), int(sys.argv[2])
+envs = gym.make_vec("OmniTrack-v0", num_envs=n, vectorization_mode="vector_entry_point")
+envs.reset(seed=0)
+rng = np.random.default_rng(0)
+for _ in range(steps):
+    envs.step(rng.uniform(-1, 1, (n, 3)).astype(np.float32))
+# VmHWM is this program's own peak; ru_maxrss also counts the parent's pages at fork time.
+try:
+    with open("/proc/self/status") as f:
+        hwm = [line for line in f if line.startswith("VmHWM:")]
+    print(int(hwm[0].split()[1]) if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+except OSError:
+    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def peak_rss_mib(num_envs: int, steps: int) -> float:
+    """Peak resident memory (MiB) of a fresh process that builds and steps the batched env.
+
+    The probe reports its ``VmHWM`` (Linux) or else ``resource.getrusage``'s ``ru_maxrss``, in
+    KiB; ``ru_maxrss`` alone would include the benchmark's own pages inherited at fork.
+    """
+    out = subprocess.run(
+        [sys.executable, "-c", _MEMORY_PROBE, str(num_envs), str(steps)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    kib = float(out.stdout.strip().splitlines()[-1])  # Linux reports KiB
+    return kib / 1024.0
+
+
+def bench_memory(budget: Budget) -> list[Row]:
+    """Peak RSS of the batched env at ``N`` = 1024 against the 1 GiB budget."""
+    n = 64 if budget.quick else MEMORY_N
+    print(f"  memory N={n}", file=sys.stderr, flush=True)
+    rss = peak_rss_mib(n, 3 if budget.quick else 20)
+    return [
+        _row(
+            "memory",
+            f"peak RSS, OmniTrack-v0 batched N={n}",
+            "budget 1 GiB",
+            rss,
+            MEMORY_BUDGET_MIB,
+            unit="MiB",
+            target="< 1",
+            met=rss < MEMORY_BUDGET_MIB,
+        )
+    ]
+
+
+SECTIONS: dict[str, Callable[[Budget], list[Row]]] = {
+    "single": bench_single,
+    "vector": bench_vector,
+    "bare": bench_bare,
+    "safety": bench_safety,
+    "sb3": bench_sb3,
+    "memory": bench_memory,
+}
+
+
+def format_rows(rows: Sequence[Row]) -> str:
+    """The results as a Markdown table."""
+    lines = [
+        "| section | measured | reference | value | reference value | unit | ratio | target |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        met = {True: " (met)", False: " (NOT met)", None: ""}[r.get("met")]
+        lines.append(
+            f"| {r['section']} | {r['name']} | {r['reference']} | {r['value']:,.0f} | "
+            f"{r['reference_value']:,.0f} | {r['unit']} | {r['ratio']:.2f} | "
+            f"{r.get('target', '')}{met} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark, print the table of ratios and write it as JSON."""
+    parser = argparse.ArgumentParser(
+        prog="python -m omni_gym.bench",
+        description="Throughput of omni_gym against references measured in the same run.",
+    )
+    parser.add_argument("--steps", type=int, default=5000, help="steps per measurement")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved repeats (median)")
+    parser.add_argument(
+        "--only", nargs="*", choices=sorted(SECTIONS), default=None, help="sections to run"
+    )
+    parser.add_argument("--json", type=Path, default=Path("results/bench.json"), help="output")
+    parser.add_argument(
+        "--quick", action="store_true", help="tiny counts: a smoke run, not a measurement"
+    )
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.rounds < 1:
+        parser.error("--steps and --rounds must be positive")
+    budget = Budget(min(args.steps, 40), 1, True) if args.quick else Budget(args.steps, args.rounds)
+    rows: list[Row] = []
+    for name in args.only or list(SECTIONS):
+        print(f"running section {name!r} ...", file=sys.stderr, flush=True)
+        rows += SECTIONS[name](budget)
+    print(format_rows(rows))
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    meta = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+        "quick": budget.quick,
+        "steps": budget.steps,
+        "rounds": budget.rounds,
+    }
+    args.json.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    print(f"wrote {args.json}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The benchmark: scenarios, metrics, evaluation and the classical policy."""

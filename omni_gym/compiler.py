@@ -1,0 +1,116 @@
+"""numba, where installed: the switch and the decorator the compiled kernels share.
+
+The compiled kernels (:mod:`omni_gym.sim.kernel`, :func:`tanh_array`) perform the same IEEE
+operations in the same order as the interpreted code they replace: numba compiles without
+fast-math, so LLVM may neither reorder nor fuse them (no FMA contraction), and ``math`` functions
+call the same C library as CPython's. They are tested bit for bit against that code.
+
+numba is optional: without it, or with the environment variable ``OMNI_GYM_JIT=0`` set before
+``omni_gym`` is imported, everything runs interpreted (same numbers, slower). Compiled code is
+cached next to the source (numba's ``cache=True``), so only the first process compiles (a few
+seconds).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from omni_gym.model.robot import FloatArray
+
+__all__ = ["JIT_ENABLED", "cos_sin_array", "jit", "jit_inline", "tanh_array"]
+
+# Intel's SVML would vectorize loops of math functions with its own implementations, which are
+# not the C library's to the last bit; numba reads this before it is first imported.
+os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
+
+numba: Any
+try:  # pragma: no cover - exercised by whichever environment the tests run in
+    import numba
+
+    _HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    numba = None
+    _HAVE_NUMBA = False
+
+#: Whether compiled kernels are used (numba importable and ``OMNI_GYM_JIT`` not ``"0"``).
+JIT_ENABLED: bool = _HAVE_NUMBA and os.environ.get("OMNI_GYM_JIT", "1") != "0"
+
+
+def _identity(func: Callable[..., Any]) -> Callable[..., Any]:
+    return func
+
+
+def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Compile with numba without fast-math, cached on disk where numba finds a writable place.
+
+    Without one (a read-only install and no writable cache directory) numba refuses
+    ``cache=True`` when the function is decorated; the function is then compiled in memory at
+    its first call in every process instead.
+    """
+
+    def compile_(func: Callable[..., Any]) -> Callable[..., Any]:
+        if not JIT_ENABLED:
+            return func
+        compiled: Callable[..., Any]
+        try:
+            compiled = numba.njit(cache=True, fastmath=False, **options)(func)
+        except RuntimeError:  # "cannot cache function ...: no locator available"
+            compiled = numba.njit(cache=False, fastmath=False, **options)(func)
+        return compiled
+
+    return compile_
+
+
+#: numba's compiler without fast-math (no reordering, no FMA), cached on disk; or the identity.
+jit = _compiler()
+#: :data:`jit` for helpers that compiled callers inline (numba's ``inline="always"``): a call
+#: between compiled functions passes every array as a reference-counted struct, which costs
+#: more than a short helper's arithmetic. Source files of inlined helpers and their callers
+#: must be the same, since numba's cache checks only the caller's file.
+jit_inline = _compiler(inline="always")
+
+
+@jit
+def _tanh_into(x: FloatArray, out: FloatArray) -> None:
+    for i in range(x.size):
+        out[i] = math.tanh(x[i])
+
+
+@jit
+def _cos_sin_into(x: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
+    for i in range(x.size):
+        cos[i] = math.cos(x[i])
+        sin[i] = math.sin(x[i])
+
+
+def cos_sin_array(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``math.cos`` and ``math.sin`` elementwise, to the last bit (shape kept)."""
+    flat = np.ascontiguousarray(x, dtype=np.float64).ravel()
+    shape = np.shape(x)
+    if not JIT_ENABLED:
+        values = flat.tolist()
+        cos = np.fromiter(map(math.cos, values), dtype=np.float64, count=flat.size)
+        sin = np.fromiter(map(math.sin, values), dtype=np.float64, count=flat.size)
+        return cos.reshape(shape), sin.reshape(shape)
+    cos, sin = np.empty_like(flat), np.empty_like(flat)
+    _cos_sin_into(flat, cos, sin)
+    return cos.reshape(shape), sin.reshape(shape)
+
+
+def tanh_array(x: FloatArray) -> FloatArray:
+    """``math.tanh`` elementwise, to the last bit (numpy's SIMD ``tanh`` may differ from it).
+
+    The C library's ``tanh`` in a compiled loop, or through ``map`` without numba.
+    """
+    flat = np.ascontiguousarray(x, dtype=np.float64).ravel()
+    if not JIT_ENABLED:
+        vals = map(math.tanh, flat.tolist())
+        return np.fromiter(vals, dtype=np.float64, count=flat.size).reshape(np.shape(x))
+    out = np.empty_like(flat)
+    _tanh_into(flat, out)
+    return out.reshape(np.shape(x))

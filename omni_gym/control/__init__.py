@@ -1,0 +1,1 @@
+"""Control: saturation, the tracking law, trajectories, the safety layer (pure math)."""

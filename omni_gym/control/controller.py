@@ -1,0 +1,255 @@
+"""The prioritized trajectory-tracking law of the paper, eqs. (23)-(39), as task stacks.
+
+The unsaturated law (23)-(25) is
+
+    q̇_d = J_lv⁺ ᴮ(ṙ_d + K_r e_r) + J_w⁺ (φ̇_d + K_φ e_φ),
+
+split into four tasks ordered by priority: eqs. (30)-(33) with position first, or (36)-(39) with
+heading first. The paper writes ``J_lv⁺ ṙ_d`` with ``ṙ_d`` in the world frame ⟨G⟩, but ``J_lv``
+maps wheel speeds to the velocity in the body frame ⟨B⟩ (eq. 9), so the robot needs the world
+vector rotated into its own frame: ``q̇_lv = J_lv⁺ R(φ)ᵀ (ṙ_d + K_r e_r)``. Then eq. (34) still
+holds with ``e_r`` in the world frame, because ``R(φ)`` is orthogonal.
+
+The tasks are saturated by any strategy of :mod:`omni_gym.control.saturation`. Pure numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from omni_gym.control.saturation import (
+    STRATEGIES,
+    SaturationResult,
+    Strategy,
+    Task,
+    saturate,
+    saturate_contributions,
+)
+from omni_gym.control.trajectories import ReferenceSample
+from omni_gym.model.robot import OmniRobot
+
+FloatArray = NDArray[np.float64]
+Priority = Literal["position", "heading"]
+PRIORITIES: tuple[Priority, ...] = get_args(Priority)
+
+#: Task names in the order of eqs. (30)-(33) (position first).
+POSITION_FIRST = ("position_ff", "position_fb", "heading_ff", "heading_fb")
+#: Task names in the order of eqs. (36)-(39) (heading first).
+HEADING_FIRST = ("heading_ff", "heading_fb", "position_ff", "position_fb")
+
+
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle to ``[−π, π)``."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def task_order(priority: Priority) -> tuple[str, ...]:
+    """Task names by decreasing priority for a priority choice.
+
+    Raises:
+        ValueError: On an unknown priority.
+    """
+    if priority == "position":
+        return POSITION_FIRST
+    if priority == "heading":
+        return HEADING_FIRST
+    raise ValueError(f"unknown priority {priority!r}; valid priorities: {', '.join(PRIORITIES)}")
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of the tracking law (23)-(25).
+
+    Args:
+        K_r: Position gain, a symmetric positive definite 2×2 matrix (1/s); a scalar ``k``
+            means ``k·I``.
+        K_phi: Heading gain ``K_φ > 0`` (1/s).
+
+    Raises:
+        ValueError: If ``K_r`` is not symmetric positive definite or ``K_phi`` is not positive.
+    """
+
+    K_r: FloatArray | float = 1.0
+    K_phi: float = 2.0
+
+    def __post_init__(self) -> None:
+        k = np.asarray(self.K_r, dtype=np.float64)
+        if k.ndim == 0:
+            k = float(k) * np.eye(2)
+        if k.shape != (2, 2):
+            raise ValueError(f"K_r must be a scalar or a 2x2 matrix, got shape {k.shape}")
+        if not np.all(np.isfinite(k)):
+            raise ValueError("K_r has NaN or infinite entries")
+        if not np.allclose(k, k.T):
+            raise ValueError(f"K_r must be symmetric, got {k.tolist()}")
+        if np.min(np.linalg.eigvalsh(k)) <= 0.0:
+            raise ValueError(f"K_r must be positive definite, got {k.tolist()}")
+        k.setflags(write=False)
+        object.__setattr__(self, "K_r", k)
+        kphi = float(self.K_phi)
+        if not math.isfinite(kphi) or kphi <= 0.0:
+            raise ValueError(f"K_phi must be a finite positive number, got {self.K_phi}")
+        object.__setattr__(self, "K_phi", kphi)
+
+    @property
+    def K_r_matrix(self) -> FloatArray:
+        """``K_r`` as a 2×2 array."""
+        return np.asarray(self.K_r)
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """The controller's command and its diagnostics.
+
+    Attributes:
+        wheel_speeds: Commanded wheel speeds ``q̇_d`` (rad/s), shape (n,).
+        task_names: Names of the tasks by decreasing priority.
+        contributions: Each task's unscaled joint contribution ``q̇_j`` (N×n), eqs. (30)-(33)
+            or (36)-(39).
+        result: The saturation result (``scales`` per task, ``capacities`` for ``paper``).
+        e_r: Position error ``r_d − r_c`` in the world frame (m), eq. (16).
+        e_phi: Heading error ``φ_d − φ`` wrapped to ``[−π, π)`` (rad), eq. (17).
+    """
+
+    wheel_speeds: FloatArray
+    task_names: tuple[str, ...]
+    contributions: FloatArray
+    result: SaturationResult
+    e_r: FloatArray
+    e_phi: float
+
+    @property
+    def scales(self) -> FloatArray:
+        """Scale applied to each task (1 = fully executed)."""
+        return self.result.scales
+
+    @property
+    def capacities(self) -> FloatArray | None:
+        """Task capacities of eq. (6) (``paper`` strategy only)."""
+        return self.result.capacities
+
+
+class TrackingController:
+    """Position-and-heading tracking with prioritized saturation handling.
+
+    Args:
+        robot: The robot model the controller assumes (its Jacobians and ``q̇_max``).
+        gains: ``K_r`` and ``K_φ``.
+        priority: ``"position"`` for eqs. (30)-(33), ``"heading"`` for eqs. (36)-(39).
+        strategy: Saturation strategy, one of :data:`omni_gym.control.saturation.STRATEGIES`.
+
+    Example:
+        >>> from omni_gym.control.trajectories import Circle
+        >>> ctrl = TrackingController(OmniRobot.paper(), priority="position", strategy="paper")
+        >>> out = ctrl.compute((0.0, 0.0, 0.0), Circle().sample(0.0))
+        >>> bool(np.max(np.abs(out.wheel_speeds)) <= 8.7)
+        True
+    """
+
+    def __init__(
+        self,
+        robot: OmniRobot,
+        gains: Gains | None = None,
+        priority: Priority = "position",
+        strategy: Strategy = "paper",
+    ) -> None:
+        if strategy not in STRATEGIES:
+            raise ValueError(
+                f"unknown strategy {strategy!r}; valid strategies: {', '.join(STRATEGIES)}"
+            )
+        self.robot = robot
+        self.gains = gains if gains is not None else Gains()
+        self.priority: Priority = priority
+        self.task_names = task_order(priority)
+        self.strategy: Strategy = strategy
+        self._position_first = priority == "position"
+        self._k_r = self.gains.K_r_matrix
+        self._jlv_pinv = robot.J_lv_pinv
+        self._jw_pinv = robot.J_w_pinv[:, 0]
+
+    def errors(self, pose: Sequence[float], ref: ReferenceSample) -> tuple[FloatArray, float]:
+        """Position error (world frame, eq. 16) and wrapped heading error (eq. 17)."""
+        x, y, phi = _check_pose(pose)
+        e_r = np.array([ref.position[0] - x, ref.position[1] - y])
+        return e_r, wrap_angle(ref.heading - phi)
+
+    def contributions(
+        self, pose: Sequence[float], ref: ReferenceSample
+    ) -> tuple[FloatArray, FloatArray, float]:
+        """The tasks' joint contributions in priority order, eqs. (30)-(33) or (36)-(39).
+
+        Returns:
+            ``(contributions (4×n), e_r, e_phi)``.
+        """
+        x, y, phi = _check_pose(pose)
+        e_r = np.array([ref.position[0] - x, ref.position[1] - y])
+        e_phi = wrap_angle(ref.heading - phi)
+        c, s = math.cos(phi), math.sin(phi)
+        rot_t = np.array([[c, s], [-s, c]])  # R(φ)ᵀ: world → body
+        q_pos_ff = self._jlv_pinv @ (rot_t @ ref.velocity)
+        q_pos_fb = self._jlv_pinv @ (rot_t @ (self._k_r @ e_r))
+        q_head_ff = self._jw_pinv * ref.heading_rate
+        q_head_fb = self._jw_pinv * (self.gains.K_phi * e_phi)
+        if self._position_first:
+            rows = (q_pos_ff, q_pos_fb, q_head_ff, q_head_fb)
+        else:
+            rows = (q_head_ff, q_head_fb, q_pos_ff, q_pos_fb)
+        return np.stack(rows), e_r, e_phi
+
+    def tasks(self, pose: Sequence[float], ref: ReferenceSample) -> list[Task]:
+        """The four tasks as :class:`~omni_gym.control.saturation.Task` objects, by priority.
+
+        Task-space targets are body-frame: ``R(φ)ᵀ ṙ_d``, ``R(φ)ᵀ K_r e_r``, ``φ̇_d`` and
+        ``K_φ e_φ``.
+        """
+        x, y, phi = _check_pose(pose)
+        e_r = np.array([ref.position[0] - x, ref.position[1] - y])
+        e_phi = wrap_angle(ref.heading - phi)
+        c, s = math.cos(phi), math.sin(phi)
+        rot_t = np.array([[c, s], [-s, c]])
+        r = self.robot
+        by_name = {
+            "position_ff": Task(r.J_lv, rot_t @ ref.velocity, "position_ff", r.J_lv_pinv),
+            "position_fb": Task(r.J_lv, rot_t @ (self._k_r @ e_r), "position_fb", r.J_lv_pinv),
+            "heading_ff": Task(r.J_w, np.array([ref.heading_rate]), "heading_ff", r.J_w_pinv),
+            "heading_fb": Task(
+                r.J_w, np.array([self.gains.K_phi * e_phi]), "heading_fb", r.J_w_pinv
+            ),
+        }
+        return [by_name[name] for name in self.task_names]
+
+    def compute(self, pose: Sequence[float], ref: ReferenceSample) -> ControlOutput:
+        """Saturated wheel-speed command for the robot at ``pose`` tracking ``ref``.
+
+        Args:
+            pose: Measured ``(x, y, φ)`` in the world frame (m, m, rad).
+            ref: The reference at the current time.
+
+        Returns:
+            The command ``q̇_d`` of eq. (5) (or of the chosen strategy) with its diagnostics.
+        """
+        contributions, e_r, e_phi = self.contributions(pose, ref)
+        if self.strategy == "sns":
+            result = saturate(
+                self.tasks(pose, ref), self.robot.wheel_speed_limit_rad_s, strategy="sns"
+            )
+        else:
+            result = saturate_contributions(
+                contributions, self.robot.wheel_speed_limit_rad_s, strategy=self.strategy
+            )
+        return ControlOutput(result.qdot, self.task_names, contributions, result, e_r, e_phi)
+
+
+def _check_pose(pose: Sequence[float] | ArrayLike) -> tuple[float, float, float]:
+    p = np.asarray(pose, dtype=np.float64)
+    if p.shape != (3,):
+        raise ValueError(f"pose must be (x, y, phi), got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"pose has NaN or infinite entries: {p.tolist()}")
+    return float(p[0]), float(p[1]), float(p[2])

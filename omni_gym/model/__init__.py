@@ -1,0 +1,1 @@
+"""The robot model: wheel geometry and kinematics (no simulator, no gymnasium)."""

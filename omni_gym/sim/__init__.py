@@ -1,0 +1,1 @@
+"""Simulation: physics parameters, the traction kernel and the pymunk world."""

@@ -1,0 +1,713 @@
+"""omni_gym.control.saturation: sigma (eqs. 3-4), the cascade (eqs. 5-8), the other strategies."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from omni_gym.control.saturation import (
+    STRATEGIES,
+    Strategy,
+    Task,
+    saturate,
+    saturate_batch,
+    saturate_contributions,
+    sigma,
+)
+from omni_gym.model.robot import OmniRobot
+
+PROPERTY = settings(max_examples=200, deadline=None)
+CONTRIBUTION_STRATEGIES: tuple[Strategy, ...] = ("clip", "uniform", "paper", "margin")
+SCALING_STRATEGIES: tuple[Strategy, ...] = ("uniform", "paper", "margin")
+
+# ---------------------------------------------------------------------------------------------
+# Hypothesis strategies (shared helpers)
+# ---------------------------------------------------------------------------------------------
+
+# Nasty floats (1e300, subnormals, 0) mixed with moderate ones, so both extreme magnitudes and
+# partial saturation are common.
+values = st.one_of(
+    st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False),
+    st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False),
+)
+limits = st.one_of(st.floats(1e-300, 1e300), st.floats(0.1, 20.0))
+
+
+@st.composite
+def stacks(draw: st.DrawFn, n_tasks: tuple[int, int] = (1, 5)) -> np.ndarray:
+    n = draw(st.integers(3, 6))
+    tasks = draw(st.integers(*n_tasks))
+    q = draw(hnp.arrays(np.float64, (tasks, n), elements=values))
+    for j in range(tasks):  # some all-zero tasks, to exercise the zero-norm convention
+        if draw(st.integers(0, 9)) == 0:
+            q[j] = 0.0
+    return q
+
+
+@st.composite
+def budgets(draw: st.DrawFn) -> tuple[float, float | None]:
+    """(qdot_max, c1), c1 None (the default) or a fraction of qdot_max."""
+    qmax = draw(limits)
+    if draw(st.booleans()):
+        return qmax, None
+    return qmax, qmax * draw(st.floats(0.0, 1.0))
+
+
+def inf_norm(x: np.ndarray) -> float:
+    return float(np.abs(x).max())
+
+
+def effective_c1(qmax: float, c1: float | None) -> float:
+    return qmax if c1 is None else c1
+
+
+@st.composite
+def task_stacks(draw: st.DrawFn) -> list[Task]:
+    """Tasks with random, well-conditioned, full-rank Jacobians; consecutive tasks may share one."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    n = draw(st.integers(3, 6))
+    tasks: list[Task] = []
+    jac: np.ndarray | None = None
+    for k in range(draw(st.integers(1, 5))):
+        if jac is None or not draw(st.booleans()):
+            m = draw(st.integers(1, min(3, n)))
+            jac = rng.normal(size=(m, n))
+            while np.linalg.cond(jac) > 1e3:
+                jac = rng.normal(size=(m, n))
+        target = draw(hnp.arrays(np.float64, (jac.shape[0],), elements=values))
+        if draw(st.integers(0, 9)) == 0:
+            target[:] = 0.0
+        tasks.append(Task(jac, target, f"t{k}"))
+    return tasks
+
+
+def shared_groups(tasks: list[Task]) -> list[list[int]]:
+    groups = [[0]]
+    for k in range(1, len(tasks)):
+        if np.array_equal(tasks[k].jacobian, tasks[groups[-1][0]].jacobian):
+            groups[-1].append(k)
+        else:
+            groups.append([k])
+    return groups
+
+
+# ---------------------------------------------------------------------------------------------
+# sigma, eqs. (3)-(4)
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("x", "c", "expected"),
+    [
+        (0.5, 1.0, 1.0),  # 0 < |x| < c
+        (-0.5, 1.0, 1.0),
+        (2.0, 1.0, 0.5),  # |x| >= c: c/|x|
+        (-4.0, 1.0, 0.25),
+        (1.0, 1.0, 1.0),  # boundary |x| = c: c/|x| = 1
+        (-3.0, 3.0, 1.0),
+        (0.0, 1.0, 0.0),  # x = 0
+        (0.0, 0.0, 0.0),
+        (5.0, 0.0, 0.0),  # eq. (4)
+        (1e300, 1e-300, 0.0),  # underflows to 0, not NaN
+    ],
+)
+def test_sigma_matches_eq3(x: float, c: float, expected: float) -> None:
+    assert sigma(x, c) == expected
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False))
+@PROPERTY
+def test_sigma_zero_capacity_gives_zero_eq4(x: float) -> None:
+    assert sigma(x, 0.0) == 0.0
+
+
+@given(st.floats(0.0, 1e300))
+@PROPERTY
+def test_sigma_of_zero_is_zero(c: float) -> None:
+    assert sigma(0.0, c) == 0.0
+
+
+@given(st.floats(-1e300, 1e300), st.floats(0.0, 1e300))
+@PROPERTY
+def test_sigma_clips_x_to_capacity(x: float, c: float) -> None:
+    s = sigma(x, c)
+    assert 0.0 <= s <= 1.0
+    assert abs(x) * s <= c * (1 + 1e-15) + abs(x) * 5e-324  # a subnormal s rounds coarsely
+    if 0.0 < abs(x) <= c:
+        assert s == 1.0
+
+
+@pytest.mark.parametrize(
+    ("x", "c", "match"),
+    [(1.0, -1.0, "non-negative capacity"), (math.nan, 1.0, "finite"), (1.0, math.inf, "finite")],
+)
+def test_sigma_rejects_bad_arguments(x: float, c: float, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        sigma(x, c)
+
+
+# ---------------------------------------------------------------------------------------------
+# Properties of the contribution strategies
+# ---------------------------------------------------------------------------------------------
+
+
+@given(stacks(), budgets())
+@PROPERTY
+def test_every_strategy_obeys_eq8_and_stays_finite(
+    q: np.ndarray, budget: tuple[float, float | None]
+) -> None:
+    qmax, c1 = budget
+    c = effective_c1(qmax, c1)
+    for strategy in CONTRIBUTION_STRATEGIES:
+        res = saturate_contributions(q, qmax, strategy, c1=c1)
+        assert res.strategy == strategy
+        assert res.qdot.shape == (q.shape[1],)
+        assert res.scales.shape == (q.shape[0],)
+        assert np.isfinite(res.qdot).all() and np.isfinite(res.scales).all()
+        assert inf_norm(res.qdot) <= c <= qmax  # eq. (8); clip obeys it too (it clips to c1)
+        assert ((res.scales >= 0.0) & (res.scales <= 1.0)).all()
+        if res.capacities is not None:
+            assert np.isfinite(res.capacities).all()
+
+
+@given(stacks(), budgets())
+@PROPERTY
+def test_paper_capacities_never_increase_and_zero_propagates(
+    q: np.ndarray, budget: tuple[float, float | None]
+) -> None:
+    qmax, c1 = budget
+    res = saturate_contributions(q, qmax, "paper", c1=c1)
+    caps = res.capacities
+    assert caps is not None
+    assert caps[0] == effective_c1(qmax, c1)
+    assert (caps >= 0.0).all()
+    assert (np.diff(caps) <= 0.0).all()
+    zero = np.flatnonzero(caps == 0.0)
+    if zero.size:
+        assert (caps[zero[0] :] == 0.0).all()
+        norms = np.abs(q).max(axis=1)
+        dropped = (np.arange(len(caps)) >= zero[0]) & (norms > 0.0)
+        assert (res.scales[dropped] == 0.0).all()
+
+
+@given(stacks(), budgets())
+@PROPERTY
+def test_paper_is_the_cascade_of_eqs5_6(q: np.ndarray, budget: tuple[float, float | None]) -> None:
+    qmax, c1 = budget
+    res = saturate_contributions(q, qmax, "paper", c1=c1)
+    assert res.capacities is not None
+    c = effective_c1(qmax, c1)
+    for j, qj in enumerate(q):
+        norm = inf_norm(qj)
+        assert res.capacities[j] == c
+        # Scale sigma(||q_j||, c_j) of eq. (5); a zero task is reported fully executed.
+        assert res.scales[j] == (1.0 if norm == 0.0 else sigma(norm, c))
+        c = c - min(norm, c)  # eq. (6), with an exact 0 after a scaled task
+    if inf_norm(q) < 1e290:  # the weighted sum of eq. (5) can be formed without overflow
+        c1_ = effective_c1(qmax, c1)  # the implementation clamps roundoff to c1
+        expected = np.clip((res.scales[:, None] * q).sum(axis=0), -c1_, c1_)
+        scale = float(np.abs(res.scales[:, None] * q).sum())
+        assert np.allclose(res.qdot, expected, rtol=1e-12, atol=1e-12 * scale)
+
+
+@given(stacks(), st.floats(1.0, 2.0))
+@PROPERTY
+def test_without_saturation_every_strategy_returns_the_plain_sum_eq2(
+    q: np.ndarray, slack: float
+) -> None:
+    norms = np.abs(q).max(axis=1)
+    qmax = float(norms.sum()) * slack * (1 + 1e-9)
+    if not (0.0 < qmax < 1e307):
+        return
+    plain = q.sum(axis=0)
+    for strategy in CONTRIBUTION_STRATEGIES:
+        res = saturate_contributions(q, qmax, strategy)
+        assert (res.scales == 1.0).all(), strategy
+        assert not res.saturated
+        assert np.allclose(res.qdot, plain, rtol=1e-12, atol=1e-15 * qmax), strategy
+
+
+@given(stacks(), budgets(), st.floats(1.0, 10.0))
+@PROPERTY
+def test_top_task_is_unscaled_whenever_it_fits_alone(
+    q: np.ndarray, budget: tuple[float, float | None], slack: float
+) -> None:
+    qmax = max(budget[0], min(inf_norm(q[0]) * slack, 1e300))
+    for strategy in ("paper", "margin"):
+        assert saturate_contributions(q, qmax, strategy).scales[0] == 1.0
+
+
+@given(stacks(), budgets())
+@PROPERTY
+def test_margin_never_scales_a_task_more_than_paper(
+    q: np.ndarray, budget: tuple[float, float | None]
+) -> None:
+    qmax, c1 = budget
+    paper = saturate_contributions(q, qmax, "paper", c1=c1)
+    margin = saturate_contributions(q, qmax, "margin", c1=c1)
+    assert (margin.scales >= paper.scales).all()
+    assert paper.capacities is not None and margin.capacities is not None
+    assert (margin.capacities >= paper.capacities).all()
+
+
+@given(stacks(), budgets())
+@PROPERTY
+def test_margin_gives_each_task_the_largest_scale_its_wheel_margins_allow(
+    q: np.ndarray, budget: tuple[float, float | None]
+) -> None:
+    qmax, c1 = budget
+    c = effective_c1(qmax, c1)
+    if not (inf_norm(q) < 1e290 and c > 1e-290):
+        return
+    res = saturate_contributions(q, qmax, "margin", c1=c1)
+    prefix = np.cumsum(res.scales[:, None] * q, axis=0)  # accumulated command after each task
+    slack = 1e-9 * c + 1e-12 * float(np.abs(q).sum())
+    assert np.allclose(res.qdot, prefix[-1], rtol=0.0, atol=slack)  # a weighted sum, no clipping
+    for j, s in enumerate(res.scales):
+        assert inf_norm(prefix[j]) <= c + slack
+        if s < 1.0:  # some wheel the task pushes on is at its limit: s cannot grow
+            pushed = np.sign(q[j]) * prefix[j]
+            assert (pushed[q[j] != 0.0] >= c - slack).any()
+
+
+@given(stacks(), budgets())
+@PROPERTY
+def test_uniform_scales_every_task_alike_and_keeps_the_direction(
+    q: np.ndarray, budget: tuple[float, float | None]
+) -> None:
+    qmax, c1 = budget
+    res = saturate_contributions(q, qmax, "uniform", c1=c1)
+    assert (res.scales == res.scales[0]).all()
+    if inf_norm(q) < 1e290:
+        plain = q.sum(axis=0)
+        scale = float(np.abs(q).sum())
+        assert np.allclose(res.qdot, res.scales[0] * plain, rtol=1e-12, atol=1e-12 * scale)
+
+
+@given(stacks(), budgets())
+@PROPERTY
+def test_clip_reports_unit_scales_and_clips_the_plain_sum(
+    q: np.ndarray, budget: tuple[float, float | None]
+) -> None:
+    qmax, c1 = budget
+    c = effective_c1(qmax, c1)
+    res = saturate_contributions(q, qmax, "clip", c1=c1)
+    assert (res.scales == 1.0).all() and res.capacities is None
+    if inf_norm(q) < 1e290:
+        assert np.allclose(res.qdot, np.clip(q.sum(axis=0), -c, c), rtol=1e-12, atol=0.0)
+
+
+@st.composite
+def batches(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(qdots (B, N, n), qdot_max (B,), c1 (B,) or None)."""
+    rows, tasks, n = draw(st.integers(1, 4)), draw(st.integers(1, 5)), draw(st.integers(3, 6))
+    q = draw(hnp.arrays(np.float64, (rows, tasks, n), elements=values))
+    drawn = [draw(budgets()) for _ in range(rows)]
+    qmax = np.array([b[0] for b in drawn])
+    if draw(st.booleans()):
+        return q, qmax, None
+    return q, qmax, np.array([effective_c1(*b) for b in drawn])
+
+
+@given(batches(), st.booleans())
+@PROPERTY
+def test_batch_rows_equal_single_stack_results(
+    batch_input: tuple[np.ndarray, np.ndarray, np.ndarray | None], scalar_limit: bool
+) -> None:
+    q, qmax, c1 = batch_input
+    if scalar_limit:
+        qmax, c1 = np.full(len(q), qmax[0]), None
+    for strategy in CONTRIBUTION_STRATEGIES:
+        batch = saturate_batch(q, float(qmax[0]) if scalar_limit else qmax, strategy, c1=c1)
+        assert batch.qdot.shape == (len(q), q.shape[2]) and batch.scales.shape == q.shape[:2]
+        for b in range(len(q)):
+            c1_b = None if c1 is None else float(c1[b])
+            single = saturate_contributions(q[b], float(qmax[b]), strategy, c1=c1_b)
+            np.testing.assert_allclose(batch.qdot[b], single.qdot, rtol=1e-12, atol=0.0)
+            np.testing.assert_allclose(batch.scales[b], single.scales, rtol=1e-12, atol=0.0)
+            if single.capacities is None:
+                assert batch.capacities is None
+            else:
+                assert batch.capacities is not None
+                np.testing.assert_allclose(batch.capacities[b], single.capacities, rtol=1e-12)
+
+
+def test_batch_is_vectorized_over_rows() -> None:
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(1000, 4, 3)) * 5.0
+    res = saturate_batch(q, rng.uniform(1.0, 10.0, size=1000), "margin")
+    assert res.qdot.shape == (1000, 3) and res.saturated.shape == (1000,)
+    assert saturate_batch(np.zeros((0, 4, 3)), 8.7, "paper").qdot.shape == (0, 3)
+
+
+# ---------------------------------------------------------------------------------------------
+# Concrete examples
+# ---------------------------------------------------------------------------------------------
+
+
+def test_paper_drops_a_lower_task_that_margin_partly_executes() -> None:
+    # Task 0 saturates wheel 0; wheels 1 and 2 keep all their headroom.
+    q = [[2.0, 0.0, 0.0], [-0.5, 2.0, 0.0], [0.0, 0.0, 0.5]]
+    paper = saturate_contributions(q, 1.0, "paper")
+    assert paper.scales.tolist() == [0.5, 0.0, 0.0]
+    assert paper.capacities is not None and paper.capacities.tolist() == [1.0, 0.0, 0.0]
+    assert paper.qdot.tolist() == [1.0, 0.0, 0.0]
+    margin = saturate_contributions(q, 1.0, "margin")
+    # Wheel 1 limits task 1 to s = 1/2 (wheel 0 moves away from its limit); task 2 fits fully.
+    assert margin.scales.tolist() == [0.5, 0.5, 1.0]
+    assert np.allclose(margin.qdot, [0.75, 1.0, 0.5])
+    assert margin.saturated and paper.saturated
+
+
+def test_zero_task_is_reported_fully_executed() -> None:
+    res = saturate_contributions([[3.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]], 1.0)
+    assert res.scales.tolist() == [pytest.approx(1 / 3), 1.0, 0.0]
+    assert saturate_contributions([[0.0, 0.0, 0.0]], 1.0).scales.tolist() == [1.0]
+
+
+def test_clip_corrupts_the_direction_the_others_keep_it() -> None:
+    q = [[3.0, 1.0, 0.0]]
+    assert saturate_contributions(q, 1.0, "clip").qdot.tolist() == [1.0, 1.0, 0.0]
+    for strategy in SCALING_STRATEGIES:
+        assert np.allclose(saturate_contributions(q, 1.0, strategy).qdot, [1.0, 1 / 3, 0.0])
+
+
+@pytest.mark.parametrize("strategy", CONTRIBUTION_STRATEGIES)
+@pytest.mark.parametrize(
+    ("q", "qmax"),
+    [
+        ([[1.7e308, -1.7e308, 1.7e308], [1.7e308, -1.7e308, -1.7e308]], 1.7e308),
+        ([[1.7e308, -1.7e308, 1.7e308], [1.7e308, 1.7e308, 1e-300]], 5e-324),
+        ([[5e-324, -5e-324, 0.0], [1e-310, 0.0, 0.0]], 1e300),
+        ([[1e-300, 0.0, 0.0], [0.0, 1e300, 0.0]], 1e-300),
+    ],
+)
+def test_extreme_magnitudes_stay_finite_and_bounded(
+    strategy: Strategy, q: list[list[float]], qmax: float
+) -> None:
+    res = saturate_contributions(q, qmax, strategy)
+    assert np.isfinite(res.qdot).all() and np.isfinite(res.scales).all()
+    assert inf_norm(res.qdot) <= qmax
+    batch = saturate_batch([q], qmax, strategy)
+    np.testing.assert_array_equal(batch.qdot[0], res.qdot)
+
+
+def test_uniform_keeps_direction_when_the_plain_sum_overflows() -> None:
+    q = [[1.5e308, 1.5e308, 0.0], [1.5e308, -1.5e308, 0.0]]
+    res = saturate_contributions(q, 1.0, "uniform")
+    assert np.allclose(res.qdot, [1.0, 0.0, 0.0])
+    assert 0.0 < res.scales[0] < 1e-300
+
+
+# ---------------------------------------------------------------------------------------------
+# Tasks and saturate()
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def robot() -> OmniRobot:
+    return OmniRobot.paper()
+
+
+def controller_tasks(
+    r: OmniRobot, pos_ff: np.ndarray, pos_fb: np.ndarray, w_ff: float, w_fb: float
+) -> list[Task]:
+    return [
+        Task(r.J_lv, pos_ff, "position_ff", r.J_lv_pinv),
+        Task(r.J_lv, pos_fb, "position_fb", r.J_lv_pinv),
+        Task(r.J_w, np.array([w_ff]), "heading_ff", r.J_w_pinv),
+        Task(r.J_w, np.array([w_fb]), "heading_fb", r.J_w_pinv),
+    ]
+
+
+def y_velocity(r: OmniRobot, wheel_norm: float) -> np.ndarray:
+    """Body velocity along y whose J_lv⁺ contribution has ∞-norm ``wheel_norm``.
+
+    J_lv⁺ maps it to wheel speeds ∝ (-2, 1, 1): SNS can shift them along the null space
+    (1, 1, 1) of J_lv, so up to an ∞-norm of 4/3 q̇_max is feasible without scaling.
+    """
+    v = np.array([0.0, 1.0])
+    return v * wheel_norm / inf_norm(r.J_lv_pinv @ v)
+
+
+def test_task_qdot_is_pinv_times_target(robot: OmniRobot) -> None:
+    target = np.array([0.3, -0.2])
+    with_pinv = Task(robot.J_lv, target, "p", robot.J_lv_pinv)
+    without = Task(robot.J_lv, target, "p")
+    assert np.allclose(with_pinv.qdot, robot.J_lv_pinv @ target)
+    assert np.allclose(without.qdot, with_pinv.qdot)
+    assert np.allclose(robot.J_lv @ with_pinv.qdot, target)
+    assert Task(robot.J_w, 0.5).target.shape == (1,)
+
+
+@given(task_stacks(), budgets())
+@PROPERTY
+def test_saturate_equals_saturate_contributions_of_task_qdots(
+    tasks: list[Task], budget: tuple[float, float | None]
+) -> None:
+    qmax, c1 = budget
+    q = np.array([t.qdot for t in tasks])
+    for strategy in CONTRIBUTION_STRATEGIES:
+        a = saturate(tasks, qmax, strategy, c1=c1)
+        b = saturate_contributions(q, qmax, strategy, c1=c1)
+        np.testing.assert_array_equal(a.qdot, b.qdot)
+        np.testing.assert_array_equal(a.scales, b.scales)
+
+
+def test_saturate_with_precomputed_pinv_needs_no_decomposition(
+    robot: OmniRobot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def forbidden(*args: object, **kwargs: object) -> None:
+        raise AssertionError("no decomposition expected")
+
+    monkeypatch.setattr(np.linalg, "pinv", forbidden)
+    monkeypatch.setattr(np.linalg, "svd", forbidden)
+    tasks = controller_tasks(robot, np.array([0.5, 0.2]), np.array([0.3, 0.1]), 1.0, 2.0)
+    for strategy in CONTRIBUTION_STRATEGIES:
+        assert inf_norm(saturate(tasks, 8.7, strategy).qdot) <= 8.7
+
+
+def test_saturate_survives_targets_whose_contribution_overflows(robot: OmniRobot) -> None:
+    task = Task(robot.J_lv, np.array([1e308, -1e308]), "huge", robot.J_lv_pinv)
+    with np.errstate(over="ignore"):
+        assert not np.isfinite(task.qdot).all()
+    for strategy in STRATEGIES:
+        res = saturate([task], 8.7, strategy)
+        assert np.isfinite(res.qdot).all() and inf_norm(res.qdot) <= 8.7
+        assert inf_norm(res.qdot) > 8.0  # the wheel budget is used, not lost to underflow
+
+
+# ---------------------------------------------------------------------------------------------
+# SNS
+# ---------------------------------------------------------------------------------------------
+
+
+@given(task_stacks(), budgets())
+@PROPERTY
+def test_sns_obeys_the_limit_and_executes_the_top_task_at_least_as_fully_as_margin(
+    tasks: list[Task], budget: tuple[float, float | None]
+) -> None:
+    qmax, c1 = budget
+    c = effective_c1(qmax, c1)
+    sns = saturate(tasks, qmax, "sns", c1=c1)
+    margin = saturate(tasks, qmax, "margin", c1=c1)
+    assert sns.strategy == "sns" and sns.capacities is None
+    assert np.isfinite(sns.qdot).all() and np.isfinite(sns.scales).all()
+    assert inf_norm(sns.qdot) <= c
+    assert ((sns.scales >= 0.0) & (sns.scales <= 1.0)).all()
+    assert sns.scales[0] >= margin.scales[0] - 1e-12
+    # The top level executes exactly its scaled target, J q̇ = Σ s_k ẋ_k over its merged tasks.
+    group = shared_groups(tasks)[0]
+    jac = tasks[0].jacobian
+    subnormal = any(0.0 < sns.scales[k] < 1e-300 for k in group)  # such an s is imprecise
+    if max(inf_norm(tasks[k].target) for k in group) < 1e290 and c > 1e-290 and not subnormal:
+        terms = [sns.scales[k] * tasks[k].target for k in group]
+        expected = sum(terms)
+        # Roundoff of the wheel speeds, of the targets when they cancel each other, and of the
+        # null-space projection of lower levels with targets far beyond the limit.
+        lower = max(inf_norm(t.qdot) for t in tasks)
+        jac_size = float(np.abs(jac).sum())
+        tol = (1e-7 * c + 1e-15 * lower) * jac_size + 1e-12 * float(np.abs(terms).sum())
+        assert np.allclose(jac @ sns.qdot, expected, rtol=1e-7, atol=tol)
+
+
+@given(task_stacks(), st.floats(1.0, 10.0))
+@PROPERTY
+def test_sns_top_task_is_unscaled_whenever_it_fits_alone(tasks: list[Task], slack: float) -> None:
+    qmax = inf_norm(tasks[0].qdot) * slack
+    if not 1e-300 < qmax < 1e300:  # a subnormal J⁺ẋ is too imprecise to tell what fits
+        return
+    res = saturate(tasks, qmax, "sns")
+    assert res.scales[0] == 1.0
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(3, 6), st.floats(1.0, 2.0))
+@PROPERTY
+def test_sns_without_saturation_executes_every_decoupled_task(
+    seed: int, n: int, slack: float
+) -> None:
+    # Orthogonal rows split among tasks: J_j J_k⁺ = 0, so the prioritized solution is eq. (2).
+    rng = np.random.default_rng(seed)
+    basis = np.linalg.qr(rng.normal(size=(n, n)))[0]
+    sizes: list[int] = []
+    while sum(sizes) < n and len(sizes) < 5:
+        sizes.append(int(rng.integers(1, min(3, n - sum(sizes)) + 1)))
+    blocks = np.split(basis, np.cumsum(sizes))[: len(sizes)]
+    if len(blocks) > 1 and rng.integers(2):
+        blocks = blocks[:-1]  # leave some redundancy unused
+    tasks = [Task(b * rng.uniform(0.1, 10.0), rng.normal(size=len(b))) for b in blocks]
+    q = np.array([t.qdot for t in tasks])
+    qmax = float(np.abs(q).max(axis=1).sum()) * slack
+    res = saturate(tasks, qmax, "sns")
+    assert (res.scales == 1.0).all()
+    assert np.allclose(res.qdot, q.sum(axis=0), rtol=1e-9, atol=1e-12 * qmax)
+
+
+def test_sns_meets_the_position_task_in_full_where_paper_and_margin_scale_it(
+    robot: OmniRobot,
+) -> None:
+    qmax = robot.wheel_speed_limit_rad_s
+    target = y_velocity(robot, 1.2 * qmax)  # saturates wheel 0 alone
+    task = Task(robot.J_lv, target, "position", robot.J_lv_pinv)
+    for strategy in ("paper", "margin"):
+        assert saturate([task], qmax, strategy).scales[0] == pytest.approx(1 / 1.2)
+    sns = saturate([task], qmax, "sns")
+    assert sns.scales.tolist() == [1.0]
+    assert not sns.saturated
+    assert np.allclose(robot.J_lv @ sns.qdot, target)
+    assert inf_norm(sns.qdot) <= qmax
+    # The null space of J_lv is rotation: SNS spins the robot to keep every wheel in range.
+    assert abs(float((robot.J_w @ sns.qdot)[0])) > 0.1
+
+
+def test_sns_merges_shared_jacobian_tasks_feedforward_before_feedback(
+    robot: OmniRobot,
+) -> None:
+    qmax = robot.wheel_speed_limit_rad_s
+    ff, fb = y_velocity(robot, 0.5 * qmax), y_velocity(robot, 1.5 * qmax)
+    tasks = controller_tasks(robot, ff, fb, 0.1, 0.2)
+    sns = saturate(tasks, qmax, "sns")
+    # ff in full; fb up to the null-space limit 4/3 q̇_max: 0.5 + 1.5 s = 4/3.
+    assert sns.scales[0] == 1.0
+    assert sns.scales[1] == pytest.approx(5 / 9)
+    assert np.allclose(robot.J_lv @ sns.qdot, ff + sns.scales[1] * fb)
+    assert inf_norm(sns.qdot) <= qmax
+    for strategy in ("paper", "margin"):
+        res = saturate(tasks, qmax, strategy)
+        assert res.scales[0] == 1.0 and res.scales[1] < sns.scales[1]
+    # All wheels are at a limit: the heading level cannot hold any scale and is dropped.
+    assert np.allclose(np.abs(sns.qdot), qmax)
+    assert sns.scales[2:].tolist() == [0.0, 0.0]
+
+
+def test_sns_scales_feedforward_only_when_even_dropping_feedback_is_infeasible(
+    robot: OmniRobot,
+) -> None:
+    qmax = robot.wheel_speed_limit_rad_s
+    ff, fb = y_velocity(robot, 1.5 * qmax), y_velocity(robot, 0.2 * qmax)
+    sns = saturate(controller_tasks(robot, ff, fb, 0.0, 0.0), qmax, "sns")
+    margin = saturate(controller_tasks(robot, ff, fb, 0.0, 0.0), qmax, "margin")
+    assert sns.scales[1] == 0.0
+    assert sns.scales[0] == pytest.approx(8 / 9)  # 1.5 s = 4/3
+    assert sns.scales[0] > margin.scales[0] == pytest.approx(2 / 3)
+    assert np.allclose(robot.J_lv @ sns.qdot, sns.scales[0] * ff)
+
+
+def test_sns_executes_both_groups_when_they_fit(robot: OmniRobot) -> None:
+    qmax = robot.wheel_speed_limit_rad_s
+    ff, fb = y_velocity(robot, 0.2 * qmax), y_velocity(robot, 0.1 * qmax)
+    tasks = controller_tasks(robot, ff, fb, 0.3, -0.1)
+    sns = saturate(tasks, qmax, "sns")
+    assert sns.scales.tolist() == [1.0] * 4
+    assert np.allclose(sns.qdot, sum(t.qdot for t in tasks))
+    assert np.allclose(robot.J @ sns.qdot, [*(ff + fb), 0.2])
+
+
+def test_sns_reports_a_level_without_freedom_as_not_executed(robot: OmniRobot) -> None:
+    qmax = robot.wheel_speed_limit_rad_s
+    tasks = controller_tasks(robot, np.array([0.1, 0.0]), np.zeros(2), 0.2, 0.0)
+    residual = Task(robot.J, np.array([0.05, 0.05, 0.1]), "residual", robot.IK)
+    sns = saturate([*tasks, residual], qmax, "sns")
+    # Position and heading use all three wheels' freedom: the residual cannot act.
+    assert sns.scales.tolist() == [1.0, 1.0, 1.0, 1.0, 0.0]
+    assert np.allclose(sns.qdot, sum(t.qdot for t in tasks))
+    assert saturate([*tasks, residual], qmax, "margin").scales.tolist() == [1.0] * 5
+
+
+def test_sns_scales_the_heading_feedback_first(robot: OmniRobot) -> None:
+    qmax = robot.wheel_speed_limit_rad_s
+    w_unit = inf_norm(robot.J_w_pinv @ np.ones(1))  # wheel speed per rad/s of rotation
+    tasks = controller_tasks(robot, np.zeros(2), np.zeros(2), 0.5 * qmax / w_unit, qmax / w_unit)
+    sns = saturate(tasks, qmax, "sns")
+    assert sns.scales.tolist() == [1.0, 1.0, 1.0, pytest.approx(0.5)]
+    assert inf_norm(sns.qdot) == pytest.approx(qmax)
+
+
+# ---------------------------------------------------------------------------------------------
+# Bad input
+# ---------------------------------------------------------------------------------------------
+
+GOOD = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"strategy": "pape"}, r"unknown strategy 'pape'; valid strategies: clip, uniform, paper"),
+        ({"qdot_max": -1.0}, r"qdot_max must be a finite positive number, got -1.0"),
+        ({"qdot_max": 0.0}, r"qdot_max must be a finite positive number"),
+        ({"qdot_max": math.inf}, r"qdot_max must be a finite positive number"),
+        ({"qdot_max": math.nan}, r"qdot_max must be a finite positive number"),
+        ({"c1": 2.0}, r"c1 must satisfy 0 <= c1 <= qdot_max"),
+        ({"c1": -0.1}, r"c1 must satisfy 0 <= c1 <= qdot_max"),
+        ({"c1": math.nan}, r"c1 must satisfy"),
+        ({"qdots": [1.0, 2.0, 3.0]}, r"qdots must be a non-empty 2-D array"),
+        ({"qdots": np.zeros((0, 3))}, r"qdots must be a non-empty 2-D array"),
+        ({"qdots": [[1.0, math.nan, 0.0]]}, r"qdots\[0\] has NaN"),
+        ({"qdots": [[1.0, 0.0, 0.0], [math.inf, 0, 0]]}, r"qdots\[1\] has an infinite value"),
+        ({"qdots": [[1.0, 2.0], [3.0]]}, r"qdots must be a rectangular array"),
+        ({"strategy": "sns"}, r"'sns' needs the task Jacobians.*saturate\(\) with Task"),
+    ],
+)
+def test_saturate_contributions_rejects_bad_input(kwargs: dict[str, object], match: str) -> None:
+    args: dict[str, object] = {"qdots": GOOD, "qdot_max": 1.0, "strategy": "paper"} | kwargs
+    with pytest.raises(ValueError, match=match):
+        saturate_contributions(**args)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"qdots": np.zeros((2, 3))}, r"qdots must be a 3-D array"),
+        ({"qdots": np.full((2, 1, 3), np.nan)}, r"qdots has NaN"),
+        ({"qdot_max": [1.0, -2.0]}, r"qdot_max must be a finite positive number, got -2.0 \(row 1"),
+        ({"qdot_max": [1.0, 2.0, 3.0]}, r"qdot_max must be a scalar or have shape \(2,\)"),
+        ({"c1": [0.5, 3.0]}, r"c1 must satisfy 0 <= c1 <= qdot_max.*row 1"),
+        ({"strategy": "sns"}, r"'sns' needs the task Jacobians"),
+        ({"strategy": "nope"}, r"unknown strategy 'nope'"),
+    ],
+)
+def test_saturate_batch_rejects_bad_input(kwargs: dict[str, object], match: str) -> None:
+    args: dict[str, object] = {"qdots": np.ones((2, 2, 3)), "qdot_max": 2.0} | kwargs
+    with pytest.raises(ValueError, match=match):
+        saturate_batch(**args)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (([[1.0, 0.0, 0.0]], [math.nan], "heading_fb"), r"task 'heading_fb': target has NaN"),
+        (([[1.0, 0.0, math.inf]], [1.0], "w"), r"task 'w': jacobian has an infinite value"),
+        (([[1.0, 0.0, 0.0]], [1.0, 2.0], "w"), r"task 'w': target must have shape \(1,\)"),
+        (([1.0, 0.0, 0.0], [1.0]), r"task: jacobian must be a non-empty 2-D"),
+        ((np.ones((4, 3)), np.ones(4), "big"), r"task 'big': jacobian has more rows than joints"),
+        ((np.ones((2, 3)), np.ones(2), "r"), r"task 'r': jacobian \(2, 3\) is rank deficient"),
+        (
+            ([[1.0, 0.0, 0.0]], [1.0], "p", np.ones((1, 3))),
+            r"jacobian_pinv must have shape \(3, 1\)",
+        ),
+        (([[1.0, 0.0, 0.0]], [1.0], "p", [[1.0], [0.0], [math.nan]]), r"jacobian_pinv has NaN"),
+    ],
+)
+def test_task_rejects_bad_input(args: tuple[object, ...], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        Task(*args)  # type: ignore[arg-type]
+
+
+def test_saturate_rejects_bad_task_stacks(robot: OmniRobot) -> None:
+    with pytest.raises(ValueError, match="at least one task"):
+        saturate([], 8.7)
+    other = Task(np.ones((1, 4)), [1.0], "four")
+    with pytest.raises(ValueError, match=r"tasks\[1\] \('four'\) has 4 joints, but tasks\[0\]"):
+        saturate([Task(robot.J_w, [1.0], "w"), other], 8.7, "sns")
+    with pytest.raises(ValueError, match=r"tasks\[0\] is not a Task"):
+        saturate([[1.0, 0.0, 0.0]], 8.7)  # type: ignore[list-item]
+    with pytest.raises(ValueError, match="unknown strategy 'SNS'"):
+        saturate([Task(robot.J_w, [1.0])], 8.7, "SNS")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"qdot_max must be a finite positive number, got -1\.0"):
+        saturate([Task(robot.J_w, [1.0])], -1.0)

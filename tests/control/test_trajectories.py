@@ -1,0 +1,111 @@
+import numpy as np
+import pytest
+
+from omni_gym.control.trajectories import (
+    TRAJECTORIES,
+    Circle,
+    FigureEight,
+    FixedPoint,
+    RandomCurve,
+    RotatingCircle,
+    make_trajectory,
+)
+from omni_gym.model.robot import OmniRobot
+
+ALL = [Circle(), RotatingCircle(), FigureEight(), FixedPoint((0.5, -0.2), 0.3), RandomCurve(3)]
+
+
+@pytest.mark.parametrize("traj", ALL, ids=lambda t: t.name)
+def test_velocities_are_the_derivatives_of_positions(traj) -> None:
+    t = np.linspace(0.0, 30.0, 3001)
+    ref = traj.sample_many(t)
+    h = 1e-5
+    plus, minus = traj.sample_many(t + h), traj.sample_many(t - h)
+    np.testing.assert_allclose((plus.position - minus.position) / (2 * h), ref.velocity, atol=1e-6)
+    np.testing.assert_allclose(
+        (plus.heading - minus.heading) / (2 * h), ref.heading_rate, atol=1e-6
+    )
+
+
+@pytest.mark.parametrize("traj", ALL, ids=lambda t: t.name)
+def test_sample_agrees_with_sample_many(traj) -> None:
+    one = traj.sample(2.5)
+    many = traj.sample_many(np.array([2.5]))
+    np.testing.assert_array_equal(one.position, many.position[0])
+    np.testing.assert_array_equal(one.velocity, many.velocity[0])
+    assert one.heading == many.heading[0] and one.heading_rate == many.heading_rate[0]
+
+
+def test_circle_has_constant_heading_and_radius() -> None:
+    ref = Circle(radius_m=1.5, center=(1.0, 2.0)).sample_many(np.linspace(0, 50, 500))
+    np.testing.assert_allclose(np.hypot(ref.position[:, 0] - 1.0, ref.position[:, 1] - 2.0), 1.5)
+    np.testing.assert_array_equal(ref.heading, 0.0)
+
+
+def test_default_trajectories_satisfy_feasibility_eqs_28_29() -> None:
+    robot = OmniRobot.paper()
+    for traj in ALL:
+        report = traj.feasibility(robot, 60.0)
+        assert report.feasible, (traj.name, report)
+
+
+def test_feasibility_report_flags_a_too_fast_reference() -> None:
+    robot = OmniRobot.paper()
+    fast = Circle(angular_speed_rad_s=0.5).feasibility(robot, 20.0)  # 0.5 m/s
+    assert not fast.position_feasible
+    spin = RotatingCircle(heading_rate_rad_s=2.0).feasibility(robot, 20.0)
+    assert not spin.heading_feasible and spin.position_feasible
+    # |J_w⁺ φ̇| = (b/ρ) φ̇ for the paper's geometry.
+    assert spin.peak_heading_ff_rad_s == pytest.approx(2.0 * 0.2 / 0.05)
+
+
+def test_random_curve_is_seeded_and_respects_peaks() -> None:
+    t = np.linspace(0, 200, 20001)
+    a, b, c = (
+        RandomCurve(7).sample_many(t),
+        RandomCurve(7).sample_many(t),
+        RandomCurve(8).sample_many(t),
+    )
+    np.testing.assert_array_equal(a.position, b.position)
+    assert not np.allclose(a.position, c.position)
+    np.testing.assert_allclose(a.position[0], 0.0, atol=1e-12)
+    assert np.max(np.hypot(a.velocity[:, 0], a.velocity[:, 1])) <= 0.2 * 1.001
+    assert np.max(np.abs(a.position)) <= 1.5 * 1.001
+    assert np.max(np.abs(a.heading_rate)) <= 0.3 * 1.001
+
+
+def test_make_trajectory_by_name_and_errors() -> None:
+    assert set(TRAJECTORIES) == {
+        "circle",
+        "circle_rotating",
+        "figure_eight",
+        "fixed_point",
+        "random_curve",
+    }
+    assert isinstance(make_trajectory("circle", radius_m=2.0), Circle)
+    with pytest.raises(ValueError, match="unknown trajectory 'cirle'; valid trajectories: circle"):
+        make_trajectory("cirle")
+    with pytest.raises(ValueError, match=r"unknown option.*'radius'.*valid options: radius_m"):
+        make_trajectory("circle", radius=2.0)
+
+
+@pytest.mark.parametrize(
+    ("factory", "match"),
+    [
+        (lambda: Circle(radius_m=0.0), "radius_m"),
+        (lambda: Circle(angular_speed_rad_s=float("nan")), "angular_speed_rad_s"),
+        (lambda: RandomCurve(seed=-1), "seed"),
+        (lambda: FigureEight(amplitude_m=-1.0), "amplitude_m"),
+        (lambda: FixedPoint((float("inf"), 0.0)), "position"),
+    ],
+)
+def test_bad_parameters_raise(factory, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        factory()
+
+
+def test_bad_times_raise() -> None:
+    with pytest.raises(ValueError, match="finite"):
+        Circle().sample(float("nan"))
+    with pytest.raises(ValueError, match="1-D"):
+        Circle().sample_many(np.zeros((2, 2)))

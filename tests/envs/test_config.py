@@ -1,0 +1,65 @@
+import numpy as np
+import pytest
+
+from omni_gym.envs.config import EnvConfig, RewardWeights
+
+
+def test_defaults_are_valid_and_round_trip() -> None:
+    cfg = EnvConfig()
+    assert EnvConfig.from_kwargs(**cfg.as_dict()) == cfg
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"stratgy": "paper"}, "unknown option 'stratgy'; valid options: trajectory, "),
+        ({"trajectory": "square"}, "unknown trajectory 'square'"),
+        ({"trajectory_kwargs": {"radius": 1}}, "unknown option.*'radius'"),
+        ({"priority": "speed"}, "unknown priority"),
+        ({"strategy": "fast"}, "unknown strategy"),
+        ({"k_r": -1.0}, "k_r must be positive"),
+        ({"k_phi": float("nan")}, "k_phi must be finite"),
+        ({"episode_steps": 0}, "episode_steps"),
+        ({"episode_steps": 2.5}, "episode_steps"),
+        ({"initial_position_offset_m": (2.0, 1.0)}, "low <= high"),
+        ({"initial_heading_offset_rad": (0.0, 4.0)}, r"\[0, pi\]"),
+        ({"pose_noise_std_m": -0.1}, "pose_noise_std_m"),
+        ({"wheel_speed_limit_rad_s": 0.0}, "wheel_speed_limit_rad_s"),
+        ({"lookahead_steps": (0, 5)}, "lookahead_steps"),
+        ({"reward_weights": {"pos": 1.0}}, "unknown reward weight 'pos'"),
+        ({"reward_weights": {"clip": -1.0}}, "reward_weights.clip"),
+        ({"k_r": "1"}, "k_r must be a number"),
+        ({"k_r": True}, "k_r must be a number"),
+        ({"episode_steps": 10**12}, r"episode_steps must be an integer in \[1, 1000000\]"),
+        ({"lookahead_steps": ()}, "non-empty sequence of positive integers"),
+        ({"lookahead_steps": 5}, "lookahead_steps must be a sequence"),
+        ({"lookahead_steps": "5"}, "lookahead_steps must be a sequence"),
+        ({"trajectory": ["circle"]}, "unknown trajectory"),
+        ({"model_wheel_radius_scale": 1e300}, r"model_wheel_radius_scale must lie in \[0.5, 2.0\]"),
+        ({"model_wheel_distance_scale": 0.1}, "model_wheel_distance_scale must lie in"),
+    ],
+)
+def test_bad_options_are_refused_with_a_message_naming_them(kwargs, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        EnvConfig.from_kwargs(**kwargs)
+
+
+def test_mismatch_changes_only_the_model_robot() -> None:
+    cfg = EnvConfig(model_wheel_radius_scale=1.03, model_wheel_distance_scale=0.97)
+    assert cfg.true_robot().wheel_radius_m == 0.05
+    assert cfg.model_robot().wheel_radius_m == pytest.approx(0.05 * 1.03)
+    assert cfg.model_robot().wheel_distance_m == pytest.approx(0.2 * 0.97)
+
+
+def test_reward_weights_from_mapping() -> None:
+    cfg = EnvConfig.from_kwargs(reward_weights={"clip": 2.0})
+    assert cfg.reward_weights == RewardWeights(clip=2.0)
+
+
+def test_numpy_scalars_are_accepted_as_plain_numbers() -> None:
+    cfg = EnvConfig.from_kwargs(
+        k_r=np.float32(1.5), episode_steps=np.int64(7), lookahead_steps=(np.int64(2), 3)
+    )
+    assert cfg.k_r == 1.5 and type(cfg.k_r) is float
+    assert cfg.episode_steps == 7 and type(cfg.episode_steps) is int
+    assert cfg.lookahead_steps == (2, 3) and all(type(k) is int for k in cfg.lookahead_steps)

@@ -1,0 +1,520 @@
+"""Tests of omni_gym.envs.render on synthetic scenes (the env is only used by one guarded test)."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pygame")
+
+from gymnasium.error import DependencyNotInstalled
+
+from omni_gym.envs import render
+from omni_gym.envs.render import Renderer, speed_colour
+
+REPO = Path(__file__).resolve().parents[2]
+LIMIT = 8.7
+ALPHAS = np.array([0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0])
+
+
+def make_scene(**overrides: Any) -> dict[str, Any]:
+    """A paper-like scene: three wheels at 0°, 120°, 240°, b = 0.2 m, a circle reference."""
+    s = np.linspace(0.0, 2.0 * math.pi, 200)
+    scene: dict[str, Any] = {
+        "pose": (0.0, 0.0, 0.0),
+        "ref_pose": (1.0, 0.0, math.pi / 2),
+        "ref_path": np.stack([np.cos(s), np.sin(s)], axis=1),
+        "wheel_positions": 0.2 * np.stack([np.cos(ALPHAS), np.sin(ALPHAS)], axis=1),
+        "wheel_measured": np.zeros(3),
+        "wheel_cmd": None,
+        "wheel_limit": LIMIT,
+        "chassis_radius_m": 0.25,
+        "arena_half_size_m": 3.0,
+        "t": 0.0,
+        "e_pos": 0.0,
+        "e_heading": 0.0,
+        "clipped": False,
+        "mode": "direct",
+        "step": 0,
+    }
+    scene.update(overrides)
+    return scene
+
+
+def draw_once(scene: dict[str, Any], size: tuple[int, int] = (800, 600)) -> np.ndarray:
+    r = Renderer("rgb_array", size=size)
+    try:
+        frame = r.draw(scene)
+    finally:
+        r.close()
+    assert frame is not None
+    return frame
+
+
+def subprocess_env(**extra: str) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+    env.update(extra)
+    return env
+
+
+def arena_side(r: Renderer) -> int:
+    return r.arena_view(3.0).side
+
+
+# ------------------------------------------------------------------ construction and imports
+@pytest.mark.parametrize("mode", ["rgb", "ansi", "", "Human"])
+def test_unknown_mode_raises_value_error(mode: str) -> None:
+    with pytest.raises(ValueError, match="unknown render_mode"):
+        Renderer(mode)
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"fps": 0}, {"size": (10, 10)}, {"history_len": 1}], ids=["fps", "size", "history"]
+)
+def test_bad_arguments_raise_value_error(kwargs: dict[str, Any]) -> None:
+    with pytest.raises(ValueError):
+        Renderer("rgb_array", **kwargs)
+
+
+def test_importing_render_does_not_import_pygame() -> None:
+    code = "import omni_gym.envs.render, sys; assert 'pygame' not in sys.modules, 'pygame imported'"
+    result = subprocess.run(
+        [sys.executable, "-c", code], env=subprocess_env(), capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr
+
+
+def test_missing_pygame_raises_dependency_not_installed(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "pygame", None)  # makes `import pygame` raise ImportError
+    with pytest.raises(DependencyNotInstalled, match=r"omni_gym\[render\]"):
+        Renderer("rgb_array")
+
+
+# ------------------------------------------------------------------ frames
+@pytest.mark.parametrize("size", [(800, 600), (400, 300), (641, 480)])
+def test_rgb_array_frame_has_shape_height_width_3_uint8(size: tuple[int, int]) -> None:
+    frame = draw_once(make_scene(), size=size)
+    assert frame.shape == (size[1], size[0], 3)
+    assert frame.dtype == np.uint8
+    assert frame.flags["C_CONTIGUOUS"]
+    assert frame.std() > 0  # not a blank surface
+
+
+def test_frame_is_a_copy_not_a_view_of_the_surface() -> None:
+    r = Renderer("rgb_array")
+    first = r.draw(make_scene())
+    assert first is not None
+    kept = first.copy()
+    first[...] = 0  # writing into the returned frame must not touch the renderer
+    second = r.draw(make_scene())
+    r.close()
+    assert second is not None
+    np.testing.assert_array_equal(kept, second)
+
+
+def test_frame_changes_when_the_pose_moves() -> None:
+    r = Renderer("rgb_array")
+    view = r.arena_view(3.0)
+    side = view.side
+    r.close()
+    a = draw_once(make_scene(pose=(0.0, 0.0, 0.0)))
+    b = draw_once(make_scene(pose=(-1.5, -1.5, 1.0)))
+    assert np.any(a[:, :side] != b[:, :side])
+    # the chassis left the origin: a point inside the old chassis (off the heading line) is floor
+    u, v = view.point(0.05, 0.12)
+    assert tuple(a[v, u]) == render._CHASSIS
+    assert tuple(b[v, u]) == render._FLOOR
+
+
+def test_heading_line_follows_phi() -> None:
+    r = Renderer("rgb_array")
+    view = r.arena_view(3.0)
+    r.close()
+    up = draw_once(make_scene(pose=(0.0, 0.0, math.pi / 2)))
+    u, v = view.point(0.0, 0.15)  # on the heading line when φ = π/2, on the chassis when φ = 0
+    assert tuple(up[v, u]) == render._OUTLINE
+    right = draw_once(make_scene(pose=(0.0, 0.0, 0.0)))
+    assert tuple(right[v, u]) == render._CHASSIS
+
+
+def test_speed_colour_goes_green_yellow_red() -> None:
+    assert speed_colour(0.0) == render.GREEN
+    assert speed_colour(0.5) == render.YELLOW
+    assert speed_colour(1.0) == render.RED
+    assert speed_colour(3.0) == render.RED
+    assert speed_colour(-1.0) == render.GREEN
+    assert speed_colour(float("nan")) == render.RED
+    reds = [speed_colour(x)[0] - speed_colour(x)[1] for x in np.linspace(0.0, 1.0, 11)]
+    assert reds == sorted(reds)  # monotonically redder
+
+
+def wheel_pixels(
+    frame: np.ndarray, r: Renderer, scene: dict[str, Any], along: float, across: float
+) -> list[tuple[int, int, int]]:
+    """Pixels at each wheel centre + along·d_i + across·n_i (world frame, metres)."""
+    view = r.arena_view(scene["arena_half_size_m"])
+    x, y, phi = scene["pose"]
+    rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+    out = []
+    for p in scene["wheel_positions"]:
+        alpha = math.atan2(p[1], p[0])
+        d = rot @ np.array([math.sin(alpha), -math.cos(alpha)])
+        n = np.array([-d[1], d[0]])
+        q = np.array([x, y]) + rot @ p + along * d + across * n
+        u, v = view.point(float(q[0]), float(q[1]))
+        c = frame[v, u]
+        out.append((int(c[0]), int(c[1]), int(c[2])))
+    return out
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.7, -2.0])
+def test_wheel_colour_at_the_limit_differs_from_rest(phi: float) -> None:
+    r = Renderer("rgb_array")
+    rest = make_scene(pose=(0.3, -0.2, phi), wheel_measured=np.zeros(3))
+    at_limit = make_scene(
+        pose=(0.3, -0.2, phi), wheel_measured=np.array([LIMIT, -LIMIT, LIMIT]), step=1
+    )
+    f_rest = r.draw(rest)
+    f_limit = r.draw(at_limit)
+    assert f_rest is not None and f_limit is not None
+    assert wheel_pixels(f_rest, r, rest, 0.0, 0.0) == [render.GREEN] * 3
+    assert wheel_pixels(f_limit, r, at_limit, 0.0, 0.0) == [render.RED] * 3
+    r.close()
+
+
+def test_wheel_colour_uses_measured_not_commanded_speed() -> None:
+    r = Renderer("rgb_array")
+    scene = make_scene(wheel_measured=np.full(3, 0.5 * LIMIT), wheel_cmd=np.full(3, 3 * LIMIT))
+    frame = r.draw(scene)
+    assert frame is not None
+    assert wheel_pixels(frame, r, scene, 0.0, 0.0) == [render.YELLOW] * 3
+    r.close()
+
+
+def test_wheel_bars_lie_along_the_drive_direction() -> None:
+    r = Renderer("rgb_array")
+    scene = make_scene(
+        pose=(0.2, 0.1, 0.4),
+        wheel_positions=0.35 * np.stack([np.cos(ALPHAS), np.sin(ALPHAS)], axis=1),
+        chassis_radius_m=0.5,
+        arena_half_size_m=2.0,
+        wheel_measured=np.full(3, LIMIT),
+    )
+    frame = r.draw(scene)
+    assert frame is not None
+    # the bar extends ±0.3·R along d_i and ±0.08·R across it
+    assert wheel_pixels(frame, r, scene, 0.12, 0.0) == [render.RED] * 3
+    assert wheel_pixels(frame, r, scene, -0.12, 0.0) == [render.RED] * 3
+    assert render.RED not in wheel_pixels(frame, r, scene, 0.0, 0.12)
+    r.close()
+
+
+def test_clipped_flag_is_drawn_with_and_without_fonts(monkeypatch: pytest.MonkeyPatch) -> None:
+    for _ in range(2):
+        r = Renderer("rgb_array")
+        side = arena_side(r)
+        off = r.draw(make_scene(clipped=False))
+        on = r.draw(make_scene(clipped=True))
+        r.close()
+        assert off is not None and on is not None
+        # the flag sits at the top of the panel, above the plots (whose clip strip is also red)
+        top_on, top_off = on[:60, side:], off[:60, side:]
+        assert np.all(top_on == render.RED, axis=2).sum() > 200
+        assert not np.all(top_off == render.RED, axis=2).any()
+        monkeypatch.setattr(render, "_load_font", lambda pg, size: None)
+
+
+# ------------------------------------------------------------------ history
+def episode(r: Renderer, steps: int, scale: float = 1.0) -> None:
+    for k in range(steps):
+        r.draw(
+            make_scene(
+                step=k,
+                t=0.05 * k,
+                e_pos=scale * (0.2 + 0.1 * math.sin(k / 3)),
+                e_heading=scale * 0.5 * math.cos(k / 5),
+                wheel_measured=LIMIT * np.sin(np.array([k, k + 2.0, k + 4.0]) / 4),
+                wheel_cmd=2 * LIMIT * np.sin(np.array([k, k + 2.0, k + 4.0]) / 4),
+                clipped=k % 3 == 0,
+                pose=(0.01 * k, 0.0, 0.0),
+            )
+        )
+
+
+def test_reset_clears_the_history() -> None:
+    fresh = draw_once(make_scene(step=30))
+    r = Renderer("rgb_array")
+    episode(r, 30)
+    assert r.history_length == 30
+    continued = r.draw(make_scene(step=30))
+    assert continued is not None
+    assert np.any(continued != fresh)  # the history is drawn
+    r.reset()
+    assert r.history_length == 0
+    after_reset = r.draw(make_scene(step=30))
+    r.close()
+    assert after_reset is not None
+    np.testing.assert_array_equal(after_reset, fresh)
+
+
+def test_history_is_capped_at_history_len() -> None:
+    r = Renderer("rgb_array", history_len=25)
+    episode(r, 60)
+    assert r.history_length == 25
+    r.close()
+
+
+def test_redrawing_a_step_replaces_its_sample_and_an_earlier_step_restarts() -> None:
+    r = Renderer("rgb_array")
+    episode(r, 10)
+    r.draw(make_scene(step=9))
+    assert r.history_length == 10
+    r.draw(make_scene(step=0))  # a new episode without reset()
+    assert r.history_length == 1
+    r.close()
+
+
+def test_history_restarts_when_the_wheel_count_changes() -> None:
+    r = Renderer("rgb_array")
+    episode(r, 5)
+    four = 0.2 * np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    frame = r.draw(make_scene(step=5, wheel_positions=four, wheel_measured=np.ones(4)))
+    assert frame is not None
+    assert r.history_length == 1
+    r.close()
+
+
+# ------------------------------------------------------------------ robustness
+def test_draws_without_fonts(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(render, "_load_font", lambda pg, size: None)
+    r = Renderer("rgb_array")
+    episode(r, 5)
+    frame = r.draw(make_scene(step=5, clipped=True))
+    r.close()
+    assert frame is not None and frame.shape == (600, 800, 3)
+
+
+def test_a_font_that_fails_while_rendering_does_not_crash(monkeypatch: pytest.MonkeyPatch) -> None:
+    class BrokenFont:
+        def get_linesize(self) -> int:
+            return 14
+
+        def render(self, *args: Any) -> Any:
+            raise RuntimeError("font not initialised")
+
+    monkeypatch.setattr(render, "_load_font", lambda pg, size: BrokenFont())
+    r = Renderer("rgb_array")
+    episode(r, 3)
+    frame = r.draw(make_scene(step=3, clipped=True))
+    r.close()
+    assert frame is not None and frame.shape == (600, 800, 3)
+
+
+def test_a_font_that_breaks_mid_frame_does_not_crash(monkeypatch: pytest.MonkeyPatch) -> None:
+    state = {"calls": 0, "fail_after": 10**9}
+
+    class FlakyFont:
+        def __init__(self, real: Any) -> None:
+            self.real = real
+
+        def get_linesize(self) -> int:
+            return int(self.real.get_linesize())
+
+        def render(self, *args: Any) -> Any:
+            state["calls"] += 1
+            if state["calls"] > state["fail_after"]:
+                raise RuntimeError("font not initialised")
+            return self.real.render(*args)
+
+    real_load = render._load_font
+    monkeypatch.setattr(render, "_load_font", lambda pg, size: FlakyFont(real_load(pg, size)))
+    r = Renderer("rgb_array")
+    r.draw(make_scene(clipped=True))  # the static layer and one frame: counts the text calls
+    r.close()
+    total = state["calls"]
+    assert total > 10  # the fake font really was used
+    for fail_after in range(total):  # fail at every text call of a first frame in turn
+        state.update(calls=0, fail_after=fail_after)
+        r = Renderer("rgb_array")
+        frame = r.draw(make_scene(clipped=True))
+        r.close()
+        assert frame is not None and frame.shape == (600, 800, 3)
+
+
+def test_non_finite_values_do_not_crash() -> None:
+    r = Renderer("rgb_array")
+    episode(r, 3)
+    nan = float("nan")
+    frame = r.draw(
+        make_scene(
+            step=3,
+            pose=(nan, 0.0, 0.0),
+            ref_pose=(math.inf, 0.0, 0.0),
+            e_pos=nan,
+            e_heading=math.inf,
+            wheel_measured=np.array([nan, 1e12, -math.inf]),
+            wheel_cmd=np.array([nan, 1.0, 2.0]),
+        )
+    )
+    frame = r.draw(make_scene(step=4, pose=(1e9, -1e9, 0.0)))
+    r.close()
+    assert frame is not None and frame.shape == (600, 800, 3)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"pose": (0.0, 0.0)}, "pose"),
+        ({"wheel_measured": np.zeros(2)}, "wheel_measured"),
+        ({"wheel_cmd": np.zeros(4)}, "wheel_cmd"),
+        ({"wheel_positions": np.zeros((3, 3))}, "wheel_positions"),
+        ({"wheel_limit": 0.0}, "wheel_limit"),
+        ({"arena_half_size_m": -1.0}, "arena_half_size_m"),
+    ],
+)
+def test_malformed_scene_raises_value_error(overrides: dict[str, Any], match: str) -> None:
+    r = Renderer("rgb_array")
+    with pytest.raises(ValueError, match=match):
+        r.draw(make_scene(**overrides))
+    r.close()
+
+
+def test_missing_scene_key_raises_value_error_naming_it() -> None:
+    scene = make_scene()
+    del scene["ref_path"]
+    r = Renderer("rgb_array")
+    with pytest.raises(ValueError, match="ref_path"):
+        r.draw(scene)
+    r.close()
+
+
+def test_minimal_scene_without_optional_keys_draws() -> None:
+    scene = {k: v for k, v in make_scene().items() if k in render.REQUIRED_SCENE_KEYS}
+    frame = draw_once(scene)
+    assert frame.shape == (600, 800, 3)
+
+
+def test_close_is_idempotent_and_draw_after_close_raises() -> None:
+    r = Renderer("rgb_array")
+    r.close()
+    r.close()
+    with pytest.raises(RuntimeError, match="close"):
+        r.draw(make_scene())
+
+
+# ------------------------------------------------------------------ human mode
+HUMAN_SCRIPT = """
+import numpy as np, pygame
+from omni_gym.envs.render import Renderer
+r = Renderer("human", fps=1000, size=(640, 480))
+out = [r.draw({
+    "pose": (0.1 * k, 0.0, 0.0), "ref_pose": (0.5, 0.0, 0.0),
+    "ref_path": np.array([[0.0, 0.0], [1.0, 1.0]]),
+    "wheel_positions": np.array([[0.2, 0.0], [-0.1, 0.17], [-0.1, -0.17]]),
+    "wheel_measured": np.full(3, 8.7), "wheel_limit": 8.7, "chassis_radius_m": 0.25,
+    "arena_half_size_m": 3.0, "step": k,
+}) for k in range(3)]
+assert out == [None, None, None], out
+assert pygame.display.get_surface().get_size() == (640, 480)
+r.close()
+assert not pygame.display.get_init()
+print("ok")
+"""
+
+
+def test_human_mode_with_the_dummy_video_driver() -> None:
+    result = subprocess.run(
+        [sys.executable, "-c", HUMAN_SCRIPT],
+        env=subprocess_env(SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().endswith("ok")
+
+
+def test_human_mode_without_a_video_device_raises_a_clear_error() -> None:
+    code = (
+        "from omni_gym.envs.render import Renderer\n"
+        "try:\n"
+        "    Renderer('human')\n"
+        "except RuntimeError as exc:\n"
+        "    assert 'rgb_array' in str(exc), exc\n"
+        "    print('raised')\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        env=subprocess_env(SDL_VIDEODRIVER="no_such_driver"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "raised"
+
+
+def test_human_mode_draws_into_the_display_surface_headless() -> None:
+    """The ``human`` path end to end on SDL's dummy video driver (no screen needed)."""
+    code = (
+        "import pygame\n"
+        "from omni_gym.envs.render import Renderer\n"
+        "from tests.envs.test_render import make_scene\n"
+        "r = Renderer('human', fps=1000)\n"
+        "assert r.draw(make_scene()) is None\n"
+        "surface = pygame.display.get_surface()\n"
+        "assert surface.get_size() == (800, 600), surface.get_size()\n"
+        "colours = {tuple(surface.get_at((x, 300))) for x in range(0, 800, 7)}\n"
+        "assert len(colours) > 3, colours  # something was drawn\n"
+        "r.close()\n"
+        "print('ok')\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=REPO,
+        env=subprocess_env(SDL_VIDEODRIVER="dummy"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().endswith("ok")
+
+
+@pytest.mark.skipif(
+    not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")), reason="no display"
+)
+def test_human_mode_opens_a_window() -> None:  # pragma: no cover - needs a display
+    r = Renderer("human", fps=1000)
+    assert r.draw(make_scene()) is None
+    r.close()
+
+
+# ------------------------------------------------------------------ with the environment
+def test_env_rgb_array_render_changes_after_stepping() -> None:
+    import gymnasium as gym
+
+    import omni_gym  # noqa: F401  (registers the ids)
+
+    env = gym.make("OmniTrack-v0", render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        first = env.render()
+        assert isinstance(first, np.ndarray)
+        assert first.shape == (600, 800, 3) and first.dtype == np.uint8
+        action = np.array([0.5, 0.2, 0.3], dtype=np.float32)
+        for _ in range(20):
+            env.step(action)
+        later = env.render()
+        assert isinstance(later, np.ndarray)
+        assert np.any(later != first)
+    finally:
+        env.close()
