@@ -41,10 +41,10 @@ def test_import_works_where_numba_cannot_cache(tmp_path: Path) -> None:
         "import numpy as np, omni_gym.compiler as j, omni_gym.sim.physics as p;"
         "import omni_gym.model.robot as r;"
         "print(j.tanh_array(np.array([0.5]))[0]);"
-        "s = p.OmniPhysics(r.OmniRobot.paper()); s.step([3.0, 3.0, 3.0]); print(s._jit is None)"
+        "s = p.OmniPhysics(r.OmniRobot.paper()); s.step([3.0, 3.0, 3.0]); print(s.pose[2] < 0)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True
     )
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == [repr(math.tanh(0.5)), "False"]
+    assert out.stdout.split() == [repr(math.tanh(0.5)), "True"]

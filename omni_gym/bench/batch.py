@@ -1,40 +1,61 @@
 """Throughput of the batched physics: ``python -m omni_gym.bench.batch``.
 
 Measures control periods (robot-steps) per second of
-:class:`~omni_gym.sim.batch.BatchOmniPhysics` against
-:class:`~omni_gym.sim.batch.LoopedBatchPhysics` (``N`` single physics in a loop) and against
-:func:`~omni_gym.sim.batch.bare_physics_rate` (pymunk alone, no robot model) at the
-same ``N``, in the same run, and prints a table of ratios. Each figure is the median of
-``--rounds`` interleaved repeats, since the machines are shared and noisy. Two command profiles:
-random saturating commands in ``[-1.5, 1.5]·q̇_max`` and moderate ones in ``[-0.5, 0.5]·q̇_max``,
-a fresh draw every period; the robots start uniformly in the inner half of the arena.
+:class:`~omni_gym.sim.batch.BatchOmniPhysics` against ``N`` single
+:class:`~omni_gym.sim.physics.OmniPhysics` stepped in a loop and against
+:func:`bare_physics_rate` (pymunk alone, no robot model) at the same ``N``, in the same run, and
+prints a table of ratios. Each figure is the median of ``--rounds`` interleaved repeats, since
+the machines are shared and noisy. Two command profiles: random saturating commands in
+``[-1.5, 1.5]·q̇_max`` and moderate ones in ``[-0.5, 0.5]·q̇_max``, a fresh draw every period;
+the robots start uniformly in the inner half of the arena.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+import pymunk
+import pymunk.batch as pb
+from numpy.typing import ArrayLike
 
 from omni_gym.model.robot import OmniRobot
-from omni_gym.sim.batch import BatchOmniPhysics, LoopedBatchPhysics, bare_physics_rate
-from omni_gym.sim.physics import PhysicsParams
+from omni_gym.sim.batch import BatchOmniPhysics
+from omni_gym.sim.physics import OmniPhysics, PhysicsParams
+from omni_gym.sim.world import BUMPER_FRICTION, COLLISION_BIAS, WALL_RADIUS_M, add_arena_walls
 
 #: Command profiles: name and the command range as a fraction of ``q̇_max``.
 PROFILES = (("saturating", 1.5), ("moderate", 0.5))
 
 
+class LoopedPhysics:
+    """``N`` single robots stepped one after the other: the reference of the batched physics."""
+
+    def __init__(self, robot: OmniRobot, params: PhysicsParams, num_envs: int) -> None:
+        self.sims = [OmniPhysics(robot, params) for _ in range(num_envs)]
+
+    def reset(self, indices: ArrayLike, poses: ArrayLike) -> None:
+        """Place robots ``indices`` at ``poses``."""
+        for i, pose in zip(np.asarray(indices).tolist(), np.asarray(poses), strict=True):
+            self.sims[i].reset(pose)
+
+    def step(self, wheel_cmd: ArrayLike) -> None:
+        """Step every robot with its row of ``wheel_cmd``."""
+        for sim, cmd in zip(self.sims, np.asarray(wheel_cmd), strict=True):
+            sim.step(cmd)
+
+
 def _physics_rate(
-    cls: type[BatchOmniPhysics] | type[LoopedBatchPhysics],
+    cls: type[BatchOmniPhysics] | type[LoopedPhysics],
     robot: OmniRobot,
     params: PhysicsParams,
     num_envs: int,
     steps: int,
     scale: float,
-    stats: dict[str, int] | None = None,
 ) -> float:
     """Robot-steps per second of ``cls.step`` with fresh random commands every period."""
     rng = np.random.default_rng(0)
@@ -46,17 +67,10 @@ def _physics_rate(
     sim.reset(np.arange(num_envs), poses)
     qmax = robot.wheel_speed_limit_rad_s
     cmds = rng.uniform(-scale * qmax, scale * qmax, (steps, num_envs, robot.n_wheels))
-    counts = {"substeps": 0, "multi_round": 0, "scalar": 0}
     start = time.perf_counter()
     for k in range(steps):
         sim.step(cmds[k])
-        if isinstance(sim, BatchOmniPhysics):
-            for key in counts:
-                counts[key] += sim.stats[key]
-    elapsed = time.perf_counter() - start
-    if stats is not None:
-        stats.update(counts)
-    return num_envs * steps / elapsed
+    return num_envs * steps / (time.perf_counter() - start)
 
 
 def _median(fn: Callable[[], float], rounds: int) -> float:
@@ -83,19 +97,15 @@ def run(sizes: Sequence[int], periods: int, rounds: int) -> list[dict[str, float
 
         bare = _median(bare_rate, rounds)
         for name, scale in PROFILES:
-            counts: dict[str, int] = {}
             batch_rates: list[float] = []
             looped_rates: list[float] = []
             for _ in range(rounds):
-                batch_rates.append(
-                    _physics_rate(BatchOmniPhysics, robot, params, n, steps, scale, counts)
-                )
+                batch_rates.append(_physics_rate(BatchOmniPhysics, robot, params, n, steps, scale))
                 looped_rates.append(
-                    _physics_rate(LoopedBatchPhysics, robot, params, n, looped_steps, scale)
+                    _physics_rate(LoopedPhysics, robot, params, n, looped_steps, scale)
                 )
             batch = statistics.median(batch_rates)
             looped = statistics.median(looped_rates)
-            substeps = max(1, counts["substeps"])
             rows.append(
                 {
                     "N": n,
@@ -105,8 +115,6 @@ def run(sizes: Sequence[int], periods: int, rounds: int) -> list[dict[str, float
                     "bare": bare,
                     "batch/looped": batch / looped,
                     "batch/bare": batch / bare,
-                    "multi_round": counts["multi_round"] / substeps,
-                    "scalar": counts["scalar"] / substeps,
                 }
             )
     return rows
@@ -116,16 +124,94 @@ def format_table(rows: Sequence[dict[str, float | str]]) -> str:
     """The rows as a Markdown table (rates in robot-steps per second)."""
     head = (
         "| N | commands | batch steps/s | looped steps/s | bare pymunk steps/s "
-        "| batch/looped | batch/bare | multi-round | scalar solve |"
+        "| batch/looped | batch/bare |"
     )
-    lines = [head, "|" + "---|" * 9]
+    lines = [head, "|" + "---|" * 7]
     for r in rows:
         lines.append(
             f"| {r['N']} | {r['commands']} | {r['batch']:,.0f} | {r['looped']:,.0f} "
-            f"| {r['bare']:,.0f} | {r['batch/looped']:.1f} | {r['batch/bare']:.2f} "
-            f"| {r['multi_round']:.3f} | {r['scalar']:.5f} |"
+            f"| {r['bare']:,.0f} | {r['batch/looped']:.1f} | {r['batch/bare']:.2f} |"
         )
     return "\n".join(lines)
+
+
+def bare_physics_rate(robot: OmniRobot, params: PhysicsParams, num_envs: int, steps: int) -> float:
+    """Robot-steps (control periods) per second of the bare pymunk part of ``num_envs`` robots.
+
+    One pymunk space with ``num_envs`` chassis bodies (mass, moment and circle of
+    :class:`~omni_gym.sim.physics.OmniPhysics`), each in its own arena of four thick wall segments,
+    the arenas on a grid far enough apart not to touch. Every one of the ``params.substeps``
+    substeps of a period writes all forces and torques with ``pymunk.batch``, calls
+    ``space.step(h)`` and reads all positions, angles and velocities back with
+    ``pymunk.batch`` (step 9 of :mod:`omni_gym.sim.traction` without steps 1-8): no motors, no
+    traction, no env logic. Bodies start in the middle half of their arenas with a small random
+    force (σ = 5 N) whose sign flips at 0.5 s and then every second, so they swing back and
+    forth by a few centimetres to half a metre without reaching a wall, as free robots do:
+    contacts would make pymunk, and so the yardstick, slower.
+
+    Args:
+        robot: The robot (only its identity; the chassis comes from ``params``).
+        params: Mass, chassis radius, arena size, period and substeps.
+        num_envs: Number of bodies ``N``.
+        steps: Control periods timed.
+
+    Returns:
+        ``num_envs * steps`` divided by the elapsed wall time.
+    """
+    del robot
+    nenv = int(num_envs)
+    space = pymunk.Space()
+    space.gravity = (0.0, 0.0)
+    space.collision_bias = COLLISION_BIAS
+    mass = params.mass_kg
+    moment = 0.5 * mass * params.chassis_radius_m**2
+    rng = np.random.default_rng(0)
+    o = params.arena_half_size_m + WALL_RADIUS_M
+    pitch = 2.0 * o + 4.0 * WALL_RADIUS_M  # wall centre lines 2 wall thicknesses apart
+    side = math.ceil(math.sqrt(nenv))
+    half = params.arena_half_size_m - params.chassis_radius_m
+    for k in range(nenv):
+        cx, cy = (k % side) * pitch, (k // side) * pitch
+        body = pymunk.Body(mass, moment)
+        body.position = (cx + rng.uniform(-half, half) * 0.5, cy + rng.uniform(-half, half) * 0.5)
+        shape = pymunk.Circle(body, params.chassis_radius_m)
+        shape.friction = BUMPER_FRICTION
+        shape.elasticity = 0.0
+        space.add(body, shape)
+        add_arena_walls(space, params.arena_half_size_m, (cx, cy))
+    write = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+    read = (
+        pb.BodyFields.POSITION
+        | pb.BodyFields.ANGLE
+        | pb.BodyFields.VELOCITY
+        | pb.BodyFields.ANGULAR_VELOCITY
+    )
+    out = pb.Buffer()
+    pb.get_space_bodies(space, pb.BodyFields.BODY_ID, out)
+    records = len(memoryview(out.int_buf()).cast("P"))
+    forces = np.zeros((records, pb.get_body_layout(write).float_stride))
+    forces[:, :2] = rng.normal(0.0, 5.0, (records, 2))
+    inp = pb.Buffer()
+    inp.set_float_buf(forces)
+    h = params.control_period_s / params.substeps
+    state = np.zeros((0, 0))
+    # Flips at 0.5 s, 1.5 s, 2.5 s, ...: the velocity swings between ±v, the body between its
+    # start and at most a·(0.5 s)² away (half a metre for the largest forces drawn).
+    flip = max(1, round(1.0 / params.control_period_s))
+    start = time.perf_counter()
+    for k in range(steps):
+        if (k + flip // 2) % flip == 0:
+            forces[:, :2] *= -1.0
+            inp.set_float_buf(forces)
+        for _ in range(params.substeps):
+            pb.set_space_bodies(space, write, inp)
+            space.step(h)
+            out.clear()
+            pb.get_space_bodies(space, read, out)
+            state = np.frombuffer(out.float_buf(), dtype=np.float64).reshape(records, -1)
+    elapsed = time.perf_counter() - start
+    assert state.shape[0] == records
+    return nenv * steps / elapsed
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -140,11 +226,6 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.quick:
         periods, rounds = max(1000, periods // 10), 1
     print(format_table(run(args.sizes, periods, rounds)))
-    print(
-        "\nmulti-round: fraction of robot-substeps whose wheel pattern changed in the first "
-        "active-set round (solved by further vectorized rounds); scalar solve: fraction that "
-        "needed the single physics' scalar solve."
-    )
 
 
 if __name__ == "__main__":

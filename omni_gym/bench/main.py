@@ -15,7 +15,7 @@ Sections (``--only`` picks some):
 - ``bare``: the batched env against the bare physics limit at the same ``N``: one pymunk space
   with the same bodies, each in its own walled arena, and the same substeps, bodies read and
   written with ``pymunk.batch`` and stepped, no motors, traction or env logic
-  (:func:`omni_gym.sim.batch.bare_physics_rate`). Target: ≥ 0.4 at ``N`` = 256.
+  (:func:`omni_gym.bench.batch.bare_physics_rate`). Target: ≥ 0.4 at ``N`` = 256.
 - ``safety``: the batched ``OmniTrackSafe-v0`` against the batched ``OmniTrack-v0`` at the same
   ``N`` (256): the layer's cost as a percentage of a step. Target: ≤ 10 %.
 - ``sb3``: stable-baselines3 PPO training throughput (env steps per second of wall time in
@@ -253,7 +253,7 @@ def bench_vector(budget: Budget) -> list[Row]:
 def bench_bare(budget: Budget) -> list[Row]:
     """The batched env against the bare pymunk limit at the same ``N``."""
     sizes = (16,) if budget.quick else (TARGET_N, 1024)
-    from omni_gym.sim.batch import bare_physics_rate
+    from omni_gym.bench.batch import bare_physics_rate
 
     rows = []
     for n in sizes:

@@ -71,7 +71,7 @@ from omni_gym.envs.step_math import (
     wrap_angles,
 )
 from omni_gym.model.robot import OmniRobot
-from omni_gym.sim.batch import BatchOmniPhysics, _count_nonzero, check_num_envs
+from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
 from omni_gym.sim.physics import PhysicsParams
 from omni_gym.validation import is_integer
 
@@ -611,7 +611,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
                 f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {a.shape}"
             )
         finite_all = np.isfinite(a)
-        if _count_nonzero(finite_all) != finite_all.size:
+        if not finite_all.all():
             finite = np.logical_and.reduce(finite_all, axis=1)
             bad = ~finite & ~ignored
             if bad.any():
@@ -624,7 +624,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         # Per row, as column ORs (a reduction along the 3-long axis costs several times more).
         clipped: BoolArray = outside[:, 0] | outside[:, 1]
         clipped |= outside[:, 2]
-        if _count_nonzero(outside):
+        if outside.any():
             np.clip(a, -1.0, 1.0, out=a)
         return a, clipped
 

@@ -1,28 +1,34 @@
-"""The constants of the traction substep (steps 1-9 of :mod:`omni_gym.sim.physics`), precomputed.
+"""The constants of the traction substep (:mod:`omni_gym.sim.traction`), precomputed.
 
 :func:`traction_constants` turns a robot and its :class:`~omni_gym.sim.params.PhysicsParams`
 into :class:`TractionConstants`: the body-frame matrices of the implicit motor, traction and
 roller-damping substep (effective masses, their inverses for every active-set pattern, the
-chassis response). ``_kernel_tables`` lays them out as Python floats for the interpreted
-kernels and as one vector for the compiled one (:mod:`omni_gym.sim.kernel`).
+chassis response). :func:`kernel_constants` lays them out for the compiled kernel as a
+:class:`KernelConstants` record of a few arrays, each entry addressed by a name defined here
+(``s[DT]``, ``wheels[W_DX, i]``), never by a bare offset.
 """
 
 from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_gym.model.robot import FloatArray, OmniRobot
-from omni_gym.sim import kernel as physics_jit
+from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.params import PhysicsParams
+from omni_gym.types import FloatArray
 
 __all__ = [
+    "CONTACT_MARGIN_M",
+    "CONTACT_TOLERANCE_M",
     "MAX_ACTIVE_SET_WHEELS",
     "PGS_SWEEPS",
+    "KernelConstants",
     "TractionConstants",
+    "kernel_constants",
     "traction_constants",
 ]
 
@@ -30,6 +36,10 @@ __all__ = [
 PGS_SWEEPS = 4
 #: Robots with more wheels skip the active-set solve (it precomputes 3ⁿ matrices) for step 6b.
 MAX_ACTIVE_SET_WHEELS = 6
+#: Extra distance (m) kept between the chassis and a wall before a period runs without pymunk.
+CONTACT_MARGIN_M = 0.01
+#: A chassis closer than this to a wall face after a substep counts as touching it (m).
+CONTACT_TOLERANCE_M = 1e-3
 
 
 @dataclass(frozen=True)
@@ -174,114 +184,90 @@ def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConst
     )
 
 
-F3 = tuple[float, ...]
+# --- The compiled kernel's record ----------------------------------------------------------------
+
+# Names of the entries of KernelConstants.scalars (indices generated in this order).
+(
+    SUBSTEPS, DT, D00, D01, D10, D11, RHO, WB, DTJ, IB, CW, CS, DQ, KP, KIDT, LMAX, TMAX,
+    MH, IH, M_INV, I_INV, QDOT_MAX, PERIOD, ACCEL_BOUND, CONTACT_MARGIN, FREE_LIMIT,
+    CONTACT_LIMIT, ACTIVE_SET,
+) = range(28)  # fmt: skip
+N_SCALARS = 28
+# Names of the rows of KernelConstants.wheels (one column per wheel).
+W_DX, W_DY, W_AX, W_AY, W_AW, W_DIAG_LIN, W_DIAG_SAT = range(7)
+N_WHEEL_ROWS = 7
 
 
-@dataclass(frozen=True)
-class _KernelTables:
-    """:class:`TractionConstants` as Python floats and tuples for the scalar kernels."""
+class KernelConstants(NamedTuple):
+    """What the compiled substep reads, as a record of arrays (numba passes it by reference).
 
-    constants: TractionConstants
-    dx: F3
-    dy: F3
-    kinv: tuple[F3, ...]
-    resp: tuple[F3, ...]
-    w_mat: tuple[F3, ...]
-    w3: F3
-    diag_lin: F3
-    diag_sat: F3
-    damp: tuple[float, float, float, float]
-    ops: tuple[tuple[F3, ...], ...] | None
-    ops3: tuple[F3, ...] | None
-    as_consts: tuple[float, float, float, float, float, float, float]
-    force_consts: tuple[float, float, float, float]
-    k3: F3 | None
-    jit: FloatArray | None
+    Attributes:
+        scalars: The scalars, by the names above: substeps ``S``, substep ``h`` (``DT``), the
+            damping matrix ``D`` (``D00`` … ``D11``), ``ρ`` (``RHO``), ``b`` (``WB``), ``h/J_w``
+            (``DTJ``), ``1/β`` (``IB``), the compliances ``ρ/(J_w β)`` (``CW``) and ``ρ/J_w``
+            (``CS``), ``h τ_max / J_w`` (``DQ``), ``k_p``, ``h k_i`` (``KIDT``), ``λ_max``,
+            ``τ_max``, ``m/h`` (``MH``), ``I/h`` (``IH``), ``1/m``, ``1/I``, ``q̇_max``, the period
+            ``T``, the acceleration bound ``μ g``, the contact margin, the free limit
+            (``arena half size − chassis radius``), the contact limit (that minus the contact
+            tolerance) and whether active-set tables exist (``ACTIVE_SET``, 1.0 or 0.0).
+        wheels: Per-wheel rows ``(7, n)``: drive direction ``d_i`` (``W_DX``, ``W_DY``), the
+            twist response ``M⁻¹ Gᵀ`` (``W_AX``, ``W_AY``, ``W_AW``) and the diagonals ``K_ii``
+            (``W_DIAG_LIN``) and ``ρ²/J_w + W_ii`` (``W_DIAG_SAT``).
+        kinv: ``K⁻¹`` ``(n, n)``.
+        wmat: ``W = G M⁻¹ Gᵀ`` ``(n, n)``.
+        ops: The active-set inverses ``A_P⁻¹`` ``(3ⁿ, n, n)`` (a single zero matrix without
+            active-set tables).
+    """
 
-
-def _floats(a: FloatArray) -> F3:
-    return tuple(float(v) for v in a)
+    scalars: FloatArray
+    wheels: FloatArray
+    kinv: FloatArray
+    wmat: FloatArray
+    ops: FloatArray
 
 
 @functools.lru_cache(maxsize=64)
-def _kernel_tables(robot: OmniRobot, params: PhysicsParams) -> _KernelTables:
-    """The kernels' constants, computed once per (robot, params) pair."""
+def kernel_constants(robot: OmniRobot, params: PhysicsParams) -> KernelConstants:
+    """The compiled kernel's constants of a robot and parameters (computed once per pair).
+
+    Args:
+        robot: Wheel geometry and the actuator limit.
+        params: Physical parameters.
+
+    Returns:
+        The record; its arrays are read-only.
+    """
     c = traction_constants(robot, params)
-    dx, dy = _floats(c.directions[:, 0]), _floats(c.directions[:, 1])
-    kinv = tuple(_floats(row) for row in c.effective_mass_inverse)
-    resp = tuple(_floats(row) for row in c.twist_response)
-    w_mat = tuple(_floats(row) for row in c.chassis_response)
+    s = np.zeros(N_SCALARS)
     dm = c.damping_matrix
-    damp = (float(dm[0, 0]), float(dm[0, 1]), float(dm[1, 0]), float(dm[1, 1]))
-    ops = ops3 = None
-    if c.active_set_inverse is not None:
-        ops = tuple(tuple(_floats(row) for row in mat) for mat in c.active_set_inverse)
-        ops3 = tuple(tuple(v for row in mat for v in row) for mat in ops)
-    k3 = None
-    if c.n_wheels == 3:
-        k3 = (
-            c.substep_s,
-            *damp,
-            c.wheel_radius_m,
-            c.wheel_distance_m,
-            dx[0],
-            dy[0],
-            dx[1],
-            dy[1],
-            dx[2],
-            dy[2],
-            *kinv[0],
-            *kinv[1],
-            *kinv[2],
-            *resp[0],
-            *resp[1],
-            *resp[2],
-            c.drive_gain_rad_s_per_nm,
-            1.0 / c.beta,
-            c.wheel_compliance_linear,
-            c.speed_loop_kp,
-            c.integral_gain_nm_per_rad_s,
-            c.impulse_limit_n_s,
-            c.torque_limit_nm,
-        )
-    as_consts = (
-        c.wheel_radius_m,
-        c.drive_gain_rad_s_per_nm * c.torque_limit_nm,
-        c.wheel_compliance_linear,
-        c.wheel_compliance_saturated,
-        c.speed_loop_kp,
-        c.torque_limit_nm,
-        c.impulse_limit_n_s,
-    )
-    # Velocity change -> force (m/h, I/h), and pymunk's inverse mass and moment.
-    force_consts = (
-        c.mass_kg / c.substep_s,
-        c.moment_kg_m2 / c.substep_s,
-        1.0 / c.mass_kg,
-        1.0 / c.moment_kg_m2,
-    )
-    w3 = tuple(v for row in w_mat for v in row)
-    diag_lin, diag_sat = _floats(c.diagonal_linear), _floats(c.diagonal_saturated)
-    jit = None
-    if k3 is not None and ops3 is not None:
-        jit = physics_jit.kernel_constants(
-            k3, as_consts, force_consts, w3, diag_lin, diag_sat, ops3
-        )
-    return _KernelTables(
-        constants=c,
-        dx=dx,
-        dy=dy,
-        kinv=kinv,
-        resp=resp,
-        w_mat=w_mat,
-        w3=w3,
-        diag_lin=diag_lin,
-        diag_sat=diag_sat,
-        damp=damp,
-        ops=ops,
-        ops3=ops3,
-        as_consts=as_consts,
-        force_consts=force_consts,
-        k3=k3,
-        jit=jit,
+    s[SUBSTEPS] = params.substeps
+    s[DT] = c.substep_s
+    s[D00], s[D01], s[D10], s[D11] = dm[0, 0], dm[0, 1], dm[1, 0], dm[1, 1]
+    s[RHO], s[WB] = c.wheel_radius_m, c.wheel_distance_m
+    s[DTJ], s[IB] = c.drive_gain_rad_s_per_nm, 1.0 / c.beta
+    s[CW], s[CS] = c.wheel_compliance_linear, c.wheel_compliance_saturated
+    s[DQ] = c.drive_gain_rad_s_per_nm * c.torque_limit_nm
+    s[KP], s[KIDT] = c.speed_loop_kp, c.integral_gain_nm_per_rad_s
+    s[LMAX], s[TMAX] = c.impulse_limit_n_s, c.torque_limit_nm
+    s[MH], s[IH] = c.mass_kg / c.substep_s, c.moment_kg_m2 / c.substep_s
+    s[M_INV], s[I_INV] = 1.0 / c.mass_kg, 1.0 / c.moment_kg_m2
+    s[QDOT_MAX] = c.wheel_speed_limit_rad_s
+    s[PERIOD] = params.control_period_s
+    s[ACCEL_BOUND] = params.friction_coefficient * params.gravity_m_s2
+    s[CONTACT_MARGIN] = CONTACT_MARGIN_M
+    s[FREE_LIMIT] = params.arena_half_size_m - params.chassis_radius_m
+    s[CONTACT_LIMIT] = s[FREE_LIMIT] - CONTACT_TOLERANCE_M
+    s[ACTIVE_SET] = 0.0 if c.active_set_inverse is None else 1.0
+    wheels = np.zeros((N_WHEEL_ROWS, c.n_wheels))
+    wheels[W_DX], wheels[W_DY] = c.directions[:, 0], c.directions[:, 1]
+    wheels[W_AX], wheels[W_AY], wheels[W_AW] = c.twist_response
+    wheels[W_DIAG_LIN], wheels[W_DIAG_SAT] = c.diagonal_linear, c.diagonal_saturated
+    n = c.n_wheels
+    ops = np.zeros((1, n, n)) if c.active_set_inverse is None else c.active_set_inverse
+    return KernelConstants(
+        scalars=_frozen(s),
+        wheels=_frozen(wheels),
+        kinv=_frozen(c.effective_mass_inverse),
+        wmat=_frozen(c.chassis_response),
+        ops=_frozen(ops),
     )

@@ -16,7 +16,6 @@ from gymnasium.vector.utils import batch_space
 
 import omni_gym  # noqa: F401  (registers the ids)
 import omni_gym.envs.vector as vector_module
-import omni_gym.sim.batch as physics_batch
 from omni_gym.compiler import JIT_ENABLED, tanh_array
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer
@@ -58,7 +57,6 @@ def kernel(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> s
     """
     if request.param == "vectorized":
         monkeypatch.setattr(vector_module, "SCALAR_BELOW", 1)
-        monkeypatch.setattr(physics_batch, "VECTORIZE_FROM", 1)
     return str(request.param)
 
 

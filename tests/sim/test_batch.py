@@ -1,4 +1,8 @@
-"""BatchOmniPhysics against N single OmniPhysics: bit for bit, state by state."""
+"""BatchOmniPhysics against N single OmniPhysics: bit for bit, state by state.
+
+The robots of a batch share one pymunk space near the walls, each single robot has its own: the
+comparison shows that sharing the space couples nothing.
+"""
 
 from __future__ import annotations
 
@@ -8,19 +12,14 @@ from typing import Any
 import numpy as np
 import pytest
 
+from omni_gym.bench.batch import LoopedPhysics, bare_physics_rate
 from omni_gym.model.robot import OmniRobot
-from omni_gym.sim.batch import BatchOmniPhysics, LoopedBatchPhysics, bare_physics_rate
+from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.sim.physics import OmniPhysics, PhysicsParams
 
 ROBOT = OmniRobot.paper()
 QMAX = ROBOT.wheel_speed_limit_rad_s
 FOUR_WHEELS = OmniRobot(wheel_angles_rad=(0.3, 0.3 + math.pi / 2, 0.3 + math.pi, 0.3 - math.pi / 2))
-#: The batch's kernels: compiled (numba), vectorized numpy, and the small-batch loop.
-KERNELS: dict[str, dict[str, Any]] = {
-    "compiled": {"compiled_kernel": True},
-    "numpy": {"compiled_kernel": False, "vectorize_from": 1},
-    "loop": {"compiled_kernel": False, "vectorize_from": 1000},
-}
 STATE = (
     "poses",
     "velocity_world",
@@ -34,6 +33,29 @@ STATE = (
 )
 
 
+class Singles:
+    """``N`` single robots, each its own world, with the batch's read-outs."""
+
+    def __init__(self, robot: OmniRobot, params: PhysicsParams, n_envs: int) -> None:
+        self.looped = LoopedPhysics(robot, params, n_envs)
+        self.sims = self.looped.sims
+
+    def reset(self, idx: Any, poses: Any, twists: Any = None, wheels: Any = None) -> None:
+        for j, i in enumerate(np.asarray(list(idx)).tolist()):
+            self.sims[i].reset(
+                poses[j],
+                (0.0, 0.0, 0.0) if twists is None else twists[j],
+                None if wheels is None else wheels[j],
+            )
+
+    def step(self, cmd: Any) -> None:
+        self.looped.step(cmd)
+
+    def __getattr__(self, name: str) -> Any:
+        single = {"poses": "pose", "last_applied_cmd": "last_applied_cmd"}.get(name, name)
+        return np.array([np.asarray(getattr(s, single)) for s in self.sims])
+
+
 def snapshot(sim: Any) -> dict[str, bytes]:
     """Every observable state array as raw bytes (``-0.0`` and ``0.0`` differ)."""
     out = {}
@@ -43,7 +65,7 @@ def snapshot(sim: Any) -> dict[str, bytes]:
     return out
 
 
-def assert_same(batch: BatchOmniPhysics, looped: LoopedBatchPhysics, when: str) -> None:
+def assert_same(batch: BatchOmniPhysics, looped: Singles, when: str) -> None:
     a, b = snapshot(batch), snapshot(looped)
     for name in STATE:
         if a[name] != b[name]:
@@ -69,12 +91,11 @@ def run_pair(
     seed: int = 0,
     reach: float = 2.0,
     reset_every: int = 0,
-    kernel: str = "numpy",
-) -> tuple[BatchOmniPhysics, LoopedBatchPhysics, int]:
+) -> tuple[BatchOmniPhysics, Singles, int]:
     """Step both with the same commands, comparing every period; returns the contact count."""
     rng = np.random.default_rng(seed)
-    batch = BatchOmniPhysics(robot, params, n_envs, **KERNELS[kernel])
-    looped = LoopedBatchPhysics(robot, params, n_envs)
+    batch = BatchOmniPhysics(robot, params, n_envs)
+    looped = Singles(robot, params, n_envs)
     poses = random_poses(rng, n_envs, reach)
     batch.reset(range(n_envs), poses)
     looped.reset(range(n_envs), poses)
@@ -103,8 +124,7 @@ def uniform_commands(n_envs: int, n_wheels: int, scale: float) -> Any:
     return draw
 
 
-@pytest.mark.parametrize("kernel", KERNELS)
-def test_random_saturating_commands_bit_for_bit_with_partial_resets(kernel: str) -> None:
+def test_random_saturating_commands_bit_for_bit_with_partial_resets() -> None:
     n_envs = 12
 
     def draw(rng: np.random.Generator, k: int) -> np.ndarray:
@@ -113,19 +133,13 @@ def test_random_saturating_commands_bit_for_bit_with_partial_resets(kernel: str)
         cmd[(k + 5) % n_envs] = rng.uniform(-0.3 * QMAX, 0.3 * QMAX, 3)  # and one moderate
         return cmd
 
-    batch, _, _ = run_pair(
-        ROBOT, PhysicsParams(), n_envs, 1000, draw, reset_every=97, kernel=kernel
-    )
+    batch, _, _ = run_pair(ROBOT, PhysicsParams(), n_envs, 1000, draw, reset_every=97)
     assert batch.last_clipped.any()
 
 
-@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
-def test_sliding_wheels_small_friction_bit_for_bit(kernel: str) -> None:
+def test_sliding_wheels_small_friction_bit_for_bit() -> None:
     params = PhysicsParams(friction_coefficient=0.05)
-    batch, _, _ = run_pair(params=params, robot=ROBOT, n_envs=8, periods=1000, seed=1,
-                           commands=uniform_commands(8, 3, 3.0), kernel=kernel)  # fmt: skip
-    if kernel == "numpy":
-        assert batch.stats["multi_round"] > 0
+    run_pair(ROBOT, params, 8, 1000, uniform_commands(8, 3, 3.0), seed=1)
 
 
 def test_robots_driven_into_walls_bit_for_bit() -> None:
@@ -143,11 +157,8 @@ def test_robots_driven_into_walls_bit_for_bit() -> None:
             return rng.uniform(-1.5 * QMAX, 1.5 * QMAX, (n_envs, 3))
         return base + rng.normal(0.0, 0.2 * QMAX, base.shape)
 
-    for kernel in KERNELS:
-        _, _, contacts = run_pair(
-            ROBOT, PhysicsParams(), n_envs, 600, draw, seed=2, reach=2.4, kernel=kernel
-        )
-        assert contacts > 50
+    _, _, contacts = run_pair(ROBOT, PhysicsParams(), n_envs, 600, draw, seed=2, reach=2.4)
+    assert contacts > 50
 
 
 def test_walls_with_sliding_and_fresh_spaces_after_reset() -> None:
@@ -159,11 +170,8 @@ def test_walls_with_sliding_and_fresh_spaces_after_reset() -> None:
             0.0, QMAX, (n_envs, 3)
         )
 
-    for kernel in ("numpy", "compiled"):
-        _, _, contacts = run_pair(
-            ROBOT, params, n_envs, 400, draw, seed=3, reach=2.6, reset_every=50, kernel=kernel
-        )
-        assert contacts > 0
+    _, _, contacts = run_pair(ROBOT, params, n_envs, 400, draw, seed=3, reach=2.6, reset_every=50)
+    assert contacts > 0
 
 
 def test_four_wheels_bit_for_bit() -> None:
@@ -177,33 +185,9 @@ def test_many_wheels_without_active_set_bit_for_bit() -> None:
     run_pair(seven, PhysicsParams(), 3, 60, uniform_commands(3, 7, 1.5), seed=6)
 
 
-@pytest.mark.parametrize("rounds", [0, 1, 2])
-def test_scalar_fallback_gives_the_same_bits(rounds: int) -> None:
-    """With the vectorized rounds cut short, every robot left unresolved takes the scalar
-    solve, restarted where the single physics would start it."""
-    n_envs = 6
-    rng = np.random.default_rng(8)
-    for params in (PhysicsParams(), PhysicsParams(friction_coefficient=0.05)):
-        batch = BatchOmniPhysics(ROBOT, params, n_envs, **KERNELS["numpy"])
-        batch._max_rounds = rounds
-        looped = LoopedBatchPhysics(ROBOT, params, n_envs)
-        poses = random_poses(rng, n_envs, 1.5)
-        batch.reset(range(n_envs), poses)
-        looped.reset(range(n_envs), poses)
-        scalar = 0
-        for k in range(80):
-            cmd = rng.uniform(-2.0 * QMAX, 2.0 * QMAX, (n_envs, 3))
-            batch.step(cmd)
-            looped.step(cmd)
-            scalar += batch.stats["scalar"]
-            assert_same(batch, looped, f"period {k}")
-        assert scalar > 0
-
-
-@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
-def test_reset_matches_single_reset_with_twists_and_wheel_speeds(kernel: str) -> None:
-    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 4, **KERNELS[kernel])
-    looped = LoopedBatchPhysics(ROBOT, PhysicsParams(), 4)
+def test_reset_matches_single_reset_with_twists_and_wheel_speeds() -> None:
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 4)
+    looped = Singles(ROBOT, PhysicsParams(), 4)
     poses = [[0.1, -0.2, 0.3], [1.0, 1.0, -2.0], [-1.5, 0.5, 7.0], [0.0, -0.0, -0.0]]
     twists = [[0.2, -0.1, 0.5], [0.0, 0.0, -0.0], [-0.3, 0.4, 1.0], [0.0, 0.0, 0.0]]
     for sim in (batch, looped):
@@ -219,16 +203,15 @@ def test_reset_matches_single_reset_with_twists_and_wheel_speeds(kernel: str) ->
     assert batch.steps.tolist() == [1, 1, 1, 1]
 
 
-@pytest.mark.parametrize("kernel", KERNELS)
-def test_single_copy_continues_identically(kernel: str) -> None:
-    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 3, **KERNELS[kernel])
+def test_single_copy_continues_identically() -> None:
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 3)
     rng = np.random.default_rng(9)
     batch.reset(range(3), [[2.6, 0.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 2.0, 0.0]])
     push = np.tile(ROBOT.IK @ np.array([1.0, 0.0, 0.0]) * 2.0, (3, 1))
     for _ in range(20):
         batch.step(push)
     assert batch.wall_contact[0]
-    copy: OmniPhysics = batch.single(0)
+    copy = OmniPhysics.from_batch(batch, 0)
     for _ in range(30):
         cmd = rng.uniform(-QMAX, QMAX, (3, 3))
         batch.step(cmd)
@@ -252,7 +235,7 @@ def test_non_finite_command_names_the_env_and_leaves_the_state(bad: float) -> No
     for shape in [(5,), (4, 3), (5, 4)]:
         with pytest.raises(ValueError, match="shape"):
             batch.step(np.ones(shape))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="numbers"):
         batch.step([["a", "b", "c"]] * 5)
     assert snapshot(batch) == before
 
@@ -283,11 +266,10 @@ def test_bare_physics_rate_is_a_positive_rate() -> None:
     assert math.isfinite(rate) and rate > 0.0
 
 
-@pytest.mark.parametrize("kernel", KERNELS)
-def test_pickled_copy_continues_bit_for_bit_near_walls(kernel: str) -> None:
+def test_pickled_copy_continues_bit_for_bit_near_walls() -> None:
     import pickle
 
-    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 4, **KERNELS[kernel])
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 4)
     batch.reset(range(4), [[2.6, 0.0, 0.0], [0.0, -2.6, 1.0], [0.0, 0.0, 0.0], [1.0, 1.0, 2.0]])
     rng = np.random.default_rng(11)
     push = np.tile(ROBOT.IK @ np.array([1.0, -1.0, 0.0]) * 2.0, (4, 1))
@@ -302,20 +284,39 @@ def test_pickled_copy_continues_bit_for_bit_near_walls(kernel: str) -> None:
         assert snapshot(batch) == snapshot(copy)
 
 
-def test_unpickled_batch_takes_the_kernel_choice_of_the_loading_process() -> None:
-    import pickle
+def test_a_robot_does_not_depend_on_which_others_share_the_space() -> None:
+    """Robot 0 near a corner gives the same bits alone and among 15 others at walls."""
+    rng = np.random.default_rng(12)
+    corner = [2.65, 2.6, 0.4]
+    push = ROBOT.IK @ np.array([1.0, 1.0, 0.2]) * 2.0
+    alone = BatchOmniPhysics(ROBOT, PhysicsParams(), 1)
+    crowd = BatchOmniPhysics(ROBOT, PhysicsParams(), 16)
+    alone.reset([0], [corner])
+    crowd.reset(range(16), [corner, *random_poses(rng, 15, 2.7).tolist()])
+    contacts = 0
+    for k in range(200):
+        cmd = rng.uniform(-1.5 * QMAX, 1.5 * QMAX, (16, 3))
+        if k % 50 < 30:
+            cmd[0] = push
+        alone.step(cmd[:1])
+        crowd.step(cmd)
+        contacts += int(crowd.wall_contact.sum())
+        assert alone.poses[0].tobytes() == crowd.poses[0].tobytes(), k
+        assert alone.wheel_speeds[0].tobytes() == crowd.wheel_speeds[0].tobytes(), k
+    assert contacts > 100 and len(crowd.world.members) > 1
 
-    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 3)
-    batch.reset(range(3), np.zeros((3, 3)))
-    state = pickle.loads(pickle.dumps(batch.__dict__))  # a deep copy
-    for name in ("_compiled_kernel", "_jit_limits"):  # absent in pickles of older versions
-        del state[name]
-    old = BatchOmniPhysics.__new__(BatchOmniPhysics)
-    old.__setstate__(state)
-    copy = pickle.loads(pickle.dumps(batch))
-    for sim in (old, copy):
-        assert sim._jit is sim._helper._jit  # decided by OMNI_GYM_JIT here, not in the pickle
-    cmd = np.full((3, 3), 4.0)
-    for sim in (batch, old, copy):
-        sim.step(cmd)
-    assert snapshot(old) == snapshot(batch) == snapshot(copy)
+
+def test_contact_free_periods_equal_pymunk_integration_bit_for_bit() -> None:
+    """The compiled free flight is pymunk's free-body integrator, operation for operation."""
+    rng = np.random.default_rng(13)
+    fast = BatchOmniPhysics(ROBOT, PhysicsParams(), 6)
+    slow = BatchOmniPhysics(ROBOT, PhysicsParams(), 6, contact_free_fast_path=False)
+    poses = random_poses(rng, 6, 1.5)
+    fast.reset(range(6), poses)
+    slow.reset(range(6), poses)
+    for _ in range(60):
+        cmd = rng.uniform(-1.5 * QMAX, 1.5 * QMAX, (6, 3))
+        fast.step(cmd)
+        slow.step(cmd)
+        assert snapshot(fast) == snapshot(slow)
+    assert len(slow.world.members) == 6 and len(fast.world.members) == 0

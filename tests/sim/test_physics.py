@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import omni_gym.sim.physics as physics
 from omni_gym.model.robot import OmniRobot
+from omni_gym.sim.constants import MAX_ACTIVE_SET_WHEELS
 from omni_gym.sim.physics import OmniPhysics, PhysicsParams
 
 ROBOT = OmniRobot.paper()
@@ -55,6 +55,21 @@ def trace(phys: OmniPhysics, cmds: Any) -> list[tuple[Any, ...]]:
             )
         )
     return out
+
+
+def full_state(phys: OmniPhysics) -> tuple[Any, ...]:
+    """Every read-out, bit for bit."""
+    return (
+        bits(phys.pose),
+        bits(phys.velocity_world),
+        bits(phys.angular_velocity),
+        bits(phys.wheel_speeds),
+        bits(phys.integral_torques_nm),
+        bits(phys.last_applied_cmd),
+        phys.last_clipped,
+        phys.wall_contact,
+        phys.time_s,
+    )
 
 
 RNG_CMDS = np.random.default_rng(7).uniform(-1.3 * QMAX, 1.3 * QMAX, size=(120, 3))
@@ -216,46 +231,8 @@ def test_traction_never_exceeds_coulomb_bound(mu: float, cmds: list[list[float]]
         assert np.all(np.isfinite(phys.wheel_speeds))
 
 
-@pytest.mark.parametrize("mu", [0.8, 0.3, 0.05])
-def test_active_set_solve_settles_without_the_fallback(
-    mu: float, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    def no_fallback(*args: Any) -> Any:
-        raise AssertionError("the active-set solve did not settle")
-
-    commands = np.random.default_rng(11).uniform(-1.5 * QMAX, 1.5 * QMAX, size=(150, 3))
-    for generic in (False, True):
-        phys = OmniPhysics(ROBOT, PhysicsParams(friction_coefficient=mu))
-        monkeypatch.setattr(phys, "_friction_solve", no_fallback)
-        if generic:
-            phys._k3 = None
-        phys.reset((0.0, 0.0, 0.0))
-        trace(phys, commands)
-
-
-@pytest.mark.parametrize("mu", [0.8, 0.3, 0.05])
-def test_gauss_seidel_fallback_agrees_with_exact_active_set_solve(mu: float) -> None:
-    phys = OmniPhysics(ROBOT, PhysicsParams(friction_coefficient=mu))
-    c = phys.constants
-    rng = np.random.default_rng(5)
-    for _ in range(300):
-        bx, by = rng.normal(0.0, 0.3, 2).tolist()
-        w = float(rng.normal(0.0, 1.0))
-        q = rng.uniform(-10.0, 10.0, 3).tolist()
-        m = rng.uniform(-2.0, 2.0, 3).tolist()
-        t = [(q[i] + c.drive_gain_rad_s_per_nm * m[i]) / c.beta for i in range(3)]
-        cc = (c.generalized_directions @ [bx, by, w]).tolist()
-        exact = phys._active_set(cc, q, m, t, [0, 0, 0])
-        assert exact is not None
-        lam, qn, sat = phys._friction_solve(bx, by, w, q, m, [0.0, 0.0, 0.0])
-        assert np.all(np.abs(lam) <= c.impulse_limit_n_s)
-        np.testing.assert_allclose(lam, exact[0], rtol=0, atol=1e-4 * c.impulse_limit_n_s)
-        np.testing.assert_allclose(qn, exact[1], rtol=0, atol=1e-4)
-        assert sat == exact[2]
-
-
 def test_many_wheel_robot_uses_gauss_seidel_within_coulomb_bound() -> None:
-    n = physics.MAX_ACTIVE_SET_WHEELS + 1
+    n = MAX_ACTIVE_SET_WHEELS + 1
     robot = OmniRobot(wheel_angles_rad=tuple(2 * math.pi * i / n for i in range(n)))
     params = PhysicsParams(friction_coefficient=0.1, roller_damping_n_s_m=0.0)
     phys = OmniPhysics(robot, params)
@@ -355,33 +332,13 @@ def test_pickle_and_deepcopy_continue_bit_identically() -> None:
         assert trace(clone, RNG_CMDS) == reference
 
 
-def test_three_wheel_kernel_matches_generic_kernel_bit_for_bit() -> None:
-    for params, start in [
-        (PhysicsParams(), (0.0, 0.0, 0.3)),
-        (PhysicsParams(), (2.6, 2.6, 0.0)),
-        (PhysicsParams(friction_coefficient=0.3), (0.0, 0.0, 0.0)),
-        (PhysicsParams(friction_coefficient=0.05), (0.0, 0.0, 0.0)),
-    ]:
-        fast, generic = OmniPhysics(ROBOT, params), OmniPhysics(ROBOT, params)
-        generic._k3 = None  # force the loop version
-        fast.reset(start, (0.1, -0.05, 0.2))
-        generic.reset(start, (0.1, -0.05, 0.2))
-        assert trace(fast, RNG_CMDS) == trace(generic, RNG_CMDS)
-
-
-def test_contact_free_fast_path_matches_pymunk_integration_bit_for_bit(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+def test_contact_free_fast_path_matches_pymunk_integration_bit_for_bit() -> None:
     ours = OmniPhysics(ROBOT)
     pymunk_only = OmniPhysics(ROBOT, contact_free_fast_path=False)
     ours.reset((0.0, 0.0, 0.3), (0.1, -0.05, 0.2))
     pymunk_only.reset((0.0, 0.0, 0.3), (0.1, -0.05, 0.2))
     reference = trace(pymunk_only, RNG_CMDS)
     assert trace(ours, RNG_CMDS) == reference
-    monkeypatch.setattr(physics, "_FAST_IO", False)  # pymunk's public properties instead
-    public = OmniPhysics(ROBOT, contact_free_fast_path=False)
-    public.reset((0.0, 0.0, 0.3), (0.1, -0.05, 0.2))
-    assert trace(public, RNG_CMDS) == reference
 
 
 def test_reset_defaults_to_rolling_wheel_speeds_and_clears_history() -> None:
@@ -417,14 +374,10 @@ def test_bad_command_raises_and_leaves_state_unchanged(cmd: Any) -> None:
     phys = OmniPhysics(ROBOT)
     phys.reset((0.0, 0.0, 0.0))
     phys.step([3.0, -2.0, 1.0])
-    before = phys.snapshot()
+    before = full_state(phys)
     with pytest.raises(ValueError, match="wheel_cmd"):
         phys.step(cmd)
-    after = phys.snapshot()
-    for name in ("pose", "velocity_world", "angular_velocity", "wheel_speeds", "steps"):
-        assert getattr(after, name) == getattr(before, name)
-    assert after.integral_torques_nm == before.integral_torques_nm
-    assert after.applied_cmd == before.applied_cmd and after.clipped == before.clipped
+    assert full_state(phys) == before
 
 
 def test_chassis_must_enclose_the_wheels() -> None:
@@ -451,3 +404,13 @@ def test_restore_rejects_state_of_other_parameters() -> None:
     other = OmniPhysics(ROBOT, PhysicsParams(mass_kg=9.0))
     with pytest.raises(ValueError, match="parameters"):
         other.restore(state)
+
+
+def test_a_diverging_state_raises_and_leaves_the_state() -> None:
+    sim = OmniPhysics(ROBOT)
+    sim.reset((0.0, 0.0, 0.0), twist_body=(0.0, 0.0, 1e307))  # finite, but absurd
+    with pytest.raises(ValueError, match="diverged"):
+        for _ in range(500):
+            before = pickle.dumps((sim.pose, sim.velocity_world, sim.angular_velocity))
+            sim.step([1.0, 1.0, 1.0])
+    assert pickle.dumps((sim.pose, sim.velocity_world, sim.angular_velocity)) == before

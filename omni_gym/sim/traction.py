@@ -1,0 +1,618 @@
+"""The motor and traction substep of every robot, compiled once for any number of wheels.
+
+One control period ``T`` of a robot: the actuator clips the command,
+``ū_i = clip(u_i, ±q̇_max)`` (the saturation of the paper), held for the period. Then ``S``
+substeps of ``h = T/S``, each the following sequence (every constant comes from
+:func:`omni_gym.sim.constants.kernel_constants`, addressed by name):
+
+1. Body-frame velocity ``ᴮv = R(φ)ᵀ v``.
+2. Roller damping, implicit: ``ᴮv ← D ᴮv`` with ``D = (I₂ + (h c_r/m) Σ_i e_i e_iᵀ)⁻¹``
+   (``c_r`` = :attr:`~omni_gym.sim.params.PhysicsParams.roller_damping_n_s_m`, ``e_i`` the free
+   roller direction; no torque, since ``e_i ∥ r_i``).
+3. Motor drive ``m_i = k_p ū_i + y_i`` (N·m) and implicit predictor
+   ``q̃_i = (q̇_i + h m_i / J_w) / β``, ``β = 1 + h k_p / J_w``: the wheel speed at the end of the
+   substep with the P term taken backward-Euler (so the loop is stable for any ``h``) and no
+   traction yet.
+4. Slip ``s_i = ρ q̃_i − (d_i·ᴮv − b ω)`` (rim speed ahead of the contact point, m/s).
+5. Wheel-ground impulses ``λ = K⁻¹ s`` (N·s, along ``d_i``; positive pushes the chassis along
+   ``+d_i`` and brakes the wheel), ``K = (ρ²/(J_w β)) I_n + G M⁻¹ Gᵀ``, ``G`` the ``n×3`` matrix
+   with rows ``g_i = (d_i, −b)`` and ``M = diag(m, m, I)``: the impulse that makes every slip zero
+   at the end of the substep, coupling the wheels through the chassis. The wheels then reach
+   ``q̇⁺_i = q̃_i − (ρ/(J_w β)) λ_i`` with motor torque ``τ_i = m_i − k_p q̇⁺_i``.
+6. If every ``|τ_i| ≤ τ_max`` and every ``|λ_i| ≤ λ_max = μ N_i h`` (Coulomb, ``N_i = m g/n``),
+   step 5 is the exact solution (the common case). Otherwise:
+
+   a. Active sets (:func:`active_set_solve`). Each wheel rolls with its motor linear, rolls with
+      its motor at ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal ``ρ²/J_w``), or
+      slides with ``λ_i = ±λ_max``. For a given pattern the impulses are one linear solve with a
+      precomputed inverse (3ⁿ patterns); the pattern is corrected wheel by wheel until it agrees
+      with its own solution, which is then exact. The first guess is the previous substep's
+      pattern, so one solve is the usual cost.
+   b. If the pattern does not settle within ``2n + 2`` solves, or the robot has more than
+      :data:`~omni_gym.sim.constants.MAX_ACTIVE_SET_WHEELS` wheels: projected Gauss-Seidel
+      (:func:`gauss_seidel_solve`, :data:`~omni_gym.sim.constants.PGS_SWEEPS` sweeps), each wheel
+      solved exactly for its own ``λ_i`` given the others and projected onto
+      ``[−λ_max, λ_max]``.
+
+   Either way ``|λ_i| ≤ λ_max`` holds exactly, so a wheel pushes the chassis with at most
+   ``μ N_i``, and the motors' torques stay within ``±τ_max``.
+7. Chassis ``(ᴮv, ω) += M⁻¹ Gᵀ λ``; wheels ``q̇_i ← q̇⁺_i``.
+8. PI integrator with anti-windup: ``y_i += h k_i (ū_i − q̇⁺_i)`` unless the motor saturated in
+   the direction of the error (conditional integration), then ``|y_i| ≤ τ_max``.
+9. The substep's velocity change, in the world frame, becomes a force
+   ``F = m (R(φ) ᴮv⁺ − v) / h`` and torque ``(I/h)(ω⁺ − ω)``. Near a wall pymunk integrates it
+   and resolves the contacts (:mod:`omni_gym.sim.world`); a period in which the chassis provably
+   cannot reach a wall (travel ``≤ (|v| + μ g T) T``: the traction bounds the acceleration by
+   ``μ g``, the roller damping only brakes) integrates here with the float operations of pymunk's
+   integrator for a free body (``x += v h``, then ``v += (0 + F/m) h``), bit for bit.
+
+Every function here is compiled by numba (:mod:`omni_gym.compiler`) without fast-math, so the
+IEEE operations keep their order; with ``OMNI_GYM_JIT=0`` the same source runs interpreted and
+gives the same bits. Dot products run left to right (``a₀r₀ + a₁r₁ + …``), never through BLAS.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from omni_gym.compiler import jit, jit_inline
+from omni_gym.sim.constants import (
+    ACCEL_BOUND,
+    ACTIVE_SET,
+    CONTACT_LIMIT,
+    CONTACT_MARGIN,
+    CS,
+    CW,
+    D00,
+    D01,
+    D10,
+    D11,
+    DQ,
+    DT,
+    DTJ,
+    FREE_LIMIT,
+    I_INV,
+    IB,
+    IH,
+    KIDT,
+    KP,
+    LMAX,
+    M_INV,
+    MH,
+    PERIOD,
+    PGS_SWEEPS,
+    QDOT_MAX,
+    RHO,
+    SUBSTEPS,
+    TMAX,
+    W_AW,
+    W_AX,
+    W_AY,
+    W_DIAG_LIN,
+    W_DIAG_SAT,
+    W_DX,
+    W_DY,
+    WB,
+    KernelConstants,
+)
+from omni_gym.types import BoolArray, FloatArray, IntArray
+
+__all__ = [
+    "STEP_DIVERGED",
+    "STEP_OK",
+    "WORK_ROWS",
+    "active_set_solve",
+    "first_state",
+    "free_periods",
+    "gauss_seidel_solve",
+    "read_back",
+    "traction_substep",
+    "walled_substep",
+]
+
+#: Rows of a robot's work array (``n`` columns, one per wheel): the substep's inputs and results.
+(
+    WORK_M, WORK_T, WORK_CC, WORK_QN, WORK_LAM, WORK_R, WORK_LAM_TRY, WORK_QN_TRY, WORK_QP, WORK_QM,
+) = range(10)  # fmt: skip
+WORK_ROWS = 10
+
+
+@jit_inline
+def _dot(a: FloatArray, i: int, b: FloatArray, j: int, n: int) -> float:
+    """``a[i] · b[j]`` over ``n`` entries, left to right (no array views: they cost a refcount)."""
+    acc: float = a[i, 0] * b[j, 0]
+    for m in range(1, n):
+        acc += a[i, m] * b[j, m]
+    return acc
+
+
+@jit_inline
+def _dot3(a: FloatArray, p: int, i: int, b: FloatArray, j: int, n: int) -> float:
+    """``a[p, i] · b[j]`` over ``n`` entries, left to right."""
+    acc: float = a[p, i, 0] * b[j, 0]
+    for m in range(1, n):
+        acc += a[p, i, m] * b[j, m]
+    return acc
+
+
+@jit_inline
+def first_state(lam: float, tau: float, lmax: float, tmax: float) -> int:
+    """A wheel's state from a violated unconstrained solve (step 6a's first guess).
+
+    A motor past its limit saturates first (that lowers the impulse it needs); only then does a
+    wheel whose impulse still exceeds the Coulomb bound slide.
+
+    Returns:
+        ``±1`` motor at ``±τ_max``, ``±2`` sliding with ``λ = ±λ_max``, ``0`` rolling linearly.
+    """
+    if tau > tmax:
+        return 1
+    if tau < -tmax:
+        return -1
+    if lam > lmax:
+        return 2
+    if lam < -lmax:
+        return -2
+    return 0
+
+
+@jit_inline
+def active_set_solve(
+    k: KernelConstants,
+    q: FloatArray,
+    r: int,
+    st: IntArray,
+    sat: IntArray,
+    work: FloatArray,
+    n: int,
+) -> bool:
+    """Step 6a: the exact solve with torque and Coulomb limits, by active sets.
+
+    Each wheel is in one of five states: ``0`` rolling with its motor linear, ``±1`` rolling with
+    its motor at ``±τ_max``, ``±2`` sliding with ``λ_i = ±λ_max``. For a given pattern the
+    impulses are one linear solve with the precomputed inverse ``A_P⁻¹``; the pattern is then
+    corrected wheel by wheel (a motor past its limit saturates, a saturated one whose linear torque
+    is back inside is released, a rolling wheel needing more than ``λ_max`` slides, a sliding
+    wheel whose rim no longer runs ahead in the impulse's direction rolls again, with its motor in
+    the mode it has at that impulse) until it is consistent: the exact solution.
+
+    Args:
+        k: The robot's kernel constants.
+        q: Wheel speeds ``(N, n)`` at the start of the substep (rad/s); row ``r`` is used.
+        r: The robot's row.
+        st: Wheel states, updated in place (the first guess in, the solution's pattern out).
+        sat: Out: each motor's saturation sign.
+        work: The substep's work array: reads the motor drives, predictors and contact speeds;
+            writes the impulses and wheel speeds into the ``_TRY`` rows.
+        n: Wheels per robot.
+
+    Returns:
+        Whether the pattern settled within ``2n + 2`` solves (``False`` also for robots without
+        active-set tables); only then are the outputs the solution.
+    """
+    s = k.scalars
+    if s[ACTIVE_SET] == 0.0:
+        return False
+    rho, dq, cw, cs = s[RHO], s[DQ], s[CW], s[CS]
+    kp, tmax, lmax = s[KP], s[TMAX], s[LMAX]
+    for i in range(n):
+        work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
+        work[WORK_QM, i] = q[r, i] - dq
+    for _ in range(2 * n + 2):
+        code = 0
+        pow3 = 1
+        for i in range(n):
+            code += abs(st[i]) * pow3
+            pow3 *= 3
+        for i in range(n):
+            si = st[i]
+            if si == 0:
+                work[WORK_R, i] = rho * work[WORK_T, i] - work[WORK_CC, i]
+            elif si == 1:
+                work[WORK_R, i] = rho * work[WORK_QP, i] - work[WORK_CC, i]
+            elif si == -1:
+                work[WORK_R, i] = rho * work[WORK_QM, i] - work[WORK_CC, i]
+            else:
+                work[WORK_R, i] = lmax if si > 0 else -lmax
+        for i in range(n):
+            work[WORK_LAM_TRY, i] = _dot3(k.ops, code, i, work, WORK_R, n)
+        changed = False
+        for i in range(n):
+            si, li = st[i], work[WORK_LAM_TRY, i]
+            ti, mi = work[WORK_T, i], work[WORK_M, i]
+            if si == 0:
+                ni = ti - cw * li
+                gi = 0
+                tau = mi - kp * ni
+                new = 1 if tau > tmax else (-1 if tau < -tmax else 0)
+            elif si == 1 or si == -1:
+                gi = si
+                ni = (work[WORK_QP, i] if si > 0 else work[WORK_QM, i]) - cs * li
+                tau = mi - kp * (ti - cw * li)
+                new = si if (tau > tmax if si > 0 else tau < -tmax) else 0
+            else:
+                ni = ti - cw * li
+                tau = mi - kp * ni
+                gi = 1 if tau > tmax else (-1 if tau < -tmax else 0)
+                if gi != 0:
+                    ni = (work[WORK_QP, i] if gi > 0 else work[WORK_QM, i]) - cs * li
+                slip = rho * ni - (work[WORK_CC, i] + _dot(k.wmat, i, work, WORK_LAM_TRY, n))
+                new = si if (slip >= 0.0 if si > 0 else slip <= 0.0) else gi
+            if new == si and -1 <= si <= 1:
+                if li > lmax:
+                    new = 2
+                elif li < -lmax:
+                    new = -2
+            if new != si:
+                st[i] = new
+                changed = True
+            work[WORK_QN_TRY, i] = ni
+            sat[i] = gi
+        if not changed:
+            return True
+    return False
+
+
+@jit_inline
+def gauss_seidel_solve(
+    k: KernelConstants,
+    bx: float,
+    by: float,
+    w: float,
+    q: FloatArray,
+    r: int,
+    sat: IntArray,
+    work: FloatArray,
+    n: int,
+) -> None:
+    """Step 6b: projected Gauss-Seidel over the wheels with exact per-wheel solves.
+
+    Args:
+        k: The robot's kernel constants.
+        bx: Body-frame chassis velocity x after damping, before traction (m/s).
+        by: The same, y (m/s).
+        w: Angular velocity before traction (rad/s).
+        q: Wheel speeds ``(N, n)`` at the start of the substep (rad/s); row ``r`` is used.
+        r: The robot's row.
+        sat: Out: each motor's saturation sign.
+        work: The substep's work array: the warm start in the impulse row (projected onto the
+            Coulomb bounds first), the result in the impulse and wheel-speed rows.
+        n: Wheels per robot.
+    """
+    s = k.scalars
+    wc = k.wheels
+    rho, b = s[RHO], s[WB]
+    dtj, ib, cw, cs = s[DTJ], s[IB], s[CW], s[CS]
+    kp, lmax, tmax = s[KP], s[LMAX], s[TMAX]
+    for i in range(n):
+        work[WORK_T, i] = (q[r, i] + dtj * work[WORK_M, i]) * ib
+        work[WORK_LAM, i] = max(-lmax, min(lmax, work[WORK_LAM, i]))
+    vbx = bx + _dot(wc, W_AX, work, WORK_LAM, n)
+    vby = by + _dot(wc, W_AY, work, WORK_LAM, n)
+    vw = w + _dot(wc, W_AW, work, WORK_LAM, n)
+    for _ in range(PGS_SWEEPS):
+        for i in range(n):
+            li, ti = work[WORK_LAM, i], work[WORK_T, i]
+            # Contact speed without wheel i's own impulse.
+            c_excl = wc[W_DX, i] * vbx + wc[W_DY, i] * vby - b * vw - k.wmat[i, i] * li
+            new = (rho * ti - c_excl) / wc[W_DIAG_LIN, i]
+            torque = work[WORK_M, i] - kp * (ti - cw * new)
+            if torque > tmax:
+                new = (rho * (q[r, i] + dtj * tmax) - c_excl) / wc[W_DIAG_SAT, i]
+            elif torque < -tmax:
+                new = (rho * (q[r, i] - dtj * tmax) - c_excl) / wc[W_DIAG_SAT, i]
+            new = max(-lmax, min(lmax, new))
+            delta = new - li
+            if delta != 0.0:
+                vbx += wc[W_AX, i] * delta
+                vby += wc[W_AY, i] * delta
+                vw += wc[W_AW, i] * delta
+                work[WORK_LAM, i] = new
+    for i in range(n):
+        li = work[WORK_LAM, i]
+        q_lin = work[WORK_T, i] - cw * li
+        torque = work[WORK_M, i] - kp * q_lin
+        if torque > tmax:
+            work[WORK_QN, i] = q[r, i] + dtj * tmax - cs * li
+            sat[i] = 1
+        elif torque < -tmax:
+            work[WORK_QN, i] = q[r, i] - dtj * tmax - cs * li
+            sat[i] = -1
+        else:
+            work[WORK_QN, i] = q_lin
+            sat[i] = 0
+
+
+@jit_inline
+def traction_substep(
+    k: KernelConstants,
+    a: float,
+    vx: float,
+    vy: float,
+    w: float,
+    q: FloatArray,
+    yi: FloatArray,
+    u: FloatArray,
+    r: int,
+    st: IntArray,
+    sat: IntArray,
+    work: FloatArray,
+    n: int,
+) -> tuple[float, float, float]:
+    """Steps 1-8 and the force of step 9 for robot ``r`` and one substep.
+
+    Args:
+        k: The robot's kernel constants.
+        a: Heading ``φ`` (rad).
+        vx: World velocity x (m/s).
+        vy: World velocity y (m/s).
+        w: Angular velocity (rad/s).
+        q: Wheel speeds ``(N, n)`` (rad/s); row ``r`` is updated in place.
+        yi: PI integrator states ``(N, n)`` (N·m); row ``r`` is updated in place.
+        u: The clipped commands ``ū`` ``(N, n)`` (rad/s).
+        r: The robot's row.
+        st: Wheel states of step 6, carried from substep to substep (zero at a period's start).
+        sat: Scratch: each motor's saturation sign.
+        work: Scratch ``(WORK_ROWS, n)``; its impulse row carries the last impulses (the
+            Gauss-Seidel warm start, zero at a period's start).
+        n: Wheels per robot.
+
+    Returns:
+        The force ``(F_x, F_y)`` (N, world frame) and torque (N·m) of step 9.
+    """
+    s = k.scalars
+    wc = k.wheels
+    rho, b, dtj, ib, cw = s[RHO], s[WB], s[DTJ], s[IB], s[CW]
+    kp, kidt, lmax, tmax = s[KP], s[KIDT], s[LMAX], s[TMAX]
+    ca = math.cos(a)
+    sa = math.sin(a)
+    bx = ca * vx + sa * vy
+    by = ca * vy - sa * vx
+    bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
+    bw = b * w
+    all_rolling = True
+    for i in range(n):
+        mi = kp * u[r, i] + yi[r, i]
+        ti = (q[r, i] + dtj * mi) * ib
+        ci = wc[W_DX, i] * bx + wc[W_DY, i] * by - bw
+        work[WORK_M, i] = mi
+        work[WORK_T, i] = ti
+        work[WORK_CC, i] = ci
+        work[WORK_R, i] = rho * ti - ci
+        sat[i] = 0
+        if st[i] != 0:
+            all_rolling = False
+    solved = False
+    if all_rolling:
+        solved = True
+        for i in range(n):
+            li = _dot(k.kinv, i, work, WORK_R, n)
+            qn = work[WORK_T, i] - cw * li
+            tau = work[WORK_M, i] - kp * qn
+            work[WORK_LAM, i] = li
+            work[WORK_QN, i] = qn
+            if not (-tmax <= tau <= tmax and -lmax <= li <= lmax):
+                solved = False
+        if not solved:
+            for i in range(n):
+                tau = work[WORK_M, i] - kp * work[WORK_QN, i]
+                st[i] = first_state(work[WORK_LAM, i], tau, lmax, tmax)
+    if not solved:
+        if active_set_solve(k, q, r, st, sat, work, n):
+            for i in range(n):
+                work[WORK_LAM, i] = work[WORK_LAM_TRY, i]
+                work[WORK_QN, i] = work[WORK_QN_TRY, i]
+        else:
+            gauss_seidel_solve(k, bx, by, w, q, r, sat, work, n)
+            for i in range(n):
+                li = work[WORK_LAM, i]
+                st[i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
+    bx += _dot(wc, W_AX, work, WORK_LAM, n)
+    by += _dot(wc, W_AY, work, WORK_LAM, n)
+    nw = w + _dot(wc, W_AW, work, WORK_LAM, n)
+    clamp = False
+    for i in range(n):
+        qn = work[WORK_QN, i]
+        err = u[r, i] - qn
+        gi = sat[i]
+        y = yi[r, i]
+        if gi == 0 or (err > 0.0) != (gi > 0):
+            y += kidt * err
+            yi[r, i] = y
+        if not -tmax <= y <= tmax:
+            clamp = True
+        q[r, i] = qn
+    if clamp:
+        for i in range(n):
+            yi[r, i] = max(-tmax, min(tmax, yi[r, i]))
+    mh, ih = s[MH], s[IH]
+    fx = mh * ((ca * bx - sa * by) - vx)
+    fy = mh * ((sa * bx + ca * by) - vy)
+    tq = ih * (nw - w)
+    return fx, fy, tq
+
+
+#: :func:`free_periods` status: every command finite, every state finite.
+STEP_OK = 0
+#: :func:`free_periods` status: some robot's state diverged (it was restored).
+STEP_DIVERGED = -1
+
+
+@jit
+def free_periods(
+    k: KernelConstants,
+    cmd: FloatArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    q: FloatArray,
+    yi: FloatArray,
+    u: FloatArray,
+    flags: IntArray,
+    contact_free_fast_path: bool,
+) -> int:
+    """One control period of every robot that cannot reach a wall in it, in place.
+
+    For every robot: the actuator clip (into ``u``), the contact-free test, and for a robot that
+    cannot reach a wall the whole period (``S`` substeps) with pymunk's free-body integration
+    (``x += v h``, then ``v += (0 + F/m) h``).
+
+    Args:
+        k: The robots' kernel constants.
+        cmd: Commanded wheel speeds ``(N, n)`` (rad/s), finite.
+        pos: Poses ``(N, 3)``, updated for the free robots (as are the next three).
+        vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``.
+        q: Wheel speeds ``(N, n)``.
+        yi: PI integrator states ``(N, n)``.
+        u: Out: the clipped commands ``(N, n)``.
+        flags: Out ``(N, 2)``: whether the actuator clipped a wheel, and whether the robot may
+            reach a wall (then it was left for pymunk).
+        contact_free_fast_path: ``False`` leaves every robot for pymunk.
+
+    Returns:
+        The number of robots left for pymunk (``≥ 0``), or :data:`STEP_DIVERGED` if some free
+        robot's state became non-finite; that robot's row is then restored, the others keep
+        their new state (the caller restores them).
+    """
+    s = k.scalars
+    n = q.shape[1]
+    lim, period = s[QDOT_MAX], s[PERIOD]
+    dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
+    substeps = int(s[SUBSTEPS])
+    st = np.zeros(n, dtype=np.int64)
+    sat = np.zeros(n, dtype=np.int64)
+    work = np.zeros((WORK_ROWS, n))
+    n_walled = 0
+    for r in range(cmd.shape[0]):
+        any_clip = False
+        for i in range(n):
+            v = cmd[r, i]
+            ui = lim if v > lim else (-lim if v < -lim else v)
+            any_clip = any_clip or ui != v
+            u[r, i] = ui
+        flags[r, 0] = any_clip
+        px, py, a = pos[r, 0], pos[r, 1], pos[r, 2]
+        vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
+        reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
+        near = max(abs(px), abs(py)) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
+        if near or not contact_free_fast_path:
+            flags[r, 1] = 1
+            n_walled += 1
+            continue
+        flags[r, 1] = 0
+        for i in range(n):
+            st[i] = 0
+            work[WORK_LAM, i] = 0.0
+        for _ in range(substeps):
+            fx, fy, tq = traction_substep(k, a, vx, vy, w, q, yi, u, r, st, sat, work, n)
+            px += vx * dt
+            py += vy * dt
+            a += w * dt
+            vx = vx + (0.0 + fx * m_inv) * dt
+            vy = vy + (0.0 + fy * m_inv) * dt
+            w = w + tq * i_inv * dt
+        pos[r, 0], pos[r, 1], pos[r, 2] = px, py, a
+        vel[r, 0], vel[r, 1], vel[r, 2] = vx, vy, w
+        if not (
+            math.isfinite(px)
+            and math.isfinite(py)
+            and math.isfinite(a)
+            and math.isfinite(vx)
+            and math.isfinite(vy)
+            and math.isfinite(w)
+        ):
+            return STEP_DIVERGED
+    return n_walled
+
+
+@jit
+def walled_substep(
+    k: KernelConstants,
+    rows: IntArray,
+    slots: IntArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    q: FloatArray,
+    yi: FloatArray,
+    u: FloatArray,
+    st: IntArray,
+    lam: FloatArray,
+    forces: FloatArray,
+) -> bool:
+    """Steps 1-8 and the force of step 9 of one substep for the robots ``rows`` near a wall.
+
+    pymunk then integrates the forces and resolves the contacts (:mod:`omni_gym.sim.world`).
+
+    Args:
+        k: The robots' kernel constants.
+        rows: The robots to step.
+        slots: Their records in pymunk's body order.
+        pos: Poses ``(N, 3)``.
+        vel: World velocities ``(N, 3)``.
+        q: Wheel speeds ``(N, n)``, updated in place.
+        yi: PI integrators ``(N, n)``, updated in place.
+        u: Clipped commands ``(N, n)``.
+        st: Wheel states ``(N, n)`` carried between the substeps of a period, updated.
+        lam: Last impulses ``(N, n)`` (the Gauss-Seidel warm start), updated.
+        forces: Out: pymunk's force records, ``(F_x, F_y, τ)`` of robot ``rows[j]`` in record
+            ``slots[j]``.
+
+    Returns:
+        Whether every force is finite.
+    """
+    n = q.shape[1]
+    sat = np.zeros(n, dtype=np.int64)
+    wst = np.zeros(n, dtype=np.int64)
+    work = np.zeros((WORK_ROWS, n))
+    finite = True
+    for j in range(rows.shape[0]):
+        r = rows[j]
+        for i in range(n):
+            work[WORK_LAM, i] = lam[r, i]
+            wst[i] = st[r, i]
+        fx, fy, tq = traction_substep(
+            k, pos[r, 2], vel[r, 0], vel[r, 1], vel[r, 2], q, yi, u, r, wst, sat, work, n
+        )
+        for i in range(n):
+            lam[r, i] = work[WORK_LAM, i]
+            st[r, i] = wst[i]
+        slot = slots[j]
+        forces[slot, 0], forces[slot, 1], forces[slot, 2] = fx, fy, tq
+        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tq)):
+            finite = False
+    return finite
+
+
+@jit
+def read_back(
+    k: KernelConstants,
+    rows: IntArray,
+    slots: IntArray,
+    records: FloatArray,
+    offsets: IntArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    contact: BoolArray,
+) -> None:
+    """Copy pymunk's state records of the robots ``rows`` into the arrays; flag wall contacts.
+
+    Args:
+        k: The robots' kernel constants (the contact limit).
+        rows: The robots.
+        slots: Their records in pymunk's body order.
+        records: The state records of ``pymunk.batch``, one row per body.
+        offsets: Where position, angle, velocity and angular velocity start in a record.
+        pos: Poses ``(N, 3)``, overwritten for ``rows``.
+        vel: World velocities ``(N, 3)``, likewise.
+        contact: Set where a chassis is within the contact tolerance of a wall.
+    """
+    climit = k.scalars[CONTACT_LIMIT]
+    p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
+    for j in range(rows.shape[0]):
+        r, o = rows[j], slots[j]
+        x, y = records[o, p], records[o, p + 1]
+        pos[r, 0], pos[r, 1], pos[r, 2] = x, y, records[o, a]
+        vel[r, 0], vel[r, 1], vel[r, 2] = records[o, v], records[o, v + 1], records[o, w]
+        if abs(x) > climit or abs(y) > climit:
+            contact[r] = True

@@ -1,0 +1,235 @@
+"""The pymunk world of a batch: one space, the arena's walls, the chassis of robots near a wall.
+
+pymunk is the rigid-body engine and contact solver (DESIGN.md, "Physics"). Every robot of a batch
+that may touch a wall in a control period has its chassis in one shared ``Space``: the same static
+walls, the chassis filtered from each other (one shape-filter group, so robots never collide), one
+``space.step`` per substep for all of them, and their state written and read in bulk through
+``pymunk.batch``. A robot that provably cannot reach a wall in a period is not in the space: the
+compiled kernel integrates it with pymunk's float operations for a free body
+(:mod:`omni_gym.sim.traction`), and it leaves the space (with its contact history) until it next
+comes near a wall.
+
+Each chassis touches only the static walls, whose mass is infinite, so the contact impulses of
+one robot never reach another, and a robot's motion does not depend on which other robots share
+the space (tested).
+
+pymunk's positional correction is switched off (:data:`COLLISION_BIAS`): it keeps a per-body bias
+velocity that pickling loses, and it is not needed, since the traction acts as a force, which
+pymunk applies after moving the pose and before solving the contacts, so the wheels never push the
+chassis into a wall; an overlap only arises at impact and is at most one substep's travel.
+"""
+
+from __future__ import annotations
+
+import pickle
+from typing import Any
+
+import numpy as np
+import pymunk
+import pymunk.batch as pmb
+
+from omni_gym.sim.params import PhysicsParams
+from omni_gym.types import FloatArray, IntArray
+
+__all__ = ["BUMPER_FRICTION", "COLLISION_BIAS", "WALL_RADIUS_M", "ArenaWorld", "add_arena_walls"]
+
+#: Radius of the static wall segments (m): thick walls, a robot cannot tunnel through 0.5 m.
+WALL_RADIUS_M = 0.5
+#: Friction coefficient of the chassis bumper against a wall (pymunk multiplies both shapes').
+BUMPER_FRICTION = 0.5
+#: pymunk's ``collision_bias`` (overlap fraction left after 1 s): 1 disables its positional
+#: correction (see the module docstring).
+COLLISION_BIAS = 1.0
+#: The shape-filter group of every chassis: shapes of one group never collide with each other.
+_CHASSIS_GROUP = 1
+
+_STATE = (
+    pmb.BodyFields.POSITION
+    | pmb.BodyFields.ANGLE
+    | pmb.BodyFields.VELOCITY
+    | pmb.BodyFields.ANGULAR_VELOCITY
+)
+_FORCES = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
+
+
+def add_arena_walls(
+    space: pymunk.Space, half_size_m: float, centre: tuple[float, float] = (0.0, 0.0)
+) -> None:
+    """Add the four static walls of a square arena (inner faces at ``centre ± half_size_m``).
+
+    Thick segments (:data:`WALL_RADIUS_M`), inelastic, so a robot cannot tunnel through them.
+    """
+    cx, cy = centre
+    o = half_size_m + WALL_RADIUS_M  # wall centre lines
+    corners = ((cx - o, cy - o), (cx + o, cy - o), (cx + o, cy + o), (cx - o, cy + o))
+    for i in range(4):
+        wall = pymunk.Segment(space.static_body, corners[i], corners[(i + 1) % 4], WALL_RADIUS_M)
+        wall.friction = 1.0
+        wall.elasticity = 0.0
+        space.add(wall)
+
+
+class ArenaWorld:
+    """The shared pymunk space of ``N`` robots in one walled square arena.
+
+    The arrays of the batch physics hold the authoritative state; a robot's chassis joins the
+    space (:meth:`admit`) when it may reach a wall, takes part in every :meth:`step` while it is
+    a member (the space's state and the arrays' then stay equal, bit for bit), and leaves it
+    (:meth:`release`) when it is free again or is reset.
+
+    Args:
+        params: The arena size and the chassis radius.
+        mass_kg: Chassis mass.
+        moment_kg_m2: Chassis moment of inertia.
+        num_envs: Number of robots ``N``.
+    """
+
+    def __init__(
+        self, params: PhysicsParams, mass_kg: float, moment_kg_m2: float, num_envs: int
+    ) -> None:
+        space = pymunk.Space()  # not threaded: one solver thread, deterministic
+        space.gravity = (0.0, 0.0)
+        space.collision_bias = COLLISION_BIAS
+        add_arena_walls(space, params.arena_half_size_m)
+        self.space = space
+        self._params = (params.chassis_radius_m, mass_kg, moment_kg_m2)
+        self._bodies: list[pymunk.Body | None] = [None] * num_envs
+        self._member = np.zeros(num_envs, dtype=bool)
+        self._reindex()
+
+    @property
+    def members(self) -> IntArray:
+        """The robots whose chassis are in the space, in pymunk's body order."""
+        return self._rows
+
+    def is_member(self, robot: int) -> bool:
+        """Whether robot ``robot``'s chassis is in the space."""
+        return bool(self._member[robot])
+
+    def admit(self, robots: IntArray, pos: FloatArray, vel: FloatArray) -> None:
+        """Add the chassis of ``robots`` (not yet members) with their state from the arrays.
+
+        Args:
+            robots: Robot indices.
+            pos: Poses ``(N, 3)``.
+            vel: World velocities ``(N, 3)``.
+        """
+        radius, mass, moment = self._params
+        for r in robots.tolist():
+            if self._member[r]:
+                continue
+            body = self._bodies[r]
+            if body is None:
+                body = self._bodies[r] = pymunk.Body(mass, moment)
+                chassis = pymunk.Circle(body, radius)
+                chassis.friction = BUMPER_FRICTION
+                chassis.elasticity = 0.0
+                chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
+            x, y, a = pos[r].tolist()
+            vx, vy, w = vel[r].tolist()
+            body.position = (x, y)
+            body.angle = a
+            body.velocity = (vx, vy)
+            body.angular_velocity = w
+            self.space.add(body, *body.shapes)
+            self._member[r] = True
+        self._reindex()
+
+    def release(self, robots: IntArray) -> None:
+        """Take the chassis of ``robots`` out of the space (with their contact history)."""
+        changed = False
+        for r in robots.tolist():
+            body = self._bodies[r]
+            if self._member[r] and body is not None:
+                self.space.remove(body, *body.shapes)
+                self._member[r] = False
+                changed = True
+        if changed:
+            self._reindex()
+
+    @property
+    def slots(self) -> IntArray:
+        """Each member's record in pymunk's body order (the order of :attr:`members`)."""
+        return self._slots
+
+    @property
+    def force_records(self) -> FloatArray:
+        """The records :meth:`step` applies: ``(F_x, F_y, τ)`` of the body in each slot."""
+        return self._forces
+
+    @property
+    def state_offsets(self) -> IntArray:
+        """Where position, angle, velocity and angular velocity start in a state record."""
+        return self._offsets
+
+    def step(self, dt: float) -> FloatArray:
+        """Apply :attr:`force_records`, step the space by ``dt``, return the state records.
+
+        Returns:
+            One record per body (see :attr:`slots` and :attr:`state_offsets`), valid until the
+            next call.
+        """
+        pmb.set_space_bodies(self.space, _FORCES, self._forces_in)
+        self.space.step(dt)
+        out = self._state_out
+        out.clear()  # keeps pymunk's own array, which grows as it needs
+        pmb.get_space_bodies(self.space, _STATE, out)
+        return np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
+
+    def extract(self, robot: int) -> ArenaWorld:
+        """A world of one robot: a copy of robot ``robot``'s chassis with its contact history."""
+        out: ArenaWorld = pickle.loads(pickle.dumps(self))
+        out.release(np.array([r for r in out.members.tolist() if r != robot], dtype=np.int64))
+        out._bodies = [out._bodies[robot]]
+        out._member = out._member[robot : robot + 1].copy()
+        out._reindex()
+        return out
+
+    def _reindex(self) -> None:
+        """Map pymunk's body order (which adding and removing change) to robot indices."""
+        ids = pmb.Buffer()
+        pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
+        order = list(memoryview(ids.int_buf()).cast("P"))
+        robot_of_id = {}
+        for r in np.flatnonzero(self._member).tolist():
+            body = self._bodies[r]
+            assert body is not None
+            robot_of_id[body.id] = r
+        pairs = [(slot, robot_of_id[i]) for slot, i in enumerate(order) if i in robot_of_id]
+        self._slots = np.array([slot for slot, _ in pairs], dtype=np.int64)
+        self._rows = np.array([r for _, r in pairs], dtype=np.int64)
+        flayout = pmb.get_body_layout(_FORCES)
+        if (flayout[pmb.BodyFields.FORCE], flayout[pmb.BodyFields.TORQUE]) != ((0, 2), (2, 1)):
+            raise RuntimeError("pymunk.batch's force layout is not (F_x, F_y, torque)")
+        bodies = len(order)
+        self._forces = np.zeros((bodies, 3))
+        self._forces_in = pmb.Buffer()
+        self._forces_in.set_float_buf(self._forces)
+        slayout = pmb.get_body_layout(_STATE)
+        self._stride = slayout.float_stride
+        # Not a buffer of ours: get_space_bodies may reallocate the array it appends to.
+        self._state_out = pmb.Buffer()
+        self._offsets = np.array(
+            [
+                slayout[pmb.BodyFields.POSITION][0],
+                slayout[pmb.BodyFields.ANGLE][0],
+                slayout[pmb.BodyFields.VELOCITY][0],
+                slayout[pmb.BodyFields.ANGULAR_VELOCITY][0],
+            ],
+            dtype=np.int64,
+        )
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {
+            "space": self.space,
+            "bodies": self._bodies,
+            "member": self._member,
+            "params": self._params,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.space = state["space"]
+        self._bodies = state["bodies"]
+        self._member = state["member"]
+        self._params = state["params"]
+        self._reindex()  # body ids are addresses: new after unpickling

@@ -1,0 +1,176 @@
+"""omni_gym.sim.traction: the substep's solves against their defining conditions."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omni_gym.compiler import JIT_ENABLED
+from omni_gym.model.robot import OmniRobot
+from omni_gym.sim import constants as kc
+from omni_gym.sim.constants import kernel_constants, traction_constants
+from omni_gym.sim.params import PhysicsParams
+from omni_gym.sim.traction import (
+    WORK_CC,
+    WORK_LAM,
+    WORK_LAM_TRY,
+    WORK_M,
+    WORK_QN,
+    WORK_QN_TRY,
+    WORK_ROWS,
+    WORK_T,
+    active_set_solve,
+    first_state,
+    gauss_seidel_solve,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOT = OmniRobot.paper()
+FOUR = OmniRobot(wheel_angles_rad=(0.3, 0.3 + math.pi / 2, 0.3 + math.pi, 0.3 - math.pi / 2))
+
+
+def draw_inputs(
+    rng: np.random.Generator, robot: OmniRobot, params: PhysicsParams
+) -> tuple[float, float, float, np.ndarray, np.ndarray]:
+    """A substep's inputs: body velocity after damping, wheel speeds, motor drives (N·m), work."""
+    c = traction_constants(robot, params)
+    n = robot.n_wheels
+    bx, by = rng.normal(0.0, 0.3, 2).tolist()
+    w = float(rng.normal(0.0, 1.0))
+    q = rng.uniform(-10.0, 10.0, n)
+    work = np.zeros((WORK_ROWS, n))
+    work[WORK_M] = rng.uniform(-2.0, 2.0, n)
+    work[WORK_T] = (q + c.drive_gain_rad_s_per_nm * work[WORK_M]) / c.beta
+    work[WORK_CC] = c.generalized_directions @ [bx, by, w]
+    return bx, by, w, q, work
+
+
+def exact_solve(
+    robot: OmniRobot, params: PhysicsParams, q: np.ndarray, work: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The active-set solve from the unconstrained guess; its impulses, speeds, states, signs."""
+    c = traction_constants(robot, params)
+    k = kernel_constants(robot, params)
+    n = robot.n_wheels
+    lam0 = c.effective_mass_inverse @ (c.wheel_radius_m * work[WORK_T] - work[WORK_CC])
+    tau0 = work[WORK_M] - c.speed_loop_kp * (work[WORK_T] - c.wheel_compliance_linear * lam0)
+    st = np.array(
+        [first_state(lam0[i], tau0[i], c.impulse_limit_n_s, c.torque_limit_nm) for i in range(n)],
+        dtype=np.int64,
+    )
+    sat = np.zeros(n, dtype=np.int64)
+    assert active_set_solve(k, q[None], 0, st, sat, work, n)
+    return work[WORK_LAM_TRY].copy(), work[WORK_QN_TRY].copy(), st, sat
+
+
+@pytest.mark.parametrize("mu", [0.8, 0.3, 0.05])
+@pytest.mark.parametrize("robot", [ROBOT, FOUR], ids=["three", "four"])
+def test_active_set_solution_satisfies_the_contact_and_motor_conditions(
+    mu: float, robot: OmniRobot
+) -> None:
+    """Rolling wheels end without slip within Coulomb's bound; sliding ones sit at ±λ_max with
+    the slip along the impulse; linear motors lie within ±τ_max, saturated ones beyond it."""
+    params = PhysicsParams(friction_coefficient=mu)
+    c = traction_constants(robot, params)
+    rho, lmax, tmax = c.wheel_radius_m, c.impulse_limit_n_s, c.torque_limit_nm
+    rng = np.random.default_rng(5)
+    seen = set()
+    for _ in range(300):
+        _, _, _, q, work = draw_inputs(rng, robot, params)
+        lam, qn, st, sat = exact_solve(robot, params, q, work)
+        slip = rho * qn - (work[WORK_CC] + c.chassis_response @ lam)
+        tau_lin = work[WORK_M] - c.speed_loop_kp * (work[WORK_T] - c.wheel_compliance_linear * lam)
+        for i in range(robot.n_wheels):
+            seen.add(int(st[i]))
+            if abs(st[i]) == 2:
+                assert lam[i] == math.copysign(lmax, st[i])
+                assert slip[i] * st[i] >= -1e-12
+            else:
+                assert abs(slip[i]) <= 1e-9 and abs(lam[i]) <= lmax * (1 + 1e-12)
+            if sat[i] == 0:
+                assert abs(tau_lin[i]) <= tmax * (1 + 1e-12)
+            else:
+                assert tau_lin[i] * sat[i] >= tmax * (1 - 1e-12)
+                expected = q[i] + sat[i] * c.drive_gain_rad_s_per_nm * tmax
+                assert qn[i] == pytest.approx(expected - c.wheel_compliance_saturated * lam[i])
+    if mu == 0.05:
+        assert {2, -2} <= seen  # the draws do exercise sliding
+
+
+@pytest.mark.parametrize("mu", [0.8, 0.3, 0.05])
+def test_gauss_seidel_fallback_agrees_with_the_exact_active_set_solve(mu: float) -> None:
+    params = PhysicsParams(friction_coefficient=mu)
+    c = traction_constants(ROBOT, params)
+    k = kernel_constants(ROBOT, params)
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        bx, by, w, q, work = draw_inputs(rng, ROBOT, params)
+        lam, qn, _, sat = exact_solve(ROBOT, params, q, work)
+        work[WORK_LAM] = 0.0
+        gs_sat = np.zeros(3, dtype=np.int64)
+        gauss_seidel_solve(k, bx, by, w, q[None], 0, gs_sat, work, 3)
+        assert np.all(np.abs(work[WORK_LAM]) <= c.impulse_limit_n_s)
+        np.testing.assert_allclose(work[WORK_LAM], lam, rtol=0, atol=1e-4 * c.impulse_limit_n_s)
+        np.testing.assert_allclose(work[WORK_QN], qn, rtol=0, atol=1e-4)
+        assert gs_sat.tolist() == sat.tolist()
+
+
+def test_kernel_record_holds_the_traction_constants_by_name() -> None:
+    params = PhysicsParams(friction_coefficient=0.4, substeps=7)
+    c = traction_constants(FOUR, params)
+    k = kernel_constants(FOUR, params)
+    s = k.scalars
+    assert s.shape == (kc.N_SCALARS,) and k.wheels.shape == (kc.N_WHEEL_ROWS, 4)
+    assert s[kc.SUBSTEPS] == 7 and s[kc.DT] == params.control_period_s / 7
+    assert s[kc.LMAX] == c.impulse_limit_n_s and s[kc.TMAX] == c.torque_limit_nm
+    assert s[kc.IB] == 1.0 / c.beta and s[kc.DQ] == c.drive_gain_rad_s_per_nm * c.torque_limit_nm
+    assert s[kc.FREE_LIMIT] == params.arena_half_size_m - params.chassis_radius_m
+    assert s[kc.ACCEL_BOUND] == params.friction_coefficient * params.gravity_m_s2
+    assert s[kc.ACTIVE_SET] == 1.0 and s[kc.QDOT_MAX] == FOUR.wheel_speed_limit_rad_s
+    np.testing.assert_array_equal(k.wheels[kc.W_DX], c.directions[:, 0])
+    np.testing.assert_array_equal(k.wheels[kc.W_AW], c.twist_response[2])
+    np.testing.assert_array_equal(k.wheels[kc.W_DIAG_SAT], c.diagonal_saturated)
+    np.testing.assert_array_equal(k.ops, c.active_set_inverse)
+    assert not k.scalars.flags.writeable
+
+
+#: A trajectory with walls, sliding and saturation, printed as hex floats.
+TRAJECTORY = """
+import numpy as np
+from omni_gym.compiler import JIT_ENABLED
+from omni_gym.model.robot import OmniRobot
+from omni_gym.sim.batch import BatchOmniPhysics
+from omni_gym.sim.params import PhysicsParams
+rng = np.random.default_rng(4)
+for robot in (OmniRobot.paper(), OmniRobot(wheel_angles_rad=(0.3, 1.9, 3.4, 5.0))):
+    for mu in (0.8, 0.05):
+        b = BatchOmniPhysics(robot, PhysicsParams(friction_coefficient=mu), 5)
+        b.reset(range(5), np.column_stack([rng.uniform(-2.7, 2.7, (5, 2)), np.zeros(5)]))
+        for _ in range(60):
+            b.step(rng.uniform(-15.0, 15.0, (5, robot.n_wheels)))
+        print(JIT_ENABLED, b.poses.tobytes().hex(), b.wheel_speeds.tobytes().hex())
+"""
+
+
+def run_trajectory(jit: str) -> list[str]:
+    env = {**os.environ, "OMNI_GYM_JIT": jit, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run(
+        [sys.executable, "-c", TRAJECTORY], cwd=ROOT, env=env, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    return out.stdout.splitlines()
+
+
+@pytest.mark.skipif(not JIT_ENABLED, reason="numba kernels disabled in this run")
+def test_interpreted_source_gives_the_compiled_bits() -> None:
+    """With ``OMNI_GYM_JIT=0`` the same source runs in Python, and gives the same numbers."""
+    compiled, interpreted = run_trajectory("1"), run_trajectory("0")
+    assert [line.split()[0] for line in compiled] == ["True"] * 4
+    assert [line.split()[0] for line in interpreted] == ["False"] * 4
+    assert [line.split()[1:] for line in compiled] == [line.split()[1:] for line in interpreted]
