@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.model.robot import FloatArray
+from omni_gym.types import FloatArray
 
 __all__ = ["JIT_ENABLED", "cos_sin_array", "jit", "jit_inline", "tanh_array"]
 

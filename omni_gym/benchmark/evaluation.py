@@ -26,12 +26,10 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
 
 from omni_gym.benchmark.metrics import EpisodeMetrics, MeanStd, aggregate, episode_metrics
 from omni_gym.benchmark.scenarios import Scenario, get_scenario
-
-FloatArray = NDArray[np.float64]
+from omni_gym.types import FloatArray
 
 
 class Predictor(Protocol):

@@ -18,14 +18,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from omni_gym.control.controller import PRIORITIES, Gains, Priority, TrackingController
 from omni_gym.control.saturation import STRATEGIES, Strategy
 from omni_gym.control.trajectories import Circle, Trajectory
 from omni_gym.model.robot import OmniRobot
-
-FloatArray = NDArray[np.float64]
+from omni_gym.types import FloatArray
 
 
 @dataclass(frozen=True)

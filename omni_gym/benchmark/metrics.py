@@ -44,9 +44,8 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
+from omni_gym.types import FloatArray
 
 #: Band of the position task's settling time (m).
 POSITION_SETTLING_THRESHOLD_M = 0.05

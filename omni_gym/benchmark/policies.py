@@ -21,8 +21,7 @@ from numpy.typing import NDArray
 from omni_gym.control.controller import Gains, Priority, task_order
 from omni_gym.control.saturation import STRATEGIES, Strategy, Task, saturate, saturate_contributions
 from omni_gym.model.robot import OmniRobot
-
-FloatArray = NDArray[np.float64]
+from omni_gym.types import FloatArray
 
 
 class ClassicalPolicy:

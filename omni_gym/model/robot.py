@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-FloatArray = NDArray[np.float64]
+from omni_gym.types import FloatArray as FloatArray  # explicit re-export: sim/ imports it here
 
 #: Wheel radius of the paper's Volksbot omni robot, Section V ("5cm radius").
 PAPER_WHEEL_RADIUS_M = 0.05
