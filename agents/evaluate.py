@@ -25,23 +25,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.common import (
-    BARE_MODEL_ENV_ID,
-    CLI_ERRORS,
-    LoadedModel,
-    check_output_dir,
-    cli_error,
-    entry_env,
-    entry_policy,
-    evaluate_entry,
-    load_model,
-    non_negative_int,
-    result_rows,
-    set_torch_threads,
-    write_csv,
-)
-from agents.config import ConfigError, EntryConfig, parse_override
+from agents.cli import CLI_ERRORS, cli_error, non_negative_int, set_torch_threads
+from agents.config_checks import ConfigError
+from agents.csv_files import result_rows, write_csv
+from agents.entries import entry_env, entry_policy, evaluate_entry
+from agents.leaderboard_config import EntryConfig
+from agents.model_loading import BARE_MODEL_ENV_ID, LoadedModel, load_model
+from agents.paths import check_output_dir
 from agents.plots import fig2_plot
+from agents.yaml_io import parse_override
 from omni_gym.benchmark.evaluation import EvaluationResult, run_episode
 from omni_gym.benchmark.metrics import METRIC_NAMES
 from omni_gym.benchmark.scenarios import DEFAULT_SCENARIOS, Scenario, get_scenario
@@ -188,7 +180,7 @@ def _env_note(entry: EntryConfig, model: LoadedModel | None) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Evaluate from the command line; returns the exit code (2 on bad arguments).
 
-    Bad input is a one-line ``error: ...`` on stderr (see :data:`agents.common.CLI_ERRORS`).
+    Bad input is a one-line ``error: ...`` on stderr (see :data:`agents.cli.CLI_ERRORS`).
     """
     args = build_parser().parse_args(argv)
     try:

@@ -24,22 +24,12 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from agents.common import (
-    CLI_ERRORS,
-    LoadedModel,
-    check_output_dir,
-    cli_error,
-    evaluate_entry,
-    find_config,
-    load_model,
-    non_negative_int,
-    positive_int,
-    resolve_path,
-    result_rows,
-    set_torch_threads,
-    write_csv,
-)
-from agents.config import EntryConfig, LeaderboardConfig, load_leaderboard_config
+from agents.cli import CLI_ERRORS, cli_error, non_negative_int, positive_int, set_torch_threads
+from agents.csv_files import result_rows, write_csv
+from agents.entries import evaluate_entry
+from agents.leaderboard_config import EntryConfig, LeaderboardConfig, load_leaderboard_config
+from agents.model_loading import LoadedModel, load_model
+from agents.paths import check_output_dir, find_config, resolve_path
 from agents.plots import fig2_plot, leaderboard_bars
 from omni_gym import __version__
 from omni_gym.benchmark.evaluation import EvaluationResult
@@ -368,7 +358,7 @@ def _plots(
 def main(argv: list[str] | None = None) -> int:
     """Run the leaderboard from the command line; returns the exit code (2 on bad input).
 
-    Bad input is a one-line ``error: ...`` on stderr (see :data:`agents.common.CLI_ERRORS`).
+    Bad input is a one-line ``error: ...`` on stderr (see :data:`agents.cli.CLI_ERRORS`).
     """
     args = build_parser().parse_args(argv)
     try:

@@ -19,7 +19,8 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from agents.config import AgentConfig
+from agents.agent_config import AgentConfig
+from agents.training_envs import training_env_kwargs
 
 
 def split_envs(n_envs: int, n_members: int) -> list[int]:
@@ -198,8 +199,6 @@ def vectorized_members(cfg: AgentConfig) -> list[tuple[str, int, dict[str, Any]]
     single one (``env_kwargs``) without training scenarios; ``n_envs`` split by
     :func:`split_envs`.
     """
-    from agents.common import training_env_kwargs
-
     kwargs = training_env_kwargs(cfg)
     names = list(cfg.train_scenarios) or ["env_kwargs"]
     sizes = split_envs(cfg.n_envs, len(kwargs))

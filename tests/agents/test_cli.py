@@ -12,8 +12,11 @@ import pytest
 import yaml
 
 from agents import evaluate, leaderboard, train
-from agents.common import BARE_MODEL_ENV_ID, find_config, load_model
-from agents.config import AgentConfig, ConfigError, load_agent_config
+from agents.agent_config import AgentConfig, load_agent_config
+from agents.config_checks import ConfigError
+from agents.model_loading import BARE_MODEL_ENV_ID, load_model
+from agents.paths import find_config
+from agents.run_folder import prepare_run_dir
 
 # A PPO run of 64 steps on 10-step episodes, evaluated once: seconds, not minutes.
 TINY_PPO = [
@@ -124,7 +127,7 @@ def test_overwrite_empties_the_old_run_so_nothing_of_it_mixes_in(
     assert (run_dir / "notes.txt").read_text() == "mine"  # not a run file: left alone
     # The folder now holds the new run: refused again without --overwrite.
     with pytest.raises(ConfigError, match="already holds a run"):
-        train.prepare_run_dir(run_dir)
+        prepare_run_dir(run_dir)
 
 
 def test_train_help_documents_overwrite(capsys: pytest.CaptureFixture[str]) -> None:

@@ -2,15 +2,10 @@ from pathlib import Path
 
 import pytest
 
-from agents.config import (
-    AgentConfig,
-    ConfigError,
-    LeaderboardConfig,
-    apply_overrides,
-    load_agent_config,
-    load_leaderboard_config,
-    read_yaml,
-)
+from agents.agent_config import AgentConfig, load_agent_config
+from agents.config_checks import ConfigError
+from agents.leaderboard_config import LeaderboardConfig, load_leaderboard_config
+from agents.yaml_io import apply_overrides, read_yaml
 
 
 def _agent_files(root: Path) -> list[Path]:

@@ -8,8 +8,8 @@ import pytest
 
 import omni_gym  # noqa: F401
 from agents import evaluate, leaderboard, train
-from agents.common import load_model
-from agents.config import load_leaderboard_config
+from agents.leaderboard_config import load_leaderboard_config
+from agents.model_loading import load_model
 
 SHIPPED = ("ppo_direct", "ppo_safe", "sac_safe", "ppo_residual")
 

@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from agents import leaderboard
-from agents.config import LeaderboardConfig
+from agents.leaderboard_config import LeaderboardConfig
 from omni_gym.benchmark.scenarios import get_scenario
 
 SMALL = {

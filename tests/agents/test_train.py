@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 import omni_gym  # noqa: F401
-from agents import train
-from agents.common import load_model
-from agents.config import algo_class, read_yaml
+from agents import train, warm_start
+from agents.model_loading import load_model
+from agents.run_folder import SHIPPED_FILES
+from agents.sb3_introspection import algo_class
+from agents.yaml_io import read_yaml
 
 # A few hundred steps of each algorithm, on 20-step episodes, evaluated twice, one checkpoint.
 TINY = {
@@ -140,7 +142,7 @@ def test_main_returns_zero_and_exports(
     argv[argv.index("--total-timesteps") + 1] = "128"
     assert train.main(argv) == 0
     assert "trained PPO" in capsys.readouterr().out
-    for f in train.SHIPPED_FILES:
+    for f in SHIPPED_FILES:
         assert (tmp_path / "ship" / f).is_file(), f
     assert load_model(tmp_path / "ship").algo == "PPO"
 
@@ -162,8 +164,8 @@ def test_help(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_scenario_mixture_is_seeded_and_round_robin_covers_every_member() -> None:
-    from agents.common import ScenarioMixtureEnv, make_training_env_fn
-    from agents.config import AgentConfig
+    from agents.agent_config import AgentConfig
+    from agents.training_envs import ScenarioMixtureEnv, make_training_env_fn
 
     cfg = AgentConfig.from_dict(
         {"algo": "PPO", "train_scenarios": ["paper_circle", "heading_error", "random_curve"]}
@@ -187,7 +189,7 @@ def test_scenario_mixture_is_seeded_and_round_robin_covers_every_member() -> Non
 
 
 def test_behaviour_cloning_warm_start_imitates_the_classical_controller() -> None:
-    from agents.config import AgentConfig
+    from agents.agent_config import AgentConfig
     from omni_gym.benchmark.policies import ClassicalPolicy
 
     cfg = AgentConfig.from_dict(
@@ -206,7 +208,7 @@ def test_behaviour_cloning_warm_start_imitates_the_classical_controller() -> Non
     obs = _observations("OmniTrackSafe-v0", 64, episode_steps=100)
     want = teacher.predict(obs)[0]
     before = np.abs(model.predict(obs, deterministic=True)[0] - want).mean()
-    losses = train.behaviour_cloning(model, cfg, seed=0)
+    losses = warm_start.behaviour_cloning(model, cfg, seed=0)
     after = np.abs(model.predict(obs, deterministic=True)[0] - want).mean()
     assert after < 0.05 < before and losses["policy"] < 1e-2
 
@@ -215,7 +217,7 @@ def test_behaviour_cloning_warm_start_imitates_the_classical_controller() -> Non
 def test_off_policy_warm_start_imitates_the_teacher_and_fills_the_buffer(algo: str) -> None:
     import torch
 
-    from agents.config import AgentConfig
+    from agents.agent_config import AgentConfig
     from omni_gym.benchmark.policies import ClassicalPolicy
 
     cfg = AgentConfig.from_dict(
@@ -233,10 +235,10 @@ def test_off_policy_warm_start_imitates_the_teacher_and_fills_the_buffer(algo: s
     obs = _observations("OmniTrackSafe-v0", 64, episode_steps=100)
     want = ClassicalPolicy(env).predict(obs)[0]
     before = np.abs(model.predict(obs, deterministic=True)[0] - want).mean()
-    losses = train.behaviour_cloning(model, cfg, seed=0)
+    losses = warm_start.behaviour_cloning(model, cfg, seed=0)
     after = np.abs(model.predict(obs, deterministic=True)[0] - want).mean()
     assert after < 0.05 < before and losses["policy"] < 1e-2
-    data = train.collect_teacher_transitions(cfg, 2000, float(model.gamma), seed=0)  # the same
+    data = warm_start.collect_teacher_transitions(cfg, 2000, float(model.gamma), seed=0)  # the same
     # The teacher's transitions are in the replay buffer: 20 episodes, each ending in a time-limit
     # truncation flagged as such (not a termination).
     buf = model.replay_buffer

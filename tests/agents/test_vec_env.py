@@ -10,8 +10,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
 import omni_gym  # noqa: F401
 from agents import train
-from agents.common import load_model
-from agents.config import AgentConfig, ConfigError, algo_class
+from agents.agent_config import AgentConfig
+from agents.config_checks import ConfigError
+from agents.model_loading import load_model
+from agents.sb3_introspection import algo_class
 from agents.vec_env import ConcatVecEnv, make_vectorized_training_env, split_envs
 from omni_gym.benchmark.scenarios import get_scenario
 from omni_gym.integrations.sb3 import make_sb3_vec_env
