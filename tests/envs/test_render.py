@@ -16,8 +16,10 @@ pytest.importorskip("pygame")
 
 from gymnasium.error import DependencyNotInstalled
 
-from omni_gym.envs import render
-from omni_gym.envs.render import Renderer, speed_colour
+from omni_gym.envs import drawing, painting
+from omni_gym.envs.drawing import speed_colour
+from omni_gym.envs.render import Renderer
+from omni_gym.envs.scene import REQUIRED_SCENE_KEYS
 
 REPO = Path(__file__).resolve().parents[2]
 LIMIT = 8.7
@@ -77,10 +79,16 @@ def test_unknown_mode_raises_value_error(mode: str) -> None:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"fps": 0}, {"size": (10, 10)}, {"history_len": 1}], ids=["fps", "size", "history"]
+    ("kwargs", "match"),
+    [
+        ({"fps": 0}, "fps must be positive"),
+        ({"size": (10, 10)}, r"size must be at least \(160, 120\)"),
+        ({"history_len": 1}, "history_len must be at least 2"),
+    ],
+    ids=["fps", "size", "history"],
 )
-def test_bad_arguments_raise_value_error(kwargs: dict[str, Any]) -> None:
-    with pytest.raises(ValueError):
+def test_bad_arguments_raise_value_error(kwargs: dict[str, Any], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
         Renderer("rgb_array", **kwargs)
 
 
@@ -90,6 +98,40 @@ def test_importing_render_does_not_import_pygame() -> None:
         [sys.executable, "-c", code], env=subprocess_env(), capture_output=True, text=True
     )
     assert result.returncode == 0, result.stderr
+
+
+def test_the_geometry_scene_and_painting_modules_do_not_import_pygame() -> None:
+    code = (
+        "import omni_gym.envs.drawing, omni_gym.envs.scene, omni_gym.envs.painting, sys\n"
+        "assert 'pygame' not in sys.modules, 'pygame imported'"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], env=subprocess_env(), capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.parametrize("size", [(160, 120), (800, 600), (641, 480), (1920, 1080), (400, 900)])
+def test_layout_keeps_every_part_inside_the_frame_and_off_the_arena(size: tuple[int, int]) -> None:
+    width, height = size
+    for line_h, labels in ((None, False), (18, True)):
+        lay = drawing.Layout.fit(width, height, line_h, labels)
+        plots = (lay.plot_epos, lay.plot_ehead, lay.plot_wheels, lay.plot_bars)
+        for r in (lay.arena, lay.panel, lay.flag, *plots):
+            assert r.x >= 0 and r.x + r.w <= width and r.y >= 0 and r.w > 0 and r.h > 0, r
+        for r in (lay.flag, *plots):
+            assert r.x >= lay.arena.x + lay.arena.w, r  # the panel is right of the arena
+        tops = [r.y for r in plots]
+        assert tops == sorted(tops)  # the plots are stacked top to bottom
+
+
+def test_a_bad_reference_path_is_refused_before_the_history_changes() -> None:
+    r = Renderer("rgb_array")
+    r.draw(make_scene(step=0))
+    with pytest.raises(ValueError, match="reshape"):
+        r.draw(make_scene(step=1, ref_path=np.zeros(3)))
+    assert r.history_length == 1
+    r.close()
 
 
 def test_missing_pygame_raises_dependency_not_installed(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -130,8 +172,8 @@ def test_frame_changes_when_the_pose_moves() -> None:
     assert np.any(a[:, :side] != b[:, :side])
     # the chassis left the origin: a point inside the old chassis (off the heading line) is floor
     u, v = view.point(0.05, 0.12)
-    assert tuple(a[v, u]) == render._CHASSIS
-    assert tuple(b[v, u]) == render._FLOOR
+    assert tuple(a[v, u]) == drawing.CHASSIS
+    assert tuple(b[v, u]) == drawing.FLOOR
 
 
 def test_heading_line_follows_phi() -> None:
@@ -140,18 +182,18 @@ def test_heading_line_follows_phi() -> None:
     r.close()
     up = draw_once(make_scene(pose=(0.0, 0.0, math.pi / 2)))
     u, v = view.point(0.0, 0.15)  # on the heading line when φ = π/2, on the chassis when φ = 0
-    assert tuple(up[v, u]) == render._OUTLINE
+    assert tuple(up[v, u]) == drawing.OUTLINE
     right = draw_once(make_scene(pose=(0.0, 0.0, 0.0)))
-    assert tuple(right[v, u]) == render._CHASSIS
+    assert tuple(right[v, u]) == drawing.CHASSIS
 
 
 def test_speed_colour_goes_green_yellow_red() -> None:
-    assert speed_colour(0.0) == render.GREEN
-    assert speed_colour(0.5) == render.YELLOW
-    assert speed_colour(1.0) == render.RED
-    assert speed_colour(3.0) == render.RED
-    assert speed_colour(-1.0) == render.GREEN
-    assert speed_colour(float("nan")) == render.RED
+    assert speed_colour(0.0) == drawing.GREEN
+    assert speed_colour(0.5) == drawing.YELLOW
+    assert speed_colour(1.0) == drawing.RED
+    assert speed_colour(3.0) == drawing.RED
+    assert speed_colour(-1.0) == drawing.GREEN
+    assert speed_colour(float("nan")) == drawing.RED
     reds = [speed_colour(x)[0] - speed_colour(x)[1] for x in np.linspace(0.0, 1.0, 11)]
     assert reds == sorted(reds)  # monotonically redder
 
@@ -185,8 +227,8 @@ def test_wheel_colour_at_the_limit_differs_from_rest(phi: float) -> None:
     f_rest = r.draw(rest)
     f_limit = r.draw(at_limit)
     assert f_rest is not None and f_limit is not None
-    assert wheel_pixels(f_rest, r, rest, 0.0, 0.0) == [render.GREEN] * 3
-    assert wheel_pixels(f_limit, r, at_limit, 0.0, 0.0) == [render.RED] * 3
+    assert wheel_pixels(f_rest, r, rest, 0.0, 0.0) == [drawing.GREEN] * 3
+    assert wheel_pixels(f_limit, r, at_limit, 0.0, 0.0) == [drawing.RED] * 3
     r.close()
 
 
@@ -195,7 +237,7 @@ def test_wheel_colour_uses_measured_not_commanded_speed() -> None:
     scene = make_scene(wheel_measured=np.full(3, 0.5 * LIMIT), wheel_cmd=np.full(3, 3 * LIMIT))
     frame = r.draw(scene)
     assert frame is not None
-    assert wheel_pixels(frame, r, scene, 0.0, 0.0) == [render.YELLOW] * 3
+    assert wheel_pixels(frame, r, scene, 0.0, 0.0) == [drawing.YELLOW] * 3
     r.close()
 
 
@@ -211,9 +253,9 @@ def test_wheel_bars_lie_along_the_drive_direction() -> None:
     frame = r.draw(scene)
     assert frame is not None
     # the bar extends ±0.3·R along d_i and ±0.08·R across it
-    assert wheel_pixels(frame, r, scene, 0.12, 0.0) == [render.RED] * 3
-    assert wheel_pixels(frame, r, scene, -0.12, 0.0) == [render.RED] * 3
-    assert render.RED not in wheel_pixels(frame, r, scene, 0.0, 0.12)
+    assert wheel_pixels(frame, r, scene, 0.12, 0.0) == [drawing.RED] * 3
+    assert wheel_pixels(frame, r, scene, -0.12, 0.0) == [drawing.RED] * 3
+    assert drawing.RED not in wheel_pixels(frame, r, scene, 0.0, 0.12)
     r.close()
 
 
@@ -227,9 +269,9 @@ def test_clipped_flag_is_drawn_with_and_without_fonts(monkeypatch: pytest.Monkey
         assert off is not None and on is not None
         # the flag sits at the top of the panel, above the plots (whose clip strip is also red)
         top_on, top_off = on[:60, side:], off[:60, side:]
-        assert np.all(top_on == render.RED, axis=2).sum() > 200
-        assert not np.all(top_off == render.RED, axis=2).any()
-        monkeypatch.setattr(render, "_load_font", lambda pg, size: None)
+        assert np.all(top_on == drawing.RED, axis=2).sum() > 200
+        assert not np.all(top_off == drawing.RED, axis=2).any()
+        monkeypatch.setattr(painting, "load_font", lambda pg, size: None)
 
 
 # ------------------------------------------------------------------ history
@@ -294,7 +336,7 @@ def test_history_restarts_when_the_wheel_count_changes() -> None:
 
 # ------------------------------------------------------------------ robustness
 def test_draws_without_fonts(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(render, "_load_font", lambda pg, size: None)
+    monkeypatch.setattr(painting, "load_font", lambda pg, size: None)
     r = Renderer("rgb_array")
     episode(r, 5)
     frame = r.draw(make_scene(step=5, clipped=True))
@@ -310,7 +352,7 @@ def test_a_font_that_fails_while_rendering_does_not_crash(monkeypatch: pytest.Mo
         def render(self, *args: Any) -> Any:
             raise RuntimeError("font not initialised")
 
-    monkeypatch.setattr(render, "_load_font", lambda pg, size: BrokenFont())
+    monkeypatch.setattr(painting, "load_font", lambda pg, size: BrokenFont())
     r = Renderer("rgb_array")
     episode(r, 3)
     frame = r.draw(make_scene(step=3, clipped=True))
@@ -334,8 +376,8 @@ def test_a_font_that_breaks_mid_frame_does_not_crash(monkeypatch: pytest.MonkeyP
                 raise RuntimeError("font not initialised")
             return self.real.render(*args)
 
-    real_load = render._load_font
-    monkeypatch.setattr(render, "_load_font", lambda pg, size: FlakyFont(real_load(pg, size)))
+    real_load = painting.load_font
+    monkeypatch.setattr(painting, "load_font", lambda pg, size: FlakyFont(real_load(pg, size)))
     r = Renderer("rgb_array")
     r.draw(make_scene(clipped=True))  # the static layer and one frame: counts the text calls
     r.close()
@@ -397,7 +439,7 @@ def test_missing_scene_key_raises_value_error_naming_it() -> None:
 
 
 def test_minimal_scene_without_optional_keys_draws() -> None:
-    scene = {k: v for k, v in make_scene().items() if k in render.REQUIRED_SCENE_KEYS}
+    scene = {k: v for k, v in make_scene().items() if k in REQUIRED_SCENE_KEYS}
     frame = draw_once(scene)
     assert frame.shape == (600, 800, 3)
 

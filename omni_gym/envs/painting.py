@@ -1,0 +1,231 @@
+"""The pygame calls that paint a scene onto a surface: the arena, the robot, the telemetry.
+
+The functions take the pygame module (``pg``) and a surface from
+:class:`omni_gym.envs.render.Renderer`, which owns both; what they paint is computed by
+:mod:`omni_gym.envs.drawing` (geometry, colours) and :mod:`omni_gym.envs.scene` (the checked
+scene, the history). Text is optional: :class:`Fonts` drops a font that fails, so a frame is
+drawn without text rather than not at all.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from omni_gym.envs.drawing import (
+    AXIS,
+    CHASSIS,
+    FLAG_OFF,
+    LIMIT,
+    OUTLINE,
+    PLOT_BG,
+    RED,
+    REF,
+    TEXT,
+    TRAIL,
+    WHEEL_PLOT_RANGE,
+    WHEEL_TRACE,
+    ArenaView,
+    Colour,
+    Layout,
+    Rect,
+    finite_runs,
+    heading_arrow,
+    mix,
+    nice_ceil,
+    speed_colour,
+    true_runs,
+    wheel_bars,
+)
+from omni_gym.envs.scene import History, SceneFrame
+from omni_gym.types import FloatArray
+
+
+def load_font(pg: Any, size: int) -> Any | None:
+    """The default pygame font at ``size`` px, or None when fonts are unavailable."""
+    try:
+        pg.font.init()
+        font = pg.font.Font(None, size)
+        font.render("0", True, TEXT)
+    except Exception:  # pygame.font may be missing, or SDL_ttf may fail without fonts
+        return None
+    return font
+
+
+class Fonts:
+    """The frame's two fonts (either may be None: no text of that size).
+
+    Args:
+        pg: The pygame module.
+        height: Frame height in pixels (the fonts scale with it).
+    """
+
+    def __init__(self, pg: Any, height: int) -> None:
+        self.main = load_font(pg, max(12, min(18, height // 34)))
+        self.small = load_font(pg, max(11, min(15, height // 42)))
+
+    def line_h(self) -> int:
+        """Line height of the main font (0 without it)."""
+        return int(self.main.get_linesize()) if self.main is not None else 0
+
+    def text(
+        self,
+        surf: Any,
+        font: Any,
+        text: str,
+        pos: tuple[int, int],
+        colour: Colour = TEXT,
+        *,
+        centred: bool = False,
+    ) -> None:
+        """Blit ``text`` with its top-left (or centre) at ``pos``; never raises."""
+        try:
+            label = font.render(text, True, colour)
+            surf.blit(label, label.get_rect(center=pos) if centred else pos)
+        except Exception:  # a broken font must never break a frame; drop text from now on
+            self.main = None
+            self.small = None
+
+
+def _pixels(points: FloatArray) -> list[list[int]]:
+    """Integer pixels of float pixel coordinates, as pygame's polygon and lines take them."""
+    out: list[list[int]] = np.rint(points).astype(int).tolist()
+    return out
+
+
+def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history: History) -> None:
+    """The trail, the error vector, the reference marker, the chassis and its wheel bars."""
+    s = view.px_per_m
+    pose, ref_pose, radius = frame.pose, frame.ref_pose, frame.radius
+    for run in finite_runs(view.to_pixel(history.trail[: history.trail_count])):
+        pg.draw.lines(surf, TRAIL, False, _pixels(run), 1)
+
+    ref_ok = bool(np.all(np.isfinite(ref_pose)))
+    pose_ok = bool(np.all(np.isfinite(pose)))
+    if ref_ok and pose_ok:
+        pg.draw.line(
+            surf, AXIS, view.point(pose[0], pose[1]), view.point(ref_pose[0], ref_pose[1]), 1
+        )
+    if ref_ok:
+        _paint_ref_marker(pg, surf, view, ref_pose, max(5, round(0.4 * radius * s)))
+    if not pose_ok:
+        return
+    x, y, phi = (float(v) for v in pose)
+    centre = view.point(x, y)
+    r_px = max(4, round(radius * s))
+    pg.draw.circle(surf, CHASSIS, centre, r_px)
+    pg.draw.circle(surf, OUTLINE, centre, r_px, 2)
+    heading = view.point(x + radius * math.cos(phi), y + radius * math.sin(phi))
+    pg.draw.line(surf, OUTLINE, centre, heading, 3)
+    bars = wheel_bars(pose, frame.wheel_positions, radius, s)
+    for corners, speed in zip(bars, frame.measured, strict=True):
+        px = _pixels(view.to_pixel(corners))
+        pg.draw.polygon(surf, speed_colour(abs(float(speed)) / frame.limit), px)
+        pg.draw.polygon(surf, OUTLINE, px, 1)
+
+
+def _paint_ref_marker(pg: Any, surf: Any, view: ArenaView, ref: FloatArray, r_px: int) -> None:
+    centre = view.point(float(ref[0]), float(ref[1]))
+    pg.draw.circle(surf, REF, centre, r_px, 2)
+    tip, head = heading_arrow(ref, r_px, view.px_per_m)
+    pg.draw.line(surf, REF, centre, view.point(*tip), 2)
+    pg.draw.polygon(surf, REF, _pixels(view.to_pixel(head)))
+
+
+def paint_panel(
+    pg: Any, surf: Any, layout: Layout, fonts: Fonts, frame: SceneFrame, history: History
+) -> None:
+    """The status text, the ``CLIPPED`` flag, the error plots and the wheel-speed plots."""
+    flag = layout.flag
+    pg.draw.rect(surf, RED if frame.clipped else FLAG_OFF, flag.tuple())
+    if fonts.main is not None:
+        x0, y0 = layout.text_origin
+        for i, line in enumerate(frame.status_lines()):
+            fonts.text(surf, fonts.main, line, (x0, y0 + i * fonts.line_h()))
+        if frame.clipped:
+            centre = (flag.x + flag.w // 2, flag.y + flag.h // 2)
+            fonts.text(surf, fonts.main, "CLIPPED", centre, (255, 255, 255), centred=True)
+
+    n = history.count
+    _plot_series(pg, surf, fonts, layout.plot_epos, history.e_pos[:n], history.xs, TEXT)
+    _plot_series(pg, surf, fonts, layout.plot_ehead, history.e_heading[:n], history.xs, TEXT)
+    _plot_wheel_traces(pg, surf, fonts, layout.plot_wheels, history, frame.limit)
+    _plot_wheel_bars(pg, surf, layout.plot_bars, frame.measured, frame.commanded, frame.limit)
+
+
+def _plot_series(
+    pg: Any, surf: Any, fonts: Fonts, r: Rect, values: FloatArray, xs: FloatArray, colour: Colour
+) -> None:
+    finite = values[np.isfinite(values)]
+    top = nice_ceil(max(float(finite.max()) if finite.size else 0.0, 1e-3))
+    if fonts.small is not None:
+        fonts.text(surf, fonts.small, f"{top:g}", (r.x - 32, r.y), AXIS)
+        fonts.text(surf, fonts.small, "0", (r.x - 32, r.y + r.h - 10), AXIS)
+    if values.size < 2:
+        return
+    px = r.x + xs[: values.size] * (r.w - 1)
+    ys = r.y + r.h - 1 - np.clip(values / top, 0.0, 1.0) * (r.h - 2)
+    for run in finite_runs(np.stack([px, ys], axis=1)):
+        pg.draw.lines(surf, colour, False, _pixels(run), 1)
+
+
+def _plot_wheel_traces(
+    pg: Any, surf: Any, fonts: Fonts, r: Rect, history: History, limit: float
+) -> None:
+    m = history.count
+    if fonts.small is not None:
+        top = r.wheel_y(1.0 / WHEEL_PLOT_RANGE)
+        bottom = r.wheel_y(-1.0 / WHEEL_PLOT_RANGE)
+        fonts.text(surf, fonts.small, f"{limit:.1f}", (r.x - 32, top - 6), LIMIT)
+        fonts.text(surf, fonts.small, f"{-limit:.1f}", (r.x - 32, bottom - 6), LIMIT)
+    if m < 1:
+        return
+    xs = r.x + history.xs[:m] * (r.w - 1)
+    # clipping events as a red strip along the bottom edge
+    for a, b in true_runs(history.clipped[:m]):
+        x0 = round(xs[a])
+        x1 = round(xs[b - 1])
+        pg.draw.rect(surf, RED, (x0, r.y + r.h - 5, max(2, x1 - x0 + 1), 4))
+    if m < 2:
+        return
+    for i in range(history.n_wheels):
+        colour = WHEEL_TRACE[i % len(WHEEL_TRACE)]
+        for speeds, trace_colour, width in (
+            (history.commanded[:m, i], mix(colour, PLOT_BG, 0.55), 1),  # command: thin, pale
+            (history.measured[:m, i], colour, 2),
+        ):
+            pts = np.stack([xs, r.wheel_rows(speeds, limit)], axis=1)
+            pts[~np.isfinite(speeds)] = np.nan
+            for run in finite_runs(pts):
+                pg.draw.lines(surf, trace_colour, False, _pixels(run), width)
+
+
+def _plot_wheel_bars(
+    pg: Any, surf: Any, r: Rect, measured: FloatArray, commanded: FloatArray, limit: float
+) -> None:
+    n = len(measured)
+    if n == 0:
+        return
+    slot = r.w / n
+    bar_w = max(3, round(slot * 0.45))
+    y0 = r.wheel_y(0.0)
+    meas_rows = r.wheel_rows(measured, limit)
+    cmd_rows = r.wheel_rows(commanded, limit)
+    for i in range(n):
+        cx = r.x + (i + 0.5) * slot
+        x0 = round(cx - bar_w / 2)
+        if math.isfinite(meas_rows[i]):
+            ym = round(float(meas_rows[i]))
+            colour = speed_colour(abs(float(measured[i])) / limit)
+            pg.draw.rect(surf, colour, (x0, min(ym, y0), bar_w, abs(ym - y0) + 1))
+        if math.isfinite(cmd_rows[i]):
+            yc = round(float(cmd_rows[i]))
+            tick_w = round(bar_w * 1.6)
+            pg.draw.line(
+                surf, OUTLINE, (round(cx - tick_w / 2), yc), (round(cx + tick_w / 2), yc), 3
+            )
+
+
+__all__ = ["Fonts", "load_font", "paint_arena", "paint_panel"]

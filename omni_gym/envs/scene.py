@@ -1,0 +1,213 @@
+"""The scene a renderer draws, checked, and the history of what it plots.
+
+:class:`SceneFrame` is the env's scene dict checked and converted; :class:`History` keeps the
+plotted signals since the last reset. A scene is a dict in SI units, world frame (x right,
+y up, angles counter-clockwise; see :meth:`omni_gym.envs.omni_track.OmniTrackEnv.scene`).
+Pure numpy, no pygame.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Final
+
+import numpy as np
+
+from omni_gym.envs.drawing import checked_half_size
+from omni_gym.types import FloatArray
+
+#: Scene keys a renderer cannot do without; the others have neutral defaults.
+REQUIRED_SCENE_KEYS: Final = (
+    "pose",
+    "ref_pose",
+    "ref_path",
+    "wheel_positions",
+    "wheel_measured",
+    "wheel_limit",
+    "chassis_radius_m",
+    "arena_half_size_m",
+)
+
+
+def _vector(scene: Mapping[str, Any], key: str, length: int | None = None) -> FloatArray:
+    value = np.asarray(scene[key], dtype=np.float64).reshape(-1)
+    if length is not None and value.shape != (length,):
+        raise ValueError(f"scene[{key!r}] must have {length} entries, got shape {value.shape}")
+    return value
+
+
+@dataclass(frozen=True)
+class SceneFrame:
+    """A checked, converted scene dict (its keys: :meth:`omni_gym.envs.render.Renderer.draw`)."""
+
+    pose: FloatArray
+    ref_pose: FloatArray
+    ref_path: FloatArray
+    wheel_positions: FloatArray
+    measured: FloatArray
+    commanded: FloatArray
+    limit: float
+    radius: float
+    arena_half_size_m: float
+    e_pos: float
+    e_heading: float
+    clipped: bool
+    t: float
+    step: int | None
+    mode: Any
+
+    @property
+    def n_wheels(self) -> int:
+        """The number of wheels."""
+        return int(self.wheel_positions.shape[0])
+
+    @classmethod
+    def parse(cls, scene: Mapping[str, Any]) -> SceneFrame:
+        """Check a scene and convert its values.
+
+        Raises:
+            ValueError: If a required key is missing or has the wrong shape, or the limit,
+                chassis radius or arena size are not positive.
+        """
+        missing = [k for k in REQUIRED_SCENE_KEYS if k not in scene]
+        if missing:
+            raise ValueError(f"scene is missing keys {missing}; required: {REQUIRED_SCENE_KEYS}")
+        pose = _vector(scene, "pose", 3)
+        ref_pose = _vector(scene, "ref_pose", 3)
+        wheel_pos = np.asarray(scene["wheel_positions"], dtype=np.float64)
+        if wheel_pos.ndim != 2 or wheel_pos.shape[1] != 2:
+            raise ValueError(f"scene['wheel_positions'] must be (n, 2), got {wheel_pos.shape}")
+        n = wheel_pos.shape[0]
+        measured = _vector(scene, "wheel_measured", n)
+        cmd_raw = scene.get("wheel_cmd")
+        commanded = np.full(n, np.nan) if cmd_raw is None else _vector(scene, "wheel_cmd", n)
+        limit = float(scene["wheel_limit"])
+        radius = float(scene["chassis_radius_m"])
+        half_size = checked_half_size(float(scene["arena_half_size_m"]))
+        if not (math.isfinite(limit) and limit > 0 and math.isfinite(radius) and radius > 0):
+            raise ValueError(
+                f"wheel_limit and chassis_radius_m must be positive, got {limit} and {radius}"
+            )
+        step = scene.get("step")
+        return cls(
+            pose=pose,
+            ref_pose=ref_pose,
+            ref_path=np.asarray(scene["ref_path"], dtype=np.float64).reshape(-1, 2),
+            wheel_positions=wheel_pos,
+            measured=measured,
+            commanded=commanded,
+            limit=limit,
+            radius=radius,
+            arena_half_size_m=half_size,
+            e_pos=float(scene.get("e_pos", 0.0)),
+            e_heading=float(scene.get("e_heading", 0.0)),
+            clipped=bool(scene.get("clipped", False)),
+            t=float(scene.get("t", 0.0)),
+            step=None if step is None else int(step),
+            mode=scene.get("mode", "-"),
+        )
+
+    def status_lines(self) -> tuple[str, ...]:
+        """The panel's text: time and step, errors, mode, wheel limit."""
+        return (
+            f"t = {self.t:7.2f} s" + ("" if self.step is None else f"   step {self.step}"),
+            f"e_pos = {self.e_pos:.4f} m",
+            f"e_heading = {self.e_heading:+.4f} rad ({math.degrees(self.e_heading):+.1f} deg)",
+            f"mode: {self.mode}",
+            f"wheel limit = +/-{self.limit:.2f} rad/s",
+        )
+
+
+class History:
+    """Fixed-capacity, time-ordered buffers of the plotted signals since the last reset.
+
+    Args:
+        capacity: Samples kept for the time series.
+        trail_capacity: Positions kept for the robot's trail.
+    """
+
+    def __init__(self, capacity: int, trail_capacity: int) -> None:
+        self.capacity = capacity
+        self.trail_capacity = trail_capacity
+        self.n_wheels = 0
+        self.last_step: int | None = None
+        #: Abscissae in [0, 1] of the time-series samples.
+        self.xs = np.linspace(0.0, 1.0, capacity)
+        self.clear(0)
+
+    def clear(self, n_wheels: int) -> None:
+        """Empty every buffer, sized for ``n_wheels`` wheels."""
+        self.n_wheels = n_wheels
+        self.count = 0
+        self.trail_count = 0
+        self.e_pos = np.zeros(self.capacity)
+        self.e_heading = np.zeros(self.capacity)
+        self.clipped = np.zeros(self.capacity, dtype=bool)
+        self.measured = np.zeros((self.capacity, n_wheels))
+        self.commanded = np.zeros((self.capacity, n_wheels))
+        self.trail = np.zeros((self.trail_capacity, 2))
+
+    def reset(self) -> None:
+        """A new episode: empty, forgetting the last step."""
+        self.clear(self.n_wheels)
+        self.last_step = None
+
+    def drop_last(self) -> None:
+        """Forget the newest sample (it is about to be replaced)."""
+        self.count = max(self.count - 1, 0)
+        self.trail_count = max(self.trail_count - 1, 0)
+
+    def append(
+        self,
+        e_pos: float,
+        e_heading: float,
+        clipped: bool,
+        measured: FloatArray,
+        commanded: FloatArray,
+        xy: tuple[float, float],
+    ) -> None:
+        """Add a sample, dropping the oldest when full."""
+        if self.count == self.capacity:
+            for buf in (self.e_pos, self.e_heading, self.clipped, self.measured, self.commanded):
+                buf[:-1] = buf[1:]
+            self.count -= 1
+        i = self.count
+        self.e_pos[i] = e_pos
+        self.e_heading[i] = e_heading
+        self.clipped[i] = clipped
+        self.measured[i] = measured
+        self.commanded[i] = commanded
+        self.count += 1
+        if self.trail_count == self.trail_capacity:
+            self.trail[:-1] = self.trail[1:]
+            self.trail_count -= 1
+        self.trail[self.trail_count] = xy
+        self.trail_count += 1
+
+    def record(self, frame: SceneFrame) -> None:
+        """Add a scene: the same ``step`` again replaces it, a lower one starts anew."""
+        n = frame.n_wheels
+        if self.n_wheels != n:
+            self.clear(n)
+            self.last_step = None
+        if frame.step is not None:
+            s = frame.step
+            if self.last_step is not None and s < self.last_step:
+                self.clear(n)
+            elif self.last_step is not None and s == self.last_step:
+                self.drop_last()
+            self.last_step = s
+        pose = frame.pose
+        self.append(
+            frame.e_pos,
+            abs(frame.e_heading),
+            frame.clipped,
+            frame.measured,
+            frame.commanded,
+            (float(pose[0]), float(pose[1])),
+        )
+
+
+__all__ = ["REQUIRED_SCENE_KEYS", "History", "SceneFrame"]
