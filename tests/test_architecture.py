@@ -1,6 +1,6 @@
 """The package's structural rules, checked on its source with ``ast`` (no module is imported).
 
-Three rules (``docs/architecture.md``, ``shared/DESIGN.md``):
+Three rules of the project's design (one-way data flow, public seams, pure math modules):
 
 (a) **No import cycle** among omni_gym modules. The graph has an edge ``m -> n`` for every
     *module-level* import in ``m`` (also inside ``if``/``try`` at module level, but not inside
