@@ -1,17 +1,27 @@
-"""The array type aliases shared by the package (one definition each)."""
+"""The array type aliases shared by the package, defined once.
+
+Float64 inside (SI units, radians), float32 at the observation boundary (Gymnasium's and
+stable-baselines3's convention), uint8 for rendered frames.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BoolArray", "FloatArray", "IntArray", "ObsArray"]
-
-#: float64 arrays: every physical quantity inside the package.
+#: Any float64 array: states, wheel speeds, Jacobians (the package computes in float64).
 FloatArray = NDArray[np.float64]
-#: Boolean masks and flags.
-BoolArray = NDArray[np.bool_]
-#: Indices and counts.
-IntArray = NDArray[np.int64]
-#: Observations (float32, as the spaces declare them).
+#: Float32 arrays at the observation boundary.
+Float32Array = NDArray[np.float32]
+#: One observation, float32.
 ObsArray = NDArray[np.float32]
+#: A batch of observations ``(n_envs, obs_dim)``, float32.
+ObsBatch = NDArray[np.float32]
+#: Boolean masks (per robot, per wheel).
+BoolArray = NDArray[np.bool_]
+#: Integer index arrays.
+IntArray = NDArray[np.int64]
+#: An RGB frame ``(H, W, 3)``.
+Frame = NDArray[np.uint8]
+
+__all__ = ["BoolArray", "Float32Array", "FloatArray", "Frame", "IntArray", "ObsArray", "ObsBatch"]
