@@ -32,29 +32,23 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from omni_gym.compiler import JIT_ENABLED
 from omni_gym.control.controller import Priority, task_order
 from omni_gym.control.safety_kernels import (
     COMPILED_STRATEGIES,
     certify_compiled,
+    report_compiled,
     twist_tasks_compiled,
 )
-from omni_gym.control.saturation import (
-    STRATEGIES,
-    SaturationResult,
-    Strategy,
-    Task,
-    _check_finite_rows,
-    _checked_contributions,
-    saturate,
-    saturate_contributions,
-)
+from omni_gym.control.saturation import STRATEGIES, Strategy, Task, saturate
+from omni_gym.control.tasks import check_finite_rows, checked_contributions, float_array
+from omni_gym.control.types import BoolArray, FloatArray
 from omni_gym.model.robot import OmniRobot
 from omni_gym.validation import finite_vector
 
-FloatArray = NDArray[np.float64]
+#: Python ≥ 3.12's ``sum`` compensates its rounding; the report's raw sum adds as it does.
+_NEUMAIER_SUM = sys.version_info >= (3, 12)
 
 
 @dataclass(frozen=True)
@@ -116,17 +110,16 @@ class SafetyLayer:
         self.task_names = _twist_task_names(task_order(priority))
         self._position_first = priority == "position"
         self._limit = robot.wheel_speed_limit_rad_s
-        # Plain-float copies of the pseudo-inverses: this runs every env step, and for a few
-        # wheels Python arithmetic beats small-array numpy calls.
-        self._plv = [tuple(row) for row in robot.J_lv_pinv.tolist()]
-        self._pw = robot.J_w_pinv[:, 0].tolist()
-        # The same as arrays, for the compiled certificate (omni_gym.control.safety_kernels).
+        # The pseudo-inverses as the compiled twist split wants them (contiguous, J_w⁺ a vector).
         self._plv_rows = np.ascontiguousarray(robot.J_lv_pinv, dtype=np.float64)
         self._pw_row = np.ascontiguousarray(robot.J_w_pinv[:, 0], dtype=np.float64)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        # Pickles of earlier versions: Python-float copies of the pseudo-inverses, since unused,
+        # and, in the oldest ones, no arrays.
+        state = {k: v for k, v in state.items() if k not in ("_plv", "_pw")}
         self.__dict__.update(state)
-        if "_plv_rows" not in state:  # pickles of an earlier version
+        if "_plv_rows" not in state:
             self._plv_rows = np.ascontiguousarray(self.robot.J_lv_pinv, dtype=np.float64)
             self._pw_row = np.ascontiguousarray(self.robot.J_w_pinv[:, 0], dtype=np.float64)
 
@@ -134,22 +127,18 @@ class SafetyLayer:
         self, command: ArrayLike, feedforward: ArrayLike = (0.0, 0.0, 0.0)
     ) -> FloatArray:
         """The four tasks' joint contributions (4×n) of a twist command, by priority."""
-        return np.array(
-            self._rows(_check_twist("command", command), _check_twist("feedforward", feedforward))
-        )
+        cmd = _check_twist("command", command)
+        q: FloatArray = self._twist_rows(cmd, _check_twist("feedforward", feedforward))[0]
+        return q
 
-    def _rows(
+    def _twist_rows(
         self, cmd: tuple[float, float, float], ff: tuple[float, float, float]
-    ) -> list[list[float]]:
-        fx, fy, fw = ff
-        cx, cy, cw = cmd[0] - fx, cmd[1] - fy, cmd[2] - fw
-        pos_ff = [a * fx + b * fy for a, b in self._plv]
-        pos_cmd = [a * cx + b * cy for a, b in self._plv]
-        head_ff = [p * fw for p in self._pw]
-        head_cmd = [p * cw for p in self._pw]
-        if self._position_first:
-            return [pos_ff, pos_cmd, head_ff, head_cmd]
-        return [head_ff, head_cmd, pos_ff, pos_cmd]
+    ) -> FloatArray:
+        """The four twist tasks as a batch of one (1, 4, n)."""
+        q = np.empty((1, 4, self._plv_rows.shape[0]))
+        plv, pw, first = self._plv_rows, self._pw_row, self._position_first
+        twist_tasks_compiled(np.array([cmd]), np.array([ff]), plv, pw, first, q)
+        return q
 
     def certify(
         self,
@@ -168,70 +157,72 @@ class SafetyLayer:
 
         Returns:
             The certified wheel speeds and the report.
+
+        Raises:
+            ValueError: On a command or feed-forward that is not 3 finite numbers, extra
+                contributions of the wrong size, a missing SNS task, or task contributions
+                that overflow float64.
         """
         cmd = _check_twist("command", command)
         ff = _check_twist("feedforward", feedforward)
-        if not extra and JIT_ENABLED and self.strategy in COMPILED_STRATEGIES:
-            return self._certify_compiled(cmd, ff)
-        rows = self._rows(cmd, ff)
+        q = self._twist_rows(cmd, ff)
         names = self.task_names
         if extra:
-            rows += [np.asarray(c, dtype=np.float64).tolist() for _, c, _ in extra]
+            n = q.shape[2]
+            rows = float_array([c for _, c, _ in extra], "extra contributions")
+            if rows.shape != (len(extra), n):
+                raise ValueError(
+                    f"extra contributions must have shape ({len(extra)}, {n}), got {rows.shape}"
+                )
+            q = np.concatenate([q, rows[None]], axis=1)
             names = names + tuple(name for name, _, _ in extra)
+        tasks = None
         if self.strategy == "sns":
-            tasks = self._twist_tasks(cmd, ff) + [
-                _require_task(name, task) for name, _, task in extra
-            ]
-            result = saturate(tasks, self._limit, strategy="sns")
+            tasks = self._twist_tasks(cmd, ff) + [_require_task(n, t) for n, _, t in extra]
+        return self._certify(names, q, tasks)
+
+    def certify_contributions(
+        self, names: Sequence[str], contributions: ArrayLike, tasks: Sequence[Task] | None = None
+    ) -> tuple[FloatArray, SafetyReport]:
+        """Certify arbitrary prioritized joint contributions (N×n); ``tasks`` for ``sns``.
+
+        Raises:
+            ValueError: On contributions that are not a finite non-empty (N, n) array, or
+                ``sns`` without ``tasks``.
+        """
+        if self.strategy == "sns" and tasks is None:
+            raise ValueError("the sns strategy needs the tasks with their Jacobians")
+        q = checked_contributions(contributions)
+        return self._certify(tuple(names), np.ascontiguousarray(q[None]), tasks)
+
+    def _certify(
+        self, names: tuple[str, ...], q: FloatArray, tasks: Sequence[Task] | None
+    ) -> tuple[FloatArray, SafetyReport]:
+        """Saturation and report of one stack ``q`` (1, T, n), on the compiled kernels.
+
+        ``sns`` saturates the ``tasks`` (numpy), the others the contributions; the report
+        (raw sum, correction, intervention) is the same kernel for every strategy.
+        """
+        _, n_tasks, n = q.shape
+        qdot, scales, raw = np.empty((1, n)), np.empty((1, n_tasks)), np.empty((1, n))
+        correction, intervened = np.empty(1), np.empty(1, dtype=np.bool_)
+        if tasks is not None:
+            result = saturate(list(tasks), self._limit, strategy="sns")
+            qdot[0], scales[0] = result.qdot, result.scales
+            report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
         else:
-            result = saturate_contributions(np.array(rows), self._limit, strategy=self.strategy)
-        return result.qdot, self._report(names, rows, result)
-
-    def _certify_compiled(
-        self, cmd: tuple[float, float, float], ff: tuple[float, float, float]
-    ) -> tuple[FloatArray, SafetyReport]:
-        """:meth:`certify` of the four twist tasks, compiled (same bits)."""
-        n = self._plv_rows.shape[0]
-        q = np.empty((1, 4, n))
-        twist_tasks_compiled(
-            np.array([cmd]), np.array([ff]), self._plv_rows, self._pw_row, self._position_first, q
-        )
-        _check_finite_rows(q[0], "qdots")  # as saturate_contributions checks them
-        return self._compiled_report(self.task_names, q)
-
-    def _compiled_report(
-        self, names: tuple[str, ...], q: FloatArray
-    ) -> tuple[FloatArray, SafetyReport]:
-        """Saturation, raw sum and correction of one finite stack ``q`` (1, T, n), compiled."""
-        _, tasks, n = q.shape
-        qdot, scales, raw = np.empty((1, n)), np.empty((1, tasks)), np.empty((1, n))
-        correction, intervened = np.empty(1), np.empty(1, dtype=bool)
-        code, neumaier = COMPILED_STRATEGIES[self.strategy], sys.version_info >= (3, 12)
-        certify_compiled(q, self._limit, code, neumaier, qdot, scales, correction, intervened, raw)
+            check_finite_rows(q[0], "qdots")  # the kernel needs finite contributions
+            code = COMPILED_STRATEGIES[self.strategy]
+            _certify_stack(q, self._limit, code, qdot, scales, correction, intervened, raw)
         report = SafetyReport(
             names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0])
         )
         return qdot[0], report
 
-    def certify_contributions(
-        self, names: Sequence[str], contributions: ArrayLike, tasks: Sequence[Task] | None = None
-    ) -> tuple[FloatArray, SafetyReport]:
-        """Certify arbitrary prioritized joint contributions (N×n); ``tasks`` for ``sns``."""
-        q = np.asarray(contributions, dtype=np.float64)
-        if self.strategy == "sns":
-            if tasks is None:
-                raise ValueError("the sns strategy needs the tasks with their Jacobians")
-            result = saturate(list(tasks), self._limit, strategy="sns")
-        elif JIT_ENABLED and self.strategy in COMPILED_STRATEGIES:
-            q = _checked_contributions(q)  # saturate_contributions' checks
-            return self._compiled_report(tuple(names), np.ascontiguousarray(q[None]))
-        else:
-            result = saturate_contributions(q, self._limit, strategy=self.strategy)
-        return result.qdot, self._report(tuple(names), q.tolist(), result)
-
     def _twist_tasks(
         self, cmd: tuple[float, float, float], ff: tuple[float, float, float]
     ) -> list[Task]:
+        """The four twist tasks with their Jacobians (for ``sns``), by priority."""
         r = self.robot
         by_name = {
             "position_ff": Task(r.J_lv, np.array(ff[:2]), "position_ff", r.J_lv_pinv),
@@ -241,14 +232,21 @@ class SafetyLayer:
         }
         return [by_name[name] for name in self.task_names]
 
-    def _report(
-        self, names: tuple[str, ...], rows: list[list[float]], result: SaturationResult
-    ) -> SafetyReport:
-        raw = [sum(col) for col in zip(*rows, strict=True)]
-        qdot = result.qdot
-        correction = max(abs(a - b) for a, b in zip(qdot.tolist(), raw, strict=True))
-        intervened = correction > 1e-12 * self._limit
-        return SafetyReport(names, result.scales, np.array(raw), qdot, correction, intervened)
+
+def _certify_stack(
+    q: FloatArray,
+    limit: float,
+    code: int,
+    qdot: FloatArray,
+    scales: FloatArray,
+    correction: FloatArray,
+    intervened: BoolArray,
+    raw: FloatArray,
+) -> None:
+    # Interpreted (OMNI_GYM_JIT=0), the kernel's numpy scalars would warn where a margin ratio
+    # or an overflowing sum becomes inf, which the kernel handles.
+    with np.errstate(over="ignore"):
+        certify_compiled(q, limit, code, _NEUMAIER_SUM, qdot, scales, correction, intervened, raw)
 
 
 def _twist_task_names(controller_order: tuple[str, ...]) -> tuple[str, ...]:

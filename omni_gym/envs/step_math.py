@@ -14,7 +14,6 @@ cheaply: ``math.hypot`` and ``**``, i.e. C's ``pow``, are written as products an
 from __future__ import annotations
 
 import math
-import sys
 from typing import Any
 
 import numpy as np
@@ -46,68 +45,6 @@ def wrap_angles(angle: FloatArray) -> FloatArray:
     r = np.fmod(np.add(angle, math.pi, dtype=np.float64), TWO_PI)
     r = r + np.less(r, 0.0) * TWO_PI
     return np.asarray(r - math.pi, dtype=np.float64)
-
-
-def python_sum_over_tasks(q: FloatArray) -> FloatArray:
-    """``[sum(col) for col in zip(*rows)]`` of each stack ``q[b]`` (B×T×n → B×n).
-
-    The safety layer reports the unfiltered command ``Σ_j q̇_j`` with Python's built-in ``sum``,
-    which starts from the integer 0 and, from Python 3.12 on, compensates the rounding
-    (Neumaier); this reproduces either.
-    """
-    # Tasks first, batch last (one copy), so that every operation runs along the batch.
-    qt = np.ascontiguousarray(np.asarray(q, dtype=np.float64).transpose(1, 2, 0))
-    total = 0.0 + qt[0]
-    if sys.version_info >= (3, 12):
-        comp = np.zeros_like(total)
-        with np.errstate(all="ignore"):
-            for j in range(1, qt.shape[0]):
-                x = qt[j]
-                t = total + x
-                comp = comp + np.where(np.abs(total) >= np.abs(x), (total - t) + x, (x - t) + total)
-                total = t
-            use = (comp != 0.0) & np.isfinite(comp)
-            return np.asarray(np.where(use, total + comp, total), dtype=np.float64).T
-    else:
-        for j in range(1, qt.shape[0]):
-            total = total + qt[j]
-        return np.asarray(total, dtype=np.float64).T
-
-
-def twist_task_contributions(
-    command: FloatArray,
-    feedforward: FloatArray,
-    robot: OmniRobot,
-    position_first: bool = True,
-) -> FloatArray:
-    """The safety layer's four twist tasks for a batch of commands (B×3 → B×4×n).
-
-    ``position_ff = J_lv⁺ ᴮṙ_d``, ``position_cmd = J_lv⁺ (v_cmd − ᴮṙ_d)``, ``heading_ff = J_w⁺ φ̇_d``
-    and ``heading_cmd = J_w⁺ (ω_cmd − φ̇_d)``, by priority, with the arithmetic of
-    :meth:`omni_gym.control.safety.SafetyLayer.twist_contributions` (row ``b`` equals it bit
-    for bit).
-
-    Args:
-        command: Commanded body twists ``(v_x, v_y, ω)``, (B, 3).
-        feedforward: Reference feed-forward twists in the body frame, (B, 3).
-        robot: The robot model (its pseudo-inverses).
-        position_first: Position tasks first (eqs. 30-33 order) or heading first (36-39).
-    """
-    # Wheels on the first axis, the batch on the last: (n, 1) columns against (B,) rows, whose
-    # long inner loops numpy runs far faster than (B, 1) against (n,).
-    plv = robot.J_lv_pinv
-    p0, p1 = plv[:, 0:1], plv[:, 1:2]
-    pw = robot.J_w_pinv[:, 0:1]
-    ff, cmd = np.asarray(feedforward).T, np.asarray(command).T
-    fx, fy, fw = ff[0], ff[1], ff[2]
-    cx, cy, cw = cmd[0] - fx, cmd[1] - fy, cmd[2] - fw
-    rows = np.empty((4, plv.shape[0], len(fx)))  # rows[task] is (n, B)
-    first, second = (0, 2) if position_first else (2, 0)
-    np.add(p0 * fx, p1 * fy, out=rows[first])  # position_ff = J_lv⁺ ᴮṙ_d
-    np.add(p0 * cx, p1 * cy, out=rows[first + 1])  # position_cmd
-    np.multiply(pw, fw, out=rows[second])  # heading_ff = J_w⁺ φ̇_d
-    np.multiply(pw, cw, out=rows[second + 1])  # heading_cmd
-    return np.ascontiguousarray(rows.transpose(2, 0, 1))
 
 
 def controller_contributions(

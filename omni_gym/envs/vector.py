@@ -41,8 +41,8 @@ from omni_gym.control.safety_kernels import (
     certify_compiled,
     twist_tasks_compiled,
 )
-from omni_gym.control.saturation import Task, saturate_batch
-from omni_gym.control.saturation import _check_finite as check_finite
+from omni_gym.control.saturation import Task
+from omni_gym.control.tasks import check_finite
 from omni_gym.control.trajectories import ReferenceSample, Trajectory
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import (
@@ -66,8 +66,6 @@ from omni_gym.envs.step_math import (
     controller_contributions,
     observe_compiled,
     post_step_compiled,
-    python_sum_over_tasks,
-    twist_task_contributions,
     wrap_angles,
 )
 from omni_gym.model.robot import OmniRobot
@@ -722,11 +720,6 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         self._bind_flat_views()
         self._compiled_constants()
 
-    def _compiled_certify(self) -> bool:
-        """Whether the safety layer's batched certificate runs compiled (numba; paper, margin)."""
-        layer = self.safety_layer
-        return JIT_ENABLED and layer is not None and layer.strategy in COMPILED_STRATEGIES
-
     def _post_step_compiled(
         self, cmd: FloatArray, a: FloatArray, prev: FloatArray
     ) -> tuple[FloatArray, FloatArray, dict[str, FloatArray], FloatArray, BoolArray, ObsBatch]:
@@ -939,11 +932,8 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
             # The layer's own robot and priority, as the single env's layer.certify uses them
             # (a layer replaced with set_attr may differ from the config's).
             first = layer.priority == "position"
-            if self._compiled_certify():
-                q = np.empty((len(flat), 4, self._n))
-                twist_tasks_compiled(scaled, ff, layer._plv_rows, layer._pw_row, first, q)
-            else:
-                q = twist_task_contributions(scaled, ff, layer.robot, first)
+            q = np.empty((len(flat), 4, self._n))
+            twist_tasks_compiled(scaled, ff, layer._plv_rows, layer._pw_row, first, q)
             return self._certify_batch(layer.task_names, q)
         contributions = controller_contributions(
             self._measured,
@@ -991,26 +981,16 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
         layer = self.safety_layer
         assert layer is not None
         limit = layer.robot.wheel_speed_limit_rad_s  # the layer's, as layer.certify uses it
-        if self._compiled_certify():
-            check_finite(q, "qdots")  # saturate_batch's check
-            rows, tasks = q.shape[0], q.shape[1]
-            qdot, scales = np.empty((rows, self._n)), np.empty((rows, tasks))
-            correction, intervened = np.empty(rows), np.empty(rows, dtype=bool)
-            certify_compiled(
-                np.ascontiguousarray(q), limit, COMPILED_STRATEGIES[layer.strategy],
-                sys.version_info >= (3, 12), qdot, scales, correction, intervened,
-                np.empty((rows, self._n)),
-            )  # fmt: skip
-            return qdot, self._safety_info(names, scales, correction, intervened)
-        result = saturate_batch(q, limit, layer.strategy)
-        raw = python_sum_over_tasks(q)
-        gap = np.abs(result.qdot - raw)
-        correction = gap[:, 0]
-        for j in range(1, gap.shape[1]):  # max over the wheels, cheaper than .max(axis=1)
-            correction = np.maximum(correction, gap[:, j])
-        return result.qdot, self._safety_info(
-            names, result.scales, correction, correction > 1e-12 * limit
-        )
+        check_finite(q, "qdots")  # saturate_batch's check
+        rows, tasks = q.shape[0], q.shape[1]
+        qdot, scales = np.empty((rows, self._n)), np.empty((rows, tasks))
+        correction, intervened = np.empty(rows), np.empty(rows, dtype=bool)
+        certify_compiled(
+            np.ascontiguousarray(q), limit, COMPILED_STRATEGIES[layer.strategy],
+            sys.version_info >= (3, 12), qdot, scales, correction, intervened,
+            np.empty((rows, self._n)),
+        )  # fmt: skip
+        return qdot, self._safety_info(names, scales, correction, intervened)
 
     def _certify_each(
         self, skip: BoolArray | None, certify: Callable[[int], tuple[FloatArray, SafetyReport]]
@@ -1143,9 +1123,9 @@ class OmniTrackSafeVectorEnv(OmniTrackVectorEnv):
     """``OmniTrackSafe-v0`` batched: the safety layer, batched, between actions and wheels.
 
     The twist-task split of :class:`~omni_gym.control.safety.SafetyLayer` and the saturation
-    (:func:`~omni_gym.control.saturation.saturate_batch` for ``clip``/``uniform``/``paper``/
-    ``margin``; ``sns`` runs the single layer per sub-env) act on all sub-envs at once. See
-    :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
+    (:func:`~omni_gym.control.safety_kernels.certify_compiled` for ``clip``/``uniform``/
+    ``paper``/``margin``; ``sns`` runs the single layer per sub-env) act on all sub-envs at
+    once. See :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
     """
 
     mode: Mode = "safe"
@@ -1167,7 +1147,5 @@ __all__ = [
     "OmniTrackSafeVectorEnv",
     "OmniTrackVectorEnv",
     "controller_contributions",
-    "python_sum_over_tasks",
-    "twist_task_contributions",
     "wrap_angles",
 ]

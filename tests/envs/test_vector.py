@@ -23,6 +23,7 @@ from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.safety_kernels import (
     COMPILED_STRATEGIES,
     certify_compiled,
+    report_compiled,
     twist_tasks_compiled,
 )
 from omni_gym.control.saturation import saturate_contributions
@@ -32,8 +33,6 @@ from omni_gym.envs.registration import ENV_IDS
 from omni_gym.envs.step_math import (
     _wrap_scalar,
     controller_contributions,
-    python_sum_over_tasks,
-    twist_task_contributions,
     wrap_angles,
 )
 from omni_gym.envs.vector import (
@@ -467,7 +466,9 @@ def test_tanh_wrap_and_sum_equal_pythons_float_arithmetic() -> None:
     assert np.array(compiled).tobytes() == np.array([_wrap(v) for v in angles.tolist()]).tobytes()
     q = rng.normal(0, 5, (5_000, 5, 3))
     expected = [[sum(col) for col in zip(*rows, strict=True)] for rows in q.tolist()]
-    np.testing.assert_array_equal(python_sum_over_tasks(q), expected)
+    raw, gap, big = np.empty((5_000, 3)), np.empty(5_000), np.empty(5_000, dtype=bool)
+    report_compiled(q, np.zeros((5_000, 3)), 1.0, sys.version_info >= (3, 12), raw, gap, big)
+    np.testing.assert_array_equal(raw, expected)
 
 
 @pytest.mark.parametrize("priority", ["position", "heading"])
@@ -478,7 +479,9 @@ def test_batched_task_splits_equal_the_layer_and_controller_rows(priority: str) 
     ctrl = TrackingController(robot, priority=priority)  # type: ignore[arg-type]
     b = 300
     cmd, ff = rng.normal(0, 1, (b, 3)), rng.normal(0, 1, (b, 3))
-    q = twist_task_contributions(cmd, ff, robot, priority == "position")
+    q = np.empty((b, 4, 3))
+    plv, pw = np.ascontiguousarray(robot.J_lv_pinv), np.ascontiguousarray(robot.J_w_pinv[:, 0])
+    twist_tasks_compiled(cmd, ff, plv, pw, priority == "position", q)
     pose = rng.normal(0, 2, (b, 3))
     pos, vel = rng.normal(0, 1, (b, 2)), rng.normal(0, 1, (b, 2))
     head, rate = rng.normal(0, 3, b), rng.normal(0, 1, b)

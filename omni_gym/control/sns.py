@@ -1,0 +1,286 @@
+"""Saturation in the Null Space (Flacco, De Luca, Khatib), the ``sns`` strategy.
+
+The multi-task velocity-level algorithm of Flacco, De Luca and Khatib, "Control of redundant
+robots under hard joint constraints: Saturation in the null space", IEEE T-RO 31(3), 2015
+(single-task version: ICRA 2012), with the symmetric bounds ``±c_1`` as the only joint limits.
+Level ``k`` (Jacobian ``J_k``, projector ``P_{k−1}`` onto the null space of the higher levels)
+iterates: compute its command with the saturated joints removed from the projector and held at
+their limits by null-space motion; stop if no joint exceeds its limit; else record the task scale
+factor this saturation set allows (keeping the best one), saturate the most critical joint, and
+stop with the best scale once the rank of ``J_k P̄_k`` drops. The next level uses the augmented
+projector ``P_k``. Consecutive tasks with an identical Jacobian are merged into one level (see
+:func:`saturate_sns`). A level whose ``J_k P_{k−1}`` is rank deficient (more task rows than free
+joints) is executed in the least-squares sense; its scale refers to the commanded target.
+
+Pure numpy (SVDs of small matrices); :func:`omni_gym.control.saturation.saturate` validates the
+stack and calls :func:`saturate_sns`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from omni_gym.control.tasks import SaturationResult, Task, pinv_rank
+from omni_gym.control.types import BoolArray, FloatArray
+
+__all__ = ["SNS_LIMIT_RTOL", "saturate_sns"]
+
+#: SNS may exceed the limit by this relative amount before it counts as a violation; the final
+#: command is clamped to the limit, so the overshoot that reaches the wheels is pure roundoff.
+SNS_LIMIT_RTOL = 1e-9
+#: Singular values below this fraction of ``‖J‖`` (or of 1 for projectors) count as zero in SNS.
+_RANK_RTOL = 1e-10
+#: In SNS a joint whose task direction is below this fraction of the largest one is unaffected by
+#: the scale factor (it is saturated, or pinned by higher-priority tasks).
+_DIRECTION_RTOL = 1e-12
+#: Slack on the SNS scale interval, so that a one-point interval survives roundoff.
+_SCALE_SLACK = 1e-12
+#: SNS stores targets at most ``2^_SNS_SPAN`` times the budget (see :func:`_sns_target`), far
+#: from overflow, and with scale factors far from subnormal numbers.
+_SNS_SPAN = 900
+
+
+@dataclass(frozen=True, eq=False)
+class _Level:
+    """One SNS priority level: a Jacobian and the projector ``P_{k−1}`` of the higher levels."""
+
+    jacobian: FloatArray
+    projector: FloatArray
+    #: ``J⁺`` when ``P_{k−1} = I``, so that the unsaturated top level needs no decomposition.
+    pinv: FloatArray | None
+    #: Absolute rank tolerance, relative to ``‖J‖``: ``J P̄`` can be small without losing rank.
+    rank_tol: float
+
+
+def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
+    """Multi-task SNS with task scaling, shared-Jacobian tasks merged into one level each.
+
+    Consecutive tasks with an identical Jacobian (feedforward and feedback of one quantity) cannot
+    be stacked, since the second one has no null space left to act in; they are merged into one
+    level whose target is their sum, keeping their priority inside the level: the lowest sub-task
+    is scaled first (the largest scale with the higher ones in full), and a higher one only when
+    even dropping the lower ones is infeasible. Scales are reported per original task. A task
+    with a zero target counts as fully executed unless its level had to be dropped. A scale
+    ``s_k`` means ``J_k q̇ = s_k ẋ_k``; a level that cannot hold even ``s = 0`` given the higher
+    levels is dropped (scale 0, its Jacobian does not constrain the lower levels), and so is one
+    left without any freedom by them (``J_k P_{k−1} = 0``, e.g. a full-twist residual below the
+    position and heading tasks of a three-wheel robot).
+
+    Args:
+        tasks: A validated stack, highest priority first, all with the same number of joints.
+        budget: The velocity budget ``c_1`` (every joint's limit), ``≥ 0``.
+
+    Returns:
+        The command (``‖qdot‖∞ ≤ budget``) and one scale per task; no capacities.
+    """
+    n = tasks[0].n_joints
+    # Work in units of 2^e, the budget's binade (exact scaling), so that c is about 1.
+    e = math.frexp(budget)[1]
+    c = math.ldexp(budget, -e)
+    scales = np.zeros(len(tasks))
+    qdot = np.zeros(n)
+    projector = np.eye(n)
+    top = True
+    for group in _shared_jacobian_groups(tasks):
+        jac = tasks[group[0]].jacobian
+        level = _Level(
+            jac,
+            projector,
+            tasks[group[0]].pinv if top else None,
+            _RANK_RTOL * float(np.linalg.norm(jac)),  # Frobenius: no SVD, within √m of ‖J‖₂
+        )
+        if not top and np.linalg.norm(jac @ projector) <= level.rank_tol:
+            # No freedom left by the higher levels: nothing of this level can be executed.
+            scales[group] = [float(not np.any(tasks[k].target)) for k in group]
+            continue
+        targets = [_sns_target(tasks[k].target, e) for k in group]
+        solved = _sns_group(level, targets, qdot, c)
+        if solved is None:
+            continue  # dropped: scales stay 0 and P_k = P_{k−1}
+        qdot, group_scales = solved
+        scales[group] = group_scales
+        projector = _augmented_projector(level)
+        top = False
+    with np.errstate(over="ignore"):
+        out = np.clip(np.ldexp(qdot, e), -budget, budget)
+    return SaturationResult(out, scales, None, "sns")
+
+
+def _sns_target(target: FloatArray, e: int) -> tuple[FloatArray, int]:
+    """A target in units of ``2^e``, and its extra exponent ``shift``.
+
+    A target beyond ``2^_SNS_SPAN`` budgets is stored as ``target·2^-(e+shift)`` (``shift > 0``)
+    instead, so that the scale factor SNS computes for it stays a normal float; the scale it
+    reports is that factor times ``2^-shift``, below ``2^-_SNS_SPAN`` anyway.
+    """
+    shift = max(0, math.frexp(float(np.abs(target).max()))[1] - e - _SNS_SPAN)
+    return np.ldexp(target, -(e + shift)), shift
+
+
+def _shared_jacobian_groups(tasks: Sequence[Task]) -> list[list[int]]:
+    """Indices of consecutive tasks with an identical Jacobian, one list per SNS level."""
+    groups = [[0]]
+    for k in range(1, len(tasks)):
+        a, b = tasks[groups[-1][0]].jacobian, tasks[k].jacobian
+        if a is b or (a.shape == b.shape and np.array_equal(a, b)):
+            groups[-1].append(k)
+        else:
+            groups.append([k])
+    return groups
+
+
+def _sns_group(
+    level: _Level, targets: list[tuple[FloatArray, int]], q_prev: FloatArray, c: float
+) -> tuple[FloatArray, list[float]] | None:
+    """One SNS level made of sub-tasks sharing its Jacobian, scaled lowest sub-task first.
+
+    Args:
+        level: The level's Jacobian and projector.
+        targets: Per sub-task, by priority, the target and its extra exponent (:func:`_sns_target`).
+        q_prev: The command of the higher levels.
+        c: The budget.
+
+    Returns:
+        The command after this level and one scale per sub-task, or None if the level is
+        infeasible even with every sub-task dropped.
+    """
+    zero = np.zeros_like(targets[0][0])
+    active = [k for k, (x, _) in enumerate(targets) if np.any(x != 0.0)]
+    if not active:
+        solved = _sns_level(level, zero, zero, q_prev, c)
+        return None if solved is None else (solved[0], [1.0] * len(targets))
+    for pos in range(len(active) - 1, -1, -1):
+        if any(targets[k][1] > 0 for k in active[:pos]):
+            continue  # a target beyond 2^_SNS_SPAN budgets cannot be met in full
+        fixed = zero
+        for k in active[:pos]:
+            fixed = fixed + targets[k][0]
+        x_scaled, shift = targets[active[pos]]
+        solved = _sns_level(level, fixed, x_scaled, q_prev, c)
+        if solved is not None:
+            scales = [1.0] * len(targets)
+            scales[active[pos]] = math.ldexp(solved[1], -shift)
+            for k in active[pos + 1 :]:
+                scales[k] = 0.0
+            return solved[0], scales
+    return None
+
+
+def _sns_level(
+    level: _Level, x_fixed: FloatArray, x_scaled: FloatArray, q_prev: FloatArray, c: float
+) -> tuple[FloatArray, float] | None:
+    """SNS iteration of one priority level k, T-RO 2015 (multi-task algorithm, velocity level).
+
+    Target ``x_fixed + s·x_scaled``, ``s ∈ [0, 1]`` as large as possible. Starting with no joint
+    saturated, repeat: compute the level's command ``q̇_k`` with the saturated joints removed from
+    the projector ``P̄_k`` and held at their limits (``q̇_N``) by motion in the null space of the
+    higher levels; stop if it fits; else record the task scale factor this saturation set allows
+    (keeping the best, ``s*``), saturate the most critical joint, and stop when the rank of
+    ``J_k P̄_k`` drops (then ``s*`` is the answer). The rank is compared with that of the
+    unsaturated ``J_k P_{k−1}`` (``m_k`` in the paper when the level is full rank).
+
+    Returns:
+        The command and the scale, or None if no saturation set admits an ``s ∈ [0, 1]``.
+    """
+    n = q_prev.size
+    saturated = np.zeros(n, dtype=bool)
+    q_null = np.zeros(n)
+    limit = c * (1.0 + SNS_LIMIT_RTOL)
+    best: tuple[FloatArray, float] | None = None
+    full_rank = -1
+    for _ in range(n + 1):
+        jp_pinv, shift, rank = _sns_projection(level, saturated, q_null, q_prev)
+        if full_rank < 0:
+            full_rank = rank
+        elif rank < full_rank:
+            break
+        base = q_prev + shift
+        b = base + jp_pinv @ (x_fixed - level.jacobian @ base)  # the command at s = 0
+        a = jp_pinv @ x_scaled  # its change per unit of s
+        q_full = a + b
+        if np.abs(q_full).max() <= limit:
+            return q_full, 1.0
+        s, feasible, critical = _task_scaling_factor(a, b, q_full, saturated, c, limit)
+        if feasible and (best is None or s > best[1]):
+            candidate = b + s * a
+            if np.abs(candidate).max() <= limit:
+                best = (candidate, s)
+        if critical < 0:
+            break
+        saturated[critical] = True
+        q_null[critical] = math.copysign(c, q_full[critical])
+    return best
+
+
+def _sns_projection(
+    level: _Level, saturated: BoolArray, q_null: FloatArray, q_prev: FloatArray
+) -> tuple[FloatArray, FloatArray, int]:
+    """Projection pieces of one SNS iteration.
+
+    Returns:
+        ``(J_k P̄_k)⁺`` with ``P̄_k = (I − ((I − W_k) P_{k−1})⁺) P_{k−1}``, the motion in the null
+        space of the higher levels that puts the saturated joints at ``q̇_N``, and the rank of
+        ``J_k P̄_k``.
+    """
+    p = level.projector
+    if not saturated.any():
+        if level.pinv is not None:
+            return level.pinv, np.zeros_like(q_prev), level.jacobian.shape[0]
+        jp_pinv, rank = pinv_rank(level.jacobian @ p, level.rank_tol)
+        return jp_pinv, np.zeros_like(q_prev), rank
+    rows = p[saturated]  # (I − W_k) P_{k−1} without its zero rows
+    rows_pinv, _ = pinv_rank(rows, _RANK_RTOL)
+    p_bar = p - rows_pinv @ rows
+    # P̂_k (q̇_N − q̇_{k−1}) of the paper is this shift minus its task-k part, which the caller's
+    # (J P̄)⁺ (x − J q̇) term removes.
+    shift = rows_pinv @ (q_null - q_prev)[saturated]
+    jp_pinv, rank = pinv_rank(level.jacobian @ p_bar, level.rank_tol)
+    return jp_pinv, shift, rank
+
+
+def _task_scaling_factor(
+    a: FloatArray,
+    b: FloatArray,
+    q_full: FloatArray,
+    saturated: BoolArray,
+    c: float,
+    limit: float,
+) -> tuple[float, bool, int]:
+    """Largest ``s ∈ [0, 1]`` with ``|a_i s + b_i| ≤ c`` for all joints, and the critical joint.
+
+    Generalizes the paper's getTaskScalingFactor: the most critical joint is the unsaturated
+    joint, among those over the limit at ``s = 1``, whose bound on ``s`` is smallest; a joint that
+    ``s`` cannot move but is over the limit makes the set infeasible and is the most critical.
+
+    Returns:
+        ``(s, feasible, critical)``, ``critical = -1`` if no joint can be saturated.
+    """
+    lo, hi = -math.inf, math.inf
+    critical, critical_bound = -1, math.inf
+    tiny = _DIRECTION_RTOL * float(np.abs(a).max())
+    for i, (ai, bi, qi, sat) in enumerate(
+        zip(a.tolist(), b.tolist(), q_full.tolist(), saturated.tolist(), strict=True)
+    ):
+        if abs(ai) <= tiny:
+            bound_lo, bound_hi = -math.inf, (math.inf if abs(bi) <= limit else -math.inf)
+        else:
+            s1, s2 = (-c - bi) / ai, (c - bi) / ai
+            bound_lo, bound_hi = min(s1, s2), max(s1, s2)
+        lo, hi = max(lo, bound_lo), min(hi, bound_hi)
+        if not sat and abs(qi) > limit and bound_hi < critical_bound:
+            critical, critical_bound = i, bound_hi
+    s = min(hi, 1.0)
+    feasible = s >= max(lo, 0.0) - _SCALE_SLACK
+    return max(s, 0.0), feasible, critical
+
+
+def _augmented_projector(level: _Level) -> FloatArray:
+    """``P_k = P_{k−1} − (J_k P_{k−1})⁺ J_k P_{k−1}``, the null space of levels 1..k."""
+    jp = level.jacobian @ level.projector
+    jp_pinv, _ = pinv_rank(jp, level.rank_tol)
+    p = level.projector - jp_pinv @ jp
+    return np.asarray(0.5 * (p + p.T), dtype=np.float64)  # keep it symmetric despite roundoff

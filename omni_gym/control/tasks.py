@@ -1,0 +1,219 @@
+"""Prioritized velocity tasks and the results of saturating them (Section I, eq. 1).
+
+The data types shared by the saturation strategies (:mod:`omni_gym.control.saturation`), their
+compiled kernels (:mod:`omni_gym.control.safety_kernels`) and SNS (:mod:`omni_gym.control.sns`),
+with the input checks they share. Pure numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from omni_gym.control.types import BoolArray, FloatArray
+
+__all__ = [
+    "STRATEGIES",
+    "BatchSaturationResult",
+    "SaturationResult",
+    "Strategy",
+    "Task",
+    "check_finite",
+    "check_finite_rows",
+    "checked_contributions",
+    "float_array",
+    "pinv_rank",
+]
+
+Strategy = Literal["clip", "uniform", "paper", "margin", "sns"]
+#: Every strategy name, in the order of :mod:`omni_gym.control.saturation`'s list.
+STRATEGIES: tuple[Strategy, ...] = ("clip", "uniform", "paper", "margin", "sns")
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """A prioritized velocity task ``J q̇ = ẋ`` (Section I, eq. 1).
+
+    Args:
+        jacobian: Task Jacobian ``J`` (m×n), full row rank, ``m ≤ n``.
+        target: Task-space velocity target ``ẋ`` (m,); a scalar is accepted when ``m = 1``.
+        name: Used in error messages and diagnostics.
+        jacobian_pinv: Precomputed right pseudo-inverse ``J⁺`` (n×m), eq. (22), so that building a
+            task every control step does not cost a decomposition. Trusted: only its shape and
+            finiteness are checked, it must satisfy ``J J⁺ = I`` (the Moore-Penrose inverse, e.g.
+            :attr:`omni_gym.model.robot.OmniRobot.J_lv_pinv`).
+
+    Raises:
+        ValueError: On inconsistent shapes, NaN or infinite entries, or (without ``jacobian_pinv``)
+            a rank-deficient Jacobian; the message names the task and the problem.
+
+    Example:
+        >>> task = Task(np.array([[1.0, 0.0, 0.0]]), 2.0, "x")
+        >>> task.qdot.tolist()
+        [2.0, 0.0, 0.0]
+    """
+
+    jacobian: FloatArray
+    target: FloatArray
+    name: str = ""
+    jacobian_pinv: FloatArray | None = None
+    _pinv: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        label = f"task {self.name!r}" if self.name else "task"
+        jac = float_array(self.jacobian, f"{label}: jacobian")
+        if jac.ndim != 2 or 0 in jac.shape:
+            raise ValueError(
+                f"{label}: jacobian must be a non-empty 2-D (m, n) array, got {jac.shape}"
+            )
+        m, n = jac.shape
+        if m > n:
+            raise ValueError(f"{label}: jacobian has more rows than joints, shape {jac.shape}")
+        target = float_array(self.target, f"{label}: target")
+        if target.ndim == 0 and m == 1:
+            target = target.reshape(1)
+        if target.shape != (m,):
+            raise ValueError(
+                f"{label}: target must have shape ({m},) to match jacobian {jac.shape}, "
+                f"got {target.shape}"
+            )
+        check_finite(jac, f"{label}: jacobian")
+        check_finite(target, f"{label}: target")
+        object.__setattr__(self, "jacobian", jac)
+        object.__setattr__(self, "target", target)
+        object.__setattr__(self, "_pinv", self._checked_pinv(label, jac))
+
+    def _checked_pinv(self, label: str, jac: FloatArray) -> FloatArray:
+        m, n = jac.shape
+        if self.jacobian_pinv is None:
+            pinv, rank = pinv_rank(jac, max(m, n) * float(np.finfo(np.float64).eps), relative=True)
+            if rank < m:
+                raise ValueError(f"{label}: jacobian {jac.shape} is rank deficient (rank {rank})")
+            return pinv
+        pinv = float_array(self.jacobian_pinv, f"{label}: jacobian_pinv")
+        if pinv.shape != (n, m):
+            raise ValueError(
+                f"{label}: jacobian_pinv must have shape ({n}, {m}) for jacobian {jac.shape}, "
+                f"got {pinv.shape}"
+            )
+        check_finite(pinv, f"{label}: jacobian_pinv")
+        object.__setattr__(self, "jacobian_pinv", pinv)
+        return pinv
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (wheels) ``n``."""
+        return int(self.jacobian.shape[1])
+
+    @property
+    def pinv(self) -> FloatArray:
+        """``J⁺`` (n×m): ``jacobian_pinv`` if given, else the Moore-Penrose inverse of ``J``."""
+        return self._pinv
+
+    @property
+    def qdot(self) -> FloatArray:
+        """Joint contribution ``q̇_j = J⁺ ẋ`` (n,), the term of eq. (2), e.g. eqs. (24)-(25)."""
+        return np.asarray(self._pinv @ self.target, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class SaturationResult:
+    """Saturated command of one task stack.
+
+    Attributes:
+        qdot: Commanded joint (wheel) speeds (n,).
+        scales: Scale applied to each task (N,), 1 = fully executed. ``clip`` applies no per-task
+            scale and reports ones: its distortion shows in ``qdot`` differing from the plain sum.
+        capacities: ``paper``: the capacities ``c_j`` of eq. (6). ``margin``: the smallest wheel
+            margin ``min_i (c_1 − |a_i|)`` left before task ``j`` (``a`` = accumulated command),
+            which is never below the paper's ``c_j``. ``None`` for the other strategies.
+        strategy: The strategy that produced this result.
+    """
+
+    qdot: FloatArray
+    scales: FloatArray
+    capacities: FloatArray | None
+    strategy: Strategy
+
+    @property
+    def saturated(self) -> bool:
+        """Whether any task was scaled below 1."""
+        return bool(np.any(self.scales < 1.0))
+
+
+@dataclass(frozen=True, eq=False)
+class BatchSaturationResult:
+    """Saturated commands of a batch of task stacks; row ``b`` is one :class:`SaturationResult`.
+
+    Attributes:
+        qdot: Commanded joint speeds (B, n).
+        scales: Per-task scales (B, N).
+        capacities: (B, N) for ``paper`` and ``margin`` (see :class:`SaturationResult`), else None.
+        strategy: The strategy that produced this result.
+    """
+
+    qdot: FloatArray
+    scales: FloatArray
+    capacities: FloatArray | None
+    strategy: Strategy
+
+    @property
+    def saturated(self) -> BoolArray:
+        """Per row, whether any task was scaled below 1 (B,)."""
+        return np.asarray(np.any(self.scales < 1.0, axis=1))
+
+
+def float_array(value: ArrayLike | float | None, what: str) -> FloatArray:
+    """``value`` as a float64 array, or ``ValueError`` naming ``what``."""
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a rectangular array of numbers") from None
+
+
+def _all_finite(arr: FloatArray) -> bool:
+    # For the few entries of a task, Python floats beat a numpy ufunc plus reduction.
+    if arr.size <= 64:
+        return all(map(math.isfinite, arr.ravel().tolist()))
+    return bool(np.isfinite(arr).all())
+
+
+def check_finite(arr: FloatArray, what: str) -> None:
+    """``ValueError`` naming ``what`` and the kind of value if ``arr`` has NaN or inf."""
+    if not _all_finite(arr):
+        kind = "NaN" if np.isnan(arr).any() else "an infinite value"
+        raise ValueError(f"{what} has {kind}")
+
+
+def check_finite_rows(q: FloatArray, what: str) -> None:
+    """:func:`check_finite` of a 2-D ``q``, naming the first bad row (``what[row]``)."""
+    if not _all_finite(q):
+        row = int(np.argmin(np.isfinite(q).all(axis=1)))
+        check_finite(q[row], f"{what}[{row}]")
+
+
+def checked_contributions(qdots: ArrayLike) -> FloatArray:
+    """``qdots`` as a finite, non-empty (N tasks, n joints) float64 array, or ``ValueError``."""
+    q = float_array(qdots, "qdots")
+    if q.ndim != 2 or 0 in q.shape:
+        raise ValueError(f"qdots must be a non-empty 2-D array (N tasks, n joints), got {q.shape}")
+    check_finite_rows(q, "qdots")
+    return q
+
+
+def pinv_rank(matrix: FloatArray, tol: float, *, relative: bool = False) -> tuple[FloatArray, int]:
+    """Moore-Penrose pseudo-inverse and rank from one SVD.
+
+    Singular values ``≤ tol`` (times the largest one if ``relative``) count as zero.
+    """
+    u, sv, vt = np.linalg.svd(matrix, full_matrices=False)
+    if relative:
+        tol *= float(sv[0]) if sv.size else 0.0
+    keep = sv > tol
+    inv = np.zeros_like(sv)
+    np.divide(1.0, sv, out=inv, where=keep)
+    return np.asarray((vt.T * inv) @ u.T, dtype=np.float64), int(keep.sum())
