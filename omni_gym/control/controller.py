@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Literal, get_args
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from omni_gym.control.saturation import (
     STRATEGIES,
@@ -32,9 +32,9 @@ from omni_gym.control.saturation import (
     saturate_contributions,
 )
 from omni_gym.control.trajectories import ReferenceSample
+from omni_gym.control.types import FloatArray
 from omni_gym.model.robot import OmniRobot
 
-FloatArray = NDArray[np.float64]
 Priority = Literal["position", "heading"]
 PRIORITIES: tuple[Priority, ...] = get_args(Priority)
 

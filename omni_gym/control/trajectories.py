@@ -18,12 +18,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from omni_gym.control.types import FloatArray
 from omni_gym.model.robot import OmniRobot
 from omni_gym.validation import is_integer
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -3,10 +3,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from saturation_reference import reference
 
 import omni_gym  # noqa: F401
 from omni_gym.control.safety import SafetyLayer
-from omni_gym.control.saturation import STRATEGIES, saturate_contributions
+from omni_gym.control.saturation import STRATEGIES, Task, saturate
 from omni_gym.envs.wrappers import SafetyWrapper
 from omni_gym.model.robot import OmniRobot
 
@@ -140,12 +141,16 @@ def test_wrapper_refuses_foreign_envs() -> None:
         SafetyWrapper(gym.make("Pendulum-v1"))
 
 
+def _expected_report(rows: list[list[float]], qdot: list[float]) -> tuple[list[float], float, bool]:
+    """Raw command (Python's ``sum`` of each wheel), correction and intervention, by hand."""
+    raw = [sum(col) for col in zip(*rows, strict=True)]
+    gap = max(abs(a - b) for a, b in zip(qdot, raw, strict=True))
+    return raw, gap, gap > 1e-12 * LIMIT
+
+
 @pytest.mark.parametrize("strategy", ["paper", "margin", "uniform", "clip"])
-def test_certify_contributions_equals_the_row_kernels_and_pythons_sum(strategy: str) -> None:
-    """Compiled (paper, margin, where numba runs) or not, the report is the interpreted one."""
-    robot = OmniRobot.paper()
-    layer = SafetyLayer(robot, "position", strategy)  # type: ignore[arg-type]
-    limit = robot.wheel_speed_limit_rad_s
+def test_certify_contributions_equals_the_reference_and_pythons_sum(strategy: str) -> None:
+    layer = SafetyLayer(ROBOT, "position", strategy)  # type: ignore[arg-type]
     rng = np.random.default_rng(21)
     names = ("a", "b", "c", "d", "e")
     for k in range(1500):
@@ -153,13 +158,12 @@ def test_certify_contributions_equals_the_row_kernels_and_pythons_sum(strategy: 
         if k % 10 == 0:
             q[rng.integers(5)] = 0.0
         qdot, report = layer.certify_contributions(names, q)
-        expected = saturate_contributions(q, limit, strategy)  # type: ignore[arg-type]
-        raw = [sum(col) for col in zip(*q.tolist(), strict=True)]
-        gap = max(abs(a - b) for a, b in zip(expected.qdot.tolist(), raw, strict=True))
-        assert qdot.tobytes() == expected.qdot.tobytes()
-        assert report.scales.tobytes() == expected.scales.tobytes()
-        assert report.raw_wheel_cmd.tobytes() == np.array(raw).tobytes()
-        assert report.correction_rad_s == gap and report.task_names == names
+        expected, scales = reference(q.tolist(), LIMIT, strategy)
+        raw, gap, intervened = _expected_report(q.tolist(), expected)
+        assert qdot.tolist() == expected and report.scales.tolist() == scales
+        assert report.raw_wheel_cmd.tolist() == raw and report.wheel_cmd.tolist() == expected
+        assert report.correction_rad_s == gap and report.intervened == intervened
+        assert report.task_names == names
     for bad, match in (
         (np.ones((2, 3, 1)), "2-D"),
         (np.full((2, 3), np.nan), r"qdots\[0\] has NaN"),
@@ -168,13 +172,72 @@ def test_certify_contributions_equals_the_row_kernels_and_pythons_sum(strategy: 
             layer.certify_contributions(("a", "b"), bad)
 
 
+def _heading_first_rows(cmd: list[float], ff: list[float]) -> list[list[float]]:
+    """The layer's four tasks by the module docstring's formulas, heading first."""
+    fx, fy, fw = ff
+    cx, cy, cw = cmd[0] - fx, cmd[1] - fy, cmd[2] - fw
+    plv, pw = ROBOT.J_lv_pinv.tolist(), ROBOT.J_w_pinv[:, 0].tolist()
+    return [
+        [p * fw for p in pw],  # heading_ff = J_w⁺ φ̇_d
+        [p * cw for p in pw],  # heading_cmd = J_w⁺ (ω_cmd − φ̇_d)
+        [a * fx + b * fy for a, b in plv],  # position_ff = J_lv⁺ ᴮṙ_d
+        [a * cx + b * cy for a, b in plv],  # position_cmd = J_lv⁺ (v_cmd − ᴮṙ_d)
+    ]
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_heading_first_certificate_equals_the_reference(strategy: str) -> None:
+    """Every strategy, heading first: tasks, command, scales and report as computed by hand.
+
+    Where the two heading tasks fit by their ∞-norms, the prioritizing strategies execute them
+    in full, whatever the translation asks (eqs. 36-39).
+    """
+    layer = SafetyLayer(ROBOT, "heading", strategy)  # type: ignore[arg-type]
+    assert layer.task_names == ("heading_ff", "heading_cmd", "position_ff", "position_cmd")
+    rng = np.random.default_rng(36)
+    protected = 0
+    for _ in range(60 if strategy == "sns" else 400):
+        cmd = (rng.normal(0.0, 1.5, 3) * rng.choice([0.01, 1.0, 30.0])).tolist()
+        ff = rng.normal(0.0, 0.5, 3).tolist()
+        qdot, report = layer.certify(cmd, ff)
+        rows = _heading_first_rows(cmd, ff)
+        assert layer.twist_contributions(cmd, ff).tolist() == rows
+        if strategy == "sns":
+            r = ROBOT
+            tasks = [
+                Task(r.J_w, [ff[2]], "heading_ff", r.J_w_pinv),
+                Task(r.J_w, [cmd[2] - ff[2]], "heading_cmd", r.J_w_pinv),
+                Task(r.J_lv, ff[:2], "position_ff", r.J_lv_pinv),
+                Task(r.J_lv, [cmd[0] - ff[0], cmd[1] - ff[1]], "position_cmd", r.J_lv_pinv),
+            ]
+            result = saturate(tasks, LIMIT, "sns")
+            expected, scales = result.qdot.tolist(), result.scales.tolist()
+        else:
+            expected, scales = reference(rows, LIMIT, strategy)
+        raw, gap, intervened = _expected_report(rows, expected)
+        assert qdot.tolist() == expected and report.scales.tolist() == scales
+        assert report.raw_wheel_cmd.tolist() == raw
+        assert report.correction_rad_s == gap and report.intervened == intervened
+        heading_fits = max(map(abs, rows[0])) + max(map(abs, rows[1])) <= LIMIT
+        if strategy in ("paper", "margin", "sns") and heading_fits:
+            protected += 1
+            assert report.scales[:2].tolist() == [1.0, 1.0]
+            assert ROBOT.forward_kinematics(qdot)[2] == pytest.approx(cmd[2], abs=1e-9)
+    assert protected > 20 or strategy in ("clip", "uniform")
+
+
 def test_a_layer_pickled_by_the_previous_version_still_certifies() -> None:
     layer = SafetyLayer(OmniRobot.paper(), "position", "margin")
     state = dict(layer.__dict__)
-    del state["_plv_rows"], state["_pw_row"]  # added since
-    old = SafetyLayer.__new__(SafetyLayer)
-    old.__setstate__(state)
-    q_old, report_old = old.certify([1.5, -0.5, 6.0], [0.1, 0.0, 0.2])
+    state["_plv"], state["_pw"] = [(0.0, 0.0)] * 3, [0.0] * 3  # removed since
+    previous = SafetyLayer.__new__(SafetyLayer)
+    previous.__setstate__(dict(state))
+    del state["_plv_rows"], state["_pw_row"]  # added in the previous version
+    oldest = SafetyLayer.__new__(SafetyLayer)
+    oldest.__setstate__(state)
     q_new, report_new = layer.certify([1.5, -0.5, 6.0], [0.1, 0.0, 0.2])
-    assert q_old.tobytes() == q_new.tobytes()
-    assert report_old.scales.tobytes() == report_new.scales.tobytes()
+    for old in (previous, oldest):
+        assert "_plv" not in old.__dict__ and "_pw" not in old.__dict__
+        q_old, report_old = old.certify([1.5, -0.5, 6.0], [0.1, 0.0, 0.2])
+        assert q_old.tobytes() == q_new.tobytes()
+        assert report_old.scales.tobytes() == report_new.scales.tobytes()

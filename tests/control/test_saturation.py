@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+from saturation_reference import margin, paper, reference
 
 from omni_gym.control.saturation import (
     STRATEGIES,
@@ -314,9 +315,27 @@ def batches(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]
     return q, qmax, np.array([effective_c1(*b) for b in drawn])
 
 
+@given(stacks(), budgets())
+@PROPERTY
+def test_every_strategy_equals_the_readable_reference(
+    q: np.ndarray, budget: tuple[float, float | None]
+) -> None:
+    """Command, scales and capacities as the reference computes them, value for value."""
+    qmax, c1 = budget
+    c = effective_c1(qmax, c1)
+    for strategy in CONTRIBUTION_STRATEGIES:
+        res = saturate_contributions(q, qmax, strategy, c1=c1)
+        qdot, scales = reference(q.tolist(), c, strategy)
+        assert res.qdot.tolist() == qdot, strategy
+        assert res.scales.tolist() == scales, strategy
+    for strategy, ref in (("paper", paper), ("margin", margin)):
+        caps = saturate_contributions(q, qmax, strategy, c1=c1).capacities
+        assert caps is not None and caps.tolist() == ref(q.tolist(), c)[2], strategy
+
+
 @given(batches(), st.booleans())
 @PROPERTY
-def test_batch_rows_equal_single_stack_results(
+def test_batch_rows_equal_the_readable_reference(
     batch_input: tuple[np.ndarray, np.ndarray, np.ndarray | None], scalar_limit: bool
 ) -> None:
     q, qmax, c1 = batch_input
@@ -325,16 +344,14 @@ def test_batch_rows_equal_single_stack_results(
     for strategy in CONTRIBUTION_STRATEGIES:
         batch = saturate_batch(q, float(qmax[0]) if scalar_limit else qmax, strategy, c1=c1)
         assert batch.qdot.shape == (len(q), q.shape[2]) and batch.scales.shape == q.shape[:2]
+        assert (batch.capacities is None) == (strategy in ("clip", "uniform"))
         for b in range(len(q)):
-            c1_b = None if c1 is None else float(c1[b])
-            single = saturate_contributions(q[b], float(qmax[b]), strategy, c1=c1_b)
-            np.testing.assert_allclose(batch.qdot[b], single.qdot, rtol=1e-12, atol=0.0)
-            np.testing.assert_allclose(batch.scales[b], single.scales, rtol=1e-12, atol=0.0)
-            if single.capacities is None:
-                assert batch.capacities is None
-            else:
-                assert batch.capacities is not None
-                np.testing.assert_allclose(batch.capacities[b], single.capacities, rtol=1e-12)
+            c = float(qmax[b]) if c1 is None else float(c1[b])
+            qdot, scales = reference(q[b].tolist(), c, strategy)
+            assert batch.qdot[b].tolist() == qdot and batch.scales[b].tolist() == scales
+            if batch.capacities is not None:
+                ref = paper if strategy == "paper" else margin
+                assert batch.capacities[b].tolist() == ref(q[b].tolist(), c)[2]
 
 
 def test_batch_is_vectorized_over_rows() -> None:
@@ -348,6 +365,30 @@ def test_batch_is_vectorized_over_rows() -> None:
 # ---------------------------------------------------------------------------------------------
 # Concrete examples
 # ---------------------------------------------------------------------------------------------
+
+
+def test_the_cascade_on_hand_computed_numbers() -> None:
+    """Eqs. (5)-(6) by hand, c_1 = 2 (every number exact in binary).
+
+    paper: ‖q̇_0‖∞ = 1 ≤ c_0 = 2, s_0 = 1, c_1 = 1; ‖q̇_1‖∞ = 2 > 1, s_1 = 1/2, c_2 = 0; the third
+    task is dropped. margin: task 1 may use wheel 0's margin 2 − 0.5 = 1.5, s_1 = 3/4; task 2
+    needs 3 on wheel 1, whose margin is 2 + 1 = 3: executed in full. uniform: Σ = (2.5, 2, −0.75),
+    s = 2/2.5. clip: Σ clipped to ±2.
+    """
+    q = [[0.5, -1.0, 0.25], [2.0, 0.0, -1.0], [0.0, 3.0, 0.0]]
+    res = saturate_contributions(q, 4.0, "paper", c1=2.0)
+    assert res.scales.tolist() == [1.0, 0.5, 0.0]
+    assert res.capacities is not None and res.capacities.tolist() == [2.0, 1.0, 0.0]
+    assert res.qdot.tolist() == [1.5, -1.0, -0.25]
+    res = saturate_contributions(q, 4.0, "margin", c1=2.0)
+    assert res.scales.tolist() == [1.0, 0.75, 1.0]
+    assert res.capacities is not None and res.capacities.tolist() == [2.0, 1.0, 0.0]
+    assert res.qdot.tolist() == [2.0, 2.0, -0.5]
+    res = saturate_contributions(q, 4.0, "uniform", c1=2.0)
+    assert res.scales.tolist() == [0.8] * 3
+    np.testing.assert_allclose(res.qdot, [2.0, 1.6, -0.6], rtol=1e-15)
+    res = saturate_contributions(q, 4.0, "clip", c1=2.0)
+    assert res.scales.tolist() == [1.0] * 3 and res.qdot.tolist() == [2.0, 2.0, -0.75]
 
 
 def test_paper_drops_a_lower_task_that_margin_partly_executes() -> None:
@@ -393,6 +434,7 @@ def test_extreme_magnitudes_stay_finite_and_bounded(
     res = saturate_contributions(q, qmax, strategy)
     assert np.isfinite(res.qdot).all() and np.isfinite(res.scales).all()
     assert inf_norm(res.qdot) <= qmax
+    assert res.qdot.tolist() == reference(q, qmax, strategy)[0]
     batch = saturate_batch([q], qmax, strategy)
     np.testing.assert_array_equal(batch.qdot[0], res.qdot)
 
