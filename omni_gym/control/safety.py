@@ -38,12 +38,13 @@ from omni_gym.control.controller import Priority, task_order
 from omni_gym.control.safety_kernels import (
     COMPILED_STRATEGIES,
     certify_compiled,
+    quiet_overflow,
     report_compiled,
     twist_tasks_compiled,
 )
 from omni_gym.control.saturation import STRATEGIES, Strategy, Task, saturate
 from omni_gym.control.tasks import check_finite_rows, checked_contributions, float_array
-from omni_gym.control.types import BoolArray, FloatArray
+from omni_gym.control.types import FloatArray
 from omni_gym.model.robot import OmniRobot
 from omni_gym.validation import finite_vector
 
@@ -200,20 +201,24 @@ class SafetyLayer:
     ) -> tuple[FloatArray, SafetyReport]:
         """Saturation and report of one stack ``q`` (1, T, n), on the compiled kernels.
 
-        ``sns`` saturates the ``tasks`` (numpy), the others the contributions; the report
-        (raw sum, correction, intervention) is the same kernel for every strategy.
+        ``sns`` saturates the ``tasks`` (numpy), the other strategies the contributions; the
+        report (raw sum, correction, intervention) is the same kernel for every strategy.
         """
         _, n_tasks, n = q.shape
         qdot, scales, raw = np.empty((1, n)), np.empty((1, n_tasks)), np.empty((1, n))
         correction, intervened = np.empty(1), np.empty(1, dtype=np.bool_)
-        if tasks is not None:
-            result = saturate(list(tasks), self._limit, strategy="sns")
-            qdot[0], scales[0] = result.qdot, result.scales
-            report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
-        else:
-            check_finite_rows(q[0], "qdots")  # the kernel needs finite contributions
-            code = COMPILED_STRATEGIES[self.strategy]
-            _certify_stack(q, self._limit, code, qdot, scales, correction, intervened, raw)
+        with quiet_overflow():
+            if self.strategy == "sns":
+                assert tasks is not None  # certify builds them, certify_contributions demands them
+                result = saturate(list(tasks), self._limit, strategy="sns")
+                qdot[0], scales[0] = result.qdot, result.scales
+                report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
+            else:
+                check_finite_rows(q[0], "qdots")  # the kernel needs finite contributions
+                code = COMPILED_STRATEGIES[self.strategy]
+                certify_compiled(
+                    q, self._limit, code, _NEUMAIER_SUM, qdot, scales, correction, intervened, raw
+                )
         report = SafetyReport(
             names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0])
         )
@@ -231,22 +236,6 @@ class SafetyLayer:
             "heading_cmd": Task(r.J_w, np.array([cmd[2] - ff[2]]), "heading_cmd", r.J_w_pinv),
         }
         return [by_name[name] for name in self.task_names]
-
-
-def _certify_stack(
-    q: FloatArray,
-    limit: float,
-    code: int,
-    qdot: FloatArray,
-    scales: FloatArray,
-    correction: FloatArray,
-    intervened: BoolArray,
-    raw: FloatArray,
-) -> None:
-    # Interpreted (OMNI_GYM_JIT=0), the kernel's numpy scalars would warn where a margin ratio
-    # or an overflowing sum becomes inf, which the kernel handles.
-    with np.errstate(over="ignore"):
-        certify_compiled(q, limit, code, _NEUMAIER_SUM, qdot, scales, correction, intervened, raw)
 
 
 def _twist_task_names(controller_order: tuple[str, ...]) -> tuple[str, ...]:

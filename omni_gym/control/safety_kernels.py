@@ -26,15 +26,18 @@ budgets ``0 ≤ c_1``.
 from __future__ import annotations
 
 import math
+from contextlib import AbstractContextManager, nullcontext
+from typing import Any
 
 import numpy as np
 
-from omni_gym.compiler import jit, jit_inline
+from omni_gym.compiler import JIT_ENABLED, jit, jit_inline
 from omni_gym.control.types import BoolArray, FloatArray
 
 __all__ = [
     "COMPILED_STRATEGIES",
     "certify_compiled",
+    "quiet_overflow",
     "report_compiled",
     "saturate_compiled",
     "twist_tasks_compiled",
@@ -43,6 +46,15 @@ __all__ = [
 CLIP, UNIFORM, PAPER, MARGIN = 0, 1, 2, 3
 #: Strategy codes of the kernels (every strategy but ``sns``).
 COMPILED_STRATEGIES = {"clip": CLIP, "uniform": UNIFORM, "paper": PAPER, "margin": MARGIN}
+
+
+def quiet_overflow() -> AbstractContextManager[Any]:
+    """A context for calling the kernels: interpreted, it silences numpy's overflow warnings.
+
+    Interpreted (``OMNI_GYM_JIT=0``), the kernels compute on numpy scalars, which warn where a
+    margin ratio or a plain sum overflows to inf, as the kernels intend; compiled ones never warn.
+    """
+    return nullcontext() if JIT_ENABLED else np.errstate(over="ignore")
 
 
 @jit_inline

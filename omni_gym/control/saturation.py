@@ -35,7 +35,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_gym.control.safety_kernels import COMPILED_STRATEGIES, saturate_compiled
+from omni_gym.control.safety_kernels import (
+    COMPILED_STRATEGIES,
+    quiet_overflow,
+    saturate_compiled,
+)
 from omni_gym.control.sns import SNS_LIMIT_RTOL, saturate_sns
 from omni_gym.control.tasks import (
     STRATEGIES,
@@ -321,9 +325,7 @@ def _saturate_kernel(q: FloatArray, c1: FloatArray, strategy: Strategy) -> Batch
     """:func:`~omni_gym.control.safety_kernels.saturate_compiled` of finite stacks ``q``."""
     rows, tasks, n = q.shape
     qdot, scales, caps = np.empty((rows, n)), np.empty((rows, tasks)), np.empty((rows, tasks))
-    # Interpreted (OMNI_GYM_JIT=0), the kernel's numpy scalars would warn where a margin ratio
-    # or an overflowing sum becomes inf, which the kernel handles.
-    with np.errstate(over="ignore"):
+    with quiet_overflow():
         code = COMPILED_STRATEGIES[strategy]
         saturate_compiled(np.ascontiguousarray(q), c1, code, qdot, scales, caps)
     return BatchSaturationResult(

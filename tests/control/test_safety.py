@@ -164,6 +164,10 @@ def test_certify_contributions_equals_the_reference_and_pythons_sum(strategy: st
         assert report.raw_wheel_cmd.tolist() == raw and report.wheel_cmd.tolist() == expected
         assert report.correction_rad_s == gap and report.intervened == intervened
         assert report.task_names == names
+    rows = zip(names, q, strict=True)
+    tasks = [Task(ROBOT.J, ROBOT.J @ row, name, ROBOT.IK) for name, row in rows]
+    qdot_with_tasks, _ = layer.certify_contributions(names, q, tasks)  # only sns uses them
+    assert qdot_with_tasks.tolist() == qdot.tolist()
     for bad, match in (
         (np.ones((2, 3, 1)), "2-D"),
         (np.full((2, 3), np.nan), r"qdots\[0\] has NaN"),
