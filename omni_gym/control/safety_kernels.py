@@ -327,7 +327,7 @@ def certify_compiled(
     intervened: BoolArray,
     raw: FloatArray,
 ) -> None:
-    """The safety layer's certificate, in one pass over the batch.
+    """The safety layer's certificate of a batch of stacks.
 
     :func:`saturate_compiled` with ``c_1 = q̇_max``, then :func:`report_compiled`.
 
@@ -342,12 +342,9 @@ def certify_compiled(
         intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
         raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
     """
-    work = np.empty((2, q.shape[2]))
-    caps = np.empty(q.shape[1])
-    for b in range(q.shape[0]):
-        _saturate_stack(q[b], limit, strategy, qdot[b], scales[b], caps, work)
-        correction[b] = _report_stack(q[b], qdot[b], neumaier, raw[b])
-        intervened[b] = correction[b] > 1e-12 * limit
+    caps = np.empty(scales.shape)
+    saturate_compiled(q, np.full(q.shape[0], limit), strategy, qdot, scales, caps)
+    report_compiled(q, qdot, limit, neumaier, raw, correction, intervened)
 
 
 @jit

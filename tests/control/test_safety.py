@@ -245,3 +245,31 @@ def test_a_layer_pickled_by_the_previous_version_still_certifies() -> None:
         q_old, report_old = old.certify([1.5, -0.5, 6.0], [0.1, 0.0, 0.2])
         assert q_old.tobytes() == q_new.tobytes()
         assert report_old.scales.tobytes() == report_new.scales.tobytes()
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_extra_tasks_rank_below_the_four_twist_tasks(strategy: str) -> None:
+    """``certify(extra=...)`` is ``certify_contributions`` of the twist tasks and the extra."""
+    layer = SafetyLayer(ROBOT, "position", strategy)  # type: ignore[arg-type]
+    cmd, ff, residual = [0.4, -0.3, 2.0], [0.1, 0.05, 0.3], np.array([1.0, -0.5, 4.0])
+    extra_task = Task(ROBOT.J, residual, "residual", ROBOT.IK)
+    extra = [("residual", ROBOT.IK @ residual, extra_task)]
+    qdot, report = layer.certify(cmd, ff, extra)
+    rows = np.vstack([layer.twist_contributions(cmd, ff), ROBOT.IK @ residual])
+    tasks = [
+        Task(ROBOT.J_lv, ff[:2], "position_ff", ROBOT.J_lv_pinv),
+        Task(ROBOT.J_lv, [cmd[0] - ff[0], cmd[1] - ff[1]], "position_cmd", ROBOT.J_lv_pinv),
+        Task(ROBOT.J_w, [ff[2]], "heading_ff", ROBOT.J_w_pinv),
+        Task(ROBOT.J_w, [cmd[2] - ff[2]], "heading_cmd", ROBOT.J_w_pinv),
+        extra_task,
+    ]
+    names = (*layer.task_names, "residual")
+    expected, expected_report = layer.certify_contributions(names, rows, tasks)
+    assert report.task_names == names and qdot.tolist() == expected.tolist()
+    assert report.scales.tolist() == expected_report.scales.tolist()
+    assert report.raw_wheel_cmd.tolist() == expected_report.raw_wheel_cmd.tolist()
+    with pytest.raises(ValueError, match=r"extra contributions must have shape \(1, 3\)"):
+        layer.certify(cmd, ff, [("residual", np.zeros(4), extra_task)])
+    if strategy == "sns":
+        with pytest.raises(ValueError, match="needs a Task"):
+            layer.certify(cmd, ff, [("residual", ROBOT.IK @ residual, None)])
