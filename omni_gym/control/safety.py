@@ -43,7 +43,12 @@ from omni_gym.control.safety_kernels import (
     twist_tasks_compiled,
 )
 from omni_gym.control.saturation import STRATEGIES, Strategy, Task, saturate
-from omni_gym.control.tasks import check_finite_rows, checked_contributions, float_array
+from omni_gym.control.tasks import (
+    check_finite,
+    check_finite_rows,
+    checked_contributions,
+    float_array,
+)
 from omni_gym.control.types import FloatArray
 from omni_gym.model.robot import OmniRobot
 from omni_gym.validation import finite_vector
@@ -132,13 +137,30 @@ class SafetyLayer:
         q: FloatArray = self._twist_rows(cmd, _check_twist("feedforward", feedforward))[0]
         return q
 
-    def _twist_rows(
-        self, cmd: tuple[float, float, float], ff: tuple[float, float, float]
-    ) -> FloatArray:
-        """The four twist tasks as a batch of one (1, 4, n)."""
-        q = np.empty((1, 4, self._plv_rows.shape[0]))
+    def twist_contributions_batch(self, commands: ArrayLike, feedforwards: ArrayLike) -> FloatArray:
+        """:meth:`twist_contributions` of a batch of twists (B, 3) each: (B, 4, n), row by row.
+
+        Raises:
+            ValueError: Unless both are finite arrays of the same shape (B, 3).
+        """
+        cmd = float_array(commands, "commands")
+        ff = float_array(feedforwards, "feedforwards")
+        if cmd.ndim != 2 or cmd.shape[1] != 3 or ff.shape != cmd.shape:
+            raise ValueError(
+                f"commands and feedforwards must both have shape (B, 3), got {cmd.shape} "
+                f"and {ff.shape}"
+            )
+        check_finite(cmd, "commands")
+        check_finite(ff, "feedforwards")
+        return self._twist_rows(cmd, ff)
+
+    def _twist_rows(self, cmd: ArrayLike, ff: ArrayLike) -> FloatArray:
+        """The four twist tasks of validated twists, a batch (B, 4, n) of (B, 3) or (3,) ones."""
+        command = np.ascontiguousarray(np.atleast_2d(cmd), dtype=np.float64)
+        feedforward = np.ascontiguousarray(np.atleast_2d(ff), dtype=np.float64)
+        q = np.empty((command.shape[0], 4, self._plv_rows.shape[0]))
         plv, pw, first = self._plv_rows, self._pw_row, self._position_first
-        twist_tasks_compiled(np.array([cmd]), np.array([ff]), plv, pw, first, q)
+        twist_tasks_compiled(command, feedforward, plv, pw, first, q)
         return q
 
     def certify(

@@ -36,11 +36,7 @@ from numpy.typing import NDArray
 from omni_gym.compiler import JIT_ENABLED, cos_sin_array, tanh_array
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
-from omni_gym.control.safety_kernels import (
-    COMPILED_STRATEGIES,
-    certify_compiled,
-    twist_tasks_compiled,
-)
+from omni_gym.control.safety_kernels import COMPILED_STRATEGIES, certify_compiled
 from omni_gym.control.saturation import Task
 from omni_gym.control.tasks import check_finite
 from omni_gym.control.trajectories import ReferenceSample, Trajectory
@@ -931,9 +927,7 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
                 return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))
             # The layer's own robot and priority, as the single env's layer.certify uses them
             # (a layer replaced with set_attr may differ from the config's).
-            first = layer.priority == "position"
-            q = np.empty((len(flat), 4, self._n))
-            twist_tasks_compiled(scaled, ff, layer._plv_rows, layer._pw_row, first, q)
+            q = layer.twist_contributions_batch(scaled, ff)
             return self._certify_batch(layer.task_names, q)
         contributions = controller_contributions(
             self._measured,

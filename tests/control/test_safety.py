@@ -273,3 +273,17 @@ def test_extra_tasks_rank_below_the_four_twist_tasks(strategy: str) -> None:
     if strategy == "sns":
         with pytest.raises(ValueError, match="needs a Task"):
             layer.certify(cmd, ff, [("residual", ROBOT.IK @ residual, None)])
+
+
+def test_batched_twist_split_equals_the_formulas_row_by_row() -> None:
+    layer = SafetyLayer(ROBOT, "heading", "paper")
+    rng = np.random.default_rng(5)
+    cmd, ff = rng.normal(0.0, 2.0, (50, 3)), rng.normal(0.0, 0.5, (50, 3))
+    q = layer.twist_contributions_batch(cmd, ff.T.copy().T)  # any memory layout
+    assert q.shape == (50, 4, 3)
+    for b in range(50):
+        assert q[b].tolist() == _heading_first_rows(cmd[b].tolist(), ff[b].tolist())
+    with pytest.raises(ValueError, match=r"must both have shape \(B, 3\)"):
+        layer.twist_contributions_batch(cmd, ff[:, :2])
+    with pytest.raises(ValueError, match="feedforwards has NaN"):
+        layer.twist_contributions_batch(cmd, np.full((50, 3), np.nan))
