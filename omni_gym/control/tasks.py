@@ -121,7 +121,17 @@ class Task:
 
 
 @dataclass(frozen=True, eq=False)
-class SaturationResult:
+class _StrategyOutput:
+    """The fields of :class:`SaturationResult` and :class:`BatchSaturationResult`."""
+
+    qdot: FloatArray
+    scales: FloatArray
+    capacities: FloatArray | None
+    strategy: Strategy
+
+
+@dataclass(frozen=True, eq=False)
+class SaturationResult(_StrategyOutput):
     """Saturated command of one task stack.
 
     Attributes:
@@ -134,11 +144,6 @@ class SaturationResult:
         strategy: The strategy that produced this result.
     """
 
-    qdot: FloatArray
-    scales: FloatArray
-    capacities: FloatArray | None
-    strategy: Strategy
-
     @property
     def saturated(self) -> bool:
         """Whether any task was scaled below 1."""
@@ -146,7 +151,7 @@ class SaturationResult:
 
 
 @dataclass(frozen=True, eq=False)
-class BatchSaturationResult:
+class BatchSaturationResult(_StrategyOutput):
     """Saturated commands of a batch of task stacks; row ``b`` is one :class:`SaturationResult`.
 
     Attributes:
@@ -155,11 +160,6 @@ class BatchSaturationResult:
         capacities: (B, N) for ``paper`` and ``margin`` (see :class:`SaturationResult`), else None.
         strategy: The strategy that produced this result.
     """
-
-    qdot: FloatArray
-    scales: FloatArray
-    capacities: FloatArray | None
-    strategy: Strategy
 
     @property
     def saturated(self) -> BoolArray:

@@ -260,15 +260,14 @@ def test_every_strategy_equals_the_readable_reference(
 ) -> None:
     """Command, scales and capacities as the reference computes them, value for value."""
     qmax, c1 = budget
-    c = effective_c1(qmax, c1)
+    stack, c = q.tolist(), effective_c1(qmax, c1)
     for strategy in CONTRIBUTION_STRATEGIES:
+        qdot, scales = reference(stack, c, strategy)
         res = saturate_contributions(q, qmax, strategy, c1=c1)
-        qdot, scales = reference(q.tolist(), c, strategy)
-        assert res.qdot.tolist() == qdot, strategy
-        assert res.scales.tolist() == scales, strategy
+        assert res.qdot.tolist() == qdot and res.scales.tolist() == scales, strategy
     for strategy, ref in (("paper", paper), ("margin", margin)):
         caps = saturate_contributions(q, qmax, strategy, c1=c1).capacities
-        assert caps is not None and caps.tolist() == ref(q.tolist(), c)[2], strategy
+        assert caps is not None and caps.tolist() == ref(stack, c)[2], strategy
 
 
 @given(batches(), st.booleans())
