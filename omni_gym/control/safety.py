@@ -134,7 +134,8 @@ class SafetyLayer:
     ) -> FloatArray:
         """The four tasks' joint contributions (4×n) of a twist command, by priority."""
         cmd = _check_twist("command", command)
-        q: FloatArray = self._twist_rows(cmd, _check_twist("feedforward", feedforward))[0]
+        ff = _check_twist("feedforward", feedforward)
+        q: FloatArray = self._twist_rows(np.array([cmd]), np.array([ff]))[0]
         return q
 
     def twist_contributions_batch(self, commands: ArrayLike, feedforwards: ArrayLike) -> FloatArray:
@@ -152,15 +153,12 @@ class SafetyLayer:
             )
         check_finite(cmd, "commands")
         check_finite(ff, "feedforwards")
-        return self._twist_rows(cmd, ff)
+        return self._twist_rows(np.ascontiguousarray(cmd), np.ascontiguousarray(ff))
 
-    def _twist_rows(self, cmd: ArrayLike, ff: ArrayLike) -> FloatArray:
-        """The four twist tasks of validated twists, a batch (B, 4, n) of (B, 3) or (3,) ones."""
-        command = np.ascontiguousarray(np.atleast_2d(cmd), dtype=np.float64)
-        feedforward = np.ascontiguousarray(np.atleast_2d(ff), dtype=np.float64)
-        q = np.empty((command.shape[0], 4, self._plv_rows.shape[0]))
-        plv, pw, first = self._plv_rows, self._pw_row, self._position_first
-        twist_tasks_compiled(command, feedforward, plv, pw, first, q)
+    def _twist_rows(self, cmd: FloatArray, ff: FloatArray) -> FloatArray:
+        """The four twist tasks (B, 4, n) of validated, C-contiguous twists (B, 3)."""
+        q = np.empty((cmd.shape[0], 4, self._plv_rows.shape[0]))
+        twist_tasks_compiled(cmd, ff, self._plv_rows, self._pw_row, self._position_first, q)
         return q
 
     def certify(
@@ -188,7 +186,7 @@ class SafetyLayer:
         """
         cmd = _check_twist("command", command)
         ff = _check_twist("feedforward", feedforward)
-        q = self._twist_rows(cmd, ff)
+        q = self._twist_rows(np.array([cmd]), np.array([ff]))
         names = self.task_names
         if extra:
             n = q.shape[2]

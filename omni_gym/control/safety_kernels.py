@@ -48,13 +48,17 @@ CLIP, UNIFORM, PAPER, MARGIN = 0, 1, 2, 3
 COMPILED_STRATEGIES = {"clip": CLIP, "uniform": UNIFORM, "paper": PAPER, "margin": MARGIN}
 
 
+#: Compiled kernels need no context; one reusable null context costs less than a new one per call.
+_COMPILED_QUIET = nullcontext()
+
+
 def quiet_overflow() -> AbstractContextManager[Any]:
     """A context for calling the kernels: interpreted, it silences numpy's overflow warnings.
 
     Interpreted (``OMNI_GYM_JIT=0``), the kernels compute on numpy scalars, which warn where a
     margin ratio or a plain sum overflows to inf, as the kernels intend; compiled ones never warn.
     """
-    return nullcontext() if JIT_ENABLED else np.errstate(over="ignore")
+    return _COMPILED_QUIET if JIT_ENABLED else np.errstate(over="ignore")
 
 
 @jit_inline
