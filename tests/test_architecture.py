@@ -429,20 +429,9 @@ def split_place(place: str) -> tuple[str, str]:
 #: occurrence (an entry listed twice allows two). Others are removing them: the list may only
 #: shrink, and the lead empties it at integration.
 ALLOWED_PRIVATE_ACCESS: dict[str, tuple[str, ...]] = {
-    "omni_gym.control.safety": (
-        "imports _check_finite_rows from omni_gym.control.saturation",
-        "imports _checked_contributions from omni_gym.control.saturation",
-    ),
-    "omni_gym.control.saturation": (
-        "reads _pinv of t",
-        "reads _pinv of tasks[group[0]]",
-    ),
     "omni_gym.envs.vector": (
-        "imports _check_finite from omni_gym.control.saturation",
         "imports _physics_params from omni_gym.envs.omni_track",
         "imports _wrap from omni_gym.envs.omni_track",
-        "reads _plv_rows of layer",
-        "reads _pw_row of layer",
     ),
 }
 

@@ -32,8 +32,8 @@ from omni_gym.control.saturation import (
     saturate_contributions,
 )
 from omni_gym.control.trajectories import ReferenceSample
-from omni_gym.control.types import FloatArray
 from omni_gym.model.robot import OmniRobot
+from omni_gym.types import FloatArray
 
 Priority = Literal["position", "heading"]
 PRIORITIES: tuple[Priority, ...] = get_args(Priority)

@@ -49,8 +49,8 @@ from omni_gym.control.tasks import (
     checked_contributions,
     float_array,
 )
-from omni_gym.control.types import FloatArray
 from omni_gym.model.robot import OmniRobot
+from omni_gym.types import FloatArray
 from omni_gym.validation import finite_vector
 
 #: Python ≥ 3.12's ``sum`` compensates its rounding; the report's raw sum adds as it does.

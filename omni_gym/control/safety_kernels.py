@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from omni_gym.compiler import JIT_ENABLED, jit, jit_inline
-from omni_gym.control.types import BoolArray, FloatArray
+from omni_gym.types import BoolArray, FloatArray
 
 __all__ = [
     "COMPILED_STRATEGIES",

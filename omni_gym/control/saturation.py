@@ -51,7 +51,7 @@ from omni_gym.control.tasks import (
     checked_contributions,
     float_array,
 )
-from omni_gym.control.types import FloatArray
+from omni_gym.types import FloatArray
 
 __all__ = [
     "SNS_LIMIT_RTOL",

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omni_gym.control.tasks import SaturationResult, Task, pinv_rank
-from omni_gym.control.types import BoolArray, FloatArray
+from omni_gym.types import BoolArray, FloatArray
 
 __all__ = ["SNS_LIMIT_RTOL", "saturate_sns"]
 

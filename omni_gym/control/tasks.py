@@ -14,7 +14,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_gym.control.types import BoolArray, FloatArray
+from omni_gym.types import BoolArray, FloatArray
 
 __all__ = [
     "STRATEGIES",

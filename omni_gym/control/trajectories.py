@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_gym.control.types import FloatArray
 from omni_gym.model.robot import OmniRobot
+from omni_gym.types import FloatArray
 from omni_gym.validation import is_integer
 
 

@@ -10,7 +10,13 @@ import pytest
 CONTROL = Path(__file__).resolve().parents[2] / "omni_gym" / "control"
 MODULES = sorted(CONTROL.glob("*.py"))
 #: What control/ may import from omni_gym: itself and what lies upstream of it (DESIGN.md).
-UPSTREAM = ("omni_gym.control", "omni_gym.model", "omni_gym.compiler", "omni_gym.validation")
+UPSTREAM = (
+    "omni_gym.control",
+    "omni_gym.model",
+    "omni_gym.compiler",
+    "omni_gym.validation",
+    "omni_gym.types",
+)
 
 
 def _imports(path: Path) -> list[tuple[str, list[str]]]:
