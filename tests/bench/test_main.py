@@ -36,14 +36,20 @@ def test_quick_run_writes_json_with_every_section(tmp_path: Path) -> None:
     assert memory["unit"] == "MiB" and memory["met"] is True
 
 
-def test_only_selects_sections_and_bad_arguments_fail(tmp_path: Path) -> None:
+def test_only_selects_sections_and_bad_arguments_fail(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "b.json"
     assert bench.main(["--quick", "--only", "memory", "--json", str(out)]) == 0
     assert [r["section"] for r in json.loads(out.read_text())["rows"]] == ["memory"]
-    with pytest.raises(SystemExit):
+    capsys.readouterr()
+    # argparse exits with status 2 and names the problem on stderr.
+    with pytest.raises(SystemExit, match=r"^2$"):
         bench.main(["--only", "nope"])
-    with pytest.raises(SystemExit):
+    assert "invalid choice: 'nope'" in capsys.readouterr().err
+    with pytest.raises(SystemExit, match=r"^2$"):
         bench.main(["--rounds", "0"])
+    assert "--steps and --rounds must be positive" in capsys.readouterr().err
 
 
 def test_format_rows_marks_targets() -> None:

@@ -59,7 +59,7 @@ def test_evaluate_accepts_a_predictor_and_refuses_non_policies() -> None:
     res = evaluate(Zero(), SHORT, "OmniTrackResidual-v0", seeds=[3])
     ref = evaluate(ClassicalPolicy, SHORT, "OmniTrackResidual-v0", seeds=[3])
     assert res.episodes == ref.episodes  # zero residual = the classical controller
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match="a policy needs a predict method, got int"):
         evaluate(42, SHORT, "OmniTrack-v0", seeds=[3])  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="unknown scenario"):
         evaluate(Zero(), "nope", "OmniTrack-v0")

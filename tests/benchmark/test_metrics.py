@@ -115,11 +115,11 @@ def test_settling_time_edge_cases() -> None:
     assert settling_time(t, [0.01, 0.02, 0.3], 0.05) == (0.15, False)  # leaves at the end
     assert settling_time(t, [0.3, float("nan"), 0.01], 0.05) == (0.15, True)  # NaN is outside
     assert settling_time(t, [0.05, -0.01, 0.01], 0.05) == (0.10, True)  # the band is open
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"equal, non-zero length, got \(0,\) and \(0,\)"):
         settling_time([], [], 0.05)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"equal, non-zero length, got \(3,\) and \(2,\)"):
         settling_time(t, [0.0, 0.0], 0.05)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"threshold must be a positive number, got 0\.0"):
         settling_time(t, [0.0, 0.0, 0.0], 0.0)
 
 
@@ -152,7 +152,7 @@ def test_aggregate_gives_mean_and_std_of_every_metric() -> None:
     assert agg["settling_time_s"].mean == pytest.approx((0.30 + 0.15) / 2)
     assert agg["rms_pos_m"].std == pytest.approx(0.0)
     assert agg["peak_cmd_ratio"].format(3) == "1.15 ± 0"
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="aggregate needs at least one episode"):
         aggregate([])
 
 

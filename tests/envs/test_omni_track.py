@@ -327,23 +327,23 @@ def _rollout(env, steps: int = 20) -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize(
-    "options",
+    ("options", "message"),
     [
-        {"initial_pose": (100.0, 0.0, 0.0)},
-        {"initial_pose": (0.0, float("nan"), 0.0)},
-        {"trajectory": "figure_eight", "initial_pose": (100.0, 0.0, 0.0)},
-        {"initial_position_offset_m": (5.0, 6.0)},
-        {"trajectory": "spiral"},
-        {"initial_sigma": 1.0},
+        ({"initial_pose": (100.0, 0.0, 0.0)}, "lies outside the arena"),
+        ({"initial_pose": (0.0, float("nan"), 0.0)}, "initial_pose must be three finite numbers"),
+        ({"trajectory": "figure_eight", "initial_pose": (100.0, 0.0, 0.0)}, "outside the arena"),
+        ({"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
+        ({"trajectory": "spiral"}, "unknown trajectory 'spiral'"),
+        ({"initial_sigma": 1.0}, "unknown reset option 'initial_sigma'"),
     ],
 )
 @pytest.mark.parametrize("seed", [99, None])  # None: the failing draws use the env's generator
-def test_a_failed_reset_changes_nothing(options, seed) -> None:
+def test_a_failed_reset_changes_nothing(options, message, seed) -> None:
     env, twin = (gym.make("OmniTrack-v0", trajectory="random_curve").unwrapped for _ in range(2))
     for e in (env, twin):
         e.reset(seed=3)
         _rollout(e, 10)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=message):
         env.reset(seed=seed, options=options)
     assert env.trajectory is not None and env.trajectory.name == "random_curve"
     for a, b in zip(_rollout(env), _rollout(twin), strict=True):

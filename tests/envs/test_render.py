@@ -77,10 +77,16 @@ def test_unknown_mode_raises_value_error(mode: str) -> None:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"fps": 0}, {"size": (10, 10)}, {"history_len": 1}], ids=["fps", "size", "history"]
+    ("kwargs", "message"),
+    [
+        ({"fps": 0}, "fps must be positive, got 0"),
+        ({"size": (10, 10)}, r"size must be at least \(160, 120\) pixels, got \(10, 10\)"),
+        ({"history_len": 1}, "history_len must be at least 2, got 1"),
+    ],
+    ids=["fps", "size", "history"],
 )
-def test_bad_arguments_raise_value_error(kwargs: dict[str, Any]) -> None:
-    with pytest.raises(ValueError):
+def test_bad_arguments_raise_value_error(kwargs: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
         Renderer("rgb_array", **kwargs)
 
 

@@ -430,7 +430,7 @@ def test_get_and_set_attr() -> None:
     assert envs.np_randoms[1].bit_generator.state == np.random.default_rng(1).bit_generator.state
     with pytest.raises(ValueError, match="shared by the whole batch"):
         envs.set_attr("render_mode", [None, "rgb_array", None])
-    with pytest.raises(AttributeError):
+    with pytest.raises(AttributeError, match="no attribute 'no_such_attribute'"):
         envs.get_attr("no_such_attribute")
 
 
@@ -515,23 +515,24 @@ def test_starts_near_walls_are_redrawn_as_in_the_single_env() -> None:
 
 
 @pytest.mark.parametrize(
-    ("seed", "options"),
+    ("seed", "options", "message"),
     [
-        ([5, 6, -1], None),
-        (0, {"initial_pose": (100.0, 0.0, 0.0)}),
-        (0, {"initial_position_offset_m": (5.0, 6.0)}),
-        (None, {"initial_position_offset_m": (5.0, 6.0)}),  # draws from the running generators
-        (0, "abc"),
+        ([5, 6, -1], None, "seed of sub-env 2 must be a non-negative integer or None, got -1"),
+        (0, {"initial_pose": (100.0, 0.0, 0.0)}, "lies outside the arena"),
+        (0, {"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
+        # draws from the running generators
+        (None, {"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
+        (0, "abc", "options must be a dict, got 'abc'"),
     ],
 )
-def test_a_failed_reset_changes_nothing(seed: Any, options: Any) -> None:
+def test_a_failed_reset_changes_nothing(seed: Any, options: Any, message: str) -> None:
     envs, twin = make_batched("OmniTrack-v0", 3), make_batched("OmniTrack-v0", 3)
     acts = actions_for(3, 8, seed=1)
     for e in (envs, twin):
         e.reset(seed=11)
         for a in acts[:4]:
             e.step(a)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=message):
         envs.reset(seed=seed, options=options)
     for a in acts[4:]:
         got, want = envs.step(a), twin.step(a)

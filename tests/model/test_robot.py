@@ -118,5 +118,5 @@ def test_right_pinv_rejects_bad_matrices() -> None:
 
 def test_robot_jacobians_are_read_only() -> None:
     r = OmniRobot.paper()
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         r.J_lv[0, 0] = 1.0
