@@ -113,3 +113,50 @@ def test_bad_configuration_and_pose_raise() -> None:
         ctrl.compute((0.0, float("nan"), 0.0), ref())
     with pytest.raises(ValueError, match="pose"):
         ctrl.compute((0.0, 0.0), ref())
+
+
+def test_tasks_by_hand_with_a_heading_error_beyond_pi() -> None:
+    """Eqs. (30)-(33) from the wheel rows ``ρ q̇_i = d_i·ᴮv − b ω`` with ``d_i = (sin α_i,
+    −cos α_i)``, and ``e_φ = φ_d − φ`` wrapped into [−π, π) (−6.4 rad is −6.4 + 2π)."""
+    rho, b = 0.05, 0.2
+    alphas = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
+    k_r, k_phi = 1.3, 2.2
+    ctrl = TrackingController(ROBOT, Gains(k_r, k_phi), "position")
+    pose = (0.4, -0.3, 3.5)
+    sample = ref(px=-0.2, py=0.6, vx=0.07, vy=0.11, h=-2.9, hr=0.25)
+    q, e_r, e_phi = ctrl.contributions(pose, sample)
+    assert e_phi == pytest.approx(-6.4 + 2.0 * math.pi, rel=1e-12)
+    np.testing.assert_allclose(e_r, [-0.6, 0.9], rtol=1e-12)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+
+    def body(vx: float, vy: float) -> tuple[float, float]:
+        return c * vx + s * vy, -s * vx + c * vy  # R(φ)ᵀ
+
+    def position(v: tuple[float, float]) -> list[float]:
+        return [(math.sin(a) * v[0] - math.cos(a) * v[1]) / rho for a in alphas]
+
+    def heading(w: float) -> list[float]:
+        return [-b * w / rho] * 3
+
+    expected = [
+        position(body(0.07, 0.11)),  # (30)
+        position(body(k_r * -0.6, k_r * 0.9)),  # (31)
+        heading(0.25),  # (32)
+        heading(k_phi * (-6.4 + 2.0 * math.pi)),  # (33)
+    ]
+    np.testing.assert_allclose(q, expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("angle", "wrapped"),
+    [
+        (math.pi, -math.pi),
+        (-math.pi, -math.pi),
+        (4.0, 4.0 - 2.0 * math.pi),
+        (-7.0, -7.0 + 2.0 * math.pi),
+        (13.0, 13.0 - 4.0 * math.pi),
+    ],
+)
+def test_wrap_angle_folds_into_the_half_open_interval(angle: float, wrapped: float) -> None:
+    assert wrap_angle(angle) == pytest.approx(wrapped, abs=1e-12)
+    assert -math.pi <= wrap_angle(angle) < math.pi
