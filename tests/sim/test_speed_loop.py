@@ -87,3 +87,18 @@ def test_integrators_are_clamped_to_the_torque_limit(backend: str) -> None:
         at_limit += int(np.count_nonzero(y == tmax))
     assert peak == tmax
     assert at_limit > 0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("ki", [4.0, 25.0])
+def test_one_substep_integrates_h_ki_times_the_speed_error(backend: str, ki: float) -> None:
+    """With one substep per period, a period is one step 8: from ``y = 0``,
+    ``y_i = h k_i (ū_i − q̇⁺_i)`` with ``q̇⁺`` the wheel speeds the period ends with."""
+    params = PhysicsParams(speed_loop_ki=ki, control_period_s=0.005, substeps=1)
+    phys = make(backend, params)
+    phys.reset((0.0, 0.0, 0.0))
+    cmd = np.array([0.3, -0.1, 0.05])  # small: the torques stay within τ_max
+    phys.step(cmd)
+    expected = params.control_period_s * ki * (cmd - phys.wheel_speeds)
+    np.testing.assert_allclose(phys.integral_torques_nm, expected, rtol=1e-12, atol=1e-15)
+    assert np.all(np.abs(expected) > 1e-4)
