@@ -37,15 +37,11 @@ START_POSES = ((0.6, -0.3, 4.2), (-0.5, 0.4, -3.9))
 
 
 def reference(t: float) -> tuple[float, float, float, float, float]:
-    """``(x_d, y_d, ẋ_d, ẏ_d, φ_d)`` of the circle (Circle's docstring), and ``φ̇_d``."""
-    r, w, th0, rate = (
-        CIRCLE["radius_m"],
-        CIRCLE["angular_speed_rad_s"],
-        CIRCLE["phase_rad"],
-        (CIRCLE["heading_rate_rad_s"]),
-    )
-    th = th0 + w * t
-    return r * math.cos(th), r * math.sin(th), -r * w * math.sin(th), r * w * math.cos(th), rate * t
+    """``(x_d, y_d, ẋ_d, ẏ_d, φ_d)`` at ``t`` from Circle's docstring (``φ̇_d`` is constant)."""
+    r, w = CIRCLE["radius_m"], CIRCLE["angular_speed_rad_s"]
+    th = CIRCLE["phase_rad"] + w * t
+    phi = CIRCLE["heading_rate_rad_s"] * t
+    return r * math.cos(th), r * math.sin(th), -r * w * math.sin(th), r * w * math.cos(th), phi
 
 
 def wrap(angle: float) -> float:
