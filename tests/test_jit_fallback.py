@@ -16,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: and the safety layer's properties.
 EQUIVALENCE_TESTS = (
     "tests/sim/test_batch.py",
+    "tests/sim/test_energy.py",
+    "tests/sim/test_speed_loop.py",
     "tests/envs/test_vector.py",
     "tests/integrations/test_sb3.py",
     "tests/control/test_safety.py",
