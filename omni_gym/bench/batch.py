@@ -49,15 +49,18 @@ class LoopedPhysics:
             sim.step(cmd)
 
 
-def _physics_rate(
-    cls: type[BatchOmniPhysics] | type[LoopedPhysics],
+def physics_rate(
     robot: OmniRobot,
     params: PhysicsParams,
     num_envs: int,
     steps: int,
     scale: float,
+    cls: type[BatchOmniPhysics] | type[LoopedPhysics] = BatchOmniPhysics,
 ) -> float:
-    """Robot-steps per second of ``cls.step`` with fresh random commands every period."""
+    """Robot-steps per second of ``cls.step`` with fresh random commands every period.
+
+    Commands are uniform in ``±scale·q̇_max``; the robots start in the inner half of the arena.
+    """
     rng = np.random.default_rng(0)
     half = 0.5 * (params.arena_half_size_m - params.chassis_radius_m)
     poses = np.column_stack(
@@ -100,9 +103,9 @@ def run(sizes: Sequence[int], periods: int, rounds: int) -> list[dict[str, float
             batch_rates: list[float] = []
             looped_rates: list[float] = []
             for _ in range(rounds):
-                batch_rates.append(_physics_rate(BatchOmniPhysics, robot, params, n, steps, scale))
+                batch_rates.append(physics_rate(robot, params, n, steps, scale))
                 looped_rates.append(
-                    _physics_rate(LoopedPhysics, robot, params, n, looped_steps, scale)
+                    physics_rate(robot, params, n, looped_steps, scale, LoopedPhysics)
                 )
             batch = statistics.median(batch_rates)
             looped = statistics.median(looped_rates)

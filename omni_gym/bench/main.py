@@ -27,6 +27,13 @@ Sections (``--only`` picks some):
   A ceiling row per setting runs PPO on a ``VecEnv`` that costs nothing: PPO's own limit, which
   bounds the ratio (with batch 256 and 10 epochs it is about 2 on these machines, so no env
   could meet the target there). Needs the ``train`` extra.
+- ``drift``: the batched ``OmniTrack-v0`` at ``N`` = 256 from reset under 8 rows of uniformly
+  random actions repeated in turn, so that every robot drifts (to the walls, as an untrained
+  policy's constant action does): the rate over 400 steps against the rate over the first 50 of
+  them, in the same run. Target: ≥ 0.6.
+- ``wheels``: the physics of 256 four-wheel robots (omni wheels in an X) against 256 of the
+  paper's three-wheel robots, under random saturating commands: both run the same compiled
+  kernel, so the ratio is about 1 (a four-wheel substep has a third more wheels to solve).
 - ``memory``: peak resident memory of a fresh process that builds the batched env with 1024
   robots and steps it (``resource.getrusage``), against a 1 GiB budget. Target: ratio < 1.
 
@@ -531,12 +538,87 @@ def bench_memory(budget: Budget) -> list[Row]:
     ]
 
 
+#: Steps of the ``drift`` section: the whole run, and the start it is compared with.
+DRIFT_STEPS, DRIFT_START = 400, 50
+
+
+def drift_rates(n: int, steps: int, start: int, seed: int) -> tuple[float, float]:
+    """Env steps per second of a fresh batched env over ``steps`` and over its first ``start``.
+
+    The actions are 8 rows of uniformly random actions drawn once, repeated in turn.
+    """
+    envs = _make_batched("OmniTrack-v0", n)
+    envs.reset(seed=seed)
+    shape: tuple[int, ...] = (8, *np.shape(envs.action_space.sample()))
+    rows = np.random.default_rng(seed).uniform(-1.0, 1.0, shape).astype(np.float32)
+    times = []
+    for k in range(steps):
+        tic = time.perf_counter()
+        envs.step(rows[k % 8])
+        times.append(time.perf_counter() - tic)
+    envs.close()
+    return n * steps / sum(times), n * start / sum(times[:start])
+
+
+def bench_drift(budget: Budget) -> list[Row]:
+    """The batched env's rate over a run in which the robots drift to the walls."""
+    n = 16 if budget.quick else TARGET_N
+    steps, start = (20, 5) if budget.quick else (DRIFT_STEPS, DRIFT_START)
+    print(f"  drift N={n}", file=sys.stderr, flush=True)
+    drift_rates(n, start, start, seed=100)  # warm-up: compiles, caches
+    runs = [drift_rates(n, steps, start, seed=k) for k in range(budget.rounds)]
+    whole = statistics.median(r[0] for r in runs)
+    first = statistics.median(r[1] for r in runs)
+    return [
+        _row(
+            "drift",
+            f"OmniTrack-v0 batched N={n}, {steps} steps from reset, 8 action rows repeated",
+            f"its first {start} steps",
+            whole,
+            first,
+            target=">= 0.6",
+            met=whole >= 0.6 * first,
+        )
+    ]
+
+
+def bench_wheels(budget: Budget) -> list[Row]:
+    """Batched physics of four-wheel robots against three-wheel ones (the same kernel)."""
+    import math
+
+    from omni_gym.bench.batch import physics_rate
+    from omni_gym.model.robot import OmniRobot
+    from omni_gym.sim.params import PhysicsParams
+
+    n = 16 if budget.quick else TARGET_N
+    steps = budget.batched_steps(n)
+    three = OmniRobot.paper()
+    four = OmniRobot(wheel_angles_rad=tuple(math.pi / 4 + k * math.pi / 2 for k in range(4)))
+    print(f"  wheels N={n}", file=sys.stderr, flush=True)
+
+    def rate(robot: OmniRobot) -> Callable[[], float]:
+        return functools.partial(physics_rate, robot, PhysicsParams(), n, steps, 1.5)
+
+    four_rate, three_rate = compare(rate(four), rate(three), budget.rounds)
+    return [
+        _row(
+            "wheels",
+            f"BatchOmniPhysics N={n}, four omni wheels (X)",
+            f"BatchOmniPhysics N={n}, the paper's three wheels",
+            four_rate,
+            three_rate,
+        )
+    ]
+
+
 SECTIONS: dict[str, Callable[[Budget], list[Row]]] = {
     "single": bench_single,
     "vector": bench_vector,
     "bare": bench_bare,
     "safety": bench_safety,
     "sb3": bench_sb3,
+    "drift": bench_drift,
+    "wheels": bench_wheels,
     "memory": bench_memory,
 }
 
