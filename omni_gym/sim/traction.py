@@ -197,6 +197,7 @@ def active_set_solve(
         return False
     rho, dq, cw, cs = s[RHO], s[DQ], s[CW], s[CS]
     kp, tmax, lmax = s[KP], s[TMAX], s[LMAX]
+    ops, wmat = k.ops, k.wmat
     for i in range(n):
         work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
         work[WORK_QM, i] = q[r, i] - dq
@@ -217,7 +218,7 @@ def active_set_solve(
             else:
                 work[WORK_R, i] = lmax if si > 0 else -lmax
         for i in range(n):
-            work[WORK_LAM_TRY, i] = _dot3(k.ops, code, i, work, WORK_R, n)
+            work[WORK_LAM_TRY, i] = _dot3(ops, code, i, work, WORK_R, n)
         changed = False
         for i in range(n):
             si, li = st[i], work[WORK_LAM_TRY, i]
@@ -238,7 +239,7 @@ def active_set_solve(
                 gi = 1 if tau > tmax else (-1 if tau < -tmax else 0)
                 if gi != 0:
                     ni = (work[WORK_QP, i] if gi > 0 else work[WORK_QM, i]) - cs * li
-                slip = rho * ni - (work[WORK_CC, i] + _dot(k.wmat, i, work, WORK_LAM_TRY, n))
+                slip = rho * ni - (work[WORK_CC, i] + _dot(wmat, i, work, WORK_LAM_TRY, n))
                 new = si if (slip >= 0.0 if si > 0 else slip <= 0.0) else gi
             if new == si and -1 <= si <= 1:
                 if li > lmax:
@@ -286,6 +287,7 @@ def gauss_seidel_solve(
     rho, b = s[RHO], s[WB]
     dtj, ib, cw, cs = s[DTJ], s[IB], s[CW], s[CS]
     kp, lmax, tmax = s[KP], s[LMAX], s[TMAX]
+    wmat = k.wmat
     for i in range(n):
         work[WORK_T, i] = (q[r, i] + dtj * work[WORK_M, i]) * ib
         work[WORK_LAM, i] = max(-lmax, min(lmax, work[WORK_LAM, i]))
@@ -296,7 +298,7 @@ def gauss_seidel_solve(
         for i in range(n):
             li, ti = work[WORK_LAM, i], work[WORK_T, i]
             # Contact speed without wheel i's own impulse.
-            c_excl = wc[W_DX, i] * vbx + wc[W_DY, i] * vby - b * vw - k.wmat[i, i] * li
+            c_excl = wc[W_DX, i] * vbx + wc[W_DY, i] * vby - b * vw - wmat[i, i] * li
             new = (rho * ti - c_excl) / wc[W_DIAG_LIN, i]
             torque = work[WORK_M, i] - kp * (ti - cw * new)
             if torque > tmax:
@@ -386,9 +388,10 @@ def traction_substep(
             all_rolling = False
     solved = False
     if all_rolling:
+        kinv = k.kinv
         solved = True
         for i in range(n):
-            li = _dot(k.kinv, i, work, WORK_R, n)
+            li = _dot(kinv, i, work, WORK_R, n)
             qn = work[WORK_T, i] - cw * li
             tau = work[WORK_M, i] - kp * qn
             work[WORK_LAM, i] = li
