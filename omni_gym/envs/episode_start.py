@@ -1,19 +1,26 @@
 """Where an episode starts: the draw shared by the single and the batched environments.
 
 Both :class:`~omni_gym.envs.omni_track.OmniTrackEnv` and
-:class:`~omni_gym.envs.vector.OmniTrackVectorEnv` call these functions with the same generator
-state, so robot ``k`` of a batch starts exactly where a single env seeded alike starts.
+:class:`~omni_gym.envs.vector.OmniTrackVectorEnv` draw their episodes through :class:`ResetPlan`
+with the same generator state, so robot ``k`` of a batch starts exactly where a single env
+seeded alike starts.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig, check_keys
+from omni_gym.sim.physics import PhysicsParams
+
+FloatArray = NDArray[np.float64]
 
 #: The options ``reset`` accepts (single and batched envs; the batch adds ``reset_mask``).
 RESET_OPTIONS = (
@@ -132,6 +139,84 @@ def draw_start_pose(
     return (x, y, heading0 + sign * h)
 
 
+@dataclass
+class Reference:
+    """A reference sampled at every step of an episode (plus the look-ahead)."""
+
+    trajectory: Trajectory
+    position: FloatArray
+    velocity: FloatArray
+    heading: FloatArray
+    rate: FloatArray
+
+
+@dataclass
+class ResetPlan:
+    """What ``reset`` options ask of an episode, validated before any random draw (single or batch).
+
+    The draws of :meth:`draw` are the single env's, in its order: the curve seed, the initial
+    offset (distance, direction, heading magnitude, sign), the sensor bias. A reference that does
+    not depend on the curve seed is sampled once and shared.
+    """
+
+    trajectory_config: EnvConfig
+    offset_config: EnvConfig
+    initial_pose: tuple[float, float, float] | None
+    steps: int
+    dt: float
+    inner_m: float
+    _shared: Reference | None = field(default=None, repr=False)
+
+    @classmethod
+    def build(
+        cls, cfg: EnvConfig, opts: dict[str, Any], params: PhysicsParams, steps: int
+    ) -> ResetPlan:
+        """The plan of reset options ``opts`` (validated) for references of ``steps`` samples."""
+        cfg_t, cfg_p = episode_configs(cfg, opts)
+        inner = params.arena_half_size_m - params.chassis_radius_m
+        pose: tuple[float, float, float] | None = None
+        if "initial_pose" in opts:
+            pose = given_start_pose(opts["initial_pose"], inner)
+        return cls(cfg_t, cfg_p, pose, steps, params.control_period_s, inner)
+
+    @property
+    def deterministic(self) -> bool:
+        """Whether the reference ignores the drawn curve seed."""
+        cfg = self.trajectory_config
+        return cfg.trajectory != "random_curve" or "seed" in cfg.trajectory_kwargs
+
+    def draw(self, rng: np.random.Generator) -> Episode:
+        """The reference, initial pose and sensor bias of a new episode."""
+        curve_seed = int(rng.integers(0, 2**31 - 1))
+        ref = self._shared
+        if ref is None:
+            trajectory = self.trajectory_config.make_trajectory(seed=curve_seed)
+            sample = trajectory.sample_many(np.arange(self.steps) * self.dt)
+            ref = Reference(
+                trajectory, sample.position, sample.velocity, sample.heading, sample.heading_rate
+            )
+            if self.deterministic:
+                self._shared = ref
+        if self.initial_pose is not None:
+            pose = self.initial_pose
+        else:
+            r0 = ref.position[0]
+            pose = draw_start_pose(
+                rng,
+                (float(r0[0]), float(r0[1])),
+                float(ref.heading[0]),
+                self.offset_config,
+                self.inner_m,
+            )
+        b = self.offset_config.pose_noise_bias_m
+        bias = (float(rng.uniform(-b, b)), float(rng.uniform(-b, b))) if b > 0 else (0.0, 0.0)
+        return ref, pose, bias
+
+
+#: A drawn episode: its reference, the start pose and the sensor bias.
+Episode = tuple[Reference, Pose, tuple[float, float]]
+
+
 def _is_numeric(value: Any) -> bool:
     try:
         return np.asarray(value).dtype.kind in "iuf"
@@ -142,6 +227,9 @@ def _is_numeric(value: Any) -> bool:
 __all__ = [
     "RESET_OPTIONS",
     "START_DRAWS",
+    "Episode",
+    "Reference",
+    "ResetPlan",
     "draw_start_pose",
     "episode_configs",
     "given_start_pose",

@@ -1,49 +1,62 @@
-"""The ``OmniTrack`` family of Gymnasium environments (single robot)."""
+"""The ``OmniTrack`` family of Gymnasium environments (single robot): a batch of one.
+
+:class:`OmniTrackEnv` is the Gymnasium ``Env`` adapter of a
+:class:`~omni_gym.envs.core.TrackingCore` of one robot: it owns the generator
+(``np_random``), checks the action, ends episodes (no autoreset) and reports a scalar
+``info``, while the core computes the step with the same compiled kernels, on the same
+arrays, as the vector env's core of ``N`` robots. That a single env and robot ``k`` of a batch
+agree bit for bit therefore holds by construction.
+"""
 
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
 from omni_gym.control.controller import TrackingController
-from omni_gym.control.safety import SafetyLayer, SafetyReport
-from omni_gym.control.saturation import Task
+from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
-from omni_gym.envs.config import EnvConfig, check_keys
-from omni_gym.envs.episode_start import (
-    draw_start_pose,
-    episode_configs,
-    given_start_pose,
-    reset_options,
+from omni_gym.envs.config import EnvConfig
+from omni_gym.envs.core import (
+    HEADING_REWARD_SCALE_RAD,
+    OBS_BOUND,
+    POSITION_REWARD_SCALE_M,
+    POSITION_SCALE_M,
+    REWARD_TERMS,
+    Mode,
+    RobotView,
+    TrackingCore,
+    action_scales,
+    env_spaces,
 )
+from omni_gym.envs.episode_start import reset_options
 from omni_gym.model.robot import OmniRobot
-from omni_gym.sim.physics import OmniPhysics, PhysicsParams
+from omni_gym.sim.physics import PhysicsParams
 from omni_gym.validation import finite_vector
 
 FloatArray = NDArray[np.float64]
 ObsArray = NDArray[np.float32]
-Mode = Literal["direct", "safe", "residual"]
 
-#: Normalisation of positions in the observation (m).
-POSITION_SCALE_M = 1.0
-#: Bound of every observation component after normalisation.
-OBS_BOUND = 10.0
-#: Length scale of the position reward term (m) and of the heading term (rad).
-POSITION_REWARD_SCALE_M = 0.5
-HEADING_REWARD_SCALE_RAD = 0.5
-#: Reset options accepted by :meth:`OmniTrackEnv.reset`.
-TWO_PI = 2.0 * math.pi
+__all__ = [
+    "HEADING_REWARD_SCALE_RAD",
+    "OBS_BOUND",
+    "POSITION_REWARD_SCALE_M",
+    "POSITION_SCALE_M",
+    "Mode",
+    "OmniTrackEnv",
+    "OmniTrackResidualEnv",
+    "OmniTrackSafeEnv",
+    "action_scales",
+    "env_spaces",
+]
 
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % TWO_PI - math.pi
+#: The one robot of the single env's core.
+_ONLY = np.zeros(1, dtype=np.int64)
 
 
 class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
@@ -158,57 +171,69 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
                 f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}"
             )
         self.render_mode = render_mode
-        self.config = EnvConfig.from_kwargs(**options)
-        cfg = self.config
-        self.true_robot: OmniRobot = cfg.true_robot()
-        self.model_robot: OmniRobot = cfg.model_robot()
-        self.physics_params = _physics_params(cfg)
-        self.physics = OmniPhysics(self.true_robot, self.physics_params)
-        self.dt = self.physics_params.control_period_s
-        n = self.true_robot.n_wheels
-        self._n = n
-        self._limit = self.true_robot.wheel_speed_limit_rad_s
-        self._lookahead = cfg.lookahead_steps
-        self._max_look = max(self._lookahead)
-        self.observation_space, self.action_space = env_spaces(cfg, n)
-        self._action_scale, self._residual_scale = action_scales(cfg)
-        self._ik_model = self.model_robot.IK
-        self.controller = TrackingController(
-            self.model_robot, cfg.gains(), cfg.priority, cfg.strategy
-        )
-        self._safety: SafetyLayer | None = None
-        if self.mode != "direct":
-            self._safety = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
-        self._trajectory = cfg.make_trajectory()
+        config = EnvConfig.from_kwargs(**options)
+        self.core = core = TrackingCore(config, self.mode, 1)
+        self.observation_space, self.action_space = core.observation_space, core.action_space
+        self._configured_trajectory = config.make_trajectory()
         self._renderer: Any = None
-        self._ref: dict[str, FloatArray] = {}
-        self._ref_list: dict[str, list[Any]] = {}
-        self._ik_rows = [tuple(row) for row in self._ik_model.tolist()]
-        self._step_count = 0
+        self._started = False
         self._done = False
-        self._prev_action: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self._bias = (0.0, 0.0)
-        self._measured = (0.0, 0.0, 0.0)
         self._last_info: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ configuration hooks
     def install_safety_layer(self, layer: SafetyLayer) -> None:
         """Certify every later action by ``layer`` (see :class:`.wrappers.SafetyWrapper`)."""
-        if layer.robot.n_wheels != self._n:
+        if layer.robot.n_wheels != self.core.true_robot.n_wheels:
             raise ValueError("the safety layer's robot has a different number of wheels")
-        self._safety = layer
+        self.core.safety_layer = layer
         if self.mode == "direct":
-            self.mode = "safe"
+            self.mode = self.core.mode = "safe"
 
     @property
     def safety_layer(self) -> SafetyLayer | None:
         """The installed safety layer, if any."""
-        return self._safety
+        return self.core.safety_layer
 
     @property
-    def trajectory(self) -> Any:
-        """The current reference trajectory."""
-        return self._trajectory
+    def trajectory(self) -> Trajectory:
+        """The current reference trajectory (before the first reset: the configured one)."""
+        current = self.core.trajectories[0]
+        return self._configured_trajectory if current is None else current
+
+    @property
+    def config(self) -> EnvConfig:
+        """The validated configuration."""
+        return self.core.config
+
+    @property
+    def true_robot(self) -> OmniRobot:
+        """The simulated robot."""
+        return self.core.true_robot
+
+    @property
+    def model_robot(self) -> OmniRobot:
+        """The robot model the controller and the safety layer assume."""
+        return self.core.model_robot
+
+    @property
+    def physics_params(self) -> PhysicsParams:
+        """The physical parameters."""
+        return self.core.physics_params
+
+    @property
+    def physics(self) -> RobotView:
+        """The robot's physical state (pose, velocities, wheel speeds, actuator flags)."""
+        return RobotView(self.core.physics, 0)
+
+    @property
+    def controller(self) -> TrackingController:
+        """The classical controller (the residual env's first tasks)."""
+        return self.core.controller
+
+    @property
+    def dt(self) -> float:
+        """The control period (s)."""
+        return self.core.dt
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(
@@ -222,85 +247,75 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
                 ``initial_pose`` ``(x, y, φ)``, or the ranges ``initial_position_offset_m`` and
                 ``initial_heading_offset_rad``. Unknown keys raise ``ValueError``.
         """
-        opts = reset_options(options)
-        cfg = self.config
-        cfg_t, cfg_p = episode_configs(cfg, opts)
+        core = self.core
+        plan = core.plan(reset_options(options))
         # Nothing changes until every draw and check has passed: a failed reset leaves the env
         # (generator included) as it was.
         saved_rng, saved_seed = self._np_random, self._np_random_seed
         saved_state = saved_rng.bit_generator.state if saved_rng is not None else None
         try:
             super().reset(seed=seed)
-            rng = self.np_random
-            curve_seed = int(rng.integers(0, 2**31 - 1))
-            trajectory = cfg_t.make_trajectory(seed=curve_seed)
-            ref = self._precompute_reference(trajectory)
-            pose = self._initial_pose(opts, cfg_p, ref)
+            episodes = core.draw_episodes(_ONLY, plan, {0: self.np_random})
         except Exception:
             self._np_random, self._np_random_seed = saved_rng, saved_seed
             if saved_rng is not None and saved_state is not None:
                 saved_rng.bit_generator.state = saved_state
             raise
-        self._trajectory = trajectory
-        self._ref = ref
-        self._ref_list = {key: value.tolist() for key, value in ref.items()}
-        self.physics.reset(pose)
-        b = cfg.pose_noise_bias_m
-        self._bias = (float(rng.uniform(-b, b)), float(rng.uniform(-b, b))) if b > 0 else (0.0, 0.0)
-        self._step_count = 0
+        core.start_episodes(_ONLY, episodes)
+        obs = core.observe_started(_ONLY, (self.np_random,))[0]
+        self._started = True
         self._done = False
-        self._prev_action = (0.0, 0.0, 0.0)
-        self._measured = self._measure()
-        e_pos, e_head = self._true_errors()
-        self._last_info = {"t": 0.0, "e_pos": e_pos, "e_heading": e_head}
+        self._last_info = {
+            "t": 0.0,
+            "e_pos": float(core.e_pos[0]),
+            "e_heading": float(core.e_heading[0]),
+        }
         if self._renderer is not None:
             self._renderer.reset()
         if self.render_mode == "human":
             self.render()
-        return self._observation(), dict(self._last_info)
+        return obs, dict(self._last_info)
 
     def step(self, action: ObsArray) -> tuple[ObsArray, float, bool, bool, dict[str, Any]]:
         """Advance one control period (``control_period_s``, default 0.05 s)."""
-        if self._done or not self._ref:
-            if not self._ref:
+        if self._done or not self._started:
+            if not self._started:
                 raise RuntimeError("call reset() before step()")
             raise RuntimeError("the episode has ended (terminated or truncated); call reset()")
         a, action_clipped = self._check_action(action)
-        wheel_cmd, report = self._wheel_command(a)
-        phys = self.physics
-        phys.step(wheel_cmd)
-        self._step_count = k = self._step_count + 1
-        self._measured = self._measure()
-        e_pos, e_head = self._true_errors()
-        measured = phys.wheel_speeds
-        clipped = phys.last_clipped
-        wall = phys.wall_contact
-        terms = self._reward_terms(e_pos, e_head, wheel_cmd, a)
-        reward = terms["position"] + terms["heading"] + terms["clip"] + terms["command_rate"]
-        self._prev_action = a
-        cfg = self.config
-        terminated = e_pos > cfg.max_position_error_m
-        truncated = k >= cfg.episode_steps and not terminated
+        core = self.core
+        cmd, safety = core.wheel_command(a)
+        prev = core.advance(cmd, a, None)
+        out = core.sense(cmd, a, prev, (self.np_random,) if core.sensor_noise else ())
+        k = int(core.step_count[0])
+        terminated = bool(out.terminated[0])
+        truncated = k >= self.config.episode_steps and not terminated
         self._done = terminated or truncated
+        clipped, wall = bool(out.clipped[0]), bool(out.wall_contact[0])
         info: dict[str, Any] = {
             "t": k * self.dt,
-            "e_pos": e_pos,
-            "e_heading": e_head,
-            "wheel_cmd": wheel_cmd,
-            "wheel_applied": phys.last_applied_cmd,
-            "wheel_measured": measured,
+            "e_pos": float(out.e_pos[0]),
+            "e_heading": float(out.e_heading[0]),
+            "wheel_cmd": cmd[0],
+            "wheel_applied": out.applied[0],
+            "wheel_measured": out.measured_wheels[0],
             "clipped": clipped,
             "wall_contact": wall,
             "cost": 1.0 if (clipped or wall) else 0.0,
             "action_clipped": action_clipped,
-            "reward_terms": terms,
+            "reward_terms": {name: float(out.terms[name][0]) for name in REWARD_TERMS},
         }
-        if report is not None:
-            info["safety"] = report.as_info()
+        if safety is not None:
+            info["safety"] = {
+                "task_names": safety["task_names"][0],
+                "scales": safety["scales"][0],
+                "intervened": bool(safety["intervened"][0]),
+                "correction": float(safety["correction"][0]),
+            }
         self._last_info = info
         if self.render_mode == "human":
             self.render()
-        return self._observation(measured), reward, terminated, truncated, info
+        return out.obs[0], float(out.reward[0]), terminated, truncated, info
 
     def render(self) -> NDArray[np.uint8] | None:
         """Draw the arena, reference, robot and telemetry (see :mod:`omni_gym.envs.render`)."""
@@ -329,57 +344,26 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
         step), ``wheel_limit`` (rad/s), ``chassis_radius_m``, ``arena_half_size_m``, ``t`` (s),
         ``e_pos`` (m), ``e_heading`` (rad), ``clipped``, ``mode``, ``step``.
         """
-        k = min(self._step_count, len(self._ref["pos"]) - 1) if self._ref else 0
-        info = self._last_info
-        return {
-            "pose": self.physics.pose,
-            "ref_pose": (
-                (
-                    float(self._ref["pos"][k, 0]),
-                    float(self._ref["pos"][k, 1]),
-                    float(self._ref["heading"][k]),
-                )
-                if self._ref
-                else (0.0, 0.0, 0.0)
-            ),
-            "ref_path": self._ref["pos"][: self.config.episode_steps + 1]
-            if self._ref
-            else np.zeros((0, 2)),
-            "wheel_positions": self.true_robot.wheel_positions,
-            "wheel_measured": np.asarray(self.physics.wheel_speeds, dtype=np.float64),
-            "wheel_cmd": info.get("wheel_cmd"),
-            "wheel_limit": self._limit,
-            "chassis_radius_m": self.physics_params.chassis_radius_m,
-            "arena_half_size_m": self.physics_params.arena_half_size_m,
-            "t": self._step_count * self.dt,
-            "e_pos": info.get("e_pos", 0.0),
-            "e_heading": info.get("e_heading", 0.0),
-            "clipped": bool(info.get("clipped", False)),
-            "mode": self.mode,
-            "step": self._step_count,
-        }
+        return self.core.scene(0, self.mode)
 
     # ------------------------------------------------------------------ snapshot / pickle
     def snapshot(self) -> dict[str, Any]:
-        """Full state of the episode (physics, reference, RNG, counters)."""
-        return copy.deepcopy(
-            {
-                "physics": self.physics.snapshot(),
-                "ref": self._ref,
-                "ref_list": self._ref_list,
-                "trajectory": self._trajectory,
-                "step_count": self._step_count,
-                "done": self._done,
-                "prev_action": self._prev_action,
-                "bias": self._bias,
-                "measured": self._measured,
-                "last_info": self._last_info,
-                "rng": self.np_random.bit_generator.state,
-                "mode": self.mode,
-                "safety": self._safety,
-                "config": self.config,
-            }
-        )
+        """Full state of the episode (physics, reference, RNG, counters).
+
+        ``snapshot()["physics"]`` is the physics' pickle (bytes, so two snapshots compare
+        equal exactly when the physical states do); ``"step_count"`` the episode's steps.
+        """
+        return {
+            **self.core.episode_state(),
+            "step_count": int(self.core.step_count[0]),
+            "started": self._started,
+            "done": self._done,
+            "last_info": copy.deepcopy(self._last_info),
+            "rng": copy.deepcopy(self.np_random.bit_generator.state),
+            "mode": self.mode,
+            "safety": copy.deepcopy(self.safety_layer),
+            "config": self.config,
+        }
 
     def restore(self, snapshot: dict[str, Any]) -> None:
         """Return to a state from :meth:`snapshot`; the continuation is bit-identical.
@@ -394,25 +378,18 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
         if snapshot.get("config") != self.config:
             raise ValueError("snapshot was taken in an env with another configuration")
         if snapshot["mode"] != self.mode or _layer_key(snapshot["safety"]) != _layer_key(
-            self._safety
+            self.safety_layer
         ):
             raise ValueError(
                 f"snapshot was taken in mode {snapshot['mode']!r} with safety layer "
                 f"{_layer_key(snapshot['safety'])}, this env is in mode {self.mode!r} with "
-                f"{_layer_key(self._safety)}"
+                f"{_layer_key(self.safety_layer)}"
             )
-        s = copy.deepcopy(dict(snapshot))
-        self.physics.restore(s["physics"])
-        self._ref = s["ref"]
-        self._ref_list = s["ref_list"]
-        self._trajectory = s["trajectory"]
-        self._step_count = s["step_count"]
-        self._done = s["done"]
-        self._prev_action = s["prev_action"]
-        self._bias = s["bias"]
-        self._measured = s["measured"]
-        self._last_info = s["last_info"]
-        self.np_random.bit_generator.state = s["rng"]
+        self.core.load_episode_state(dict(snapshot))
+        self._started = snapshot["started"]
+        self._done = snapshot["done"]
+        self._last_info = copy.deepcopy(snapshot["last_info"])
+        self.np_random.bit_generator.state = copy.deepcopy(snapshot["rng"])
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -420,131 +397,13 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
         return state
 
     # ------------------------------------------------------------------ internals
-    def _check_action(self, action: Any) -> tuple[tuple[float, float, float], bool]:
+    def _check_action(self, action: Any) -> tuple[FloatArray, bool]:
+        """The action as a (1, 3) batch in the box, and whether it had to be clipped."""
         a0, a1, a2 = finite_vector(action, 3, "action")
         clipped = abs(a0) > 1.0 or abs(a1) > 1.0 or abs(a2) > 1.0
         if clipped:
             a0, a1, a2 = (min(1.0, max(-1.0, v)) for v in (a0, a1, a2))
-        return (a0, a1, a2), clipped
-
-    def _wheel_command(
-        self, a: tuple[float, float, float]
-    ) -> tuple[FloatArray, SafetyReport | None]:
-        k = self._step_count
-        sv, sw = self.config.max_linear_speed_m_s, self.config.max_angular_speed_rad_s
-        if self.mode == "direct":
-            vx, vy, w = a[0] * sv, a[1] * sv, a[2] * sw
-            return np.array([r0 * vx + r1 * vy + r2 * w for r0, r1, r2 in self._ik_rows]), None
-        layer = self._safety
-        assert layer is not None
-        x, y, phi = self._measured
-        if self.mode == "safe":
-            c, s = math.cos(phi), math.sin(phi)
-            rvx, rvy = self._ref_list["vel"][k]
-            ff = (c * rvx + s * rvy, -s * rvx + c * rvy, self._ref_list["rate"][k])
-            return layer.certify((a[0] * sv, a[1] * sv, a[2] * sw), ff)
-        ref = _sample_at(self._ref, k)
-        contributions, _, _ = self.controller.contributions((x, y, phi), ref)
-        residual = np.asarray(a) * self._residual_scale
-        q_res = self.model_robot.IK @ residual
-        names = (*self.controller.task_names, "residual")
-        tasks = None
-        if layer.strategy == "sns":
-            tasks = [*self.controller.tasks((x, y, phi), ref)]
-            tasks.append(Task(self.model_robot.J, residual, "residual", self.model_robot.IK))
-        return layer.certify_contributions(names, np.vstack([contributions, q_res[None, :]]), tasks)
-
-    def _precompute_reference(self, trajectory: Trajectory) -> dict[str, FloatArray]:
-        steps = self.config.episode_steps + self._max_look + 1
-        ref = trajectory.sample_many(np.arange(steps) * self.dt)
-        return {
-            "pos": ref.position,
-            "vel": ref.velocity,
-            "heading": ref.heading,
-            "rate": ref.heading_rate,
-        }
-
-    def _initial_pose(
-        self, opts: dict[str, Any], cfg: EnvConfig, ref: dict[str, FloatArray]
-    ) -> tuple[float, float, float]:
-        """The episode's start: ``options["initial_pose"]`` or a draw around the reference."""
-        inner = self.physics_params.arena_half_size_m - self.physics_params.chassis_radius_m
-        if "initial_pose" in opts:
-            return given_start_pose(opts["initial_pose"], inner)
-        r0 = ref["pos"][0]
-        return draw_start_pose(
-            self.np_random, (float(r0[0]), float(r0[1])), float(ref["heading"][0]), cfg, inner
-        )
-
-    def _measure(self) -> tuple[float, float, float]:
-        x, y, phi = self.physics.pose
-        cfg = self.config
-        if cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0:
-            n = self.np_random.normal(size=3)
-            x += cfg.pose_noise_std_m * float(n[0])
-            y += cfg.pose_noise_std_m * float(n[1])
-            phi += cfg.heading_noise_std_rad * float(n[2])
-        return x + self._bias[0], y + self._bias[1], phi
-
-    def _true_errors(self) -> tuple[float, float]:
-        x, y, phi = self.physics.pose
-        k = self._step_count
-        rx, ry = self._ref_list["pos"][k]
-        ex, ey = rx - x, ry - y
-        # sqrt(ex² + ey²) with plain products: the vector env's numpy gives the same bits.
-        return math.sqrt(ex * ex + ey * ey), _wrap(self._ref_list["heading"][k] - phi)
-
-    def _reward_terms(
-        self, e_pos: float, e_head: float, wheel_cmd: FloatArray, a: tuple[float, float, float]
-    ) -> dict[str, float]:
-        w = self.config.reward_weights
-        peak = max(map(abs, wheel_cmd.tolist()))
-        excess = max(0.0, peak - self._limit) / self._limit
-        p = self._prev_action
-        d0, d1, d2 = a[0] - p[0], a[1] - p[1], a[2] - p[2]
-        da2 = d0 * d0 + d1 * d1 + d2 * d2  # products, not ** (C's pow), for the vector env
-        return {
-            "position": w.position * (1.0 - math.tanh(e_pos / POSITION_REWARD_SCALE_M)),
-            "heading": w.heading * (1.0 - math.tanh(abs(e_head) / HEADING_REWARD_SCALE_RAD)),
-            "clip": -w.clip * excess,
-            "command_rate": -w.command_rate * da2 / 3.0,
-        }
-
-    def _observation(self, wheel_speeds: FloatArray | None = None) -> ObsArray:
-        x, y, phi = self._measured
-        c, s = math.cos(phi), math.sin(phi)
-        k = self._step_count
-        ref = self._ref_list
-        pos, head = ref["pos"], ref["heading"]
-        inv_v = 1.0 / self.config.max_linear_speed_m_s
-        inv_p = 1.0 / POSITION_SCALE_M
-        inv_pi = 1.0 / math.pi
-        rx, ry = pos[k]
-        ex, ey = rx - x, ry - y
-        vx, vy = ref["vel"][k]
-        obs = [
-            (c * ex + s * ey) * inv_p,
-            (-s * ex + c * ey) * inv_p,
-            _wrap(head[k] - phi) * inv_pi,
-            (c * vx + s * vy) * inv_v,
-            (-s * vx + c * vy) * inv_v,
-            ref["rate"][k] / self.config.max_angular_speed_rad_s,
-        ]
-        for j in self._lookahead:
-            rx, ry = pos[k + j]
-            ex, ey = rx - x, ry - y
-            obs += ((c * ex + s * ey) * inv_p, (-s * ex + c * ey) * inv_p)
-            obs.append(_wrap(head[k + j] - phi) * inv_pi)
-        inv_lim = 1.0 / self._limit
-        if wheel_speeds is None:
-            wheel_speeds = self.physics.wheel_speeds
-        obs += [q * inv_lim for q in wheel_speeds.tolist()]
-        obs += self._prev_action
-        obs += (c, s)
-        out = np.array(obs, dtype=np.float32)
-        if max(obs) > OBS_BOUND or min(obs) < -OBS_BOUND:  # rare: skip the clip call otherwise
-            np.clip(out, -OBS_BOUND, OBS_BOUND, out=out)
-        return out
+        return np.array([[a0, a1, a2]]), clipped
 
 
 class OmniTrackSafeEnv(OmniTrackEnv):
@@ -576,42 +435,8 @@ class OmniTrackResidualEnv(OmniTrackEnv):
     mode: Mode = "residual"
 
 
-def env_spaces(
-    cfg: EnvConfig, n_wheels: int
-) -> tuple[spaces.Box[np.float32], spaces.Box[np.float32]]:
-    """The observation space (see the table of :class:`OmniTrackEnv`) and the action space."""
-    obs_dim = 11 + 3 * len(cfg.lookahead_steps) + n_wheels
-    return (
-        spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32),
-        spaces.Box(-1.0, 1.0, (3,), np.float32),
-    )
-
-
-def action_scales(cfg: EnvConfig) -> tuple[FloatArray, FloatArray]:
-    """What an action of 1 commands: the twist ``(v_x, v_y, ω)`` and the residual twist."""
-    v, w = cfg.max_linear_speed_m_s, cfg.max_angular_speed_rad_s
-    rv, rw = cfg.residual_linear_speed_m_s, cfg.residual_angular_speed_rad_s
-    return np.array([v, v, w]), np.array([rv, rv, rw])
-
-
 def _layer_key(layer: SafetyLayer | None) -> tuple[Any, ...] | None:
     """What identifies a safety layer's behaviour: robot, priority, strategy."""
     if layer is None:
         return None
     return (layer.robot, layer.priority, layer.strategy)
-
-
-def _sample_at(ref: dict[str, FloatArray], k: int) -> Any:
-    from omni_gym.control.trajectories import ReferenceSample
-
-    return ReferenceSample(
-        0.0, ref["pos"][k], ref["vel"][k], float(ref["heading"][k]), float(ref["rate"][k])
-    )
-
-
-def _physics_params(cfg: EnvConfig) -> PhysicsParams:
-    import dataclasses
-
-    valid = [f.name for f in dataclasses.fields(PhysicsParams)]
-    check_keys(cfg.physics, valid, "physics parameter")
-    return PhysicsParams(**cfg.physics)

@@ -1,14 +1,23 @@
-"""Batched math of the vector envs, to the last bit of the single env's scalar formulas.
+"""The env's per-step math, written once as compiled kernels over a batch of robots.
 
-Each function evaluates, on arrays with a leading batch axis, what the single
-:class:`~omni_gym.envs.omni_track.OmniTrackEnv` and its controller compute for one robot, with
-the same IEEE operations in the same order, so that robot ``k`` of the vector env follows the
-single env bit for bit. The residual env's controller terms are matrix products
-(``J_lv⁺ R(φ)ᵀ ṙ_d`` and so on) that the single env computes with ``@``, which BLAS evaluates with
-fused multiply-adds; the batch uses ``np.matmul`` on stacks of the same operands, which makes the
-same BLAS call per robot. (The single env's scalar formulas avoid what numpy cannot reproduce
-cheaply: ``math.hypot`` and ``**``, i.e. C's ``pow``, are written as products and ``sqrt``;
-``math.tanh`` is :func:`omni_gym.compiler.tanh_array`.)
+Every env, the single :class:`~omni_gym.envs.omni_track.OmniTrackEnv` (a batch of one) and the
+:class:`~omni_gym.envs.vector.OmniTrackVectorEnv` alike, computes what follows the physics with
+these kernels through :class:`~omni_gym.envs.core.TrackingCore`: the sensed pose
+(:func:`measure_row`), the true errors (:func:`errors_row`), the named reward terms and the
+termination (:func:`reward_row`), the observation (:func:`observe_row`) and the angle wrap
+(:func:`wrap_angle`). Each formula is one row function; the batch kernels :func:`post_step` and
+:func:`observe_start` loop over the robots and call them. With numba the row functions are
+inlined into the compiled loops (:func:`omni_gym.compiler.jit_inline`); with ``OMNI_GYM_JIT=0``
+the same source runs interpreted, with the same IEEE operations in the same order (numba
+compiles without fast-math), so results do not depend on the switch nor on the batch size.
+
+``math.hypot`` and ``**`` (C's ``pow``) are avoided: ``‖e_r‖`` is ``sqrt(ex·ex + ey·ey)`` and
+``‖Δa‖²`` a sum of products, the operations of the first single env, whose numbers the
+leaderboard records.
+
+The safety layer's batched task splits (:func:`twist_task_contributions`,
+:func:`controller_contributions`, :func:`python_sum_over_tasks`) live here too until the
+control package's compiled certificate replaces them.
 """
 
 from __future__ import annotations
@@ -27,25 +36,339 @@ from omni_gym.model.robot import OmniRobot
 FloatArray = NDArray[np.float64]
 Float32Array = NDArray[np.float32]
 IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
 
 TWO_PI = 2.0 * math.pi
 
+#: Layout of the observation constants (:func:`observation_constants`).
+OBS_INV_POSITION, OBS_INV_PI, OBS_INV_SPEED, OBS_MAX_RATE, OBS_INV_LIMIT, OBS_BOUND_AT = range(6)
+#: Layout of the reward and sensor constants (:meth:`TrackingCore` builds them).
+(
+    RW_POSITION, RW_HEADING, RW_CLIP, RW_RATE, RW_POSITION_SCALE, RW_HEADING_SCALE, RW_LIMIT,
+    RW_MAX_ERROR, RW_NOISE_POSITION, RW_NOISE_HEADING,
+) = range(10)  # fmt: skip
+
+__all__ = [
+    "controller_contributions",
+    "observe_row",
+    "observe_start",
+    "post_step",
+    "python_sum_over_tasks",
+    "twist_task_contributions",
+    "wrap_angle",
+    "wrap_angles",
+]
+
 
 # ------------------------------------------------------------------------------------------
-# Pure batched math
+# The formulas, one row each
 # ------------------------------------------------------------------------------------------
 
 
-def wrap_angles(angle: FloatArray) -> FloatArray:
-    """Wrap angles to ``[−π, π)`` with the float operations of the single env's ``_wrap``.
+@jit_inline
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to ``[−π, π)``: ``(angle + π) mod 2π − π``.
 
-    Python's ``%`` on floats is C's ``fmod`` (exact) with the sign fixed up: a negative
-    remainder gets ``+ 2π``, a zero one becomes ``+0.0``. ``r + [r < 0]·2π`` does both (adding
-    ``0.0`` leaves every other value as it is), in cheaper calls than ``np.remainder``.
+    The float ``%`` is CPython's in both runs (numba reproduces it: C's ``fmod``, then a
+    negative remainder gets ``+ 2π`` and a zero one is ``+0.0``).
     """
-    r = np.fmod(np.add(angle, math.pi, dtype=np.float64), TWO_PI)
-    r = r + np.less(r, 0.0) * TWO_PI
-    return np.asarray(r - math.pi, dtype=np.float64)
+    return (angle + math.pi) % TWO_PI - math.pi
+
+
+@jit
+def wrap_angles(angle: FloatArray) -> FloatArray:
+    """:func:`wrap_angle` of every element of a 1-D array (a new array)."""
+    out = np.empty(angle.shape[0])
+    for i in range(angle.shape[0]):
+        out[i] = wrap_angle(angle[i])
+    return out
+
+
+@jit_inline
+def measure_row(
+    b: int,
+    poses: FloatArray,
+    bias: FloatArray,
+    noise: FloatArray,
+    consts: FloatArray,
+    measured: FloatArray,
+    cs: FloatArray,
+) -> None:
+    """Robot ``b``'s sensed pose: true pose, plus white noise, plus the episode's bias.
+
+    ``noise`` holds standard-normal draws ``(B, 3)`` (scaled here by the position and heading
+    standard deviations of ``consts``), or is ``(0, 3)`` for a noise-free sensor. Writes the
+    pose to ``measured[b]`` and ``(cos φ, sin φ)`` of the sensed heading to ``cs[:, b]``.
+    """
+    mx, my, mphi = poses[b, 0], poses[b, 1], poses[b, 2]
+    if noise.shape[0] > 0:
+        std_m, std_rad = consts[RW_NOISE_POSITION], consts[RW_NOISE_HEADING]
+        mx = mx + std_m * noise[b, 0]
+        my = my + std_m * noise[b, 1]
+        mphi = mphi + std_rad * noise[b, 2]
+    measured[b, 0] = mx + bias[b, 0]
+    measured[b, 1] = my + bias[b, 1]
+    measured[b, 2] = mphi
+    cs[0, b] = math.cos(mphi)
+    cs[1, b] = math.sin(mphi)
+
+
+@jit_inline
+def errors_row(
+    b: int,
+    poses: FloatArray,
+    k: int,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    errors: FloatArray,
+) -> None:
+    """Robot ``b``'s true errors ``‖r_d − r‖`` and ``wrap(φ_d − φ)`` into ``errors[:, b]``.
+
+    ``k`` is the row of the robot's current reference point in the flat reference arrays.
+    """
+    ex, ey = ref_pos[k, 0] - poses[b, 0], ref_pos[k, 1] - poses[b, 1]
+    errors[0, b] = math.sqrt(ex * ex + ey * ey)
+    errors[1, b] = wrap_angle(ref_heading[k] - poses[b, 2])
+
+
+@jit_inline
+def reward_row(
+    b: int,
+    errors: FloatArray,
+    cmd: FloatArray,
+    action: FloatArray,
+    prev: FloatArray,
+    consts: FloatArray,
+    terms: FloatArray,
+) -> float:
+    """Robot ``b``'s named reward terms into ``terms[:, b]``; returns their sum.
+
+    ``(position, heading, clip, command_rate)``: ``w_p (1 − tanh(e_pos / s_p))``,
+    ``w_h (1 − tanh(|e_φ| / s_h))``, ``−w_c max_i(|q̇_cmd,i| − q̇_max)⁺ / q̇_max`` and
+    ``−w_r ‖a − a_prev‖² / 3`` (the env docstring's table), summed in that order.
+    """
+    peak = abs(cmd[b, 0])
+    for i in range(1, cmd.shape[1]):
+        v = abs(cmd[b, i])
+        if v > peak:
+            peak = v
+    limit = consts[RW_LIMIT]
+    over = peak - limit
+    excess = (over if over > 0.0 else 0.0) / limit
+    d0 = action[b, 0] - prev[b, 0]
+    d1 = action[b, 1] - prev[b, 1]
+    d2 = action[b, 2] - prev[b, 2]
+    da2 = d0 * d0 + d1 * d1 + d2 * d2
+    t_pos = consts[RW_POSITION] * (1.0 - math.tanh(errors[0, b] / consts[RW_POSITION_SCALE]))
+    t_head = consts[RW_HEADING] * (1.0 - math.tanh(abs(errors[1, b]) / consts[RW_HEADING_SCALE]))
+    t_clip = -consts[RW_CLIP] * excess
+    t_rate = -consts[RW_RATE] * da2 / 3.0
+    terms[0, b], terms[1, b], terms[2, b], terms[3, b] = t_pos, t_head, t_clip, t_rate
+    total: float = t_pos + t_head + t_clip + t_rate
+    return total
+
+
+@jit_inline
+def observe_row(
+    b: int,
+    measured: FloatArray,
+    cs: FloatArray,
+    k: int,
+    wheels: FloatArray,
+    prev: FloatArray,
+    points: IntArray,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    scales: FloatArray,
+    row: FloatArray,
+    out: Float32Array,
+) -> None:
+    """Robot ``b``'s observation into ``out[b]`` (the env docstring's table).
+
+    From the sensed pose ``measured[b]`` (``cs[:, b]`` its ``cos φ, sin φ``), in the body frame:
+    the position error and the wrapped heading error at the current reference point (row
+    ``k``), the feed-forward velocities, the same errors at each look-ahead point
+    ``k + points[j]``, the wheel speeds, the previous action and ``(cos φ, sin φ)``; each
+    scaled, cast to float32 and clipped to ``±scales[OBS_BOUND_AT]``. ``row`` is float64
+    scratch of the observation's length.
+    """
+    x, y, phi = measured[b, 0], measured[b, 1], measured[b, 2]
+    cb, sb = cs[0, b], cs[1, b]
+    inv_p, inv_pi, inv_v = scales[OBS_INV_POSITION], scales[OBS_INV_PI], scales[OBS_INV_SPEED]
+    bound = np.float32(scales[OBS_BOUND_AT])
+    n_pts = points.shape[0]
+    nw = wheels.shape[1]
+    col_w = 3 + 3 * n_pts
+    for j in range(n_pts):
+        p = k + points[j]
+        ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
+        col = 0 if j == 0 else 3 + 3 * j
+        row[col] = (cb * ex + sb * ey) * inv_p
+        row[col + 1] = (-sb * ex + cb * ey) * inv_p
+        row[col + 2] = wrap_angle(ref_heading[p] - phi) * inv_pi
+    vx, vy = ref_vel[k, 0], ref_vel[k, 1]
+    row[3] = (cb * vx + sb * vy) * inv_v
+    row[4] = (-sb * vx + cb * vy) * inv_v
+    row[5] = ref_rate[k] / scales[OBS_MAX_RATE]
+    inv_lim = scales[OBS_INV_LIMIT]
+    for i in range(nw):
+        row[col_w + i] = wheels[b, i] * inv_lim
+    for i in range(3):
+        row[col_w + nw + i] = prev[b, i]
+    row[col_w + nw + 3] = cb
+    row[col_w + nw + 4] = sb
+    for i in range(out.shape[1]):
+        v = np.float32(row[i])
+        out[b, i] = max(min(v, bound), -bound)
+
+
+# ------------------------------------------------------------------------------------------
+# The batch kernels
+# ------------------------------------------------------------------------------------------
+
+
+@jit
+def observe_start(
+    poses: FloatArray,
+    bias: FloatArray,
+    noise: FloatArray,
+    wheels: FloatArray,
+    prev: FloatArray,
+    flat: IntArray,
+    points: IntArray,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    scales: FloatArray,
+    consts: FloatArray,
+    measured: FloatArray,
+    cs: FloatArray,
+    errors: FloatArray,
+    obs: Float32Array,
+) -> None:
+    """What a reset reports of ``B`` robots: sensed pose, true errors, observation.
+
+    Args:
+        poses: True poses (B, 3).
+        bias: Sensor biases (B, 2).
+        noise: Standard-normal sensor draws (B, 3), or (0, 3) for none.
+        wheels: Measured wheel speeds (B, n).
+        prev: Previous actions the observations show (B, 3).
+        flat: Row of each robot's current reference point in the flat reference arrays (B,).
+        points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
+        ref_pos: Flat reference positions (R, 2).
+        ref_heading: Flat reference headings (R,).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_rate: Flat reference heading rates (R,).
+        scales: Observation constants (``OBS_*`` indices).
+        consts: Reward and sensor constants (``RW_*`` indices).
+        measured: Out: sensed poses (B, 3).
+        cs: Out: ``(cos φ, sin φ)`` of the sensed headings (2, B).
+        errors: Out: ``(e_pos, e_heading)`` (2, B).
+        obs: Out: observations, float32 (B, obs_dim).
+    """
+    row = np.empty(obs.shape[1])
+    for b in range(flat.shape[0]):
+        k = flat[b]
+        measure_row(b, poses, bias, noise, consts, measured, cs)
+        errors_row(b, poses, k, ref_pos, ref_heading, errors)
+        observe_row(
+            b, measured, cs, k, wheels, prev, points, ref_pos, ref_heading, ref_vel, ref_rate,
+            scales, row, obs,
+        )  # fmt: skip
+
+
+@jit
+def post_step(
+    poses: FloatArray,
+    bias: FloatArray,
+    noise: FloatArray,
+    wheels: FloatArray,
+    cmd: FloatArray,
+    action: FloatArray,
+    prev: FloatArray,
+    obs_prev: FloatArray,
+    flat: IntArray,
+    points: IntArray,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    scales: FloatArray,
+    consts: FloatArray,
+    measured: FloatArray,
+    cs: FloatArray,
+    errors: FloatArray,
+    terms: FloatArray,
+    reward: FloatArray,
+    terminated: Any,
+    obs: Float32Array,
+) -> None:
+    """Everything an env computes after the physics, for ``B`` robots.
+
+    Per robot: :func:`measure_row`, :func:`errors_row`, :func:`reward_row` (and their sum),
+    termination (``e_pos`` beyond ``consts[RW_MAX_ERROR]``) and :func:`observe_row`.
+
+    Args:
+        poses: True poses (B, 3).
+        bias: Sensor biases (B, 2).
+        noise: Standard-normal sensor draws (B, 3), or (0, 3) for none.
+        wheels: Measured wheel speeds (B, n).
+        cmd: Wheel commands of the step (B, n).
+        action: This step's actions (B, 3).
+        prev: The previous actions (B, 3), for the command-rate term.
+        obs_prev: The previous actions the observations show (``action``, zero where a robot
+            was just reset).
+        flat: Row of each robot's current reference point in the flat reference arrays (B,).
+        points: Offsets of the current and look-ahead points.
+        ref_pos: Flat reference positions (R, 2).
+        ref_heading: Flat reference headings (R,).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_rate: Flat reference heading rates (R,).
+        scales: Observation constants (``OBS_*`` indices).
+        consts: Reward and sensor constants (``RW_*`` indices).
+        measured: Out: sensed poses (B, 3).
+        cs: Out: ``(cos φ, sin φ)`` of the sensed headings (2, B).
+        errors: Out: ``(e_pos, e_heading)`` (2, B).
+        terms: Out: reward terms ``(position, heading, clip, command_rate)`` (4, B).
+        reward: Out: their sum (B,).
+        terminated: Out: whether ``e_pos`` exceeds the termination error (B,), bool.
+        obs: Out: observations, float32 (B, obs_dim).
+    """
+    row = np.empty(obs.shape[1])
+    max_err = consts[RW_MAX_ERROR]
+    for b in range(flat.shape[0]):
+        k = flat[b]
+        errors_row(b, poses, k, ref_pos, ref_heading, errors)
+        measure_row(b, poses, bias, noise, consts, measured, cs)
+        reward[b] = reward_row(b, errors, cmd, action, prev, consts, terms)
+        terminated[b] = errors[0, b] > max_err
+        observe_row(
+            b, measured, cs, k, wheels, obs_prev, points, ref_pos, ref_heading, ref_vel,
+            ref_rate, scales, row, obs,
+        )  # fmt: skip
+
+
+def observation_constants(
+    position_scale_m: float, max_speed_m_s: float, max_rate_rad_s: float, limit: float, bound: float
+) -> FloatArray:
+    """The ``scales`` of :func:`observe_row`: reciprocals as the first single env formed them."""
+    consts = np.empty(6)
+    consts[OBS_INV_POSITION] = 1.0 / position_scale_m
+    consts[OBS_INV_PI] = 1.0 / math.pi
+    consts[OBS_INV_SPEED] = 1.0 / max_speed_m_s
+    consts[OBS_MAX_RATE] = max_rate_rad_s
+    consts[OBS_INV_LIMIT] = 1.0 / limit
+    consts[OBS_BOUND_AT] = bound
+    return consts
+
+
+# ------------------------------------------------------------------------------------------
+# The safety layer's batched task splits (kept as they are for the control package)
+# ------------------------------------------------------------------------------------------
 
 
 def python_sum_over_tasks(q: FloatArray) -> FloatArray:
@@ -165,211 +488,3 @@ def controller_contributions(
         else (q_head_ff, q_head_fb, q_pos_ff, q_pos_fb)
     )
     return np.stack(rows, axis=1)
-
-
-@jit_inline
-def _wrap_scalar(angle: float) -> float:
-    """The single env's ``_wrap``: numba's float ``%`` is CPython's (``fmod``, sign fixed)."""
-    return (angle + math.pi) % TWO_PI - math.pi
-
-
-@jit_inline
-def _observe_row(
-    b: int,
-    x: float,
-    y: float,
-    phi: float,
-    cb: float,
-    sb: float,
-    k: int,
-    wheels: FloatArray,
-    prev: FloatArray,
-    points: IntArray,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    scales: FloatArray,
-    row: FloatArray,
-    out: Float32Array,
-) -> None:
-    """Row ``b`` of :func:`observe_compiled` (``row`` is float64 scratch of the row's size)."""
-    inv_p, inv_pi, inv_v, max_rate, inv_lim = scales[0], scales[1], scales[2], scales[3], scales[4]
-    bound = np.float32(scales[5])
-    n_pts = points.shape[0]
-    nw = wheels.shape[1]
-    col_w = 3 + 3 * n_pts
-    for j in range(n_pts):
-        p = k + points[j]
-        ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
-        col = 0 if j == 0 else 3 + 3 * j
-        row[col] = (cb * ex + sb * ey) * inv_p
-        row[col + 1] = (-sb * ex + cb * ey) * inv_p
-        row[col + 2] = _wrap_scalar(ref_heading[p] - phi) * inv_pi
-    vx, vy = ref_vel[k, 0], ref_vel[k, 1]
-    row[3] = (cb * vx + sb * vy) * inv_v
-    row[4] = (-sb * vx + cb * vy) * inv_v
-    row[5] = ref_rate[k] / max_rate
-    for i in range(nw):
-        row[col_w + i] = wheels[b, i] * inv_lim
-    for i in range(3):
-        row[col_w + nw + i] = prev[b, i]
-    row[col_w + nw + 3] = cb
-    row[col_w + nw + 4] = sb
-    for i in range(out.shape[1]):
-        v = np.float32(row[i])
-        out[b, i] = max(min(v, bound), -bound)
-
-
-@jit
-def observe_compiled(
-    meas: FloatArray,
-    c: FloatArray,
-    s: FloatArray,
-    wheels: FloatArray,
-    prev: FloatArray,
-    flat: IntArray,
-    points: IntArray,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    scales: FloatArray,
-    out: Float32Array,
-) -> None:
-    """The single env's observation of ``B`` robots into ``out`` (B, obs_dim), compiled.
-
-    Row ``b`` holds, with the single env's float operations and order: the body-frame position
-    error and the wrapped heading error at the reference point, the feed-forward velocities,
-    the same errors at each look-ahead point, the wheel speeds, the previous action and
-    ``(cos φ, sin φ)``, scaled, cast to float32 and clipped to ``±scales[5]``.
-
-    Args:
-        meas: Measured poses (B, 3).
-        c: ``cos φ`` of the measured headings (B,).
-        s: ``sin φ`` of the measured headings (B,).
-        wheels: Measured wheel speeds (B, n).
-        prev: Previous actions (B, 3).
-        flat: Row of each robot's current reference point in the flat reference arrays (B,).
-        points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
-        ref_pos: Flat reference positions (R, 2).
-        ref_heading: Flat reference headings (R,).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_rate: Flat reference heading rates (R,).
-        scales: ``(1/position scale, 1/π, 1/max speed, max angular speed, 1/q̇_max, bound)``.
-        out: Destination, float32 (B, 6 + 3 L + n + 5).
-    """
-    row = np.empty(out.shape[1])
-    for b in range(flat.shape[0]):
-        _observe_row(
-            b, meas[b, 0], meas[b, 1], meas[b, 2], c[b], s[b], flat[b], wheels, prev, points,
-            ref_pos, ref_heading, ref_vel, ref_rate, scales, row, out,
-        )  # fmt: skip
-
-
-@jit
-def post_step_compiled(
-    poses: FloatArray,
-    bias: FloatArray,
-    noise: FloatArray,
-    wheels: FloatArray,
-    cmd: FloatArray,
-    action: FloatArray,
-    prev: FloatArray,
-    flat: IntArray,
-    points: IntArray,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    scales: FloatArray,
-    reward_consts: FloatArray,
-    measured: FloatArray,
-    cs: FloatArray,
-    errors: FloatArray,
-    terms: FloatArray,
-    reward: FloatArray,
-    terminated: Any,
-    obs: Float32Array,
-    obs_prev: FloatArray,
-) -> None:
-    """Everything the single env computes after the physics, for ``B`` robots, compiled.
-
-    Per robot, with the single env's operations and order: the measured pose (true pose plus
-    ``noise`` (already scaled; empty for none) plus the bias) and its ``cos φ``, ``sin φ``
-    (``math.cos``/``math.sin``, as the single env); the true errors ``‖r_d − r‖`` (as
-    ``sqrt(ex² + ey²)``) and ``wrap(φ_d − φ)``; the four reward terms of the env docstring and
-    their sum; termination; the observation (:func:`observe_compiled`).
-
-    Args:
-        poses: True poses (B, 3).
-        bias: Sensor biases (B, 2).
-        noise: Scaled pose noise (B, 3), or (0, 3) for none.
-        wheels: Measured wheel speeds (B, n).
-        cmd: Wheel commands of the step (B, n).
-        action: This step's actions (B, 3).
-        prev: The previous actions (B, 3).
-        flat: Row of each robot's current reference point in the flat reference arrays (B,).
-        points: Offsets of the current and look-ahead points.
-        ref_pos: Flat reference positions (R, 2).
-        ref_heading: Flat reference headings (R,).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_rate: Flat reference heading rates (R,).
-        scales: The observation's scales (see :func:`observe_compiled`).
-        reward_consts: ``(w_p, w_h, w_clip, w_rate, position scale, heading scale, q̇_max,
-            termination error)``.
-        measured: Out: measured poses (B, 3).
-        cs: Out: ``(cos φ, sin φ)`` of the measured headings (2, B).
-        errors: Out: ``(e_pos, e_heading)`` (2, B).
-        terms: Out: reward terms ``(position, heading, clip, command_rate)`` (4, B).
-        reward: Out: their sum (B,).
-        terminated: Out: ``e_pos`` beyond the termination error (B,), bool.
-        obs: Out: observations, float32 (B, obs_dim).
-        obs_prev: The previous actions the observations show (``action``, zero where a
-            sub-env was just reset).
-    """
-    wp, wh, wc, wr = reward_consts[0], reward_consts[1], reward_consts[2], reward_consts[3]
-    pscale, hscale, limit, max_err = (
-        reward_consts[4], reward_consts[5], reward_consts[6], reward_consts[7],
-    )  # fmt: skip
-    has_noise = noise.shape[0] > 0
-    row = np.empty(obs.shape[1])
-    for b in range(flat.shape[0]):
-        x, y, phi = poses[b, 0], poses[b, 1], poses[b, 2]
-        k = flat[b]
-        ex, ey = ref_pos[k, 0] - x, ref_pos[k, 1] - y
-        e_pos = math.sqrt(ex * ex + ey * ey)
-        e_head = _wrap_scalar(ref_heading[k] - phi)
-        errors[0, b], errors[1, b] = e_pos, e_head
-        mx, my, mphi = x, y, phi
-        if has_noise:
-            mx = mx + noise[b, 0]
-            my = my + noise[b, 1]
-            mphi = mphi + noise[b, 2]
-        mx = mx + bias[b, 0]
-        my = my + bias[b, 1]
-        measured[b, 0], measured[b, 1], measured[b, 2] = mx, my, mphi
-        cb, sb = math.cos(mphi), math.sin(mphi)
-        cs[0, b], cs[1, b] = cb, sb
-        peak = abs(cmd[b, 0])
-        for i in range(1, cmd.shape[1]):
-            v = abs(cmd[b, i])
-            if v > peak:
-                peak = v
-        over = peak - limit
-        excess = (over if over > 0.0 else 0.0) / limit
-        d0 = action[b, 0] - prev[b, 0]
-        d1 = action[b, 1] - prev[b, 1]
-        d2 = action[b, 2] - prev[b, 2]
-        da2 = d0 * d0 + d1 * d1 + d2 * d2
-        t_pos = wp * (1.0 - math.tanh(e_pos / pscale))
-        t_head = wh * (1.0 - math.tanh(abs(e_head) / hscale))
-        t_clip = -wc * excess
-        t_rate = -wr * da2 / 3.0
-        terms[0, b], terms[1, b], terms[2, b], terms[3, b] = t_pos, t_head, t_clip, t_rate
-        reward[b] = t_pos + t_head + t_clip + t_rate
-        terminated[b] = e_pos > max_err
-        _observe_row(
-            b, mx, my, mphi, cb, sb, k, wheels, obs_prev, points, ref_pos, ref_heading, ref_vel,
-            ref_rate, scales, row, obs,
-        )  # fmt: skip

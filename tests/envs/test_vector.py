@@ -15,7 +15,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 import omni_gym  # noqa: F401  (registers the ids)
-import omni_gym.envs.vector as vector_module
 import omni_gym.sim.batch as physics_batch
 from omni_gym.compiler import JIT_ENABLED, tanh_array
 from omni_gym.control.controller import TrackingController
@@ -27,13 +26,12 @@ from omni_gym.control.safety_kernels import (
 )
 from omni_gym.control.saturation import saturate_contributions
 from omni_gym.control.trajectories import ReferenceSample
-from omni_gym.envs.omni_track import _wrap
 from omni_gym.envs.registration import ENV_IDS
 from omni_gym.envs.step_math import (
-    _wrap_scalar,
     controller_contributions,
     python_sum_over_tasks,
     twist_task_contributions,
+    wrap_angle,
     wrap_angles,
 )
 from omni_gym.envs.vector import (
@@ -52,12 +50,10 @@ SHORT = {"episode_steps": 25, "max_position_error_m": 0.9, "initial_position_off
 def kernel(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
     """Run a test as configured, and with every vectorized path forced on (few envs).
 
-    The small batches of these tests would otherwise take the scalar paths (the per-robot
-    physics below ``VECTORIZE_FROM`` robots, the per-sub-env observation below
-    ``SCALAR_BELOW``); ``"vectorized"`` makes them use the numpy kernels instead.
+    The small batches of these tests would otherwise take the per-robot physics below
+    ``VECTORIZE_FROM`` robots; ``"vectorized"`` makes them use the numpy kernel instead.
     """
     if request.param == "vectorized":
-        monkeypatch.setattr(vector_module, "SCALAR_BELOW", 1)
         monkeypatch.setattr(physics_batch, "VECTORIZE_FROM", 1)
     return str(request.param)
 
@@ -456,15 +452,21 @@ def test_rgb_array_renders_sub_env_zero() -> None:
 # ------------------------------------------------------------------------------------------
 
 
+def python_wrap(angle: float) -> float:
+    """The angle wrap in Python floats: the reference of the compiled ``wrap_angle``."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
 def test_tanh_wrap_and_sum_equal_pythons_float_arithmetic() -> None:
     rng = np.random.default_rng(1)
     t = np.concatenate([rng.uniform(0, 30, 100_000), rng.exponential(0.5, 100_000), [0.0, -0.0]])
     expected = [math.tanh(v) for v in t.tolist()]
     np.testing.assert_array_equal(tanh_array(t), expected)
     angles = np.concatenate([rng.uniform(-50, 50, 100_000), [-math.pi, math.pi, 0.0, -0.0]])
-    np.testing.assert_array_equal(wrap_angles(angles), [_wrap(v) for v in angles.tolist()])
-    compiled = [_wrap_scalar(v) for v in angles.tolist()]  # the compiled observation's wrap
-    assert np.array(compiled).tobytes() == np.array([_wrap(v) for v in angles.tolist()]).tobytes()
+    expected_wrap = np.array([python_wrap(v) for v in angles.tolist()])
+    assert wrap_angles(angles).tobytes() == expected_wrap.tobytes()  # signed zeros included
+    compiled = [wrap_angle(v) for v in angles.tolist()]  # the observation's wrap, one by one
+    assert np.array(compiled).tobytes() == expected_wrap.tobytes()
     q = rng.normal(0, 5, (5_000, 5, 3))
     expected = [[sum(col) for col in zip(*rows, strict=True)] for rows in q.tolist()]
     np.testing.assert_array_equal(python_sum_over_tasks(q), expected)
@@ -627,15 +629,27 @@ def test_a_replaced_layer_with_another_priority_acts_like_that_priority() -> Non
         assert got[4]["safety"]["scales"].tobytes() == want[4]["safety"]["scales"].tobytes()
 
 
+def previous_version_state(envs: OmniTrackVectorEnv) -> dict[str, Any]:
+    """What the previous version pickled: the core's attributes on the vector env itself."""
+    state = dict(envs.__dict__)
+    core = state.pop("core").__getstate__()
+    for name in ("mode", "observation_space", "action_space", "_points_row", "_obs_scales"):
+        del core[name]
+    del core["_step_consts"]
+    cs = core.pop("_cs")
+    state.update(core)
+    state.update(
+        _cos=cs[0], _sin=cs[1], _ref_steps=core["ref_steps"], _default_plan=core["default_plan"]
+    )
+    state["_compiled_certify"] = True  # an attribute of an even earlier version
+    return state
+
+
 def test_pickles_of_the_previous_version_load_and_continue() -> None:
     envs = make_batched("OmniTrackSafe-v0", 3, strategy="margin")
     envs.reset(seed=5)
-    state = envs.__getstate__()
-    state["_compiled_certify"] = True  # an attribute the previous version pickled
-    for name in ("_points_row", "_obs_scales", "_reward_consts"):  # ones it did not have
-        del state[name]
     old = OmniTrackSafeVectorEnv.__new__(OmniTrackSafeVectorEnv)
-    old.__setstate__(copy.deepcopy(state))
+    old.__setstate__(copy.deepcopy(previous_version_state(envs)))
     for a in actions_for(3, 10, seed=3):
         assert old.step(a)[0].tobytes() == envs.step(a)[0].tobytes()
 

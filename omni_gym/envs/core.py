@@ -1,0 +1,749 @@
+"""The tracking task of ``N`` robots: the one core behind the single and the vector envs.
+
+Design. :class:`TrackingCore` holds everything an ``OmniTrack`` episode is made of, for ``N``
+robots with a leading batch axis: the robot models, the physics
+(:class:`~omni_gym.sim.batch.BatchOmniPhysics`), each robot's sampled reference, the safety
+layer and the classical controller, and the per-step state (step counts, previous actions,
+sensor biases, sensed poses, errors, observations). Its step is four calls the envs make in
+order:
+
+1. :meth:`TrackingCore.wheel_command`: what reaches the actuators (direct ``IK·twist``, the
+   safety layer's certificate, or the controller's tasks plus the residual);
+2. :meth:`TrackingCore.advance`: the physics, the previous action and the step counts;
+3. (the vector env's autoreset, :meth:`TrackingCore.restart`, for robots that ended);
+4. :meth:`TrackingCore.sense`: measurement, true errors, reward terms, termination and the
+   observation, in one compiled kernel over the batch (:func:`~omni_gym.envs.step_math.post_step`).
+
+The two env classes are thin adapters of the Gymnasium APIs:
+:class:`~omni_gym.envs.omni_track.OmniTrackEnv` is a core of one robot (no autoreset, a
+scalar ``info``, snapshots) and :class:`~omni_gym.envs.vector.OmniTrackVectorEnv` a core of
+``num_envs`` robots (next-step autoreset, batched ``info`` with masks, seeds per sub-env). Since
+both run the same code on the same arrays, robot ``k`` of a batch and a single env seeded alike
+agree bit for bit by construction. Random draws stay with the envs, which own the generators
+(the single env's ``np_random``, the vector env's one per sub-env): the core takes them as
+arguments (``rngs``), one per robot concerned, and draws in the single env's order.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import pickle
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Literal
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from omni_gym.compiler import JIT_ENABLED
+from omni_gym.control.controller import TrackingController
+from omni_gym.control.safety import SafetyLayer, SafetyReport
+from omni_gym.control.safety_kernels import (
+    COMPILED_STRATEGIES,
+    certify_compiled,
+    twist_tasks_compiled,
+)
+from omni_gym.control.saturation import Task, saturate_batch
+from omni_gym.control.saturation import _check_finite as check_finite
+from omni_gym.control.trajectories import ReferenceSample, Trajectory
+from omni_gym.envs.config import EnvConfig, check_keys
+from omni_gym.envs.episode_start import Episode, ResetPlan
+from omni_gym.envs.step_math import (
+    RW_CLIP,
+    RW_HEADING,
+    RW_HEADING_SCALE,
+    RW_LIMIT,
+    RW_MAX_ERROR,
+    RW_NOISE_HEADING,
+    RW_NOISE_POSITION,
+    RW_POSITION,
+    RW_POSITION_SCALE,
+    RW_RATE,
+    controller_contributions,
+    observation_constants,
+    observe_start,
+    post_step,
+    python_sum_over_tasks,
+    twist_task_contributions,
+)
+from omni_gym.model.robot import OmniRobot
+from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
+from omni_gym.sim.physics import PhysicsParams
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
+ObsBatch = NDArray[np.float32]
+Mode = Literal["direct", "safe", "residual"]
+
+#: Normalisation of positions in the observation (m).
+POSITION_SCALE_M = 1.0
+#: Bound of every observation component after normalisation.
+OBS_BOUND = 10.0
+#: Length scale of the position reward term (m) and of the heading term (rad).
+POSITION_REWARD_SCALE_M = 0.5
+HEADING_REWARD_SCALE_RAD = 0.5
+#: Names of the reward terms, in the order of their sum.
+REWARD_TERMS = ("position", "heading", "clip", "command_rate")
+
+__all__ = [
+    "HEADING_REWARD_SCALE_RAD",
+    "OBS_BOUND",
+    "POSITION_REWARD_SCALE_M",
+    "POSITION_SCALE_M",
+    "REWARD_TERMS",
+    "Mode",
+    "RobotView",
+    "Sensed",
+    "TrackingCore",
+    "action_scales",
+    "env_spaces",
+    "physics_params",
+]
+
+
+def env_spaces(
+    cfg: EnvConfig, n_wheels: int
+) -> tuple[spaces.Box[np.float32], spaces.Box[np.float32]]:
+    """The observation space (see the table of :class:`OmniTrackEnv`) and the action space."""
+    obs_dim = 11 + 3 * len(cfg.lookahead_steps) + n_wheels
+    return (
+        spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32),
+        spaces.Box(-1.0, 1.0, (3,), np.float32),
+    )
+
+
+def action_scales(cfg: EnvConfig) -> tuple[FloatArray, FloatArray]:
+    """What an action of 1 commands: the twist ``(v_x, v_y, ω)`` and the residual twist."""
+    v, w = cfg.max_linear_speed_m_s, cfg.max_angular_speed_rad_s
+    rv, rw = cfg.residual_linear_speed_m_s, cfg.residual_angular_speed_rad_s
+    return np.array([v, v, w]), np.array([rv, rv, rw])
+
+
+def physics_params(cfg: EnvConfig) -> PhysicsParams:
+    """The configuration's physics overrides as :class:`PhysicsParams` (keys validated)."""
+    valid = [f.name for f in dataclasses.fields(PhysicsParams)]
+    check_keys(cfg.physics, valid, "physics parameter")
+    return PhysicsParams(**cfg.physics)
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensed:
+    """What :meth:`TrackingCore.sense` reports of a step, every array with the batch axis."""
+
+    e_pos: FloatArray
+    e_heading: FloatArray
+    terms: dict[str, FloatArray]
+    reward: FloatArray
+    terminated: BoolArray
+    obs: ObsBatch
+    applied: FloatArray
+    measured_wheels: FloatArray
+    clipped: BoolArray
+    wall_contact: BoolArray
+
+
+class RobotView:
+    """One robot of a batched physics, read like an :class:`~omni_gym.sim.physics.OmniPhysics`.
+
+    Read-only and live: every property reads the batch's current state of robot ``index``.
+
+    Args:
+        physics: The batched physics.
+        index: The robot.
+    """
+
+    def __init__(self, physics: BatchOmniPhysics, index: int) -> None:
+        self.batch = physics
+        self.index = index
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """``(x, y, φ)`` (m, m, rad)."""
+        x, y, phi = self.batch.poses[self.index].tolist()
+        return (x, y, phi)
+
+    @property
+    def velocity_world(self) -> tuple[float, float]:
+        """World-frame linear velocity (m/s)."""
+        vx, vy = self.batch.velocity_world[self.index].tolist()
+        return (vx, vy)
+
+    @property
+    def angular_velocity(self) -> float:
+        """Angular velocity (rad/s)."""
+        return float(self.batch.angular_velocity[self.index])
+
+    @property
+    def twist_body(self) -> FloatArray:
+        """Body twist ``(ᴮv_x, ᴮv_y, ω)``."""
+        row: FloatArray = self.batch.twist_body[self.index]
+        return row
+
+    @property
+    def wheel_speeds(self) -> FloatArray:
+        """Measured wheel speeds (rad/s)."""
+        row: FloatArray = self.batch.wheel_speeds[self.index]
+        return row
+
+    @property
+    def integral_torques_nm(self) -> FloatArray:
+        """PI integrator states (N m)."""
+        row: FloatArray = self.batch.integral_torques_nm[self.index]
+        return row
+
+    @property
+    def last_applied_cmd(self) -> FloatArray:
+        """The last command after the actuator clip (rad/s)."""
+        row: FloatArray = self.batch.last_applied_cmd[self.index]
+        return row
+
+    @property
+    def last_clipped(self) -> bool:
+        """Whether the actuator clipped in the last step."""
+        return bool(self.batch.last_clipped[self.index])
+
+    @property
+    def wall_contact(self) -> bool:
+        """Whether the chassis touched a wall in the last step."""
+        return bool(self.batch.wall_contact[self.index])
+
+
+class TrackingCore:
+    """``N`` robots tracking their references: physics, reference, step math (module doc).
+
+    Args:
+        config: The validated env configuration.
+        mode: ``"direct"``, ``"safe"`` or ``"residual"`` (what reaches the wheels).
+        num_envs: Number of robots ``N``.
+
+    Raises:
+        ValueError: On a bad ``num_envs`` or physics parameter.
+    """
+
+    def __init__(self, config: EnvConfig, mode: Mode, num_envs: int) -> None:
+        n_envs = check_num_envs(num_envs)
+        self.num_envs = n_envs
+        self.mode: Mode = mode
+        self.config = cfg = config
+        self.true_robot: OmniRobot = cfg.true_robot()
+        self.model_robot: OmniRobot = cfg.model_robot()
+        self.physics_params = physics_params(cfg)
+        self.physics = BatchOmniPhysics(self.true_robot, self.physics_params, n_envs)
+        self.dt = self.physics_params.control_period_s
+        n = self.true_robot.n_wheels
+        self._n = n
+        self._limit = self.true_robot.wheel_speed_limit_rad_s
+        self._look = np.asarray(cfg.lookahead_steps, dtype=np.int64)
+        self.observation_space, self.action_space = env_spaces(cfg, n)
+        self._obs_dim = self.observation_space.shape[0]
+        self._action_scale, self._residual_scale = action_scales(cfg)
+        self._ik_model = self.model_robot.IK
+        self._ik_cols = [np.ascontiguousarray(self._ik_model[:, j : j + 1]) for j in range(3)]
+        self.controller = TrackingController(
+            self.model_robot, cfg.gains(), cfg.priority, cfg.strategy
+        )
+        self.safety_layer: SafetyLayer | None = None
+        if mode != "direct":
+            self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
+        self._position_first = cfg.priority == "position"
+        self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
+        self._compiled_constants()
+        # Per-robot state, with a leading batch axis.
+        self.ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
+        self._ref_pos = np.zeros((n_envs, steps, 2))
+        self._ref_vel = np.zeros((n_envs, steps, 2))
+        self._ref_heading = np.zeros((n_envs, steps))
+        self._ref_rate = np.zeros((n_envs, steps))
+        self._bind_flat_views()
+        self._row_base = np.arange(n_envs, dtype=np.int64) * steps
+        self._trajectories: list[Trajectory | None] = [None] * n_envs
+        self._step_count = np.zeros(n_envs, dtype=np.int64)
+        self._prev_action = np.zeros((n_envs, 3))
+        self._bias = np.zeros((n_envs, 2))
+        self._measured = np.zeros((n_envs, 3))
+        self._cs = np.stack([np.ones(n_envs), np.zeros(n_envs)])
+        self._poses = np.zeros((n_envs, 3))
+        self._wheels = np.zeros((n_envs, n))
+        self._e_pos = np.zeros(n_envs)
+        self._e_heading = np.zeros(n_envs)
+        self._last_cmd = np.zeros((n_envs, n))
+        self._has_cmd = np.zeros(n_envs, dtype=bool)
+        self._last_clipped = np.zeros(n_envs, dtype=bool)
+        self.default_plan = ResetPlan.build(cfg, {}, self.physics_params, steps)
+
+    # -------------------------------------------------------------------- read-outs
+    @property
+    def obs_dim(self) -> int:
+        """Length of one robot's observation."""
+        return self._obs_dim
+
+    @property
+    def sensor_noise(self) -> bool:
+        """Whether the sensor draws white noise (then :meth:`sense` needs the generators)."""
+        return self._noise
+
+    @property
+    def step_count(self) -> IntArray:
+        """Steps of each robot's current episode (a copy)."""
+        return self._step_count.copy()
+
+    @property
+    def e_pos(self) -> FloatArray:
+        """Each robot's latest true position error (m); not changed by later calls."""
+        return self._e_pos
+
+    @property
+    def e_heading(self) -> FloatArray:
+        """Each robot's latest true heading error (rad); not changed by later calls."""
+        return self._e_heading
+
+    @property
+    def trajectories(self) -> tuple[Trajectory | None, ...]:
+        """Each robot's current reference trajectory (None before its first episode)."""
+        return tuple(self._trajectories)
+
+    @property
+    def _cos(self) -> FloatArray:
+        row: FloatArray = self._cs[0]
+        return row
+
+    @property
+    def _sin(self) -> FloatArray:
+        row: FloatArray = self._cs[1]
+        return row
+
+    # -------------------------------------------------------------------- episodes
+    def plan(self, opts: dict[str, Any]) -> ResetPlan:
+        """The reset plan of ``reset`` options (validated; the default one for none)."""
+        if not opts:
+            return self.default_plan
+        return ResetPlan.build(self.config, opts, self.physics_params, self.ref_steps)
+
+    @staticmethod
+    def draw_episodes(
+        idx: IntArray, plan: ResetPlan, rngs: dict[int, np.random.Generator]
+    ) -> list[Episode]:
+        """Each robot's reference, start and sensor bias; the generators are rewound on error."""
+        states = {i: rng.bit_generator.state for i, rng in rngs.items()}
+        try:
+            return [plan.draw(rngs[i]) for i in idx.tolist()]
+        except Exception:
+            for i, rng in rngs.items():
+                rng.bit_generator.state = states[i]
+            raise
+
+    def start_episodes(self, idx: IntArray, episodes: list[Episode]) -> None:
+        """Install drawn episodes in robots ``idx`` and place them (no measurement yet)."""
+        poses = np.empty((len(idx), 3))
+        for j, i in enumerate(idx.tolist()):
+            ref, pose, bias = episodes[j]
+            self._trajectories[i] = ref.trajectory
+            self._ref_pos[i] = ref.position
+            self._ref_vel[i] = ref.velocity
+            self._ref_heading[i] = ref.heading
+            self._ref_rate[i] = ref.rate
+            poses[j] = pose
+            self._bias[i] = bias
+        self.physics.reset(idx, poses)
+        self._step_count[idx] = 0
+        self._prev_action[idx] = 0.0
+        self._has_cmd[idx] = False
+
+    def restart(self, idx: IntArray, rngs: dict[int, np.random.Generator]) -> None:
+        """New default episodes for robots ``idx`` (an autoreset; measured by :meth:`sense`)."""
+        self.start_episodes(idx, self.draw_episodes(idx, self.default_plan, rngs))
+
+    def observe_started(self, idx: IntArray, rngs: Sequence[np.random.Generator]) -> ObsBatch:
+        """Sense robots ``idx`` just placed: their errors, measurement and observations.
+
+        Args:
+            idx: The robots (started by :meth:`start_episodes`).
+            rngs: Their generators, in the order of ``idx`` (one sensor draw each).
+
+        Returns:
+            Their observations, ``(len(idx), obs_dim)`` float32.
+        """
+        self._poses = np.array(self.physics.poses, dtype=np.float64)
+        self._wheels = np.array(self.physics.wheel_speeds, dtype=np.float64)
+        k = len(idx)
+        measured, cs, errors = np.empty((k, 3)), np.empty((2, k)), np.empty((2, k))
+        obs = np.empty((k, self._obs_dim), dtype=np.float32)
+        observe_start(
+            self._poses[idx], self._bias[idx], self._noise_draws(rngs), self._wheels[idx],
+            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_pos,
+            self._flat_heading, self._flat_vel, self._flat_rate, self._obs_scales,
+            self._step_consts, measured, cs, errors, obs,
+        )  # fmt: skip
+        self._measured[idx] = measured
+        self._cs[:, idx] = cs
+        # Copies: the previous step's info may hold these arrays.
+        self._e_pos, self._e_heading = self._e_pos.copy(), self._e_heading.copy()
+        self._e_pos[idx], self._e_heading[idx] = errors[0], errors[1]
+        return obs
+
+    # -------------------------------------------------------------------- a step
+    def wheel_command(
+        self, a: FloatArray, skip: BoolArray | None = None
+    ) -> tuple[FloatArray, dict[str, Any] | None]:
+        """What reaches the actuators for actions ``a`` (N, 3) in ``[-1, 1]``, and the report.
+
+        Args:
+            a: The checked actions.
+            skip: Robots whose action is ignored (being reset); ``None`` for none.
+
+        Returns:
+            The wheel commands (N, n) and, behind the safety layer, its batched report
+            (``task_names``, ``scales``, ``intervened``, ``correction``).
+        """
+        return self._wheel_command(a, skip)
+
+    def advance(self, cmd: FloatArray, a: FloatArray, resetting: BoolArray | None) -> FloatArray:
+        """Step the physics with ``cmd`` (resetting robots get zeros) and count the step.
+
+        Returns:
+            The previous actions (for the command-rate term); ``a`` becomes the previous one.
+        """
+        if resetting is None:
+            self.physics.step(cmd)
+            self._step_count += 1
+        else:
+            if not resetting.all():
+                phys_cmd = cmd.copy()
+                phys_cmd[resetting] = 0.0
+                self.physics.step(phys_cmd)
+            self._step_count += ~resetting
+        prev = self._prev_action
+        self._prev_action = a
+        return prev
+
+    def sense(
+        self,
+        cmd: FloatArray,
+        a: FloatArray,
+        prev: FloatArray,
+        rngs: Sequence[np.random.Generator],
+        stepped: BoolArray | None = None,
+    ) -> Sensed:
+        """Everything after the physics for every robot, in one compiled call.
+
+        Args:
+            cmd: This step's wheel commands (N, n).
+            a: This step's actions (N, 3).
+            prev: The previous actions, from :meth:`advance`.
+            rngs: Every robot's generator (one sensor draw each, in robot order); may be
+                empty without :attr:`sensor_noise`.
+            stepped: The robots that were stepped (the others were just reset); ``None``: all.
+        """
+        phys = self.physics
+        # BatchOmniPhysics' read-outs are fresh copies, never views of the state it updates.
+        self._poses = np.asarray(phys.poses, dtype=np.float64)
+        self._wheels = wheels = np.asarray(phys.wheel_speeds, dtype=np.float64)
+        n = self.num_envs
+        measured, cs, errors = np.empty((n, 3)), np.empty((2, n)), np.empty((2, n))
+        terms, reward = np.empty((4, n)), np.empty(n)
+        terminated = np.empty(n, dtype=bool)
+        obs = np.empty((n, self._obs_dim), dtype=np.float32)
+        post_step(
+            self._poses, self._bias, self._noise_draws(rngs), wheels, np.ascontiguousarray(cmd),
+            a, prev, self._prev_action, self._flat(None), self._points_row, self._flat_pos,
+            self._flat_heading, self._flat_vel, self._flat_rate, self._obs_scales,
+            self._step_consts, measured, cs, errors, terms, reward, terminated, obs,
+        )  # fmt: skip
+        self._measured, self._cs = measured, cs
+        self._e_pos, self._e_heading = errors[0], errors[1]
+        clipped = np.asarray(phys.last_clipped, dtype=bool)
+        self._last_cmd = cmd
+        self._last_clipped = clipped
+        self._has_cmd = np.ones(n, dtype=bool) if stepped is None else stepped.copy()
+        return Sensed(
+            errors[0],
+            errors[1],
+            dict(zip(REWARD_TERMS, terms, strict=True)),
+            reward,
+            terminated,
+            obs,
+            np.asarray(phys.last_applied_cmd, dtype=np.float64),
+            wheels,
+            clipped,
+            np.asarray(phys.wall_contact, dtype=bool),
+        )
+
+    # -------------------------------------------------------------------- state
+    def scene(self, i: int, mode: str) -> dict[str, Any]:
+        """What a renderer draws for robot ``i`` (keys of ``OmniTrackEnv.scene``)."""
+        k = int(self._step_count[i])
+        pose = self._poses[i]
+        started = self._trajectories[i] is not None
+        return {
+            "pose": (float(pose[0]), float(pose[1]), float(pose[2])),
+            "ref_pose": (
+                float(self._ref_pos[i, k, 0]),
+                float(self._ref_pos[i, k, 1]),
+                float(self._ref_heading[i, k]),
+            ),
+            "ref_path": self._ref_pos[i, : self.config.episode_steps + 1].copy()
+            if started
+            else np.zeros((0, 2)),
+            "wheel_positions": self.true_robot.wheel_positions,
+            "wheel_measured": self._wheels[i].copy(),
+            "wheel_cmd": self._last_cmd[i].copy() if self._has_cmd[i] else None,
+            "wheel_limit": self._limit,
+            "chassis_radius_m": self.physics_params.chassis_radius_m,
+            "arena_half_size_m": self.physics_params.arena_half_size_m,
+            "t": k * self.dt,
+            "e_pos": float(self._e_pos[i]),
+            "e_heading": float(self._e_heading[i]),
+            "clipped": bool(self._last_clipped[i]) if self._has_cmd[i] else False,
+            "mode": mode,
+            "step": k,
+        }
+
+    def episode_state(self) -> dict[str, Any]:
+        """A copy of everything that changes during episodes.
+
+        ``"physics"`` is the physics' pickle (bytes: equal for equal physical states); the
+        rest are deep copies of the per-robot arrays and trajectories.
+        """
+        state = copy.deepcopy({name: getattr(self, name) for name in _EPISODE_STATE})
+        state["physics"] = pickle.dumps(self.physics)
+        return state
+
+    def load_episode_state(self, state: Mapping[str, Any]) -> None:
+        """Return to an :meth:`episode_state` (copied, so it can be loaded again).
+
+        Raises:
+            ValueError: If ``state`` lacks an entry; nothing is changed then.
+        """
+        missing = [name for name in ("physics", *_EPISODE_STATE) if name not in state]
+        if missing:
+            raise ValueError(f"episode state lacks {missing}")
+        physics = pickle.loads(state["physics"])
+        for name in _EPISODE_STATE:
+            setattr(self, name, copy.deepcopy(state[name]))
+        self.physics = physics
+        self._bind_flat_views()
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The flat views would unpickle as copies, detached from the references they view.
+        state = self.__dict__.copy()
+        for name in ("_flat_pos", "_flat_vel", "_flat_heading", "_flat_rate"):
+            del state[name]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_flat_views()
+        self._compiled_constants()
+
+    # -------------------------------------------------------------------- internals
+    def _bind_flat_views(self) -> None:
+        """Flat views of the references: row ``k·steps + t`` is robot ``k`` at step ``t``."""
+        rows = self.num_envs * self.ref_steps
+        self._flat_pos = self._ref_pos.reshape(rows, 2)
+        self._flat_vel = self._ref_vel.reshape(rows, 2)
+        self._flat_heading = self._ref_heading.reshape(rows)
+        self._flat_rate = self._ref_rate.reshape(rows)
+
+    def _compiled_constants(self) -> None:
+        """The constants of the step kernels, derived from the config."""
+        cfg = self.config
+        self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
+        consts = np.empty(10)
+        w = cfg.reward_weights
+        consts[RW_POSITION], consts[RW_HEADING] = w.position, w.heading
+        consts[RW_CLIP], consts[RW_RATE] = w.clip, w.command_rate
+        consts[RW_POSITION_SCALE] = POSITION_REWARD_SCALE_M
+        consts[RW_HEADING_SCALE] = HEADING_REWARD_SCALE_RAD
+        consts[RW_LIMIT] = self._limit
+        consts[RW_MAX_ERROR] = cfg.max_position_error_m
+        consts[RW_NOISE_POSITION] = cfg.pose_noise_std_m
+        consts[RW_NOISE_HEADING] = cfg.heading_noise_std_rad
+        self._step_consts = consts
+        self._obs_scales = observation_constants(
+            POSITION_SCALE_M, cfg.max_linear_speed_m_s, cfg.max_angular_speed_rad_s,
+            self._limit, OBS_BOUND,
+        )  # fmt: skip
+
+    def _noise_draws(self, rngs: Sequence[np.random.Generator]) -> FloatArray:
+        """One standard-normal sensor draw ``(3,)`` per generator, or ``(0, 3)`` for none."""
+        if not self._noise:
+            return np.zeros((0, 3))
+        return np.array([rng.normal(size=3) for rng in rngs]).reshape(-1, 3)
+
+    def _flat(self, idx: IntArray | None) -> IntArray:
+        if idx is None:
+            return self._row_base + self._step_count
+        return self._row_base[idx] + self._step_count[idx]
+
+    def _compiled_certify(self) -> bool:
+        """Whether the safety layer's batched certificate runs compiled (numba; paper, margin)."""
+        layer = self.safety_layer
+        return JIT_ENABLED and layer is not None and layer.strategy in COMPILED_STRATEGIES
+
+    # -------------------------------------------------------------------- certification
+    # (moved verbatim from the vector env; the control package reworks them)
+    def _wheel_command(
+        self, a: FloatArray, skip: BoolArray | None
+    ) -> tuple[FloatArray, dict[str, Any] | None]:
+        """What reaches the actuators, and the safety layer's report (batched)."""
+        scaled = a * self._action_scale
+        if self.mode == "direct":
+            # IK·twist per sub-env: (n, 1) columns against (B,) rows (long inner loops).
+            ik = self._ik_cols
+            vx, vy, w = scaled.T
+            return np.ascontiguousarray((ik[0] * vx + ik[1] * vy + ik[2] * w).T), None
+        layer = self.safety_layer
+        assert layer is not None
+        flat = self._flat(None)
+        if self.mode == "safe":
+            c, s = self._cos, self._sin
+            vx, vy = self._flat_vel.take(flat, axis=0).T
+            ff_t = np.empty((3, len(flat)))  # the feed-forward twists, (3, B); ff is (B, 3)
+            np.add(c * vx, s * vy, out=ff_t[0])
+            np.add(-s * vx, c * vy, out=ff_t[1])
+            self._flat_rate.take(flat, out=ff_t[2])
+            ff = ff_t.T
+            if layer.strategy == "sns":
+                return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))
+            # The layer's own robot and priority, as the single env's layer.certify uses them
+            # (a layer replaced with set_attr may differ from the config's).
+            first = layer.priority == "position"
+            if self._compiled_certify():
+                q = np.empty((len(flat), 4, self._n))
+                twist_tasks_compiled(scaled, ff, layer._plv_rows, layer._pw_row, first, q)
+            else:
+                q = twist_task_contributions(scaled, ff, layer.robot, first)
+            return self._certify_batch(layer.task_names, q)
+        contributions = controller_contributions(
+            self._measured,
+            self._flat_pos[flat],
+            self._flat_vel[flat],
+            self._flat_heading[flat],
+            self._flat_rate[flat],
+            self.model_robot,
+            self.controller.gains,
+            self._position_first,
+            (self._cos, self._sin),
+        )
+        residual = a * self._residual_scale
+        q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
+        q = np.concatenate([contributions, q_res[:, None, :]], axis=1)
+        names = (*self.controller.task_names, "residual")
+        if layer.strategy == "sns":
+            return self._certify_each(
+                skip,
+                lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
+            )
+        return self._certify_batch(names, q)
+
+    def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
+        """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
+        k = int(self._step_count[i])
+        m = self._measured[i]
+        ref = ReferenceSample(
+            0.0,
+            self._ref_pos[i, k],
+            self._ref_vel[i, k],
+            float(self._ref_heading[i, k]),
+            float(self._ref_rate[i, k]),
+        )
+        pose = (float(m[0]), float(m[1]), float(m[2]))
+        tasks = list(self.controller.tasks(pose, ref))
+        r = self.model_robot
+        residual = np.asarray(action) * self._residual_scale
+        tasks.append(Task(r.J, residual, "residual", r.IK))
+        return tasks
+
+    def _certify_batch(
+        self, names: tuple[str, ...], q: FloatArray
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        layer = self.safety_layer
+        assert layer is not None
+        limit = layer.robot.wheel_speed_limit_rad_s  # the layer's, as layer.certify uses it
+        if self._compiled_certify():
+            check_finite(q, "qdots")  # saturate_batch's check
+            rows, tasks = q.shape[0], q.shape[1]
+            qdot, scales = np.empty((rows, self._n)), np.empty((rows, tasks))
+            correction, intervened = np.empty(rows), np.empty(rows, dtype=bool)
+            certify_compiled(
+                np.ascontiguousarray(q), limit, COMPILED_STRATEGIES[layer.strategy],
+                sys.version_info >= (3, 12), qdot, scales, correction, intervened,
+                np.empty((rows, self._n)),
+            )  # fmt: skip
+            return qdot, self._safety_info(names, scales, correction, intervened)
+        result = saturate_batch(q, limit, layer.strategy)
+        raw = python_sum_over_tasks(q)
+        gap = np.abs(result.qdot - raw)
+        correction = gap[:, 0]
+        for j in range(1, gap.shape[1]):  # max over the wheels, cheaper than .max(axis=1)
+            correction = np.maximum(correction, gap[:, j])
+        return result.qdot, self._safety_info(
+            names, result.scales, correction, correction > 1e-12 * limit
+        )
+
+    def _certify_each(
+        self, skip: BoolArray | None, certify: Callable[[int], tuple[FloatArray, SafetyReport]]
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """``sns``: the single layer per sub-env (no batched SNS exists)."""
+        n = self.num_envs
+        qdot = np.zeros((n, self._n))
+        names: tuple[str, ...] = ()
+        scales: list[FloatArray] = []
+        correction = np.zeros(n)
+        intervened = np.zeros(n, dtype=bool)
+        for i in range(n):
+            if skip is not None and skip[i]:
+                scales.append(np.zeros(0))
+                continue
+            q_i, report = certify(i)
+            qdot[i] = q_i
+            names = report.task_names
+            scales.append(report.scales)
+            correction[i] = report.correction_rad_s
+            intervened[i] = report.intervened
+        width = max(len(s) for s in scales)
+        scale_arr = np.zeros((n, width))
+        for i, s in enumerate(scales):
+            scale_arr[i, : len(s)] = s
+        return qdot, self._safety_info(names, scale_arr, correction, intervened)
+
+    def _safety_info(
+        self,
+        names: tuple[str, ...],
+        scales: FloatArray,
+        correction: FloatArray,
+        intervened: BoolArray,
+    ) -> dict[str, Any]:
+        task_names = np.empty(self.num_envs, dtype=object)
+        task_names.fill(names)
+        return {
+            "task_names": task_names,
+            "scales": scales,
+            "intervened": intervened,
+            "correction": correction,
+        }
+
+
+#: The attributes of :meth:`TrackingCore.episode_state`.
+_EPISODE_STATE = (
+    "_ref_pos",
+    "_ref_vel",
+    "_ref_heading",
+    "_ref_rate",
+    "_trajectories",
+    "_step_count",
+    "_prev_action",
+    "_bias",
+    "_measured",
+    "_cs",
+    "_poses",
+    "_wheels",
+    "_e_pos",
+    "_e_heading",
+    "_last_cmd",
+    "_has_cmd",
+    "_last_clipped",
+)
