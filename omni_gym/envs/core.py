@@ -51,21 +51,26 @@ from omni_gym.control.trajectories import ReferenceSample, Trajectory
 from omni_gym.envs.config import EnvConfig, check_keys
 from omni_gym.envs.episode_start import Episode, ResetPlan
 from omni_gym.envs.step_math import (
-    RW_CLIP,
-    RW_HEADING,
-    RW_HEADING_SCALE,
-    RW_LIMIT,
-    RW_MAX_ERROR,
-    RW_NOISE_HEADING,
-    RW_NOISE_POSITION,
-    RW_POSITION,
-    RW_POSITION_SCALE,
-    RW_RATE,
+    R_HEADING,
+    R_RATE,
+    R_VX,
+    R_X,
+    REF_COLUMNS,
+    S_COS,
+    S_E_HEADING,
+    S_E_POS,
+    S_PHI,
+    S_POSITION,
+    S_RATE,
+    S_REWARD,
+    S_SIN,
+    S_X,
+    SENSED_ROWS,
     controller_contributions,
-    observation_constants,
     observe_start,
     post_step,
     python_sum_over_tasks,
+    step_constants,
     twist_task_contributions,
 )
 from omni_gym.model.robot import OmniRobot
@@ -129,13 +134,16 @@ def physics_params(cfg: EnvConfig) -> PhysicsParams:
     return PhysicsParams(**cfg.physics)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(slots=True)
 class Sensed:
-    """What :meth:`TrackingCore.sense` reports of a step, every array with the batch axis."""
+    """What :meth:`TrackingCore.sense` reports of a step, every array with the batch axis.
+
+    ``terms`` holds the reward terms as rows ``(4, N)`` in :data:`REWARD_TERMS` order.
+    """
 
     e_pos: FloatArray
     e_heading: FloatArray
-    terms: dict[str, FloatArray]
+    terms: FloatArray
     reward: FloatArray
     terminated: BoolArray
     obs: ObsBatch
@@ -253,22 +261,22 @@ class TrackingCore:
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.
         self.ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
-        self._ref_pos = np.zeros((n_envs, steps, 2))
-        self._ref_vel = np.zeros((n_envs, steps, 2))
-        self._ref_heading = np.zeros((n_envs, steps))
-        self._ref_rate = np.zeros((n_envs, steps))
+        # Robot k's reference at step t: row t of _ref[k], columns step_math.R_*.
+        self._ref = np.zeros((n_envs, steps, REF_COLUMNS))
         self._bind_flat_views()
         self._row_base = np.arange(n_envs, dtype=np.int64) * steps
         self._trajectories: list[Trajectory | None] = [None] * n_envs
         self._step_count = np.zeros(n_envs, dtype=np.int64)
         self._prev_action = np.zeros((n_envs, 3))
         self._bias = np.zeros((n_envs, 2))
-        self._measured = np.zeros((n_envs, 3))
-        self._cs = np.stack([np.ones(n_envs), np.zeros(n_envs)])
+        # What the kernels last sensed, rows step_math.S_* (cos φ = 1 before any reset).
+        self._sensed = np.zeros((SENSED_ROWS, n_envs))
+        self._sensed[S_COS] = 1.0
         self._poses = np.zeros((n_envs, 3))
         self._wheels = np.zeros((n_envs, n))
         self._e_pos = np.zeros(n_envs)
         self._e_heading = np.zeros(n_envs)
+        self._no_noise = np.zeros((0, 3))
         self._last_cmd = np.zeros((n_envs, n))
         self._has_cmd = np.zeros(n_envs, dtype=bool)
         self._last_clipped = np.zeros(n_envs, dtype=bool)
@@ -305,14 +313,20 @@ class TrackingCore:
         """Each robot's current reference trajectory (None before its first episode)."""
         return tuple(self._trajectories)
 
+    # The names the certification code reads (rows and column views of the arrays above).
+    @property
+    def _measured(self) -> FloatArray:
+        rows: FloatArray = self._sensed[S_X : S_PHI + 1].T
+        return rows
+
     @property
     def _cos(self) -> FloatArray:
-        row: FloatArray = self._cs[0]
+        row: FloatArray = self._sensed[S_COS]
         return row
 
     @property
     def _sin(self) -> FloatArray:
-        row: FloatArray = self._cs[1]
+        row: FloatArray = self._sensed[S_SIN]
         return row
 
     # -------------------------------------------------------------------- episodes
@@ -341,10 +355,11 @@ class TrackingCore:
         for j, i in enumerate(idx.tolist()):
             ref, pose, bias = episodes[j]
             self._trajectories[i] = ref.trajectory
-            self._ref_pos[i] = ref.position
-            self._ref_vel[i] = ref.velocity
-            self._ref_heading[i] = ref.heading
-            self._ref_rate[i] = ref.rate
+            rows = self._ref[i]
+            rows[:, R_X : R_X + 2] = ref.position
+            rows[:, R_VX : R_VX + 2] = ref.velocity
+            rows[:, R_HEADING] = ref.heading
+            rows[:, R_RATE] = ref.rate
             poses[j] = pose
             self._bias[i] = bias
         self.physics.reset(idx, poses)
@@ -369,19 +384,17 @@ class TrackingCore:
         self._poses = np.array(self.physics.poses, dtype=np.float64)
         self._wheels = np.array(self.physics.wheel_speeds, dtype=np.float64)
         k = len(idx)
-        measured, cs, errors = np.empty((k, 3)), np.empty((2, k)), np.empty((2, k))
+        sensed = np.empty((SENSED_ROWS, k))
         obs = np.empty((k, self._obs_dim), dtype=np.float32)
         observe_start(
             self._poses[idx], self._bias[idx], self._noise_draws(rngs), self._wheels[idx],
-            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_pos,
-            self._flat_heading, self._flat_vel, self._flat_rate, self._obs_scales,
-            self._step_consts, measured, cs, errors, obs,
+            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_ref,
+            self._consts, sensed, obs,
         )  # fmt: skip
-        self._measured[idx] = measured
-        self._cs[:, idx] = cs
-        # Copies: the previous step's info may hold these arrays.
-        self._e_pos, self._e_heading = self._e_pos.copy(), self._e_heading.copy()
-        self._e_pos[idx], self._e_heading[idx] = errors[0], errors[1]
+        # A new array: the previous step's info holds the rows of the last one.
+        self._sensed = self._sensed.copy()
+        self._sensed[: S_E_HEADING + 1, idx] = sensed[: S_E_HEADING + 1]
+        self._e_pos, self._e_heading = self._sensed[S_E_POS], self._sensed[S_E_HEADING]
         return obs
 
     # -------------------------------------------------------------------- a step
@@ -442,27 +455,28 @@ class TrackingCore:
         self._poses = np.asarray(phys.poses, dtype=np.float64)
         self._wheels = wheels = np.asarray(phys.wheel_speeds, dtype=np.float64)
         n = self.num_envs
-        measured, cs, errors = np.empty((n, 3)), np.empty((2, n)), np.empty((2, n))
-        terms, reward = np.empty((4, n)), np.empty(n)
+        sensed = np.empty((SENSED_ROWS, n))
         terminated = np.empty(n, dtype=bool)
         obs = np.empty((n, self._obs_dim), dtype=np.float32)
         post_step(
             self._poses, self._bias, self._noise_draws(rngs), wheels, np.ascontiguousarray(cmd),
-            a, prev, self._prev_action, self._flat(None), self._points_row, self._flat_pos,
-            self._flat_heading, self._flat_vel, self._flat_rate, self._obs_scales,
-            self._step_consts, measured, cs, errors, terms, reward, terminated, obs,
+            a, prev, self._prev_action, self._flat(None), self._points_row, self._flat_ref,
+            self._consts, sensed, terminated, obs,
         )  # fmt: skip
-        self._measured, self._cs = measured, cs
-        self._e_pos, self._e_heading = errors[0], errors[1]
+        self._sensed = sensed
+        self._e_pos, self._e_heading = sensed[S_E_POS], sensed[S_E_HEADING]
         clipped = np.asarray(phys.last_clipped, dtype=bool)
         self._last_cmd = cmd
         self._last_clipped = clipped
-        self._has_cmd = np.ones(n, dtype=bool) if stepped is None else stepped.copy()
+        if stepped is None:
+            self._has_cmd[:] = True
+        else:
+            self._has_cmd = stepped.copy()
         return Sensed(
-            errors[0],
-            errors[1],
-            dict(zip(REWARD_TERMS, terms, strict=True)),
-            reward,
+            self._e_pos,
+            self._e_heading,
+            sensed[S_POSITION : S_RATE + 1],
+            sensed[S_REWARD],
             terminated,
             obs,
             np.asarray(phys.last_applied_cmd, dtype=np.float64),
@@ -480,11 +494,11 @@ class TrackingCore:
         return {
             "pose": (float(pose[0]), float(pose[1]), float(pose[2])),
             "ref_pose": (
-                float(self._ref_pos[i, k, 0]),
-                float(self._ref_pos[i, k, 1]),
-                float(self._ref_heading[i, k]),
+                float(self._ref[i, k, R_X]),
+                float(self._ref[i, k, R_X + 1]),
+                float(self._ref[i, k, R_HEADING]),
             ),
-            "ref_path": self._ref_pos[i, : self.config.episode_steps + 1].copy()
+            "ref_path": self._ref[i, : self.config.episode_steps + 1, R_X : R_X + 2].copy()
             if started
             else np.zeros((0, 2)),
             "wheel_positions": self.true_robot.wheel_positions,
@@ -525,11 +539,12 @@ class TrackingCore:
             setattr(self, name, copy.deepcopy(state[name]))
         self.physics = physics
         self._bind_flat_views()
+        self._e_pos, self._e_heading = self._sensed[S_E_POS], self._sensed[S_E_HEADING]
 
     def __getstate__(self) -> dict[str, Any]:
-        # The flat views would unpickle as copies, detached from the references they view.
+        # The views would unpickle as copies, detached from the references they view.
         state = self.__dict__.copy()
-        for name in ("_flat_pos", "_flat_vel", "_flat_heading", "_flat_rate"):
+        for name in _REFERENCE_VIEWS:
             del state[name]
         return state
 
@@ -540,37 +555,43 @@ class TrackingCore:
 
     # -------------------------------------------------------------------- internals
     def _bind_flat_views(self) -> None:
-        """Flat views of the references: row ``k·steps + t`` is robot ``k`` at step ``t``."""
-        rows = self.num_envs * self.ref_steps
-        self._flat_pos = self._ref_pos.reshape(rows, 2)
-        self._flat_vel = self._ref_vel.reshape(rows, 2)
-        self._flat_heading = self._ref_heading.reshape(rows)
-        self._flat_rate = self._ref_rate.reshape(rows)
+        """Views of the references, per quantity and flat, as kernels and certification read them.
+
+        Row ``k·steps + t`` of a flat view is robot ``k`` at step ``t``.
+        """
+        ref = self._ref
+        self._ref_pos = ref[:, :, R_X : R_X + 2]
+        self._ref_vel = ref[:, :, R_VX : R_VX + 2]
+        self._ref_heading = ref[:, :, R_HEADING]
+        self._ref_rate = ref[:, :, R_RATE]
+        self._flat_ref = flat = ref.reshape(self.num_envs * self.ref_steps, REF_COLUMNS)
+        self._flat_pos = flat[:, R_X : R_X + 2]
+        self._flat_vel = flat[:, R_VX : R_VX + 2]
+        self._flat_heading = flat[:, R_HEADING]
+        self._flat_rate = flat[:, R_RATE]
 
     def _compiled_constants(self) -> None:
         """The constants of the step kernels, derived from the config."""
         cfg = self.config
         self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
-        consts = np.empty(10)
         w = cfg.reward_weights
-        consts[RW_POSITION], consts[RW_HEADING] = w.position, w.heading
-        consts[RW_CLIP], consts[RW_RATE] = w.clip, w.command_rate
-        consts[RW_POSITION_SCALE] = POSITION_REWARD_SCALE_M
-        consts[RW_HEADING_SCALE] = HEADING_REWARD_SCALE_RAD
-        consts[RW_LIMIT] = self._limit
-        consts[RW_MAX_ERROR] = cfg.max_position_error_m
-        consts[RW_NOISE_POSITION] = cfg.pose_noise_std_m
-        consts[RW_NOISE_HEADING] = cfg.heading_noise_std_rad
-        self._step_consts = consts
-        self._obs_scales = observation_constants(
-            POSITION_SCALE_M, cfg.max_linear_speed_m_s, cfg.max_angular_speed_rad_s,
-            self._limit, OBS_BOUND,
-        )  # fmt: skip
+        self._consts = step_constants(
+            position_scale_m=POSITION_SCALE_M,
+            max_speed_m_s=cfg.max_linear_speed_m_s,
+            max_rate_rad_s=cfg.max_angular_speed_rad_s,
+            limit_rad_s=self._limit,
+            bound=OBS_BOUND,
+            weights=(w.position, w.heading, w.clip, w.command_rate),
+            position_reward_scale_m=POSITION_REWARD_SCALE_M,
+            heading_reward_scale_rad=HEADING_REWARD_SCALE_RAD,
+            max_error_m=cfg.max_position_error_m,
+            noise_std=(cfg.pose_noise_std_m, cfg.heading_noise_std_rad),
+        )
 
     def _noise_draws(self, rngs: Sequence[np.random.Generator]) -> FloatArray:
         """One standard-normal sensor draw ``(3,)`` per generator, or ``(0, 3)`` for none."""
         if not self._noise:
-            return np.zeros((0, 3))
+            return self._no_noise
         return np.array([rng.normal(size=3) for rng in rngs]).reshape(-1, 3)
 
     def _flat(self, idx: IntArray | None) -> IntArray:
@@ -729,21 +750,28 @@ class TrackingCore:
 
 #: The attributes of :meth:`TrackingCore.episode_state`.
 _EPISODE_STATE = (
-    "_ref_pos",
-    "_ref_vel",
-    "_ref_heading",
-    "_ref_rate",
+    "_ref",
     "_trajectories",
     "_step_count",
     "_prev_action",
     "_bias",
-    "_measured",
-    "_cs",
+    "_sensed",
     "_poses",
     "_wheels",
-    "_e_pos",
-    "_e_heading",
     "_last_cmd",
     "_has_cmd",
     "_last_clipped",
+)
+
+#: Views of ``_ref`` (rebound after unpickling and loading).
+_REFERENCE_VIEWS = (
+    "_ref_pos",
+    "_ref_vel",
+    "_ref_heading",
+    "_ref_rate",
+    "_flat_ref",
+    "_flat_pos",
+    "_flat_vel",
+    "_flat_heading",
+    "_flat_rate",
 )

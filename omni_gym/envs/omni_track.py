@@ -303,7 +303,7 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
             "wall_contact": wall,
             "cost": 1.0 if (clipped or wall) else 0.0,
             "action_clipped": action_clipped,
-            "reward_terms": {name: float(out.terms[name][0]) for name in REWARD_TERMS},
+            "reward_terms": dict(zip(REWARD_TERMS, out.terms[:, 0].tolist(), strict=True)),
         }
         if safety is not None:
             info["safety"] = {

@@ -40,20 +40,37 @@ BoolArray = NDArray[np.bool_]
 
 TWO_PI = 2.0 * math.pi
 
-#: Layout of the observation constants (:func:`observation_constants`).
-OBS_INV_POSITION, OBS_INV_PI, OBS_INV_SPEED, OBS_MAX_RATE, OBS_INV_LIMIT, OBS_BOUND_AT = range(6)
-#: Layout of the reward and sensor constants (:meth:`TrackingCore` builds them).
+#: Columns of a reference row: position, velocity (world frame), heading, heading rate.
+R_X, R_Y, R_VX, R_VY, R_HEADING, R_RATE = range(6)
+#: Width of a reference row.
+REF_COLUMNS = 6
+#: Entries of the constants array (:func:`step_constants`).
 (
-    RW_POSITION, RW_HEADING, RW_CLIP, RW_RATE, RW_POSITION_SCALE, RW_HEADING_SCALE, RW_LIMIT,
-    RW_MAX_ERROR, RW_NOISE_POSITION, RW_NOISE_HEADING,
-) = range(10)  # fmt: skip
+    C_INV_POSITION, C_INV_PI, C_INV_SPEED, C_MAX_RATE, C_INV_LIMIT, C_BOUND, C_W_POSITION,
+    C_W_HEADING, C_W_CLIP, C_W_RATE, C_POSITION_SCALE, C_HEADING_SCALE, C_LIMIT, C_MAX_ERROR,
+    C_NOISE_POSITION, C_NOISE_HEADING,
+) = range(16)  # fmt: skip
+#: Rows of the ``sensed`` array the kernels write (one column per robot): the sensed pose and
+#: its ``cos φ``, ``sin φ``, the true errors, the four reward terms and their sum.
+(
+    S_X, S_Y, S_PHI, S_COS, S_SIN, S_E_POS, S_E_HEADING, S_POSITION, S_HEADING, S_CLIP, S_RATE,
+    S_REWARD,
+) = range(12)  # fmt: skip
+#: Number of rows of ``sensed``.
+SENSED_ROWS = 12
 
 __all__ = [
+    "REF_COLUMNS",
+    "SENSED_ROWS",
     "controller_contributions",
+    "errors_row",
+    "measure_row",
     "observe_row",
     "observe_start",
     "post_step",
     "python_sum_over_tasks",
+    "reward_row",
+    "step_constants",
     "twist_task_contributions",
     "wrap_angle",
     "wrap_angles",
@@ -91,57 +108,48 @@ def measure_row(
     bias: FloatArray,
     noise: FloatArray,
     consts: FloatArray,
-    measured: FloatArray,
-    cs: FloatArray,
+    sensed: FloatArray,
 ) -> None:
     """Robot ``b``'s sensed pose: true pose, plus white noise, plus the episode's bias.
 
     ``noise`` holds standard-normal draws ``(B, 3)`` (scaled here by the position and heading
     standard deviations of ``consts``), or is ``(0, 3)`` for a noise-free sensor. Writes the
-    pose to ``measured[b]`` and ``(cos φ, sin φ)`` of the sensed heading to ``cs[:, b]``.
+    pose and ``(cos φ, sin φ)`` of the sensed heading to column ``b`` of ``sensed``.
     """
     mx, my, mphi = poses[b, 0], poses[b, 1], poses[b, 2]
     if noise.shape[0] > 0:
-        std_m, std_rad = consts[RW_NOISE_POSITION], consts[RW_NOISE_HEADING]
+        std_m, std_rad = consts[C_NOISE_POSITION], consts[C_NOISE_HEADING]
         mx = mx + std_m * noise[b, 0]
         my = my + std_m * noise[b, 1]
         mphi = mphi + std_rad * noise[b, 2]
-    measured[b, 0] = mx + bias[b, 0]
-    measured[b, 1] = my + bias[b, 1]
-    measured[b, 2] = mphi
-    cs[0, b] = math.cos(mphi)
-    cs[1, b] = math.sin(mphi)
+    sensed[S_X, b] = mx + bias[b, 0]
+    sensed[S_Y, b] = my + bias[b, 1]
+    sensed[S_PHI, b] = mphi
+    sensed[S_COS, b] = math.cos(mphi)
+    sensed[S_SIN, b] = math.sin(mphi)
 
 
 @jit_inline
-def errors_row(
-    b: int,
-    poses: FloatArray,
-    k: int,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    errors: FloatArray,
-) -> None:
-    """Robot ``b``'s true errors ``‖r_d − r‖`` and ``wrap(φ_d − φ)`` into ``errors[:, b]``.
+def errors_row(b: int, poses: FloatArray, k: int, ref: FloatArray, sensed: FloatArray) -> None:
+    """Robot ``b``'s true errors ``‖r_d − r‖`` and ``wrap(φ_d − φ)`` into column ``b``.
 
-    ``k`` is the row of the robot's current reference point in the flat reference arrays.
+    ``k`` is the row of the robot's current reference point in the flat reference ``ref``.
     """
-    ex, ey = ref_pos[k, 0] - poses[b, 0], ref_pos[k, 1] - poses[b, 1]
-    errors[0, b] = math.sqrt(ex * ex + ey * ey)
-    errors[1, b] = wrap_angle(ref_heading[k] - poses[b, 2])
+    ex, ey = ref[k, R_X] - poses[b, 0], ref[k, R_Y] - poses[b, 1]
+    sensed[S_E_POS, b] = math.sqrt(ex * ex + ey * ey)
+    sensed[S_E_HEADING, b] = wrap_angle(ref[k, R_HEADING] - poses[b, 2])
 
 
 @jit_inline
 def reward_row(
     b: int,
-    errors: FloatArray,
     cmd: FloatArray,
     action: FloatArray,
     prev: FloatArray,
     consts: FloatArray,
-    terms: FloatArray,
-) -> float:
-    """Robot ``b``'s named reward terms into ``terms[:, b]``; returns their sum.
+    sensed: FloatArray,
+) -> None:
+    """Robot ``b``'s named reward terms and their sum, from its errors in ``sensed``.
 
     ``(position, heading, clip, command_rate)``: ``w_p (1 − tanh(e_pos / s_p))``,
     ``w_h (1 − tanh(|e_φ| / s_h))``, ``−w_c max_i(|q̇_cmd,i| − q̇_max)⁺ / q̇_max`` and
@@ -152,67 +160,63 @@ def reward_row(
         v = abs(cmd[b, i])
         if v > peak:
             peak = v
-    limit = consts[RW_LIMIT]
+    limit = consts[C_LIMIT]
     over = peak - limit
     excess = (over if over > 0.0 else 0.0) / limit
     d0 = action[b, 0] - prev[b, 0]
     d1 = action[b, 1] - prev[b, 1]
     d2 = action[b, 2] - prev[b, 2]
     da2 = d0 * d0 + d1 * d1 + d2 * d2
-    t_pos = consts[RW_POSITION] * (1.0 - math.tanh(errors[0, b] / consts[RW_POSITION_SCALE]))
-    t_head = consts[RW_HEADING] * (1.0 - math.tanh(abs(errors[1, b]) / consts[RW_HEADING_SCALE]))
-    t_clip = -consts[RW_CLIP] * excess
-    t_rate = -consts[RW_RATE] * da2 / 3.0
-    terms[0, b], terms[1, b], terms[2, b], terms[3, b] = t_pos, t_head, t_clip, t_rate
-    total: float = t_pos + t_head + t_clip + t_rate
-    return total
+    e_pos, e_head = sensed[S_E_POS, b], sensed[S_E_HEADING, b]
+    t_pos = consts[C_W_POSITION] * (1.0 - math.tanh(e_pos / consts[C_POSITION_SCALE]))
+    t_head = consts[C_W_HEADING] * (1.0 - math.tanh(abs(e_head) / consts[C_HEADING_SCALE]))
+    t_clip = -consts[C_W_CLIP] * excess
+    t_rate = -consts[C_W_RATE] * da2 / 3.0
+    sensed[S_POSITION, b], sensed[S_HEADING, b] = t_pos, t_head
+    sensed[S_CLIP, b], sensed[S_RATE, b] = t_clip, t_rate
+    sensed[S_REWARD, b] = t_pos + t_head + t_clip + t_rate
 
 
 @jit_inline
 def observe_row(
     b: int,
-    measured: FloatArray,
-    cs: FloatArray,
+    sensed: FloatArray,
     k: int,
     wheels: FloatArray,
     prev: FloatArray,
     points: IntArray,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    scales: FloatArray,
+    ref: FloatArray,
+    consts: FloatArray,
     row: FloatArray,
     out: Float32Array,
 ) -> None:
     """Robot ``b``'s observation into ``out[b]`` (the env docstring's table).
 
-    From the sensed pose ``measured[b]`` (``cs[:, b]`` its ``cos φ, sin φ``), in the body frame:
-    the position error and the wrapped heading error at the current reference point (row
-    ``k``), the feed-forward velocities, the same errors at each look-ahead point
-    ``k + points[j]``, the wheel speeds, the previous action and ``(cos φ, sin φ)``; each
-    scaled, cast to float32 and clipped to ``±scales[OBS_BOUND_AT]``. ``row`` is float64
-    scratch of the observation's length.
+    From the sensed pose in column ``b`` of ``sensed``, in the body frame: the position error
+    and the wrapped heading error at the current reference point (row ``k`` of ``ref``), the
+    feed-forward velocities, the same errors at each look-ahead point ``k + points[j]``, the
+    wheel speeds, the previous action and ``(cos φ, sin φ)``; each scaled, cast to float32 and
+    clipped to ``±consts[C_BOUND]``. ``row`` is float64 scratch of the observation's length.
     """
-    x, y, phi = measured[b, 0], measured[b, 1], measured[b, 2]
-    cb, sb = cs[0, b], cs[1, b]
-    inv_p, inv_pi, inv_v = scales[OBS_INV_POSITION], scales[OBS_INV_PI], scales[OBS_INV_SPEED]
-    bound = np.float32(scales[OBS_BOUND_AT])
+    x, y, phi = sensed[S_X, b], sensed[S_Y, b], sensed[S_PHI, b]
+    cb, sb = sensed[S_COS, b], sensed[S_SIN, b]
+    inv_p, inv_pi, inv_v = consts[C_INV_POSITION], consts[C_INV_PI], consts[C_INV_SPEED]
+    bound = np.float32(consts[C_BOUND])
     n_pts = points.shape[0]
     nw = wheels.shape[1]
     col_w = 3 + 3 * n_pts
     for j in range(n_pts):
         p = k + points[j]
-        ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
+        ex, ey = ref[p, R_X] - x, ref[p, R_Y] - y
         col = 0 if j == 0 else 3 + 3 * j
         row[col] = (cb * ex + sb * ey) * inv_p
         row[col + 1] = (-sb * ex + cb * ey) * inv_p
-        row[col + 2] = wrap_angle(ref_heading[p] - phi) * inv_pi
-    vx, vy = ref_vel[k, 0], ref_vel[k, 1]
+        row[col + 2] = wrap_angle(ref[p, R_HEADING] - phi) * inv_pi
+    vx, vy = ref[k, R_VX], ref[k, R_VY]
     row[3] = (cb * vx + sb * vy) * inv_v
     row[4] = (-sb * vx + cb * vy) * inv_v
-    row[5] = ref_rate[k] / scales[OBS_MAX_RATE]
-    inv_lim = scales[OBS_INV_LIMIT]
+    row[5] = ref[k, R_RATE] / consts[C_MAX_RATE]
+    inv_lim = consts[C_INV_LIMIT]
     for i in range(nw):
         row[col_w + i] = wheels[b, i] * inv_lim
     for i in range(3):
@@ -238,15 +242,9 @@ def observe_start(
     prev: FloatArray,
     flat: IntArray,
     points: IntArray,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    scales: FloatArray,
+    ref: FloatArray,
     consts: FloatArray,
-    measured: FloatArray,
-    cs: FloatArray,
-    errors: FloatArray,
+    sensed: FloatArray,
     obs: Float32Array,
 ) -> None:
     """What a reset reports of ``B`` robots: sensed pose, true errors, observation.
@@ -257,28 +255,20 @@ def observe_start(
         noise: Standard-normal sensor draws (B, 3), or (0, 3) for none.
         wheels: Measured wheel speeds (B, n).
         prev: Previous actions the observations show (B, 3).
-        flat: Row of each robot's current reference point in the flat reference arrays (B,).
+        flat: Row of each robot's current reference point in ``ref`` (B,).
         points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
-        ref_pos: Flat reference positions (R, 2).
-        ref_heading: Flat reference headings (R,).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_rate: Flat reference heading rates (R,).
-        scales: Observation constants (``OBS_*`` indices).
-        consts: Reward and sensor constants (``RW_*`` indices).
-        measured: Out: sensed poses (B, 3).
-        cs: Out: ``(cos φ, sin φ)`` of the sensed headings (2, B).
-        errors: Out: ``(e_pos, e_heading)`` (2, B).
+        ref: Flat references (R, :data:`REF_COLUMNS`), columns ``R_*``.
+        consts: :func:`step_constants`.
+        sensed: Out: rows ``S_X`` … ``S_E_HEADING`` (``(SENSED_ROWS, B)``; the reward rows
+            are not written).
         obs: Out: observations, float32 (B, obs_dim).
     """
     row = np.empty(obs.shape[1])
     for b in range(flat.shape[0]):
         k = flat[b]
-        measure_row(b, poses, bias, noise, consts, measured, cs)
-        errors_row(b, poses, k, ref_pos, ref_heading, errors)
-        observe_row(
-            b, measured, cs, k, wheels, prev, points, ref_pos, ref_heading, ref_vel, ref_rate,
-            scales, row, obs,
-        )  # fmt: skip
+        measure_row(b, poses, bias, noise, consts, sensed)
+        errors_row(b, poses, k, ref, sensed)
+        observe_row(b, sensed, k, wheels, prev, points, ref, consts, row, obs)
 
 
 @jit
@@ -293,24 +283,16 @@ def post_step(
     obs_prev: FloatArray,
     flat: IntArray,
     points: IntArray,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    scales: FloatArray,
+    ref: FloatArray,
     consts: FloatArray,
-    measured: FloatArray,
-    cs: FloatArray,
-    errors: FloatArray,
-    terms: FloatArray,
-    reward: FloatArray,
+    sensed: FloatArray,
     terminated: Any,
     obs: Float32Array,
 ) -> None:
     """Everything an env computes after the physics, for ``B`` robots.
 
-    Per robot: :func:`measure_row`, :func:`errors_row`, :func:`reward_row` (and their sum),
-    termination (``e_pos`` beyond ``consts[RW_MAX_ERROR]``) and :func:`observe_row`.
+    Per robot: :func:`errors_row`, :func:`measure_row`, :func:`reward_row`, termination
+    (``e_pos`` beyond ``consts[C_MAX_ERROR]``) and :func:`observe_row`.
 
     Args:
         poses: True poses (B, 3).
@@ -322,47 +304,68 @@ def post_step(
         prev: The previous actions (B, 3), for the command-rate term.
         obs_prev: The previous actions the observations show (``action``, zero where a robot
             was just reset).
-        flat: Row of each robot's current reference point in the flat reference arrays (B,).
+        flat: Row of each robot's current reference point in ``ref`` (B,).
         points: Offsets of the current and look-ahead points.
-        ref_pos: Flat reference positions (R, 2).
-        ref_heading: Flat reference headings (R,).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_rate: Flat reference heading rates (R,).
-        scales: Observation constants (``OBS_*`` indices).
-        consts: Reward and sensor constants (``RW_*`` indices).
-        measured: Out: sensed poses (B, 3).
-        cs: Out: ``(cos φ, sin φ)`` of the sensed headings (2, B).
-        errors: Out: ``(e_pos, e_heading)`` (2, B).
-        terms: Out: reward terms ``(position, heading, clip, command_rate)`` (4, B).
-        reward: Out: their sum (B,).
+        ref: Flat references (R, :data:`REF_COLUMNS`), columns ``R_*``.
+        consts: :func:`step_constants`.
+        sensed: Out: ``(SENSED_ROWS, B)``, rows ``S_*``.
         terminated: Out: whether ``e_pos`` exceeds the termination error (B,), bool.
         obs: Out: observations, float32 (B, obs_dim).
     """
     row = np.empty(obs.shape[1])
-    max_err = consts[RW_MAX_ERROR]
+    max_err = consts[C_MAX_ERROR]
     for b in range(flat.shape[0]):
         k = flat[b]
-        errors_row(b, poses, k, ref_pos, ref_heading, errors)
-        measure_row(b, poses, bias, noise, consts, measured, cs)
-        reward[b] = reward_row(b, errors, cmd, action, prev, consts, terms)
-        terminated[b] = errors[0, b] > max_err
-        observe_row(
-            b, measured, cs, k, wheels, obs_prev, points, ref_pos, ref_heading, ref_vel,
-            ref_rate, scales, row, obs,
-        )  # fmt: skip
+        errors_row(b, poses, k, ref, sensed)
+        measure_row(b, poses, bias, noise, consts, sensed)
+        reward_row(b, cmd, action, prev, consts, sensed)
+        terminated[b] = sensed[S_E_POS, b] > max_err
+        observe_row(b, sensed, k, wheels, obs_prev, points, ref, consts, row, obs)
 
 
-def observation_constants(
-    position_scale_m: float, max_speed_m_s: float, max_rate_rad_s: float, limit: float, bound: float
+def step_constants(
+    *,
+    position_scale_m: float,
+    max_speed_m_s: float,
+    max_rate_rad_s: float,
+    limit_rad_s: float,
+    bound: float,
+    weights: tuple[float, float, float, float],
+    position_reward_scale_m: float,
+    heading_reward_scale_rad: float,
+    max_error_m: float,
+    noise_std: tuple[float, float],
 ) -> FloatArray:
-    """The ``scales`` of :func:`observe_row`: reciprocals as the first single env formed them."""
-    consts = np.empty(6)
-    consts[OBS_INV_POSITION] = 1.0 / position_scale_m
-    consts[OBS_INV_PI] = 1.0 / math.pi
-    consts[OBS_INV_SPEED] = 1.0 / max_speed_m_s
-    consts[OBS_MAX_RATE] = max_rate_rad_s
-    consts[OBS_INV_LIMIT] = 1.0 / limit
-    consts[OBS_BOUND_AT] = bound
+    """The ``consts`` of the kernels (entries ``C_*``).
+
+    The observation's reciprocals are formed as the first single env formed them
+    (``1 / scale``, then products), so its numbers stay those of the leaderboard.
+
+    Args:
+        position_scale_m: Normalisation of observed positions.
+        max_speed_m_s: Normalisation of observed velocities.
+        max_rate_rad_s: Normalisation of the observed heading rate.
+        limit_rad_s: The wheel-speed limit ``q̇_max``.
+        bound: Bound of the observation's components.
+        weights: Reward weights ``(w_p, w_h, w_c, w_r)``.
+        position_reward_scale_m: Length scale of the position term.
+        heading_reward_scale_rad: Angle scale of the heading term.
+        max_error_m: Position error that terminates the episode.
+        noise_std: Standard deviations of the position and heading noise.
+    """
+    consts = np.empty(16)
+    consts[C_INV_POSITION] = 1.0 / position_scale_m
+    consts[C_INV_PI] = 1.0 / math.pi
+    consts[C_INV_SPEED] = 1.0 / max_speed_m_s
+    consts[C_MAX_RATE] = max_rate_rad_s
+    consts[C_INV_LIMIT] = 1.0 / limit_rad_s
+    consts[C_BOUND] = bound
+    consts[C_W_POSITION], consts[C_W_HEADING], consts[C_W_CLIP], consts[C_W_RATE] = weights
+    consts[C_POSITION_SCALE] = position_reward_scale_m
+    consts[C_HEADING_SCALE] = heading_reward_scale_rad
+    consts[C_LIMIT] = limit_rad_s
+    consts[C_MAX_ERROR] = max_error_m
+    consts[C_NOISE_POSITION], consts[C_NOISE_HEADING] = noise_std
     return consts
 
 

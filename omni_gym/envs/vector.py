@@ -33,8 +33,22 @@ from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
-from omni_gym.envs.core import Mode, TrackingCore
+from omni_gym.envs.core import REWARD_TERMS, Mode, TrackingCore
 from omni_gym.envs.episode_start import Reference, ResetPlan, reset_options
+from omni_gym.envs.step_math import (
+    R_HEADING,
+    R_RATE,
+    R_VX,
+    R_X,
+    REF_COLUMNS,
+    S_COS,
+    S_E_HEADING,
+    S_E_POS,
+    S_PHI,
+    S_SIN,
+    S_X,
+    SENSED_ROWS,
+)
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.sim.physics import PhysicsParams
@@ -312,7 +326,8 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
                 ("action_clipped", action_clipped),
             ):
                 self._put(info, key, value, mask)
-            self._put_dict(info, "reward_terms", out.terms, mask)
+            terms = dict(zip(REWARD_TERMS, out.terms, strict=True))
+            self._put_dict(info, "reward_terms", terms, mask)
             if safety is not None:
                 self._put_dict(info, "safety", safety, mask)
         return obs, reward, terminated, truncated, info
@@ -530,9 +545,8 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
 _PREVIOUS_CORE_NAMES = (
     "config", "true_robot", "model_robot", "physics_params", "physics", "dt", "_n", "_limit",
     "_look", "_obs_dim", "_action_scale", "_residual_scale", "_ik_model", "_ik_cols",
-    "controller", "safety_layer", "_position_first", "_noise", "_ref_pos", "_ref_vel",
-    "_ref_heading", "_ref_rate", "_row_base", "_trajectories", "_step_count", "_prev_action",
-    "_bias", "_measured", "_poses", "_wheels", "_e_pos", "_e_heading", "_last_cmd", "_has_cmd",
+    "controller", "safety_layer", "_position_first", "_noise", "_row_base", "_trajectories",
+    "_step_count", "_prev_action", "_bias", "_poses", "_wheels", "_last_cmd", "_has_cmd",
     "_last_clipped",
 )  # fmt: skip
 
@@ -540,8 +554,9 @@ _PREVIOUS_CORE_NAMES = (
 def _split_previous_state(state: dict[str, Any], mode: Mode) -> dict[str, Any]:
     """The state of a vector env pickled before the core existed, as this version's.
 
-    That version held the core's attributes itself (under the same names, but for the
-    ``(cos φ, sin φ)`` rows, the reference length and the reset plan).
+    That version held the core's attributes itself, under the same names but for the
+    references (one array per quantity), what the kernels sensed (``_measured``, ``_cos``,
+    ``_sin``, ``_e_pos``, ``_e_heading``), the reference length and the reset plan.
     """
     state = dict(state)
     vector_names = (
@@ -557,9 +572,20 @@ def _split_previous_state(state: dict[str, Any], mode: Mode) -> dict[str, Any]:
         observation_space=own["single_observation_space"],
         action_space=own["single_action_space"],
         ref_steps=state["_ref_steps"],
-        _cs=np.stack([state["_cos"], state["_sin"]]),
         default_plan=state["_default_plan"],
+        _no_noise=np.zeros((0, 3)),
     )
+    ref = np.empty((*state["_ref_heading"].shape, REF_COLUMNS))
+    ref[:, :, R_X : R_X + 2] = state["_ref_pos"]
+    ref[:, :, R_VX : R_VX + 2] = state["_ref_vel"]
+    ref[:, :, R_HEADING] = state["_ref_heading"]
+    ref[:, :, R_RATE] = state["_ref_rate"]
+    sensed = np.zeros((SENSED_ROWS, own["num_envs"]))
+    sensed[S_X : S_PHI + 1] = np.asarray(state["_measured"]).T
+    sensed[S_COS], sensed[S_SIN] = state["_cos"], state["_sin"]
+    sensed[S_E_POS], sensed[S_E_HEADING] = state["_e_pos"], state["_e_heading"]
+    core_state.update(_ref=ref, _sensed=sensed, _e_pos=sensed[S_E_POS])
+    core_state["_e_heading"] = sensed[S_E_HEADING]
     core = TrackingCore.__new__(TrackingCore)
     core.__setstate__(core_state)
     return {**own, "core": core}

@@ -630,17 +630,30 @@ def test_a_replaced_layer_with_another_priority_acts_like_that_priority() -> Non
 
 
 def previous_version_state(envs: OmniTrackVectorEnv) -> dict[str, Any]:
-    """What the previous version pickled: the core's attributes on the vector env itself."""
+    """What the previous version pickled: the core's state on the vector env itself, with one
+    reference array per quantity and the sensed pose, cos/sin and errors as arrays of their own.
+    """
     state = dict(envs.__dict__)
     core = state.pop("core").__getstate__()
-    for name in ("mode", "observation_space", "action_space", "_points_row", "_obs_scales"):
+    for name in ("mode", "observation_space", "action_space", "_points_row", "_consts"):
         del core[name]
-    del core["_step_consts"]
-    cs = core.pop("_cs")
+    ref, sensed = core.pop("_ref"), core.pop("_sensed")
     state.update(core)
     state.update(
-        _cos=cs[0], _sin=cs[1], _ref_steps=core["ref_steps"], _default_plan=core["default_plan"]
+        _ref_pos=ref[:, :, 0:2].copy(),
+        _ref_vel=ref[:, :, 2:4].copy(),
+        _ref_heading=ref[:, :, 4].copy(),
+        _ref_rate=ref[:, :, 5].copy(),
+        _measured=sensed[0:3].T.copy(),
+        _cos=sensed[3].copy(),
+        _sin=sensed[4].copy(),
+        _e_pos=sensed[5].copy(),
+        _e_heading=sensed[6].copy(),
+        _ref_steps=core["ref_steps"],
+        _default_plan=core["default_plan"],
     )
+    for name in ("ref_steps", "default_plan", "_no_noise"):
+        del state[name]
     state["_compiled_certify"] = True  # an attribute of an even earlier version
     return state
 
