@@ -51,11 +51,6 @@ from omni_gym.control.trajectories import ReferenceSample, Trajectory
 from omni_gym.envs.config import EnvConfig, check_keys
 from omni_gym.envs.episode_start import Episode, ResetPlan
 from omni_gym.envs.step_math import (
-    R_HEADING,
-    R_RATE,
-    R_VX,
-    R_X,
-    REF_COLUMNS,
     S_COS,
     S_E_HEADING,
     S_E_POS,
@@ -72,6 +67,7 @@ from omni_gym.envs.step_math import (
     python_sum_over_tasks,
     step_constants,
     twist_task_contributions,
+    twist_wheel_commands,
 )
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
@@ -249,7 +245,7 @@ class TrackingCore:
         self._obs_dim = self.observation_space.shape[0]
         self._action_scale, self._residual_scale = action_scales(cfg)
         self._ik_model = self.model_robot.IK
-        self._ik_cols = [np.ascontiguousarray(self._ik_model[:, j : j + 1]) for j in range(3)]
+        self._ik_rows = np.ascontiguousarray(self._ik_model)  # the direct kernel's operand
         self.controller = TrackingController(
             self.model_robot, cfg.gains(), cfg.priority, cfg.strategy
         )
@@ -261,8 +257,10 @@ class TrackingCore:
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.
         self.ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
-        # Robot k's reference at step t: row t of _ref[k], columns step_math.R_*.
-        self._ref = np.zeros((n_envs, steps, REF_COLUMNS))
+        self._ref_pos = np.zeros((n_envs, steps, 2))
+        self._ref_vel = np.zeros((n_envs, steps, 2))
+        self._ref_heading = np.zeros((n_envs, steps))
+        self._ref_rate = np.zeros((n_envs, steps))
         self._bind_flat_views()
         self._row_base = np.arange(n_envs, dtype=np.int64) * steps
         self._trajectories: list[Trajectory | None] = [None] * n_envs
@@ -355,11 +353,10 @@ class TrackingCore:
         for j, i in enumerate(idx.tolist()):
             ref, pose, bias = episodes[j]
             self._trajectories[i] = ref.trajectory
-            rows = self._ref[i]
-            rows[:, R_X : R_X + 2] = ref.position
-            rows[:, R_VX : R_VX + 2] = ref.velocity
-            rows[:, R_HEADING] = ref.heading
-            rows[:, R_RATE] = ref.rate
+            self._ref_pos[i] = ref.position
+            self._ref_vel[i] = ref.velocity
+            self._ref_heading[i] = ref.heading
+            self._ref_rate[i] = ref.rate
             poses[j] = pose
             self._bias[i] = bias
         self.physics.reset(idx, poses)
@@ -388,8 +385,8 @@ class TrackingCore:
         obs = np.empty((k, self._obs_dim), dtype=np.float32)
         observe_start(
             self._poses[idx], self._bias[idx], self._noise_draws(rngs), self._wheels[idx],
-            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_ref,
-            self._consts, sensed, obs,
+            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_pos,
+            self._flat_heading, self._flat_vel, self._flat_rate, self._consts, sensed, obs,
         )  # fmt: skip
         # A new array: the previous step's info holds the rows of the last one.
         self._sensed = self._sensed.copy()
@@ -411,6 +408,10 @@ class TrackingCore:
             The wheel commands (N, n) and, behind the safety layer, its batched report
             (``task_names``, ``scales``, ``intervened``, ``correction``).
         """
+        if self.mode == "direct":
+            cmd = np.empty((len(a), self._n))
+            twist_wheel_commands(a, self._action_scale, self._ik_rows, cmd)
+            return cmd, None
         return self._wheel_command(a, skip)
 
     def advance(self, cmd: FloatArray, a: FloatArray, resetting: BoolArray | None) -> FloatArray:
@@ -460,8 +461,9 @@ class TrackingCore:
         obs = np.empty((n, self._obs_dim), dtype=np.float32)
         post_step(
             self._poses, self._bias, self._noise_draws(rngs), wheels, np.ascontiguousarray(cmd),
-            a, prev, self._prev_action, self._flat(None), self._points_row, self._flat_ref,
-            self._consts, sensed, terminated, obs,
+            a, prev, self._prev_action, self._flat(None), self._points_row, self._flat_pos,
+            self._flat_heading, self._flat_vel, self._flat_rate, self._consts, sensed,
+            terminated, obs,
         )  # fmt: skip
         self._sensed = sensed
         self._e_pos, self._e_heading = sensed[S_E_POS], sensed[S_E_HEADING]
@@ -494,11 +496,11 @@ class TrackingCore:
         return {
             "pose": (float(pose[0]), float(pose[1]), float(pose[2])),
             "ref_pose": (
-                float(self._ref[i, k, R_X]),
-                float(self._ref[i, k, R_X + 1]),
-                float(self._ref[i, k, R_HEADING]),
+                float(self._ref_pos[i, k, 0]),
+                float(self._ref_pos[i, k, 1]),
+                float(self._ref_heading[i, k]),
             ),
-            "ref_path": self._ref[i, : self.config.episode_steps + 1, R_X : R_X + 2].copy()
+            "ref_path": self._ref_pos[i, : self.config.episode_steps + 1].copy()
             if started
             else np.zeros((0, 2)),
             "wheel_positions": self.true_robot.wheel_positions,
@@ -555,20 +557,15 @@ class TrackingCore:
 
     # -------------------------------------------------------------------- internals
     def _bind_flat_views(self) -> None:
-        """Views of the references, per quantity and flat, as kernels and certification read them.
+        """Flat views of the references: row ``k·steps + t`` is robot ``k`` at step ``t``.
 
-        Row ``k·steps + t`` of a flat view is robot ``k`` at step ``t``.
+        Views of C-contiguous arrays, so that ``take`` gathers rows without a copy.
         """
-        ref = self._ref
-        self._ref_pos = ref[:, :, R_X : R_X + 2]
-        self._ref_vel = ref[:, :, R_VX : R_VX + 2]
-        self._ref_heading = ref[:, :, R_HEADING]
-        self._ref_rate = ref[:, :, R_RATE]
-        self._flat_ref = flat = ref.reshape(self.num_envs * self.ref_steps, REF_COLUMNS)
-        self._flat_pos = flat[:, R_X : R_X + 2]
-        self._flat_vel = flat[:, R_VX : R_VX + 2]
-        self._flat_heading = flat[:, R_HEADING]
-        self._flat_rate = flat[:, R_RATE]
+        rows = self.num_envs * self.ref_steps
+        self._flat_pos = self._ref_pos.reshape(rows, 2)
+        self._flat_vel = self._ref_vel.reshape(rows, 2)
+        self._flat_heading = self._ref_heading.reshape(rows)
+        self._flat_rate = self._ref_rate.reshape(rows)
 
     def _compiled_constants(self) -> None:
         """The constants of the step kernels, derived from the config."""
@@ -609,13 +606,8 @@ class TrackingCore:
     def _wheel_command(
         self, a: FloatArray, skip: BoolArray | None
     ) -> tuple[FloatArray, dict[str, Any] | None]:
-        """What reaches the actuators, and the safety layer's report (batched)."""
+        """What reaches the actuators behind the safety layer, and its report (batched)."""
         scaled = a * self._action_scale
-        if self.mode == "direct":
-            # IK·twist per sub-env: (n, 1) columns against (B,) rows (long inner loops).
-            ik = self._ik_cols
-            vx, vy, w = scaled.T
-            return np.ascontiguousarray((ik[0] * vx + ik[1] * vy + ik[2] * w).T), None
         layer = self.safety_layer
         assert layer is not None
         flat = self._flat(None)
@@ -750,7 +742,10 @@ class TrackingCore:
 
 #: The attributes of :meth:`TrackingCore.episode_state`.
 _EPISODE_STATE = (
-    "_ref",
+    "_ref_pos",
+    "_ref_vel",
+    "_ref_heading",
+    "_ref_rate",
     "_trajectories",
     "_step_count",
     "_prev_action",
@@ -763,13 +758,8 @@ _EPISODE_STATE = (
     "_last_clipped",
 )
 
-#: Views of ``_ref`` (rebound after unpickling and loading).
+#: Views of the references (rebound after unpickling and loading).
 _REFERENCE_VIEWS = (
-    "_ref_pos",
-    "_ref_vel",
-    "_ref_heading",
-    "_ref_rate",
-    "_flat_ref",
     "_flat_pos",
     "_flat_vel",
     "_flat_heading",

@@ -40,10 +40,6 @@ BoolArray = NDArray[np.bool_]
 
 TWO_PI = 2.0 * math.pi
 
-#: Columns of a reference row: position, velocity (world frame), heading, heading rate.
-R_X, R_Y, R_VX, R_VY, R_HEADING, R_RATE = range(6)
-#: Width of a reference row.
-REF_COLUMNS = 6
 #: Entries of the constants array (:func:`step_constants`).
 (
     C_INV_POSITION, C_INV_PI, C_INV_SPEED, C_MAX_RATE, C_INV_LIMIT, C_BOUND, C_W_POSITION,
@@ -60,7 +56,6 @@ REF_COLUMNS = 6
 SENSED_ROWS = 12
 
 __all__ = [
-    "REF_COLUMNS",
     "SENSED_ROWS",
     "controller_contributions",
     "errors_row",
@@ -72,6 +67,7 @@ __all__ = [
     "reward_row",
     "step_constants",
     "twist_task_contributions",
+    "twist_wheel_commands",
     "wrap_angle",
     "wrap_angles",
 ]
@@ -130,14 +126,21 @@ def measure_row(
 
 
 @jit_inline
-def errors_row(b: int, poses: FloatArray, k: int, ref: FloatArray, sensed: FloatArray) -> None:
+def errors_row(
+    b: int,
+    poses: FloatArray,
+    k: int,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    sensed: FloatArray,
+) -> None:
     """Robot ``b``'s true errors ``‖r_d − r‖`` and ``wrap(φ_d − φ)`` into column ``b``.
 
-    ``k`` is the row of the robot's current reference point in the flat reference ``ref``.
+    ``k`` is the row of the robot's current reference point in the flat reference arrays.
     """
-    ex, ey = ref[k, R_X] - poses[b, 0], ref[k, R_Y] - poses[b, 1]
+    ex, ey = ref_pos[k, 0] - poses[b, 0], ref_pos[k, 1] - poses[b, 1]
     sensed[S_E_POS, b] = math.sqrt(ex * ex + ey * ey)
-    sensed[S_E_HEADING, b] = wrap_angle(ref[k, R_HEADING] - poses[b, 2])
+    sensed[S_E_HEADING, b] = wrap_angle(ref_heading[k] - poses[b, 2])
 
 
 @jit_inline
@@ -185,7 +188,10 @@ def observe_row(
     wheels: FloatArray,
     prev: FloatArray,
     points: IntArray,
-    ref: FloatArray,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
     consts: FloatArray,
     row: FloatArray,
     out: Float32Array,
@@ -193,7 +199,8 @@ def observe_row(
     """Robot ``b``'s observation into ``out[b]`` (the env docstring's table).
 
     From the sensed pose in column ``b`` of ``sensed``, in the body frame: the position error
-    and the wrapped heading error at the current reference point (row ``k`` of ``ref``), the
+    and the wrapped heading error at the current reference point (row ``k`` of the flat
+    reference arrays), the
     feed-forward velocities, the same errors at each look-ahead point ``k + points[j]``, the
     wheel speeds, the previous action and ``(cos φ, sin φ)``; each scaled, cast to float32 and
     clipped to ``±consts[C_BOUND]``. ``row`` is float64 scratch of the observation's length.
@@ -207,15 +214,15 @@ def observe_row(
     col_w = 3 + 3 * n_pts
     for j in range(n_pts):
         p = k + points[j]
-        ex, ey = ref[p, R_X] - x, ref[p, R_Y] - y
+        ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
         col = 0 if j == 0 else 3 + 3 * j
         row[col] = (cb * ex + sb * ey) * inv_p
         row[col + 1] = (-sb * ex + cb * ey) * inv_p
-        row[col + 2] = wrap_angle(ref[p, R_HEADING] - phi) * inv_pi
-    vx, vy = ref[k, R_VX], ref[k, R_VY]
+        row[col + 2] = wrap_angle(ref_heading[p] - phi) * inv_pi
+    vx, vy = ref_vel[k, 0], ref_vel[k, 1]
     row[3] = (cb * vx + sb * vy) * inv_v
     row[4] = (-sb * vx + cb * vy) * inv_v
-    row[5] = ref[k, R_RATE] / consts[C_MAX_RATE]
+    row[5] = ref_rate[k] / consts[C_MAX_RATE]
     inv_lim = consts[C_INV_LIMIT]
     for i in range(nw):
         row[col_w + i] = wheels[b, i] * inv_lim
@@ -234,6 +241,27 @@ def observe_row(
 
 
 @jit
+def twist_wheel_commands(
+    action: FloatArray, scale: FloatArray, ik: FloatArray, out: FloatArray
+) -> None:
+    """``OmniTrack-v0``'s wheel commands: ``IK · (a ⊙ scale)`` per robot, into ``out`` (B, n).
+
+    Each wheel's speed is the dot product of its IK row with the scaled twist, summed left to
+    right (the actuators clip it later).
+
+    Args:
+        action: Actions in ``[-1, 1]`` (B, 3).
+        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
+        ik: The model robot's inverse kinematics (n, 3), C-contiguous.
+        out: Destination (B, n).
+    """
+    for b in range(action.shape[0]):
+        vx, vy, w = action[b, 0] * scale[0], action[b, 1] * scale[1], action[b, 2] * scale[2]
+        for i in range(ik.shape[0]):
+            out[b, i] = ik[i, 0] * vx + ik[i, 1] * vy + ik[i, 2] * w
+
+
+@jit
 def observe_start(
     poses: FloatArray,
     bias: FloatArray,
@@ -242,7 +270,10 @@ def observe_start(
     prev: FloatArray,
     flat: IntArray,
     points: IntArray,
-    ref: FloatArray,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
     consts: FloatArray,
     sensed: FloatArray,
     obs: Float32Array,
@@ -255,9 +286,12 @@ def observe_start(
         noise: Standard-normal sensor draws (B, 3), or (0, 3) for none.
         wheels: Measured wheel speeds (B, n).
         prev: Previous actions the observations show (B, 3).
-        flat: Row of each robot's current reference point in ``ref`` (B,).
+        flat: Row of each robot's current reference point in the flat references (B,).
         points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
-        ref: Flat references (R, :data:`REF_COLUMNS`), columns ``R_*``.
+        ref_pos: Flat reference positions (R, 2).
+        ref_heading: Flat reference headings (R,).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_rate: Flat reference heading rates (R,).
         consts: :func:`step_constants`.
         sensed: Out: rows ``S_X`` … ``S_E_HEADING`` (``(SENSED_ROWS, B)``; the reward rows
             are not written).
@@ -267,8 +301,11 @@ def observe_start(
     for b in range(flat.shape[0]):
         k = flat[b]
         measure_row(b, poses, bias, noise, consts, sensed)
-        errors_row(b, poses, k, ref, sensed)
-        observe_row(b, sensed, k, wheels, prev, points, ref, consts, row, obs)
+        errors_row(b, poses, k, ref_pos, ref_heading, sensed)
+        observe_row(
+            b, sensed, k, wheels, prev, points, ref_pos, ref_heading, ref_vel, ref_rate, consts,
+            row, obs,
+        )  # fmt: skip
 
 
 @jit
@@ -283,7 +320,10 @@ def post_step(
     obs_prev: FloatArray,
     flat: IntArray,
     points: IntArray,
-    ref: FloatArray,
+    ref_pos: FloatArray,
+    ref_heading: FloatArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
     consts: FloatArray,
     sensed: FloatArray,
     terminated: Any,
@@ -304,9 +344,12 @@ def post_step(
         prev: The previous actions (B, 3), for the command-rate term.
         obs_prev: The previous actions the observations show (``action``, zero where a robot
             was just reset).
-        flat: Row of each robot's current reference point in ``ref`` (B,).
+        flat: Row of each robot's current reference point in the flat references (B,).
         points: Offsets of the current and look-ahead points.
-        ref: Flat references (R, :data:`REF_COLUMNS`), columns ``R_*``.
+        ref_pos: Flat reference positions (R, 2).
+        ref_heading: Flat reference headings (R,).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_rate: Flat reference heading rates (R,).
         consts: :func:`step_constants`.
         sensed: Out: ``(SENSED_ROWS, B)``, rows ``S_*``.
         terminated: Out: whether ``e_pos`` exceeds the termination error (B,), bool.
@@ -316,11 +359,14 @@ def post_step(
     max_err = consts[C_MAX_ERROR]
     for b in range(flat.shape[0]):
         k = flat[b]
-        errors_row(b, poses, k, ref, sensed)
+        errors_row(b, poses, k, ref_pos, ref_heading, sensed)
         measure_row(b, poses, bias, noise, consts, sensed)
         reward_row(b, cmd, action, prev, consts, sensed)
         terminated[b] = sensed[S_E_POS, b] > max_err
-        observe_row(b, sensed, k, wheels, obs_prev, points, ref, consts, row, obs)
+        observe_row(
+            b, sensed, k, wheels, obs_prev, points, ref_pos, ref_heading, ref_vel, ref_rate,
+            consts, row, obs,
+        )  # fmt: skip
 
 
 def step_constants(

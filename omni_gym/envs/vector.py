@@ -36,11 +36,6 @@ from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.core import REWARD_TERMS, Mode, TrackingCore
 from omni_gym.envs.episode_start import Reference, ResetPlan, reset_options
 from omni_gym.envs.step_math import (
-    R_HEADING,
-    R_RATE,
-    R_VX,
-    R_X,
-    REF_COLUMNS,
     S_COS,
     S_E_HEADING,
     S_E_POS,
@@ -544,8 +539,9 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
 #: What the previous version's vector env held of what the core holds now, by the same names.
 _PREVIOUS_CORE_NAMES = (
     "config", "true_robot", "model_robot", "physics_params", "physics", "dt", "_n", "_limit",
-    "_look", "_obs_dim", "_action_scale", "_residual_scale", "_ik_model", "_ik_cols",
-    "controller", "safety_layer", "_position_first", "_noise", "_row_base", "_trajectories",
+    "_look", "_obs_dim", "_action_scale", "_residual_scale", "_ik_model",
+    "controller", "safety_layer", "_position_first", "_noise", "_ref_pos", "_ref_vel",
+    "_ref_heading", "_ref_rate", "_row_base", "_trajectories",
     "_step_count", "_prev_action", "_bias", "_poses", "_wheels", "_last_cmd", "_has_cmd",
     "_last_clipped",
 )  # fmt: skip
@@ -555,7 +551,7 @@ def _split_previous_state(state: dict[str, Any], mode: Mode) -> dict[str, Any]:
     """The state of a vector env pickled before the core existed, as this version's.
 
     That version held the core's attributes itself, under the same names but for the
-    references (one array per quantity), what the kernels sensed (``_measured``, ``_cos``,
+    what the kernels sensed (``_measured``, ``_cos``,
     ``_sin``, ``_e_pos``, ``_e_heading``), the reference length and the reset plan.
     """
     state = dict(state)
@@ -567,6 +563,7 @@ def _split_previous_state(state: dict[str, Any], mode: Mode) -> dict[str, Any]:
     own = {name: state.pop(name) for name in vector_names if name in state}
     core_state = {name: state[name] for name in _PREVIOUS_CORE_NAMES}
     core_state.update(
+        _ik_rows=np.ascontiguousarray(state["_ik_model"]),
         num_envs=own["num_envs"],
         mode=mode,
         observation_space=own["single_observation_space"],
@@ -575,16 +572,11 @@ def _split_previous_state(state: dict[str, Any], mode: Mode) -> dict[str, Any]:
         default_plan=state["_default_plan"],
         _no_noise=np.zeros((0, 3)),
     )
-    ref = np.empty((*state["_ref_heading"].shape, REF_COLUMNS))
-    ref[:, :, R_X : R_X + 2] = state["_ref_pos"]
-    ref[:, :, R_VX : R_VX + 2] = state["_ref_vel"]
-    ref[:, :, R_HEADING] = state["_ref_heading"]
-    ref[:, :, R_RATE] = state["_ref_rate"]
     sensed = np.zeros((SENSED_ROWS, own["num_envs"]))
     sensed[S_X : S_PHI + 1] = np.asarray(state["_measured"]).T
     sensed[S_COS], sensed[S_SIN] = state["_cos"], state["_sin"]
     sensed[S_E_POS], sensed[S_E_HEADING] = state["_e_pos"], state["_e_heading"]
-    core_state.update(_ref=ref, _sensed=sensed, _e_pos=sensed[S_E_POS])
+    core_state.update(_sensed=sensed, _e_pos=sensed[S_E_POS])
     core_state["_e_heading"] = sensed[S_E_HEADING]
     core = TrackingCore.__new__(TrackingCore)
     core.__setstate__(core_state)

@@ -630,20 +630,16 @@ def test_a_replaced_layer_with_another_priority_acts_like_that_priority() -> Non
 
 
 def previous_version_state(envs: OmniTrackVectorEnv) -> dict[str, Any]:
-    """What the previous version pickled: the core's state on the vector env itself, with one
-    reference array per quantity and the sensed pose, cos/sin and errors as arrays of their own.
+    """What the previous version pickled: the core's state on the vector env itself, with the
+    sensed pose, cos/sin and errors as arrays of their own.
     """
     state = dict(envs.__dict__)
     core = state.pop("core").__getstate__()
     for name in ("mode", "observation_space", "action_space", "_points_row", "_consts"):
         del core[name]
-    ref, sensed = core.pop("_ref"), core.pop("_sensed")
+    sensed = core.pop("_sensed")
     state.update(core)
     state.update(
-        _ref_pos=ref[:, :, 0:2].copy(),
-        _ref_vel=ref[:, :, 2:4].copy(),
-        _ref_heading=ref[:, :, 4].copy(),
-        _ref_rate=ref[:, :, 5].copy(),
         _measured=sensed[0:3].T.copy(),
         _cos=sensed[3].copy(),
         _sin=sensed[4].copy(),
