@@ -89,28 +89,22 @@ def _cos_sin_into(x: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
 
 
 def cos_sin_array(x: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``math.cos`` and ``math.sin`` elementwise, to the last bit (shape kept)."""
+    """``math.cos`` and ``math.sin`` elementwise, to the last bit (shape kept).
+
+    The C library's functions in a loop, compiled or (``OMNI_GYM_JIT=0``) interpreted.
+    """
     flat = np.ascontiguousarray(x, dtype=np.float64).ravel()
-    shape = np.shape(x)
-    if not JIT_ENABLED:
-        values = flat.tolist()
-        cos = np.fromiter(map(math.cos, values), dtype=np.float64, count=flat.size)
-        sin = np.fromiter(map(math.sin, values), dtype=np.float64, count=flat.size)
-        return cos.reshape(shape), sin.reshape(shape)
     cos, sin = np.empty_like(flat), np.empty_like(flat)
     _cos_sin_into(flat, cos, sin)
-    return cos.reshape(shape), sin.reshape(shape)
+    return cos.reshape(np.shape(x)), sin.reshape(np.shape(x))
 
 
 def tanh_array(x: FloatArray) -> FloatArray:
     """``math.tanh`` elementwise, to the last bit (numpy's SIMD ``tanh`` may differ from it).
 
-    The C library's ``tanh`` in a compiled loop, or through ``map`` without numba.
+    The C library's ``tanh`` in a loop, compiled or (``OMNI_GYM_JIT=0``) interpreted.
     """
     flat = np.ascontiguousarray(x, dtype=np.float64).ravel()
-    if not JIT_ENABLED:
-        vals = map(math.tanh, flat.tolist())
-        return np.fromiter(vals, dtype=np.float64, count=flat.size).reshape(np.shape(x))
     out = np.empty_like(flat)
     _tanh_into(flat, out)
     return out.reshape(np.shape(x))
