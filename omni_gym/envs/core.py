@@ -95,6 +95,7 @@ __all__ = [
     "POSITION_REWARD_SCALE_M",
     "POSITION_SCALE_M",
     "REWARD_TERMS",
+    "CoreAttributes",
     "Mode",
     "RobotView",
     "Sensed",
@@ -147,6 +148,42 @@ class Sensed:
     measured_wheels: FloatArray
     clipped: BoolArray
     wall_contact: BoolArray
+
+
+class CoreAttributes:
+    """An env's configuration and models, read from its :class:`TrackingCore` (both envs)."""
+
+    core: TrackingCore
+
+    @property
+    def config(self) -> EnvConfig:
+        """The validated configuration."""
+        return self.core.config
+
+    @property
+    def true_robot(self) -> OmniRobot:
+        """The simulated robot."""
+        return self.core.true_robot
+
+    @property
+    def model_robot(self) -> OmniRobot:
+        """The robot model the controller and the safety layer assume."""
+        return self.core.model_robot
+
+    @property
+    def physics_params(self) -> PhysicsParams:
+        """The physical parameters."""
+        return self.core.physics_params
+
+    @property
+    def dt(self) -> float:
+        """The control period (s)."""
+        return self.core.dt
+
+    @property
+    def controller(self) -> TrackingController:
+        """The classical controller (the residual env's first tasks)."""
+        return self.core.controller
 
 
 class RobotView:

@@ -18,7 +18,6 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
@@ -28,6 +27,7 @@ from omni_gym.envs.core import (
     POSITION_REWARD_SCALE_M,
     POSITION_SCALE_M,
     REWARD_TERMS,
+    CoreAttributes,
     Mode,
     RobotView,
     TrackingCore,
@@ -35,8 +35,6 @@ from omni_gym.envs.core import (
     env_spaces,
 )
 from omni_gym.envs.episode_start import reset_options
-from omni_gym.model.robot import OmniRobot
-from omni_gym.sim.physics import PhysicsParams
 from omni_gym.validation import finite_vector
 
 FloatArray = NDArray[np.float64]
@@ -59,7 +57,7 @@ __all__ = [
 _ONLY = np.zeros(1, dtype=np.int64)
 
 
-class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
+class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     """A three-wheeled omni robot tracks a position-and-heading reference under wheel saturation.
 
     The robot is the paper's Volksbot omni (ρ = 0.05 m, wheels at 0°, 120°, 240°, q̇_max =
@@ -201,39 +199,9 @@ class OmniTrackEnv(gym.Env[ObsArray, ObsArray]):
         return self._configured_trajectory if current is None else current
 
     @property
-    def config(self) -> EnvConfig:
-        """The validated configuration."""
-        return self.core.config
-
-    @property
-    def true_robot(self) -> OmniRobot:
-        """The simulated robot."""
-        return self.core.true_robot
-
-    @property
-    def model_robot(self) -> OmniRobot:
-        """The robot model the controller and the safety layer assume."""
-        return self.core.model_robot
-
-    @property
-    def physics_params(self) -> PhysicsParams:
-        """The physical parameters."""
-        return self.core.physics_params
-
-    @property
     def physics(self) -> RobotView:
         """The robot's physical state (pose, velocities, wheel speeds, actuator flags)."""
         return RobotView(self.core.physics, 0)
-
-    @property
-    def controller(self) -> TrackingController:
-        """The classical controller (the residual env's first tasks)."""
-        return self.core.controller
-
-    @property
-    def dt(self) -> float:
-        """The control period (s)."""
-        return self.core.dt
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(

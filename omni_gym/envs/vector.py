@@ -29,11 +29,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
-from omni_gym.envs.core import REWARD_TERMS, Mode, TrackingCore
+from omni_gym.envs.core import REWARD_TERMS, CoreAttributes, Mode, TrackingCore
 from omni_gym.envs.episode_start import Reference, ResetPlan, reset_options
 from omni_gym.envs.step_math import (
     S_COS,
@@ -44,9 +43,7 @@ from omni_gym.envs.step_math import (
     S_X,
     SENSED_ROWS,
 )
-from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics
-from omni_gym.sim.physics import PhysicsParams
 from omni_gym.validation import is_integer
 
 FloatArray = NDArray[np.float64]
@@ -67,7 +64,7 @@ RESET_MASK = "reset_mask"
 # ------------------------------------------------------------------------------------------
 
 
-class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
+class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
     """``num_envs`` copies of ``OmniTrack-v0`` simulated and computed as one batch.
 
     Each sub-environment ``k`` is the single :class:`~omni_gym.envs.omni_track.OmniTrackEnv`
@@ -152,39 +149,9 @@ class OmniTrackVectorEnv(VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
 
     # -------------------------------------------------------------------- properties
     @property
-    def config(self) -> EnvConfig:
-        """The validated configuration (shared by every sub-env)."""
-        return self.core.config
-
-    @property
-    def true_robot(self) -> OmniRobot:
-        """The simulated robot."""
-        return self.core.true_robot
-
-    @property
-    def model_robot(self) -> OmniRobot:
-        """The robot model the controller and the safety layer assume."""
-        return self.core.model_robot
-
-    @property
-    def physics_params(self) -> PhysicsParams:
-        """The physical parameters."""
-        return self.core.physics_params
-
-    @property
     def physics(self) -> BatchOmniPhysics:
         """The batched physics of every sub-env's robot."""
         return self.core.physics
-
-    @property
-    def dt(self) -> float:
-        """The control period (s)."""
-        return self.core.dt
-
-    @property
-    def controller(self) -> TrackingController:
-        """The classical controller (the residual env's first tasks)."""
-        return self.core.controller
 
     @property
     def safety_layer(self) -> SafetyLayer | None:
