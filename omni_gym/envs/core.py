@@ -31,10 +31,9 @@ import dataclasses
 import pickle
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
 from omni_gym.compiler import JIT_ENABLED
@@ -48,8 +47,18 @@ from omni_gym.control.safety_kernels import (
 from omni_gym.control.saturation import Task, saturate_batch
 from omni_gym.control.saturation import _check_finite as check_finite
 from omni_gym.control.trajectories import ReferenceSample, Trajectory
-from omni_gym.envs.config import EnvConfig, check_keys
+from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import Episode, ResetPlan
+from omni_gym.envs.spec import (
+    HEADING_REWARD_SCALE_RAD,
+    OBS_BOUND,
+    POSITION_REWARD_SCALE_M,
+    POSITION_SCALE_M,
+    Mode,
+    action_scales,
+    env_spaces,
+    physics_params,
+)
 from omni_gym.envs.step_math import (
     S_COS,
     S_E_HEADING,
@@ -71,64 +80,14 @@ from omni_gym.envs.step_math import (
 )
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
-from omni_gym.sim.physics import PhysicsParams
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 ObsBatch = NDArray[np.float32]
-Mode = Literal["direct", "safe", "residual"]
-
-#: Normalisation of positions in the observation (m).
-POSITION_SCALE_M = 1.0
-#: Bound of every observation component after normalisation.
-OBS_BOUND = 10.0
-#: Length scale of the position reward term (m) and of the heading term (rad).
-POSITION_REWARD_SCALE_M = 0.5
-HEADING_REWARD_SCALE_RAD = 0.5
-#: Names of the reward terms, in the order of their sum.
-REWARD_TERMS = ("position", "heading", "clip", "command_rate")
-
-__all__ = [
-    "HEADING_REWARD_SCALE_RAD",
-    "OBS_BOUND",
-    "POSITION_REWARD_SCALE_M",
-    "POSITION_SCALE_M",
-    "REWARD_TERMS",
-    "CoreAttributes",
-    "Mode",
-    "RobotView",
-    "Sensed",
-    "TrackingCore",
-    "action_scales",
-    "env_spaces",
-    "physics_params",
-]
 
 
-def env_spaces(
-    cfg: EnvConfig, n_wheels: int
-) -> tuple[spaces.Box[np.float32], spaces.Box[np.float32]]:
-    """The observation space (see the table of :class:`OmniTrackEnv`) and the action space."""
-    obs_dim = 11 + 3 * len(cfg.lookahead_steps) + n_wheels
-    return (
-        spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32),
-        spaces.Box(-1.0, 1.0, (3,), np.float32),
-    )
-
-
-def action_scales(cfg: EnvConfig) -> tuple[FloatArray, FloatArray]:
-    """What an action of 1 commands: the twist ``(v_x, v_y, ω)`` and the residual twist."""
-    v, w = cfg.max_linear_speed_m_s, cfg.max_angular_speed_rad_s
-    rv, rw = cfg.residual_linear_speed_m_s, cfg.residual_angular_speed_rad_s
-    return np.array([v, v, w]), np.array([rv, rv, rw])
-
-
-def physics_params(cfg: EnvConfig) -> PhysicsParams:
-    """The configuration's physics overrides as :class:`PhysicsParams` (keys validated)."""
-    valid = [f.name for f in dataclasses.fields(PhysicsParams)]
-    check_keys(cfg.physics, valid, "physics parameter")
-    return PhysicsParams(**cfg.physics)
+__all__ = ["Sensed", "TrackingCore"]
 
 
 @dataclasses.dataclass(slots=True)
@@ -148,108 +107,6 @@ class Sensed:
     measured_wheels: FloatArray
     clipped: BoolArray
     wall_contact: BoolArray
-
-
-class CoreAttributes:
-    """An env's configuration and models, read from its :class:`TrackingCore` (both envs)."""
-
-    core: TrackingCore
-
-    @property
-    def config(self) -> EnvConfig:
-        """The validated configuration."""
-        return self.core.config
-
-    @property
-    def true_robot(self) -> OmniRobot:
-        """The simulated robot."""
-        return self.core.true_robot
-
-    @property
-    def model_robot(self) -> OmniRobot:
-        """The robot model the controller and the safety layer assume."""
-        return self.core.model_robot
-
-    @property
-    def physics_params(self) -> PhysicsParams:
-        """The physical parameters."""
-        return self.core.physics_params
-
-    @property
-    def dt(self) -> float:
-        """The control period (s)."""
-        return self.core.dt
-
-    @property
-    def controller(self) -> TrackingController:
-        """The classical controller (the residual env's first tasks)."""
-        return self.core.controller
-
-
-class RobotView:
-    """One robot of a batched physics, read like an :class:`~omni_gym.sim.physics.OmniPhysics`.
-
-    Read-only and live: every property reads the batch's current state of robot ``index``.
-
-    Args:
-        physics: The batched physics.
-        index: The robot.
-    """
-
-    def __init__(self, physics: BatchOmniPhysics, index: int) -> None:
-        self.batch = physics
-        self.index = index
-
-    @property
-    def pose(self) -> tuple[float, float, float]:
-        """``(x, y, φ)`` (m, m, rad)."""
-        x, y, phi = self.batch.poses[self.index].tolist()
-        return (x, y, phi)
-
-    @property
-    def velocity_world(self) -> tuple[float, float]:
-        """World-frame linear velocity (m/s)."""
-        vx, vy = self.batch.velocity_world[self.index].tolist()
-        return (vx, vy)
-
-    @property
-    def angular_velocity(self) -> float:
-        """Angular velocity (rad/s)."""
-        return float(self.batch.angular_velocity[self.index])
-
-    @property
-    def twist_body(self) -> FloatArray:
-        """Body twist ``(ᴮv_x, ᴮv_y, ω)``."""
-        row: FloatArray = self.batch.twist_body[self.index]
-        return row
-
-    @property
-    def wheel_speeds(self) -> FloatArray:
-        """Measured wheel speeds (rad/s)."""
-        row: FloatArray = self.batch.wheel_speeds[self.index]
-        return row
-
-    @property
-    def integral_torques_nm(self) -> FloatArray:
-        """PI integrator states (N m)."""
-        row: FloatArray = self.batch.integral_torques_nm[self.index]
-        return row
-
-    @property
-    def last_applied_cmd(self) -> FloatArray:
-        """The last command after the actuator clip (rad/s)."""
-        row: FloatArray = self.batch.last_applied_cmd[self.index]
-        return row
-
-    @property
-    def last_clipped(self) -> bool:
-        """Whether the actuator clipped in the last step."""
-        return bool(self.batch.last_clipped[self.index])
-
-    @property
-    def wall_contact(self) -> bool:
-        """Whether the chassis touched a wall in the last step."""
-        return bool(self.batch.wall_contact[self.index])
 
 
 class TrackingCore:

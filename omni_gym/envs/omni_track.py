@@ -21,20 +21,19 @@ from numpy.typing import NDArray
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
-from omni_gym.envs.core import (
+from omni_gym.envs.core import TrackingCore
+from omni_gym.envs.episode_start import reset_options
+from omni_gym.envs.spec import (
     HEADING_REWARD_SCALE_RAD,
     OBS_BOUND,
     POSITION_REWARD_SCALE_M,
     POSITION_SCALE_M,
     REWARD_TERMS,
-    CoreAttributes,
     Mode,
-    RobotView,
-    TrackingCore,
     action_scales,
     env_spaces,
 )
-from omni_gym.envs.episode_start import reset_options
+from omni_gym.envs.views import CoreAttributes, RobotView
 from omni_gym.validation import finite_vector
 
 FloatArray = NDArray[np.float64]
@@ -341,7 +340,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 safety layer (e.g. taken before a :class:`~omni_gym.envs.wrappers.SafetyWrapper` was
                 installed); nothing is changed then.
         """
-        if not isinstance(snapshot, Mapping) or "physics" not in snapshot:
+        keys = ("physics", "config", "mode", "safety", "started", "done", "last_info", "rng")
+        if not isinstance(snapshot, Mapping) or any(key not in snapshot for key in keys):
             raise ValueError("snapshot must be a dict returned by snapshot()")
         if snapshot.get("config") != self.config:
             raise ValueError("snapshot was taken in an env with another configuration")

@@ -32,8 +32,9 @@ from numpy.typing import NDArray
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
-from omni_gym.envs.core import REWARD_TERMS, CoreAttributes, Mode, TrackingCore
+from omni_gym.envs.core import TrackingCore
 from omni_gym.envs.episode_start import Reference, ResetPlan, reset_options
+from omni_gym.envs.spec import REWARD_TERMS, Mode
 from omni_gym.envs.step_math import (
     S_COS,
     S_E_HEADING,
@@ -43,6 +44,7 @@ from omni_gym.envs.step_math import (
     S_X,
     SENSED_ROWS,
 )
+from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.validation import is_integer
 
