@@ -22,6 +22,11 @@ both run the same code on the same arrays, robot ``k`` of a batch and a single e
 agree bit for bit by construction. Random draws stay with the envs, which own the generators
 (the single env's ``np_random``, the vector env's one per sub-env): the core takes them as
 arguments (``rngs``), one per robot concerned, and draws in the single env's order.
+
+The safety layer's batched certification (``_wheel_command`` for the safe and residual modes,
+``_certify_batch``, ``_certify_each``, ``_residual_tasks``) is the vector env's, moved here
+unchanged while the control package reworks it; it reads the core's arrays under their former
+names (``_measured``, ``_cos``, ``_sin``, ``_flat_*``).
 """
 
 from __future__ import annotations
@@ -94,7 +99,8 @@ __all__ = ["Sensed", "TrackingCore"]
 class Sensed:
     """What :meth:`TrackingCore.sense` reports of a step, every array with the batch axis.
 
-    ``terms`` holds the reward terms as rows ``(4, N)`` in :data:`REWARD_TERMS` order.
+    ``terms`` holds the reward terms as rows ``(4, N)``, in the order of
+    :data:`~omni_gym.envs.spec.REWARD_TERMS`.
     """
 
     e_pos: FloatArray
