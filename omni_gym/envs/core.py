@@ -177,6 +177,7 @@ class TrackingCore:
         self._no_noise = np.zeros((0, 3))
         self._last_cmd = np.zeros((n_envs, n))
         self._has_cmd = np.zeros(n_envs, dtype=bool)
+        self._all_stepped = np.ones(n_envs, dtype=bool)
         self._last_clipped = np.zeros(n_envs, dtype=bool)
         self.default_plan = ResetPlan.build(cfg, {}, self.physics_params, steps)
 
@@ -262,6 +263,7 @@ class TrackingCore:
         self.physics.reset(idx, poses)
         self._step_count[idx] = 0
         self._prev_action[idx] = 0.0
+        self._has_cmd = self._has_cmd.copy()
         self._has_cmd[idx] = False
 
     def restart(self, idx: IntArray, rngs: dict[int, np.random.Generator]) -> None:
@@ -352,9 +354,10 @@ class TrackingCore:
             stepped: The robots that were stepped (the others were just reset); ``None``: all.
         """
         phys = self.physics
-        # BatchOmniPhysics' read-outs are fresh copies, never views of the state it updates.
-        self._poses = np.asarray(phys.poses, dtype=np.float64)
-        self._wheels = wheels = np.asarray(phys.wheel_speeds, dtype=np.float64)
+        # BatchOmniPhysics' read-outs are fresh float64 / bool copies, never views of the state
+        # it updates, so they are kept and handed out as they are.
+        self._poses = phys.poses
+        self._wheels = wheels = phys.wheel_speeds
         n = self.num_envs
         sensed = np.empty((SENSED_ROWS, n))
         terminated = np.empty(n, dtype=bool)
@@ -367,13 +370,11 @@ class TrackingCore:
         )  # fmt: skip
         self._sensed = sensed
         self._e_pos, self._e_heading = sensed[S_E_POS], sensed[S_E_HEADING]
-        clipped = np.asarray(phys.last_clipped, dtype=bool)
+        clipped = phys.last_clipped
         self._last_cmd = cmd
         self._last_clipped = clipped
-        if stepped is None:
-            self._has_cmd[:] = True
-        else:
-            self._has_cmd = stepped.copy()
+        # Shared, never written in place (start_episodes replaces it).
+        self._has_cmd = self._all_stepped if stepped is None else stepped.copy()
         return Sensed(
             self._e_pos,
             self._e_heading,
@@ -381,10 +382,10 @@ class TrackingCore:
             sensed[S_REWARD],
             terminated,
             obs,
-            np.asarray(phys.last_applied_cmd, dtype=np.float64),
+            phys.last_applied_cmd,
             wheels,
             clipped,
-            np.asarray(phys.wall_contact, dtype=bool),
+            phys.wall_contact,
         )
 
     # -------------------------------------------------------------------- state

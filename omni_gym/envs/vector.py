@@ -540,6 +540,7 @@ def _split_previous_state(state: dict[str, Any], mode: Mode) -> dict[str, Any]:
         ref_steps=state["_ref_steps"],
         default_plan=state["_default_plan"],
         _no_noise=np.zeros((0, 3)),
+        _all_stepped=np.ones(own["num_envs"], dtype=bool),
     )
     sensed = np.zeros((SENSED_ROWS, own["num_envs"]))
     sensed[S_X : S_PHI + 1] = np.asarray(state["_measured"]).T

@@ -648,7 +648,7 @@ def previous_version_state(envs: OmniTrackVectorEnv) -> dict[str, Any]:
         _ref_steps=core["ref_steps"],
         _default_plan=core["default_plan"],
     )
-    for name in ("ref_steps", "default_plan", "_no_noise"):
+    for name in ("ref_steps", "default_plan", "_no_noise", "_all_stepped"):
         del state[name]
     state["_compiled_certify"] = True  # an attribute of an even earlier version
     return state
