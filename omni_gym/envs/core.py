@@ -2,7 +2,8 @@
 
 Design. :class:`TrackingCore` holds everything an ``OmniTrack`` episode is made of, for ``N``
 robots with a leading batch axis: the robot models, the physics
-(:class:`~omni_gym.sim.batch.BatchOmniPhysics`), each robot's sampled reference, the safety
+(:class:`~omni_gym.sim.batch.BatchOmniPhysics`, or for one robot
+:class:`~omni_gym.envs.one_robot.OneRobotPhysics`), each robot's sampled reference, the safety
 layer and the classical controller, and the per-step state (step counts, previous actions,
 sensor biases, sensed poses, errors, observations). Its step is four calls the envs make in
 order:
@@ -54,6 +55,7 @@ from omni_gym.control.saturation import _check_finite as check_finite
 from omni_gym.control.trajectories import ReferenceSample, Trajectory
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import Episode, ResetPlan
+from omni_gym.envs.one_robot import OneRobotPhysics
 from omni_gym.envs.spec import (
     HEADING_REWARD_SCALE_RAD,
     OBS_BOUND,
@@ -85,6 +87,7 @@ from omni_gym.envs.step_math import (
 )
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
+from omni_gym.sim.physics import PhysicsParams
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -122,12 +125,21 @@ class TrackingCore:
         config: The validated env configuration.
         mode: ``"direct"``, ``"safe"`` or ``"residual"`` (what reaches the wheels).
         num_envs: Number of robots ``N``.
+        physics: The physics backend, built as ``physics(robot, params, num_envs)``; its
+            read-outs (``poses``, ``wheel_speeds``, ``last_applied_cmd``, ``last_clipped``,
+            ``wall_contact``) must be fresh arrays with the batch axis.
 
     Raises:
         ValueError: On a bad ``num_envs`` or physics parameter.
     """
 
-    def __init__(self, config: EnvConfig, mode: Mode, num_envs: int) -> None:
+    def __init__(
+        self,
+        config: EnvConfig,
+        mode: Mode,
+        num_envs: int,
+        physics: Callable[[OmniRobot, PhysicsParams, int], Any] = BatchOmniPhysics,
+    ) -> None:
         n_envs = check_num_envs(num_envs)
         self.num_envs = n_envs
         self.mode: Mode = mode
@@ -135,7 +147,9 @@ class TrackingCore:
         self.true_robot: OmniRobot = cfg.true_robot()
         self.model_robot: OmniRobot = cfg.model_robot()
         self.physics_params = physics_params(cfg)
-        self.physics = BatchOmniPhysics(self.true_robot, self.physics_params, n_envs)
+        self.physics: BatchOmniPhysics | OneRobotPhysics = physics(
+            self.true_robot, self.physics_params, n_envs
+        )
         self.dt = self.physics_params.control_period_s
         n = self.true_robot.n_wheels
         self._n = n
@@ -354,8 +368,8 @@ class TrackingCore:
             stepped: The robots that were stepped (the others were just reset); ``None``: all.
         """
         phys = self.physics
-        # BatchOmniPhysics' read-outs are fresh float64 / bool copies, never views of the state
-        # it updates, so they are kept and handed out as they are.
+        # The read-outs are fresh float64 / bool copies, never views of the state the physics
+        # updates, so they are kept and handed out as they are.
         self._poses = phys.poses
         self._wheels = wheels = phys.wheel_speeds
         n = self.num_envs

@@ -23,6 +23,7 @@ from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.core import TrackingCore
 from omni_gym.envs.episode_start import reset_options
+from omni_gym.envs.one_robot import OneRobotPhysics
 from omni_gym.envs.spec import (
     HEADING_REWARD_SCALE_RAD,
     OBS_BOUND,
@@ -33,7 +34,8 @@ from omni_gym.envs.spec import (
     action_scales,
     env_spaces,
 )
-from omni_gym.envs.views import CoreAttributes, RobotView
+from omni_gym.envs.views import CoreAttributes
+from omni_gym.sim.physics import OmniPhysics
 from omni_gym.validation import finite_vector
 
 FloatArray = NDArray[np.float64]
@@ -169,7 +171,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             )
         self.render_mode = render_mode
         config = EnvConfig.from_kwargs(**options)
-        self.core = core = TrackingCore(config, self.mode, 1)
+        self.core = core = TrackingCore(config, self.mode, 1, OneRobotPhysics)
         self.observation_space, self.action_space = core.observation_space, core.action_space
         self._configured_trajectory = config.make_trajectory()
         self._renderer: Any = None
@@ -198,9 +200,11 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         return self._configured_trajectory if current is None else current
 
     @property
-    def physics(self) -> RobotView:
-        """The robot's physical state (pose, velocities, wheel speeds, actuator flags)."""
-        return RobotView(self.core.physics, 0)
+    def physics(self) -> OmniPhysics:
+        """The robot's simulation (pose, velocities, wheel speeds, actuator flags, snapshots)."""
+        physics = self.core.physics
+        assert isinstance(physics, OneRobotPhysics)  # built so in __init__
+        return physics.sim
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(

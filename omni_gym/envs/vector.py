@@ -153,7 +153,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     @property
     def physics(self) -> BatchOmniPhysics:
         """The batched physics of every sub-env's robot."""
-        return self.core.physics
+        physics = self.core.physics
+        assert isinstance(physics, BatchOmniPhysics)  # the core's default backend
+        return physics
 
     @property
     def safety_layer(self) -> SafetyLayer | None:
