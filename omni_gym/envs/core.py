@@ -103,7 +103,9 @@ class Sensed:
     """What :meth:`TrackingCore.sense` reports of a step, every array with the batch axis.
 
     ``terms`` holds the reward terms as rows ``(4, N)``, in the order of
-    :data:`~omni_gym.envs.spec.REWARD_TERMS`.
+    :data:`~omni_gym.envs.spec.REWARD_TERMS`; ``rows`` is the kernel's whole ``sensed`` array
+    (rows ``step_math.S_*``), of which ``e_pos``, ``e_heading``, ``terms`` and ``reward`` are
+    views.
     """
 
     e_pos: FloatArray
@@ -116,6 +118,7 @@ class Sensed:
     measured_wheels: FloatArray
     clipped: BoolArray
     wall_contact: BoolArray
+    rows: FloatArray
 
 
 class TrackingCore:
@@ -210,6 +213,10 @@ class TrackingCore:
     def step_count(self) -> IntArray:
         """Steps of each robot's current episode (a copy)."""
         return self._step_count.copy()
+
+    def steps_of(self, i: int) -> int:
+        """Steps of robot ``i``'s current episode."""
+        return int(self._step_count[i])
 
     @property
     def e_pos(self) -> FloatArray:
@@ -400,6 +407,7 @@ class TrackingCore:
             wheels,
             clipped,
             phys.wall_contact,
+            sensed,
         )
 
     # -------------------------------------------------------------------- state

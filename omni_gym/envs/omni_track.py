@@ -34,6 +34,7 @@ from omni_gym.envs.spec import (
     action_scales,
     env_spaces,
 )
+from omni_gym.envs.step_math import S_E_HEADING, S_E_POS, S_POSITION, S_RATE, S_REWARD
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.physics import OmniPhysics
 from omni_gym.validation import finite_vector
@@ -258,15 +259,16 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         cmd, safety = core.wheel_command(a)
         prev = core.advance(cmd, a, None)
         out = core.sense(cmd, a, prev, (self.np_random,) if core.sensor_noise else ())
-        k = int(core.step_count[0])
+        col = out.rows[:, 0].tolist()  # the robot's sensed values as Python floats, at once
+        k = core.steps_of(0)
         terminated = bool(out.terminated[0])
         truncated = k >= self.config.episode_steps and not terminated
         self._done = terminated or truncated
         clipped, wall = bool(out.clipped[0]), bool(out.wall_contact[0])
         info: dict[str, Any] = {
             "t": k * self.dt,
-            "e_pos": float(out.e_pos[0]),
-            "e_heading": float(out.e_heading[0]),
+            "e_pos": col[S_E_POS],
+            "e_heading": col[S_E_HEADING],
             "wheel_cmd": cmd[0],
             "wheel_applied": out.applied[0],
             "wheel_measured": out.measured_wheels[0],
@@ -274,7 +276,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             "wall_contact": wall,
             "cost": 1.0 if (clipped or wall) else 0.0,
             "action_clipped": action_clipped,
-            "reward_terms": dict(zip(REWARD_TERMS, out.terms[:, 0].tolist(), strict=True)),
+            "reward_terms": dict(zip(REWARD_TERMS, col[S_POSITION : S_RATE + 1], strict=True)),
         }
         if safety is not None:
             info["safety"] = {
@@ -286,7 +288,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         self._last_info = info
         if self.render_mode == "human":
             self.render()
-        return out.obs[0], float(out.reward[0]), terminated, truncated, info
+        return out.obs[0], col[S_REWARD], terminated, truncated, info
 
     def render(self) -> NDArray[np.uint8] | None:
         """Draw the arena, reference, robot and telemetry (see :mod:`omni_gym.envs.render`)."""
