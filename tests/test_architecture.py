@@ -425,15 +425,10 @@ def split_place(place: str) -> tuple[str, str]:
     return module, rest.partition(": ")[2]
 
 
-#: Rule (b) violations on the branch today by module, without line numbers, one entry per
-#: occurrence (an entry listed twice allows two). Others are removing them: the list may only
-#: shrink, and the lead empties it at integration.
-ALLOWED_PRIVATE_ACCESS: dict[str, tuple[str, ...]] = {
-    "omni_gym.envs.vector": (
-        "imports _physics_params from omni_gym.envs.omni_track",
-        "imports _wrap from omni_gym.envs.omni_track",
-    ),
-}
+#: Rule (b) places that are allowed, by module, without line numbers, one entry per occurrence.
+#: Empty: no module reads another module's underscore names. The mechanism stays for a
+#: temporary, reviewed exception (an entry that no longer occurs fails too).
+ALLOWED_PRIVATE_ACCESS: dict[str, tuple[str, ...]] = {}
 
 
 def allow_list_report(places: list[str], allowed: dict[str, tuple[str, ...]]) -> str:

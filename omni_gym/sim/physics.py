@@ -93,6 +93,19 @@ class OmniPhysics:
         out._batch = batch.extract(index)
         return out
 
+    @classmethod
+    def view(cls, batch: BatchOmniPhysics) -> OmniPhysics:
+        """The single-robot interface on a batch of one (a view: it shares the batch's state).
+
+        Raises:
+            ValueError: If ``batch`` holds more than one robot.
+        """
+        if batch.num_envs != 1:
+            raise ValueError(f"a view needs a batch of one robot, got {batch.num_envs}")
+        out = cls.__new__(cls)
+        out._batch = batch
+        return out
+
     @property
     def robot(self) -> OmniRobot:
         """The robot's kinematics."""

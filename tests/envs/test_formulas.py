@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-import omni_gym.envs.vector as vector_module
 from omni_gym.envs.omni_track import OmniTrackEnv
 from omni_gym.envs.vector import OmniTrackVectorEnv
 
@@ -168,7 +167,7 @@ def test_single_env_step_reward_terms_and_observation_by_hand(
     assert info["reward_terms"]["command_rate"] < 0.0
 
 
-@pytest.mark.parametrize("num_envs", [2, vector_module.SCALAR_BELOW + 1])
+@pytest.mark.parametrize("num_envs", [2, 7])
 def test_vector_env_reward_terms_and_observation_by_hand(num_envs: int) -> None:
     """Every sub-env of the batched env, its scalar and batched paths, against the formulas."""
     env = OmniTrackVectorEnv(num_envs=num_envs, **KWARGS)
