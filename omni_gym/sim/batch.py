@@ -34,7 +34,14 @@ from omni_gym.sim.constants import (
     traction_constants,
 )
 from omni_gym.sim.params import PhysicsParams
-from omni_gym.sim.traction import STEP_DIVERGED, free_periods, read_back, walled_substep
+from omni_gym.sim.traction import (
+    STEP_BAD_COMMAND,
+    STEP_DIVERGED,
+    free_periods,
+    read_back,
+    restore_backup,
+    walled_substep,
+)
 from omni_gym.sim.world import ArenaWorld
 from omni_gym.types import BoolArray, FloatArray, IntArray
 from omni_gym.validation import finite_vector, is_integer
@@ -129,8 +136,12 @@ class BatchOmniPhysics:
         self._q = np.zeros((nenv, n))
         self._yi = np.zeros((nenv, n))
         self._u = np.zeros((nenv, n))
-        self._u_next = np.zeros((nenv, n))  # the next step writes here, then the two swap
-        self._flags = np.zeros((nenv, 2), dtype=np.int64)  # (clipped, near a wall), scratch
+        # The next step writes these, then each pair swaps (no allocation per step).
+        self._u_next = np.zeros((nenv, n))
+        self._clipped_next = np.zeros(nenv, dtype=bool)
+        self._contact_next = np.zeros(nenv, dtype=bool)
+        self._walled = np.zeros(nenv, dtype=bool)  # scratch: robots near a wall this period
+        self._backup = np.zeros((nenv, 6 + 2 * n))  # scratch: the state before the period
         self._clipped = np.zeros(nenv, dtype=bool)
         self._contact = np.zeros(nenv, dtype=bool)
         self._steps = np.zeros(nenv, dtype=np.int64)
@@ -223,34 +234,30 @@ class BatchOmniPhysics:
                 lose only their contact history).
         """
         cmd = _float_rows(wheel_cmd, self.num_envs, self.n_wheels, "wheel_cmd")
-        finite = np.isfinite(cmd).all(axis=1)
-        if not finite.all():
-            raise ValueError(
-                f"wheel_cmd of env {int(np.argmin(finite))} has NaN or infinite values"
-            )
         k, world = self._kernel, self._world
-        saved = (self._pos.copy(), self._vel.copy(), self._q.copy(), self._yi.copy())
-        u, flags = self._u_next, self._flags
+        u, clipped, contact = self._u_next, self._clipped_next, self._contact_next
+        walled = self._walled
         try:
             status = free_periods(
-                k, cmd, self._pos, self._vel, self._q, self._yi, u, flags,
-                self.contact_free_fast_path,
+                k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
+                self._backup, self.contact_free_fast_path,
             )  # fmt: skip
-            walled = flags[:, 1]
-            if len(world.members):  # free robots leave the space, with their contacts
-                world.release(np.flatnonzero(walled == 0))
-            contact = np.zeros(self.num_envs, dtype=bool)
+            if status >= 0 and len(world.members):  # free robots leave the space
+                world.release(np.flatnonzero(~walled))
             if status > 0:
                 world.admit(np.flatnonzero(walled), self._pos, self._vel)
                 if not self._walled_period(u, contact):
                     status = STEP_DIVERGED
         except (ValueError, ArithmeticError) as exc:  # interpreted: math.cos(inf) and the like
-            self._diverged(saved, exc)
+            self._diverged(exc)
+        if status <= STEP_BAD_COMMAND:  # checked before anything changed
+            bad = STEP_BAD_COMMAND - status
+            raise ValueError(f"wheel_cmd of env {bad} has NaN or infinite values")
         if status == STEP_DIVERGED:
-            self._diverged(saved, None)
+            self._diverged(None)
         self._u_next, self._u = self._u, u
-        self._clipped = flags[:, 0] != 0
-        self._contact = contact
+        self._clipped_next, self._clipped = self._clipped, clipped
+        self._contact_next, self._contact = self._contact, contact
         self._steps += 1
 
     def _walled_period(self, u: FloatArray, contact: BoolArray) -> bool:
@@ -273,14 +280,11 @@ class BatchOmniPhysics:
             read_back(k, rows, slots, records, offsets, pos, vel, contact)
         return True
 
-    def _diverged(
-        self,
-        saved: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-        exc: BaseException | None,
-    ) -> None:
+    def _diverged(self, exc: BaseException | None) -> None:
+        """Restore the state from before the period and raise (a diverging simulation)."""
         bad = [i for i in range(self.num_envs) if not np.isfinite(self._pos[i]).all()]
         first = bad[0] if bad else 0
-        self._pos, self._vel, self._q, self._yi = saved
+        restore_backup(self._backup, self._pos, self._vel, self._q, self._yi)
         self._world.release(self._world.members)
         raise ValueError(
             f"the simulation of env {first} diverged (non-finite state) from the state "

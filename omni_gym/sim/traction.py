@@ -100,14 +100,15 @@ from omni_gym.sim.constants import (
 from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
+    "STEP_BAD_COMMAND",
     "STEP_DIVERGED",
-    "STEP_OK",
     "WORK_ROWS",
     "active_set_solve",
     "first_state",
     "free_periods",
     "gauss_seidel_solve",
     "read_back",
+    "restore_backup",
     "traction_substep",
     "walled_substep",
 ]
@@ -437,10 +438,11 @@ def traction_substep(
     return fx, fy, tq
 
 
-#: :func:`free_periods` status: every command finite, every state finite.
-STEP_OK = 0
-#: :func:`free_periods` status: some robot's state diverged (it was restored).
+#: :func:`free_periods` status: some robot's state diverged (the caller restores the backup).
 STEP_DIVERGED = -1
+#: :func:`free_periods` status ``STEP_BAD_COMMAND - r``: robot ``r``'s command is not finite
+#: (nothing was changed).
+STEP_BAD_COMMAND = -2
 
 
 @jit
@@ -452,10 +454,13 @@ def free_periods(
     q: FloatArray,
     yi: FloatArray,
     u: FloatArray,
-    flags: IntArray,
+    clipped: BoolArray,
+    walled: BoolArray,
+    contact: BoolArray,
+    backup: FloatArray,
     contact_free_fast_path: bool,
 ) -> int:
-    """One control period of every robot that cannot reach a wall in it, in place.
+    """The start of one control period of every robot, and the whole period of the free ones.
 
     For every robot: the actuator clip (into ``u``), the contact-free test, and for a robot that
     cannot reach a wall the whole period (``S`` substeps) with pymunk's free-body integration
@@ -463,23 +468,30 @@ def free_periods(
 
     Args:
         k: The robots' kernel constants.
-        cmd: Commanded wheel speeds ``(N, n)`` (rad/s), finite.
+        cmd: Commanded wheel speeds ``(N, n)`` (rad/s).
         pos: Poses ``(N, 3)``, updated for the free robots (as are the next three).
         vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``.
         q: Wheel speeds ``(N, n)``.
         yi: PI integrator states ``(N, n)``.
         u: Out: the clipped commands ``(N, n)``.
-        flags: Out ``(N, 2)``: whether the actuator clipped a wheel, and whether the robot may
-            reach a wall (then it was left for pymunk).
+        clipped: Out: whether the actuator clipped a wheel ``(N,)``.
+        walled: Out: whether the robot may reach a wall (it is left for pymunk) ``(N,)``.
+        contact: Out: cleared (the walled period sets it) ``(N,)``.
+        backup: Out ``(N, 6 + 2n)``: the state before the period (pose, velocity, wheel
+            speeds, integrators), for the caller to restore if the period diverges.
         contact_free_fast_path: ``False`` leaves every robot for pymunk.
 
     Returns:
-        The number of robots left for pymunk (``≥ 0``), or :data:`STEP_DIVERGED` if some free
-        robot's state became non-finite; that robot's row is then restored, the others keep
-        their new state (the caller restores them).
+        The number of robots left for pymunk (``≥ 0``); :data:`STEP_DIVERGED` if some free
+        robot's state became non-finite; ``STEP_BAD_COMMAND - r`` if robot ``r``'s command is
+        NaN or infinite (checked before anything changes).
     """
     s = k.scalars
     n = q.shape[1]
+    for r in range(cmd.shape[0]):
+        for i in range(n):
+            if not math.isfinite(cmd[r, i]):
+                return STEP_BAD_COMMAND - r
     lim, period = s[QDOT_MAX], s[PERIOD]
     dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
     substeps = int(s[SUBSTEPS])
@@ -488,22 +500,29 @@ def free_periods(
     work = np.zeros((WORK_ROWS, n))
     n_walled = 0
     for r in range(cmd.shape[0]):
+        for j in range(3):
+            backup[r, j] = pos[r, j]
+            backup[r, 3 + j] = vel[r, j]
+        for i in range(n):
+            backup[r, 6 + i] = q[r, i]
+            backup[r, 6 + n + i] = yi[r, i]
+        contact[r] = False
         any_clip = False
         for i in range(n):
             v = cmd[r, i]
             ui = lim if v > lim else (-lim if v < -lim else v)
             any_clip = any_clip or ui != v
             u[r, i] = ui
-        flags[r, 0] = any_clip
+        clipped[r] = any_clip
         px, py, a = pos[r, 0], pos[r, 1], pos[r, 2]
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
         reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
         near = max(abs(px), abs(py)) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
         if near or not contact_free_fast_path:
-            flags[r, 1] = 1
+            walled[r] = True
             n_walled += 1
             continue
-        flags[r, 1] = 0
+        walled[r] = False
         for i in range(n):
             st[i] = 0
             work[WORK_LAM, i] = 0.0
@@ -527,6 +546,21 @@ def free_periods(
         ):
             return STEP_DIVERGED
     return n_walled
+
+
+@jit
+def restore_backup(
+    backup: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, yi: FloatArray
+) -> None:
+    """Put back the state :func:`free_periods` saved in ``backup``."""
+    n = q.shape[1]
+    for r in range(pos.shape[0]):
+        for j in range(3):
+            pos[r, j] = backup[r, j]
+            vel[r, j] = backup[r, 3 + j]
+        for i in range(n):
+            q[r, i] = backup[r, 6 + i]
+            yi[r, i] = backup[r, 6 + n + i]
 
 
 @jit
