@@ -40,7 +40,6 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
@@ -82,12 +81,7 @@ from omni_gym.envs.step_math import (
 )
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
-ObsBatch = NDArray[np.float32]
-
+from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
 
 __all__ = ["Sensed", "TrackingCore"]
 

@@ -14,13 +14,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig, check_keys
 from omni_gym.sim.physics import PhysicsParams
-
-FloatArray = NDArray[np.float64]
+from omni_gym.types import FloatArray
 
 #: The options ``reset`` accepts (single and batched envs; the batch adds ``reset_mask``).
 RESET_OPTIONS = (

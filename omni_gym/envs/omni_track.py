@@ -36,10 +36,8 @@ from omni_gym.envs.spec import (
 from omni_gym.envs.step_math import S_E_HEADING, S_E_POS, S_POSITION, S_RATE, S_REWARD
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.physics import OmniPhysics
+from omni_gym.types import FloatArray, ObsArray
 from omni_gym.validation import finite_vector
-
-FloatArray = NDArray[np.float64]
-ObsArray = NDArray[np.float32]
 
 __all__ = [
     "HEADING_REWARD_SCALE_RAD",

@@ -10,12 +10,11 @@ from typing import Literal
 
 import numpy as np
 from gymnasium import spaces
-from numpy.typing import NDArray
 
 from omni_gym.envs.config import EnvConfig, check_keys
 from omni_gym.sim.physics import PhysicsParams
+from omni_gym.types import FloatArray
 
-FloatArray = NDArray[np.float64]
 #: What reaches the wheels: ``IK·twist`` (direct), the safety layer (safe), or the classical
 #: controller's tasks with the action as a residual task (residual).
 Mode = Literal["direct", "safe", "residual"]

@@ -25,16 +25,11 @@ import math
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from omni_gym.compiler import jit, jit_inline
 from omni_gym.control.controller import Gains
 from omni_gym.model.robot import OmniRobot
-
-FloatArray = NDArray[np.float64]
-Float32Array = NDArray[np.float32]
-IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
+from omni_gym.types import Float32Array, FloatArray, IntArray
 
 TWO_PI = 2.0 * math.pi
 

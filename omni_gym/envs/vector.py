@@ -46,12 +46,9 @@ from omni_gym.envs.step_math import (
 )
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.batch import BatchOmniPhysics
+from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
 from omni_gym.validation import is_integer
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
-ObsBatch = NDArray[np.float32]
 #: What :meth:`OmniTrackVectorEnv.step` returns.
 StepResult = tuple[ObsBatch, FloatArray, BoolArray, BoolArray, dict[str, Any]]
 #: Seeds accepted by :meth:`OmniTrackVectorEnv.reset`.

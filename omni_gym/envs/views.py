@@ -7,9 +7,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numpy as np
-from numpy.typing import NDArray
-
 from omni_gym.control.controller import TrackingController
 from omni_gym.envs.config import EnvConfig
 from omni_gym.model.robot import OmniRobot
@@ -18,7 +15,6 @@ from omni_gym.sim.physics import PhysicsParams
 if TYPE_CHECKING:
     from omni_gym.envs.core import TrackingCore
 
-FloatArray = NDArray[np.float64]
 
 __all__ = ["CoreAttributes"]
 
