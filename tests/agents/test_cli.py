@@ -1,6 +1,7 @@
 """The programs' command-line contract: run folders, one-line errors, defaults, packaging."""
 
 import json
+import re
 import shutil
 import tomllib
 from collections.abc import Callable
@@ -131,7 +132,7 @@ def test_overwrite_empties_the_old_run_so_nothing_of_it_mixes_in(
 
 
 def test_train_help_documents_overwrite(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit, match=r"^0$"):  # argparse exits 0 after the help
         train.main(["--help"])
     out = capsys.readouterr().out
     assert "--overwrite" in out and "already holds" in out
@@ -180,7 +181,7 @@ def test_silently_accepted_bad_hyperparameters_are_refused_naming_the_key(
     algo: str, hyperparameters: dict[str, object], n_envs: int, needles: tuple[str, ...]
 ) -> None:
     raw = {"algo": algo, "n_envs": n_envs, "hyperparameters": hyperparameters}
-    with pytest.raises(ConfigError) as exc:
+    with pytest.raises(ConfigError, match=re.escape(needles[0])) as exc:
         AgentConfig.from_dict(raw, "cfg.yaml")
     for needle in needles:
         assert needle in str(exc.value)
@@ -332,7 +333,7 @@ def test_evaluate_prints_the_env_of_a_model_with_config_and_the_help_agrees(
     argv = ["--model", "models/ppo_safe", *CLASSICAL[2:], *SHORT, "--out", str(tmp_path)]
     assert evaluate.main(argv) == 0
     assert "env OmniTrackSafe-v0 (the model's training env" in capsys.readouterr().out
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit, match=r"^0$"):
         evaluate.main(["--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "OmniTrack-v0 for a classical entry or a bare .zip without config.yaml" in text

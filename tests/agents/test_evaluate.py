@@ -16,7 +16,7 @@ SHIPPED = ("ppo_direct", "ppo_safe", "sac_safe", "ppo_residual")
 
 @pytest.mark.parametrize("program", [train, evaluate, leaderboard])
 def test_help_works(program: object, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
+    with pytest.raises(SystemExit, match=r"^0$") as exc:
         program.main(["--help"])  # type: ignore[attr-defined]
     assert exc.value.code == 0
     assert "usage: python -m agents." in capsys.readouterr().out

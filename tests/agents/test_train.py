@@ -157,7 +157,7 @@ def test_main_refuses_a_bad_override(
 
 
 def test_help(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
+    with pytest.raises(SystemExit, match=r"^0$") as exc:
         train.main(["--help"])
     assert exc.value.code == 0
     assert "--total-timesteps" in capsys.readouterr().out

@@ -87,7 +87,7 @@ def test_attributes_and_methods_route_global_indices() -> None:
     single = gym.make(ENV_ID, **MEMBERS[1][1])
     np.testing.assert_array_equal(obs, single.reset(seed=5)[0])
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 5
-    with pytest.raises(IndexError):
+    with pytest.raises(IndexError, match="out of range"):
         venv.get_attr("np_random", [5])
     venv.close()
 
