@@ -14,8 +14,10 @@ import pytest
 from omni_gym.compiler import JIT_ENABLED
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim import constants as kc
+from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.sim.constants import kernel_constants, traction_constants
 from omni_gym.sim.params import PhysicsParams
+from omni_gym.sim.physics import OmniPhysics
 from omni_gym.sim.traction import (
     WORK_CC,
     WORK_LAM,
@@ -32,6 +34,7 @@ from omni_gym.sim.traction import (
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = OmniRobot.paper()
+QMAX = ROBOT.wheel_speed_limit_rad_s
 FOUR = OmniRobot(wheel_angles_rad=(0.3, 0.3 + math.pi / 2, 0.3 + math.pi, 0.3 - math.pi / 2))
 
 
@@ -138,6 +141,70 @@ def test_kernel_record_holds_the_traction_constants_by_name() -> None:
     np.testing.assert_array_equal(k.wheels[kc.W_DIAG_SAT], c.diagonal_saturated)
     np.testing.assert_array_equal(k.ops, c.active_set_inverse)
     assert not k.scalars.flags.writeable
+
+
+@pytest.mark.parametrize("mu", [0.02, 0.1, 0.3])
+def test_no_wheel_pushes_the_chassis_with_more_than_its_coulomb_bound(mu: float) -> None:
+    """Step 6: every wheel's impulse obeys ``|λ_i| ≤ λ_max = μ (m g / n) h``, whatever solve
+    the substep takes.
+
+    With one substep per period and no roller damping the impulses are all that changes the
+    chassis twist, ``Δ(ᴮv, ω) = M⁻¹ Gᵀ λ`` (step 7, ``g_i = (d_i, −b)``, ``M = diag(m, m, I)``,
+    ``I = ½ m r²``), so each period's ``λ`` is recovered here from the reported velocities, with
+    the paper's geometry (``b = 0.2`` m, ``α_i = 0, 2π/3, 4π/3``, ``d_i = (sin α_i, −cos α_i)``
+    of :mod:`omni_gym.model.robot`).
+    """
+    params = PhysicsParams(
+        friction_coefficient=mu, roller_damping_n_s_m=0.0, control_period_s=0.005, substeps=1
+    )
+    h, m = params.substep_s, params.mass_kg
+    moment = 0.5 * m * params.chassis_radius_m**2
+    b = 0.2
+    alphas = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
+    response = np.array([[math.sin(a) / m, -math.cos(a) / m, -b / moment] for a in alphas]).T
+    lmax = mu * (m * params.gravity_m_s2 / 3.0) * h
+    phys = OmniPhysics(ROBOT, params)
+    phys.reset((0.0, 0.0, 0.3))
+    rng = np.random.default_rng(3)
+    peak = 0.0
+    for k in range(200):
+        phi = phys.pose[2]
+        v0, w0 = np.array(phys.velocity_world), phys.angular_velocity
+        # Steps, ramps and holds: linear motors, saturated ones, rolling and sliding wheels.
+        cmd = rng.uniform(-QMAX, QMAX, 3) * (0.1 if k % 3 else 1.0)
+        phys.step(cmd)
+        dv = np.array(phys.velocity_world) - v0
+        c, s = math.cos(phi), math.sin(phi)
+        twist_change = [c * dv[0] + s * dv[1], -s * dv[0] + c * dv[1], phys.angular_velocity - w0]
+        lam = np.linalg.solve(response, twist_change)
+        assert np.all(np.abs(lam) <= lmax * (1.0 + 1e-6)), (k, lam / lmax)
+        peak = max(peak, float(np.max(np.abs(lam))))
+    assert peak >= 0.999 * lmax  # the bound is reached, so it is tested
+
+
+@pytest.mark.parametrize("fast_path", [True, False])
+def test_wall_contact_flags_a_chassis_within_one_millimetre_of_a_wall(fast_path: bool) -> None:
+    """``wall_contact``: the chassis touched a wall, within 1 mm, in the last step.
+
+    Resting robots (zero command: no force acts) at hand-placed gaps from each of the four wall
+    faces ``±(arena half size − chassis radius)``: a gap of 0.5 mm counts as contact, one of
+    2 mm does not, nor does the centre of the arena.
+    """
+    params = PhysicsParams()
+    face = params.arena_half_size_m - params.chassis_radius_m
+    touching, apart = face - 0.0005, face - 0.002
+    poses = [
+        (touching, 0.0, 0.0), (-touching, 0.3, 1.0), (0.2, touching, 2.0), (-0.4, -touching, 0.0),
+        (apart, 0.0, 0.0), (-apart, 0.3, 1.0), (0.2, apart, 2.0), (-0.4, -apart, 0.0),
+        (0.0, 0.0, 0.0),
+    ]  # fmt: skip
+    expected = [True] * 4 + [False] * 5
+    batch = BatchOmniPhysics(ROBOT, params, len(poses), contact_free_fast_path=fast_path)
+    batch.reset(range(len(poses)), np.array(poses))
+    for _ in range(3):
+        batch.step(np.zeros((len(poses), 3)))
+        assert batch.wall_contact.tolist() == expected
+    np.testing.assert_array_equal(batch.poses, np.array(poses))  # nothing moved
 
 
 #: A trajectory with walls, sliding and saturation, printed as hex floats.
