@@ -1,6 +1,6 @@
 """numba, where installed: the switch and the decorator the compiled kernels share.
 
-The compiled kernels (:mod:`omni_gym.sim.kernel`, :func:`tanh_array`) perform the same IEEE
+The compiled kernels (:mod:`omni_gym.sim.traction` and the others) perform the same IEEE
 operations in the same order as the interpreted code they replace: numba compiles without
 fast-math, so LLVM may neither reorder nor fuse them (no FMA contraction), and ``math`` functions
 call the same C library as CPython's. They are tested bit for bit against that code.
@@ -13,16 +13,11 @@ seconds).
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
-from omni_gym.types import FloatArray
-
-__all__ = ["JIT_ENABLED", "cos_sin_array", "jit", "jit_inline", "tanh_array"]
+__all__ = ["JIT_ENABLED", "jit", "jit_inline"]
 
 # Intel's SVML would vectorize loops of math functions with its own implementations, which are
 # not the C library's to the last bit; numba reads this before it is first imported.
@@ -73,38 +68,3 @@ jit = _compiler()
 #: more than a short helper's arithmetic. Source files of inlined helpers and their callers
 #: must be the same, since numba's cache checks only the caller's file.
 jit_inline = _compiler(inline="always")
-
-
-@jit
-def _tanh_into(x: FloatArray, out: FloatArray) -> None:
-    for i in range(x.size):
-        out[i] = math.tanh(x[i])
-
-
-@jit
-def _cos_sin_into(x: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
-    for i in range(x.size):
-        cos[i] = math.cos(x[i])
-        sin[i] = math.sin(x[i])
-
-
-def cos_sin_array(x: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``math.cos`` and ``math.sin`` elementwise, to the last bit (shape kept).
-
-    The C library's functions in a loop, compiled or (``OMNI_GYM_JIT=0``) interpreted.
-    """
-    flat = np.ascontiguousarray(x, dtype=np.float64).ravel()
-    cos, sin = np.empty_like(flat), np.empty_like(flat)
-    _cos_sin_into(flat, cos, sin)
-    return cos.reshape(np.shape(x)), sin.reshape(np.shape(x))
-
-
-def tanh_array(x: FloatArray) -> FloatArray:
-    """``math.tanh`` elementwise, to the last bit (numpy's SIMD ``tanh`` may differ from it).
-
-    The C library's ``tanh`` in a loop, compiled or (``OMNI_GYM_JIT=0``) interpreted.
-    """
-    flat = np.ascontiguousarray(x, dtype=np.float64).ravel()
-    out = np.empty_like(flat)
-    _tanh_into(flat, out)
-    return out.reshape(np.shape(x))

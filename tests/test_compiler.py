@@ -1,31 +1,18 @@
-"""omni_gym.compiler: the numba switch, its cache fallback and the libm-exact array helpers."""
+"""omni_gym.compiler: the numba switch and its cache fallback."""
 
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from omni_gym.compiler import JIT_ENABLED, cos_sin_array, tanh_array
+from omni_gym.compiler import JIT_ENABLED
 
 PACKAGE = Path(__file__).resolve().parents[1] / "omni_gym"
-
-
-def test_cos_sin_and_tanh_equal_the_math_module_bit_for_bit() -> None:
-    rng = np.random.default_rng(5)
-    x = np.concatenate([rng.uniform(-40.0, 40.0, 50_000), [0.0, -0.0, math.pi, 1e-300]])
-    c, s = cos_sin_array(x)
-    assert c.tobytes() == np.array([math.cos(v) for v in x.tolist()]).tobytes()
-    assert s.tobytes() == np.array([math.sin(v) for v in x.tolist()]).tobytes()
-    t = tanh_array(x.reshape(2, -1))
-    assert t.shape == (2, x.size // 2)
-    assert t.ravel().tobytes() == np.array([math.tanh(v) for v in x.tolist()]).tobytes()
 
 
 @pytest.mark.skipif(not JIT_ENABLED, reason="numba kernels disabled")
@@ -40,11 +27,11 @@ def test_import_works_where_numba_cannot_cache(tmp_path: Path) -> None:
     code = (
         "import numpy as np, omni_gym.compiler as j, omni_gym.sim.physics as p;"
         "import omni_gym.model.robot as r;"
-        "print(j.tanh_array(np.array([0.5]))[0]);"
+        "print(j.JIT_ENABLED);"
         "s = p.OmniPhysics(r.OmniRobot.paper()); s.step([3.0, 3.0, 3.0]); print(s.pose[2] < 0)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True
     )
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == [repr(math.tanh(0.5)), "True"]
+    assert out.stdout.split() == ["True", "True"]

@@ -15,7 +15,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 import omni_gym  # noqa: F401  (registers the ids)
-from omni_gym.compiler import JIT_ENABLED, tanh_array
+from omni_gym.compiler import JIT_ENABLED
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.safety_kernels import (
@@ -449,11 +449,8 @@ def python_wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def test_tanh_wrap_and_sum_equal_pythons_float_arithmetic() -> None:
+def test_wrap_and_sum_equal_pythons_float_arithmetic() -> None:
     rng = np.random.default_rng(1)
-    t = np.concatenate([rng.uniform(0, 30, 100_000), rng.exponential(0.5, 100_000), [0.0, -0.0]])
-    expected = [math.tanh(v) for v in t.tolist()]
-    np.testing.assert_array_equal(tanh_array(t), expected)
     angles = np.concatenate([rng.uniform(-50, 50, 100_000), [-math.pi, math.pi, 0.0, -0.0]])
     expected_wrap = np.array([python_wrap(v) for v in angles.tolist()])
     assert wrap_angles(angles).tobytes() == expected_wrap.tobytes()  # signed zeros included
