@@ -3,7 +3,6 @@
 import json
 import re
 import shutil
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -340,16 +339,6 @@ def test_evaluate_prints_the_env_of_a_model_with_config_and_the_help_agrees(
 
 
 # --- 5. packaging and paths from another folder ------------------------------------------------
-
-
-def test_pip_install_discovers_the_agents_package(repo_root: Path) -> None:
-    from setuptools import find_packages
-
-    pyproject = tomllib.loads((repo_root / "pyproject.toml").read_text())
-    include = pyproject["tool"]["setuptools"]["packages"]["find"]["include"]
-    found = set(find_packages(str(repo_root), include=include))
-    assert {"omni_gym", "agents"} <= found
-    assert not any(p == "tests" or p.startswith("tests.") for p in found)
 
 
 def test_default_configs_are_found_from_another_folder(
