@@ -4,13 +4,16 @@ Example::
 
     python -m agents.leaderboard                      # configs/leaderboard.yaml -> results/
     python -m agents.leaderboard --entries paper/position ppo_safe --scenarios paper_circle
+    python -m agents.leaderboard --jobs 2 --readme README.md   # also publish it to the README
 
 Writes to ``--out`` (default ``results/``): ``leaderboard.md`` (overview tables of the RMS
 position and heading errors, then one table per scenario, mean ± std over seeds),
 ``leaderboard.json`` (everything, per episode), ``leaderboard.csv`` (one row per entry and
 scenario), ``episodes.csv`` (one row per episode) and the plots: ``fig2_<scenario>.png`` (the
 paper's Fig. 2 layout, one column per ``fig2.entries``, e.g. position vs heading priority) and
-``rms_pos_m.png`` / ``rms_heading_rad.png`` (bars per scenario and entry).
+``rms_pos_m.png`` / ``rms_heading_rad.png`` (bars per scenario and entry). With ``--readme``
+it also writes the committed results file ``docs/leaderboard.json`` next to the README and
+renders the README's results sections from it (see :mod:`agents.readme`).
 """
 
 from __future__ import annotations
@@ -24,34 +27,22 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from agents import leaderboard_tables
 from agents.cli import CLI_ERRORS, cli_error, non_negative_int, positive_int, set_torch_threads
+from agents.config_checks import ConfigError
 from agents.csv_files import result_rows, write_csv
 from agents.entries import evaluate_entry
 from agents.leaderboard_config import EntryConfig, LeaderboardConfig, load_leaderboard_config
+from agents.leaderboard_tables import TABLE_HEADER
 from agents.model_loading import LoadedModel, load_model
-from agents.paths import check_output_dir, find_config, resolve_path
+from agents.paths import check_output_dir, find_config, resolve_path, searched_places
 from agents.plots import fig2_plot, leaderboard_bars
+from agents.readme import SECTIONS, publish_leaderboard, replace_sections
 from omni_gym import __version__
 from omni_gym.benchmark.evaluation import EvaluationResult
 from omni_gym.benchmark.scenarios import get_scenario
 
 DEFAULT_CONFIG = "configs/leaderboard.yaml"
-#: Columns of the per-scenario tables: (header, metric, format: "sig" = 3 significant digits,
-#: "fix1"/"fix2" = fixed decimals, "pct" = percent of the mean, "max" = worst episode).
-DETAIL_COLUMNS: tuple[tuple[str, str, str], ...] = (
-    ("RMS pos [m]", "rms_pos_m", "sig"),
-    ("final pos [m]", "final_pos_m", "sig"),
-    ("RMS heading [rad]", "rms_heading_rad", "sig"),
-    ("final heading [rad]", "final_heading_rad", "sig"),
-    ("settling HP [s]", "settling_time_s", "fix2"),
-    ("settled", "settled", "pct"),
-    ("peak ‖q̇‖∞/q̇max", "peak_cmd_ratio", "max"),
-    ("clipped steps", "clip_frac", "pct"),
-    ("safety active", "intervention_rate", "pct"),
-    ("return", "episode_return", "fix1"),
-)
-#: Header of the per-scenario tables.
-TABLE_HEADER = ("entry", "env", *(c[0] for c in DETAIL_COLUMNS))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -64,7 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--config",
         default=DEFAULT_CONFIG,
         help=f"leaderboard YAML ({DEFAULT_CONFIG}); a relative path not found in the working "
-        "directory is looked up in the repository",
+        "directory is looked up in the shipped configs (installed package data, or the "
+        "repository of a checkout)",
     )
     p.add_argument("--out", default="results", help="output folder (results/); not a file")
     p.add_argument("--scenarios", nargs="+", help="only these scenarios")
@@ -77,26 +69,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--readme",
+        metavar="README",
+        help="after the full run (no --scenarios/--entries/--seeds), publish it: write "
+        "docs/leaderboard.json and the plots next to this README and rewrite its results "
+        "sections (python -m agents.readme renders them again without running episodes)",
+    )
     return p
-
-
-def _num(x: float, kind: str = "sig") -> str:
-    if kind == "fix1":
-        return f"{x:.1f}"
-    if kind == "fix2":
-        return f"{x:.2f}"
-    if abs(x) < 5e-5:  # below 0.05 mm / 0.05 mrad: print 0, not 1.8e-10
-        return "0"
-    return f"{x:#.3g}" if abs(x) >= 1e-3 else f"{x:.1e}"
-
-
-def _cell(result: EvaluationResult, metric: str, kind: str) -> str:
-    s = result.summary[metric]
-    if kind == "pct":
-        return f"{100 * s.mean:.0f} %"
-    if kind == "max":
-        return f"{max(m.peak_cmd_ratio for m in result.episodes):.3f}"
-    return f"{_num(s.mean, kind)} ± {_num(s.std, kind)}"
 
 
 def markdown(
@@ -108,6 +88,8 @@ def markdown(
 ) -> str:
     """The leaderboard as Markdown: overview tables, then one table per scenario."""
     keys = [get_scenario(s).key for s in scenarios]
+    names = [e.name for e in entries]
+    by_key = {(e, get_scenario(s).key): r.as_dict() for (e, s), r in results.items()}
     lines = [
         "# omni_gym leaderboard",
         "",
@@ -116,42 +98,15 @@ def markdown(
         "Generated by `python -m agents.leaderboard`.",
         "",
     ]
-    for title, metric in (
-        ("RMS position error [m]", "rms_pos_m"),
-        ("RMS heading error [rad]", "rms_heading_rad"),
-    ):
-        lines += [f"## {title}", "", "| entry | env | " + " | ".join(keys) + " |"]
-        lines.append("|---|---|" + "---|" * len(keys))
-        for e in entries:
-            cells = []
-            env_id = ""
-            for s in scenarios:
-                r = results.get((e.name, s))
-                if r is None:
-                    cells.append("–")
-                    continue
-                env_id = r.env_id
-                ms = r.summary[metric]
-                best = min(
-                    results[(x.name, s)].summary[metric].mean
-                    for x in entries
-                    if (x.name, s) in results
-                )
-                text = f"{_num(ms.mean)} ± {_num(ms.std)}"
-                cells.append(f"**{text}**" if ms.mean == best else text)
-            lines.append(f"| {e.name} | {env_id} | " + " | ".join(cells) + " |")
+    for title, metric in leaderboard_tables.OVERVIEW_METRICS:
+        lines += [f"## {title}", ""]
+        lines += leaderboard_tables.overview_table(by_key, names, keys, metric)
         lines.append("")
     for s, key in zip(scenarios, keys, strict=True):
-        sc = get_scenario(s)
-        lines += [f"## {key}", "", sc.description, ""]
+        lines += [f"## {key}", "", get_scenario(s).description, ""]
         lines.append("| " + " | ".join(TABLE_HEADER) + " |")
         lines.append("|" + "---|" * len(TABLE_HEADER))
-        for e in entries:
-            r = results.get((e.name, s))
-            if r is None:
-                continue
-            cells = [_cell(r, metric, kind) for _, metric, kind in DETAIL_COLUMNS]
-            lines.append(f"| {e.name} | {r.env_id} | " + " | ".join(cells) + " |")
+        lines += leaderboard_tables.detail_rows(by_key, names, key)
         lines.append("")
     lines.append(
         "HP = the high-priority task (position or heading, the entry's priority); settling: the "
@@ -216,7 +171,10 @@ def run_leaderboard(
         if e.kind == "model":
             assert e.model is not None
             if not resolve_path(e.model).exists():
-                raise FileNotFoundError(f"entry {e.name!r}: no model at {e.model!r}")
+                raise FileNotFoundError(
+                    f"entry {e.name!r}: no model at {e.model!r} "
+                    f"(looked in {searched_places(e.model)})"
+                )
             models[e.name] = load_model(e.model)
     n_episodes = sum(len(run_seeds or get_scenario(s).eval_seeds) for s in scen) * len(entries)
     results: dict[tuple[str, str], EvaluationResult] = {}
@@ -296,6 +254,7 @@ def run_leaderboard(
                 "strategy": e.strategy,
                 "priority": e.priority,
                 "model": e.model,
+                "env_kwargs": dict(e.env_kwargs),
                 "env_id": results[(e.name, scen[0])].env_id,
             }
             for e in entries
@@ -362,6 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     """
     args = build_parser().parse_args(argv)
     try:
+        if args.readme is not None:
+            check_publishable(args)
         check_output_dir(args.out, "--out")
         cfg = load_leaderboard_config(find_config(args.config))
         files = run_leaderboard(
@@ -374,11 +335,37 @@ def main(argv: list[str] | None = None) -> int:
             plots=not args.no_plots,
             progress=not args.no_progress,
         )
+        markdown_text = files.pop("markdown")
+        if args.readme is not None:
+            plots = [p for k, p in files.items() if k != "json" and p.suffix == ".png"]
+            published = publish_leaderboard(files["json"], Path(args.readme), plots)
+            files["published"] = published
     except CLI_ERRORS as exc:
         return cli_error(exc)
-    print(files.pop("markdown"))
+    print(markdown_text)
     print("wrote " + ", ".join(str(p) for p in files.values()))
+    if args.readme is not None:
+        print(f"rendered the results sections of {args.readme} from {files['published']}")
     return 0
+
+
+def check_publishable(args: argparse.Namespace) -> None:
+    """``--readme`` publishes the whole leaderboard, so it refuses a subset of it.
+
+    Raises:
+        ConfigError: On ``--scenarios``, ``--entries`` or ``--seeds``, or a README that does
+            not exist.
+        ValueError: If the README lacks a results section's markers.
+    """
+    subset = [o for o in ("scenarios", "entries", "seeds") if getattr(args, o)]
+    if subset:
+        options = ", ".join(f"--{o}" for o in subset)
+        raise ConfigError(f"--readme publishes the whole leaderboard; drop {options}")
+    readme = Path(args.readme)
+    if not readme.is_file():
+        raise ConfigError(f"--readme {args.readme!r} does not exist")
+    # Its markers are checked before the run, not after it.
+    replace_sections(readme.read_text(encoding="utf-8"), dict.fromkeys(SECTIONS, ""), str(readme))
 
 
 if __name__ == "__main__":
