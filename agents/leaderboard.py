@@ -173,7 +173,7 @@ def run_leaderboard(
             if not resolve_path(e.model).exists():
                 raise FileNotFoundError(
                     f"entry {e.name!r}: no model at {e.model!r} "
-                    f"(looked in {searched_places(e.model)})"
+                    f"(not found in {searched_places(e.model)})"
                 )
             models[e.name] = load_model(e.model)
     n_episodes = sum(len(run_seeds or get_scenario(s).eval_seeds) for s in scen) * len(entries)

@@ -75,7 +75,7 @@ def searched_places(path: str | Path) -> str:
         places.append(f"the installed package data ({data})")
         if is_checkout():
             places.append(f"the repository ({REPO_ROOT})")
-    return ", ".join(places[:-1]) + " nor " + places[-1] if len(places) > 1 else places[0]
+    return " nor in ".join(places)
 
 
 def find_config(path: str | Path) -> Path:
