@@ -20,7 +20,7 @@ import json
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +31,7 @@ from agents.leaderboard_config import EntryConfig, LeaderboardConfig, load_leade
 from agents.model_loading import LoadedModel, load_model
 from agents.paths import check_output_dir, find_config, resolve_path
 from agents.plots import fig2_plot, leaderboard_bars
+from agents.ray_backend import BACKENDS, task_pool
 from omni_gym import __version__
 from omni_gym.benchmark.evaluation import EvaluationResult
 from omni_gym.benchmark.scenarios import get_scenario
@@ -75,6 +76,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--jobs", type=positive_int, default=1, help="worker processes, >= 1 (default 1)"
     )
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="where --jobs run: local processes, or Ray tasks (embedded Ray with --jobs CPUs, "
+        "or the cluster at --address / RAY_ADDRESS); the same files either way",
+    )
+    p.add_argument("--address", help="a running Ray cluster's address (--backend ray)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -179,6 +188,8 @@ def run_leaderboard(
     jobs: int = 1,
     plots: bool = True,
     progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, Any]:
     """Run the leaderboard and write its files.
 
@@ -188,9 +199,12 @@ def run_leaderboard(
         scenarios: Subset of the config's scenarios (any scenario names).
         entry_names: Subset of the entries.
         seeds: Seeds for every scenario (default: the config's, else each scenario's).
-        jobs: Worker processes.
+        jobs: Worker processes (``backend="ray"``: CPUs of embedded Ray).
         plots: Write the plots.
         progress: Show a progress bar.
+        backend: ``local`` or ``ray`` (:func:`agents.ray_backend.task_pool`): each entry ×
+            scenario is one job, results gathered in the config's order either way.
+        address: A Ray cluster (``ray``; default ``RAY_ADDRESS``, else embedded Ray).
 
     Returns:
         Paths of the written files by kind, and the Markdown text under ``"markdown"``.
@@ -222,7 +236,7 @@ def run_leaderboard(
     results: dict[tuple[str, str], EvaluationResult] = {}
     start = time.perf_counter()
     bar = tqdm(total=n_episodes, desc="leaderboard", unit="ep", disable=not progress)
-    if jobs <= 1:
+    if jobs <= 1 and backend == "local":
         for e in entries:
             for s in scen:
                 bar.set_postfix_str(f"{e.name} / {s}")
@@ -235,10 +249,7 @@ def run_leaderboard(
                     callback=lambda *_: bar.update(1),
                 )
     else:
-        import multiprocessing
-
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        with task_pool(backend, jobs, address) as pool:
             futures = {
                 pool.submit(_job, e, s, run_seeds, cfg.deterministic): (e.name, s)
                 for e in entries
@@ -373,6 +384,8 @@ def main(argv: list[str] | None = None) -> int:
             jobs=args.jobs,
             plots=not args.no_plots,
             progress=not args.no_progress,
+            backend=args.backend,
+            address=args.address,
         )
     except CLI_ERRORS as exc:
         return cli_error(exc)

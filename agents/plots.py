@@ -128,6 +128,30 @@ def learning_curve_plot(
     return _save(plt, fig, path)
 
 
+def sweep_curves_plot(
+    curves: Mapping[str, Mapping[str, Any]], path: str | Path, title: str = ""
+) -> Path:
+    """Evaluation return against environment steps of a sweep's grid points.
+
+    Args:
+        curves: Grid point -> ``{"steps", "mean", "low", "high", "seeds"}`` (the mean over the
+            seeds and the band from the lowest to the highest seed).
+        path: The PNG to write.
+        title: Plot title.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, c in curves.items():
+        (line,) = ax.plot(c["steps"], c["mean"], "o-", ms=3, label=f"{name} ({c['seeds']} seeds)")
+        ax.fill_between(c["steps"], c["low"], c["high"], color=line.get_color(), alpha=0.2)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation return (mean, min-max over seeds)")
+    ax.set_title(title or "learning curves")
+    ax.grid(alpha=0.3)
+    return _save(plt, fig, path)
+
+
 def leaderboard_bars(
     rows: Sequence[Mapping[str, Any]], metric: str, path: str | Path, ylabel: str = ""
 ) -> Path:
@@ -153,7 +177,7 @@ def leaderboard_bars(
     return _save(plt, fig, path)
 
 
-__all__ = ["fig2_plot", "leaderboard_bars", "learning_curve_plot"]
+__all__ = ["fig2_plot", "leaderboard_bars", "learning_curve_plot", "sweep_curves_plot"]
 
 
 def _save(plt: Any, fig: Any, path: str | Path) -> Path:

@@ -25,6 +25,11 @@ A run folder that already holds a run (any of :data:`agents.run_folder.RUN_FILES
 refused, since the old evaluations, best model and checkpoints would mix into the new run;
 ``--overwrite`` deletes those files first (other files in the folder are left alone).
 
+Each checkpoint also saves the run's state (:mod:`agents.train_state`), so that
+:func:`train` can continue a run from its last checkpoint (``resume=``, what
+:mod:`agents.sweep` does when a trial's process died); a ``reporter`` gets each evaluation and
+checkpoint as it happens.
+
 The warm start lives in :mod:`agents.warm_start`, the curve in :mod:`agents.learning_curve`,
 the run folder's rules in :mod:`agents.run_folder`.
 """
@@ -50,6 +55,7 @@ from agents.learning_curve import classical_reference, curve_row, read_curve, wr
 from agents.paths import check_output_dir, find_config
 from agents.run_folder import export_shipped_files, prepare_run_dir
 from agents.sb3_introspection import algo_class, sb3_policy_kwargs
+from agents.train_state import CheckpointFiles, TrainReporter, TrainState, curve_arrays
 from agents.training_envs import EVAL_SEED_OFFSET, make_training_env_fn
 from agents.warm_start import behaviour_cloning
 from agents.yaml_io import dump_yaml
@@ -118,19 +124,85 @@ def _seeded_eval_callback(base: Any) -> Any:
     Every evaluation then runs the same episodes (with a round-robin scenario mixture, each
     training scenario once per ``len(train_scenarios)`` episodes), so evaluation returns are
     comparable across the run and "best model" means best on a fixed set, not luckiest draw.
+    A ``reporter`` (if any) gets each evaluation's mean and std return.
     """
 
     class SeededEvalCallback(base):  # type: ignore[misc]
-        def __init__(self, eval_seed: int, *args: Any, **kwargs: Any) -> None:
+        def __init__(
+            self, eval_seed: int, reporter: TrainReporter | None, *args: Any, **kwargs: Any
+        ) -> None:
             super().__init__(*args, **kwargs)
             self.eval_seed = eval_seed
+            self.reporter = reporter
 
         def _on_step(self) -> bool:
-            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            due = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+            if due:
                 self.eval_env.seed(self.eval_seed)
-            return bool(super()._on_step())
+            go_on = bool(super()._on_step())
+            if due and self.reporter is not None:
+                returns = self.evaluations_results[-1]
+                self.reporter.evaluation(
+                    self.num_timesteps, float(np.mean(returns)), float(np.std(returns))
+                )
+            return go_on
 
     return SeededEvalCallback
+
+
+def _stateful_checkpoint_callback(base: Any) -> Any:
+    """A ``CheckpointCallback`` subclass that also saves the run's state (``agents.train_state``).
+
+    ``state_of(timesteps)`` gives the :class:`TrainState` at the moment of the checkpoint; the
+    best model so far is copied next to it; a ``reporter`` (if any) gets the files.
+    """
+
+    class StatefulCheckpointCallback(base):  # type: ignore[misc]
+        def __init__(
+            self,
+            state_of: Any,
+            best_path: Path,
+            reporter: TrainReporter | None,
+            *args: Any,
+            **kwargs: Any,
+        ) -> None:
+            super().__init__(*args, **kwargs)
+            self.state_of = state_of
+            self.best_path = best_path
+            self.reporter = reporter
+
+        def _on_step(self) -> bool:
+            go_on = bool(super()._on_step())
+            if self.n_calls % self.save_freq == 0:
+                name = f"{self.name_prefix}_{self.num_timesteps}_steps"
+                model_path = Path(self.save_path) / f"{name}.zip"
+                state: TrainState = self.state_of(self.num_timesteps)
+                state.save(model_path.with_name(f"{name}.state.json"))
+                if self.best_path.is_file():
+                    shutil.copyfile(self.best_path, model_path.with_name(f"{name}.best.zip"))
+                if self.reporter is not None:
+                    self.reporter.checkpoint(
+                        CheckpointFiles.for_model(model_path), self.num_timesteps
+                    )
+            return go_on
+
+    return StatefulCheckpointCallback
+
+
+def _restore_run_files(out: Path, resume: CheckpointFiles) -> TrainState:
+    """Put the run folder back to the state of checkpoint ``resume``; return that state.
+
+    The evaluations and the best model that a dead attempt wrote after the checkpoint are
+    replaced by those of the checkpoint, so the curve and "best" stay those of one run.
+    """
+    state = TrainState.load(resume.state)
+    np.savez(out / "evaluations.npz", **curve_arrays(state))
+    best = out / "best_model.zip"
+    if resume.best is not None:
+        shutil.copyfile(resume.best, best)
+    elif best.is_file():
+        best.unlink()
+    return state
 
 
 def make_training_vec_env(cfg: AgentConfig, monitor_dir: str | Path | None = None) -> Any:
@@ -163,6 +235,8 @@ def train(
     name: str = "",
     command: str = "",
     overwrite: bool = False,
+    reporter: TrainReporter | None = None,
+    resume: CheckpointFiles | None = None,
 ) -> TrainResult:
     """Train ``cfg`` into ``run_dir``.
 
@@ -174,10 +248,14 @@ def train(
         name: Run name for titles.
         command: The command line, recorded in ``summary.json``.
         overwrite: Delete a previous run in ``run_dir`` first (see :func:`prepare_run_dir`).
+        reporter: Gets each periodic evaluation and checkpoint (:class:`TrainReporter`).
+        resume: Continue the run in ``run_dir`` from this checkpoint (of the same config)
+            instead of starting one: no warm start, the evaluations and best model of the
+            checkpoint, training up to ``cfg.total_timesteps``.
 
     Raises:
-        ConfigError: If ``run_dir`` already holds a run (without ``overwrite``), or it or
-            ``export_dir`` is not a folder; checked before anything is trained.
+        ConfigError: If ``run_dir`` already holds a run (without ``overwrite`` or ``resume``),
+            or it or ``export_dir`` is not a folder; checked before anything is trained.
     """
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
@@ -186,10 +264,14 @@ def train(
 
     if export_dir is not None:
         check_output_dir(export_dir, "--export-dir")
-    out = prepare_run_dir(run_dir, overwrite)
+    if resume is None:
+        out = prepare_run_dir(run_dir, overwrite)
+    else:
+        out = check_output_dir(run_dir, "--run-dir")
     set_torch_threads(cfg.torch_threads)
     out.mkdir(parents=True, exist_ok=True)
     dump_yaml(cfg.as_dict(), out / "config.yaml")
+    state = None if resume is None else _restore_run_files(out, resume)
     env = make_training_vec_env(cfg, out / "monitor")
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     eval_env = make_vec_env(make_training_env_fn(cfg, round_robin=True), n_envs=1, seed=eval_seed)
@@ -199,23 +281,31 @@ def train(
         extra["action_noise"] = NormalActionNoise(
             np.zeros(n_act), cfg.action_noise_sigma * np.ones(n_act)
         )
-    model = algo_class(cfg.algo)(
-        cfg.policy,
-        env,
-        policy_kwargs=sb3_policy_kwargs(cfg.policy_kwargs),
-        tensorboard_log=str(out / "tb"),
-        seed=cfg.seed,
-        device=cfg.device,
-        verbose=0,
-        **dict(cfg.hyperparameters),
-        **extra,
-    )
+    if resume is None:
+        model = algo_class(cfg.algo)(
+            cfg.policy,
+            env,
+            policy_kwargs=sb3_policy_kwargs(cfg.policy_kwargs),
+            tensorboard_log=str(out / "tb"),
+            seed=cfg.seed,
+            device=cfg.device,
+            verbose=0,
+            **dict(cfg.hyperparameters),
+            **extra,
+        )
+    else:
+        model = algo_class(cfg.algo).load(
+            resume.model, env=env, device=cfg.device, tensorboard_log=str(out / "tb"), **extra
+        )
     start = time.perf_counter()
-    bc_losses = None
-    if cfg.bc_warmstart_steps > 0:
+    earlier_s = 0.0 if state is None else state.elapsed_s
+    bc_losses = None if state is None else state.bc_losses
+    if cfg.bc_warmstart_steps > 0 and state is None:
         bc_losses = behaviour_cloning(model, cfg, cfg.seed)
     initial: tuple[float, float] | None = None
-    if cfg.eval_freq > 0:  # the curve's first point: the untrained (or warm-started) policy
+    if state is not None:
+        initial = None if state.initial is None else (state.initial[0], state.initial[1])
+    elif cfg.eval_freq > 0:  # the curve's first point: the untrained (or warm-started) policy
         eval_env.seed(eval_seed)
         initial = cast(
             tuple[float, float],
@@ -226,6 +316,7 @@ def train(
     if cfg.eval_freq > 0:
         eval_cb = _seeded_eval_callback(EvalCallback)(
             eval_seed,
+            reporter,
             eval_env,
             n_eval_episodes=cfg.eval_episodes,
             eval_freq=max(cfg.eval_freq // cfg.n_envs, 1),
@@ -234,14 +325,37 @@ def train(
             deterministic=True,
             verbose=0,
         )
-        if initial is not None and bc_losses is not None:
+        if state is not None:  # the evaluations of the run so far
+            eval_cb.evaluations_timesteps = list(state.eval_timesteps)
+            eval_cb.evaluations_results = [list(r) for r in state.eval_results]
+            eval_cb.evaluations_length = [list(r) for r in state.eval_lengths]
+            if state.best_mean_reward is not None:
+                eval_cb.best_mean_reward = state.best_mean_reward
+        elif initial is not None and bc_losses is not None:
             # The warm start competes for "best": fine-tuning must beat it to replace it.
             eval_cb.best_mean_reward = float(initial[0])
             model.save(out / "best_model.zip")
         callbacks.append(eval_cb)
+
+    def state_of(timesteps: int) -> TrainState:
+        """The run's state now, for a checkpoint."""
+        saved = TrainState(timesteps, earlier_s + time.perf_counter() - start)
+        saved.initial = None if initial is None else list(initial)
+        saved.bc_losses = bc_losses
+        if eval_cb is not None:
+            saved.eval_timesteps = [int(t) for t in eval_cb.evaluations_timesteps]
+            saved.eval_results = [[float(x) for x in r] for r in eval_cb.evaluations_results]
+            saved.eval_lengths = [[int(x) for x in r] for r in eval_cb.evaluations_length]
+            if np.isfinite(eval_cb.best_mean_reward):
+                saved.best_mean_reward = float(eval_cb.best_mean_reward)
+        return saved
+
     if cfg.checkpoint_freq > 0:
         callbacks.append(
-            CheckpointCallback(
+            _stateful_checkpoint_callback(CheckpointCallback)(
+                state_of,
+                out / "best_model.zip",
+                reporter,
                 save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
                 save_path=str(out / "checkpoints"),
                 name_prefix=cfg.algo.lower(),
@@ -252,12 +366,14 @@ def train(
         # (DummyVecEnv) differ in type on purpose: the episodes are the same envs.
         warnings.filterwarnings("ignore", message="Training and eval env are not of the same type")
         model.learn(
-            total_timesteps=cfg.total_timesteps,
+            # resumed: the steps left (SB3 adds them to the model's count)
+            total_timesteps=cfg.total_timesteps - (0 if state is None else model.num_timesteps),
             callback=callbacks,
             progress_bar=progress,
             tb_log_name=cfg.algo,
+            reset_num_timesteps=state is None,
         )
-    wall = time.perf_counter() - start
+    wall = earlier_s + time.perf_counter() - start
     final_path = out / "final_model.zip"
     model.save(final_path)
     eval_env.seed(eval_seed)
