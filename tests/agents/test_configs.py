@@ -5,6 +5,7 @@ import pytest
 from agents.agent_config import AgentConfig, load_agent_config
 from agents.config_checks import ConfigError
 from agents.leaderboard_config import LeaderboardConfig, load_leaderboard_config
+from agents.sweep_config import load_sweep_config
 from agents.yaml_io import apply_overrides, read_yaml
 
 
@@ -19,8 +20,13 @@ def test_every_config_in_configs_loads(repo_root: Path) -> None:
     board = load_leaderboard_config(repo_root / "configs" / "leaderboard.yaml")
     assert len(board.entries) >= 10
     assert {"classical", "model"} == {e.kind for e in board.entries}
+    sweeps = sorted((repo_root / "configs" / "sweeps").glob("*.yaml"))
+    assert {f.stem for f in sweeps} >= {"smoke", "reference"}
+    for f in sweeps:
+        assert load_sweep_config(f).trials
     for f in sorted((repo_root / "configs").rglob("*.yaml")):
-        assert f in files or f.name == "leaderboard.yaml", f"unvalidated config {f}"
+        known = f in files or f in sweeps or f.name == "leaderboard.yaml"
+        assert known, f"unvalidated config {f}"
 
 
 def test_resolved_config_round_trips(repo_root: Path) -> None:

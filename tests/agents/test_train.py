@@ -10,6 +10,7 @@ from agents import train, warm_start
 from agents.model_loading import load_model
 from agents.run_folder import SHIPPED_FILES
 from agents.sb3_introspection import algo_class
+from agents.train_state import CheckpointFiles, TrainState, latest_checkpoint
 from agents.yaml_io import read_yaml
 
 # A few hundred steps of each algorithm, on 20-step episodes, evaluated twice, one checkpoint.
@@ -283,3 +284,50 @@ def test_warm_start_is_a_candidate_model_and_is_kept_when_fine_tuning_is_worse(
     # model.zip is the warm start (best_model.zip), not the final model.
     shipped = (result.run_dir / "model.zip").read_bytes()
     assert shipped == (result.run_dir / "best_model.zip").read_bytes()
+
+
+class _Recorder:
+    def __init__(self) -> None:
+        self.evaluations: list[int] = []
+        self.checkpoints: list[tuple[int, CheckpointFiles]] = []
+
+    def evaluation(self, timesteps: int, mean_return: float, std_return: float) -> None:
+        assert np.isfinite(mean_return) and std_return >= 0
+        self.evaluations.append(timesteps)
+
+    def checkpoint(self, files: CheckpointFiles, timesteps: int) -> None:
+        self.checkpoints.append((timesteps, files))
+
+
+def test_a_run_continues_from_a_checkpoint_with_the_evaluations_before_it(
+    ppo_run: train.TrainResult, tmp_path: Path
+) -> None:
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(ppo_run.run_dir, run)
+    first = CheckpointFiles.for_model(run / "checkpoints" / "ppo_100_steps.zip")
+    assert latest_checkpoint(run / "checkpoints").steps() == 200  # the newest complete one
+    state = TrainState.load(first.state)
+    assert state.timesteps == 100 and state.eval_timesteps == [64]
+    assert state.initial is not None and state.bc_losses is not None  # warm-started
+    rec = _Recorder()
+    result = train.train(ppo_run.config, run, progress=False, reporter=rec, resume=first)
+    assert result.summary["total_timesteps"] >= ppo_run.config.total_timesteps
+    assert result.summary["bc_warmstart"]["final_losses"] == state.bc_losses
+    curve = [r["timesteps"] for r in result.curve]
+    assert curve[:2] == [0.0, 64.0]  # the initial evaluation and the one before the checkpoint
+    assert result.curve[0]["mean_return"] == state.initial[0]
+    assert rec.evaluations and min(rec.evaluations) > 100
+    assert curve[2 : 2 + len(rec.evaluations)] == [float(t) for t in rec.evaluations]
+    assert [t for t, _ in rec.checkpoints] and all(
+        f.model.is_file() and f.state.is_file() and TrainState.load(f.state).timesteps == t
+        for t, f in rec.checkpoints
+    )
+
+
+def test_a_checkpoint_state_that_is_not_one_is_refused(tmp_path: Path) -> None:
+    bad = tmp_path / "ppo_8_steps.state.json"
+    bad.write_text('{"steps": 3}')
+    with pytest.raises(ValueError, match=r"is not a training checkpoint state"):
+        TrainState.load(bad)
