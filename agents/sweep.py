@@ -213,6 +213,9 @@ def run_sweep(
             trainable,
             param_space={"trial": tune.grid_search([t.name for t in todo])},
             tune_config=tune.TuneConfig(
+                # A worker process runs one trial after another: the imports and the compiled
+                # kernels are loaded once per process, not per trial (each trial seeds itself).
+                reuse_actors=True,
                 trial_name_creator=lambda trial: str(trial.config["trial"]),
                 trial_dirname_creator=lambda trial: str(trial.config["trial"]),
             ),

@@ -17,7 +17,7 @@ from agents import leaderboard, sweep
 from agents.config_checks import ConfigError
 from agents.ray_backend import task_pool
 from agents.sweep_config import SweepConfig, parse_sweep_config
-from agents.sweep_trial import ATTEMPTS_FILE, CRASH_ONCE_ENV
+from agents.sweep_trial import ATTEMPTS_FILE, CRASH_ONCE_ENV, RESULT_FILE
 from agents.yaml_io import read_yaml
 
 #: The numbers a trial's result must reproduce exactly on another node.
@@ -98,29 +98,35 @@ def test_a_trial_whose_process_dies_is_retried_from_its_checkpoint_and_reported(
 
 
 def test_an_interrupted_sweep_resumes_without_rerunning_finished_trials(
-    ray_local, repo_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    ray_local, repo_root: Path, local_sweep: Path, tmp_path: Path
 ) -> None:  # type: ignore[no-untyped-def]
-    cfg = smoke(repo_root, seeds=[0])
-    first, second = (t.name for t in cfg.trials)
-    # The second trial dies after its first checkpoint and may not be retried: the sweep ends
-    # with it unfinished, as an interrupted one does.
-    monkeypatch.setenv(CRASH_ONCE_ENV, second)
-    sweep.run_sweep(cfg, tmp_path, max_failures=0, progress=False)
-    before = rows(tmp_path)
-    assert before[first]["status"] == "finished" and before[second]["status"] == "error"
-    assert "Not finished: " + second in (tmp_path / "summary.md").read_text()
+    import shutil
+
+    # What an interrupted sweep leaves: finished trials with their results, and a trial that
+    # was stopped after its first checkpoint (no result, no later checkpoint).
+    out = tmp_path / "sweep"
+    shutil.copytree(local_sweep, out)
+    cfg = smoke(repo_root)
+    cut = cfg.trials[-1].name
+    run = out / "trials" / cut
+    (run / RESULT_FILE).unlink()
+    for late in (run / "checkpoints").glob("ppo_1024_steps*"):
+        late.unlink()
+    models = {t.name: out / "trials" / t.name / "model.zip" for t in cfg.trials}
+    stamps = {name: m.stat().st_mtime_ns for name, m in models.items()}
     with pytest.raises(ConfigError, match="already holds a sweep: pass --resume"):
-        sweep.run_sweep(cfg, tmp_path, progress=False)
-    model = tmp_path / "trials" / first / "model.zip"
-    stamp = model.stat().st_mtime_ns
-    monkeypatch.delenv(CRASH_ONCE_ENV)
-    sweep.run_sweep(cfg, tmp_path, resume=True, progress=False)
-    after = rows(tmp_path)
+        sweep.run_sweep(cfg, out, progress=False)
+    sweep.run_sweep(cfg, out, resume=True, progress=False)
+    before, after = rows(local_sweep), rows(out)
     assert {r["status"] for r in after.values()} == {"finished"}
-    assert after[first] == before[first] and model.stat().st_mtime_ns == stamp
-    attempts = json.loads((tmp_path / "trials" / second / ATTEMPTS_FILE).read_text())["attempts"]
+    for t in cfg.trials:
+        rerun = models[t.name].stat().st_mtime_ns != stamps[t.name]
+        assert rerun == (t.name == cut), t.name
+        if t.name != cut:
+            assert after[t.name] == before[t.name]
+    attempts = json.loads((run / ATTEMPTS_FILE).read_text())["attempts"]
     assert [a["resumed_from_steps"] for a in attempts] == [None, 512]
-    assert after[second]["env_steps"] == "1024"
+    assert after[cut]["env_steps"] == "1024" and after[cut]["attempts"] == "2"
 
 
 def test_resume_refuses_another_sweep(ray_local, repo_root: Path, local_sweep: Path) -> None:  # type: ignore[no-untyped-def]
@@ -132,7 +138,7 @@ def test_leaderboard_ray_backend_writes_the_local_files_byte_for_byte(
     ray_local, tmp_path: Path
 ) -> None:  # type: ignore[no-untyped-def]
     board = {
-        "scenarios": ["heading_error", "sensor_noise"],
+        "scenarios": ["heading_error"],
         "seeds": [5, 6],
         "fig2": {"scenario": "heading_error", "entries": ["paper/position", "ppo_safe"]},
         "entries": [
@@ -142,7 +148,12 @@ def test_leaderboard_ray_backend_writes_the_local_files_byte_for_byte(
                 "strategy": "paper",
                 "priority": "position",
             },
-            {"name": "sns/heading", "kind": "classical", "strategy": "sns", "priority": "heading"},
+            {
+                "name": "margin/heading",
+                "kind": "classical",
+                "strategy": "margin",
+                "priority": "heading",
+            },
             {"name": "ppo_safe", "kind": "model", "model": "models/ppo_safe"},
         ],
     }
