@@ -120,12 +120,7 @@ def learning_curve_plot(
     ax.fill_between(t, m - s, m + s, alpha=0.2)
     if reference is not None:
         ax.axhline(reference, color="k", ls="--", lw=1.2, label="classical controller")
-    ax.legend(fontsize=8, loc="lower right")
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("evaluation return")
-    ax.set_title(title or "learning curve")
-    ax.grid(alpha=0.3)
-    return _save(plt, fig, path)
+    return _save_curve(plt, fig, ax, path, "evaluation return", title or "learning curve")
 
 
 def sweep_curves_plot(
@@ -144,12 +139,8 @@ def sweep_curves_plot(
     for name, c in curves.items():
         (line,) = ax.plot(c["steps"], c["mean"], "o-", ms=3, label=f"{name} ({c['seeds']} seeds)")
         ax.fill_between(c["steps"], c["low"], c["high"], color=line.get_color(), alpha=0.2)
-    ax.legend(fontsize=7, loc="lower right")
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("evaluation return (mean, min-max over seeds)")
-    ax.set_title(title or "learning curves")
-    ax.grid(alpha=0.3)
-    return _save(plt, fig, path)
+    ylabel = "evaluation return (mean, min-max over seeds)"
+    return _save_curve(plt, fig, ax, path, ylabel, title or "learning curves")
 
 
 def leaderboard_bars(
@@ -178,6 +169,16 @@ def leaderboard_bars(
 
 
 __all__ = ["fig2_plot", "leaderboard_bars", "learning_curve_plot", "sweep_curves_plot"]
+
+
+def _save_curve(plt: Any, fig: Any, ax: Any, path: str | Path, ylabel: str, title: str) -> Path:
+    """Label a curve against environment steps (legend, axes, title, grid) and save it."""
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    return _save(plt, fig, path)
 
 
 def _save(plt: Any, fig: Any, path: str | Path) -> Path:

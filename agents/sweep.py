@@ -223,7 +223,9 @@ def run_sweep(
                 name=f"run-{runs + 1}",
                 storage_path=str(outdir / "tune"),
                 failure_config=tune.FailureConfig(max_failures=max_failures),
-                checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
+                # every checkpoint is kept (a few small files): with num_to_keep Tune would
+                # snapshot its whole experiment state at each of them
+                checkpoint_config=tune.CheckpointConfig(num_to_keep=None),
                 callbacks=[_progress_callback(len(todo), not progress)],
                 verbose=0,
             ),
