@@ -40,8 +40,9 @@ def trial_row(spec: TrialSpec, run_dir: Path, status: str | None = None) -> dict
     Args:
         spec: The trial.
         run_dir: Its run folder.
-        status: What Tune said of a trial without a result (``error``, ...); a trial with
-            ``sweep_result.json`` is ``finished``, one not run at all ``pending``.
+        status: What Tune said of a trial without a result (``error``); otherwise a trial
+            with ``sweep_result.json`` is ``finished``, one started without finishing
+            ``interrupted``, one never started ``pending``.
     """
     result = read_json(run_dir / RESULT_FILE)
     attempts = (read_json(run_dir / ATTEMPTS_FILE) or {}).get("attempts", [])
@@ -50,7 +51,7 @@ def trial_row(spec: TrialSpec, run_dir: Path, status: str | None = None) -> dict
     row.update({k: v for k, v in spec.grid.items()})
     row.update(
         seed=spec.seed,
-        status="finished" if result is not None else status or "pending",
+        status="finished" if result else status or ("interrupted" if attempts else "pending"),
         attempts=len(attempts),
         node_id=last.get("node_id", ""),
         hostname=last.get("hostname", ""),
@@ -105,7 +106,7 @@ def summary_markdown(cfg: SweepConfig, rows: Sequence[Mapping[str, Any]]) -> str
     lines.append("")
     if retried:
         lines.append(
-            "Retried from a checkpoint after their process died: "
+            "Continued from a checkpoint (retried after their process died, or resumed): "
             + ", ".join(f"{r['trial']} ({r['attempts']} attempts)" for r in retried)
             + "."
         )

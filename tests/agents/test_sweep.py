@@ -76,7 +76,7 @@ def test_sweep_of_2_configs_x_2_seeds_writes_run_folders_table_summary_and_curve
     md = (local_sweep / "summary.md").read_text()
     lines = [ln for ln in md.splitlines() if ln.startswith("| ppo_safe-")]
     assert len(lines) == 2 and all("| 2/2 |" in ln and " ± " in ln for ln in lines)
-    assert "Retried" not in md and "Not finished" not in md
+    assert "Continued from a checkpoint" not in md and "Not finished" not in md
     assert (local_sweep / "learning_curves.png").stat().st_size > 0
     assert len(list((local_sweep / "curves").glob("*.png"))) == 2
 
@@ -94,7 +94,9 @@ def test_a_trial_whose_process_dies_is_retried_from_its_checkpoint_and_reported(
     assert attempts[0]["resumed_from_steps"] is None
     assert attempts[1]["resumed_from_steps"] == 512  # the first checkpoint
     assert attempts[0]["pid"] != attempts[1]["pid"]
-    assert f"{victim} (2 attempts)" in (tmp_path / "summary.md").read_text()
+    md = (tmp_path / "summary.md").read_text()
+    continued = "Continued from a checkpoint (retried after their process died, or resumed): "
+    assert f"{continued}{victim} (2 attempts)" in md
 
 
 def test_an_interrupted_sweep_resumes_without_rerunning_finished_trials(
