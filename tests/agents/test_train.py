@@ -331,3 +331,14 @@ def test_a_checkpoint_state_that_is_not_one_is_refused(tmp_path: Path) -> None:
     bad.write_text('{"steps": 3}')
     with pytest.raises(ValueError, match=r"is not a training checkpoint state"):
         TrainState.load(bad)
+
+
+def test_an_off_policy_run_with_action_noise_continues_from_a_checkpoint(
+    tmp_path: Path, repo_root: Path
+) -> None:
+    first = train.run(_argv(repo_root, "TD3", tmp_path / "run"))
+    ckpt = CheckpointFiles.for_model(tmp_path / "run" / "checkpoints" / "td3_100_steps.zip")
+    result = train.train(first.config, tmp_path / "run", progress=False, resume=ckpt)
+    assert result.model.num_timesteps >= first.config.total_timesteps
+    assert result.model.action_noise is not None  # TD3's exploration noise survives the reload
+    assert [r["timesteps"] for r in result.curve][:2] == [0.0, 64.0]
