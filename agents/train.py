@@ -196,7 +196,11 @@ def _restore_run_files(out: Path, resume: CheckpointFiles) -> TrainState:
     replaced by those of the checkpoint, so the curve and "best" stay those of one run.
     """
     state = TrainState.load(resume.state)
-    np.savez(out / "evaluations.npz", **curve_arrays(state))
+    curve = out / "evaluations.npz"
+    if state.eval_timesteps:
+        np.savez(curve, **curve_arrays(state))
+    elif curve.is_file():  # a checkpoint before the first evaluation
+        curve.unlink()
     best = out / "best_model.zip"
     if resume.best is not None:
         shutil.copyfile(resume.best, best)

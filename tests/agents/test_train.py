@@ -333,12 +333,14 @@ def test_a_checkpoint_state_that_is_not_one_is_refused(tmp_path: Path) -> None:
         TrainState.load(bad)
 
 
-def test_an_off_policy_run_with_action_noise_continues_from_a_checkpoint(
+def test_an_off_policy_run_continues_from_a_checkpoint_taken_before_any_evaluation(
     tmp_path: Path, repo_root: Path
 ) -> None:
-    first = train.run(_argv(repo_root, "TD3", tmp_path / "run"))
+    first = train.run(_argv(repo_root, "TD3", tmp_path / "run", "--set", "eval_freq=0"))
     ckpt = CheckpointFiles.for_model(tmp_path / "run" / "checkpoints" / "td3_100_steps.zip")
+    assert TrainState.load(ckpt.state).eval_timesteps == []
     result = train.train(first.config, tmp_path / "run", progress=False, resume=ckpt)
     assert result.model.num_timesteps >= first.config.total_timesteps
     assert result.model.action_noise is not None  # TD3's exploration noise survives the reload
-    assert [r["timesteps"] for r in result.curve][:2] == [0.0, 64.0]
+    assert [r["timesteps"] for r in result.curve] == [float(result.model.num_timesteps)]
+    assert not (tmp_path / "run" / "evaluations.npz").exists()
