@@ -211,12 +211,15 @@ def run_leaderboard(
 
     Raises:
         ValueError: On an unknown entry or scenario, a missing model, a model whose spaces
-            do not fit its env, ``jobs < 1`` or an ``out`` that is not a folder.
+            do not fit its env, ``jobs < 1``, an ``address`` without the ray backend or an
+            ``out`` that is not a folder.
     """
     from tqdm.auto import tqdm  # type: ignore[import-untyped,unused-ignore]
 
     if jobs < 1:
         raise ValueError(f"jobs must be an integer >= 1, got {jobs}")
+    if address is not None and backend != "ray":
+        raise ValueError("--address needs --backend ray")
     outdir = check_output_dir(out, "--out")
     set_torch_threads(1)
     outdir.mkdir(parents=True, exist_ok=True)

@@ -208,6 +208,14 @@ def test_programs_and_omni_gym_do_not_import_ray() -> None:
     assert out.strip() == "[]"
 
 
+def test_leaderboard_refuses_an_address_without_the_ray_backend(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["--entries", "paper/position", "--out", str(tmp_path), "--address", "head:6379"]
+    assert leaderboard.main(argv) == 2
+    assert "error: --address needs --backend ray" in capsys.readouterr().err
+
+
 def test_same_sweep_on_a_two_node_cluster_uses_both_nodes_and_gives_the_local_numbers(
     ray_local, repo_root: Path, local_sweep: Path, tmp_path: Path
 ) -> None:  # type: ignore[no-untyped-def]
