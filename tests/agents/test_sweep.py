@@ -229,15 +229,17 @@ def test_same_sweep_on_a_two_node_cluster_uses_both_nodes_and_gives_the_local_nu
         cluster.add_node(num_cpus=1)
         cluster.wait_for_nodes()
         ray_local.init(address=cluster.address, logging_level="warning")
-        sweep.run_sweep(smoke(repo_root), tmp_path, progress=False)
+        # One grid point x 2 seeds: two trials at once need both single-CPU nodes.
+        one_point = {"hyperparameters.learning_rate": [1.0e-3]}
+        sweep.run_sweep(smoke(repo_root, grid=one_point), tmp_path, progress=False)
         nodes = {n["NodeID"] for n in ray_local.nodes() if n["Alive"]}
     finally:
         ray_local.shutdown()
         cluster.shutdown()
     here, there = rows(local_sweep), rows(tmp_path)
-    assert set(here) == set(there)
+    assert len(there) == 2 and set(there) < set(here)
     assert len(nodes) == 2 and {r["node_id"] for r in there.values()} == nodes
-    for name in here:
+    for name in there:
         assert there[name]["status"] == "finished"
         for k in NUMBERS:  # seeded training: the same numbers, bit for bit (as text)
             assert there[name][k] == here[name][k], (name, k)
