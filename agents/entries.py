@@ -43,6 +43,19 @@ def entry_env(
     return env_id, overrides
 
 
+def runs_on(entry: EntryConfig, scenario: Scenario, model: LoadedModel | None = None) -> bool:
+    """Whether an entry is evaluated on a scenario.
+
+    A classical entry runs on every scenario: the controller works on every robot. A model
+    runs only on the scenarios of the robot it was trained on (its observations and the
+    dynamics it learned are that robot's).
+    """
+    if entry.kind == "classical" or model is None:
+        return True
+    trained = EnvConfig.from_kwargs(robot=model.env_kwargs.get("robot", "paper3")).true_robot()
+    return scenario.config().true_robot().wheels == trained.wheels
+
+
 class ModelPolicy:
     """A loaded model as a predictor (the SB3 ``predict`` interface)."""
 

@@ -26,7 +26,7 @@ from typing import Any
 
 from agents.cli import CLI_ERRORS, cli_error, non_negative_int, positive_int, set_torch_threads
 from agents.csv_files import result_rows, write_csv
-from agents.entries import evaluate_entry
+from agents.entries import evaluate_entry, runs_on
 from agents.leaderboard_config import EntryConfig, LeaderboardConfig, load_leaderboard_config
 from agents.model_loading import LoadedModel, load_model
 from agents.paths import check_output_dir, find_config, resolve_path
@@ -48,6 +48,7 @@ DETAIL_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("peak ‖q̇‖∞/q̇max", "peak_cmd_ratio", "max"),
     ("clipped steps", "clip_frac", "pct"),
     ("safety active", "intervention_rate", "pct"),
+    ("slipping steps", "slip_frac", "pct"),
     ("return", "episode_return", "fix1"),
 )
 #: Header of the per-scenario tables.
@@ -157,7 +158,8 @@ def markdown(
         "HP = the high-priority task (position or heading, the entry's priority); settling: the "
         "time after which its error stays below 5 cm / 0.05 rad (censored at the episode length; "
         "'settled' = share of episodes that settled); clipped steps: the actuator clipped a "
-        "command; safety active: the safety layer changed the command."
+        "command; safety active: the safety layer changed the command; slipping steps: some "
+        "wheel slipped faster than 1 cm/s over the floor."
     )
     return "\n".join(lines) + "\n"
 
@@ -218,22 +220,24 @@ def run_leaderboard(
             if not resolve_path(e.model).exists():
                 raise FileNotFoundError(f"entry {e.name!r}: no model at {e.model!r}")
             models[e.name] = load_model(e.model)
-    n_episodes = sum(len(run_seeds or get_scenario(s).eval_seeds) for s in scen) * len(entries)
+    pairs = [
+        (e, s) for e in entries for s in scen if runs_on(e, get_scenario(s), models.get(e.name))
+    ]
+    n_episodes = sum(len(run_seeds or get_scenario(s).eval_seeds) for _, s in pairs)
     results: dict[tuple[str, str], EvaluationResult] = {}
     start = time.perf_counter()
     bar = tqdm(total=n_episodes, desc="leaderboard", unit="ep", disable=not progress)
     if jobs <= 1:
-        for e in entries:
-            for s in scen:
-                bar.set_postfix_str(f"{e.name} / {s}")
-                results[(e.name, s)] = evaluate_entry(
-                    e,
-                    get_scenario(s),
-                    model=models.get(e.name),
-                    seeds=run_seeds,
-                    deterministic=cfg.deterministic,
-                    callback=lambda *_: bar.update(1),
-                )
+        for e, s in pairs:
+            bar.set_postfix_str(f"{e.name} / {s}")
+            results[(e.name, s)] = evaluate_entry(
+                e,
+                get_scenario(s),
+                model=models.get(e.name),
+                seeds=run_seeds,
+                deterministic=cfg.deterministic,
+                callback=lambda *_: bar.update(1),
+            )
     else:
         import multiprocessing
 
@@ -241,8 +245,7 @@ def run_leaderboard(
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
             futures = {
                 pool.submit(_job, e, s, run_seeds, cfg.deterministic): (e.name, s)
-                for e in entries
-                for s in scen
+                for e, s in pairs
             }
             for fut in as_completed(futures):
                 res = fut.result()

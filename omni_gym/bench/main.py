@@ -8,21 +8,23 @@ per second (a batched step of ``N`` robots counts ``N``), with next-step autores
 Sections (``--only`` picks some):
 
 - ``single``: each single env (random actions, default settings) against Gymnasium's
-  ``LunarLanderContinuous-v3`` (Box2D). Target: ratio ≥ 1 for ``OmniTrack-v0``.
+  ``LunarLanderContinuous-v3`` (Box2D). Target: ratio ≥ 1.5 for each.
 - ``vector``: the batched env (``vectorization_mode="vector_entry_point"``) at ``N`` = 1, 16,
   256, 1024 against ``gymnasium.vector.SyncVectorEnv`` of ``N`` single envs (which gets fewer
   steps at large ``N``), and the three ids at ``N`` = 256. Target: ≥ 30 at ``N`` = 256.
+- ``robots``: the same for ``robot="omni4"`` and ``robot="mecanum4"`` at ``N`` = 256.
+  Target: ≥ 25 for ``mecanum4``.
 - ``bare``: the batched env against the bare physics limit at the same ``N``: one pymunk space
   with the same bodies, each in its own walled arena, and the same substeps, bodies read and
   written with ``pymunk.batch`` and stepped, no motors, traction or env logic
-  (:func:`omni_gym.bench.batch.bare_physics_rate`). Target: ≥ 0.4 at ``N`` = 256.
+  (:func:`omni_gym.bench.batch.bare_physics_rate`). Target: ≥ 0.7 at ``N`` = 256.
 - ``safety``: the batched ``OmniTrackSafe-v0`` against the batched ``OmniTrack-v0`` at the same
   ``N`` (256): the layer's cost as a percentage of a step. Target: ≤ 10 %.
 - ``sb3``: stable-baselines3 PPO training throughput (env steps per second of wall time in
   ``learn``, rollouts and updates) on :class:`~omni_gym.integrations.sb3.OmniTrackSB3VecEnv`
   with 64 robots (``n_steps`` 256) against ``DummyVecEnv`` (and ``SubprocVecEnv``) of 8 single
   envs (``n_steps`` 2048): same rollout size (16384), other hyperparameters default, one torch
-  thread; for each of :data:`SB3_SETTINGS` (``batch_size``, ``n_epochs``). Target: ≥ 2 against
+  thread; for each of :data:`SB3_SETTINGS` (``batch_size``, ``n_epochs``). Target: ≥ 3 against
   ``DummyVecEnv`` with the settings of the shipped vectorized configs (batch 1024, 5 epochs).
   A ceiling row per setting runs PPO on a ``VecEnv`` that costs nothing: PPO's own limit, which
   bounds the ratio (with batch 256 and 10 epochs it is about 2 on these machines, so no env
@@ -192,8 +194,8 @@ def _make_batched(env_id: str, n: int, **kwargs: Any) -> gym.vector.VectorEnv[An
     return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
 
 
-def _make_sync(env_id: str, n: int) -> gym.vector.VectorEnv[Any, Any, Any]:
-    return gym.make_vec(env_id, num_envs=n, vectorization_mode="sync")
+def _make_sync(env_id: str, n: int, **kwargs: Any) -> gym.vector.VectorEnv[Any, Any, Any]:
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs)
 
 
 # ------------------------------------------------------------------------------------------
@@ -213,7 +215,6 @@ def bench_single(budget: Budget) -> list[Row]:
     for env_id in ENV_IDS:
         candidate = _median_rate(functools.partial(gym.make, env_id), steps)
         rate, ref_rate = compare(candidate, reference, rounds)
-        primary = env_id == "OmniTrack-v0"
         rows.append(
             _row(
                 "single",
@@ -221,8 +222,8 @@ def bench_single(budget: Budget) -> list[Row]:
                 REFERENCE_ENV_ID,
                 rate,
                 ref_rate,
-                target=">= 1" if primary else "",
-                met=rate >= ref_rate if primary else None,
+                target=">= 1.5",
+                met=rate >= 1.5 * ref_rate,
             )
         )
     return rows
@@ -257,6 +258,37 @@ def bench_vector(budget: Budget) -> list[Row]:
     return rows
 
 
+#: The batched-against-sync targets of the robots section, per robot (issue: mecanum4 >= 25).
+ROBOT_TARGETS = {"omni4": None, "mecanum4": 25.0}
+
+
+def bench_robots(budget: Budget) -> list[Row]:
+    """The batched env of the four-wheel robots against ``SyncVectorEnv``, side by side."""
+    n = 16 if budget.quick else TARGET_N
+    rows = []
+    for robot, goal in ROBOT_TARGETS.items():
+        print(f"  robots {robot} N={n}", file=sys.stderr, flush=True)
+        batched = vector_rate(
+            _make_batched("OmniTrack-v0", n, robot=robot), budget.batched_steps(n)
+        )
+        sync_env = _make_sync("OmniTrack-v0", n, robot=robot)
+        sync = vector_rate(sync_env, budget.sync_steps(n))
+        rate, ref_rate = compare(batched, sync, budget.rounds)
+        sync_env.close()
+        rows.append(
+            _row(
+                "robots",
+                f"OmniTrack-v0 robot={robot} batched N={n}",
+                f"SyncVectorEnv N={n}",
+                rate,
+                ref_rate,
+                target="" if goal is None else f">= {goal:g}",
+                met=None if goal is None else rate >= goal * ref_rate,
+            )
+        )
+    return rows
+
+
 def bench_bare(budget: Budget) -> list[Row]:
     """The batched env against the bare pymunk limit at the same ``N``."""
     sizes = (16,) if budget.quick else (TARGET_N, 1024)
@@ -283,8 +315,8 @@ def bench_bare(budget: Budget) -> list[Row]:
                 f"bare pymunk N={n}",
                 rate,
                 ref_rate,
-                target=">= 0.4" if is_target else "",
-                met=rate >= 0.4 * ref_rate if is_target else None,
+                target=">= 0.7" if is_target else "",
+                met=rate >= 0.7 * ref_rate if is_target else None,
             )
         )
     return rows
@@ -407,10 +439,10 @@ def bench_sb3(budget: Budget) -> list[Row]:
         rate = _interleaved_medians(runs, budget.rounds)
         label = f"PPO ({setting}) on OmniTrackSB3VecEnv ({batched_envs} robots)"
         dummy_name = f"PPO ({setting}) on DummyVecEnv ({single_envs} envs)"
-        target = ">= 2" if has_target else ""
+        target = ">= 3" if has_target else ""
         rows.append(
             _row("sb3", label, dummy_name, rate["batched"], rate["dummy"], target=target,
-                 met=rate["batched"] >= 2.0 * rate["dummy"] if has_target else None)
+                 met=rate["batched"] >= 3.0 * rate["dummy"] if has_target else None)
         )  # fmt: skip
         if has_target:
             subproc_name = f"PPO ({setting}) on SubprocVecEnv ({single_envs} envs)"
@@ -584,16 +616,15 @@ def bench_drift(budget: Budget) -> list[Row]:
 
 def bench_wheels(budget: Budget) -> list[Row]:
     """Batched physics of four-wheel robots against three-wheel ones (the same kernel)."""
-    import math
-
     from omni_gym.bench.batch import physics_rate
+    from omni_gym.model.catalog import robot_design
     from omni_gym.model.robot import OmniRobot
     from omni_gym.sim.params import PhysicsParams
 
     n = 16 if budget.quick else TARGET_N
     steps = budget.batched_steps(n)
-    three = OmniRobot.paper()
-    four = OmniRobot(wheel_angles_rad=tuple(math.pi / 4 + k * math.pi / 2 for k in range(4)))
+    three = robot_design("paper3").robot
+    four = robot_design("omni4").robot
     print(f"  wheels N={n}", file=sys.stderr, flush=True)
 
     def rate(robot: OmniRobot) -> Callable[[], float]:
@@ -614,6 +645,7 @@ def bench_wheels(budget: Budget) -> list[Row]:
 SECTIONS: dict[str, Callable[[Budget], list[Row]]] = {
     "single": bench_single,
     "vector": bench_vector,
+    "robots": bench_robots,
     "bare": bench_bare,
     "safety": bench_safety,
     "sb3": bench_sb3,

@@ -168,7 +168,7 @@ def run_episode(
         infos,
         rewards,
         priority=cfg.priority,
-        wheel_speed_limit_rad_s=cfg.wheel_speed_limit_rad_s,
+        wheel_speed_limit_rad_s=cfg.wheel_limit,
         terminated=bool(terminated),
     )
     if not record:
@@ -183,7 +183,7 @@ def run_episode(
         e_heading=np.array([float(info0["e_heading"])] + [float(i["e_heading"]) for i in infos]),
         wheel_cmd=np.stack([np.asarray(i["wheel_cmd"], dtype=np.float64) for i in infos]),
         wheel_measured=np.stack([np.asarray(i["wheel_measured"], dtype=np.float64) for i in infos]),
-        wheel_limit=float(cfg.wheel_speed_limit_rad_s),
+        wheel_limit=float(cfg.wheel_limit),
         priority=str(cfg.priority),
     )
     return metrics, rec

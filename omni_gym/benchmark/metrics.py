@@ -21,6 +21,9 @@ Definitions (``e_k`` the true error after step ``k``, ``t_k`` its time):
 - ``clip_frac``: fraction of steps with ``info["clipped"]`` (the actuator clipped).
 - ``intervention_rate``: fraction of steps with ``info["safety"]["intervened"]`` (0 without a
   safety layer).
+- ``slip_frac``: fraction of steps in which some wheel slips faster than
+  :data:`SLIP_THRESHOLD_M_S` (1 cm/s) over the floor, ``max_i |info["wheel_slip"]_i|``; NaN
+  when the infos carry no ``wheel_slip``.
 - ``episode_return``: sum of the rewards; ``length``: number of steps; ``terminated``: the episode
   ended early (position error past ``max_position_error_m``).
 
@@ -54,6 +57,9 @@ HEADING_SETTLING_THRESHOLD_RAD = 0.05
 #: Relative tolerance above ``q̇_max`` before a command counts as past the limit (float32 actions).
 LIMIT_TOLERANCE = 1e-6
 PRIORITY_NAMES = ("position", "heading")
+#: A wheel slipping faster than this over the floor (m/s) counts in ``slip_frac``; a rolling
+#: wheel's slip at the end of a period is a few mm/s at most (the chassis turns during a substep).
+SLIP_THRESHOLD_M_S = 0.01
 
 
 @dataclass(frozen=True)
@@ -76,6 +82,7 @@ class EpisodeMetrics:
     over_limit_frac: float
     clip_frac: float
     intervention_rate: float
+    slip_frac: float
 
     def as_dict(self) -> dict[str, float | int | bool]:
         """Plain data (JSON-ready)."""
@@ -177,6 +184,11 @@ def episode_metrics(
     peaks = np.array([float(np.max(np.abs(np.asarray(i["wheel_cmd"])))) for i in infos])
     clipped = np.array([bool(i["clipped"]) for i in infos])
     intervened = np.array([bool(i.get("safety", {}).get("intervened", False)) for i in infos])
+    if "wheel_slip" in infos[0]:
+        slip = [float(np.max(np.abs(np.asarray(i["wheel_slip"])))) for i in infos]
+        slip_frac = float(np.mean(np.array(slip) > SLIP_THRESHOLD_M_S))
+    else:
+        slip_frac = math.nan
     ts_pos, settled_pos = settling_time(t, e_pos, position_threshold_m)
     ts_head, settled_head = settling_time(t, e_head, heading_threshold_rad)
     high_pos = priority == "position"
@@ -198,6 +210,7 @@ def episode_metrics(
         over_limit_frac=float(np.mean(ratio > 1.0 + LIMIT_TOLERANCE)),
         clip_frac=float(np.mean(clipped)),
         intervention_rate=float(np.mean(intervened)),
+        slip_frac=slip_frac,
     )
 
 

@@ -37,6 +37,12 @@ DEFAULT_EVAL_SEEDS = (1000, 1001, 1002, 1003, 1004)
 #: :meth:`omni_gym.control.trajectories.FigureEight.feasibility`); one lap takes 26.3 s.
 FIGURE_EIGHT_FAST_AMPLITUDE_M = 0.6
 FIGURE_EIGHT_FAST_SPEED_RAD_S = 0.2388
+#: ``mecanum_figure_eight``: the same 0.6 m figure-eight on ``mecanum4``, at the speed whose peak
+#: position feed-forward is again 0.90 of ``q̇_max / 2`` (6 rad/s for its 12 rad/s wheels); one
+#: lap takes 27.9 s.
+MECANUM_FIGURE_EIGHT_SPEED_RAD_S = 0.225
+#: Friction coefficient of ``mecanum_low_grip`` (a dusty or polished floor).
+LOW_GRIP_FRICTION = 0.3
 
 
 @dataclass(frozen=True)
@@ -224,6 +230,56 @@ def _scenarios() -> dict[str, Scenario]:
                 "initial_position_offset_m": (0.2, 0.5),
                 "initial_heading_offset_rad": (0.0, 0.5),
             },
+        ),
+        Scenario(
+            name="mecanum_figure_eight",
+            version="v0",
+            description=(
+                "The fast figure-eight on the mecanum4 robot: its position feed-forward takes "
+                "90 % of the bound q̇_max/2 of eq. (28) for that robot's 12 rad/s wheels."
+            ),
+            env_kwargs={
+                "robot": "mecanum4",
+                "trajectory": "figure_eight",
+                "trajectory_kwargs": {
+                    "amplitude_m": FIGURE_EIGHT_FAST_AMPLITUDE_M,
+                    "angular_speed_rad_s": MECANUM_FIGURE_EIGHT_SPEED_RAD_S,
+                },
+                "initial_position_offset_m": (0.1, 0.3),
+                "initial_heading_offset_rad": (0.0, 0.3),
+            },
+            episode_steps=560,
+        ),
+        Scenario(
+            name="omni4_heading_error",
+            version="v0",
+            description=(
+                "heading_error on the four-wheel omni robot: started near the rotating-heading "
+                "circle but 2.5-3.0 rad off in heading, so the heading tasks saturate."
+            ),
+            env_kwargs={
+                "robot": "omni4",
+                "trajectory": "circle_rotating",
+                "initial_position_offset_m": (0.0, 0.2),
+                "initial_heading_offset_rad": (2.5, 3.0),
+            },
+        ),
+        Scenario(
+            name="mecanum_low_grip",
+            version="v0",
+            description=(
+                "The paper's circle and start (1.5 m off, 90° heading error) on mecanum4 on a "
+                "floor with μ = 0.3: the wheels' grip, not only their speed, is scarce, and "
+                "inconsistent (clipped) wheel speeds make the wheels fight and slip."
+            ),
+            env_kwargs={
+                "robot": "mecanum4",
+                "trajectory": "circle",
+                "initial_position_offset_m": (1.5, 1.5),
+                "initial_heading_offset_rad": (half_pi, half_pi),
+                "physics": {"friction_coefficient": LOW_GRIP_FRICTION},
+            },
+            episode_steps=600,
         ),
     ]
     return {s.name: s for s in items}

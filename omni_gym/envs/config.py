@@ -17,6 +17,7 @@ import numpy as np
 from omni_gym.control.controller import PRIORITIES, Gains, Priority
 from omni_gym.control.saturation import STRATEGIES, Strategy
 from omni_gym.control.trajectories import TRAJECTORIES, Trajectory, make_trajectory
+from omni_gym.model.catalog import RobotDesign, robot_design
 from omni_gym.model.robot import OmniRobot
 from omni_gym.validation import is_integer, is_real_number
 
@@ -87,6 +88,9 @@ class EnvConfig:
     """Every option of the ``OmniTrack`` environments, validated on construction.
 
     Attributes:
+        robot: The robot: a name (``paper3``, the paper's, ``omni4``, ``mecanum4``) or a layout
+            mapping (:mod:`omni_gym.model.catalog`); its chassis, mass and motors are physics
+            defaults that ``physics`` overrides.
         trajectory: Reference name (``circle``, ``circle_rotating``, ``figure_eight``,
             ``fixed_point``, ``random_curve``).
         trajectory_kwargs: Constructor arguments of the reference. For ``random_curve`` without
@@ -107,7 +111,8 @@ class EnvConfig:
         model_wheel_radius_scale: Wheel radius the controller assumes / the true one
             (calibration mismatch, Section V).
         model_wheel_distance_scale: Wheel distance the controller assumes / the true one.
-        wheel_speed_limit_rad_s: Actuator saturation ``q̇_max`` (rad/s), Section V: 8.7.
+        wheel_speed_limit_rad_s: Actuator saturation ``q̇_max`` (rad/s); ``None`` (default) is the
+            robot's own (8.7 for ``paper3``, Section V).
         max_linear_speed_m_s: Action scale: ``a = ±1`` commands this body speed per axis.
         max_angular_speed_rad_s: Action scale of the rotation rate.
         residual_linear_speed_m_s: Action scale of the residual env's linear part.
@@ -118,6 +123,7 @@ class EnvConfig:
         physics: Overrides of :class:`omni_gym.sim.physics.PhysicsParams` fields.
     """
 
+    robot: str | Mapping[str, Any] = "paper3"
     trajectory: str = "circle"
     trajectory_kwargs: Mapping[str, Any] = field(default_factory=dict)
     priority: Priority = "position"
@@ -132,7 +138,7 @@ class EnvConfig:
     heading_noise_std_rad: float = 0.0
     model_wheel_radius_scale: float = 1.0
     model_wheel_distance_scale: float = 1.0
-    wheel_speed_limit_rad_s: float = 8.7
+    wheel_speed_limit_rad_s: float | None = None
     max_linear_speed_m_s: float = 1.5
     max_angular_speed_rad_s: float = 2.0 * math.pi
     residual_linear_speed_m_s: float = 0.5
@@ -166,7 +172,6 @@ class EnvConfig:
             "k_phi",
             "model_wheel_radius_scale",
             "model_wheel_distance_scale",
-            "wheel_speed_limit_rad_s",
             "max_linear_speed_m_s",
             "max_angular_speed_rad_s",
             "residual_linear_speed_m_s",
@@ -174,6 +179,12 @@ class EnvConfig:
             "max_position_error_m",
         ):
             object.__setattr__(self, name, _finite(name, getattr(self, name), positive=True))
+        if self.wheel_speed_limit_rad_s is not None:
+            limit = _finite("wheel_speed_limit_rad_s", self.wheel_speed_limit_rad_s, positive=True)
+            object.__setattr__(self, "wheel_speed_limit_rad_s", limit)
+        if isinstance(self.robot, Mapping):
+            object.__setattr__(self, "robot", dict(self.robot))
+        robot_design(self.robot)  # validates the name or the layout
         for name in ("model_wheel_radius_scale", "model_wheel_distance_scale"):
             lo, hi = MODEL_SCALE_RANGE
             if not lo <= getattr(self, name) <= hi:
@@ -254,19 +265,27 @@ class EnvConfig:
         """The controller gains ``K_r = k_r·I`` and ``K_φ``."""
         return Gains(self.k_r, self.k_phi)
 
+    def robot_design(self) -> RobotDesign:
+        """The robot of option ``robot`` (geometry, limit and its physics defaults)."""
+        return robot_design(self.robot)
+
     def true_robot(self) -> OmniRobot:
-        """The simulated robot: the paper's geometry with this config's limit."""
-        return OmniRobot.paper(wheel_speed_limit_rad_s=self.wheel_speed_limit_rad_s)
+        """The simulated robot: option ``robot``, with this config's wheel-speed limit if set."""
+        robot = self.robot_design().robot
+        if self.wheel_speed_limit_rad_s is None:
+            return robot
+        return robot.with_limit(self.wheel_speed_limit_rad_s)
 
     def model_robot(self) -> OmniRobot:
         """The robot the controller assumes (calibration mismatch applied)."""
-        true = self.true_robot()
-        return OmniRobot(
-            true.wheel_angles_rad,
-            true.wheel_distance_m * self.model_wheel_distance_scale,
-            true.wheel_radius_m * self.model_wheel_radius_scale,
-            true.wheel_speed_limit_rad_s,
+        return self.true_robot().scaled(
+            self.model_wheel_distance_scale, self.model_wheel_radius_scale
         )
+
+    @property
+    def wheel_limit(self) -> float:
+        """The wheel-speed limit ``q̇_max`` in force (rad/s): the option, or the robot's own."""
+        return self.true_robot().wheel_speed_limit_rad_s
 
     def make_trajectory(self, seed: int | None = None) -> Trajectory:
         """The reference; ``seed`` fills in a missing ``random_curve`` seed."""

@@ -106,6 +106,7 @@ class Sensed:
     measured_wheels: FloatArray
     clipped: BoolArray
     wall_contact: BoolArray
+    slip: FloatArray
     rows: FloatArray
 
 
@@ -389,6 +390,7 @@ class TrackingCore:
             wheels,
             clipped,
             phys.wall_contact,
+            phys.wheel_slip_m_s,
             sensed,
         )
 

@@ -57,12 +57,15 @@ _ONLY = np.zeros(1, dtype=np.int64)
 
 
 class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
-    """A three-wheeled omni robot tracks a position-and-heading reference under wheel saturation.
+    """An omni-directional robot tracks a position-and-heading reference under wheel saturation.
 
-    The robot is the paper's Volksbot omni (ρ = 0.05 m, wheels at 0°, 120°, 240°, q̇_max =
-    8.7 rad/s) simulated in pymunk (:mod:`omni_gym.sim.physics`): chassis dynamics, PI wheel-speed
-    loops with torque limits, wheel-floor traction bounded by friction, arena walls. Every motor
-    clips its commanded speed to ``±q̇_max``: that saturation is what the benchmark is about.
+    By default the robot is the paper's three-wheel Volksbot omni (ρ = 0.05 m, wheels at 0°,
+    120°, 240°, q̇_max = 8.7 rad/s); ``robot="omni4"`` (four omni wheels, X layout),
+    ``robot="mecanum4"`` (four mecanum wheels on a box chassis) or a layout mapping choose
+    another (:mod:`omni_gym.model.catalog`). It is simulated in pymunk (:mod:`omni_gym.sim`):
+    chassis dynamics, PI wheel-speed loops with torque limits, wheel-floor traction bounded by
+    friction, arena walls. Every motor clips its commanded speed to ``±q̇_max``: that saturation
+    is what the benchmark is about.
 
     ## Action Space
 
@@ -84,7 +87,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     ## Observation Space
 
     ``Box(-10, 10, (11 + 3L + n,), float32)`` with ``L = len(lookahead_steps)`` (default 3) and
-    ``n = 3`` wheels, 23 by default. Everything is computed from the *measured* pose (sensor noise
+    ``n`` wheels (3 for the default robot), 23 by default. Everything is computed from the
+    *measured* pose (sensor noise
     included) and expressed in the body frame:
 
     | index | meaning | unit / normalisation |
@@ -134,6 +138,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     Every step: ``t`` (s), ``e_pos`` (m), ``e_heading`` (rad), ``wheel_cmd`` (what reached the
     actuators, rad/s), ``wheel_applied`` (after the actuator's clip), ``wheel_measured``,
+    ``wheel_slip`` (m/s per wheel: the rim speed ahead of the floor at the contact, along the
+    wheel's constrained direction; zero while a wheel rolls),
     ``clipped`` (the actuator clipped), ``wall_contact``, ``cost`` (1.0 when the actuator
     clipped or the robot touched a wall, else 0.0), ``action_clipped``, ``reward_terms``, and
     behind the safety layer ``safety`` (``scales`` per task, ``task_names``, ``intervened``,
@@ -141,8 +147,9 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     ## Arguments
 
-    Every field of :class:`omni_gym.envs.config.EnvConfig` is a keyword argument (trajectory,
-    priority, strategy, gains, episode length, initial offset, sensor noise, model mismatch,
+    Every field of :class:`omni_gym.envs.config.EnvConfig` is a keyword argument (robot,
+    trajectory, priority, strategy, gains, episode length, initial offset, sensor noise, model
+    mismatch,
     physics parameters, ...); an unknown one raises ``ValueError`` listing the valid ones.
     ``render_mode`` is ``None``, ``"rgb_array"`` or ``"human"``.
 
@@ -267,6 +274,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             "wheel_cmd": cmd[0],
             "wheel_applied": out.applied[0],
             "wheel_measured": out.measured_wheels[0],
+            "wheel_slip": out.slip[0],
             "clipped": clipped,
             "wall_contact": wall,
             "cost": 1.0 if (clipped or wall) else 0.0,

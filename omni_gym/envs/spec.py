@@ -64,7 +64,10 @@ def action_scales(cfg: EnvConfig) -> tuple[FloatArray, FloatArray]:
 
 
 def physics_params(cfg: EnvConfig) -> PhysicsParams:
-    """The configuration's physics overrides as :class:`PhysicsParams` (keys validated)."""
+    """The robot's physics defaults, then the configuration's overrides (keys validated)."""
     valid = [f.name for f in dataclasses.fields(PhysicsParams)]
     check_keys(cfg.physics, valid, "physics parameter")
-    return PhysicsParams(**cfg.physics)
+    merged = {**cfg.robot_design().physics, **cfg.physics}
+    if "chassis_radius_m" in cfg.physics and "chassis_box_m" not in cfg.physics:
+        merged.pop("chassis_box_m", None)  # the user asked for a circle
+    return PhysicsParams(**merged)

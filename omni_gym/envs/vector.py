@@ -283,6 +283,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                 ("wheel_cmd", cmd),
                 ("wheel_applied", out.applied),
                 ("wheel_measured", out.measured_wheels),
+                ("wheel_slip", out.slip),
                 ("clipped", out.clipped),
                 ("wall_contact", out.wall_contact),
                 ("cost", cost),

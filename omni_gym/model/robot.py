@@ -1,16 +1,14 @@
 """Wheel geometry and kinematics of an omni-directional (Swedish-wheel) robot.
 
-Pure numpy. Frames and signs follow ``DESIGN.md``: wheel ``i`` sits at angle ``α_i`` at distance
-``b`` from the centre, has radius ``ρ`` and drive direction ``d_i = (sin α_i, −cos α_i)`` in the
-body frame, so that (no slip)
+Pure numpy. Frames and signs follow ``DESIGN.md``. A robot is a set of :class:`Wheel` s (any
+positions, drive directions, radii and roller angles, :mod:`omni_gym.model.wheel`); each gives
+one row of the inverse-kinematics matrix ``IK`` (n×3) that maps the body twist ``(v_x, v_y, ω)``
+to the wheel speeds that realise it without slip. The Jacobian of eqs. (9)-(10) is its
+pseudo-inverse ``J = IK⁺`` (3×n), split into ``J_lv`` (2×n, eq. 12) and ``J_w`` (1×n, eq. 11).
 
-    ρ·q̇_i = d_i · ᴮv − b·ω.
-
-Stacking these rows gives the inverse-kinematics matrix ``IK`` (n×3) mapping the body twist
-``(v_x, v_y, ω)`` to wheel speeds; the Jacobian of eqs. (9)-(10) is its pseudo-inverse
-``J = IK⁺`` (3×n), split into ``J_lv`` (2×n, eq. 12) and ``J_w`` (1×n, eq. 11). For the paper's
-geometry (α = 0°, 120°, 240°) this reproduces eqs. (11)-(12) exactly and ``J_lv @ J_w.T = 0``
-(eq. 13).
+The paper's robot (:meth:`OmniRobot.paper`) has three omni wheels at angles ``α_i`` = 0°, 120°,
+240° and distance ``b`` from the centre, drive directions ``d_i = (sin α_i, −cos α_i)``, so that
+``ρ·q̇_i = d_i · ᴮv − b·ω``: this reproduces eqs. (11)-(12) and ``J_lv @ J_w.T = 0`` (eq. 13).
 """
 
 from __future__ import annotations
@@ -22,7 +20,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_gym.model.wheel import Wheel
 from omni_gym.types import FloatArray as FloatArray  # explicit re-export: sim/ imports it here
+from omni_gym.validation import is_real_number
 
 #: Wheel radius of the paper's Volksbot omni robot, Section V ("5cm radius").
 PAPER_WHEEL_RADIUS_M = 0.05
@@ -71,18 +71,15 @@ def _readonly(a: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True)
 class OmniRobot:
-    """Kinematic model of an omni-wheeled robot with ``n ≥ 3`` Swedish wheels.
+    """Kinematic model of a robot on ``n ≥ 3`` Swedish wheels (omni or mecanum).
 
     Args:
-        wheel_angles_rad: Angle ``α_i`` of each wheel's position around the centre (body frame,
-            counter-clockwise from the body x axis).
-        wheel_distance_m: Distance ``b`` of every wheel from the centre.
-        wheel_radius_m: Wheel radius ``ρ``.
+        wheels: The wheels, in the order of the wheel-speed vectors.
         wheel_speed_limit_rad_s: Saturation ``q̇_max`` of every wheel's speed.
 
     Raises:
-        ValueError: On fewer than three wheels, non-finite or non-positive lengths or limit, or a
-            wheel placement that cannot produce every body twist.
+        ValueError: On fewer than three wheels, something that is not a :class:`Wheel`, a
+            non-finite or non-positive limit, or a layout that cannot produce every body twist.
 
     Example:
         >>> robot = OmniRobot.paper()
@@ -91,9 +88,7 @@ class OmniRobot:
         True
     """
 
-    wheel_angles_rad: tuple[float, ...] = PAPER_WHEEL_ANGLES_RAD
-    wheel_distance_m: float = PAPER_WHEEL_DISTANCE_M
-    wheel_radius_m: float = PAPER_WHEEL_RADIUS_M
+    wheels: tuple[Wheel, ...]
     wheel_speed_limit_rad_s: float = PAPER_WHEEL_SPEED_LIMIT_RAD_S
     _ik: FloatArray = field(init=False, repr=False, compare=False)
     _j: FloatArray = field(init=False, repr=False, compare=False)
@@ -101,23 +96,25 @@ class OmniRobot:
     _j_w_pinv: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        angles = tuple(float(a) for a in self.wheel_angles_rad)
-        object.__setattr__(self, "wheel_angles_rad", angles)
-        if len(angles) < 3:
-            raise ValueError(f"an omni robot needs at least 3 wheels, got {len(angles)}")
-        if not all(math.isfinite(a) for a in angles):
-            raise ValueError(f"wheel_angles_rad must be finite, got {angles}")
-        for name in ("wheel_distance_m", "wheel_radius_m", "wheel_speed_limit_rad_s"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"{name} must be a finite positive number, got {value}")
-            object.__setattr__(self, name, value)
-        a = np.asarray(angles)
-        rho, b = self.wheel_radius_m, self.wheel_distance_m
-        ik = np.stack([np.sin(a), -np.cos(a), np.full_like(a, -b)], axis=1) / rho
+        wheels = tuple(self.wheels) if isinstance(self.wheels, list | tuple) else None
+        if wheels is None or not all(isinstance(w, Wheel) for w in wheels):
+            raise ValueError(f"wheels must be a sequence of Wheel, got {self.wheels!r}")
+        object.__setattr__(self, "wheels", wheels)
+        if len(wheels) < 3:
+            raise ValueError(f"an omni robot needs at least 3 wheels, got {len(wheels)}")
+        limit = self.wheel_speed_limit_rad_s
+        if not is_real_number(limit) or not math.isfinite(limit) or limit <= 0.0:
+            raise ValueError(
+                f"wheel_speed_limit_rad_s must be a finite positive number, got {limit!r}"
+            )
+        object.__setattr__(self, "wheel_speed_limit_rad_s", float(limit))
+        ik = np.array(
+            [(*w.constrained_direction, w.moment_arm_m) for w in wheels], dtype=np.float64
+        ) / np.array([[w.rim_factor_m] for w in wheels])
         if np.linalg.matrix_rank(ik) < 3:
             raise ValueError(
-                f"wheel angles {angles} cannot produce every body twist (rank-deficient kinematics)"
+                "this wheel layout cannot produce every body twist (rank-deficient "
+                f"kinematics: singular values {np.linalg.svd(ik, compute_uv=False).tolist()})"
             )
         j = np.asarray(np.linalg.pinv(ik), dtype=np.float64)
         object.__setattr__(self, "_ik", _readonly(ik))
@@ -126,18 +123,57 @@ class OmniRobot:
         object.__setattr__(self, "_j_w_pinv", _readonly(right_pinv(j[2:])))
 
     @classmethod
+    def circular(
+        cls,
+        wheel_angles_rad: tuple[float, ...] = PAPER_WHEEL_ANGLES_RAD,
+        wheel_distance_m: float = PAPER_WHEEL_DISTANCE_M,
+        wheel_radius_m: float = PAPER_WHEEL_RADIUS_M,
+        wheel_speed_limit_rad_s: float = PAPER_WHEEL_SPEED_LIMIT_RAD_S,
+    ) -> OmniRobot:
+        """Omni wheels on a circle, each driving tangentially (the paper's kind of robot).
+
+        Wheel ``i`` sits at ``b (cos α_i, sin α_i)`` with drive direction
+        ``d_i = (sin α_i, −cos α_i)``, so ``ρ·q̇_i = d_i · ᴮv − b·ω`` (up to roundoff in ``b``).
+
+        Args:
+            wheel_angles_rad: Angle ``α_i`` of each wheel around the centre (body frame,
+                counter-clockwise from the body x axis).
+            wheel_distance_m: Distance ``b`` of every wheel from the centre.
+            wheel_radius_m: Wheel radius ``ρ``.
+            wheel_speed_limit_rad_s: Saturation ``q̇_max`` of every wheel's speed.
+
+        Raises:
+            ValueError: On non-finite or non-positive lengths, or fewer than three angles.
+        """
+        for name, value in (
+            ("wheel_distance_m", wheel_distance_m),
+            ("wheel_radius_m", wheel_radius_m),
+        ):
+            if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+        angles = tuple(float(a) for a in wheel_angles_rad)
+        if not all(math.isfinite(a) for a in angles):
+            raise ValueError(f"wheel_angles_rad must be finite, got {angles}")
+        b = float(wheel_distance_m)
+        wheels = tuple(
+            Wheel((b * math.cos(a), b * math.sin(a)), (math.sin(a), -math.cos(a)), wheel_radius_m)
+            for a in angles
+        )
+        return cls(wheels, wheel_speed_limit_rad_s)
+
+    @classmethod
     def paper(cls, **overrides: Any) -> OmniRobot:
         """The robot of the paper's Section V (ρ = 0.05 m, wheels at 0°, 120°, 240°, 8.7 rad/s).
 
         Args:
-            **overrides: Any field to change, e.g. ``wheel_distance_m=0.21``.
+            **overrides: Any argument of :meth:`circular`, e.g. ``wheel_distance_m=0.21``.
         """
-        return cls(**overrides)
+        return cls.circular(**overrides)
 
     @property
     def n_wheels(self) -> int:
         """Number of wheels ``n``."""
-        return len(self.wheel_angles_rad)
+        return len(self.wheels)
 
     @property
     def IK(self) -> FloatArray:
@@ -171,14 +207,48 @@ class OmniRobot:
 
     @property
     def wheel_directions(self) -> FloatArray:
-        """Drive direction ``d_i = (sin α_i, −cos α_i)`` of each wheel (n×2, body frame)."""
-        return self._ik[:, :2] * self.wheel_radius_m
+        """Drive direction ``d_i`` of each wheel (n×2, body frame)."""
+        return np.array([w.drive_direction for w in self.wheels], dtype=np.float64)
+
+    @property
+    def constrained_directions(self) -> FloatArray:
+        """Roller axis ``a_i`` of each wheel (n×2): traction acts along it."""
+        return np.array([w.constrained_direction for w in self.wheels], dtype=np.float64)
+
+    @property
+    def roller_directions(self) -> FloatArray:
+        """Free direction ``e_i`` of each wheel (n×2): its rollers turn for motion along it."""
+        return np.array([w.free_direction for w in self.wheels], dtype=np.float64)
 
     @property
     def wheel_positions(self) -> FloatArray:
-        """Contact point ``b (cos α_i, sin α_i)`` of each wheel (n×2, body frame, metres)."""
-        a = np.asarray(self.wheel_angles_rad)
-        return self.wheel_distance_m * np.stack([np.cos(a), np.sin(a)], axis=1)
+        """Contact point ``p_i`` of each wheel (n×2, body frame, metres)."""
+        return np.array([w.position_m for w in self.wheels], dtype=np.float64)
+
+    @property
+    def wheel_radii(self) -> FloatArray:
+        """Radius ``ρ_i`` of each wheel (n, metres)."""
+        return np.array([w.radius_m for w in self.wheels], dtype=np.float64)
+
+    @property
+    def rim_factors(self) -> FloatArray:
+        """``ρ_i |sin γ_i|`` of each wheel (n, m): contact speed along ``a_i`` per rad/s."""
+        return np.array([w.rim_factor_m for w in self.wheels], dtype=np.float64)
+
+    @property
+    def moment_arms(self) -> FloatArray:
+        """``p_i × a_i`` of each wheel (n, m); ``−b`` for the paper's robot."""
+        return np.array([w.moment_arm_m for w in self.wheels], dtype=np.float64)
+
+    @property
+    def free_moment_arms(self) -> FloatArray:
+        """``p_i × e_i`` of each wheel (n, m); 0 for omni wheels driving tangentially."""
+        return np.array([w.free_moment_arm_m for w in self.wheels], dtype=np.float64)
+
+    @property
+    def reach_m(self) -> float:
+        """The largest distance of a wheel's contact point from the centre (m)."""
+        return float(max(math.hypot(*w.position_m) for w in self.wheels))
 
     def inverse_kinematics(self, twist: ArrayLike) -> FloatArray:
         """Wheel speeds (rad/s) that realise a body twist without slip.
@@ -212,9 +282,9 @@ class OmniRobot:
 
     def with_limit(self, wheel_speed_limit_rad_s: float) -> OmniRobot:
         """A copy of this robot with another wheel-speed limit."""
-        return OmniRobot(
-            self.wheel_angles_rad,
-            self.wheel_distance_m,
-            self.wheel_radius_m,
-            wheel_speed_limit_rad_s,
-        )
+        return OmniRobot(self.wheels, wheel_speed_limit_rad_s)
+
+    def scaled(self, position_scale: float, radius_scale: float) -> OmniRobot:
+        """This robot with every wheel position and radius scaled (a calibration error)."""
+        wheels = tuple(w.scaled(position_scale, radius_scale) for w in self.wheels)
+        return OmniRobot(wheels, self.wheel_speed_limit_rad_s)

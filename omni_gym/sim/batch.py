@@ -37,6 +37,7 @@ from omni_gym.sim.params import PhysicsParams
 from omni_gym.sim.traction import (
     STEP_BAD_COMMAND,
     STEP_DIVERGED,
+    contact_slip,
     free_periods,
     read_back,
     restore_backup,
@@ -119,11 +120,18 @@ class BatchOmniPhysics:
             raise ValueError(f"robot must be an OmniRobot, got {type(robot).__name__}")
         if not isinstance(params, PhysicsParams):
             raise ValueError(f"params must be a PhysicsParams, got {type(params).__name__}")
-        if params.chassis_radius_m <= robot.wheel_distance_m:
+        outside = [
+            i for i, p in enumerate(robot.wheel_positions) if not params.chassis_contains(*p)
+        ]
+        if outside:
+            shape = (
+                f"chassis_radius_m {params.chassis_radius_m}"
+                if params.chassis_box_m is None
+                else f"chassis_box_m {params.chassis_box_m}"
+            )
             raise ValueError(
-                f"chassis_radius_m ({params.chassis_radius_m}) must exceed the robot's "
-                f"wheel_distance_m ({robot.wheel_distance_m}): the wheels must lie inside the "
-                "chassis"
+                f"wheel {outside[0]} at {tuple(robot.wheel_positions[outside[0]].tolist())} lies "
+                f"outside the chassis ({shape}): the wheels must lie inside the chassis"
             )
         self.num_envs = nenv = check_num_envs(num_envs)
         self.robot = robot
@@ -202,8 +210,9 @@ class BatchOmniPhysics:
                     q = [float(v) for v in self.robot.IK @ np.asarray(twist)]
                 if abs(x) > lim or abs(y) > lim:
                     raise ValueError(
-                        f"pose {(x, y)} puts the chassis (radius {self.params.chassis_radius_m} "
-                        f"m) into a wall; |x| and |y| must be at most {lim} m"
+                        f"pose {(x, y)} puts the chassis (bounding radius "
+                        f"{self.params.chassis_bounding_radius_m} m) into a wall; |x| and |y| "
+                        f"must be at most {lim} m"
                     )
             except ValueError as exc:
                 raise ValueError(f"env {i}: {exc}") from exc
@@ -325,9 +334,13 @@ class BatchOmniPhysics:
 
     @property
     def wheel_slip_m_s(self) -> FloatArray:
-        """Slip ``ρ q̇_i − (d_i·ᴮv − b ω)`` of every wheel (m/s), (N, n); positive: rim ahead."""
-        contact = self.twist_body @ self._constants.generalized_directions.T
-        slip: FloatArray = self._constants.wheel_radius_m * self._q - contact
+        """Slip of every wheel (m/s), (N, n); positive: rim ahead of the floor.
+
+        ``ρ_i' q̇_i − g_i · ξ``, at the contact, along the wheel's constrained direction (for the
+        paper's robot ``ρ q̇_i − (d_i·ᴮv − b ω)``).
+        """
+        slip = np.empty_like(self._q)
+        contact_slip(self._kernel, self._pos, self._vel, self._q, slip)
         return slip
 
     @property

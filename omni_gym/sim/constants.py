@@ -52,30 +52,33 @@ class TractionConstants:
     Attributes:
         n_wheels: Number of wheels ``n``.
         substep_s: Substep ``h`` (s).
-        wheel_radius_m: ``ρ`` (m).
-        wheel_distance_m: ``b`` (m).
         mass_kg: ``m`` (kg).
-        moment_kg_m2: Chassis moment ``I = ½ m r²`` (kg·m²).
-        directions: Drive directions ``d_i`` (n×2).
+        moment_kg_m2: Chassis moment ``I`` (kg·m², :attr:`PhysicsParams.chassis_moment_kg_m2`).
+        directions: Constrained directions ``a_i`` (n×2): traction acts along them
+            (the drive directions ``d_i`` for omni wheels).
         roller_directions: Free roller directions ``e_i`` (n×2).
-        generalized_directions: ``G`` (n×3), rows ``(d_i, −b)``: contact speeds are ``G ξ``.
+        rim_factors: ``ρ_i |sin γ_i|`` (n, m): the contact speed along ``a_i`` per rad/s of
+            wheel speed (``ρ`` for omni wheels).
+        generalized_directions: ``G`` (n×3), rows ``(a_i, p_i × a_i)``: contact speeds along
+            ``a_i`` are ``G ξ`` (rows ``(d_i, −b)`` for the paper's robot).
         twist_response: ``M⁻¹ Gᵀ`` (3×n): the chassis twist change per unit impulse (1/kg, …).
         chassis_response: ``W = G M⁻¹ Gᵀ`` (n×n, 1/kg).
-        damping_matrix: ``D`` (2×2), the implicit roller damping of step 2.
+        damping_matrix: ``D`` (3×3), the implicit roller damping of step 2.
+        damping_couples: Whether ``D`` couples translation and rotation (some ``p_i × e_i ≠ 0``).
         beta: ``β = 1 + h k_p / J_w`` of the implicit P term.
         drive_gain_rad_s_per_nm: ``h / J_w`` (rad/s per N·m).
-        wheel_compliance_linear: ``ρ / (J_w β)``: wheel-speed change per unit impulse with the
-            motor in its linear range (rad/s per N·s).
-        wheel_compliance_saturated: ``ρ / J_w``: the same with the torque saturated.
-        effective_mass_matrix: ``K = ρ·(ρ/(J_w β)) I + W`` (n×n): slip change per unit impulse.
+        wheel_compliance_linear: ``c_i = ρ_i' / (J_w β)`` (n) with ``ρ_i'`` the rim factor:
+            wheel-speed change per unit impulse with the motor in its linear range.
+        wheel_compliance_saturated: ``ρ_i' / J_w`` (n): the same with the torque saturated.
+        effective_mass_matrix: ``K = diag(ρ_i' c_i) + W`` (n×n): slip change per unit impulse.
         effective_mass_inverse: ``K⁻¹`` (n×n, N·s per m/s).
         active_set_inverse: ``A_P⁻¹`` for every wheel pattern ``P`` of step 6a (3ⁿ×n×n), or
             ``None`` for more than :data:`MAX_ACTIVE_SET_WHEELS` wheels. Index
             ``Σ_i k_i 3^i`` with ``k_i = 0`` rolling, motor linear (row of ``K``), ``1`` rolling,
-            motor saturated (diagonal ``ρ²/J_w`` instead of ``ρ²/(J_w β)``), ``2`` sliding
+            motor saturated (diagonal ``ρ_i'²/J_w`` instead of ``ρ_i'²/(J_w β)``), ``2`` sliding
             (unit row: ``λ_i`` given). Index 0 is ``K⁻¹``.
         diagonal_linear: ``K_ii`` (n), for the Gauss-Seidel solve.
-        diagonal_saturated: ``ρ²/J_w + W_ii`` (n), the same with the torque saturated.
+        diagonal_saturated: ``ρ_i'²/J_w + W_ii`` (n), the same with the torque saturated.
         impulse_limit_n_s: Coulomb bound ``λ_max = μ m g h / n`` (N·s).
         torque_limit_nm: ``τ_max`` (N·m).
         speed_loop_kp: ``k_p`` (N·m per rad/s).
@@ -85,20 +88,20 @@ class TractionConstants:
 
     n_wheels: int
     substep_s: float
-    wheel_radius_m: float
-    wheel_distance_m: float
     mass_kg: float
     moment_kg_m2: float
     directions: FloatArray = field(repr=False)
     roller_directions: FloatArray = field(repr=False)
+    rim_factors: FloatArray = field(repr=False)
     generalized_directions: FloatArray = field(repr=False)
     twist_response: FloatArray = field(repr=False)
     chassis_response: FloatArray = field(repr=False)
     damping_matrix: FloatArray = field(repr=False)
+    damping_couples: bool
     beta: float
     drive_gain_rad_s_per_nm: float
-    wheel_compliance_linear: float
-    wheel_compliance_saturated: float
+    wheel_compliance_linear: FloatArray = field(repr=False)
+    wheel_compliance_saturated: FloatArray = field(repr=False)
     effective_mass_matrix: FloatArray = field(repr=False)
     effective_mass_inverse: FloatArray = field(repr=False)
     active_set_inverse: FloatArray | None = field(repr=False)
@@ -117,6 +120,27 @@ def _frozen(a: ArrayLike) -> FloatArray:
     return out
 
 
+def _damping(robot: OmniRobot, params: PhysicsParams, moment: float) -> tuple[FloatArray, bool]:
+    """The roller damping ``D`` of step 2, and whether it couples translation and rotation.
+
+    ``D = (I₃ + h M⁻¹ c_r Σ_i E_iᵀ E_i)⁻¹`` with ``E_i = (e_i, p_i × e_i)``.
+
+    The roller damping resists the contact points' motion along ``e_i``; for omni wheels that
+    drive tangentially ``p_i × e_i = 0``, ``D`` is block-diagonal with ``D_ωω = 1``, and its
+    linear block is computed as the 2×2 inverse ``(I₂ + (h c_r/m) Σ e_i e_iᵀ)⁻¹`` alone.
+    """
+    h, m, cr = params.substep_s, params.mass_kg, params.roller_damping_n_s_m
+    e = np.array(robot.roller_directions, dtype=np.float64)
+    f = np.array(robot.free_moment_arms, dtype=np.float64)
+    out = np.eye(3)
+    if not f.any():
+        out[:2, :2] = np.linalg.inv(np.eye(2) + (h * cr / m) * (e.T @ e))
+        return out, False
+    rows = np.concatenate([e, f[:, None]], axis=1)
+    m_inv = np.diag([1.0 / m, 1.0 / m, 1.0 / moment])
+    return np.linalg.inv(np.eye(3) + h * cr * (m_inv @ (rows.T @ rows))), True
+
+
 def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConstants:
     """Precompute the constants of the substep equations for a robot and parameters.
 
@@ -129,53 +153,51 @@ def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConst
     """
     n = robot.n_wheels
     h = params.substep_s
-    rho, b = robot.wheel_radius_m, robot.wheel_distance_m
     m = params.mass_kg
-    moment = 0.5 * m * params.chassis_radius_m**2
+    moment = params.chassis_moment_kg_m2
     jw, kp = params.wheel_inertia_kg_m2, params.speed_loop_kp
-    d = np.array(robot.wheel_directions, dtype=np.float64)
-    angles = np.asarray(robot.wheel_angles_rad)
-    e = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    g = np.concatenate([d, np.full((n, 1), -b)], axis=1)
+    a = np.array(robot.constrained_directions, dtype=np.float64)
+    rim = np.array(robot.rim_factors, dtype=np.float64)
+    g = np.concatenate([a, np.array(robot.moment_arms)[:, None]], axis=1)
     m_inv = np.diag([1.0 / m, 1.0 / m, 1.0 / moment])
     twist_response = m_inv @ g.T
     w = g @ twist_response
-    damping = np.linalg.inv(np.eye(2) + (h * params.roller_damping_n_s_m / m) * (e.T @ e))
+    damping, couples = _damping(robot, params, moment)
     beta = 1.0 + h * kp / jw
-    c_lin = rho / (jw * beta)
-    c_sat = rho / jw
-    k = rho * c_lin * np.eye(n) + w
+    c_lin = rim / (jw * beta)
+    c_sat = rim / jw
+    k = np.diag(rim * c_lin) + w
     active_set_inverse = None
     if n <= MAX_ACTIVE_SET_WHEELS:
         # Wheel classes of every pattern, k[P, i] = (P // 3^i) % 3.
         k_cls = (np.arange(3**n)[:, None] // 3 ** np.arange(n)[None, :]) % 3
         a_mats = np.empty((3**n, n, n))
         for index, cls in enumerate(k_cls):
-            a_mats[index] = np.diag(rho * np.where(cls == 1, c_sat, c_lin)) + w
+            a_mats[index] = np.diag(rim * np.where(cls == 1, c_sat, c_lin)) + w
             a_mats[index][cls == 2] = np.eye(n)[cls == 2]
         active_set_inverse = _frozen(np.linalg.inv(a_mats))
     return TractionConstants(
         n_wheels=n,
         substep_s=h,
-        wheel_radius_m=rho,
-        wheel_distance_m=b,
         mass_kg=m,
         moment_kg_m2=moment,
-        directions=_frozen(d),
-        roller_directions=_frozen(e),
+        directions=_frozen(a),
+        roller_directions=_frozen(robot.roller_directions),
+        rim_factors=_frozen(rim),
         generalized_directions=_frozen(g),
         twist_response=_frozen(twist_response),
         chassis_response=_frozen(w),
         damping_matrix=_frozen(damping),
+        damping_couples=couples,
         beta=beta,
         drive_gain_rad_s_per_nm=h / jw,
-        wheel_compliance_linear=c_lin,
-        wheel_compliance_saturated=c_sat,
+        wheel_compliance_linear=_frozen(c_lin),
+        wheel_compliance_saturated=_frozen(c_sat),
         effective_mass_matrix=_frozen(k),
         effective_mass_inverse=_frozen(np.linalg.inv(k)),
         active_set_inverse=active_set_inverse,
         diagonal_linear=_frozen(np.diag(k)),
-        diagonal_saturated=_frozen(rho * c_sat + np.diag(w)),
+        diagonal_saturated=_frozen(rim * c_sat + np.diag(w)),
         impulse_limit_n_s=params.friction_coefficient * m * params.gravity_m_s2 * h / n,
         torque_limit_nm=params.motor_torque_limit_nm,
         speed_loop_kp=kp,
@@ -188,14 +210,17 @@ def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConst
 
 # Names of the entries of KernelConstants.scalars (indices generated in this order).
 (
-    SUBSTEPS, DT, D00, D01, D10, D11, RHO, WB, DTJ, IB, CW, CS, DQ, KP, KIDT, LMAX, TMAX,
-    MH, IH, M_INV, I_INV, QDOT_MAX, PERIOD, ACCEL_BOUND, CONTACT_MARGIN, FREE_LIMIT,
-    CONTACT_LIMIT, ACTIVE_SET,
-) = range(28)  # fmt: skip
-N_SCALARS = 28
+    SUBSTEPS, DT, D00, D01, D02, D10, D11, D12, D20, D21, D22, DAMP_COUPLED, DTJ, IB, DQ, KP,
+    KIDT, LMAX, TMAX, MH, IH, M_INV, I_INV, QDOT_MAX, PERIOD, ACCEL_BOUND, SPIN_WEIGHT,
+    SPIN_ACCEL_BOUND, CONTACT_MARGIN, FREE_LIMIT, CONTACT_LIMIT, CHASSIS_BOX, BOX_A, BOX_C,
+    WALL_LIMIT, ACTIVE_SET,
+) = range(36)  # fmt: skip
+N_SCALARS = 36
 # Names of the rows of KernelConstants.wheels (one column per wheel).
-W_DX, W_DY, W_AX, W_AY, W_AW, W_DIAG_LIN, W_DIAG_SAT = range(7)
-N_WHEEL_ROWS = 7
+(
+    W_GX, W_GY, W_GW, W_RIM, W_CW, W_CS, W_AX, W_AY, W_AW, W_DIAG_LIN, W_DIAG_SAT,
+) = range(11)  # fmt: skip
+N_WHEEL_ROWS = 11
 
 
 class KernelConstants(NamedTuple):
@@ -203,16 +228,23 @@ class KernelConstants(NamedTuple):
 
     Attributes:
         scalars: The scalars, by the names above: substeps ``S``, substep ``h`` (``DT``), the
-            damping matrix ``D`` (``D00`` … ``D11``), ``ρ`` (``RHO``), ``b`` (``WB``), ``h/J_w``
-            (``DTJ``), ``1/β`` (``IB``), the compliances ``ρ/(J_w β)`` (``CW``) and ``ρ/J_w``
-            (``CS``), ``h τ_max / J_w`` (``DQ``), ``k_p``, ``h k_i`` (``KIDT``), ``λ_max``,
-            ``τ_max``, ``m/h`` (``MH``), ``I/h`` (``IH``), ``1/m``, ``1/I``, ``q̇_max``, the period
-            ``T``, the acceleration bound ``μ g``, the contact margin, the free limit
-            (``arena half size − chassis radius``), the contact limit (that minus the contact
-            tolerance) and whether active-set tables exist (``ACTIVE_SET``, 1.0 or 0.0).
-        wheels: Per-wheel rows ``(7, n)``: drive direction ``d_i`` (``W_DX``, ``W_DY``), the
-            twist response ``M⁻¹ Gᵀ`` (``W_AX``, ``W_AY``, ``W_AW``) and the diagonals ``K_ii``
-            (``W_DIAG_LIN``) and ``ρ²/J_w + W_ii`` (``W_DIAG_SAT``).
+            damping matrix ``D`` (``D00`` … ``D22``) and whether it couples translation and
+            rotation (``DAMP_COUPLED``, 1.0 or 0.0), ``h/J_w`` (``DTJ``), ``1/β`` (``IB``),
+            ``h τ_max / J_w`` (``DQ``), ``k_p``, ``h k_i`` (``KIDT``), ``λ_max``, ``τ_max``,
+            ``m/h`` (``MH``), ``I/h`` (``IH``), ``1/m``, ``1/I``, ``q̇_max``, the period ``T``,
+            the acceleration bound ``μ g``, for a damping that couples or is anisotropic ``I/m``
+            (``SPIN_WEIGHT``, else 0) and the bound on the growth of ``√(|v|² + (I/m) ω²)``
+            (``SPIN_ACCEL_BOUND``), the
+            contact margin, the free limit (``arena half size − chassis bounding radius``), the
+            contact limit of a circular chassis (that minus the contact tolerance), whether the
+            chassis is a box (``CHASSIS_BOX``) with half-extents ``BOX_A``, ``BOX_C`` and the
+            limit of its extremes (``WALL_LIMIT``, arena half size minus the contact
+            tolerance), and whether active-set tables exist (``ACTIVE_SET``, 1.0 or 0.0).
+        wheels: Per-wheel rows ``(11, n)``: the rows of ``G`` (``W_GX``, ``W_GY``, ``W_GW``:
+            ``a_i`` and ``p_i × a_i``), the rim factor ``ρ_i'`` (``W_RIM``), the compliances
+            ``ρ_i'/(J_w β)`` (``W_CW``) and ``ρ_i'/J_w`` (``W_CS``), the twist response ``M⁻¹ Gᵀ``
+            (``W_AX``, ``W_AY``, ``W_AW``) and the diagonals ``K_ii`` (``W_DIAG_LIN``) and
+            ``ρ_i'²/J_w + W_ii`` (``W_DIAG_SAT``).
         kinv: ``K⁻¹`` ``(n, n)``.
         wmat: ``W = G M⁻¹ Gᵀ`` ``(n, n)``.
         ops: The active-set inverses ``A_P⁻¹`` ``(3ⁿ, n, n)`` (a single zero matrix without
@@ -242,10 +274,11 @@ def kernel_constants(robot: OmniRobot, params: PhysicsParams) -> KernelConstants
     dm = c.damping_matrix
     s[SUBSTEPS] = params.substeps
     s[DT] = c.substep_s
-    s[D00], s[D01], s[D10], s[D11] = dm[0, 0], dm[0, 1], dm[1, 0], dm[1, 1]
-    s[RHO], s[WB] = c.wheel_radius_m, c.wheel_distance_m
+    s[D00], s[D01], s[D02] = dm[0]
+    s[D10], s[D11], s[D12] = dm[1]
+    s[D20], s[D21], s[D22] = dm[2]
+    s[DAMP_COUPLED] = 1.0 if c.damping_couples else 0.0
     s[DTJ], s[IB] = c.drive_gain_rad_s_per_nm, 1.0 / c.beta
-    s[CW], s[CS] = c.wheel_compliance_linear, c.wheel_compliance_saturated
     s[DQ] = c.drive_gain_rad_s_per_nm * c.torque_limit_nm
     s[KP], s[KIDT] = c.speed_loop_kp, c.integral_gain_nm_per_rad_s
     s[LMAX], s[TMAX] = c.impulse_limit_n_s, c.torque_limit_nm
@@ -254,12 +287,30 @@ def kernel_constants(robot: OmniRobot, params: PhysicsParams) -> KernelConstants
     s[QDOT_MAX] = c.wheel_speed_limit_rad_s
     s[PERIOD] = params.control_period_s
     s[ACCEL_BOUND] = params.friction_coefficient * params.gravity_m_s2
+    isotropic = dm[0, 1] == 0.0 and dm[1, 0] == 0.0 and dm[0, 0] == dm[1, 1]
+    if c.damping_couples or not isotropic:
+        # Such a damping may turn the velocity or trade spin for speed, so the free-period test
+        # bounds the speed by energy instead of |v_x| + |v_y|. The damping never raises the
+        # energy ½m|v|² + ½Iω², so it never raises
+        # S = √(|v|² + (I/m) ω²); the traction raises |v| by at most μ g per second and ω by at
+        # most μ m g r / I (r the wheels' reach), so S by at most μ g (1 + r √(m/I)).
+        s[SPIN_WEIGHT] = c.moment_kg_m2 / c.mass_kg
+        s[SPIN_ACCEL_BOUND] = s[ACCEL_BOUND] * (
+            1.0 + robot.reach_m * np.sqrt(c.mass_kg / c.moment_kg_m2)
+        )
     s[CONTACT_MARGIN] = CONTACT_MARGIN_M
-    s[FREE_LIMIT] = params.arena_half_size_m - params.chassis_radius_m
+    s[FREE_LIMIT] = params.arena_half_size_m - params.chassis_bounding_radius_m
     s[CONTACT_LIMIT] = s[FREE_LIMIT] - CONTACT_TOLERANCE_M
+    if params.chassis_box_m is not None:
+        s[CHASSIS_BOX] = 1.0
+        s[BOX_A], s[BOX_C] = params.chassis_box_m
+    s[WALL_LIMIT] = params.arena_half_size_m - CONTACT_TOLERANCE_M
     s[ACTIVE_SET] = 0.0 if c.active_set_inverse is None else 1.0
     wheels = np.zeros((N_WHEEL_ROWS, c.n_wheels))
-    wheels[W_DX], wheels[W_DY] = c.directions[:, 0], c.directions[:, 1]
+    g = c.generalized_directions
+    wheels[W_GX], wheels[W_GY], wheels[W_GW] = g[:, 0], g[:, 1], g[:, 2]
+    wheels[W_RIM] = c.rim_factors
+    wheels[W_CW], wheels[W_CS] = c.wheel_compliance_linear, c.wheel_compliance_saturated
     wheels[W_AX], wheels[W_AY], wheels[W_AW] = c.twist_response
     wheels[W_DIAG_LIN], wheels[W_DIAG_SAT] = c.diagonal_linear, c.diagonal_saturated
     n = c.n_wheels

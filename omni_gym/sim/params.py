@@ -168,9 +168,12 @@ class PhysicsParams:
 
     Args:
         mass_kg: Chassis mass ``m`` (kg); paper Section V, "about 8Kg".
-        chassis_radius_m: Radius of the chassis collision circle (m), must exceed the robot's
-            wheel distance ``b``; 0.25 m is our choice for a Volksbot-sized base (the chassis
-            moment is that of a uniform disk, ``I = ½ m r²``).
+        chassis_radius_m: Radius of the chassis collision circle (m), must enclose the
+            wheels; 0.25 m is our choice for a Volksbot-sized base (the chassis moment is that of
+            a uniform disk, ``I = ½ m r²``). Unused when ``chassis_box_m`` is given.
+        chassis_box_m: Half-length and half-width ``(a, c)`` of a rectangular chassis (m,
+            along the body x and y axes), a pymunk ``Poly``, moment ``I = m (a² + c²)/3``;
+            ``None`` (the default) for the circle.
         wheel_inertia_kg_m2: Wheel plus reflected rotor inertia ``J_w`` (kg·m²); default from
             :func:`wheel_inertia_from_parts` (assumed 0.25 kg wheel, 6.5e-6 kg·m² rotor, paper's
             gear 1:5.6), about 5.2e-4.
@@ -200,6 +203,7 @@ class PhysicsParams:
 
     mass_kg: float = PAPER_MASS_KG
     chassis_radius_m: float = 0.25
+    chassis_box_m: tuple[float, float] | None = None
     wheel_inertia_kg_m2: float = DEFAULT_WHEEL_INERTIA_KG_M2
     motor_torque_limit_nm: float = PAPER_MOTOR_TORQUE_LIMIT_NM
     speed_loop_kp: float = 0.8
@@ -213,7 +217,7 @@ class PhysicsParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            if f.name == "substeps":
+            if f.name in ("substeps", "chassis_box_m"):
                 continue
             value = getattr(self, f.name)
             if not is_real_number(value) or not math.isfinite(value):
@@ -237,11 +241,42 @@ class PhysicsParams:
                 f"substep's travel into a wall); use substeps >= "
                 f"{math.ceil(self.control_period_s / MAX_SUBSTEP_S)}"
             )
-        if self.arena_half_size_m <= self.chassis_radius_m:
+        if self.chassis_box_m is not None:
+            box = self.chassis_box_m
+            if isinstance(box, str) or not isinstance(box, tuple | list) or len(box) != 2:
+                raise ValueError(
+                    f"chassis_box_m must be a (half_length, half_width) pair, got {box!r}"
+                )
+            for value in box:
+                if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
+                    raise ValueError(f"chassis_box_m must be two positive numbers, got {box!r}")
+            object.__setattr__(self, "chassis_box_m", (float(box[0]), float(box[1])))
+        if self.arena_half_size_m <= self.chassis_bounding_radius_m:
             raise ValueError(
-                f"arena_half_size_m ({self.arena_half_size_m}) must exceed chassis_radius_m "
-                f"({self.chassis_radius_m}): the chassis would not fit in the arena"
+                f"arena_half_size_m ({self.arena_half_size_m}) must exceed the chassis' bounding "
+                f"radius ({self.chassis_bounding_radius_m}): the chassis would not fit in the arena"
             )
+
+    @property
+    def chassis_bounding_radius_m(self) -> float:
+        """Radius of the smallest circle about the centre that holds the chassis (m)."""
+        if self.chassis_box_m is None:
+            return self.chassis_radius_m
+        return math.hypot(*self.chassis_box_m)
+
+    @property
+    def chassis_moment_kg_m2(self) -> float:
+        """The chassis' moment of inertia: ``½ m r²`` (disk) or ``m (a² + c²)/3`` (box)."""
+        if self.chassis_box_m is None:
+            return 0.5 * self.mass_kg * self.chassis_radius_m**2
+        a, c = self.chassis_box_m
+        return self.mass_kg * (a * a + c * c) / 3.0
+
+    def chassis_contains(self, x: float, y: float) -> bool:
+        """Whether the body-frame point ``(x, y)`` lies strictly inside the chassis."""
+        if self.chassis_box_m is None:
+            return math.hypot(x, y) < self.chassis_radius_m
+        return abs(x) < self.chassis_box_m[0] and abs(y) < self.chassis_box_m[1]
 
     @property
     def substep_s(self) -> float:

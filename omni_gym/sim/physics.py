@@ -64,7 +64,7 @@ class OmniPhysics:
             numbers as pymunk's free-body integrator); ``False`` steps pymunk every substep.
 
     Raises:
-        ValueError: If ``params.chassis_radius_m`` does not exceed ``robot.wheel_distance_m``.
+        ValueError: If a wheel lies outside the chassis (``params``).
 
     Example:
         >>> phys = OmniPhysics(OmniRobot.paper())

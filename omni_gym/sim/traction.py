@@ -5,25 +5,30 @@ One control period ``T`` of a robot: the actuator clips the command,
 substeps of ``h = T/S``, each the following sequence (every constant comes from
 :func:`omni_gym.sim.constants.kernel_constants`, addressed by name):
 
-1. Body-frame velocity ``ᴮv = R(φ)ᵀ v``.
-2. Roller damping, implicit: ``ᴮv ← D ᴮv`` with ``D = (I₂ + (h c_r/m) Σ_i e_i e_iᵀ)⁻¹``
-   (``c_r`` = :attr:`~omni_gym.sim.params.PhysicsParams.roller_damping_n_s_m`, ``e_i`` the free
-   roller direction; no torque, since ``e_i ∥ r_i``).
+1. Body-frame velocity ``ᴮv = R(φ)ᵀ v``; ``ξ = (ᴮv, ω)``.
+2. Roller damping, implicit: ``ξ ← D ξ`` with ``D = (I₃ + h M⁻¹ c_r Σ_i E_iᵀ E_i)⁻¹``,
+   ``E_i = (e_i, p_i × e_i)``
+   (``c_r`` = :attr:`~omni_gym.sim.params.PhysicsParams.roller_damping_n_s_m`,
+   ``e_i`` the free roller direction of wheel ``i``). For omni wheels driving tangentially
+   ``p_i × e_i = 0``: only ``ᴮv`` is damped, by the 2×2 block.
 3. Motor drive ``m_i = k_p ū_i + y_i`` (N·m) and implicit predictor
    ``q̃_i = (q̇_i + h m_i / J_w) / β``, ``β = 1 + h k_p / J_w``: the wheel speed at the end of the
    substep with the P term taken backward-Euler (so the loop is stable for any ``h``) and no
    traction yet.
-4. Slip ``s_i = ρ q̃_i − (d_i·ᴮv − b ω)`` (rim speed ahead of the contact point, m/s).
-5. Wheel-ground impulses ``λ = K⁻¹ s`` (N·s, along ``d_i``; positive pushes the chassis along
-   ``+d_i`` and brakes the wheel), ``K = (ρ²/(J_w β)) I_n + G M⁻¹ Gᵀ``, ``G`` the ``n×3`` matrix
-   with rows ``g_i = (d_i, −b)`` and ``M = diag(m, m, I)``: the impulse that makes every slip zero
+4. Slip ``s_i = ρ_i' q̃_i − g_i · ξ`` along the wheel's constrained direction ``a_i`` (m/s, rim
+   ahead of the contact point), with ``g_i = (a_i, p_i × a_i)`` and the rim factor
+   ``ρ_i' = ρ_i |sin γ_i|`` (:mod:`omni_gym.model.wheel`; for the paper's robot
+   ``s_i = ρ q̃_i − (d_i·ᴮv − b ω)``).
+5. Wheel-ground impulses ``λ = K⁻¹ s`` (N·s, along ``a_i``; positive pushes the chassis along
+   ``+a_i`` and brakes the wheel), ``K = diag(ρ_i'²/(J_w β)) + G M⁻¹ Gᵀ``, ``G`` the ``n×3``
+   matrix with rows ``g_i`` and ``M = diag(m, m, I)``: the impulse that makes every slip zero
    at the end of the substep, coupling the wheels through the chassis. The wheels then reach
-   ``q̇⁺_i = q̃_i − (ρ/(J_w β)) λ_i`` with motor torque ``τ_i = m_i − k_p q̇⁺_i``.
+   ``q̇⁺_i = q̃_i − (ρ_i'/(J_w β)) λ_i`` with motor torque ``τ_i = m_i − k_p q̇⁺_i``.
 6. If every ``|τ_i| ≤ τ_max`` and every ``|λ_i| ≤ λ_max = μ N_i h`` (Coulomb, ``N_i = m g/n``),
    step 5 is the exact solution (the common case). Otherwise:
 
    a. Active sets (:func:`active_set_solve`). Each wheel rolls with its motor linear, rolls with
-      its motor at ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal ``ρ²/J_w``), or
+      its motor at ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal ``ρ_i'²/J_w``), or
       slides with ``λ_i = ±λ_max``. For a given pattern the impulses are one linear solve with a
       precomputed inverse (3ⁿ patterns); the pattern is corrected wheel by wheel until it agrees
       with its own solution, which is then exact. The first guess is the previous substep's
@@ -42,8 +47,10 @@ substeps of ``h = T/S``, each the following sequence (every constant comes from
 9. The substep's velocity change, in the world frame, becomes a force
    ``F = m (R(φ) ᴮv⁺ − v) / h`` and torque ``(I/h)(ω⁺ − ω)``. Near a wall pymunk integrates it
    and resolves the contacts (:mod:`omni_gym.sim.world`); a period in which the chassis provably
-   cannot reach a wall (travel ``≤ (|v| + μ g T) T``: the traction bounds the acceleration by
-   ``μ g``, the roller damping only brakes) integrates here with the float operations of pymunk's
+   cannot reach a wall (travel ``≤ (|v_x| + |v_y| + μ g T) T``: the traction bounds the
+   acceleration by ``μ g``, and an isotropic damping that does not couple only brakes; for other
+   dampings the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) integrates
+   here with the float operations of pymunk's
    integrator for a free body (``x += v h``, then ``v += (0 + F/m) h``), bit for bit.
 
 Every function here is compiled by numba (:mod:`omni_gym.compiler`) without fast-math, so the
@@ -61,14 +68,21 @@ from omni_gym.compiler import jit, jit_inline
 from omni_gym.sim.constants import (
     ACCEL_BOUND,
     ACTIVE_SET,
+    BOX_A,
+    BOX_C,
+    CHASSIS_BOX,
     CONTACT_LIMIT,
     CONTACT_MARGIN,
-    CS,
-    CW,
     D00,
     D01,
+    D02,
     D10,
     D11,
+    D12,
+    D20,
+    D21,
+    D22,
+    DAMP_COUPLED,
     DQ,
     DT,
     DTJ,
@@ -84,17 +98,22 @@ from omni_gym.sim.constants import (
     PERIOD,
     PGS_SWEEPS,
     QDOT_MAX,
-    RHO,
+    SPIN_ACCEL_BOUND,
+    SPIN_WEIGHT,
     SUBSTEPS,
     TMAX,
     W_AW,
     W_AX,
     W_AY,
+    W_CS,
+    W_CW,
     W_DIAG_LIN,
     W_DIAG_SAT,
-    W_DX,
-    W_DY,
-    WB,
+    W_GW,
+    W_GX,
+    W_GY,
+    W_RIM,
+    WALL_LIMIT,
     KernelConstants,
 )
 from omni_gym.types import BoolArray, FloatArray, IntArray
@@ -104,6 +123,7 @@ __all__ = [
     "STEP_DIVERGED",
     "WORK_ROWS",
     "active_set_solve",
+    "contact_slip",
     "first_state",
     "free_periods",
     "gauss_seidel_solve",
@@ -196,9 +216,8 @@ def active_set_solve(
     s = k.scalars
     if s[ACTIVE_SET] == 0.0:
         return False
-    rho, dq, cw, cs = s[RHO], s[DQ], s[CW], s[CS]
-    kp, tmax, lmax = s[KP], s[TMAX], s[LMAX]
-    ops, wmat = k.ops, k.wmat
+    dq, kp, tmax, lmax = s[DQ], s[KP], s[TMAX], s[LMAX]
+    ops, wmat, wc = k.ops, k.wmat, k.wheels
     for i in range(n):
         work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
         work[WORK_QM, i] = q[r, i] - dq
@@ -209,7 +228,7 @@ def active_set_solve(
             code += abs(st[i]) * pow3
             pow3 *= 3
         for i in range(n):
-            si = st[i]
+            si, rho = st[i], wc[W_RIM, i]
             if si == 0:
                 work[WORK_R, i] = rho * work[WORK_T, i] - work[WORK_CC, i]
             elif si == 1:
@@ -224,6 +243,7 @@ def active_set_solve(
         for i in range(n):
             si, li = st[i], work[WORK_LAM_TRY, i]
             ti, mi = work[WORK_T, i], work[WORK_M, i]
+            rho, cw, cs = wc[W_RIM, i], wc[W_CW, i], wc[W_CS, i]
             if si == 0:
                 ni = ti - cw * li
                 gi = 0
@@ -285,8 +305,7 @@ def gauss_seidel_solve(
     """
     s = k.scalars
     wc = k.wheels
-    rho, b = s[RHO], s[WB]
-    dtj, ib, cw, cs = s[DTJ], s[IB], s[CW], s[CS]
+    dtj, ib = s[DTJ], s[IB]
     kp, lmax, tmax = s[KP], s[LMAX], s[TMAX]
     wmat = k.wmat
     for i in range(n):
@@ -298,8 +317,9 @@ def gauss_seidel_solve(
     for _ in range(PGS_SWEEPS):
         for i in range(n):
             li, ti = work[WORK_LAM, i], work[WORK_T, i]
+            rho, cw = wc[W_RIM, i], wc[W_CW, i]
             # Contact speed without wheel i's own impulse.
-            c_excl = wc[W_DX, i] * vbx + wc[W_DY, i] * vby - b * vw - wmat[i, i] * li
+            c_excl = wc[W_GX, i] * vbx + wc[W_GY, i] * vby + wc[W_GW, i] * vw - wmat[i, i] * li
             new = (rho * ti - c_excl) / wc[W_DIAG_LIN, i]
             torque = work[WORK_M, i] - kp * (ti - cw * new)
             if torque > tmax:
@@ -314,7 +334,7 @@ def gauss_seidel_solve(
                 vw += wc[W_AW, i] * delta
                 work[WORK_LAM, i] = new
     for i in range(n):
-        li = work[WORK_LAM, i]
+        li, cw, cs = work[WORK_LAM, i], wc[W_CW, i], wc[W_CS, i]
         q_lin = work[WORK_T, i] - cw * li
         torque = work[WORK_M, i] - kp * q_lin
         if torque > tmax:
@@ -367,23 +387,30 @@ def traction_substep(
     """
     s = k.scalars
     wc = k.wheels
-    rho, b, dtj, ib, cw = s[RHO], s[WB], s[DTJ], s[IB], s[CW]
+    dtj, ib = s[DTJ], s[IB]
     kp, kidt, lmax, tmax = s[KP], s[KIDT], s[LMAX], s[TMAX]
     ca = math.cos(a)
     sa = math.sin(a)
     bx = ca * vx + sa * vy
     by = ca * vy - sa * vx
-    bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
-    bw = b * w
+    bw = w
+    if s[DAMP_COUPLED] == 0.0:
+        bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
+    else:
+        bx, by, bw = (
+            s[D00] * bx + s[D01] * by + s[D02] * w,
+            s[D10] * bx + s[D11] * by + s[D12] * w,
+            s[D20] * bx + s[D21] * by + s[D22] * w,
+        )
     all_rolling = True
     for i in range(n):
         mi = kp * u[r, i] + yi[r, i]
         ti = (q[r, i] + dtj * mi) * ib
-        ci = wc[W_DX, i] * bx + wc[W_DY, i] * by - bw
+        ci = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * bw
         work[WORK_M, i] = mi
         work[WORK_T, i] = ti
         work[WORK_CC, i] = ci
-        work[WORK_R, i] = rho * ti - ci
+        work[WORK_R, i] = wc[W_RIM, i] * ti - ci
         sat[i] = 0
         if st[i] != 0:
             all_rolling = False
@@ -393,7 +420,7 @@ def traction_substep(
         solved = True
         for i in range(n):
             li = _dot(kinv, i, work, WORK_R, n)
-            qn = work[WORK_T, i] - cw * li
+            qn = work[WORK_T, i] - wc[W_CW, i] * li
             tau = work[WORK_M, i] - kp * qn
             work[WORK_LAM, i] = li
             work[WORK_QN, i] = qn
@@ -409,13 +436,13 @@ def traction_substep(
                 work[WORK_LAM, i] = work[WORK_LAM_TRY, i]
                 work[WORK_QN, i] = work[WORK_QN_TRY, i]
         else:
-            gauss_seidel_solve(k, bx, by, w, q, r, sat, work, n)
+            gauss_seidel_solve(k, bx, by, bw, q, r, sat, work, n)
             for i in range(n):
                 li = work[WORK_LAM, i]
                 st[i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
     bx += _dot(wc, W_AX, work, WORK_LAM, n)
     by += _dot(wc, W_AY, work, WORK_LAM, n)
-    nw = w + _dot(wc, W_AW, work, WORK_LAM, n)
+    nw = bw + _dot(wc, W_AW, work, WORK_LAM, n)
     clamp = False
     for i in range(n):
         qn = work[WORK_QN, i]
@@ -516,7 +543,11 @@ def free_periods(
         clipped[r] = any_clip
         px, py, a = pos[r, 0], pos[r, 1], pos[r, 2]
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
-        reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
+        if s[SPIN_WEIGHT] == 0.0:
+            reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
+        else:
+            speed = math.sqrt(vx * vx + vy * vy + s[SPIN_WEIGHT] * w * w)
+            reach = (speed + s[SPIN_ACCEL_BOUND] * period) * period
         near = max(abs(px), abs(py)) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
         if near or not contact_free_fast_path:
             walled[r] = True
@@ -644,12 +675,48 @@ def read_back(
         vel: World velocities ``(N, 3)``, likewise.
         contact: Set where a chassis is within the contact tolerance of a wall.
     """
-    climit = k.scalars[CONTACT_LIMIT]
+    s = k.scalars
+    climit, box = s[CONTACT_LIMIT], s[CHASSIS_BOX] != 0.0
     p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
     for j in range(rows.shape[0]):
         r, o = rows[j], slots[j]
-        x, y = records[o, p], records[o, p + 1]
-        pos[r, 0], pos[r, 1], pos[r, 2] = x, y, records[o, a]
+        x, y, phi = records[o, p], records[o, p + 1], records[o, a]
+        pos[r, 0], pos[r, 1], pos[r, 2] = x, y, phi
         vel[r, 0], vel[r, 1], vel[r, 2] = records[o, v], records[o, v + 1], records[o, w]
-        if abs(x) > climit or abs(y) > climit:
+        if box:
+            # The box's extent along the world axes at heading φ.
+            c, sn = abs(math.cos(phi)), abs(math.sin(phi))
+            ex = s[BOX_A] * c + s[BOX_C] * sn
+            ey = s[BOX_A] * sn + s[BOX_C] * c
+            if abs(x) + ex > s[WALL_LIMIT] or abs(y) + ey > s[WALL_LIMIT]:
+                contact[r] = True
+        elif abs(x) > climit or abs(y) > climit:
             contact[r] = True
+
+
+@jit
+def contact_slip(
+    k: KernelConstants, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
+) -> None:
+    """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
+
+    The rim speed ahead of the contact point along the wheel's constrained direction; a rolling
+    wheel's is zero up to roundoff, a sliding one's is its speed over the floor.
+
+    Args:
+        k: The robots' kernel constants.
+        pos: Poses ``(N, 3)``.
+        vel: World velocities ``(N, 3)``.
+        q: Wheel speeds ``(N, n)``.
+        out: Out ``(N, n)``.
+    """
+    wc = k.wheels
+    n = q.shape[1]
+    for r in range(pos.shape[0]):
+        ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
+        vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
+        bx = ca * vx + sa * vy
+        by = ca * vy - sa * vx
+        for i in range(n):
+            contact = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * w
+            out[r, i] = wc[W_RIM, i] * q[r, i] - contact

@@ -78,7 +78,7 @@ class ArenaWorld:
     (:meth:`release`) when it is free again or is reset.
 
     Args:
-        params: The arena size and the chassis radius.
+        params: The arena size and the chassis shape (a circle, or a box: a pymunk ``Poly``).
         mass_kg: Chassis mass.
         moment_kg_m2: Chassis moment of inertia.
         num_envs: Number of robots ``N``.
@@ -92,7 +92,7 @@ class ArenaWorld:
         space.collision_bias = COLLISION_BIAS
         add_arena_walls(space, params.arena_half_size_m)
         self.space = space
-        self._params = (params.chassis_radius_m, mass_kg, moment_kg_m2)
+        self._params = (params.chassis_radius_m, params.chassis_box_m, mass_kg, moment_kg_m2)
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
         self._member = np.zeros(num_envs, dtype=bool)
         self._reindex()
@@ -114,14 +114,18 @@ class ArenaWorld:
             pos: Poses ``(N, 3)``.
             vel: World velocities ``(N, 3)``.
         """
-        radius, mass, moment = self._params
+        radius, box, mass, moment = self._params
         for r in robots.tolist():
             if self._member[r]:
                 continue
             body = self._bodies[r]
             if body is None:
                 body = self._bodies[r] = pymunk.Body(mass, moment)
-                chassis = pymunk.Circle(body, radius)
+                chassis: pymunk.Shape
+                if box is None:
+                    chassis = pymunk.Circle(body, radius)
+                else:
+                    chassis = pymunk.Poly.create_box(body, (2.0 * box[0], 2.0 * box[1]))
                 chassis.friction = BUMPER_FRICTION
                 chassis.elasticity = 0.0
                 chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)

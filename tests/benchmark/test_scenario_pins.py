@@ -78,6 +78,38 @@ PINNED: dict[str, dict[str, Any]] = {
             "initial_heading_offset_rad": (0.0, 0.5),
         },
     },
+    "mecanum_figure_eight-v0": {
+        "episode_steps": 560,
+        "eval_seeds": SEEDS,
+        "env_kwargs": {
+            "robot": "mecanum4",
+            "trajectory": "figure_eight",
+            "trajectory_kwargs": {"amplitude_m": 0.6, "angular_speed_rad_s": 0.225},
+            "initial_position_offset_m": (0.1, 0.3),
+            "initial_heading_offset_rad": (0.0, 0.3),
+        },
+    },
+    "omni4_heading_error-v0": {
+        "episode_steps": 400,
+        "eval_seeds": SEEDS,
+        "env_kwargs": {
+            "robot": "omni4",
+            "trajectory": "circle_rotating",
+            "initial_position_offset_m": (0.0, 0.2),
+            "initial_heading_offset_rad": (2.5, 3.0),
+        },
+    },
+    "mecanum_low_grip-v0": {
+        "episode_steps": 600,
+        "eval_seeds": SEEDS,
+        "env_kwargs": {
+            "robot": "mecanum4",
+            "trajectory": "circle",
+            "initial_position_offset_m": (1.5, 1.5),
+            "initial_heading_offset_rad": (HALF_PI, HALF_PI),
+            "physics": {"friction_coefficient": 0.3},
+        },
+    },
 }
 
 

@@ -112,6 +112,29 @@ def test_figure_eight_fast_uses_90_percent_of_the_feasibility_bound() -> None:
     assert get_scenario("figure_eight_fast").episode_steps * 0.05 >= lap  # one full lap
 
 
+@pytest.mark.parametrize(
+    ("name", "robot_name"),
+    [("figure_eight_fast", "paper3"), ("mecanum_figure_eight", "mecanum4")],
+)
+def test_fast_figure_eights_use_90_percent_of_their_robots_feasibility_bound(
+    name: str, robot_name: str
+) -> None:
+    cfg = get_scenario(name).config()
+    assert cfg.robot_design().name == robot_name
+    speed = cfg.trajectory_kwargs["angular_speed_rad_s"]
+    lap = 2.0 * math.pi / speed
+    report = FigureEight(**cfg.trajectory_kwargs).feasibility(cfg.true_robot(), lap, dt_s=0.001)
+    assert report.peak_position_ff_rad_s / report.half_limit_rad_s == pytest.approx(0.9, abs=0.005)
+    assert get_scenario(name).episode_steps * 0.05 >= lap
+
+
+def test_robot_scenarios_run_on_their_robots() -> None:
+    low = get_scenario("mecanum_low_grip")
+    assert low.config().true_robot().n_wheels == 4
+    assert dict(low.make_env().unwrapped.physics_params.__dict__)["friction_coefficient"] == 0.3
+    assert get_scenario("omni4_heading_error").config().robot_design().name == "omni4"
+
+
 def test_heading_error_starts_far_off_in_heading() -> None:
     s = get_scenario("heading_error")
     env = s.make_env("OmniTrack-v0")
@@ -123,8 +146,8 @@ def test_heading_error_starts_far_off_in_heading() -> None:
 def test_calibration_mismatch_gives_the_controller_a_wrong_model() -> None:
     cfg = get_scenario("calibration_mismatch").config()
     true, model = cfg.true_robot(), cfg.model_robot()
-    assert model.wheel_radius_m / true.wheel_radius_m == pytest.approx(1.04)
-    assert model.wheel_distance_m / true.wheel_distance_m == pytest.approx(0.96)
+    np.testing.assert_allclose(model.wheel_radii / true.wheel_radii, 1.04)
+    np.testing.assert_allclose(model.wheel_positions, 0.96 * true.wheel_positions, atol=1e-15)
 
 
 def test_sensor_noise_uses_the_papers_laser_figures() -> None:

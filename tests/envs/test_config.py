@@ -12,7 +12,7 @@ def test_defaults_are_valid_and_round_trip() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"stratgy": "paper"}, "unknown option 'stratgy'; valid options: trajectory, "),
+        ({"stratgy": "paper"}, "unknown option 'stratgy'; valid options: robot, trajectory, "),
         ({"trajectory": "square"}, "unknown trajectory 'square'"),
         ({"trajectory_kwargs": {"radius": 1}}, "unknown option.*'radius'"),
         ({"priority": "speed"}, "unknown priority"),
@@ -37,6 +37,32 @@ def test_defaults_are_valid_and_round_trip() -> None:
         ({"trajectory": ["circle"]}, "unknown trajectory"),
         ({"model_wheel_radius_scale": 1e300}, r"model_wheel_radius_scale must lie in \[0.5, 2.0\]"),
         ({"model_wheel_distance_scale": 0.1}, "model_wheel_distance_scale must lie in"),
+        ({"robot": "mecanum"}, "unknown robot 'mecanum'; valid robots: paper3, omni4, mecanum4"),
+        ({"robot": 4}, "robot must be a name or a mapping"),
+        ({"robot": {"wheels": []}}, "robot 'wheels' must be a non-empty list"),
+        ({"robot": {"wheels": [{}], "mass": 3}}, "unknown robot key 'mass'"),
+        (
+            {"robot": {"wheels": [{"position_m": [0, 0]}]}},
+            "wheel 0 lacks drive_direction, radius_m",
+        ),
+        (
+            {
+                "robot": {
+                    "wheels": [{"position_m": [0, 0], "drive_direction": [1, 0], "radius_m": 0.05}]
+                    * 3
+                }
+            },
+            "cannot produce every body twist",
+        ),
+        (
+            {
+                "robot": {
+                    "wheels": [{"position_m": [0, 0], "drive_direction": [2, 0], "radius_m": 0.05}]
+                    * 3
+                }
+            },
+            "drive_direction must be a unit vector",
+        ),
     ],
 )
 def test_bad_options_are_refused_with_a_message_naming_them(kwargs, match) -> None:
@@ -46,9 +72,9 @@ def test_bad_options_are_refused_with_a_message_naming_them(kwargs, match) -> No
 
 def test_mismatch_changes_only_the_model_robot() -> None:
     cfg = EnvConfig(model_wheel_radius_scale=1.03, model_wheel_distance_scale=0.97)
-    assert cfg.true_robot().wheel_radius_m == 0.05
-    assert cfg.model_robot().wheel_radius_m == pytest.approx(0.05 * 1.03)
-    assert cfg.model_robot().wheel_distance_m == pytest.approx(0.2 * 0.97)
+    np.testing.assert_array_equal(cfg.true_robot().wheel_radii, 0.05)
+    np.testing.assert_allclose(cfg.model_robot().wheel_radii, 0.05 * 1.03)
+    np.testing.assert_allclose(np.hypot(*cfg.model_robot().wheel_positions.T), 0.2 * 0.97)
 
 
 def test_reward_weights_from_mapping() -> None:

@@ -5,14 +5,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from omni_gym.model.robot import OmniRobot, right_pinv
+from omni_gym.model.robot import (
+    PAPER_WHEEL_DISTANCE_M,
+    PAPER_WHEEL_RADIUS_M,
+    OmniRobot,
+    right_pinv,
+)
 
 SQRT3 = math.sqrt(3.0)
 
 
 def test_paper_jacobians_equal_eqs_11_12() -> None:
     r = OmniRobot.paper()
-    rho, b = r.wheel_radius_m, r.wheel_distance_m
+    rho, b = PAPER_WHEEL_RADIUS_M, PAPER_WHEEL_DISTANCE_M
     np.testing.assert_allclose(r.J_w, -rho / (3 * b) * np.ones((1, 3)), atol=1e-15)
     np.testing.assert_allclose(
         r.J_lv, rho / 3 * np.array([[0.0, SQRT3, -SQRT3], [-2.0, 1.0, 1.0]]), atol=1e-15
@@ -21,10 +26,12 @@ def test_paper_jacobians_equal_eqs_11_12() -> None:
 
 def test_paper_robot_values() -> None:
     r = OmniRobot.paper()
-    assert r.wheel_radius_m == 0.05
+    np.testing.assert_array_equal(r.wheel_radii, [0.05, 0.05, 0.05])
     assert r.wheel_speed_limit_rad_s == 8.7
     assert r.n_wheels == 3
-    np.testing.assert_allclose(np.degrees(r.wheel_angles_rad), [0.0, 120.0, 240.0])
+    angles = np.degrees(np.arctan2(r.wheel_positions[:, 1], r.wheel_positions[:, 0]))
+    np.testing.assert_allclose(angles % 360.0, [0.0, 120.0, 240.0])
+    np.testing.assert_allclose(np.hypot(*r.wheel_positions.T), 0.2)
 
 
 def test_eq_13_linear_and_angular_jacobians_are_orthogonal() -> None:
@@ -62,7 +69,9 @@ def test_forward_after_inverse_kinematics_is_identity(
     angles = np.sort(rng.uniform(0, 2 * math.pi, n))
     # Keep wheel directions spread so the geometry is well conditioned.
     angles = np.linspace(0, 2 * math.pi, n, endpoint=False) + rng.uniform(-0.2, 0.2, n)
-    r = OmniRobot(tuple(angles), 0.1 + rng.uniform(0, 0.3), 0.03 + rng.uniform(0, 0.1), 10.0)
+    r = OmniRobot.circular(
+        tuple(angles), 0.1 + rng.uniform(0, 0.3), 0.03 + rng.uniform(0, 0.1), 10.0
+    )
     np.testing.assert_allclose(r.forward_kinematics(r.inverse_kinematics(twist)), twist, atol=1e-9)
     np.testing.assert_allclose(r.J @ r.IK, np.eye(3), atol=1e-9)
 
@@ -78,7 +87,7 @@ def test_kinematics_accept_a_batch_axis() -> None:
 def test_row_formula_matches_drive_directions() -> None:
     r = OmniRobot.paper()
     v, w = np.array([0.3, -0.2]), 0.7
-    expected = (r.wheel_directions @ v - r.wheel_distance_m * w) / r.wheel_radius_m
+    expected = (r.wheel_directions @ v - PAPER_WHEEL_DISTANCE_M * w) / PAPER_WHEEL_RADIUS_M
     np.testing.assert_allclose(r.inverse_kinematics([*v, w]), expected)
 
 
@@ -96,7 +105,7 @@ def test_row_formula_matches_drive_directions() -> None:
 )
 def test_bad_parameters_raise_value_error(kwargs: dict[str, object], match: str) -> None:
     with pytest.raises(ValueError, match=match):
-        OmniRobot(**kwargs)  # type: ignore[arg-type]
+        OmniRobot.circular(**kwargs)  # type: ignore[arg-type]
 
 
 def test_bad_kinematics_input_shapes_raise() -> None:

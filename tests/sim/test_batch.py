@@ -19,7 +19,9 @@ from omni_gym.sim.physics import OmniPhysics, PhysicsParams
 
 ROBOT = OmniRobot.paper()
 QMAX = ROBOT.wheel_speed_limit_rad_s
-FOUR_WHEELS = OmniRobot(wheel_angles_rad=(0.3, 0.3 + math.pi / 2, 0.3 + math.pi, 0.3 - math.pi / 2))
+FOUR_WHEELS = OmniRobot.circular(
+    wheel_angles_rad=(0.3, 0.3 + math.pi / 2, 0.3 + math.pi, 0.3 - math.pi / 2)
+)
 STATE = (
     "poses",
     "velocity_world",
@@ -181,7 +183,7 @@ def test_four_wheels_bit_for_bit() -> None:
 
 
 def test_many_wheels_without_active_set_bit_for_bit() -> None:
-    seven = OmniRobot(wheel_angles_rad=tuple(2.0 * math.pi * i / 7 for i in range(7)))
+    seven = OmniRobot.circular(wheel_angles_rad=tuple(2.0 * math.pi * i / 7 for i in range(7)))
     run_pair(seven, PhysicsParams(), 3, 60, uniform_commands(3, 7, 1.5), seed=6)
 
 

@@ -18,5 +18,5 @@ def test_constants_are_consistent() -> None:
     )
     assert c.active_set_inverse is not None
     np.testing.assert_array_equal(c.active_set_inverse[0], c.effective_mass_inverse)
-    np.testing.assert_allclose(c.generalized_directions, ROBOT.IK * ROBOT.wheel_radius_m)
+    np.testing.assert_allclose(c.generalized_directions, ROBOT.IK * 0.05)
     assert not c.effective_mass_inverse.flags.writeable

@@ -64,6 +64,7 @@ BACKENDS: dict[str, Callable[[PhysicsParams], Any]] = {
 
 def kinetic_energy(phys: Any, params: PhysicsParams) -> float:
     """``½ m |v|² + ½ I ω²`` of the chassis, ``I = ½ m r²`` (a uniform disk)."""
+    assert params.chassis_box_m is None
     vx, vy = phys.velocity_world
     w = phys.angular_velocity
     moment = 0.5 * params.mass_kg * params.chassis_radius_m**2
@@ -72,7 +73,7 @@ def kinetic_energy(phys: Any, params: PhysicsParams) -> float:
 
 def roller_sum() -> np.ndarray:
     """``Σ_i e_i e_iᵀ`` with the roller directions ``e_i = (cos α_i, sin α_i)``."""
-    e = np.array([[math.cos(a), math.sin(a)] for a in ROBOT.wheel_angles_rad])
+    e = np.array([[math.cos(a), math.sin(a)] for a in (0.0, 2 * math.pi / 3, 4 * math.pi / 3)])
     return e.T @ e
 
 

@@ -97,7 +97,7 @@ def test_twist_matches_forward_kinematics_after_motor_transient(name: str) -> No
     for _ in range(10):
         phys.step(cmd)
         twist = phys.twist_body
-        b = ROBOT.wheel_distance_m
+        b = 0.2  # the paper robot's wheel distance
         errs.append(twist_error(twist, ROBOT.forward_kinematics(phys.wheel_speeds), b))
         errs.append(twist_error(twist, ROBOT.forward_kinematics(cmd), b))
     assert max(errs) <= 0.05, f"{name}: twist error {max(errs):.2%}"
@@ -123,14 +123,14 @@ def test_pure_rotation_spins_in_place_clockwise_for_positive_wheels() -> None:
 
 
 def test_four_wheel_robot_also_matches_kinematics() -> None:
-    robot = OmniRobot(wheel_angles_rad=(0.0, math.pi / 2, math.pi, 3 * math.pi / 2))
+    robot = OmniRobot.circular(wheel_angles_rad=(0.0, math.pi / 2, math.pi, 3 * math.pi / 2))
     phys = OmniPhysics(robot)
     twist = np.array([0.15, -0.1, 0.5])
     cmd = robot.inverse_kinematics(twist)
     phys.reset((0.0, 0.0, 0.0))
     for _ in range(STEPS_PER_S):
         phys.step(cmd)
-    assert twist_error(phys.twist_body, twist, robot.wheel_distance_m) <= 0.05
+    assert twist_error(phys.twist_body, twist, 0.2) <= 0.05
 
 
 # --- walls -------------------------------------------------------------------------------------
@@ -233,7 +233,7 @@ def test_traction_never_exceeds_coulomb_bound(mu: float, cmds: list[list[float]]
 
 def test_many_wheel_robot_uses_gauss_seidel_within_coulomb_bound() -> None:
     n = MAX_ACTIVE_SET_WHEELS + 1
-    robot = OmniRobot(wheel_angles_rad=tuple(2 * math.pi * i / n for i in range(n)))
+    robot = OmniRobot.circular(wheel_angles_rad=tuple(2 * math.pi * i / n for i in range(n)))
     params = PhysicsParams(friction_coefficient=0.1, roller_damping_n_s_m=0.0)
     phys = OmniPhysics(robot, params)
     assert phys.constants.active_set_inverse is None
@@ -287,7 +287,7 @@ def test_torque_limit_bounds_the_acceleration() -> None:
     phys.step(scaled_wheels((1.0, 0.0, 0.0), 1.0))
     accel = float(np.linalg.norm(phys.velocity_world)) / params.control_period_s
     # Total wheel force at the torque limit, ≤ n τ_max / ρ, over the mass.
-    tau_bound = ROBOT.n_wheels * params.motor_torque_limit_nm / ROBOT.wheel_radius_m
+    tau_bound = ROBOT.n_wheels * params.motor_torque_limit_nm / 0.05
     assert accel <= tau_bound / params.mass_kg
     assert accel < params.friction_coefficient * params.gravity_m_s2
 
@@ -381,10 +381,12 @@ def test_bad_command_raises_and_leaves_state_unchanged(cmd: Any) -> None:
 
 
 def test_chassis_must_enclose_the_wheels() -> None:
-    with pytest.raises(ValueError, match="chassis_radius_m"):
-        OmniPhysics(ROBOT, PhysicsParams(chassis_radius_m=ROBOT.wheel_distance_m))
-    with pytest.raises(ValueError, match="chassis_radius_m"):
+    with pytest.raises(ValueError, match=r"outside the chassis .chassis_radius_m 0.2"):
+        OmniPhysics(ROBOT, PhysicsParams(chassis_radius_m=0.2))
+    with pytest.raises(ValueError, match=r"wheel 0 at .0.3, 0.0. lies outside"):
         OmniPhysics(OmniRobot.paper(wheel_distance_m=0.3))
+    with pytest.raises(ValueError, match=r"outside the chassis .chassis_box_m .0.1, 0.3"):
+        OmniPhysics(ROBOT, PhysicsParams(chassis_box_m=(0.1, 0.3)))
 
 
 def test_reset_rejects_bad_pose_and_speeds() -> None:

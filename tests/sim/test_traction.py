@@ -35,7 +35,9 @@ from omni_gym.sim.traction import (
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = OmniRobot.paper()
 QMAX = ROBOT.wheel_speed_limit_rad_s
-FOUR = OmniRobot(wheel_angles_rad=(0.3, 0.3 + math.pi / 2, 0.3 + math.pi, 0.3 - math.pi / 2))
+FOUR = OmniRobot.circular(
+    wheel_angles_rad=(0.3, 0.3 + math.pi / 2, 0.3 + math.pi, 0.3 - math.pi / 2)
+)
 
 
 def draw_inputs(
@@ -61,7 +63,7 @@ def exact_solve(
     c = traction_constants(robot, params)
     k = kernel_constants(robot, params)
     n = robot.n_wheels
-    lam0 = c.effective_mass_inverse @ (c.wheel_radius_m * work[WORK_T] - work[WORK_CC])
+    lam0 = c.effective_mass_inverse @ (c.rim_factors * work[WORK_T] - work[WORK_CC])
     tau0 = work[WORK_M] - c.speed_loop_kp * (work[WORK_T] - c.wheel_compliance_linear * lam0)
     st = np.array(
         [first_state(lam0[i], tau0[i], c.impulse_limit_n_s, c.torque_limit_nm) for i in range(n)],
@@ -81,7 +83,7 @@ def test_active_set_solution_satisfies_the_contact_and_motor_conditions(
     the slip along the impulse; linear motors lie within ±τ_max, saturated ones beyond it."""
     params = PhysicsParams(friction_coefficient=mu)
     c = traction_constants(robot, params)
-    rho, lmax, tmax = c.wheel_radius_m, c.impulse_limit_n_s, c.torque_limit_nm
+    rho, lmax, tmax = c.rim_factors, c.impulse_limit_n_s, c.torque_limit_nm
     rng = np.random.default_rng(5)
     seen = set()
     for _ in range(300):
@@ -136,7 +138,8 @@ def test_kernel_record_holds_the_traction_constants_by_name() -> None:
     assert s[kc.FREE_LIMIT] == params.arena_half_size_m - params.chassis_radius_m
     assert s[kc.ACCEL_BOUND] == params.friction_coefficient * params.gravity_m_s2
     assert s[kc.ACTIVE_SET] == 1.0 and s[kc.QDOT_MAX] == FOUR.wheel_speed_limit_rad_s
-    np.testing.assert_array_equal(k.wheels[kc.W_DX], c.directions[:, 0])
+    np.testing.assert_array_equal(k.wheels[kc.W_GX], c.directions[:, 0])
+    np.testing.assert_array_equal(k.wheels[kc.W_GW], c.generalized_directions[:, 2])
     np.testing.assert_array_equal(k.wheels[kc.W_AW], c.twist_response[2])
     np.testing.assert_array_equal(k.wheels[kc.W_DIAG_SAT], c.diagonal_saturated)
     np.testing.assert_array_equal(k.ops, c.active_set_inverse)
@@ -215,7 +218,7 @@ from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.sim.params import PhysicsParams
 rng = np.random.default_rng(4)
-for robot in (OmniRobot.paper(), OmniRobot(wheel_angles_rad=(0.3, 1.9, 3.4, 5.0))):
+for robot in (OmniRobot.paper(), OmniRobot.circular(wheel_angles_rad=(0.3, 1.9, 3.4, 5.0))):
     for mu in (0.8, 0.05):
         b = BatchOmniPhysics(robot, PhysicsParams(friction_coefficient=mu), 5)
         b.reset(range(5), np.column_stack([rng.uniform(-2.7, 2.7, (5, 2)), np.zeros(5)]))
