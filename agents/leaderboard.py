@@ -244,8 +244,7 @@ def run_leaderboard(
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
             futures = {
-                pool.submit(_job, e, s, run_seeds, cfg.deterministic): (e.name, s)
-                for e, s in pairs
+                pool.submit(_job, e, s, run_seeds, cfg.deterministic): (e.name, s) for e, s in pairs
             }
             for fut in as_completed(futures):
                 res = fut.result()

@@ -243,7 +243,9 @@ def test_random_soak_keeps_the_robot_in_the_arena_without_nan() -> None:
 
 
 def test_unknown_kwarg_names_the_valid_ones() -> None:
-    with pytest.raises(ValueError, match="unknown option 'stratgy'; valid options: robot, trajectory"):
+    with pytest.raises(
+        ValueError, match="unknown option 'stratgy'; valid options: robot, trajectory"
+    ):
         gym.make("OmniTrack-v0", stratgy="paper")
     with pytest.raises(ValueError, match="unknown physics parameter 'mass'"):
         gym.make("OmniTrack-v0", physics={"mass": 3.0})

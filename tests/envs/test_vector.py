@@ -121,7 +121,9 @@ def test_spaces_are_batched_float32_boxes_of_the_single_spaces(env_id: str) -> N
 
 
 def test_options_are_validated_like_the_single_env() -> None:
-    with pytest.raises(ValueError, match="unknown option 'stratgy'; valid options: robot, trajectory"):
+    with pytest.raises(
+        ValueError, match="unknown option 'stratgy'; valid options: robot, trajectory"
+    ):
         make_batched("OmniTrack-v0", 2, stratgy="paper")
     with pytest.raises(ValueError, match="unknown physics parameter 'mass'"):
         make_batched("OmniTrack-v0", 2, physics={"mass": 3.0})

@@ -119,7 +119,7 @@ def test_a_mapping_builds_the_layout_it_describes() -> None:
                 * 3
             },
             "within 1° of the axle",
-        ),  # fmt: skip
+        ),
         (
             {"wheels": [{"position_m": [0.1, 0], "drive_direction": [0, 1], "radius_m": 0.05}] * 4},
             "cannot produce every body twist",
