@@ -3,8 +3,10 @@
 # saturation strategy and priority, on OmniTrack-v0 (its command already fits the limit, except
 # that `clip` clips each wheel). Model entries: a trained model (models/<name>/model.zip +
 # config.yaml) on its training env, with its training interface options.
+# The last three run on the four-wheel robots (omni4, mecanum4): the classical entries run on
+# every scenario, a model only on the scenarios of the robot it was trained on.
 scenarios: [paper_circle, figure_eight_fast, heading_error, calibration_mismatch, sensor_noise,
-            random_curve]
+            random_curve, mecanum_figure_eight, omni4_heading_error, mecanum_low_grip]
 seeds: null          # null: each scenario's own evaluation seeds
 deterministic: true
 fig2:                # the paper's Fig. 2 layout: position vs heading priority on its circle

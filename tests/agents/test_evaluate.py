@@ -150,7 +150,7 @@ def test_shipped_models_behind_the_safety_layer_never_command_past_the_limit(
         episode_steps=120,
     )
     load_model(repo_root / "models" / name, env=env)  # spaces match
-    limit = env.unwrapped.config.wheel_speed_limit_rad_s
+    limit = env.unwrapped.config.wheel_limit
     for seed in (0, 1):
         obs, _ = env.reset(seed=seed)
         peak, done = 0.0, False

@@ -37,6 +37,7 @@ COLUMNS = [
     "peak ‖q̇‖∞/q̇max",
     "clipped steps",
     "safety active",
+    "slipping steps",
     "return",
 ]
 

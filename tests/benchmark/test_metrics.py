@@ -163,3 +163,21 @@ def test_metrics_are_plain_data() -> None:
     assert list(d) == list(METRIC_NAMES)
     assert all(isinstance(v, int | float | bool) for v in d.values())
     assert EpisodeMetrics(**d) == m
+
+
+def test_slip_frac_counts_steps_with_a_wheel_slipping_over_1_cm_per_s() -> None:
+    from omni_gym.benchmark.metrics import SLIP_THRESHOLD_M_S, episode_metrics
+
+    assert SLIP_THRESHOLD_M_S == 0.01
+    slips = [[0.0, 0.002, -0.003], [0.0, -0.02, 0.0], [0.011, 0.0, 0.0], [0.0, 0.0, 0.0099]]
+    infos = [
+        {"t": 0.05 * (k + 1), "e_pos": 0.1, "e_heading": 0.0, "wheel_cmd": np.zeros(3),
+         "clipped": False, "wheel_slip": np.array(s)}
+        for k, s in enumerate(slips)
+    ]  # fmt: skip
+    m = episode_metrics(infos, [0.0] * 4, priority="position", wheel_speed_limit_rad_s=8.7)
+    assert m.slip_frac == 0.5
+    for info in infos:
+        del info["wheel_slip"]
+    m = episode_metrics(infos, [0.0] * 4, priority="position", wheel_speed_limit_rad_s=8.7)
+    assert np.isnan(m.slip_frac)
