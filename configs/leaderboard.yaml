@@ -32,3 +32,4 @@ entries:
   - {name: ppo_safe, kind: model, model: models/ppo_safe, description: "PPO behind the safety layer"}
   - {name: sac_safe, kind: model, model: models/sac_safe, description: "SAC behind the safety layer"}
   - {name: ppo_residual, kind: model, model: models/ppo_residual, description: "PPO residual on the classical controller"}
+  - {name: ppo_safe_mecanum4, kind: model, model: models/ppo_safe_mecanum4, description: "PPO behind the safety layer, trained on mecanum4"}

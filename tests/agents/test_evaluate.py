@@ -11,7 +11,9 @@ from agents import evaluate, leaderboard, train
 from agents.leaderboard_config import load_leaderboard_config
 from agents.model_loading import load_model
 
-SHIPPED = ("ppo_direct", "ppo_safe", "sac_safe", "ppo_residual")
+SHIPPED = ("ppo_direct", "ppo_safe", "sac_safe", "ppo_residual", "ppo_safe_mecanum4")
+#: Observation size of each shipped model: 20 + the wheels of the robot it was trained on.
+OBS_SIZE = {"ppo_safe_mecanum4": 24}
 
 
 @pytest.mark.parametrize("program", [train, evaluate, leaderboard])
@@ -132,7 +134,7 @@ def test_shipped_model_is_small_and_loads_on_the_cpu(repo_root: Path, name: str)
         assert (repo_root / "models" / name / f).is_file(), f
     cls = SAC if name.startswith("sac") else PPO
     model = cls.load(zip_path, device="cpu")
-    assert model.observation_space.shape == (23,)
+    assert model.observation_space.shape == (OBS_SIZE.get(name, 23),)
 
 
 @pytest.mark.parametrize("name", [n for n in SHIPPED if n != "ppo_direct"])
@@ -145,6 +147,7 @@ def test_shipped_models_behind_the_safety_layer_never_command_past_the_limit(
     env = gym.make(
         lm.env_id,
         **lm.interface_kwargs(),
+        robot=lm.env_kwargs.get("robot", "paper3"),
         initial_position_offset_m=(1.5, 1.5),
         initial_heading_offset_rad=(1.5, 1.5),
         episode_steps=120,
