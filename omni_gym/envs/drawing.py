@@ -261,33 +261,108 @@ def true_runs(mask: Any) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def wheel_bars(
-    pose: FloatArray, wheel_positions: FloatArray, radius: float, px_per_m: float
-) -> list[FloatArray]:
-    """World corners ``(4, 2)`` of each wheel's bar, at least 8 x 4 pixels.
+#: Width of a drawn wheel per unit radius: a 100 mm Swedish wheel is about 40 mm wide.
+WHEEL_WIDTH_PER_RADIUS: Final = 0.8
+#: Where the roller lines cross a wheel, as fractions of its half-length from the contact
+#: point; the centre stays free so that the wheel's speed colour shows there.
+ROLLER_STATIONS: Final = (-0.75, -0.25, 0.25, 0.75)
+#: Smallest drawn wheel: half-length and half-width in pixels.
+MIN_WHEEL_HALF_PX: Final = (5.0, 2.5)
 
-    The bar lies along the drive direction ``d_i = (sin α_i, −cos α_i)`` rotated by ``φ``,
-    centred on the contact point.
+
+@dataclass(frozen=True)
+class WheelOutline:
+    """One wheel as drawn, in world coordinates (metres).
+
+    Attributes:
+        corners: The tyre's rectangle ``(4, 2)``: ``±ρ`` along the drive direction, ``±0.4 ρ``
+            across it (at least :data:`MIN_WHEEL_HALF_PX`).
+        rollers: The roller lines ``(k, 2, 2)``, each a segment (two end points) inside the
+            rectangle along the free direction ``e_i``.
     """
-    phi = float(pose[2])
-    c, sn = math.cos(phi), math.sin(phi)
-    alpha = np.arctan2(wheel_positions[:, 1], wheel_positions[:, 0])
-    d_body = np.stack([np.sin(alpha), -np.cos(alpha)], axis=1)
-    rot = np.array([[c, -sn], [sn, c]])
+
+    corners: FloatArray
+    rollers: FloatArray
+
+
+def rotation(phi: float) -> FloatArray:
+    """The 2×2 rotation ``R(φ)`` from the body frame to the world frame."""
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([[c, -s], [s, c]])
+
+
+def _slab(offset: float, slope: float, bound: float) -> tuple[float, float]:
+    """The ``s`` with ``|offset + s·slope| ≤ bound`` (all of them when ``slope`` is 0)."""
+    if slope == 0.0:
+        return -math.inf, math.inf
+    a, b = (-bound - offset) / slope, (bound - offset) / slope
+    return (a, b) if a <= b else (b, a)
+
+
+def wheel_outlines(
+    pose: FloatArray,
+    wheel_positions: FloatArray,
+    wheel_directions: FloatArray,
+    roller_directions: FloatArray,
+    wheel_radii: FloatArray,
+    px_per_m: float,
+) -> list[WheelOutline]:
+    """Each wheel's rectangle and roller lines in the world frame.
+
+    The rectangle is centred on the contact point ``p_i``, with the radius ``ρ_i`` as its
+    half-length along the drive direction ``d_i``. The roller lines run along the free direction
+    ``e_i``, the direction the contact point slides along as the rollers turn, which is what one
+    sees from above: across the tyre for an omni wheel (the seams between its rollers, whose axes
+    run along the tyre), and for a 45° mecanum wheel the axes of the top rollers (the mirror
+    image of the ground rollers' axes ``a_i``, so that the standard layout shows an X).
+
+    Args:
+        pose: ``(x, y, φ)`` of the robot (finite).
+        wheel_positions: ``p_i`` (n×2, body frame, m).
+        wheel_directions: ``d_i`` (n×2, body frame, unit).
+        roller_directions: ``e_i`` (n×2, body frame, unit).
+        wheel_radii: ``ρ_i`` (n, m).
+        px_per_m: The view's scale, for the smallest drawn size.
+
+    Returns:
+        One :class:`WheelOutline` per wheel.
+    """
+    rot = rotation(float(pose[2]))
     centres = pose[:2] + wheel_positions @ rot.T
-    d_world = d_body @ rot.T
-    n_world = np.stack([-d_world[:, 1], d_world[:, 0]], axis=1)
-    half_len = max(0.3 * radius, 4.0 / px_per_m)
-    half_w = max(0.08 * radius, 2.0 / px_per_m)
-    return [
-        np.array(
+    d_world = wheel_directions @ rot.T
+    e_world = roller_directions @ rot.T
+    out = []
+    for i, rho in enumerate(wheel_radii):
+        d = d_world[i]
+        n = np.array([-d[1], d[0]])
+        half_len = max(float(rho), MIN_WHEEL_HALF_PX[0] / px_per_m)
+        half_w = max(0.5 * WHEEL_WIDTH_PER_RADIUS * float(rho), MIN_WHEEL_HALF_PX[1] / px_per_m)
+        corners = np.array(
             [
-                centres[i] + sa * half_len * d_world[i] + sb * half_w * n_world[i]
+                centres[i] + sa * half_len * d + sb * half_w * n
                 for sa, sb in ((1, 1), (1, -1), (-1, -1), (-1, 1))
             ]
         )
-        for i in range(len(wheel_positions))
-    ]
+        e = e_world[i]
+        along, across = float(e @ d), float(e @ n)
+        rollers = []
+        for station in ROLLER_STATIONS:
+            # the line station·L·d + s·e, clipped to the rectangle |u| ≤ L, |v| ≤ W
+            lo_u, hi_u = _slab(station * half_len, along, half_len)
+            lo_v, hi_v = _slab(0.0, across, half_w)
+            lo, hi = max(lo_u, lo_v), min(hi_u, hi_v)
+            base = centres[i] + station * half_len * d
+            rollers.append([base + lo * e, base + hi * e])
+        out.append(WheelOutline(corners, np.array(rollers)))
+    return out
+
+
+def chassis_corners(pose: FloatArray, box: tuple[float, float]) -> FloatArray:
+    """World corners ``(4, 2)`` of a box chassis of half-length and half-width ``box``."""
+    a, c = box
+    body = np.array([[a, c], [-a, c], [-a, -c], [a, -c]])
+    out: FloatArray = pose[:2] + body @ rotation(float(pose[2])).T
+    return out
 
 
 def heading_arrow(
@@ -316,27 +391,33 @@ __all__ = [
     "GRID",
     "LIMIT",
     "MIN_SIZE_PX",
+    "MIN_WHEEL_HALF_PX",
     "OUTLINE",
     "PANEL",
     "PLOT_BG",
     "RED",
     "REF",
+    "ROLLER_STATIONS",
     "TEXT",
     "TRAIL",
     "WALL",
     "WHEEL_PLOT_RANGE",
     "WHEEL_TRACE",
+    "WHEEL_WIDTH_PER_RADIUS",
     "YELLOW",
     "ArenaView",
     "Colour",
     "Layout",
     "Rect",
+    "WheelOutline",
+    "chassis_corners",
     "checked_half_size",
     "finite_runs",
     "heading_arrow",
     "mix",
     "nice_ceil",
+    "rotation",
     "speed_colour",
     "true_runs",
-    "wheel_bars",
+    "wheel_outlines",
 ]

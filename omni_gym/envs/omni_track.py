@@ -315,9 +315,11 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         """What a renderer draws, in SI units (no pixels here).
 
         Keys: ``pose`` (true x, y, φ), ``ref_pose`` (x, y, φ_d now), ``ref_path`` (K×2, the
-        whole episode's reference positions), ``wheel_positions`` (n×2, body frame),
-        ``wheel_measured`` and ``wheel_cmd`` (n, rad/s; ``wheel_cmd`` is None before the first
-        step), ``wheel_limit`` (rad/s), ``chassis_radius_m``, ``arena_half_size_m``, ``t`` (s),
+        whole episode's reference positions), ``wheel_positions``, ``wheel_directions`` (drive
+        ``d_i``) and ``roller_directions`` (free ``e_i``; n×2, body frame), ``wheel_radii`` (n,
+        m), ``wheel_measured`` and ``wheel_cmd`` (n, rad/s; ``wheel_cmd`` is None before the
+        first step), ``wheel_limit`` (rad/s), ``chassis_radius_m``, ``chassis_box_m`` (half-length
+        and half-width, None for a circle), ``arena_half_size_m``, ``t`` (s),
         ``e_pos`` (m), ``e_heading`` (rad), ``clipped``, ``mode``, ``step``.
         """
         return self.core.scene(0, self.mode)

@@ -31,13 +31,14 @@ from omni_gym.envs.drawing import (
     Colour,
     Layout,
     Rect,
+    chassis_corners,
     finite_runs,
     heading_arrow,
     mix,
     nice_ceil,
     speed_colour,
     true_runs,
-    wheel_bars,
+    wheel_outlines,
 )
 from omni_gym.envs.scene import History, SceneFrame
 from omni_gym.types import FloatArray
@@ -96,9 +97,14 @@ def _pixels(points: FloatArray) -> list[list[int]]:
 
 
 def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history: History) -> None:
-    """The trail, the error vector, the reference marker, the chassis and its wheel bars."""
+    """The trail, the error vector, the reference marker, the chassis and its wheels.
+
+    The chassis is its circle or its box (rotated with the heading) with a heading line; each
+    wheel is a rectangle along its drive direction coloured by its measured speed, with lines
+    along its rollers' free direction (:func:`omni_gym.envs.drawing.wheel_outlines`).
+    """
     s = view.px_per_m
-    pose, ref_pose, radius = frame.pose, frame.ref_pose, frame.radius
+    pose, ref_pose, size = frame.pose, frame.ref_pose, frame.size_m
     for run in finite_runs(view.to_pixel(history.trail[: history.trail_count])):
         pg.draw.lines(surf, TRAIL, False, _pixels(run), 1)
 
@@ -109,20 +115,34 @@ def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history:
             surf, AXIS, view.point(pose[0], pose[1]), view.point(ref_pose[0], ref_pose[1]), 1
         )
     if ref_ok:
-        _paint_ref_marker(pg, surf, view, ref_pose, max(5, round(0.4 * radius * s)))
+        _paint_ref_marker(pg, surf, view, ref_pose, max(5, round(0.4 * size * s)))
     if not pose_ok:
         return
     x, y, phi = (float(v) for v in pose)
     centre = view.point(x, y)
-    r_px = max(4, round(radius * s))
-    pg.draw.circle(surf, CHASSIS, centre, r_px)
-    pg.draw.circle(surf, OUTLINE, centre, r_px, 2)
-    heading = view.point(x + radius * math.cos(phi), y + radius * math.sin(phi))
+    if frame.chassis_box is None:
+        r_px = max(4, round(frame.radius * s))
+        pg.draw.circle(surf, CHASSIS, centre, r_px)
+        pg.draw.circle(surf, OUTLINE, centre, r_px, 2)
+    else:
+        box = _pixels(view.to_pixel(chassis_corners(pose, frame.chassis_box)))
+        pg.draw.polygon(surf, CHASSIS, box)
+        pg.draw.polygon(surf, OUTLINE, box, 2)
+    heading = view.point(x + size * math.cos(phi), y + size * math.sin(phi))
     pg.draw.line(surf, OUTLINE, centre, heading, 3)
-    bars = wheel_bars(pose, frame.wheel_positions, radius, s)
-    for corners, speed in zip(bars, frame.measured, strict=True):
-        px = _pixels(view.to_pixel(corners))
+    wheels = wheel_outlines(
+        pose,
+        frame.wheel_positions,
+        frame.wheel_directions,
+        frame.roller_directions,
+        frame.wheel_radii,
+        s,
+    )
+    for wheel, speed in zip(wheels, frame.measured, strict=True):
+        px = _pixels(view.to_pixel(wheel.corners))
         pg.draw.polygon(surf, speed_colour(abs(float(speed)) / frame.limit), px)
+        for a, b in wheel.rollers:
+            pg.draw.line(surf, OUTLINE, view.point(*a), view.point(*b), 1)
         pg.draw.polygon(surf, OUTLINE, px, 1)
 
 

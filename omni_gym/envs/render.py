@@ -6,19 +6,22 @@ counter-clockwise; see :meth:`omni_gym.envs.omni_track.OmniTrackEnv.scene`) to a
 
 - **left**, a square top-down view of the arena ``[-h, h]²``: walls, a metric grid, the
   reference path (polyline), the reference pose (ring with a heading arrow), the robot's trail,
-  the error vector, the chassis with a heading line, and each wheel as a bar along its drive
-  direction ``d_i = (sin α_i, −cos α_i)`` rotated by ``φ``, coloured by the *measured*
-  ``|q̇_i| / q̇_max`` (green at rest, yellow at half the limit, red at the limit);
+  the error vector, the chassis (its circle, or its box rotated with the heading) with a
+  heading line, and each wheel as a rectangle along its drive direction ``d_i`` rotated by
+  ``φ``, with its radius ``ρ_i`` as half-length, crossed by lines along its rollers' free
+  direction ``e_i`` (across the tyre for omni wheels, at 45° for mecanum wheels) and coloured by
+  the *measured* ``|q̇_i| / q̇_max`` (green at rest, yellow at half the limit, red at the
+  limit);
 - **right**, a telemetry panel: text (t, step, errors, mode, limit, a ``CLIPPED`` flag), the
   history since :meth:`Renderer.reset` of ``e_pos`` and ``|e_heading|``, per-wheel traces of the
   measured (solid) and commanded (thin) wheel speeds against thick ``±q̇_max`` lines with red
   marks where the actuator clipped, and per-wheel bars (measured) with the command as a tick.
 
 By job: :mod:`omni_gym.envs.drawing` computes the geometry and colours (the world → pixel map,
-the layout, the wheel bars), :mod:`omni_gym.envs.scene` checks the scene and keeps the history,
-:mod:`omni_gym.envs.painting` makes the pygame calls; this module owns the pygame surface and
-window, the cached static layer (floor, grid, walls, reference path, plot frames) and the frame
-handed back.
+the layout, the chassis and wheel outlines), :mod:`omni_gym.envs.scene` checks the scene and
+keeps the history, :mod:`omni_gym.envs.painting` makes the pygame calls; this module owns the
+pygame surface and window, the cached static layer (floor, grid, walls, reference path, plot
+frames) and the frame handed back.
 
 pygame is imported only when a :class:`Renderer` is built, so ``import omni_gym`` works without
 it. ``"rgb_array"`` draws on an off-screen ``pygame.Surface`` and never initialises a display, so
@@ -100,6 +103,9 @@ class Renderer:
         ...     "pose": (0.0, 0.0, 0.0), "ref_pose": (0.5, 0.0, 0.0),
         ...     "ref_path": np.array([[0.5, 0.0], [0.0, 0.5]]),
         ...     "wheel_positions": np.array([[0.2, 0.0], [-0.1, 0.17], [-0.1, -0.17]]),
+        ...     "wheel_directions": np.array([[0.0, -1.0], [0.87, 0.5], [-0.87, 0.5]]),
+        ...     "roller_directions": np.array([[1.0, 0.0], [-0.5, 0.87], [-0.5, -0.87]]),
+        ...     "wheel_radii": np.full(3, 0.05),
         ...     "wheel_measured": np.zeros(3), "wheel_limit": 8.7,
         ...     "chassis_radius_m": 0.25, "arena_half_size_m": 3.0,
         ... }
@@ -183,15 +189,16 @@ class Renderer:
         sample, and a ``step`` lower than the previous one starts a new history.
 
         Args:
-            scene: The env's scene dict (see the module docstring); ``wheel_cmd``, ``t``,
-                ``e_pos``, ``e_heading``, ``clipped``, ``mode`` and ``step`` are optional.
+            scene: The env's scene dict (see the module docstring); ``chassis_box_m`` (None:
+                a circle), ``wheel_cmd``, ``t``, ``e_pos``, ``e_heading``, ``clipped``,
+                ``mode`` and ``step`` are optional.
 
         Returns:
             In ``rgb_array`` mode an ``(H, W, 3)`` uint8 frame (a copy); in ``human`` mode None.
 
         Raises:
-            ValueError: If a required key is missing or has the wrong shape, or the limit,
-                chassis radius or arena size are not positive.
+            ValueError: If a required key is missing or has the wrong shape, or a value is
+                impossible (:meth:`omni_gym.envs.scene.SceneFrame.parse`); it names the key.
             RuntimeError: If the renderer was closed.
         """
         if self._surface is None:

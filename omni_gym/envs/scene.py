@@ -24,6 +24,9 @@ REQUIRED_SCENE_KEYS: Final = (
     "ref_pose",
     "ref_path",
     "wheel_positions",
+    "wheel_directions",
+    "roller_directions",
+    "wheel_radii",
     "wheel_measured",
     "wheel_limit",
     "chassis_radius_m",
@@ -38,6 +41,30 @@ def _vector(scene: Mapping[str, Any], key: str, length: int | None = None) -> Fl
     return value
 
 
+def _directions(scene: Mapping[str, Any], key: str, n: int) -> FloatArray:
+    """Unit vectors ``(n, 2)`` of ``scene[key]``, refused unless finite and non-zero."""
+    value = np.asarray(scene[key], dtype=np.float64)
+    if value.shape != (n, 2):
+        raise ValueError(f"scene[{key!r}] must be ({n}, 2), one per wheel, got {value.shape}")
+    norm = np.hypot(value[:, 0], value[:, 1])
+    if not (np.all(np.isfinite(norm)) and np.all(norm > 0.0)):
+        raise ValueError(f"scene[{key!r}] must hold finite non-zero vectors, got {value.tolist()}")
+    out: FloatArray = value / norm[:, None]
+    return out
+
+
+def _box(value: Any) -> tuple[float, float] | None:
+    """``scene["chassis_box_m"]``: None (a circle) or two finite positive half-sides."""
+    if value is None:
+        return None
+    box = np.asarray(value, dtype=np.float64).reshape(-1)
+    if box.shape != (2,) or not (np.all(np.isfinite(box)) and np.all(box > 0.0)):
+        raise ValueError(
+            f"scene['chassis_box_m'] must be None or (half_length, half_width) > 0, got {value!r}"
+        )
+    return float(box[0]), float(box[1])
+
+
 @dataclass(frozen=True)
 class SceneFrame:
     """A checked, converted scene dict (its keys: :meth:`omni_gym.envs.render.Renderer.draw`)."""
@@ -46,10 +73,14 @@ class SceneFrame:
     ref_pose: FloatArray
     ref_path: FloatArray
     wheel_positions: FloatArray
+    wheel_directions: FloatArray
+    roller_directions: FloatArray
+    wheel_radii: FloatArray
     measured: FloatArray
     commanded: FloatArray
     limit: float
     radius: float
+    chassis_box: tuple[float, float] | None
     arena_half_size_m: float
     e_pos: float
     e_heading: float
@@ -63,13 +94,19 @@ class SceneFrame:
         """The number of wheels."""
         return int(self.wheel_positions.shape[0])
 
+    @property
+    def size_m(self) -> float:
+        """The chassis' extent ahead of its centre: the radius, or the box's half-length (m)."""
+        return self.radius if self.chassis_box is None else self.chassis_box[0]
+
     @classmethod
     def parse(cls, scene: Mapping[str, Any]) -> SceneFrame:
         """Check a scene and convert its values.
 
         Raises:
-            ValueError: If a required key is missing or has the wrong shape, or the limit,
-                chassis radius or arena size are not positive.
+            ValueError: If a required key is missing or has the wrong shape, a direction is
+                zero or not finite, or the limit, chassis radius, box, wheel radii or arena size
+                are not positive; the message names the key.
         """
         missing = [k for k in REQUIRED_SCENE_KEYS if k not in scene]
         if missing:
@@ -80,6 +117,12 @@ class SceneFrame:
         if wheel_pos.ndim != 2 or wheel_pos.shape[1] != 2:
             raise ValueError(f"scene['wheel_positions'] must be (n, 2), got {wheel_pos.shape}")
         n = wheel_pos.shape[0]
+        directions = _directions(scene, "wheel_directions", n)
+        rollers = _directions(scene, "roller_directions", n)
+        radii = _vector(scene, "wheel_radii", n)
+        if not (np.all(np.isfinite(radii)) and np.all(radii > 0.0)):
+            raise ValueError(f"scene['wheel_radii'] must be positive, got {radii.tolist()}")
+        box = _box(scene.get("chassis_box_m"))
         measured = _vector(scene, "wheel_measured", n)
         cmd_raw = scene.get("wheel_cmd")
         commanded = np.full(n, np.nan) if cmd_raw is None else _vector(scene, "wheel_cmd", n)
@@ -96,10 +139,14 @@ class SceneFrame:
             ref_pose=ref_pose,
             ref_path=np.asarray(scene["ref_path"], dtype=np.float64).reshape(-1, 2),
             wheel_positions=wheel_pos,
+            wheel_directions=directions,
+            roller_directions=rollers,
+            wheel_radii=radii,
             measured=measured,
             commanded=commanded,
             limit=limit,
             radius=radius,
+            chassis_box=box,
             arena_half_size_m=half_size,
             e_pos=float(scene.get("e_pos", 0.0)),
             e_heading=float(scene.get("e_heading", 0.0)),

@@ -26,6 +26,17 @@ LIMIT = 8.7
 ALPHAS = np.array([0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0])
 
 
+def omni_wheels(positions: np.ndarray, radius: float = 0.05) -> dict[str, Any]:
+    """Scene keys of omni wheels at ``positions`` driving tangentially, as the paper's do."""
+    alpha = np.arctan2(positions[:, 1], positions[:, 0])
+    return {
+        "wheel_positions": positions,
+        "wheel_directions": np.stack([np.sin(alpha), -np.cos(alpha)], axis=1),
+        "roller_directions": np.stack([np.cos(alpha), np.sin(alpha)], axis=1),
+        "wheel_radii": np.full(len(positions), radius),
+    }
+
+
 def make_scene(**overrides: Any) -> dict[str, Any]:
     """A paper-like scene: three wheels at 0°, 120°, 240°, b = 0.2 m, a circle reference."""
     s = np.linspace(0.0, 2.0 * math.pi, 200)
@@ -33,7 +44,7 @@ def make_scene(**overrides: Any) -> dict[str, Any]:
         "pose": (0.0, 0.0, 0.0),
         "ref_pose": (1.0, 0.0, math.pi / 2),
         "ref_path": np.stack([np.cos(s), np.sin(s)], axis=1),
-        "wheel_positions": 0.2 * np.stack([np.cos(ALPHAS), np.sin(ALPHAS)], axis=1),
+        **omni_wheels(0.2 * np.stack([np.cos(ALPHAS), np.sin(ALPHAS)], axis=1)),
         "wheel_measured": np.zeros(3),
         "wheel_cmd": None,
         "wheel_limit": LIMIT,
@@ -199,21 +210,26 @@ def test_speed_colour_goes_green_yellow_red() -> None:
 
 
 def wheel_pixels(
-    frame: np.ndarray, r: Renderer, scene: dict[str, Any], along: float, across: float
+    frame: np.ndarray, r: Renderer, scene: dict[str, Any], along: Any, across: Any
 ) -> list[tuple[int, int, int]]:
-    """Pixels at each wheel centre + along·d_i + across·n_i (world frame, metres)."""
+    """Pixels at each wheel centre + along·d_i + across·n_i (world frame, metres; per wheel or
+    one for all), with ``d_i`` the scene's drive direction turned by φ, ``n_i`` = R(90°) d_i."""
     view = r.arena_view(scene["arena_half_size_m"])
     x, y, phi = scene["pose"]
     rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+    n_wheels = len(scene["wheel_positions"])
+    alongs = np.broadcast_to(np.asarray(along, dtype=float), (n_wheels,))
+    acrosses = np.broadcast_to(np.asarray(across, dtype=float), (n_wheels,))
     out = []
-    for p in scene["wheel_positions"]:
-        alpha = math.atan2(p[1], p[0])
-        d = rot @ np.array([math.sin(alpha), -math.cos(alpha)])
+    for p, d_body, a, c in zip(
+        scene["wheel_positions"], scene["wheel_directions"], alongs, acrosses, strict=True
+    ):
+        d = rot @ np.asarray(d_body)
         n = np.array([-d[1], d[0]])
-        q = np.array([x, y]) + rot @ p + along * d + across * n
+        q = np.array([x, y]) + rot @ p + a * d + c * n
         u, v = view.point(float(q[0]), float(q[1]))
-        c = frame[v, u]
-        out.append((int(c[0]), int(c[1]), int(c[2])))
+        colour = frame[v, u]
+        out.append((int(colour[0]), int(colour[1]), int(colour[2])))
     return out
 
 
@@ -241,22 +257,84 @@ def test_wheel_colour_uses_measured_not_commanded_speed() -> None:
     r.close()
 
 
-def test_wheel_bars_lie_along_the_drive_direction() -> None:
+def test_wheels_extend_their_radius_along_the_drive_direction() -> None:
+    """Each wheel is ±ρ_i along d_i and ±0.4·ρ_i across it, whatever its drive direction."""
     r = Renderer("rgb_array")
+    radii = np.array([0.06, 0.1, 0.14])
+    wheels = omni_wheels(0.35 * np.stack([np.cos(ALPHAS), np.sin(ALPHAS)], axis=1))
+    turn = np.array([[0.0, -1.0], [1.0, 0.0]])  # wheel 1 drives radially instead
+    wheels["wheel_directions"][1] = turn @ wheels["wheel_directions"][1]
+    wheels["roller_directions"][1] = turn @ wheels["roller_directions"][1]
     scene = make_scene(
         pose=(0.2, 0.1, 0.4),
-        wheel_positions=0.35 * np.stack([np.cos(ALPHAS), np.sin(ALPHAS)], axis=1),
+        **{**wheels, "wheel_radii": radii},
         chassis_radius_m=0.5,
         arena_half_size_m=2.0,
         wheel_measured=np.full(3, LIMIT),
     )
     frame = r.draw(scene)
     assert frame is not None
-    # the bar extends ±0.3·R along d_i and ±0.08·R across it
-    assert wheel_pixels(frame, r, scene, 0.12, 0.0) == [drawing.RED] * 3
-    assert wheel_pixels(frame, r, scene, -0.12, 0.0) == [drawing.RED] * 3
-    assert drawing.RED not in wheel_pixels(frame, r, scene, 0.0, 0.12)
+    # between the roller lines (at ±0.25 ρ and ±0.75 ρ), inside the tyre
+    assert wheel_pixels(frame, r, scene, 0.5 * radii, 0.0) == [drawing.RED] * 3
+    assert wheel_pixels(frame, r, scene, -0.5 * radii, 0.2 * radii) == [drawing.RED] * 3
+    assert drawing.RED not in wheel_pixels(frame, r, scene, 1.3 * radii, 0.0)
+    assert drawing.RED not in wheel_pixels(frame, r, scene, -1.3 * radii, 0.0)
+    assert drawing.RED not in wheel_pixels(frame, r, scene, 0.5 * radii, 0.6 * radii)
     r.close()
+
+
+def near(frame: np.ndarray, u: int, v: int, colour: tuple[int, int, int]) -> bool:
+    """Whether ``colour`` is among the 3 x 3 pixels around ``(u, v)``."""
+    return bool(np.all(frame[v - 1 : v + 2, u - 1 : u + 2] == colour, axis=2).any())
+
+
+@pytest.mark.parametrize("roller_deg", [90.0, 45.0, -45.0], ids=["omni", "mecanum", "mirrored"])
+def test_roller_lines_run_along_the_free_direction_not_the_roller_axis(roller_deg: float) -> None:
+    """The lines across a wheel follow ``e_i``; along the roller axis ``a_i = R(−90°) e_i``,
+    from the line through a roller station, the tyre shows its speed colour."""
+    r = Renderer("rgb_array")
+    rho, phi = 0.25, 0.3
+    gamma = math.radians(roller_deg)
+    d_body = np.array([[math.cos(1.0), math.sin(1.0)]])
+    n_body = np.array([[-d_body[0, 1], d_body[0, 0]]])
+    e_body = math.cos(gamma) * d_body + math.sin(gamma) * n_body
+    scene = make_scene(
+        pose=(0.1, 0.0, phi),
+        wheel_positions=np.array([[0.3, 0.0]]),
+        wheel_directions=d_body,
+        roller_directions=e_body,
+        wheel_radii=np.array([rho]),
+        wheel_measured=np.zeros(1),
+        chassis_radius_m=0.2,
+        arena_half_size_m=1.0,
+    )
+    frame = r.draw(scene)
+    view = r.arena_view(1.0)
+    r.close()
+    assert frame is not None
+    rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+    d, e = rot @ d_body[0], rot @ e_body[0]
+    axis = np.array([e[1], -e[0]])
+    base = np.array([0.1, 0.0]) + rot @ np.array([0.3, 0.0]) + 0.25 * rho * d  # a station
+    for k in (-0.2, -0.1, 0.1, 0.2):
+        assert near(frame, *view.point(*(base + k * rho * e)), drawing.OUTLINE), k
+    for k in (0.12, 0.18, 0.24):
+        u, v = view.point(*(base + k * rho * axis))
+        assert tuple(frame[v, u]) == drawing.GREEN, k
+
+
+def test_a_box_chassis_is_drawn_rotated_with_the_heading() -> None:
+    r = Renderer("rgb_array")
+    view = r.arena_view(3.0)
+    r.close()
+    pose = (0.0, 0.0, math.pi / 2)
+    box = draw_once(make_scene(pose=pose, chassis_box_m=(0.3, 0.2)))
+    circle = draw_once(make_scene(pose=pose))
+    inside = view.point(-0.1, 0.28)  # body (0.28, 0.1): in the box, outside the 0.25 m circle
+    beside = view.point(-0.28, 0.1)  # body (0.1, 0.28): outside both (but in the unturned box)
+    assert tuple(box[inside[1], inside[0]]) == drawing.CHASSIS
+    assert tuple(circle[inside[1], inside[0]]) == drawing.FLOOR
+    assert tuple(box[beside[1], beside[0]]) == drawing.FLOOR
 
 
 def test_clipped_flag_is_drawn_with_and_without_fonts(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -328,7 +406,7 @@ def test_history_restarts_when_the_wheel_count_changes() -> None:
     r = Renderer("rgb_array")
     episode(r, 5)
     four = 0.2 * np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
-    frame = r.draw(make_scene(step=5, wheel_positions=four, wheel_measured=np.ones(4)))
+    frame = r.draw(make_scene(step=5, **omni_wheels(four), wheel_measured=np.ones(4)))
     assert frame is not None
     assert r.history_length == 1
     r.close()
@@ -420,6 +498,16 @@ def test_non_finite_values_do_not_crash() -> None:
         ({"wheel_positions": np.zeros((3, 3))}, "wheel_positions"),
         ({"wheel_limit": 0.0}, "wheel_limit"),
         ({"arena_half_size_m": -1.0}, "arena_half_size_m"),
+        ({"wheel_directions": np.ones((2, 2))}, r"scene\['wheel_directions'\] must be \(3, 2\)"),
+        ({"wheel_directions": np.zeros((3, 2))}, r"scene\['wheel_directions'\].*non-zero"),
+        ({"roller_directions": np.full((3, 2), np.nan)}, r"scene\['roller_directions'\]"),
+        ({"roller_directions": np.ones(3)}, r"scene\['roller_directions'\] must be \(3, 2\)"),
+        ({"wheel_radii": np.zeros(3)}, r"scene\['wheel_radii'\] must be positive"),
+        ({"wheel_radii": np.full(3, np.inf)}, r"scene\['wheel_radii'\] must be positive"),
+        ({"wheel_radii": np.ones(4)}, r"scene\['wheel_radii'\] must have 3 entries"),
+        ({"chassis_box_m": (0.3,)}, r"scene\['chassis_box_m'\]"),
+        ({"chassis_box_m": (0.3, -0.2)}, r"scene\['chassis_box_m'\]"),
+        ({"chassis_box_m": (np.nan, 0.2)}, r"scene\['chassis_box_m'\]"),
     ],
 )
 def test_malformed_scene_raises_value_error(overrides: dict[str, Any], match: str) -> None:
@@ -461,8 +549,10 @@ out = [r.draw({
     "pose": (0.1 * k, 0.0, 0.0), "ref_pose": (0.5, 0.0, 0.0),
     "ref_path": np.array([[0.0, 0.0], [1.0, 1.0]]),
     "wheel_positions": np.array([[0.2, 0.0], [-0.1, 0.17], [-0.1, -0.17]]),
-    "wheel_measured": np.full(3, 8.7), "wheel_limit": 8.7, "chassis_radius_m": 0.25,
-    "arena_half_size_m": 3.0, "step": k,
+    "wheel_directions": np.array([[0.0, -1.0], [0.87, 0.5], [-0.87, 0.5]]),
+    "roller_directions": np.array([[1.0, 0.0], [-0.5, 0.87], [-0.5, -0.87]]),
+    "wheel_radii": np.full(3, 0.05), "wheel_measured": np.full(3, 8.7), "wheel_limit": 8.7,
+    "chassis_radius_m": 0.25, "arena_half_size_m": 3.0, "step": k,
 }) for k in range(3)]
 assert out == [None, None, None], out
 assert pygame.display.get_surface().get_size() == (640, 480)
@@ -560,3 +650,51 @@ def test_env_rgb_array_render_changes_after_stepping() -> None:
         assert np.any(later != first)
     finally:
         env.close()
+
+
+def test_every_named_robot_renders_its_chassis_and_wheels() -> None:
+    import gymnasium as gym
+
+    import omni_gym  # noqa: F401  (registers the ids)
+    from omni_gym.model.catalog import ROBOT_NAMES
+
+    frames = {}
+    for name in ROBOT_NAMES:
+        env = gym.make("OmniTrack-v0", robot=name, render_mode="rgb_array")
+        try:
+            env.reset(seed=0)
+            frame = env.render()
+            scene = env.unwrapped.scene()
+            robot = env.unwrapped.core.true_robot
+            params = env.unwrapped.core.physics_params
+        finally:
+            env.close()
+        assert isinstance(frame, np.ndarray)
+        assert frame.shape == (600, 800, 3) and frame.dtype == np.uint8
+        np.testing.assert_array_equal(scene["wheel_directions"], robot.wheel_directions)
+        np.testing.assert_array_equal(scene["roller_directions"], robot.roller_directions)
+        np.testing.assert_array_equal(scene["wheel_radii"], robot.wheel_radii)
+        assert scene["chassis_box_m"] == params.chassis_box_m
+        # the same robot drawn alone at the origin, heading up, in a small arena (a close-up)
+        scene.update(
+            pose=(0.0, 0.0, math.pi / 2),
+            ref_pose=(math.nan, math.nan, math.nan),
+            ref_path=np.zeros((0, 2)),
+            arena_half_size_m=0.5,
+        )
+        r = Renderer("rgb_array")
+        close_up = r.draw(scene)
+        view = r.arena_view(0.5)
+        r.close()
+        assert close_up is not None
+        frames[name] = (frame, close_up, view)
+    names = list(frames)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            assert np.any(frames[a][0] != frames[b][0]), (a, b)
+    # body (−0.27, 0.05), heading up: inside mecanum4's 0.58 x 0.38 m box, outside the omni
+    # robots' 0.25 m circle
+    for name, (_, close_up, view) in frames.items():
+        u, v = view.point(-0.05, -0.27)
+        expected = drawing.CHASSIS if name == "mecanum4" else drawing.FLOOR
+        assert tuple(close_up[v, u]) == expected, name
