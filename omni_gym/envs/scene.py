@@ -41,9 +41,17 @@ def _vector(scene: Mapping[str, Any], key: str, length: int | None = None) -> Fl
     return value
 
 
+def _floats(scene: Mapping[str, Any], key: str) -> FloatArray:
+    """``scene[key]`` as a float array; a value that is not numbers is refused by its key."""
+    try:
+        return np.asarray(scene[key], dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"scene[{key!r}] must be numbers, got {scene[key]!r}") from exc
+
+
 def _directions(scene: Mapping[str, Any], key: str, n: int) -> FloatArray:
     """Unit vectors ``(n, 2)`` of ``scene[key]``, refused unless finite and non-zero."""
-    value = np.asarray(scene[key], dtype=np.float64)
+    value = _floats(scene, key)
     if value.shape != (n, 2):
         raise ValueError(f"scene[{key!r}] must be ({n}, 2), one per wheel, got {value.shape}")
     norm = np.hypot(value[:, 0], value[:, 1])
@@ -53,14 +61,15 @@ def _directions(scene: Mapping[str, Any], key: str, n: int) -> FloatArray:
     return out
 
 
-def _box(value: Any) -> tuple[float, float] | None:
-    """``scene["chassis_box_m"]``: None (a circle) or two finite positive half-sides."""
-    if value is None:
+def _box(scene: Mapping[str, Any]) -> tuple[float, float] | None:
+    """``scene["chassis_box_m"]``: None or absent (a circle), or two finite positive half-sides."""
+    if scene.get("chassis_box_m") is None:
         return None
-    box = np.asarray(value, dtype=np.float64).reshape(-1)
+    box = _floats(scene, "chassis_box_m").reshape(-1)
     if box.shape != (2,) or not (np.all(np.isfinite(box)) and np.all(box > 0.0)):
         raise ValueError(
-            f"scene['chassis_box_m'] must be None or (half_length, half_width) > 0, got {value!r}"
+            "scene['chassis_box_m'] must be None or (half_length, half_width) > 0, "
+            f"got {scene['chassis_box_m']!r}"
         )
     return float(box[0]), float(box[1])
 
@@ -104,25 +113,30 @@ class SceneFrame:
         """Check a scene and convert its values.
 
         Raises:
-            ValueError: If a required key is missing or has the wrong shape, a direction is
-                zero or not finite, or the limit, chassis radius, box, wheel radii or arena size
-                are not positive; the message names the key.
+            ValueError: If a required key is missing or has the wrong shape, a wheel's position
+                or direction is not finite (or a direction is zero), or the limit, chassis
+                radius, box, wheel radii or arena size are not positive; the message names the
+                key.
         """
         missing = [k for k in REQUIRED_SCENE_KEYS if k not in scene]
         if missing:
             raise ValueError(f"scene is missing keys {missing}; required: {REQUIRED_SCENE_KEYS}")
         pose = _vector(scene, "pose", 3)
         ref_pose = _vector(scene, "ref_pose", 3)
-        wheel_pos = np.asarray(scene["wheel_positions"], dtype=np.float64)
+        wheel_pos = _floats(scene, "wheel_positions")
         if wheel_pos.ndim != 2 or wheel_pos.shape[1] != 2:
             raise ValueError(f"scene['wheel_positions'] must be (n, 2), got {wheel_pos.shape}")
+        if not np.all(np.isfinite(wheel_pos)):
+            raise ValueError(f"scene['wheel_positions'] must be finite, got {wheel_pos.tolist()}")
         n = wheel_pos.shape[0]
         directions = _directions(scene, "wheel_directions", n)
         rollers = _directions(scene, "roller_directions", n)
-        radii = _vector(scene, "wheel_radii", n)
+        radii = _floats(scene, "wheel_radii").reshape(-1)
+        if radii.shape != (n,):
+            raise ValueError(f"scene['wheel_radii'] must have {n} entries, got shape {radii.shape}")
         if not (np.all(np.isfinite(radii)) and np.all(radii > 0.0)):
             raise ValueError(f"scene['wheel_radii'] must be positive, got {radii.tolist()}")
-        box = _box(scene.get("chassis_box_m"))
+        box = _box(scene)
         measured = _vector(scene, "wheel_measured", n)
         cmd_raw = scene.get("wheel_cmd")
         commanded = np.full(n, np.nan) if cmd_raw is None else _vector(scene, "wheel_cmd", n)

@@ -508,6 +508,9 @@ def test_non_finite_values_do_not_crash() -> None:
         ({"chassis_box_m": (0.3,)}, r"scene\['chassis_box_m'\]"),
         ({"chassis_box_m": (0.3, -0.2)}, r"scene\['chassis_box_m'\]"),
         ({"chassis_box_m": (np.nan, 0.2)}, r"scene\['chassis_box_m'\]"),
+        ({"chassis_box_m": ("long", "wide")}, r"scene\['chassis_box_m'\] must be numbers"),
+        ({"wheel_radii": "small"}, r"scene\['wheel_radii'\] must be numbers"),
+        ({"wheel_positions": np.full((3, 2), np.inf)}, r"scene\['wheel_positions'\].*finite"),
     ],
 )
 def test_malformed_scene_raises_value_error(overrides: dict[str, Any], match: str) -> None:
