@@ -31,7 +31,7 @@ from agents import leaderboard_tables
 from agents.cli import CLI_ERRORS, cli_error, non_negative_int, positive_int, set_torch_threads
 from agents.config_checks import ConfigError
 from agents.csv_files import result_rows, write_csv
-from agents.entries import evaluate_entry
+from agents.entries import evaluate_entry, runs_on
 from agents.leaderboard_config import EntryConfig, LeaderboardConfig, load_leaderboard_config
 from agents.leaderboard_tables import TABLE_HEADER
 from agents.model_loading import LoadedModel, load_model
@@ -121,7 +121,8 @@ def markdown(
         "HP = the high-priority task (position or heading, the entry's priority); settling: the "
         "time after which its error stays below 5 cm / 0.05 rad (censored at the episode length; "
         "'settled' = share of episodes that settled); clipped steps: the actuator clipped a "
-        "command; safety active: the safety layer changed the command."
+        "command; safety active: the safety layer changed the command; slipping steps: some "
+        "wheel slipped faster than 1 cm/s over the floor."
     )
     return "\n".join(lines) + "\n"
 
@@ -193,28 +194,28 @@ def run_leaderboard(
                     f"(not found in {searched_places(e.model)})"
                 )
             models[e.name] = load_model(e.model)
-    n_episodes = sum(len(run_seeds or get_scenario(s).eval_seeds) for s in scen) * len(entries)
+    pairs = [
+        (e, s) for e in entries for s in scen if runs_on(e, get_scenario(s), models.get(e.name))
+    ]
+    n_episodes = sum(len(run_seeds or get_scenario(s).eval_seeds) for _, s in pairs)
     results: dict[tuple[str, str], EvaluationResult] = {}
     start = time.perf_counter()
     bar = tqdm(total=n_episodes, desc="leaderboard", unit="ep", disable=not progress)
     if jobs <= 1 and backend == "local":
-        for e in entries:
-            for s in scen:
-                bar.set_postfix_str(f"{e.name} / {s}")
-                results[(e.name, s)] = evaluate_entry(
-                    e,
-                    get_scenario(s),
-                    model=models.get(e.name),
-                    seeds=run_seeds,
-                    deterministic=cfg.deterministic,
-                    callback=lambda *_: bar.update(1),
-                )
+        for e, s in pairs:
+            bar.set_postfix_str(f"{e.name} / {s}")
+            results[(e.name, s)] = evaluate_entry(
+                e,
+                get_scenario(s),
+                model=models.get(e.name),
+                seeds=run_seeds,
+                deterministic=cfg.deterministic,
+                callback=lambda *_: bar.update(1),
+            )
     else:
         with task_pool(backend, jobs, address) as pool:
             futures = {
-                pool.submit(_job, e, s, run_seeds, cfg.deterministic): (e.name, s)
-                for e in entries
-                for s in scen
+                pool.submit(_job, e, s, run_seeds, cfg.deterministic): (e.name, s) for e, s in pairs
             }
             for fut in as_completed(futures):
                 res = fut.result()
@@ -233,20 +234,19 @@ def run_leaderboard(
     files["md"].write_text(md, encoding="utf-8")
     summary_rows = []
     episode_rows = []
-    for e in entries:
-        for s in scen:
-            r = results[(e.name, s)]
-            row: dict[str, Any] = {
-                "entry": e.name,
-                "scenario": r.scenario,
-                "env_id": r.env_id,
-                "episodes": len(r.seeds),
-            }
-            for k, v in r.summary.items():
-                row[f"{k}_mean"] = v.mean
-                row[f"{k}_std"] = v.std
-            summary_rows.append(row)
-            episode_rows += result_rows(e.name, r)
+    for e, s in pairs:
+        r = results[(e.name, s)]
+        row: dict[str, Any] = {
+            "entry": e.name,
+            "scenario": r.scenario,
+            "env_id": r.env_id,
+            "episodes": len(r.seeds),
+        }
+        for k, v in r.summary.items():
+            row[f"{k}_mean"] = v.mean
+            row[f"{k}_std"] = v.std
+        summary_rows.append(row)
+        episode_rows += result_rows(e.name, r)
     files["csv"] = write_csv(summary_rows, outdir / "leaderboard.csv")
     files["episodes_csv"] = write_csv(episode_rows, outdir / "episodes.csv")
     payload = {
@@ -269,13 +269,11 @@ def run_leaderboard(
                 "priority": e.priority,
                 "model": e.model,
                 "env_kwargs": dict(e.env_kwargs),
-                "env_id": results[(e.name, scen[0])].env_id,
+                "env_id": next(results[(x.name, s)].env_id for x, s in pairs if x is e),
             }
             for e in entries
         ],
-        "results": [
-            dict(entry=e.name, **results[(e.name, s)].as_dict()) for e in entries for s in scen
-        ],
+        "results": [dict(entry=e.name, **results[(e.name, s)].as_dict()) for e, s in pairs],
     }
     files["json"] = outdir / "leaderboard.json"
     files["json"].write_text(json.dumps(payload, indent=1, default=_json_default), encoding="utf-8")

@@ -27,6 +27,7 @@ DETAIL_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("peak ‖q̇‖∞/q̇max", "peak_cmd_ratio", "max"),
     ("clipped steps", "clip_frac", "pct"),
     ("safety active", "intervention_rate", "pct"),
+    ("slipping steps", "slip_frac", "pct"),
     ("return", "episode_return", "fix1"),
 )
 #: Header of the per-scenario tables.

@@ -106,6 +106,7 @@ class Sensed:
     measured_wheels: FloatArray
     clipped: BoolArray
     wall_contact: BoolArray
+    slip: FloatArray
     rows: FloatArray
 
 
@@ -389,6 +390,7 @@ class TrackingCore:
             wheels,
             clipped,
             phys.wall_contact,
+            phys.wheel_slip_m_s,
             sensed,
         )
 
@@ -409,10 +411,14 @@ class TrackingCore:
             if started
             else np.zeros((0, 2)),
             "wheel_positions": self.true_robot.wheel_positions,
+            "wheel_directions": self.true_robot.wheel_directions,
+            "roller_directions": self.true_robot.roller_directions,
+            "wheel_radii": self.true_robot.wheel_radii,
             "wheel_measured": self._wheels[i].copy(),
             "wheel_cmd": self._last_cmd[i].copy() if self._has_cmd[i] else None,
             "wheel_limit": self._limit,
             "chassis_radius_m": self.physics_params.chassis_radius_m,
+            "chassis_box_m": self.physics_params.chassis_box_m,
             "arena_half_size_m": self.physics_params.arena_half_size_m,
             "t": k * self.dt,
             "e_pos": float(self._e_pos[i]),
