@@ -122,7 +122,7 @@ class ClassicalPolicy:
         lim = r.wheel_speed_limit_rad_s * self._limit_factor
         if self.strategy == "sns":
             tasks = [Task(*by_name[n][:2], n, by_name[n][2]) for n in self.task_names]
-            return saturate(tasks, lim, strategy="sns").qdot
+            return saturate(tasks, lim, strategy="sns", ik=r.IK).qdot
         q = np.stack([by_name[n][2] @ by_name[n][1] for n in self.task_names])
         return saturate_contributions(q, lim, strategy=self.strategy).qdot
 

@@ -237,7 +237,7 @@ class TrackingController:
         contributions, e_r, e_phi = self.contributions(pose, ref)
         if self.strategy == "sns":
             result = saturate(
-                self.tasks(pose, ref), self.robot.wheel_speed_limit_rad_s, strategy="sns"
+                self.tasks(pose, ref), self.robot.wheel_speed_limit_rad_s, "sns", ik=self.robot.IK
             )
         else:
             result = saturate_contributions(

@@ -230,7 +230,7 @@ class SafetyLayer:
         with quiet_overflow():
             if self.strategy == "sns":
                 assert tasks is not None  # certify builds them, certify_contributions demands them
-                result = saturate(list(tasks), self._limit, strategy="sns")
+                result = saturate(list(tasks), self._limit, "sns", ik=self.robot.IK)
                 qdot[0], scales[0] = result.qdot, result.scales
                 report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
             else:

@@ -40,7 +40,7 @@ from omni_gym.control.safety_kernels import (
     quiet_overflow,
     saturate_compiled,
 )
-from omni_gym.control.sns import SNS_LIMIT_RTOL, saturate_sns
+from omni_gym.control.sns import SNS_LIMIT_RTOL, consistent_projector, saturate_sns
 from omni_gym.control.tasks import (
     STRATEGIES,
     BatchSaturationResult,
@@ -113,6 +113,7 @@ def saturate(
     strategy: Strategy = "paper",
     *,
     c1: float | None = None,
+    ik: ArrayLike | None = None,
 ) -> SaturationResult:
     """Saturate a stack of tasks, ordered by decreasing priority.
 
@@ -122,25 +123,36 @@ def saturate(
     ``sns`` is the multi-task Saturation in the Null Space of Flacco, De Luca and Khatib (IEEE
     T-RO 31(3), 2015; velocity level, with task scaling), :func:`omni_gym.control.sns.saturate_sns`
     (which says how it merges consecutive tasks that share a Jacobian, and what its scales mean).
+    For a robot with more wheels than three, pass its inverse kinematics ``ik``: SNS then moves
+    only within the consistent wheel speeds ``range(IK)`` (SNS on the body twist), never in the
+    wheels' null space, which would make them fight. The other strategies scale the
+    contributions, so they return consistent speeds whenever the contributions are (the robot's
+    tasks are: ``J_j⁺`` of rows of ``IK⁺`` has its columns in ``range(IK)``).
 
     Args:
         tasks: The tasks, highest priority first; all with the same number of joints.
         qdot_max: Wheel-speed limit ``q̇_max > 0``.
         strategy: One of :data:`STRATEGIES`.
         c1: Velocity budget ``c_1`` of eq. (6), ``0 ≤ c1 ≤ qdot_max``; default ``qdot_max``.
+        ik: The robot's inverse kinematics (n×3, e.g.
+            :attr:`~omni_gym.model.robot.OmniRobot.IK`), used by ``sns`` only; None (the
+            default) counts every joint velocity as consistent (a manipulator, or three wheels,
+            where it makes no difference).
 
     Returns:
         The command, ``‖qdot‖∞ ≤ c1`` for every strategy, and the per-task scales.
 
     Raises:
-        ValueError: On an empty stack, tasks of different sizes, a bad limit, budget or strategy.
+        ValueError: On an empty stack, tasks of different sizes, a bad limit, budget, strategy
+            or ``ik``.
     """
     _check_strategy(strategy)
     limit = _check_qdot_max(qdot_max)
     budget = _check_c1(c1, limit)
     _check_tasks(tasks)
     if strategy == "sns":
-        return saturate_sns(tasks, budget)
+        consistent = None if ik is None else consistent_projector(_check_ik(ik, tasks[0].n_joints))
+        return saturate_sns(tasks, budget, consistent)
     with np.errstate(over="ignore"):  # handled below
         q = np.array([task.qdot for task in tasks], dtype=np.float64)
     if np.isfinite(q).all():
@@ -278,6 +290,14 @@ def _check_c1(c1: float | None, limit: float) -> float:
             f"c1 must satisfy 0 <= c1 <= qdot_max (eq. 6), got c1={budget} with qdot_max={limit}"
         )
     return budget
+
+
+def _check_ik(ik: ArrayLike, n: int) -> FloatArray:
+    arr = float_array(ik, "ik")
+    if arr.ndim != 2 or arr.shape[0] != n or not 1 <= arr.shape[1] <= n:
+        raise ValueError(f"ik must have shape ({n}, k) with 1 <= k <= {n}, got {arr.shape}")
+    check_finite(arr, "ik")
+    return arr
 
 
 def _batch_parameter(value: float | ArrayLike, rows: int, name: str) -> FloatArray:

@@ -1,16 +1,46 @@
-"""Saturation in the Null Space (Flacco, De Luca, Khatib), the ``sns`` strategy.
+"""Saturation in the Null Space (Flacco, De Luca, Khatib), the ``sns`` strategy, for wheels.
 
 The multi-task velocity-level algorithm of Flacco, De Luca and Khatib, "Control of redundant
 robots under hard joint constraints: Saturation in the null space", IEEE T-RO 31(3), 2015
 (single-task version: ICRA 2012), with the symmetric bounds ``±c_1`` as the only joint limits.
-Level ``k`` (Jacobian ``J_k``, projector ``P_{k−1}`` onto the null space of the higher levels)
-iterates: compute its command with the saturated joints removed from the projector and held at
-their limits by null-space motion; stop if no joint exceeds its limit; else record the task scale
-factor this saturation set allows (keeping the best one), saturate the most critical joint, and
-stop with the best scale once the rank of ``J_k P̄_k`` drops. The next level uses the augmented
-projector ``P_k``. Consecutive tasks with an identical Jacobian are merged into one level (see
-:func:`saturate_sns`). A level whose ``J_k P_{k−1}`` is rank deficient (more task rows than free
-joints) is executed in the least-squares sense; its scale refers to the commanded target.
+Level ``k`` (Jacobian ``J_k``, projector ``P_{k−1}`` onto the motions the higher levels leave
+free) iterates: compute its command with the saturated joints removed from the projector and held
+at their limits by motion the higher levels leave free; stop if no joint exceeds its limit; else
+record the task scale factor this saturation set allows (keeping the best one), saturate the most
+critical joint, and stop with the best scale once the rank of ``J_k P̄_k`` drops. The next level
+uses the augmented projector ``P_k``. Consecutive tasks with an identical Jacobian are merged
+into one level (see :func:`saturate_sns`). A level whose ``J_k P_{k−1}`` is rank deficient (more
+task rows than free joints) is executed in the least-squares sense; its scale refers to the
+commanded target.
+
+**Wheels are not joints.** For a manipulator, the null space of the whole task stack is free
+self-motion, and SNS uses it to hold saturated joints at their limits. A wheeled robot has only
+three degrees of freedom, its body twist ``t = (v_x, v_y, ω)``; the wheel speeds it can roll
+with are ``q̇ = IK t`` (``IK`` the n×3 inverse kinematics), the *consistent* ones. With ``n > 3``
+wheels the rest of wheel space, ``ker IKᵀ``, moves no task and no body: it is wheels fighting
+each other (slip). So SNS for wheels is SNS on the twist:
+
+- variable ``t ∈ R³``; task ``k`` reads ``A_k t = ẋ_k`` with ``A_k = J_k IK`` (for the robot's
+  tasks, rows of ``J = IK⁺``, ``A_k`` selects twist components, since ``IK⁺ IK = I``);
+- the wheel limits are the ``n`` linear constraints ``−c_1 ≤ IK_i t ≤ c_1``, i.e.
+  ``‖IK t‖∞ ≤ c_1``; "wheel ``i`` saturated" fixes the constraint ``IK_i t = ±c_1``;
+- the algorithm above unchanged, its least-norm solutions taken in the metric of the wheel
+  speeds, ``‖t‖²_M = tᵀ IKᵀIK t = ‖q̇‖²`` (a weighted pseudo-inverse, as SNS allows).
+
+The map ``t ↦ IK t`` is an isometry from ``(R³, M)`` onto ``range(IK)``, so this is exactly
+wheel-space SNS started from ``P_0 = Π = IK IK⁺``, the orthogonal projector onto the consistent
+wheel speeds, instead of ``P_0 = I``: every pseudo-inverse ``(J_k P̄)⁺`` then has its columns in
+``range(P̄) ⊂ range(Π)``; holding a saturated wheel ``i`` at its limit by consistent motion is
+the constraint ``(Π e_i)ᵀ δ = e_iᵀ δ`` on ``δ ∈ range(Π)``, which the projector
+``P̄ = P − (P_S)⁺ P_S`` (rows ``S`` of ``P``) already expresses; and the augmented projectors
+``P_k`` stay inside ``range(Π)``. So the command is consistent by construction (up to roundoff),
+the tasks and the limits are the twist formulation's, and at most three wheels can be saturated
+independently (then the rank test stops the level). That is how it is implemented (one SNS):
+:func:`saturate_sns` takes ``Π`` (from :attr:`~omni_gym.model.robot.OmniRobot.IK`). For three
+wheels ``IK`` is square and invertible, ``range(IK) = R³`` and ``Π = I`` *exactly*, so the
+formula is the same as before, and the code takes ``P_0 = I`` itself (not the rounded product
+``IK IK⁺``): the results are bit for bit today's. Without ``IK`` (``None``) every joint velocity
+counts as consistent: the manipulator case.
 
 Pure numpy (SVDs of small matrices); :func:`omni_gym.control.saturation.saturate` validates the
 stack and calls :func:`saturate_sns`.
@@ -27,7 +57,7 @@ import numpy as np
 from omni_gym.control.tasks import SaturationResult, Task, pinv_rank
 from omni_gym.types import BoolArray, FloatArray
 
-__all__ = ["SNS_LIMIT_RTOL", "saturate_sns"]
+__all__ = ["SNS_LIMIT_RTOL", "consistent_projector", "saturate_sns"]
 
 #: SNS may exceed the limit by this relative amount before it counts as a violation; the final
 #: command is clamped to the limit, so the overshoot that reaches the wheels is pure roundoff.
@@ -56,7 +86,9 @@ class _Level:
     rank_tol: float
 
 
-def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
+def saturate_sns(
+    tasks: Sequence[Task], budget: float, consistent: FloatArray | None = None
+) -> SaturationResult:
     """Multi-task SNS with task scaling, shared-Jacobian tasks merged into one level each.
 
     Consecutive tasks with an identical Jacobian (feedforward and feedback of one quantity) cannot
@@ -73,6 +105,8 @@ def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
     Args:
         tasks: A validated stack, highest priority first, all with the same number of joints.
         budget: The velocity budget ``c_1`` (every joint's limit), ``≥ 0``.
+        consistent: ``Π``, the orthogonal projector onto the consistent wheel speeds
+            (:func:`consistent_projector`), the first level's ``P_0``; None for ``P_0 = I``.
 
     Returns:
         The command (``‖qdot‖∞ ≤ budget``) and one scale per task; no capacities.
@@ -83,8 +117,8 @@ def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
     c = math.ldexp(budget, -e)
     scales = np.zeros(len(tasks))
     qdot = np.zeros(n)
-    projector = np.eye(n)
-    top = True
+    projector = np.eye(n) if consistent is None else consistent
+    top = consistent is None  # P_0 = I: the top level needs no projection
     for group in _shared_jacobian_groups(tasks):
         jac = tasks[group[0]].jacobian
         level = _Level(
@@ -108,6 +142,23 @@ def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
     with np.errstate(over="ignore"):
         out = np.clip(np.ldexp(qdot, e), -budget, budget)
     return SaturationResult(out, scales, None, "sns")
+
+
+def consistent_projector(ik: FloatArray) -> FloatArray | None:
+    """``Π = IK IK⁺``, the projector onto the consistent wheel speeds; None where ``Π = I``.
+
+    Args:
+        ik: A validated inverse kinematics (n×k), finite.
+
+    Returns:
+        None if ``IK`` has rank n (every wheel-speed vector is consistent: ``Π = I`` exactly,
+        e.g. three omni wheels), else the symmetric ``Π`` (n×n).
+    """
+    pinv, rank = pinv_rank(ik, max(ik.shape) * float(np.finfo(np.float64).eps), relative=True)
+    if rank >= ik.shape[0]:
+        return None
+    p = ik @ pinv
+    return np.asarray(0.5 * (p + p.T), dtype=np.float64)
 
 
 def _sns_target(target: FloatArray, e: int) -> tuple[FloatArray, int]:
