@@ -23,6 +23,7 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_gym.control.bounds import checked_box, reference_changes, twist_task_carriers
 from omni_gym.control.saturation import (
     STRATEGIES,
     SaturationResult,
@@ -123,6 +124,7 @@ class ControlOutput:
     result: SaturationResult
     e_r: FloatArray
     e_phi: float
+    bounds: tuple[FloatArray, FloatArray] | None = None
 
     @property
     def scales(self) -> FloatArray:
@@ -224,26 +226,61 @@ class TrackingController:
         }
         return [by_name[name] for name in self.task_names]
 
-    def compute(self, pose: Sequence[float], ref: ReferenceSample) -> ControlOutput:
+    def compute(
+        self,
+        pose: Sequence[float],
+        ref: ReferenceSample,
+        *,
+        bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        current: ArrayLike | None = None,
+    ) -> ControlOutput:
         """Saturated wheel-speed command for the robot at ``pose`` tracking ``ref``.
 
         Args:
             pose: Measured ``(x, y, φ)`` in the world frame (m, m, rad).
             ref: The reference at the current time.
+            bounds: The wheels' box ``(lo, hi)`` this period, each (n,),
+                ``−q̇_max ≤ lo ≤ hi ≤ q̇_max`` (:mod:`omni_gym.control.bounds`); None for
+                ``±q̇_max`` (the paper).
+            current: The current wheel speeds (n,), inside the bounds: each task's change from
+                them is scaled, the first position and heading tasks carrying their quantity's
+                current value. None for zero.
 
         Returns:
-            The command ``q̇_d`` of eq. (5) (or of the chosen strategy) with its diagnostics.
+            The command ``q̇_d`` of eq. (5) (or of the chosen strategy) with its diagnostics,
+            and the box it was certified against.
+
+        Raises:
+            ValueError: On a bad pose, or bad bounds or current speeds (naming the value).
         """
         contributions, e_r, e_phi = self.contributions(pose, ref)
+        limit = self.robot.wheel_speed_limit_rad_s
+        n = self.robot.n_wheels
+        if bounds is None and current is None:  # the paper's limits: nothing to validate
+            box = np.empty((3, n))
+            box[1], box[2] = -limit, limit
+        else:
+            box = checked_box(bounds, current, np.array([limit]), n)[0]  # validated first
         if self.strategy == "sns":
             result = saturate(
-                self.tasks(pose, ref), self.robot.wheel_speed_limit_rad_s, "sns", ik=self.robot.IK
+                self.tasks(pose, ref),
+                limit,
+                "sns",
+                ik=self.robot.IK,
+                bounds=bounds,
+                current=current,
             )
+        elif current is None:
+            result = saturate_contributions(contributions, limit, self.strategy, bounds=bounds)
         else:
+            carriers = twist_task_carriers(self.robot, self._position_first)
+            changes = reference_changes(contributions[None], box[None, 0], carriers)[0]
             result = saturate_contributions(
-                contributions, self.robot.wheel_speed_limit_rad_s, strategy=self.strategy
+                changes, limit, self.strategy, bounds=bounds, current=box[0]
             )
-        return ControlOutput(result.qdot, self.task_names, contributions, result, e_r, e_phi)
+        return ControlOutput(
+            result.qdot, self.task_names, contributions, result, e_r, e_phi, (box[1], box[2])
+        )
 
 
 def _check_pose(pose: Sequence[float] | ArrayLike) -> tuple[float, float, float]:

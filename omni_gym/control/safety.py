@@ -34,9 +34,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_gym.control.bounds import checked_box, reference_changes, twist_task_carriers
 from omni_gym.control.controller import Priority, task_order
 from omni_gym.control.safety_kernels import (
     COMPILED_STRATEGIES,
+    certify_box_compiled,
     certify_compiled,
     quiet_overflow,
     report_compiled,
@@ -68,6 +70,8 @@ class SafetyReport:
         wheel_cmd: The certified command, rad/s, with ``‖·‖∞ ≤ q̇_max``.
         correction_rad_s: ``‖wheel_cmd − raw_wheel_cmd‖∞``, the size of the intervention.
         intervened: Whether the layer changed the command.
+        bounds: The per-wheel box ``(lo, hi)`` the command was certified against, rad/s
+            (``±q̇_max`` without bounds); ``wheel_cmd`` lies inside it.
     """
 
     task_names: tuple[str, ...]
@@ -76,6 +80,7 @@ class SafetyReport:
     wheel_cmd: FloatArray
     correction_rad_s: float
     intervened: bool
+    bounds: tuple[FloatArray, FloatArray] | None = None
 
     def as_info(self) -> dict[str, Any]:
         """The report as the ``info["safety"]`` dict of the environments."""
@@ -166,8 +171,16 @@ class SafetyLayer:
         command: ArrayLike,
         feedforward: ArrayLike = (0.0, 0.0, 0.0),
         extra: Sequence[tuple[str, FloatArray, Task | None]] = (),
+        *,
+        bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        current: ArrayLike | None = None,
     ) -> tuple[FloatArray, SafetyReport]:
         """Certify a body-twist command.
+
+        With ``bounds`` (the wheels' reachable box this period, :mod:`omni_gym.control.bounds`)
+        and the ``current`` wheel speeds inside it, each task's *change* from the current speeds
+        is scaled: the first position and the first heading task carry their quantity's current
+        value (the top one also any inconsistent rest), the extra tasks are pure changes.
 
         Args:
             command: Commanded body twist ``(v_x, v_y, ω)`` (m/s, m/s, rad/s).
@@ -175,14 +188,18 @@ class SafetyLayer:
                 command beyond it gets the lower priority within each quantity.
             extra: Further tasks below the four, each ``(name, contribution (n,), task)``;
                 ``task`` (with its Jacobian) is needed for ``sns`` only.
+            bounds: Per-wheel ``(lo, hi)``, each (n,), ``−q̇_max ≤ lo ≤ hi ≤ q̇_max``; None for
+                ``±q̇_max`` (the paper).
+            current: The current wheel speeds (n,), inside the bounds; None for zero.
 
         Returns:
             The certified wheel speeds and the report.
 
         Raises:
             ValueError: On a command or feed-forward that is not 3 finite numbers, extra
-                contributions of the wrong size, a missing SNS task, or task contributions
-                that overflow float64.
+                contributions of the wrong size, a missing SNS task, task contributions that
+                overflow float64, or bad bounds (``lo > hi``, NaN, a wrong shape, the current
+                speeds outside); the layer keeps no state, so nothing changes.
         """
         cmd = _check_twist("command", command)
         ff = _check_twist("feedforward", feedforward)
@@ -197,31 +214,76 @@ class SafetyLayer:
                 )
             q = np.concatenate([q, rows[None]], axis=1)
             names = names + tuple(name for name, _, _ in extra)
+        box = self._box(bounds, current)
         tasks = None
         if self.strategy == "sns":
             tasks = self._twist_tasks(cmd, ff) + [_require_task(n, t) for n, _, t in extra]
-        return self._certify(names, q, tasks)
+        return self._certify(names, q, tasks, box, current is not None)
 
     def certify_contributions(
-        self, names: Sequence[str], contributions: ArrayLike, tasks: Sequence[Task] | None = None
+        self,
+        names: Sequence[str],
+        contributions: ArrayLike,
+        tasks: Sequence[Task] | None = None,
+        *,
+        bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        current: ArrayLike | None = None,
     ) -> tuple[FloatArray, SafetyReport]:
         """Certify arbitrary prioritized joint contributions (N×n); ``tasks`` for ``sns``.
 
+        ``bounds`` and ``current`` as in :meth:`certify`. With ``current`` the first four rows
+        must be the four tasks of this layer's priority (the controller's, in the order of
+        :func:`~omni_gym.control.controller.task_order`): they carry the current speeds as in
+        :meth:`certify` (:meth:`carriers`); further rows are pure changes.
+
         Raises:
-            ValueError: On contributions that are not a finite non-empty (N, n) array, or
-                ``sns`` without ``tasks``.
+            ValueError: On contributions that are not a finite non-empty (N, n) array, ``sns``
+                without ``tasks``, fewer than four rows with ``current``, or bad bounds.
         """
         if self.strategy == "sns" and tasks is None:
             raise ValueError("the sns strategy needs the tasks with their Jacobians")
         q = checked_contributions(contributions)
-        return self._certify(tuple(names), np.ascontiguousarray(q[None]), tasks)
+        if current is not None and q.shape[0] < 4:
+            raise ValueError(
+                f"with current wheel speeds the first four contributions must be the layer's "
+                f"four tasks {self.task_names}, got {q.shape[0]} rows"
+            )
+        box = self._box(bounds, current)
+        return self._certify(
+            tuple(names), np.ascontiguousarray(q[None]), tasks, box, current is not None
+        )
+
+    def _box(
+        self, bounds: tuple[ArrayLike, ArrayLike] | None, current: ArrayLike | None
+    ) -> FloatArray | None:
+        """The validated box (3, n) around the current speeds, or None for ``±q̇_max``."""
+        if bounds is None and current is None:
+            return None
+        box: FloatArray = checked_box(
+            bounds, current, np.array([self._limit]), self.robot.n_wheels
+        )[0]
+        return box
+
+    def carriers(self) -> list[tuple[int, FloatArray]]:
+        """Which task carries which part of the current speeds (:func:`reference_changes`).
+
+        Task 2 (the first task of the second quantity) carries that quantity's current value,
+        ``J_w⁺J_w r`` position-first or ``J_lv⁺J_lv r`` heading-first; task 0 the rest.
+        """
+        return twist_task_carriers(self.robot, self._position_first)
 
     def _certify(
-        self, names: tuple[str, ...], q: FloatArray, tasks: Sequence[Task] | None
+        self,
+        names: tuple[str, ...],
+        q: FloatArray,
+        tasks: Sequence[Task] | None,
+        box: FloatArray | None,
+        moving: bool,
     ) -> tuple[FloatArray, SafetyReport]:
         """Saturation and report of one stack ``q`` (1, T, n), on the compiled kernels.
 
-        ``sns`` saturates the ``tasks`` (numpy), the other strategies the contributions; the
+        ``sns`` saturates the ``tasks`` (numpy), the other strategies the contributions (their
+        changes from the current speeds if ``moving``) in ``box`` (None: ``±q̇_max``); the
         report (raw sum, correction, intervention) is the same kernel for every strategy.
         """
         _, n_tasks, n = q.shape
@@ -230,17 +292,47 @@ class SafetyLayer:
         with quiet_overflow():
             if self.strategy == "sns":
                 assert tasks is not None  # certify builds them, certify_contributions demands them
-                result = saturate(list(tasks), self._limit, "sns", ik=self.robot.IK)
+                bounds = None if box is None else (box[1], box[2])
+                current = box[0] if moving and box is not None else None
+                result = saturate(
+                    list(tasks),
+                    self._limit,
+                    "sns",
+                    ik=self.robot.IK,
+                    bounds=bounds,
+                    current=current,
+                )
                 qdot[0], scales[0] = result.qdot, result.scales
                 report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
             else:
                 check_finite_rows(q[0], "qdots")  # the kernel needs finite contributions
                 code = COMPILED_STRATEGIES[self.strategy]
-                certify_compiled(
-                    q, self._limit, code, _NEUMAIER_SUM, qdot, scales, correction, intervened, raw
-                )
+                if box is None:
+                    certify_compiled(
+                        q,
+                        self._limit,
+                        code,
+                        _NEUMAIER_SUM,
+                        qdot,
+                        scales,
+                        correction,
+                        intervened,
+                        raw,
+                    )
+                else:
+                    changes = q
+                    if moving:
+                        changes = reference_changes(q, box[None, 0], self.carriers())
+                        check_finite_rows(changes[0], "the tasks' changes from current")
+                    certify_box_compiled(
+                        q, changes, box[None], self._limit, code, _NEUMAIER_SUM,
+                        qdot, scales, correction, intervened, raw,
+                    )  # fmt: skip
+        lo, hi = (
+            (np.full(n, -self._limit), np.full(n, self._limit)) if box is None else (box[1], box[2])
+        )
         report = SafetyReport(
-            names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0])
+            names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0]), (lo, hi)
         )
         return qdot[0], report
 

@@ -1,26 +1,34 @@
 """The saturation strategies and the safety layer's certificate, compiled with numba.
 
 Each strategy but ``sns`` (:mod:`omni_gym.control.sns`) is written here once, for any number of
-tasks ``T`` and wheels ``n``, over a batch of stacks ``q`` (B, T, n), highest priority first:
+tasks ``T`` and wheels ``n``, over a batch of stacks of changes ``δ`` (B, T, n), highest priority
+first, each in a per-wheel box ``lo ≤ q̇ ≤ hi`` around a reference ``r`` (the current wheel
+speeds; the derivations are in :mod:`omni_gym.control.bounds`). The command is
+``r + Σ_j s_j δ_j``:
 
-- ``clip``: the plain sum of eq. (2), each wheel clipped to ``±c_1``;
-- ``uniform``: the plain sum scaled by ``min(1, c_1/‖Σ q̇_j‖∞)`` (Section I);
-- ``paper``: the capacity cascade, ``s_j = σ(‖q̇_j‖∞, c_j)`` (eqs. 3, 5) and
-  ``c_{j+1} = c_j − min(‖q̇_j‖∞, c_j)`` (eq. 6);
-- ``margin``: task ``j`` gets the largest ``s_j ≤ 1`` with ``|a_i + s_j q̇_{j,i}| ≤ c_1`` on every
-  wheel (``a`` = the accumulated command).
+- ``clip``: ``r`` plus the plain sum of eq. (2), each wheel clipped into ``[lo_i, hi_i]``;
+- ``uniform``: one scale ``s = min(1, u/‖Σ δ_j‖_B)`` (Section I) in the box gauge ``‖·‖_B``;
+- ``paper``: the capacity cascade, ``s_j = σ(‖δ_j‖_B, c_j)`` (eqs. 3, 5) and
+  ``c_{j+1} = c_j − min(‖δ_j‖_B, c_j)`` (eq. 6), ``c_1 = u``;
+- ``margin``: task ``j`` gets the largest ``s_j ≤ 1`` with ``lo_i ≤ a_i + s_j δ_{j,i} ≤ hi_i`` on
+  every wheel (``a`` = the accumulated command, from ``r``).
+
+For the velocity-only limits, ``r = 0`` and the box ``±c_1`` (:func:`symmetric_box`), every
+weight of the gauge is exactly 1, ``‖·‖_B = ‖·‖∞`` and ``u = c_1``: the same IEEE operations as the
+strategies of eqs. (2)-(8) had before boxes existed, so the same bits (a test compares digests).
 
 :func:`saturate_compiled` runs a strategy, :func:`report_compiled` adds the safety layer's
 report (the unfiltered sum as Python's ``sum`` adds it, the correction, whether it intervened),
-:func:`certify_compiled` does both in one pass, and :func:`twist_tasks_compiled` splits twist
-commands into the safety layer's four tasks. :mod:`omni_gym.control.saturation` and
-:class:`omni_gym.control.safety.SafetyLayer` call them with a batch of one, the vector envs with
-every robot. With ``OMNI_GYM_JIT=0`` the same source runs interpreted (same bits: numba compiles
-without fast-math, so it keeps every IEEE operation and its order).
+:func:`certify_box_compiled` does both in one pass (:func:`certify_compiled` in the box
+``±q̇_max``), and :func:`twist_tasks_compiled` splits twist commands into the safety layer's four
+tasks. :mod:`omni_gym.control.saturation` and :class:`omni_gym.control.safety.SafetyLayer` call
+them with a batch of one, the vector envs with every robot. With ``OMNI_GYM_JIT=0`` the same
+source runs interpreted (same bits: numba compiles without fast-math, so it keeps every IEEE
+operation and its order).
 
 The kernels do not validate (numba does not check bounds): callers pass C-contiguous float64
-arrays of the documented shapes with at least one task and one wheel, finite contributions and
-budgets ``0 ≤ c_1``.
+arrays of the documented shapes with at least one task and one wheel, finite changes and boxes
+``lo ≤ r ≤ hi`` (:func:`omni_gym.control.bounds.checked_box`).
 """
 
 from __future__ import annotations
@@ -36,10 +44,12 @@ from omni_gym.types import BoolArray, FloatArray
 
 __all__ = [
     "COMPILED_STRATEGIES",
+    "certify_box_compiled",
     "certify_compiled",
     "quiet_overflow",
     "report_compiled",
     "saturate_compiled",
+    "symmetric_box",
     "twist_tasks_compiled",
 ]
 
@@ -62,9 +72,15 @@ def quiet_overflow() -> AbstractContextManager[Any]:
 
 
 @jit_inline
-def _clamp(v: float, c: float) -> float:
-    """``v`` clipped to ``[−c, c]``; a ``v`` inside keeps its sign of zero."""
-    return -c if v < -c else (c if v > c else v)
+def _clamp_box(v: float, lo: float, hi: float) -> float:
+    """``v`` clipped to ``[lo, hi]``; a ``v`` inside keeps its sign of zero."""
+    return lo if v < lo else (hi if v > hi else v)
+
+
+@jit_inline
+def _offset(base: float, x: float) -> float:
+    """``base + x``, and ``x`` itself (its sign of zero too) where ``base`` is zero."""
+    return x if base == 0.0 else base + x
 
 
 @jit_inline
@@ -92,8 +108,58 @@ def _minimum(x: FloatArray) -> float:
 
 
 @jit_inline
+def _rooms(
+    base: FloatArray, lo: FloatArray, hi: FloatArray, up: FloatArray, dn: FloatArray
+) -> float:
+    """Each wheel's room ``U_i = hi_i − r_i`` up and ``L_i = r_i − lo_i`` down; returns the unit.
+
+    The unit ``u = max_i max(U_i, L_i)`` is the capacity ``c_1`` of the box cascade (``c_1``
+    itself for the box ``±c_1`` around ``r = 0``).
+    """
+    u = 0.0
+    for i in range(base.shape[0]):
+        up[i] = hi[i] - base[i]
+        dn[i] = base[i] - lo[i]
+        if up[i] > u:
+            u = up[i]
+        if dn[i] > u:
+            u = dn[i]
+    return u
+
+
+@jit_inline
+def _weights(unit: float, rooms: FloatArray, w: FloatArray) -> None:
+    """``w_i = u/room_i`` (≥ 1; inf for a wheel without room): ``1`` exactly where room = u."""
+    for i in range(rooms.shape[0]):
+        room = rooms[i]
+        w[i] = 1.0 if room == unit else (unit / room if room > 0.0 else math.inf)
+
+
+@jit_inline
+def _gauge(x: FloatArray, w_up: FloatArray, w_dn: FloatArray) -> float:
+    """``‖x‖_B = max_i (x_i w⁺_i if x_i > 0, −x_i w⁻_i if x_i < 0)``, in units of ``u``.
+
+    The Minkowski gauge of the box of changes ``[−L, U]``, times ``u``: ``x`` fits the box iff
+    ``‖x‖_B ≤ u``. It is convex and positively homogeneous, so ``‖Σ x_j‖_B ≤ Σ ‖x_j‖_B``. For the
+    box ``±c`` all weights are 1 and it is ``‖x‖∞``, bit for bit.
+    """
+    g = 0.0
+    for i in range(x.shape[0]):
+        v = x[i]
+        if v > 0.0:
+            m = v * w_up[i]
+        elif v < 0.0:
+            m = -v * w_dn[i]
+        else:
+            m = 0.0
+        if m > g:
+            g = m
+    return g
+
+
+@jit_inline
 def _plain_sum(q: FloatArray, e: int, total: FloatArray) -> None:
-    """The plain sum ``Σ_j q̇_j·2^−e`` of eq. (2) into ``total``, task by task (exact scaling)."""
+    """The plain sum ``Σ_j δ_j·2^−e`` of eq. (2) into ``total``, task by task (exact scaling)."""
     for i in range(q.shape[1]):
         total[i] = q[0, i] if e == 0 else math.ldexp(q[0, i], -e)
     for j in range(1, q.shape[0]):
@@ -102,18 +168,31 @@ def _plain_sum(q: FloatArray, e: int, total: FloatArray) -> None:
 
 
 @jit_inline
-def _uniform(q: FloatArray, c1: float, qdot: FloatArray, total: FloatArray) -> float:
-    """``uniform``: the plain sum scaled by ``min(1, c_1/‖Σ q̇_j‖∞)``; returns the scale."""
+def _uniform(
+    q: FloatArray,
+    unit: float,
+    w_up: FloatArray,
+    w_dn: FloatArray,
+    box: FloatArray,
+    qdot: FloatArray,
+    total: FloatArray,
+) -> float:
+    """``uniform``: ``r + s Σ δ_j``, ``s ≤ 1`` the largest that stays in the box; returns ``s``.
+
+    ``s = min(1, u/‖Σ δ_j‖_B)``: for the box ``±c_1`` around 0, ``min(1, c_1/‖Σ q̇_j‖∞)``.
+    """
+    base, lo, hi = box[0], box[1], box[2]
     _plain_sum(q, 0, total)
-    norm = _inf_norm(total)
-    if norm <= c1:
+    g = _gauge(total, w_up, w_dn)
+    if g <= unit:
         for i in range(q.shape[1]):
-            qdot[i] = total[i]
+            qdot[i] = _offset(base[i], total[i])
         return 1.0
-    if norm < math.inf:
-        s: float = c1 / norm
+    # An infinite gauge of a finite sum is a wheel without room in the sum's direction: s = 0.
+    if g < math.inf or _inf_norm(total) < math.inf:
+        s: float = unit / g
         for i in range(q.shape[1]):
-            qdot[i] = _clamp(s * total[i], c1)
+            qdot[i] = _clamp_box(_offset(base[i], s * total[i]), lo[i], hi[i])
         return s
     # The sum overflows float64 (finite addends give ±inf, never NaN). Every strategy is
     # positively homogeneous, so add at the exact power-of-two scale of the largest entry.
@@ -124,28 +203,32 @@ def _uniform(q: FloatArray, c1: float, qdot: FloatArray, total: FloatArray) -> f
             big = nj
     e = math.frexp(big)[1]
     _plain_sum(q, e, total)
-    norm = _inf_norm(total)
-    r: float = math.ldexp(c1, -e) / norm
+    g = _gauge(total, w_up, w_dn)
+    r: float = math.ldexp(unit, -e) / g
     for i in range(q.shape[1]):
-        qdot[i] = _clamp(total[i] / norm * c1, c1)
+        qdot[i] = _clamp_box(_offset(base[i], total[i] / g * unit), lo[i], hi[i])
     return 1.0 if r > 1.0 else r
 
 
 @jit_inline
 def _paper(
     q: FloatArray,
-    c1: float,
+    unit: float,
+    w_up: FloatArray,
+    w_dn: FloatArray,
+    box: FloatArray,
     qdot: FloatArray,
     scales: FloatArray,
     caps: FloatArray,
     acc: FloatArray,
 ) -> None:
-    """``paper``: the capacity cascade of eqs. (5)-(6); the command obeys eq. (8)."""
+    """``paper``: the capacity cascade of eqs. (5)-(6) in the box gauge; eq. (8) in the box."""
+    base, lo, hi = box[0], box[1], box[2]
     for i in range(q.shape[1]):
-        acc[i] = 0.0
-    c = c1
+        acc[i] = base[i]
+    c = unit
     for j in range(q.shape[0]):
-        norm = _inf_norm(q[j])
+        norm = _gauge(q[j], w_up, w_dn)
         caps[j] = c
         # norm <= c covers σ = 1 (eq. 3 gives c/|x| = 1 at |x| = c) and the zero-task convention.
         if norm <= c:
@@ -155,35 +238,34 @@ def _paper(
                 acc[i] = acc[i] + q[j, i]
         else:
             s = c / norm
-            c = 0.0  # c − ‖q̇_j‖∞·σ, without the 1e-17 residue of the product
+            c = 0.0  # c − ‖δ_j‖·σ, without the 1e-17 residue of the product
             for i in range(q.shape[1]):
                 acc[i] = acc[i] + s * q[j, i]
         scales[j] = s
     for i in range(q.shape[1]):
-        qdot[i] = _clamp(acc[i], c1)
+        qdot[i] = _clamp_box(acc[i], lo[i], hi[i])
 
 
 @jit_inline
 def _margin(
     q: FloatArray,
-    c1: float,
+    box: FloatArray,
     qdot: FloatArray,
     scales: FloatArray,
     caps: FloatArray,
     upper: FloatArray,
     lower: FloatArray,
 ) -> None:
-    """``margin``: prioritized scaling against every wheel's remaining margin.
+    """``margin``: prioritized scaling against every wheel's remaining room in the box.
 
-    The upper and lower margins ``c_1 ∓ a_i`` are updated in place rather than recomputed from
-    ``a``: each update then rounds no lower than the paper's capacity update, so the scales are at
-    least the paper's in floating point too, not only in exact arithmetic.
+    ``upper`` and ``lower`` come in as the rooms ``U``, ``L`` and are updated in place rather
+    than recomputed from ``a``: each update then rounds no lower than the paper's capacity update,
+    so the scales are at least the paper's in floating point too, not only in exact arithmetic.
     """
+    base, lo, hi = box[0], box[1], box[2]
     n = q.shape[1]
     for i in range(n):
-        upper[i] = c1
-        lower[i] = c1
-        qdot[i] = 0.0  # the accumulated command a
+        qdot[i] = base[i]  # the accumulated command a
     for j in range(q.shape[0]):
         lo_min, up_min = _minimum(lower), _minimum(upper)
         caps[j] = lo_min if lo_min < up_min else up_min
@@ -200,40 +282,45 @@ def _margin(
                     s = r
         for i in range(n):
             d = s * q[j, i]
-            qdot[i] = _clamp(qdot[i] + d, c1)
+            qdot[i] = _clamp_box(qdot[i] + d, lo[i], hi[i])
             up = upper[i] - d
             upper[i] = up if up > 0.0 else 0.0  # roundoff may leave -1 ulp
-            lo = lower[i] + d
-            lower[i] = lo if lo > 0.0 else 0.0
+            low = lower[i] + d
+            lower[i] = low if low > 0.0 else 0.0
         scales[j] = s
 
 
 @jit_inline
 def _saturate_stack(
     q: FloatArray,
-    c1: float,
+    box: FloatArray,
     strategy: int,
     qdot: FloatArray,
     scales: FloatArray,
     caps: FloatArray,
     work: FloatArray,
 ) -> None:
-    """One stack ``q`` (T, n) by ``strategy``; ``work`` is (2, n) scratch."""
-    if strategy == PAPER:
-        _paper(q, c1, qdot, scales, caps, work[0])
-    elif strategy == MARGIN:
-        _margin(q, c1, qdot, scales, caps, work[0], work[1])
+    """One stack of changes ``q`` (T, n) in ``box`` (3, n) by ``strategy``; ``work`` (5, n)."""
+    unit = _rooms(box[0], box[1], box[2], work[0], work[1])
+    if strategy == MARGIN:
+        _margin(q, box, qdot, scales, caps, work[0], work[1])
+        return
+    if strategy == CLIP:
+        _plain_sum(q, 0, work[2])
+        for i in range(q.shape[1]):
+            # an overflowed ±inf clips to the bound
+            qdot[i] = _clamp_box(_offset(box[0, i], work[2, i]), box[1, i], box[2, i])
+        s = 1.0  # clip scales no task
     else:
-        if strategy == CLIP:
-            _plain_sum(q, 0, work[0])
-            for i in range(q.shape[1]):
-                qdot[i] = _clamp(work[0, i], c1)  # an overflowed ±inf clips to ±c_1
-            s = 1.0  # clip scales no task
-        else:
-            s = _uniform(q, c1, qdot, work[0])
-        for j in range(q.shape[0]):
-            scales[j] = s
-            caps[j] = math.nan  # no capacities
+        _weights(unit, work[0], work[2])
+        _weights(unit, work[1], work[3])
+        if strategy == PAPER:
+            _paper(q, unit, work[2], work[3], box, qdot, scales, caps, work[4])
+            return
+        s = _uniform(q, unit, work[2], work[3], box, qdot, work[4])
+    for j in range(q.shape[0]):
+        scales[j] = s
+        caps[j] = math.nan  # no capacities
 
 
 @jit_inline
@@ -271,26 +358,43 @@ def _report_stack(q: FloatArray, qdot: FloatArray, neumaier: bool, raw: FloatArr
 @jit
 def saturate_compiled(
     q: FloatArray,
-    c1: FloatArray,
+    box: FloatArray,
     strategy: int,
     qdot: FloatArray,
     scales: FloatArray,
     caps: FloatArray,
 ) -> None:
-    """Saturate each stack ``q[b]`` by a strategy (eq. 8: ``‖qdot[b]‖∞ ≤ c1[b]``).
+    """Saturate each stack of changes ``q[b]`` from ``r = box[b, 0]`` into ``[lo, hi]``.
+
+    The command is ``r + Σ_j s_j δ_j`` (``clip``: the plain sum clipped into the box), inside
+    ``[lo, hi]`` (eq. 8 in the box); :mod:`omni_gym.control.bounds` derives each strategy. With
+    ``r = 0`` and ``[lo, hi] = [−c_1, c_1]`` it is the velocity-only strategy bit for bit.
 
     Args:
-        q: Contributions (B, T, n), highest priority first; finite.
-        c1: Budgets ``c_1 ≥ 0`` (B,).
+        q: Changes ``δ_j`` (B, T, n), highest priority first; finite.
+        box: Per stack the reference ``r``, ``lo`` and ``hi`` (B, 3, n), ``lo ≤ r ≤ hi``.
         strategy: A :data:`COMPILED_STRATEGIES` code.
         qdot: Out: commands (B, n).
         scales: Out: per-task scales (B, T).
-        caps: Out: ``paper``: the capacities ``c_j`` of eq. (6); ``margin``: the smallest wheel
-            margin before each task; NaN for ``clip`` and ``uniform`` (B, T).
+        caps: Out: ``paper``: the capacities ``c_j`` of eq. (6) in units of the box's largest
+            room (``c_1`` for the box ``±c_1`` around 0); ``margin``: the smallest wheel room left
+            before each task; NaN for ``clip`` and ``uniform`` (B, T).
     """
-    work = np.empty((2, q.shape[2]))
+    work = np.empty((5, q.shape[2]))
     for b in range(q.shape[0]):
-        _saturate_stack(q[b], c1[b], strategy, qdot[b], scales[b], caps[b], work)
+        _saturate_stack(q[b], box[b], strategy, qdot[b], scales[b], caps[b], work)
+
+
+@jit
+def symmetric_box(c1: FloatArray, n: int) -> FloatArray:
+    """The box ``±c_1`` around ``r = 0`` of every row, (B, 3, n): the velocity-only limits."""
+    box = np.empty((c1.shape[0], 3, n))
+    for b in range(c1.shape[0]):
+        for i in range(n):
+            box[b, 0, i] = 0.0
+            box[b, 1, i] = -c1[b]
+            box[b, 2, i] = c1[b]
+    return box
 
 
 @jit
@@ -320,6 +424,43 @@ def report_compiled(
 
 
 @jit
+def certify_box_compiled(
+    q: FloatArray,
+    changes: FloatArray,
+    box: FloatArray,
+    limit: float,
+    strategy: int,
+    neumaier: bool,
+    qdot: FloatArray,
+    scales: FloatArray,
+    correction: FloatArray,
+    intervened: BoolArray,
+    raw: FloatArray,
+) -> None:
+    """The safety layer's certificate of a batch of stacks in per-wheel boxes.
+
+    :func:`saturate_compiled` of the ``changes`` in ``box``, then :func:`report_compiled` of the
+    contributions ``q`` (the raw command is their plain sum, whatever the box).
+
+    Args:
+        q: Contributions (B, T, n), highest priority first; finite.
+        changes: Their changes from the reference ``r`` (B, T, n); ``q`` itself for ``r = 0``.
+        box: ``r``, ``lo``, ``hi`` per stack (B, 3, n).
+        limit: ``q̇_max`` (the report's intervention threshold is ``1e-12 q̇_max``).
+        strategy: A :data:`COMPILED_STRATEGIES` code.
+        neumaier: Python ≥ 3.12's compensated ``sum``.
+        qdot: Out: certified commands (B, n).
+        scales: Out: per-task scales (B, T).
+        correction: Out: ``‖q̇ − Σ_j q̇_j‖∞`` (B,).
+        intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
+        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
+    """
+    caps = np.empty(scales.shape)
+    saturate_compiled(changes, box, strategy, qdot, scales, caps)
+    report_compiled(q, qdot, limit, neumaier, raw, correction, intervened)
+
+
+@jit
 def certify_compiled(
     q: FloatArray,
     limit: float,
@@ -331,9 +472,7 @@ def certify_compiled(
     intervened: BoolArray,
     raw: FloatArray,
 ) -> None:
-    """The safety layer's certificate of a batch of stacks.
-
-    :func:`saturate_compiled` with ``c_1 = q̇_max``, then :func:`report_compiled`.
+    """:func:`certify_box_compiled` in the velocity-only box ``±q̇_max`` around 0.
 
     Args:
         q: Contributions (B, T, n), highest priority first; finite.
@@ -346,9 +485,10 @@ def certify_compiled(
         intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
         raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
     """
-    caps = np.empty(scales.shape)
-    saturate_compiled(q, np.full(q.shape[0], limit), strategy, qdot, scales, caps)
-    report_compiled(q, qdot, limit, neumaier, raw, correction, intervened)
+    box = symmetric_box(np.full(q.shape[0], limit), q.shape[2])
+    certify_box_compiled(
+        q, q, box, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
+    )
 
 
 @jit

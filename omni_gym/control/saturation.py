@@ -35,6 +35,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_gym.control.bounds import checked_box, group_carriers, reference_changes
 from omni_gym.control.safety_kernels import (
     COMPILED_STRATEGIES,
     quiet_overflow,
@@ -114,6 +115,8 @@ def saturate(
     *,
     c1: float | None = None,
     ik: ArrayLike | None = None,
+    bounds: tuple[ArrayLike, ArrayLike] | None = None,
+    current: ArrayLike | None = None,
 ) -> SaturationResult:
     """Saturate a stack of tasks, ordered by decreasing priority.
 
@@ -138,9 +141,15 @@ def saturate(
             :attr:`~omni_gym.model.robot.OmniRobot.IK`), used by ``sns`` only; None (the
             default) counts every joint velocity as consistent (a manipulator, or three wheels,
             where it makes no difference).
+        bounds: Per-wheel bounds ``(lo, hi)``, each (n,), ``−qdot_max ≤ lo ≤ hi ≤ qdot_max``
+            (:mod:`omni_gym.control.bounds`); None (the default) for ``±c1``. Not with ``c1``.
+        current: The current wheel speeds ``r`` (n,) inside the bounds: the strategies scale
+            each task's change from them, the first task of each group carrying its quantity's
+            current value (:func:`omni_gym.control.bounds.reference_changes`). None for zero.
 
     Returns:
-        The command, ``‖qdot‖∞ ≤ c1`` for every strategy, and the per-task scales.
+        The command, ``‖qdot‖∞ ≤ c1`` (in ``[lo, hi]`` with bounds) for every strategy, and the
+        per-task scales.
 
     Raises:
         ValueError: On an empty stack, tasks of different sizes, a bad limit, budget, strategy
@@ -150,14 +159,19 @@ def saturate(
     limit = _check_qdot_max(qdot_max)
     budget = _check_c1(c1, limit)
     _check_tasks(tasks)
+    n = tasks[0].n_joints
+    box = _single_box(budget, c1, bounds, current, n)
     if strategy == "sns":
-        consistent = None if ik is None else consistent_projector(_check_ik(ik, tasks[0].n_joints))
-        return saturate_sns(tasks, budget, consistent)
+        consistent = None if ik is None else consistent_projector(_check_ik(ik, n))
+        return saturate_sns(tasks, budget, consistent, box if _boxed(bounds, current) else None)
     with np.errstate(over="ignore"):  # handled below
         q = np.array([task.qdot for task in tasks], dtype=np.float64)
-    if np.isfinite(q).all():
-        return _saturate_stack(q, budget, strategy)
-    return _saturate_overflowing_tasks(tasks, budget, strategy)
+    if not np.isfinite(q).all():
+        return _saturate_overflowing_tasks(tasks, box, strategy)
+    if current is not None:
+        q = reference_changes(q[None], box[None, 0], group_carriers(tasks))[0]
+        check_finite(q, "the tasks' changes from current")
+    return _saturate_stack(q, box, strategy)
 
 
 def saturate_contributions(
@@ -166,6 +180,8 @@ def saturate_contributions(
     strategy: Strategy = "paper",
     *,
     c1: float | None = None,
+    bounds: tuple[ArrayLike, ArrayLike] | None = None,
+    current: ArrayLike | None = None,
 ) -> SaturationResult:
     """Saturate joint contributions ``q̇_j``, ordered by decreasing priority (eqs. 2-8).
 
@@ -176,18 +192,29 @@ def saturate_contributions(
     largest ``s_j ≤ 1`` with ``|a_i + s_j q̇_{j,i}| ≤ c_1`` on every wheel; its scales are never
     below the paper's.
 
+    With per-wheel ``bounds`` the rows are changes ``δ_j`` from the ``current`` wheel speeds
+    ``r``, and the command is ``r + Σ_j s_j δ_j`` in ``[lo, hi]`` (:mod:`omni_gym.control.bounds`
+    derives each strategy; :func:`omni_gym.control.bounds.reference_changes` turns contributions
+    into changes).
+
     Args:
-        qdots: Contributions (N, n), highest priority first.
+        qdots: Contributions (N, n), highest priority first (changes from ``current``).
         qdot_max: Wheel-speed limit ``q̇_max > 0``.
         strategy: Any of :data:`STRATEGIES` but ``sns`` (which needs Jacobians, use
             :func:`saturate`).
         c1: Velocity budget ``c_1`` of eq. (6), ``0 ≤ c1 ≤ qdot_max``; default ``qdot_max``.
+        bounds: Per-wheel bounds ``(lo, hi)``, each (n,), ``−qdot_max ≤ lo ≤ hi ≤ qdot_max``;
+            None (the default) for ``±c1``. Not with ``c1``.
+        current: The wheel speeds ``r`` (n,) the changes start from, inside the bounds; None
+            for zero.
 
     Returns:
-        The command, ``‖qdot‖∞ ≤ c1 ≤ qdot_max`` for every strategy (eq. 8), and the scales.
+        The command, ``‖qdot‖∞ ≤ c1 ≤ qdot_max`` for every strategy (eq. 8; in ``[lo, hi]``
+        with bounds), and the scales.
 
     Raises:
-        ValueError: On a non-(N, n) or non-finite ``qdots``, a bad limit, budget or strategy.
+        ValueError: On a non-(N, n) or non-finite ``qdots``, a bad limit, budget, strategy,
+            bounds or current speeds (naming the value).
 
     Example:
         >>> r = saturate_contributions([[2.0, 0.0, 0.0], [0.0, 0.5, 0.0]], 1.0, "paper")
@@ -202,7 +229,8 @@ def saturate_contributions(
         raise ValueError(_SNS_NEEDS_JACOBIANS)
     limit = _check_qdot_max(qdot_max)
     budget = _check_c1(c1, limit)
-    return _saturate_stack(checked_contributions(qdots), budget, strategy)
+    q = checked_contributions(qdots)
+    return _saturate_stack(q, _single_box(budget, c1, bounds, current, q.shape[1]), strategy)
 
 
 def saturate_batch(
@@ -211,11 +239,13 @@ def saturate_batch(
     strategy: Strategy = "paper",
     *,
     c1: float | ArrayLike | None = None,
+    bounds: tuple[ArrayLike, ArrayLike] | None = None,
+    current: ArrayLike | None = None,
 ) -> BatchSaturationResult:
     """Saturate a batch of task stacks at once, vectorized over the batch.
 
-    Row ``b`` equals ``saturate_contributions(qdots[b], qdot_max[b], strategy, c1=c1[b])``: both
-    run the one compiled kernel.
+    Row ``b`` equals ``saturate_contributions(qdots[b], qdot_max[b], strategy, c1=c1[b])`` (or
+    with ``bounds=(lo[b], hi[b]), current=current[b]``): both run the one compiled kernel.
 
     Args:
         qdots: Contributions (B, N, n), highest priority first along axis 1.
@@ -223,6 +253,8 @@ def saturate_batch(
         strategy: ``clip``, ``uniform``, ``paper`` or ``margin``.
         c1: Budget ``c_1`` of eq. (6), a scalar or (B,), ``0 ≤ c1 ≤ qdot_max``; default
             ``qdot_max``.
+        bounds: Per-wheel bounds ``(lo, hi)``, each (n,) or (B, n); not with ``c1``.
+        current: The wheel speeds the changes start from, (n,) or (B, n); None for zero.
 
     Returns:
         Commands (B, n), scales (B, N), and for ``paper``/``margin`` capacities (B, N).
@@ -246,8 +278,9 @@ def saturate_batch(
         raise ValueError(
             f"qdot_max must be a finite positive number, got {float(limit[bad])} (row {bad})"
         )
+    _check_c1_or_bounds(c1, bounds)
     budget = limit if c1 is None else _batch_budget(c1, limit)
-    return _saturate_kernel(q, budget, strategy)
+    return _saturate_kernel(q, checked_box(bounds, current, budget, q.shape[2]), strategy)
 
 
 # --------------------------------------------------------------------------------------------
@@ -290,6 +323,28 @@ def _check_c1(c1: float | None, limit: float) -> float:
             f"c1 must satisfy 0 <= c1 <= qdot_max (eq. 6), got c1={budget} with qdot_max={limit}"
         )
     return budget
+
+
+def _check_c1_or_bounds(c1: object, bounds: object) -> None:
+    if c1 is not None and bounds is not None:
+        raise ValueError("pass either c1 (the symmetric budget) or bounds, not both")
+
+
+def _boxed(bounds: object, current: object) -> bool:
+    return bounds is not None or current is not None
+
+
+def _single_box(
+    budget: float,
+    c1: float | None,
+    bounds: tuple[ArrayLike, ArrayLike] | None,
+    current: ArrayLike | None,
+    n: int,
+) -> FloatArray:
+    """The box (3, n) of one stack: ``±budget`` around 0 by default."""
+    _check_c1_or_bounds(c1, bounds)
+    box: FloatArray = checked_box(bounds, current, np.array([budget]), n)[0]
+    return box
 
 
 def _check_ik(ik: ArrayLike, n: int) -> FloatArray:
@@ -341,29 +396,29 @@ def _check_tasks(tasks: Sequence[Task]) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def _saturate_kernel(q: FloatArray, c1: FloatArray, strategy: Strategy) -> BatchSaturationResult:
+def _saturate_kernel(q: FloatArray, box: FloatArray, strategy: Strategy) -> BatchSaturationResult:
     """:func:`~omni_gym.control.safety_kernels.saturate_compiled` of finite stacks ``q``."""
     rows, tasks, n = q.shape
     qdot, scales, caps = np.empty((rows, n)), np.empty((rows, tasks)), np.empty((rows, tasks))
     with quiet_overflow():
         code = COMPILED_STRATEGIES[strategy]
-        saturate_compiled(np.ascontiguousarray(q), c1, code, qdot, scales, caps)
+        saturate_compiled(np.ascontiguousarray(q), box, code, qdot, scales, caps)
     return BatchSaturationResult(
         qdot, scales, caps if strategy in _CAPACITY_STRATEGIES else None, strategy
     )
 
 
-def _saturate_stack(q: FloatArray, budget: float, strategy: Strategy) -> SaturationResult:
-    """One finite stack ``q`` (N, n), as a batch of one."""
-    res = _saturate_kernel(q[None], np.array([budget]), strategy)
+def _saturate_stack(q: FloatArray, box: FloatArray, strategy: Strategy) -> SaturationResult:
+    """One finite stack ``q`` (N, n) in its box (3, n), as a batch of one."""
+    res = _saturate_kernel(q[None], box[None], strategy)
     caps = None if res.capacities is None else res.capacities[0]
     return SaturationResult(res.qdot[0], res.scales[0], caps, strategy)
 
 
 def _saturate_overflowing_tasks(
-    tasks: Sequence[Task], budget: float, strategy: Strategy
+    tasks: Sequence[Task], box: FloatArray, strategy: Strategy
 ) -> SaturationResult:
-    """Tasks whose ``J⁺ẋ`` overflows float64.
+    """Tasks whose ``J⁺ẋ`` overflows float64 (their changes from a current ``r`` alike).
 
     The strategies are positively homogeneous, so solve at an exact power-of-two scale and scale
     back.
@@ -372,8 +427,12 @@ def _saturate_overflowing_tasks(
     q = np.array([t.pinv @ np.ldexp(t.target, -e) for t in tasks], dtype=np.float64)
     if not np.isfinite(q).all():
         raise ValueError("a task's joint contribution J⁺ẋ overflows float64")
-    res = _saturate_stack(q, math.ldexp(budget, -e), strategy)
+    scaled = np.ldexp(box, -e)
+    if np.any(scaled[0]):
+        q = reference_changes(q[None], scaled[None, 0], group_carriers(tasks))[0]
+    res = _saturate_stack(q, scaled, strategy)
+    budget = float(np.abs(box[1:]).max())
     with np.errstate(over="ignore"):
-        qd = np.clip(np.ldexp(res.qdot, e), -budget, budget)
+        qd = np.clip(np.ldexp(res.qdot, e), box[1], box[2])
         caps = None if res.capacities is None else np.minimum(np.ldexp(res.capacities, e), budget)
     return SaturationResult(qd, res.scales, caps, strategy)

@@ -54,7 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omni_gym.control.tasks import SaturationResult, Task, pinv_rank
+from omni_gym.control.tasks import SaturationResult, Task, pinv_rank, shared_jacobian_groups
 from omni_gym.types import BoolArray, FloatArray
 
 __all__ = ["SNS_LIMIT_RTOL", "consistent_projector", "saturate_sns"]
@@ -86,8 +86,33 @@ class _Level:
     rank_tol: float
 
 
+@dataclass(frozen=True, eq=False)
+class _Limits:
+    """Per-joint bounds in units of ``2^e``, and the same widened by the relative tolerance."""
+
+    lo: FloatArray
+    hi: FloatArray
+    lo_tol: FloatArray
+    hi_tol: FloatArray
+
+    @classmethod
+    def of(cls, lo: FloatArray, hi: FloatArray) -> _Limits:
+        # The tolerance u(1 + rtol) − u is exact (Sterbenz), so for the box ±c the widened
+        # bounds are exactly ±c(1 + rtol), the velocity-only SNS's limit.
+        u = max(float(np.abs(lo).max()), float(np.abs(hi).max()))
+        tol = u * (1.0 + SNS_LIMIT_RTOL) - u
+        return cls(lo, hi, lo - tol, hi + tol)
+
+    def fits(self, q: FloatArray) -> bool:
+        """Whether ``q`` lies within the widened bounds."""
+        return bool(np.all(q <= self.hi_tol) and np.all(q >= self.lo_tol))
+
+
 def saturate_sns(
-    tasks: Sequence[Task], budget: float, consistent: FloatArray | None = None
+    tasks: Sequence[Task],
+    budget: float,
+    consistent: FloatArray | None = None,
+    box: FloatArray | None = None,
 ) -> SaturationResult:
     """Multi-task SNS with task scaling, shared-Jacobian tasks merged into one level each.
 
@@ -107,19 +132,29 @@ def saturate_sns(
         budget: The velocity budget ``c_1`` (every joint's limit), ``≥ 0``.
         consistent: ``Π``, the orthogonal projector onto the consistent wheel speeds
             (:func:`consistent_projector`), the first level's ``P_0``; None for ``P_0 = I``.
+        box: Per-joint box bounds (:mod:`omni_gym.control.bounds`): rows ``r`` (the current
+            speeds), ``lo``, ``hi`` (3, n), ``lo ≤ r ≤ hi``, within ``±budget``; None for
+            ``±budget`` around 0. Each task's change from ``r`` is scaled: level ``k`` aims at
+            ``J_k r`` plus its sub-tasks' changes, the first sub-task's being ``ẋ − J_k r``.
 
     Returns:
-        The command (``‖qdot‖∞ ≤ budget``) and one scale per task; no capacities.
+        The command (``‖qdot‖∞ ≤ budget``, inside the box) and one scale per task; no
+        capacities.
     """
     n = tasks[0].n_joints
     # Work in units of 2^e, the budget's binade (exact scaling), so that c is about 1.
     e = math.frexp(budget)[1]
     c = math.ldexp(budget, -e)
+    if box is None:
+        lim = _Limits.of(np.full(n, -c), np.full(n, c))
+        qdot = np.zeros(n)
+    else:
+        lim = _Limits.of(np.ldexp(box[1], -e), np.ldexp(box[2], -e))
+        qdot = np.ldexp(box[0], -e)
     scales = np.zeros(len(tasks))
-    qdot = np.zeros(n)
     projector = np.eye(n) if consistent is None else consistent
     top = consistent is None  # P_0 = I: the top level needs no projection
-    for group in _shared_jacobian_groups(tasks):
+    for group in shared_jacobian_groups(tasks):
         jac = tasks[group[0]].jacobian
         level = _Level(
             jac,
@@ -127,12 +162,18 @@ def saturate_sns(
             tasks[group[0]].pinv if top else None,
             _RANK_RTOL * float(np.linalg.norm(jac)),  # Frobenius: no SVD, within √m of ‖J‖₂
         )
+        changes = [tasks[k].target for k in group]
+        offset = None
+        if box is not None:
+            current = jac @ box[0]  # the quantity's current value J_k r
+            changes[0] = changes[0] - current
+            offset = np.ldexp(current, -e)
         if not top and np.linalg.norm(jac @ projector) <= level.rank_tol:
             # No freedom left by the higher levels: nothing of this level can be executed.
-            scales[group] = [float(not np.any(tasks[k].target)) for k in group]
+            scales[group] = [float(not np.any(x)) for x in changes]
             continue
-        targets = [_sns_target(tasks[k].target, e) for k in group]
-        solved = _sns_group(level, targets, qdot, c)
+        targets = [_sns_target(x, e) for x in changes]
+        solved = _sns_group(level, targets, offset, qdot, lim)
         if solved is None:
             continue  # dropped: scales stay 0 and P_k = P_{k−1}
         qdot, group_scales = solved
@@ -140,7 +181,10 @@ def saturate_sns(
         projector = _augmented_projector(level)
         top = False
     with np.errstate(over="ignore"):
-        out = np.clip(np.ldexp(qdot, e), -budget, budget)
+        if box is None:
+            out = np.clip(np.ldexp(qdot, e), -budget, budget)
+        else:
+            out = np.clip(np.ldexp(qdot, e), box[1], box[2])
     return SaturationResult(out, scales, None, "sns")
 
 
@@ -172,46 +216,41 @@ def _sns_target(target: FloatArray, e: int) -> tuple[FloatArray, int]:
     return np.ldexp(target, -(e + shift)), shift
 
 
-def _shared_jacobian_groups(tasks: Sequence[Task]) -> list[list[int]]:
-    """Indices of consecutive tasks with an identical Jacobian, one list per SNS level."""
-    groups = [[0]]
-    for k in range(1, len(tasks)):
-        a, b = tasks[groups[-1][0]].jacobian, tasks[k].jacobian
-        if a is b or (a.shape == b.shape and np.array_equal(a, b)):
-            groups[-1].append(k)
-        else:
-            groups.append([k])
-    return groups
-
-
 def _sns_group(
-    level: _Level, targets: list[tuple[FloatArray, int]], q_prev: FloatArray, c: float
+    level: _Level,
+    targets: list[tuple[FloatArray, int]],
+    offset: FloatArray | None,
+    q_prev: FloatArray,
+    lim: _Limits,
 ) -> tuple[FloatArray, list[float]] | None:
     """One SNS level made of sub-tasks sharing its Jacobian, scaled lowest sub-task first.
 
     Args:
         level: The level's Jacobian and projector.
-        targets: Per sub-task, by priority, the target and its extra exponent (:func:`_sns_target`).
+        targets: Per sub-task, by priority, the target (its change, with a box) and its extra
+            exponent (:func:`_sns_target`).
+        offset: The level's current value ``J_k r`` (with a box), added to the fixed target.
         q_prev: The command of the higher levels.
-        c: The budget.
+        lim: The joint bounds.
 
     Returns:
         The command after this level and one scale per sub-task, or None if the level is
         infeasible even with every sub-task dropped.
     """
     zero = np.zeros_like(targets[0][0])
+    start = zero if offset is None else offset
     active = [k for k, (x, _) in enumerate(targets) if np.any(x != 0.0)]
     if not active:
-        solved = _sns_level(level, zero, zero, q_prev, c)
+        solved = _sns_level(level, start, zero, q_prev, lim)
         return None if solved is None else (solved[0], [1.0] * len(targets))
     for pos in range(len(active) - 1, -1, -1):
         if any(targets[k][1] > 0 for k in active[:pos]):
             continue  # a target beyond 2^_SNS_SPAN budgets cannot be met in full
-        fixed = zero
+        fixed = start
         for k in active[:pos]:
             fixed = fixed + targets[k][0]
         x_scaled, shift = targets[active[pos]]
-        solved = _sns_level(level, fixed, x_scaled, q_prev, c)
+        solved = _sns_level(level, fixed, x_scaled, q_prev, lim)
         if solved is not None:
             scales = [1.0] * len(targets)
             scales[active[pos]] = math.ldexp(solved[1], -shift)
@@ -222,7 +261,7 @@ def _sns_group(
 
 
 def _sns_level(
-    level: _Level, x_fixed: FloatArray, x_scaled: FloatArray, q_prev: FloatArray, c: float
+    level: _Level, x_fixed: FloatArray, x_scaled: FloatArray, q_prev: FloatArray, lim: _Limits
 ) -> tuple[FloatArray, float] | None:
     """SNS iteration of one priority level k, T-RO 2015 (multi-task algorithm, velocity level).
 
@@ -232,7 +271,8 @@ def _sns_level(
     higher levels; stop if it fits; else record the task scale factor this saturation set allows
     (keeping the best, ``s*``), saturate the most critical joint, and stop when the rank of
     ``J_k P̄_k`` drops (then ``s*`` is the answer). The rank is compared with that of the
-    unsaturated ``J_k P_{k−1}`` (``m_k`` in the paper when the level is full rank).
+    unsaturated ``J_k P_{k−1}`` (``m_k`` in the paper when the level is full rank). The joint
+    limits are the box ``[lo_i, hi_i]`` (the acceleration-level SNS's box; ``±c`` without one).
 
     Returns:
         The command and the scale, or None if no saturation set admits an ``s ∈ [0, 1]``.
@@ -240,7 +280,6 @@ def _sns_level(
     n = q_prev.size
     saturated = np.zeros(n, dtype=bool)
     q_null = np.zeros(n)
-    limit = c * (1.0 + SNS_LIMIT_RTOL)
     best: tuple[FloatArray, float] | None = None
     full_rank = -1
     for _ in range(n + 1):
@@ -253,17 +292,18 @@ def _sns_level(
         b = base + jp_pinv @ (x_fixed - level.jacobian @ base)  # the command at s = 0
         a = jp_pinv @ x_scaled  # its change per unit of s
         q_full = a + b
-        if np.abs(q_full).max() <= limit:
+        if lim.fits(q_full):
             return q_full, 1.0
-        s, feasible, critical = _task_scaling_factor(a, b, q_full, saturated, c, limit)
+        s, feasible, critical = _task_scaling_factor(a, b, q_full, saturated, lim)
         if feasible and (best is None or s > best[1]):
             candidate = b + s * a
-            if np.abs(candidate).max() <= limit:
+            if lim.fits(candidate):
                 best = (candidate, s)
         if critical < 0:
             break
         saturated[critical] = True
-        q_null[critical] = math.copysign(c, q_full[critical])
+        over = q_full[critical] > lim.hi_tol[critical]
+        q_null[critical] = lim.hi[critical] if over else lim.lo[critical]
     return best
 
 
@@ -298,10 +338,9 @@ def _task_scaling_factor(
     b: FloatArray,
     q_full: FloatArray,
     saturated: BoolArray,
-    c: float,
-    limit: float,
+    lim: _Limits,
 ) -> tuple[float, bool, int]:
-    """Largest ``s ∈ [0, 1]`` with ``|a_i s + b_i| ≤ c`` for all joints, and the critical joint.
+    """Largest ``s ∈ [0, 1]`` with ``lo_i ≤ a_i s + b_i ≤ hi_i`` on every joint; the critical one.
 
     Generalizes the paper's getTaskScalingFactor: the most critical joint is the unsaturated
     joint, among those over the limit at ``s = 1``, whose bound on ``s`` is smallest; a joint that
@@ -313,16 +352,19 @@ def _task_scaling_factor(
     lo, hi = -math.inf, math.inf
     critical, critical_bound = -1, math.inf
     tiny = _DIRECTION_RTOL * float(np.abs(a).max())
-    for i, (ai, bi, qi, sat) in enumerate(
-        zip(a.tolist(), b.tolist(), q_full.tolist(), saturated.tolist(), strict=True)
+    columns = (a, b, q_full, lim.lo, lim.hi, lim.lo_tol, lim.hi_tol)
+    for i, (ai, bi, qi, low, high, low_tol, high_tol) in enumerate(
+        zip(*(col.tolist() for col in columns), strict=True)
     ):
         if abs(ai) <= tiny:
-            bound_lo, bound_hi = -math.inf, (math.inf if abs(bi) <= limit else -math.inf)
+            inside = low_tol <= bi <= high_tol
+            bound_lo, bound_hi = -math.inf, (math.inf if inside else -math.inf)
         else:
-            s1, s2 = (-c - bi) / ai, (c - bi) / ai
+            s1, s2 = (low - bi) / ai, (high - bi) / ai
             bound_lo, bound_hi = min(s1, s2), max(s1, s2)
         lo, hi = max(lo, bound_lo), min(hi, bound_hi)
-        if not sat and abs(qi) > limit and bound_hi < critical_bound:
+        over = qi > high_tol or qi < low_tol
+        if not saturated[i] and over and bound_hi < critical_bound:
             critical, critical_bound = i, bound_hi
     s = min(hi, 1.0)
     feasible = s >= max(lo, 0.0) - _SCALE_SLACK

@@ -8,6 +8,7 @@ with the input checks they share. Pure numpy.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -27,6 +28,7 @@ __all__ = [
     "checked_contributions",
     "float_array",
     "pinv_rank",
+    "shared_jacobian_groups",
 ]
 
 Strategy = Literal["clip", "uniform", "paper", "margin", "sns"]
@@ -217,3 +219,15 @@ def pinv_rank(matrix: FloatArray, tol: float, *, relative: bool = False) -> tupl
     inv = np.zeros_like(sv)
     np.divide(1.0, sv, out=inv, where=keep)
     return np.asarray((vt.T * inv) @ u.T, dtype=np.float64), int(keep.sum())
+
+
+def shared_jacobian_groups(tasks: Sequence[Task]) -> list[list[int]]:
+    """Indices of consecutive tasks with an identical Jacobian (one quantity), one list each."""
+    groups = [[0]]
+    for k in range(1, len(tasks)):
+        a, b = tasks[groups[-1][0]].jacobian, tasks[k].jacobian
+        if a is b or (a.shape == b.shape and np.array_equal(a, b)):
+            groups[-1].append(k)
+        else:
+            groups.append([k])
+    return groups
