@@ -21,6 +21,7 @@ EQUIVALENCE_TESTS = (
     "tests/envs/test_vector.py",
     "tests/integrations/test_sb3.py",
     "tests/control/test_safety.py",
+    "tests/control/test_golden.py",
 )
 
 
