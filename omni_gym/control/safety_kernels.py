@@ -107,49 +107,68 @@ def _minimum(x: FloatArray) -> float:
     return m
 
 
+# Rows of a stack's box (3, n) and of the kernels' scratch (5, n). The helpers index these 2-D
+# arrays directly instead of taking row views, which numba would build on every call.
+R, LO, HI = 0, 1, 2
+UP, DN, W_UP, W_DN, ACC = 0, 1, 2, 3, 4
+
+
 @jit_inline
-def _rooms(
-    base: FloatArray, lo: FloatArray, hi: FloatArray, up: FloatArray, dn: FloatArray
-) -> float:
+def _rooms(box: FloatArray, work: FloatArray) -> float:
     """Each wheel's room ``U_i = hi_i − r_i`` up and ``L_i = r_i − lo_i`` down; returns the unit.
 
     The unit ``u = max_i max(U_i, L_i)`` is the capacity ``c_1`` of the box cascade (``c_1``
     itself for the box ``±c_1`` around ``r = 0``).
     """
     u = 0.0
-    for i in range(base.shape[0]):
-        up[i] = hi[i] - base[i]
-        dn[i] = base[i] - lo[i]
-        if up[i] > u:
-            u = up[i]
-        if dn[i] > u:
-            u = dn[i]
+    for i in range(box.shape[1]):
+        up = box[HI, i] - box[R, i]
+        dn = box[R, i] - box[LO, i]
+        work[UP, i] = up
+        work[DN, i] = dn
+        if up > u:
+            u = up
+        if dn > u:
+            u = dn
     return u
 
 
 @jit_inline
-def _weights(unit: float, rooms: FloatArray, w: FloatArray) -> None:
-    """``w_i = u/room_i`` (≥ 1; inf for a wheel without room): ``1`` exactly where room = u."""
-    for i in range(rooms.shape[0]):
-        room = rooms[i]
-        w[i] = 1.0 if room == unit else (unit / room if room > 0.0 else math.inf)
+def _weights(unit: float, work: FloatArray) -> bool:
+    """``w_i = u/room_i`` (≥ 1; inf for a wheel without room); returns whether all are 1.
+
+    A weight is ``1`` exactly where the room is ``u``; where every room is (the box ``±c``
+    around 0) the weights are not stored, :func:`_gauge` is told so instead.
+    """
+    ones = True
+    for i in range(work.shape[1]):
+        if work[UP, i] != unit or work[DN, i] != unit:
+            ones = False
+            break
+    if not ones:
+        for i in range(work.shape[1]):
+            up, dn = work[UP, i], work[DN, i]
+            work[W_UP, i] = 1.0 if up == unit else (unit / up if up > 0.0 else math.inf)
+            work[W_DN, i] = 1.0 if dn == unit else (unit / dn if dn > 0.0 else math.inf)
+    return ones
 
 
 @jit_inline
-def _gauge(x: FloatArray, w_up: FloatArray, w_dn: FloatArray) -> float:
-    """``‖x‖_B = max_i (x_i w⁺_i if x_i > 0, −x_i w⁻_i if x_i < 0)``, in units of ``u``.
+def _gauge(x: FloatArray, j: int, work: FloatArray, ones: bool) -> float:
+    """``‖x_j‖_B = max_i (x_ji w⁺_i if x_ji > 0, −x_ji w⁻_i if x_ji < 0)``, in units of ``u``.
 
-    The Minkowski gauge of the box of changes ``[−L, U]``, times ``u``: ``x`` fits the box iff
-    ``‖x‖_B ≤ u``. It is convex and positively homogeneous, so ``‖Σ x_j‖_B ≤ Σ ‖x_j‖_B``. For the
-    box ``±c`` all weights are 1 and it is ``‖x‖∞``, bit for bit.
+    The Minkowski gauge of the box of changes ``[−L, U]``, times ``u``, of row ``j`` of ``x``:
+    a change fits the box iff its gauge is ``≤ u``. A gauge is convex and positively homogeneous,
+    so ``‖Σ x_j‖_B ≤ Σ ‖x_j‖_B``. ``ones``: every weight is 1 (every room equals ``u``, as in the
+    box ``±c``), so the products ``v·1 = v`` are skipped; the gauge is then ``‖x_j‖∞``, bit for bit.
     """
     g = 0.0
-    for i in range(x.shape[0]):
-        v = x[i]
+    for i in range(x.shape[1]):
+        v = x[j, i]
         if v > 0.0:
-            m = v * w_up[i]
+            m = v if ones else v * work[W_UP, i]
         elif v < 0.0:
-            m = -v * w_dn[i]
+            m = -v if ones else -v * work[W_DN, i]
         else:
             m = 0.0
         if m > g:
@@ -158,41 +177,35 @@ def _gauge(x: FloatArray, w_up: FloatArray, w_dn: FloatArray) -> float:
 
 
 @jit_inline
-def _plain_sum(q: FloatArray, e: int, total: FloatArray) -> None:
-    """The plain sum ``Σ_j δ_j·2^−e`` of eq. (2) into ``total``, task by task (exact scaling)."""
+def _plain_sum(q: FloatArray, e: int, work: FloatArray) -> None:
+    """The plain sum ``Σ_j δ_j·2^−e`` of eq. (2) into ``work[ACC]``, task by task (exact)."""
     for i in range(q.shape[1]):
-        total[i] = q[0, i] if e == 0 else math.ldexp(q[0, i], -e)
+        work[ACC, i] = q[0, i] if e == 0 else math.ldexp(q[0, i], -e)
     for j in range(1, q.shape[0]):
         for i in range(q.shape[1]):
-            total[i] = total[i] + (q[j, i] if e == 0 else math.ldexp(q[j, i], -e))
+            work[ACC, i] = work[ACC, i] + (q[j, i] if e == 0 else math.ldexp(q[j, i], -e))
 
 
 @jit_inline
 def _uniform(
-    q: FloatArray,
-    unit: float,
-    w_up: FloatArray,
-    w_dn: FloatArray,
-    box: FloatArray,
-    qdot: FloatArray,
-    total: FloatArray,
+    q: FloatArray, unit: float, ones: bool, box: FloatArray, qdot: FloatArray, work: FloatArray
 ) -> float:
     """``uniform``: ``r + s Σ δ_j``, ``s ≤ 1`` the largest that stays in the box; returns ``s``.
 
     ``s = min(1, u/‖Σ δ_j‖_B)``: for the box ``±c_1`` around 0, ``min(1, c_1/‖Σ q̇_j‖∞)``.
     """
-    base, lo, hi = box[0], box[1], box[2]
-    _plain_sum(q, 0, total)
-    g = _gauge(total, w_up, w_dn)
+    n = q.shape[1]
+    _plain_sum(q, 0, work)
+    g = _gauge(work, ACC, work, ones)
     if g <= unit:
-        for i in range(q.shape[1]):
-            qdot[i] = _offset(base[i], total[i])
+        for i in range(n):
+            qdot[i] = _offset(box[R, i], work[ACC, i])
         return 1.0
     # An infinite gauge of a finite sum is a wheel without room in the sum's direction: s = 0.
-    if g < math.inf or _inf_norm(total) < math.inf:
+    if g < math.inf or _inf_norm(work[ACC]) < math.inf:
         s: float = unit / g
-        for i in range(q.shape[1]):
-            qdot[i] = _clamp_box(_offset(base[i], s * total[i]), lo[i], hi[i])
+        for i in range(n):
+            qdot[i] = _clamp_box(_offset(box[R, i], s * work[ACC, i]), box[LO, i], box[HI, i])
         return s
     # The sum overflows float64 (finite addends give ±inf, never NaN). Every strategy is
     # positively homogeneous, so add at the exact power-of-two scale of the largest entry.
@@ -202,11 +215,11 @@ def _uniform(
         if nj > big:
             big = nj
     e = math.frexp(big)[1]
-    _plain_sum(q, e, total)
-    g = _gauge(total, w_up, w_dn)
+    _plain_sum(q, e, work)
+    g = _gauge(work, ACC, work, ones)
     r: float = math.ldexp(unit, -e) / g
-    for i in range(q.shape[1]):
-        qdot[i] = _clamp_box(_offset(base[i], total[i] / g * unit), lo[i], hi[i])
+    for i in range(n):
+        qdot[i] = _clamp_box(_offset(box[R, i], work[ACC, i] / g * unit), box[LO, i], box[HI, i])
     return 1.0 if r > 1.0 else r
 
 
@@ -214,36 +227,35 @@ def _uniform(
 def _paper(
     q: FloatArray,
     unit: float,
-    w_up: FloatArray,
-    w_dn: FloatArray,
+    ones: bool,
     box: FloatArray,
     qdot: FloatArray,
     scales: FloatArray,
     caps: FloatArray,
-    acc: FloatArray,
+    work: FloatArray,
 ) -> None:
     """``paper``: the capacity cascade of eqs. (5)-(6) in the box gauge; eq. (8) in the box."""
-    base, lo, hi = box[0], box[1], box[2]
-    for i in range(q.shape[1]):
-        acc[i] = base[i]
+    n = q.shape[1]
+    for i in range(n):
+        work[ACC, i] = box[R, i]
     c = unit
     for j in range(q.shape[0]):
-        norm = _gauge(q[j], w_up, w_dn)
+        norm = _gauge(q, j, work, ones)
         caps[j] = c
         # norm <= c covers σ = 1 (eq. 3 gives c/|x| = 1 at |x| = c) and the zero-task convention.
         if norm <= c:
             s = 1.0
             c = c - norm
-            for i in range(q.shape[1]):
-                acc[i] = acc[i] + q[j, i]
+            for i in range(n):
+                work[ACC, i] = work[ACC, i] + q[j, i]
         else:
             s = c / norm
             c = 0.0  # c − ‖δ_j‖·σ, without the 1e-17 residue of the product
-            for i in range(q.shape[1]):
-                acc[i] = acc[i] + s * q[j, i]
+            for i in range(n):
+                work[ACC, i] = work[ACC, i] + s * q[j, i]
         scales[j] = s
-    for i in range(q.shape[1]):
-        qdot[i] = _clamp_box(acc[i], lo[i], hi[i])
+    for i in range(n):
+        qdot[i] = _clamp_box(work[ACC, i], box[LO, i], box[HI, i])
 
 
 @jit_inline
@@ -253,40 +265,39 @@ def _margin(
     qdot: FloatArray,
     scales: FloatArray,
     caps: FloatArray,
-    upper: FloatArray,
-    lower: FloatArray,
+    work: FloatArray,
 ) -> None:
     """``margin``: prioritized scaling against every wheel's remaining room in the box.
 
-    ``upper`` and ``lower`` come in as the rooms ``U``, ``L`` and are updated in place rather
-    than recomputed from ``a``: each update then rounds no lower than the paper's capacity update,
-    so the scales are at least the paper's in floating point too, not only in exact arithmetic.
+    The upper and lower margins (``work[UP]``, ``work[DN]``, the rooms ``U``, ``L`` at first)
+    are updated in place rather than recomputed from ``a``: each update then rounds no lower than
+    the paper's capacity update, so the scales are at least the paper's in floating point too
+    (for the box ``±c_1``), not only in exact arithmetic.
     """
-    base, lo, hi = box[0], box[1], box[2]
     n = q.shape[1]
     for i in range(n):
-        qdot[i] = base[i]  # the accumulated command a
+        qdot[i] = box[R, i]  # the accumulated command a
     for j in range(q.shape[0]):
-        lo_min, up_min = _minimum(lower), _minimum(upper)
+        lo_min, up_min = _minimum(work[DN]), _minimum(work[UP])
         caps[j] = lo_min if lo_min < up_min else up_min
         s = 1.0
         for i in range(n):
             x = q[j, i]
             if x > 0.0:
-                r = upper[i] / x
+                r = work[UP, i] / x
                 if r < s:
                     s = r
             elif x < 0.0:
-                r = lower[i] / -x
+                r = work[DN, i] / -x
                 if r < s:
                     s = r
         for i in range(n):
             d = s * q[j, i]
-            qdot[i] = _clamp_box(qdot[i] + d, lo[i], hi[i])
-            up = upper[i] - d
-            upper[i] = up if up > 0.0 else 0.0  # roundoff may leave -1 ulp
-            low = lower[i] + d
-            lower[i] = low if low > 0.0 else 0.0
+            qdot[i] = _clamp_box(qdot[i] + d, box[LO, i], box[HI, i])
+            up = work[UP, i] - d
+            work[UP, i] = up if up > 0.0 else 0.0  # roundoff may leave -1 ulp
+            low = work[DN, i] + d
+            work[DN, i] = low if low > 0.0 else 0.0
         scales[j] = s
 
 
@@ -301,23 +312,23 @@ def _saturate_stack(
     work: FloatArray,
 ) -> None:
     """One stack of changes ``q`` (T, n) in ``box`` (3, n) by ``strategy``; ``work`` (5, n)."""
-    unit = _rooms(box[0], box[1], box[2], work[0], work[1])
     if strategy == MARGIN:
-        _margin(q, box, qdot, scales, caps, work[0], work[1])
+        _rooms(box, work)
+        _margin(q, box, qdot, scales, caps, work)
         return
     if strategy == CLIP:
-        _plain_sum(q, 0, work[2])
+        _plain_sum(q, 0, work)
         for i in range(q.shape[1]):
             # an overflowed ±inf clips to the bound
-            qdot[i] = _clamp_box(_offset(box[0, i], work[2, i]), box[1, i], box[2, i])
+            qdot[i] = _clamp_box(_offset(box[R, i], work[ACC, i]), box[LO, i], box[HI, i])
         s = 1.0  # clip scales no task
     else:
-        _weights(unit, work[0], work[2])
-        _weights(unit, work[1], work[3])
+        unit = _rooms(box, work)
+        ones = _weights(unit, work)
         if strategy == PAPER:
-            _paper(q, unit, work[2], work[3], box, qdot, scales, caps, work[4])
+            _paper(q, unit, ones, box, qdot, scales, caps, work)
             return
-        s = _uniform(q, unit, work[2], work[3], box, qdot, work[4])
+        s = _uniform(q, unit, ones, box, qdot, work)
     for j in range(q.shape[0]):
         scales[j] = s
         caps[j] = math.nan  # no capacities
