@@ -72,7 +72,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_gym.control.safety_kernels import symmetric_box
+from omni_gym.control.safety_kernels import reference_changes_compiled, symmetric_box
 from omni_gym.control.tasks import Task, float_array, shared_jacobian_groups
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
@@ -165,15 +165,20 @@ def reference_changes(
             one: it carries ``J_g⁺J_g r``; task 0 carries the rest of ``r``.
 
     Returns:
-        The changes ``δ_j`` (B, T, n), C-contiguous; ``r + Σ_j δ_j = Σ_j q̇_j`` up to roundoff.
+        The changes ``δ_j`` (B, T, n); ``r + Σ_j δ_j = Σ_j q̇_j`` up to roundoff. Compiled, row by
+        row: a stack's changes do not depend on the batch it comes in.
     """
-    delta = np.array(q, dtype=np.float64, order="C")
-    rest = np.array(current, dtype=np.float64)
-    for k, proj in carriers:
-        part = current @ proj.T
-        delta[:, k] -= part
-        rest -= part
-    delta[:, 0] -= rest
+    rows, _, n = q.shape
+    index = np.array([k for k, _ in carriers], dtype=np.int64)
+    proj = np.array([p for _, p in carriers], dtype=np.float64).reshape(len(carriers), n, n)
+    delta = np.empty((rows, q.shape[1], n))
+    reference_changes_compiled(
+        np.ascontiguousarray(q, dtype=np.float64),
+        np.ascontiguousarray(np.broadcast_to(current, (rows, n)), dtype=np.float64),
+        index,
+        proj,
+        delta,
+    )
     return delta
 
 

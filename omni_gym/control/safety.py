@@ -52,7 +52,7 @@ from omni_gym.control.tasks import (
     float_array,
 )
 from omni_gym.model.robot import OmniRobot
-from omni_gym.types import FloatArray
+from omni_gym.types import BoolArray, FloatArray
 from omni_gym.validation import finite_vector
 
 #: Python ≥ 3.12's ``sum`` compensates its rounding; the report's raw sum adds as it does.
@@ -90,6 +90,29 @@ class SafetyReport:
             "intervened": self.intervened,
             "correction": self.correction_rad_s,
         }
+
+
+@dataclass(frozen=True)
+class BatchSafetyReport:
+    """What the safety layer did to a batch of commands; row ``b`` is one :class:`SafetyReport`.
+
+    Attributes:
+        task_names: The tasks by decreasing priority (one stack layout for every row).
+        scales: Per-task scales (B, T).
+        raw_wheel_cmd: The unfiltered commands ``Σ q̇_j`` (B, n), rad/s.
+        wheel_cmd: The certified commands (B, n), rad/s, each inside its box.
+        correction_rad_s: ``‖wheel_cmd − raw_wheel_cmd‖∞`` per row (B,).
+        intervened: Per row, whether the layer changed the command (B,).
+        bounds: The boxes ``(lo, hi)`` certified against, (B, n) each (``±q̇_max`` without).
+    """
+
+    task_names: tuple[str, ...]
+    scales: FloatArray
+    raw_wheel_cmd: FloatArray
+    wheel_cmd: FloatArray
+    correction_rad_s: FloatArray
+    intervened: BoolArray
+    bounds: tuple[FloatArray, FloatArray]
 
 
 class SafetyLayer:
@@ -219,6 +242,64 @@ class SafetyLayer:
         if self.strategy == "sns":
             tasks = self._twist_tasks(cmd, ff) + [_require_task(n, t) for n, _, t in extra]
         return self._certify(names, q, tasks, box, current is not None)
+
+    def certify_batch(
+        self,
+        commands: ArrayLike,
+        feedforwards: ArrayLike,
+        *,
+        bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        current: ArrayLike | None = None,
+    ) -> tuple[FloatArray, BatchSafetyReport]:
+        """:meth:`certify` of a batch of twists (B, 3), one compiled call (``sns``: row by row).
+
+        Args:
+            commands: Commanded body twists (B, 3).
+            feedforwards: Feed-forward twists (B, 3).
+            bounds: Per-wheel ``(lo, hi)``, each (n,) or (B, n); None for ``±q̇_max``.
+            current: The current wheel speeds, (n,) or (B, n), inside the bounds; None for zero.
+
+        Returns:
+            The certified wheel speeds (B, n) and the report; row ``b`` equals
+            ``certify(commands[b], feedforwards[b], bounds=(lo[b], hi[b]), current=current[b])``.
+
+        Raises:
+            ValueError: As :meth:`twist_contributions_batch`, or on bad bounds (naming the row
+                and wheel); nothing changes.
+        """
+        q = self.twist_contributions_batch(commands, feedforwards)
+        rows, n_tasks, n = q.shape
+        box = checked_box(bounds, current, np.full(rows, self._limit), n)
+        if self.strategy == "sns":
+            cmd, ff = np.asarray(commands, np.float64), np.asarray(feedforwards, np.float64)
+            moving = current is not None
+            reports = [
+                self.certify(cmd[b], ff[b], bounds=(box[b, 1], box[b, 2]),
+                             current=box[b, 0] if moving else None)[1]
+                for b in range(rows)
+            ]  # fmt: skip
+            qdot = np.array([r.wheel_cmd for r in reports]).reshape(rows, n)
+            scales = np.array([r.scales for r in reports]).reshape(rows, n_tasks)
+            raw = np.array([r.raw_wheel_cmd for r in reports]).reshape(rows, n)
+            correction = np.array([r.correction_rad_s for r in reports])
+            intervened = np.array([r.intervened for r in reports], dtype=bool)
+        else:
+            qdot, scales, raw = np.empty((rows, n)), np.empty((rows, n_tasks)), np.empty((rows, n))
+            correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
+            changes = q
+            if current is not None:
+                changes = reference_changes(q, box[:, 0], self.carriers())
+                check_finite_rows(changes.reshape(rows, -1), "the tasks' changes from current")
+            with quiet_overflow():
+                certify_box_compiled(
+                    q, changes, box, self._limit, COMPILED_STRATEGIES[self.strategy],
+                    _NEUMAIER_SUM, qdot, scales, correction, intervened, raw,
+                )  # fmt: skip
+        report = BatchSafetyReport(
+            self.task_names, scales, raw, qdot, correction, intervened,
+            (box[:, 1].copy(), box[:, 2].copy()),
+        )  # fmt: skip
+        return qdot, report
 
     def certify_contributions(
         self,

@@ -40,13 +40,14 @@ from typing import Any
 import numpy as np
 
 from omni_gym.compiler import JIT_ENABLED, jit, jit_inline
-from omni_gym.types import BoolArray, FloatArray
+from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "COMPILED_STRATEGIES",
     "certify_box_compiled",
     "certify_compiled",
     "quiet_overflow",
+    "reference_changes_compiled",
     "report_compiled",
     "saturate_compiled",
     "symmetric_box",
@@ -500,6 +501,38 @@ def certify_compiled(
     certify_box_compiled(
         q, q, box, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
     )
+
+
+@jit
+def reference_changes_compiled(
+    q: FloatArray, current: FloatArray, index: IntArray, proj: FloatArray, out: FloatArray
+) -> None:
+    """The tasks' changes from the current speeds (see ``bounds.reference_changes``).
+
+    Row by row in a fixed order, so a stack gives the same bits alone or in any batch.
+
+    Args:
+        q: Contributions (B, T, n).
+        current: The current speeds ``r`` (B, n).
+        index: The carrying tasks ``k`` below the top one (K,).
+        proj: Their projectors ``J_g⁺J_g`` (K, n, n).
+        out: Destination (B, T, n): ``q`` minus ``J_g⁺J_g r`` at each ``k``, minus the rest of
+            ``r`` at task 0.
+    """
+    n = q.shape[2]
+    for b in range(q.shape[0]):
+        for j in range(q.shape[1]):
+            for i in range(n):
+                out[b, j, i] = q[b, j, i]
+        for i in range(n):
+            rest = current[b, i]
+            for c in range(index.shape[0]):
+                part = 0.0
+                for m in range(n):
+                    part += proj[c, i, m] * current[b, m]
+                out[b, index[c], i] -= part
+                rest -= part
+            out[b, 0, i] -= rest
 
 
 @jit

@@ -385,3 +385,35 @@ def test_checked_box_is_the_velocity_box_by_default() -> None:
     assert box.shape == (2, 3, 3)
     assert box[:, 0].tolist() == [[0.0] * 3] * 2 and box[1, 1].tolist() == [-2.0] * 3
     assert math.isclose(box[0, 2, 0], 8.7)
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+@pytest.mark.parametrize("priority", ["position", "heading"])
+def test_batched_certificate_rows_equal_single_certificates(strategy: str, priority: str) -> None:
+    rng = np.random.default_rng(13)
+    layer = SafetyLayer(OMNI4, priority, strategy)  # type: ignore[arg-type]
+    rows = 32
+    cmd = rng.normal(0.0, 1.5, (rows, 3)) * np.array([1.0, 1.0, 4.0])
+    ff = rng.normal(0.0, 0.3, (rows, 3))
+    boxes = [random_box(rng, 4, 8.7) for _ in range(rows)]
+    r, lo, hi = (np.array([b[k] for b in boxes]) for k in range(3))
+    qdot, report = layer.certify_batch(cmd, ff, bounds=(lo, hi), current=r)
+    plain, plain_report = layer.certify_batch(cmd, ff)
+    for b in range(rows):
+        one, rep = layer.certify(cmd[b], ff[b], bounds=(lo[b], hi[b]), current=r[b])
+        assert qdot[b].tobytes() == one.tobytes()
+        assert report.scales[b].tobytes() == rep.scales.tobytes()
+        assert report.correction_rad_s[b] == rep.correction_rad_s
+        assert inside(qdot[b], lo[b], hi[b])
+        alone, rep0 = layer.certify(cmd[b], ff[b])
+        assert plain[b].tobytes() == alone.tobytes()
+        assert plain_report.intervened[b] == rep0.intervened
+    assert np.array_equal(report.bounds[0], lo) and np.array_equal(
+        plain_report.bounds[1], np.full((rows, 4), 8.7)
+    )
+    shared, _ = layer.certify_batch(cmd, ff, bounds=(lo[0], hi[0]), current=r[0])
+    assert shared[0].tobytes() == qdot[0].tobytes()
+    with pytest.raises(ValueError, match=r"lo > hi: .* at row 3, wheel 1"):
+        bad = hi.copy()
+        bad[3, 1] = lo[3, 1] - 1.0
+        layer.certify_batch(cmd, ff, bounds=(lo, bad), current=r)
