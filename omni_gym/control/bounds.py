@@ -48,18 +48,29 @@ nothing saturates):
   on the higher tasks only; all ``s_j = 1`` when the tasks fit one after the other.
 - ``margin``: task ``j`` gets the largest ``s_j ≤ 1`` with ``lo_i ≤ a_i + s_j δ_{j,i} ≤ hi_i`` on
   every wheel, ``a`` the accumulated command from ``a = r``: each step stays in the box, ``s_j``
-  depends on the higher tasks only, and all scales are 1 when every partial sum fits. Each
-  wheel's room is at least the paper's share ``c_j/u`` of it, so its scales are never below the
-  paper's.
+  depends on the higher tasks only, and all scales are 1 when every partial sum fits. While the
+  paper's scales are 1 both accumulate alike, and each wheel keeps at least the paper's share
+  ``c_j/u`` of its rooms, so the scales are never below the paper's (up to an ulp: the gauge
+  rounds twice; exactly for ``±c_1``).
 - ``sns``: the acceleration-level SNS with its box: start from ``q̇ = r``, level ``k`` aims at
   ``J_k r + (fixed changes) + s·(scaled change)``, a saturated wheel is held at ``lo_i`` or
   ``hi_i``, and the task scaling factor is the largest ``s ≤ 1`` keeping every wheel in
   ``[lo_i, hi_i]`` (see :mod:`omni_gym.control.sns`). The hierarchy of projectors keeps the
   priorities, the first iteration executes an unsaturated level in full.
 
+What it costs: ``paper`` and ``margin`` measure the tasks one by one, so in steady tracking,
+where the current speeds already hold feed-forward plus feedback, the feed-forward's change back
+(``v_ff − v_cur``) and the feedback's forth (``v_fb``) nearly cancel yet both are spent, as
+eq. (6) spends capacity on tasks that cancel with ±q̇_max (see :mod:`omni_gym.control.safety`);
+in a tight box ``paper`` then scales the feed-forward and drops the rest, and ``margin`` may end
+beyond the quantity's target (a scaled change, then a full one). ``sns`` merges the two into one
+level and has no such loss, and ``uniform`` and ``clip`` see only the total. Which split serves
+tracking best in the box is for the leaderboard to show.
+
 For redundant robots the changes of the robot's tasks are consistent, so the command is
 consistent whenever ``r`` is (a box around an inconsistent ``r`` may contain no consistent speed
-at all; the strategies then keep ``r``'s inconsistent part, except at full scale).
+at all). The compiled strategies give ``r``'s inconsistent part to the top task, which removes
+it at full scale; ``sns`` moves only consistently from ``r``, so it keeps that part.
 
 This module validates the bounds and builds the changes; the strategies are the kernels of
 :mod:`omni_gym.control.safety_kernels` and :mod:`omni_gym.control.sns`. Pure numpy.

@@ -19,6 +19,15 @@ can scale a command that fits only because its tasks partly cancel on a wheel (e
 6.97 rad/s < 8.7, yet ``paper`` scales the rotation to 0.57). Extra lower-priority tasks (the
 residual of ``OmniTrackResidual-v0``) can be appended.
 
+Beyond velocity limits (issue 11), :meth:`SafetyLayer.certify` and :meth:`SafetyLayer.certify_batch`
+take the wheels' reachable box ``bounds=(lo, hi)`` of this period and the ``current`` wheel
+speeds inside it; each task's change from the current speeds is then scaled
+(:mod:`omni_gym.control.bounds` derives every strategy), the command lies in the box, and the
+report carries the box it was certified against. Without bounds the box is ``±q̇_max``, the
+paper's, and the results are bit for bit those of the velocity-only layer. On a robot with more
+than three wheels every strategy but ``clip`` keeps the wheel speeds consistent (in the range
+of ``IK``): the tasks' contributions are, and ``sns`` works on the body twist.
+
 :class:`SafetyLayer` is the pure component (``certify(command) -> (wheel speeds, report)``, as in
 safe-control-gym's ``certify_action``); :class:`~omni_gym.envs.wrappers.SafetyWrapper`
 installs it in any ``OmniTrack`` environment.
@@ -293,7 +302,7 @@ class SafetyLayer:
             with quiet_overflow():
                 certify_box_compiled(
                     q, changes, box, self._limit, COMPILED_STRATEGIES[self.strategy],
-                    _NEUMAIER_SUM, qdot, scales, correction, intervened, raw,
+                    _NEUMAIER_SUM, qdot, scales, raw, correction, intervened,
                 )  # fmt: skip
         report = BatchSafetyReport(
             self.task_names, scales, raw, qdot, correction, intervened,
@@ -407,7 +416,7 @@ class SafetyLayer:
                         check_finite_rows(changes[0], "the tasks' changes from current")
                     certify_box_compiled(
                         q, changes, box[None], self._limit, code, _NEUMAIER_SUM,
-                        qdot, scales, correction, intervened, raw,
+                        qdot, scales, raw, correction, intervened,
                     )  # fmt: skip
         lo, hi = (
             (np.full(n, -self._limit), np.full(n, self._limit)) if box is None else (box[1], box[2])

@@ -445,9 +445,9 @@ def certify_box_compiled(
     neumaier: bool,
     qdot: FloatArray,
     scales: FloatArray,
+    raw: FloatArray,
     correction: FloatArray,
     intervened: BoolArray,
-    raw: FloatArray,
 ) -> None:
     """The safety layer's certificate of a batch of stacks in per-wheel boxes.
 
@@ -463,9 +463,9 @@ def certify_box_compiled(
         neumaier: Python ≥ 3.12's compensated ``sum``.
         qdot: Out: certified commands (B, n).
         scales: Out: per-task scales (B, T).
+        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
         correction: Out: ``‖q̇ − Σ_j q̇_j‖∞`` (B,).
         intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
-        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
     """
     caps = np.empty(scales.shape)
     saturate_compiled(changes, box, strategy, qdot, scales, caps)
@@ -484,22 +484,14 @@ def certify_compiled(
     intervened: BoolArray,
     raw: FloatArray,
 ) -> None:
-    """:func:`certify_box_compiled` in the velocity-only box ``±q̇_max`` around 0.
+    """:func:`certify_box_compiled` of the contributions ``q`` in the box ``±q̇_max`` around 0.
 
-    Args:
-        q: Contributions (B, T, n), highest priority first; finite.
-        limit: ``q̇_max`` (the budget ``c_1``).
-        strategy: A :data:`COMPILED_STRATEGIES` code.
-        neumaier: Python ≥ 3.12's compensated ``sum``.
-        qdot: Out: certified commands (B, n).
-        scales: Out: per-task scales (B, T).
-        correction: Out: ``‖q̇ − Σ_j q̇_j‖∞`` (B,).
-        intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
-        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
+    The arguments are :func:`certify_box_compiled`'s (the budget ``c_1`` is ``limit``), in the
+    order the envs have always passed them.
     """
     box = symmetric_box(np.full(q.shape[0], limit), q.shape[2])
     certify_box_compiled(
-        q, q, box, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
+        q, q, box, limit, strategy, neumaier, qdot, scales, raw, correction, intervened
     )
 
 

@@ -19,6 +19,11 @@ it as its wheel limit. All strategies are positively homogeneous, ``f(λq̇, λc
 which the implementation exploits (with exact power-of-two factors) to stay finite for every finite
 input, from 1e-300 to 1e308.
 
+Every strategy also takes per-wheel box bounds ``lo ≤ q̇ ≤ hi`` around the current wheel speeds
+(``bounds=``, ``current=``; zero need not lie in the box): it then scales each task's change from
+the current speeds, see :mod:`omni_gym.control.bounds` for the derivations. The default box is
+``±c_1`` around 0, the same kernel, bit for bit.
+
 This module validates and dispatches. The arithmetic of ``clip``, ``uniform``, ``paper`` and
 ``margin`` is written once, as the compiled kernel
 :func:`omni_gym.control.safety_kernels.saturate_compiled` over a batch of stacks:

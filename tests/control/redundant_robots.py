@@ -1,7 +1,9 @@
 """Redundant test robots (four wheels) and the consistency measure of issue 10.
 
 Run as a script for the consistency figures: the largest inconsistency per strategy over
-10⁵ random commands through the safety layer on ``omni4`` (both priorities)::
+10⁵ random commands through the safety layer on ``omni4`` (both priorities), and over as many
+through the strategy functions on the mecanum IK (the layer needs an ``OmniRobot``, which has no
+mecanum wheels yet)::
 
     PYTHONPATH=$PWD python tests/control/redundant_robots.py [count]
 """
@@ -14,7 +16,7 @@ import sys
 import numpy as np
 
 from omni_gym.control.safety import SafetyLayer
-from omni_gym.control.saturation import STRATEGIES, Task
+from omni_gym.control.saturation import STRATEGIES, Task, saturate, saturate_contributions
 from omni_gym.model.robot import OmniRobot, right_pinv
 
 #: Four omni wheels in an X layout.
@@ -74,8 +76,30 @@ def worst_through_layer(robot: OmniRobot, strategy: str, count: int, seed: int =
     return worst / robot.wheel_speed_limit_rad_s
 
 
+def worst_on_matrix(
+    ik: np.ndarray, limit: float, strategy: str, count: int, seed: int = 20
+) -> float:
+    """Largest inconsistency / q̇_max of the strategy functions on the twist tasks of ``ik``."""
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for position_first in (True, False):
+        cmd, ff = random_twists(rng, count)
+        for c, f in zip(cmd, ff, strict=True):
+            tasks = twist_tasks(ik, c, f, position_first)
+            if strategy == "sns":
+                qdot = saturate(tasks, limit, "sns", ik=ik).qdot
+            else:
+                q = np.array([t.qdot for t in tasks])
+                qdot = saturate_contributions(q, limit, strategy).qdot  # type: ignore[arg-type]
+            worst = max(worst, inconsistency(ik, qdot))
+    return worst / limit
+
+
 if __name__ == "__main__":
     n_cmd = int(sys.argv[1]) if len(sys.argv) > 1 else 100_000
     for name in STRATEGIES:
         figure = worst_through_layer(OMNI4, name, n_cmd // 2)
         print(f"omni4 {name:8s} max ‖(I − IK IK⁺) q̇‖∞ / q̇_max = {figure:.3e} ({n_cmd} commands)")
+    for name in STRATEGIES:
+        figure = worst_on_matrix(mecanum_ik(), MECANUM_LIMIT, name, n_cmd // 2)
+        print(f"mecanum {name:8s} max ‖(I − IK IK⁺) q̇‖∞ / q̇_max = {figure:.3e} ({n_cmd} commands)")
