@@ -2,7 +2,11 @@
 
 ``tests/control/golden_saturation.json`` holds, per block of outputs (one strategy, priority and
 robot, one output field), the SHA-256 of the bytes every strategy returned for these inputs on the
-commit before box bounds existed (0a1c9f7, compiled and with ``OMNI_GYM_JIT=0``, which agreed).
+commit before box bounds existed (0a1c9f7, compiled and with ``OMNI_GYM_JIT=0``, which agreed);
+the ``omni4`` blocks of the layer and the controller were written again when robots became sets
+of wheels (issue 10): one wheel's moment arm ``p × a`` is now computed from its position and
+direction, one ulp off the ``−b`` of before, which moves those blocks' last bits (``paper3``'s
+blocks did not change).
 ``test_golden.py`` recomputes them with the default bounds ``±q̇_max`` and with explicit
 ``bounds=(−q̇_max, q̇_max)`` and compares the bits. Run this module as a script to write
 the file again from the current code (only where that is the point: it defines "today").
@@ -30,7 +34,7 @@ PRIORITIES = ("position", "heading")
 ROBOTS = {
     "paper3": OmniRobot.paper(),
     # sns on omni4 changed on purpose (issue 10: no wheel-space null space), so not in the file.
-    "omni4": OmniRobot(wheel_angles_rad=tuple(math.pi / 4 + k * math.pi / 2 for k in range(4))),
+    "omni4": OmniRobot.circular(tuple(math.pi / 4 + k * math.pi / 2 for k in range(4))),
 }
 
 

@@ -1,9 +1,8 @@
 """Redundant test robots (four wheels) and the consistency measure of issue 10.
 
 Run as a script for the consistency figures: the largest inconsistency per strategy over
-10⁵ random commands through the safety layer on ``omni4`` (both priorities), and over as many
-through the strategy functions on the mecanum IK (the layer needs an ``OmniRobot``, which has no
-mecanum wheels yet)::
+10⁵ random commands through the safety layer on ``omni4`` and on ``mecanum4`` (both
+priorities), and over as many through the strategy functions on a mecanum IK matrix::
 
     PYTHONPATH=$PWD python tests/control/redundant_robots.py [count]
 """
@@ -17,10 +16,13 @@ import numpy as np
 
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.saturation import STRATEGIES, Task, saturate, saturate_contributions
+from omni_gym.model.catalog import robot_design
 from omni_gym.model.robot import OmniRobot, right_pinv
 
 #: Four omni wheels in an X layout.
-OMNI4 = OmniRobot(wheel_angles_rad=(math.pi / 4, 3 * math.pi / 4, 5 * math.pi / 4, 7 * math.pi / 4))
+OMNI4 = OmniRobot.circular((math.pi / 4, 3 * math.pi / 4, 5 * math.pi / 4, 7 * math.pi / 4))
+#: The shipped mecanum robot (its IK is :func:`mecanum_ik` with its own l_x, l_y, ρ).
+MECANUM4 = robot_design("mecanum4").robot
 #: Mecanum chassis half-lengths (m), wheel radius (m) and speed limit (rad/s) of the test matrix.
 MECANUM_LX, MECANUM_LY, MECANUM_R, MECANUM_LIMIT = 0.2, 0.15, 0.05, 10.0
 
@@ -100,6 +102,9 @@ if __name__ == "__main__":
     for name in STRATEGIES:
         figure = worst_through_layer(OMNI4, name, n_cmd // 2)
         print(f"omni4 {name:8s} max ‖(I − IK IK⁺) q̇‖∞ / q̇_max = {figure:.3e} ({n_cmd} commands)")
+    for name in STRATEGIES:
+        figure = worst_through_layer(MECANUM4, name, n_cmd // 2)
+        print(f"mecanum4 {name:8s} max ‖(I − IK IK⁺) q̇‖∞ / q̇_max = {figure:.3e} ({n_cmd} commands)")
     for name in STRATEGIES:
         figure = worst_on_matrix(mecanum_ik(), MECANUM_LIMIT, name, n_cmd // 2)
         print(f"mecanum {name:8s} max ‖(I − IK IK⁺) q̇‖∞ / q̇_max = {figure:.3e} ({n_cmd} commands)")
