@@ -38,6 +38,10 @@ PGS_SWEEPS = 4
 MAX_ACTIVE_SET_WHEELS = 6
 #: Extra distance (m) kept between the chassis and a wall before a period runs without pymunk.
 CONTACT_MARGIN_M = 0.01
+#: Entries of the damping matrix below this are roundoff of zero for the free-period test: an
+#: isotropic, uncoupled damping then keeps the |v_x| + |v_y| bound (its error, a relative 1e-14
+#: of the travel, is far below the contact margin).
+_DAMPING_ROUNDOFF = 1e-14
 #: A chassis closer than this to a wall face after a substep counts as touching it (m).
 CONTACT_TOLERANCE_M = 1e-3
 
@@ -287,8 +291,12 @@ def kernel_constants(robot: OmniRobot, params: PhysicsParams) -> KernelConstants
     s[QDOT_MAX] = c.wheel_speed_limit_rad_s
     s[PERIOD] = params.control_period_s
     s[ACCEL_BOUND] = params.friction_coefficient * params.gravity_m_s2
-    isotropic = dm[0, 1] == 0.0 and dm[1, 0] == 0.0 and dm[0, 0] == dm[1, 1]
-    if c.damping_couples or not isotropic:
+    # A symmetric layout (mecanum4) damps its rotation but cancels the coupling Σ f_i e_i and
+    # damps every linear direction alike; roundoff-level entries count as zero here.
+    tol = _DAMPING_ROUNDOFF
+    isotropic = abs(dm[0, 1]) <= tol and abs(dm[1, 0]) <= tol and abs(dm[0, 0] - dm[1, 1]) <= tol
+    spin = max(abs(dm[0, 2]), abs(dm[1, 2]), abs(dm[2, 0]), abs(dm[2, 1]))
+    if spin > tol or not isotropic:
         # Such a damping may turn the velocity or trade spin for speed, so the free-period test
         # bounds the speed by energy instead of |v_x| + |v_y|. The damping never raises the
         # energy ½m|v|² + ½Iω², so it never raises
