@@ -309,6 +309,7 @@ def test_record_video_records_an_episode(tmp_path) -> None:
 
 
 def test_rgb_array_frame_changes_as_the_robot_moves() -> None:
+    pytest.importorskip("pygame")  # the render extra
     env = gym.make("OmniTrack-v0", render_mode="rgb_array")
     env.reset(seed=0)
     first = env.render()
