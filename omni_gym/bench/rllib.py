@@ -40,10 +40,11 @@ MODES: dict[str, tuple[str, str, bool]] = {
 }
 #: Where a sample's time goes: label -> (file name part, function name) of a cProfile entry.
 PROFILE_GROUPS: dict[str, tuple[str, str]] = {
-    "env step (RLlib's DictInfoToList and what it wraps)": ("dict_info_to_list", "step"),
+    "env step as RLlib calls it (DictInfoToList, the env)": ("env_runner.py", "_try_env_step"),
+    "  of which OmniTrackVectorEnv.step": ("omni_gym/envs/vector.py", "step"),
     "RLModule forward (torch)": ("torch_rl_module", "forward_exploration"),
-    "env-to-module connectors": ("env_to_module_pipeline", "__call__"),
-    "module-to-env connectors": ("module_to_env_pipeline", "__call__"),
+    "RLlib connectors (env-to-module, module-to-env)": ("connector_pipeline_v2", "__call__"),
+    "  of which env-to-module": ("env_to_module_pipeline", "__call__"),
     "episode bookkeeping (add_env_step)": ("single_agent_episode", "add_env_step"),
     "episode callbacks": ("single_agent_env_runner", "_make_on_episode_callback"),
 }
