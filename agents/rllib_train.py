@@ -10,7 +10,8 @@ Every iteration prints and appends to ``OUT/progress.csv`` the env steps so far,
 ``episode_return_mean`` and the benchmark's metrics of the episodes that ended
 (``rms_pos_m``, ``rms_heading_rad``, ``clip_frac``, ``intervention_rate``, ...: means over
 those episodes, as :func:`omni_gym.benchmark.metrics.episode_metrics` defines them). At the end
-``OUT/summary.json`` holds the last iteration's numbers and ``OUT/checkpoint`` the algorithm.
+``OUT/summary.json`` holds the numbers of the last iteration in which episodes ended (with the
+total env steps and time) and ``OUT/checkpoint`` the algorithm.
 
 Example::
 
@@ -65,9 +66,16 @@ def ppo_config(cfg: RLlibConfig) -> Any:
 
     Raises:
         ConfigError: If RLlib refuses a ``model`` field or a ``hyperparameters`` keyword.
+        RuntimeError: If RLlib cannot be imported.
     """
-    from ray.rllib.algorithms.ppo import PPOConfig
-    from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+    try:
+        from ray.rllib.algorithms.ppo import PPOConfig
+        from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+    except ImportError as exc:  # also ray[tune] alone: RLlib's dependencies are missing
+        raise RuntimeError(
+            f"RLlib is not usable here ({exc}); install the rllib extra into a virtualenv of "
+            'its own: pip install torch==2.13.0 && pip install -e ".[rllib]"'
+        ) from None
 
     from omni_gym.integrations.rllib import EpisodeMetricsCallback, register_rllib_envs
 
@@ -121,6 +129,18 @@ def progress_row(result: Mapping[str, Any], iteration: int, elapsed_s: float) ->
     return row
 
 
+def last_reported(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The last row in which episodes ended, with the final env steps and time; else the last.
+
+    The robots of a batch start together, so their episodes end in bursts, and an iteration may
+    end none (its return is NaN).
+    """
+    for row in reversed(rows):
+        if math.isfinite(row["episode_return_mean"]):
+            return {**row, "env_steps": rows[-1]["env_steps"], "time_s": rows[-1]["time_s"]}
+    return dict(rows[-1])
+
+
 def _format(row: Mapping[str, Any]) -> str:
     return (
         f"iter {row['iteration']:3d}  steps {row['env_steps']:8d}  {row['time_s']:7.1f} s  "
@@ -133,13 +153,13 @@ def train(cfg: RLlibConfig, out: Path, *, quiet: bool = False) -> dict[str, Any]
     """Train until ``cfg.total_timesteps`` env steps; write ``out``'s files.
 
     Returns:
-        The last progress row (also in ``summary.json``).
+        The summary (also in ``summary.json``, see :func:`last_reported`).
     """
+    algo_config = ppo_config(cfg)
     import ray
 
     set_torch_threads(cfg.torch_threads)
     out.mkdir(parents=True, exist_ok=True)
-    algo_config = ppo_config(cfg)
     started_ray = not ray.is_initialized()
     if started_ray:
         ray.init(num_cpus=max(cfg.num_env_runners, 1), include_dashboard=False, log_to_driver=False)
@@ -162,7 +182,7 @@ def train(cfg: RLlibConfig, out: Path, *, quiet: bool = False) -> dict[str, Any]
         algo.stop()
         if started_ray:
             ray.shutdown()
-    summary = {**rows[-1], "env_id": cfg.env_id, "seed": cfg.seed}
+    summary = {**last_reported(rows), "env_id": cfg.env_id, "seed": cfg.seed}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary
 
