@@ -149,8 +149,17 @@ def _format(row: Mapping[str, Any]) -> str:
     )
 
 
-def train(cfg: RLlibConfig, out: Path, *, quiet: bool = False) -> dict[str, Any]:
+def train(
+    cfg: RLlibConfig, out: Path, *, address: str | None = None, quiet: bool = False
+) -> dict[str, Any]:
     """Train until ``cfg.total_timesteps`` env steps; write ``out``'s files.
+
+    Args:
+        cfg: The config.
+        out: The output folder.
+        address: A Ray cluster to run on; ``None`` starts Ray on this machine (a new local
+            instance, never one another program left running).
+        quiet: No per-iteration lines.
 
     Returns:
         The summary (also in ``summary.json``, see :func:`last_reported`).
@@ -161,8 +170,11 @@ def train(cfg: RLlibConfig, out: Path, *, quiet: bool = False) -> dict[str, Any]
     set_torch_threads(cfg.torch_threads)
     out.mkdir(parents=True, exist_ok=True)
     started_ray = not ray.is_initialized()
-    if started_ray:
-        ray.init(num_cpus=max(cfg.num_env_runners, 1), include_dashboard=False, log_to_driver=False)
+    if started_ray and address is None:
+        cpus = cfg.num_env_runners + 1  # the driver samples (0 runners) and learns
+        ray.init(address="local", num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    elif started_ray:
+        ray.init(address=address, log_to_driver=False)
     algo = algo_config.build_algo()
     rows: list[dict[str, Any]] = []
     start = time.perf_counter()
@@ -202,6 +214,10 @@ def _parser() -> argparse.ArgumentParser:
         help="override a config key (dotted for nested keys), e.g. total_timesteps=16384",
     )
     parser.add_argument("--out", default="runs/rllib", help="output folder (default runs/rllib)")
+    parser.add_argument(
+        "--address",
+        help="an existing Ray cluster (e.g. ray://host:10001); default: Ray starts on this machine",
+    )
     parser.add_argument("--quiet", action="store_true", help="no per-iteration lines")
     return parser
 
@@ -217,7 +233,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = check_output_dir(args.out, "--out")
         out.mkdir(parents=True, exist_ok=True)
         dump_yaml(raw, out / "config.yaml")
-        summary = train(cfg, out, quiet=args.quiet)
+        summary = train(cfg, out, address=args.address, quiet=args.quiet)
     except CLI_ERRORS as exc:
         return cli_error(exc)
     print(
