@@ -5,6 +5,7 @@ import pytest
 from agents.agent_config import AgentConfig, load_agent_config
 from agents.config_checks import ConfigError
 from agents.leaderboard_config import LeaderboardConfig, load_leaderboard_config
+from agents.rllib_config import RLlibConfig
 from agents.yaml_io import apply_overrides, read_yaml
 
 
@@ -19,8 +20,11 @@ def test_every_config_in_configs_loads(repo_root: Path) -> None:
     board = load_leaderboard_config(repo_root / "configs" / "leaderboard.yaml")
     assert len(board.entries) >= 10
     assert {"classical", "model"} == {e.kind for e in board.entries}
+    rllib = sorted((repo_root / "configs" / "rllib").glob("*.yaml"))  # agents.rllib_train's
+    for f in rllib:
+        RLlibConfig.from_dict(read_yaml(f), str(f))
     for f in sorted((repo_root / "configs").rglob("*.yaml")):
-        assert f in files or f.name == "leaderboard.yaml", f"unvalidated config {f}"
+        assert f in files or f in rllib or f.name == "leaderboard.yaml", f"unvalidated config {f}"
 
 
 def test_resolved_config_round_trips(repo_root: Path) -> None:
