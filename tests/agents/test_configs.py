@@ -5,6 +5,7 @@ import pytest
 from agents.agent_config import AgentConfig, load_agent_config
 from agents.config_checks import ConfigError
 from agents.leaderboard_config import LeaderboardConfig, load_leaderboard_config
+from agents.rllib_config import RLlibConfig
 from agents.sweep_config import load_sweep_config
 from agents.yaml_io import apply_overrides, read_yaml
 
@@ -24,8 +25,11 @@ def test_every_config_in_configs_loads(repo_root: Path) -> None:
     assert {f.stem for f in sweeps} >= {"smoke", "reference"}
     for f in sweeps:
         assert load_sweep_config(f).trials
+    rllib = sorted((repo_root / "configs" / "rllib").glob("*.yaml"))  # agents.rllib_train's
+    for f in rllib:
+        RLlibConfig.from_dict(read_yaml(f), str(f))
     for f in sorted((repo_root / "configs").rglob("*.yaml")):
-        known = f in files or f in sweeps or f.name == "leaderboard.yaml"
+        known = f in files or f in sweeps or f in rllib or f.name == "leaderboard.yaml"
         assert known, f"unvalidated config {f}"
 
 
