@@ -19,6 +19,15 @@ can scale a command that fits only because its tasks partly cancel on a wheel (e
 6.97 rad/s < 8.7, yet ``paper`` scales the rotation to 0.57). Extra lower-priority tasks (the
 residual of ``OmniTrackResidual-v0``) can be appended.
 
+Beyond velocity limits (issue 11), :meth:`SafetyLayer.certify` and :meth:`SafetyLayer.certify_batch`
+take the wheels' reachable box ``bounds=(lo, hi)`` of this period and the ``current`` wheel
+speeds inside it; each task's change from the current speeds is then scaled
+(:mod:`omni_gym.control.bounds` derives every strategy), the command lies in the box, and the
+report carries the box it was certified against. Without bounds the box is ``±q̇_max``, the
+paper's, and the results are bit for bit those of the velocity-only layer. On a robot with more
+than three wheels every strategy but ``clip`` keeps the wheel speeds consistent (in the range
+of ``IK``): the tasks' contributions are, and ``sns`` works on the body twist.
+
 :class:`SafetyLayer` is the pure component (``certify(command) -> (wheel speeds, report)``, as in
 safe-control-gym's ``certify_action``); :class:`~omni_gym.envs.wrappers.SafetyWrapper`
 installs it in any ``OmniTrack`` environment.
@@ -34,9 +43,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_gym.control.bounds import checked_box, reference_changes, twist_task_carriers
 from omni_gym.control.controller import Priority, task_order
 from omni_gym.control.safety_kernels import (
     COMPILED_STRATEGIES,
+    certify_box_compiled,
     certify_compiled,
     quiet_overflow,
     report_compiled,
@@ -50,7 +61,7 @@ from omni_gym.control.tasks import (
     float_array,
 )
 from omni_gym.model.robot import OmniRobot
-from omni_gym.types import FloatArray
+from omni_gym.types import BoolArray, FloatArray
 from omni_gym.validation import finite_vector
 
 #: Python ≥ 3.12's ``sum`` compensates its rounding; the report's raw sum adds as it does.
@@ -68,6 +79,8 @@ class SafetyReport:
         wheel_cmd: The certified command, rad/s, with ``‖·‖∞ ≤ q̇_max``.
         correction_rad_s: ``‖wheel_cmd − raw_wheel_cmd‖∞``, the size of the intervention.
         intervened: Whether the layer changed the command.
+        bounds: The per-wheel box ``(lo, hi)`` the command was certified against, rad/s
+            (``±q̇_max`` without bounds); ``wheel_cmd`` lies inside it.
     """
 
     task_names: tuple[str, ...]
@@ -76,6 +89,7 @@ class SafetyReport:
     wheel_cmd: FloatArray
     correction_rad_s: float
     intervened: bool
+    bounds: tuple[FloatArray, FloatArray] | None = None
 
     def as_info(self) -> dict[str, Any]:
         """The report as the ``info["safety"]`` dict of the environments."""
@@ -85,6 +99,29 @@ class SafetyReport:
             "intervened": self.intervened,
             "correction": self.correction_rad_s,
         }
+
+
+@dataclass(frozen=True)
+class BatchSafetyReport:
+    """What the safety layer did to a batch of commands; row ``b`` is one :class:`SafetyReport`.
+
+    Attributes:
+        task_names: The tasks by decreasing priority (one stack layout for every row).
+        scales: Per-task scales (B, T).
+        raw_wheel_cmd: The unfiltered commands ``Σ q̇_j`` (B, n), rad/s.
+        wheel_cmd: The certified commands (B, n), rad/s, each inside its box.
+        correction_rad_s: ``‖wheel_cmd − raw_wheel_cmd‖∞`` per row (B,).
+        intervened: Per row, whether the layer changed the command (B,).
+        bounds: The boxes ``(lo, hi)`` certified against, (B, n) each (``±q̇_max`` without).
+    """
+
+    task_names: tuple[str, ...]
+    scales: FloatArray
+    raw_wheel_cmd: FloatArray
+    wheel_cmd: FloatArray
+    correction_rad_s: FloatArray
+    intervened: BoolArray
+    bounds: tuple[FloatArray, FloatArray]
 
 
 class SafetyLayer:
@@ -166,8 +203,16 @@ class SafetyLayer:
         command: ArrayLike,
         feedforward: ArrayLike = (0.0, 0.0, 0.0),
         extra: Sequence[tuple[str, FloatArray, Task | None]] = (),
+        *,
+        bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        current: ArrayLike | None = None,
     ) -> tuple[FloatArray, SafetyReport]:
         """Certify a body-twist command.
+
+        With ``bounds`` (the wheels' reachable box this period, :mod:`omni_gym.control.bounds`)
+        and the ``current`` wheel speeds inside it, each task's *change* from the current speeds
+        is scaled: the first position and the first heading task carry their quantity's current
+        value (the top one also any inconsistent rest), the extra tasks are pure changes.
 
         Args:
             command: Commanded body twist ``(v_x, v_y, ω)`` (m/s, m/s, rad/s).
@@ -175,14 +220,18 @@ class SafetyLayer:
                 command beyond it gets the lower priority within each quantity.
             extra: Further tasks below the four, each ``(name, contribution (n,), task)``;
                 ``task`` (with its Jacobian) is needed for ``sns`` only.
+            bounds: Per-wheel ``(lo, hi)``, each (n,), ``−q̇_max ≤ lo ≤ hi ≤ q̇_max``; None for
+                ``±q̇_max`` (the paper).
+            current: The current wheel speeds (n,), inside the bounds; None for zero.
 
         Returns:
             The certified wheel speeds and the report.
 
         Raises:
             ValueError: On a command or feed-forward that is not 3 finite numbers, extra
-                contributions of the wrong size, a missing SNS task, or task contributions
-                that overflow float64.
+                contributions of the wrong size, a missing SNS task, task contributions that
+                overflow float64, or bad bounds (``lo > hi``, NaN, a wrong shape, the current
+                speeds outside); the layer keeps no state, so nothing changes.
         """
         cmd = _check_twist("command", command)
         ff = _check_twist("feedforward", feedforward)
@@ -197,31 +246,134 @@ class SafetyLayer:
                 )
             q = np.concatenate([q, rows[None]], axis=1)
             names = names + tuple(name for name, _, _ in extra)
+        box = self._box(bounds, current)
         tasks = None
         if self.strategy == "sns":
             tasks = self._twist_tasks(cmd, ff) + [_require_task(n, t) for n, _, t in extra]
-        return self._certify(names, q, tasks)
+        return self._certify(names, q, tasks, box, current is not None)
+
+    def certify_batch(
+        self,
+        commands: ArrayLike,
+        feedforwards: ArrayLike,
+        *,
+        bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        current: ArrayLike | None = None,
+    ) -> tuple[FloatArray, BatchSafetyReport]:
+        """:meth:`certify` of a batch of twists (B, 3), one compiled call (``sns``: row by row).
+
+        Args:
+            commands: Commanded body twists (B, 3).
+            feedforwards: Feed-forward twists (B, 3).
+            bounds: Per-wheel ``(lo, hi)``, each (n,) or (B, n); None for ``±q̇_max``.
+            current: The current wheel speeds, (n,) or (B, n), inside the bounds; None for zero.
+
+        Returns:
+            The certified wheel speeds (B, n) and the report; row ``b`` equals
+            ``certify(commands[b], feedforwards[b], bounds=(lo[b], hi[b]), current=current[b])``.
+
+        Raises:
+            ValueError: As :meth:`twist_contributions_batch`, or on bad bounds (naming the row
+                and wheel); nothing changes.
+        """
+        q = self.twist_contributions_batch(commands, feedforwards)
+        rows, n_tasks, n = q.shape
+        box = checked_box(bounds, current, np.full(rows, self._limit), n)
+        if self.strategy == "sns":
+            cmd, ff = np.asarray(commands, np.float64), np.asarray(feedforwards, np.float64)
+            moving = current is not None
+            reports = [
+                self.certify(cmd[b], ff[b], bounds=(box[b, 1], box[b, 2]),
+                             current=box[b, 0] if moving else None)[1]
+                for b in range(rows)
+            ]  # fmt: skip
+            qdot = np.array([r.wheel_cmd for r in reports]).reshape(rows, n)
+            scales = np.array([r.scales for r in reports]).reshape(rows, n_tasks)
+            raw = np.array([r.raw_wheel_cmd for r in reports]).reshape(rows, n)
+            correction = np.array([r.correction_rad_s for r in reports])
+            intervened = np.array([r.intervened for r in reports], dtype=bool)
+        else:
+            qdot, scales, raw = np.empty((rows, n)), np.empty((rows, n_tasks)), np.empty((rows, n))
+            correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
+            changes = q
+            if current is not None:
+                changes = reference_changes(q, box[:, 0], self.carriers())
+                check_finite_rows(changes.reshape(rows, -1), "the tasks' changes from current")
+            with quiet_overflow():
+                certify_box_compiled(
+                    q, changes, box, self._limit, COMPILED_STRATEGIES[self.strategy],
+                    _NEUMAIER_SUM, qdot, scales, raw, correction, intervened,
+                )  # fmt: skip
+        report = BatchSafetyReport(
+            self.task_names, scales, raw, qdot, correction, intervened,
+            (box[:, 1].copy(), box[:, 2].copy()),
+        )  # fmt: skip
+        return qdot, report
 
     def certify_contributions(
-        self, names: Sequence[str], contributions: ArrayLike, tasks: Sequence[Task] | None = None
+        self,
+        names: Sequence[str],
+        contributions: ArrayLike,
+        tasks: Sequence[Task] | None = None,
+        *,
+        bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        current: ArrayLike | None = None,
     ) -> tuple[FloatArray, SafetyReport]:
         """Certify arbitrary prioritized joint contributions (N×n); ``tasks`` for ``sns``.
 
+        ``bounds`` and ``current`` as in :meth:`certify`. With ``current`` the first four rows
+        must be the four tasks of this layer's priority (the controller's, in the order of
+        :func:`~omni_gym.control.controller.task_order`): they carry the current speeds as in
+        :meth:`certify` (:meth:`carriers`); further rows are pure changes.
+
         Raises:
-            ValueError: On contributions that are not a finite non-empty (N, n) array, or
-                ``sns`` without ``tasks``.
+            ValueError: On contributions that are not a finite non-empty (N, n) array, ``sns``
+                without ``tasks``, fewer than four rows with ``current``, or bad bounds.
         """
         if self.strategy == "sns" and tasks is None:
             raise ValueError("the sns strategy needs the tasks with their Jacobians")
         q = checked_contributions(contributions)
-        return self._certify(tuple(names), np.ascontiguousarray(q[None]), tasks)
+        if current is not None and q.shape[0] < 4:
+            raise ValueError(
+                f"with current wheel speeds the first four contributions must be the layer's "
+                f"four tasks {self.task_names}, got {q.shape[0]} rows"
+            )
+        box = self._box(bounds, current)
+        return self._certify(
+            tuple(names), np.ascontiguousarray(q[None]), tasks, box, current is not None
+        )
+
+    def _box(
+        self, bounds: tuple[ArrayLike, ArrayLike] | None, current: ArrayLike | None
+    ) -> FloatArray | None:
+        """The validated box (3, n) around the current speeds, or None for ``±q̇_max``."""
+        if bounds is None and current is None:
+            return None
+        box: FloatArray = checked_box(
+            bounds, current, np.array([self._limit]), self.robot.n_wheels
+        )[0]
+        return box
+
+    def carriers(self) -> list[tuple[int, FloatArray]]:
+        """Which task carries which part of the current speeds (:func:`reference_changes`).
+
+        Task 2 (the first task of the second quantity) carries that quantity's current value,
+        ``J_w⁺J_w r`` position-first or ``J_lv⁺J_lv r`` heading-first; task 0 the rest.
+        """
+        return twist_task_carriers(self.robot, self._position_first)
 
     def _certify(
-        self, names: tuple[str, ...], q: FloatArray, tasks: Sequence[Task] | None
+        self,
+        names: tuple[str, ...],
+        q: FloatArray,
+        tasks: Sequence[Task] | None,
+        box: FloatArray | None,
+        moving: bool,
     ) -> tuple[FloatArray, SafetyReport]:
         """Saturation and report of one stack ``q`` (1, T, n), on the compiled kernels.
 
-        ``sns`` saturates the ``tasks`` (numpy), the other strategies the contributions; the
+        ``sns`` saturates the ``tasks`` (numpy), the other strategies the contributions (their
+        changes from the current speeds if ``moving``) in ``box`` (None: ``±q̇_max``); the
         report (raw sum, correction, intervention) is the same kernel for every strategy.
         """
         _, n_tasks, n = q.shape
@@ -230,17 +382,47 @@ class SafetyLayer:
         with quiet_overflow():
             if self.strategy == "sns":
                 assert tasks is not None  # certify builds them, certify_contributions demands them
-                result = saturate(list(tasks), self._limit, strategy="sns")
+                bounds = None if box is None else (box[1], box[2])
+                current = box[0] if moving and box is not None else None
+                result = saturate(
+                    list(tasks),
+                    self._limit,
+                    "sns",
+                    ik=self.robot.IK,
+                    bounds=bounds,
+                    current=current,
+                )
                 qdot[0], scales[0] = result.qdot, result.scales
                 report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
             else:
                 check_finite_rows(q[0], "qdots")  # the kernel needs finite contributions
                 code = COMPILED_STRATEGIES[self.strategy]
-                certify_compiled(
-                    q, self._limit, code, _NEUMAIER_SUM, qdot, scales, correction, intervened, raw
-                )
+                if box is None:
+                    certify_compiled(
+                        q,
+                        self._limit,
+                        code,
+                        _NEUMAIER_SUM,
+                        qdot,
+                        scales,
+                        correction,
+                        intervened,
+                        raw,
+                    )
+                else:
+                    changes = q
+                    if moving:
+                        changes = reference_changes(q, box[None, 0], self.carriers())
+                        check_finite_rows(changes[0], "the tasks' changes from current")
+                    certify_box_compiled(
+                        q, changes, box[None], self._limit, code, _NEUMAIER_SUM,
+                        qdot, scales, raw, correction, intervened,
+                    )  # fmt: skip
+        lo, hi = (
+            (np.full(n, -self._limit), np.full(n, self._limit)) if box is None else (box[1], box[2])
+        )
         report = SafetyReport(
-            names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0])
+            names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0]), (lo, hi)
         )
         return qdot[0], report
 

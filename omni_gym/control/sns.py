@@ -1,16 +1,46 @@
-"""Saturation in the Null Space (Flacco, De Luca, Khatib), the ``sns`` strategy.
+"""Saturation in the Null Space (Flacco, De Luca, Khatib), the ``sns`` strategy, for wheels.
 
 The multi-task velocity-level algorithm of Flacco, De Luca and Khatib, "Control of redundant
 robots under hard joint constraints: Saturation in the null space", IEEE T-RO 31(3), 2015
 (single-task version: ICRA 2012), with the symmetric bounds ``±c_1`` as the only joint limits.
-Level ``k`` (Jacobian ``J_k``, projector ``P_{k−1}`` onto the null space of the higher levels)
-iterates: compute its command with the saturated joints removed from the projector and held at
-their limits by null-space motion; stop if no joint exceeds its limit; else record the task scale
-factor this saturation set allows (keeping the best one), saturate the most critical joint, and
-stop with the best scale once the rank of ``J_k P̄_k`` drops. The next level uses the augmented
-projector ``P_k``. Consecutive tasks with an identical Jacobian are merged into one level (see
-:func:`saturate_sns`). A level whose ``J_k P_{k−1}`` is rank deficient (more task rows than free
-joints) is executed in the least-squares sense; its scale refers to the commanded target.
+Level ``k`` (Jacobian ``J_k``, projector ``P_{k−1}`` onto the motions the higher levels leave
+free) iterates: compute its command with the saturated joints removed from the projector and held
+at their limits by motion the higher levels leave free; stop if no joint exceeds its limit; else
+record the task scale factor this saturation set allows (keeping the best one), saturate the most
+critical joint, and stop with the best scale once the rank of ``J_k P̄_k`` drops. The next level
+uses the augmented projector ``P_k``. Consecutive tasks with an identical Jacobian are merged
+into one level (see :func:`saturate_sns`). A level whose ``J_k P_{k−1}`` is rank deficient (more
+task rows than free joints) is executed in the least-squares sense; its scale refers to the
+commanded target.
+
+**Wheels are not joints.** For a manipulator, the null space of the whole task stack is free
+self-motion, and SNS uses it to hold saturated joints at their limits. A wheeled robot has only
+three degrees of freedom, its body twist ``t = (v_x, v_y, ω)``; the wheel speeds it can roll
+with are ``q̇ = IK t`` (``IK`` the n×3 inverse kinematics), the *consistent* ones. With ``n > 3``
+wheels the rest of wheel space, ``ker IKᵀ``, moves no task and no body: it is wheels fighting
+each other (slip). So SNS for wheels is SNS on the twist:
+
+- variable ``t ∈ R³``; task ``k`` reads ``A_k t = ẋ_k`` with ``A_k = J_k IK`` (for the robot's
+  tasks, rows of ``J = IK⁺``, ``A_k`` selects twist components, since ``IK⁺ IK = I``);
+- the wheel limits are the ``n`` linear constraints ``−c_1 ≤ IK_i t ≤ c_1``, i.e.
+  ``‖IK t‖∞ ≤ c_1``; "wheel ``i`` saturated" fixes the constraint ``IK_i t = ±c_1``;
+- the algorithm above unchanged, its least-norm solutions taken in the metric of the wheel
+  speeds, ``‖t‖²_M = tᵀ IKᵀIK t = ‖q̇‖²`` (a weighted pseudo-inverse, as SNS allows).
+
+The map ``t ↦ IK t`` is an isometry from ``(R³, M)`` onto ``range(IK)``, so this is exactly
+wheel-space SNS started from ``P_0 = Π = IK IK⁺``, the orthogonal projector onto the consistent
+wheel speeds, instead of ``P_0 = I``: every pseudo-inverse ``(J_k P̄)⁺`` then has its columns in
+``range(P̄) ⊂ range(Π)``; holding a saturated wheel ``i`` at its limit by consistent motion is
+the constraint ``(Π e_i)ᵀ δ = e_iᵀ δ`` on ``δ ∈ range(Π)``, which the projector
+``P̄ = P − (P_S)⁺ P_S`` (rows ``S`` of ``P``) already expresses; and the augmented projectors
+``P_k`` stay inside ``range(Π)``. So the command is consistent by construction (up to roundoff),
+the tasks and the limits are the twist formulation's, and at most three wheels can be saturated
+independently (then the rank test stops the level). That is how it is implemented (one SNS):
+:func:`saturate_sns` takes ``Π`` (from :attr:`~omni_gym.model.robot.OmniRobot.IK`). For three
+wheels ``IK`` is square and invertible, ``range(IK) = R³`` and ``Π = I`` *exactly*, so the
+formula is the same as before, and the code takes ``P_0 = I`` itself (not the rounded product
+``IK IK⁺``): the results are bit for bit today's. Without ``IK`` (``None``) every joint velocity
+counts as consistent: the manipulator case.
 
 Pure numpy (SVDs of small matrices); :func:`omni_gym.control.saturation.saturate` validates the
 stack and calls :func:`saturate_sns`.
@@ -24,10 +54,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omni_gym.control.tasks import SaturationResult, Task, pinv_rank
+from omni_gym.control.tasks import SaturationResult, Task, pinv_rank, shared_jacobian_groups
 from omni_gym.types import BoolArray, FloatArray
 
-__all__ = ["SNS_LIMIT_RTOL", "saturate_sns"]
+__all__ = ["SNS_LIMIT_RTOL", "consistent_projector", "saturate_sns"]
 
 #: SNS may exceed the limit by this relative amount before it counts as a violation; the final
 #: command is clamped to the limit, so the overshoot that reaches the wheels is pure roundoff.
@@ -56,7 +86,34 @@ class _Level:
     rank_tol: float
 
 
-def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
+@dataclass(frozen=True, eq=False)
+class _Limits:
+    """Per-joint bounds in units of ``2^e``, and the same widened by the relative tolerance."""
+
+    lo: FloatArray
+    hi: FloatArray
+    lo_tol: FloatArray
+    hi_tol: FloatArray
+
+    @classmethod
+    def of(cls, lo: FloatArray, hi: FloatArray) -> _Limits:
+        # The tolerance u(1 + rtol) − u is exact (Sterbenz), so for the box ±c the widened
+        # bounds are exactly ±c(1 + rtol), the velocity-only SNS's limit.
+        u = max(float(np.abs(lo).max()), float(np.abs(hi).max()))
+        tol = u * (1.0 + SNS_LIMIT_RTOL) - u
+        return cls(lo, hi, lo - tol, hi + tol)
+
+    def fits(self, q: FloatArray) -> bool:
+        """Whether ``q`` lies within the widened bounds."""
+        return bool(np.all(q <= self.hi_tol) and np.all(q >= self.lo_tol))
+
+
+def saturate_sns(
+    tasks: Sequence[Task],
+    budget: float,
+    consistent: FloatArray | None = None,
+    box: FloatArray | None = None,
+) -> SaturationResult:
     """Multi-task SNS with task scaling, shared-Jacobian tasks merged into one level each.
 
     Consecutive tasks with an identical Jacobian (feedforward and feedback of one quantity) cannot
@@ -73,19 +130,31 @@ def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
     Args:
         tasks: A validated stack, highest priority first, all with the same number of joints.
         budget: The velocity budget ``c_1`` (every joint's limit), ``≥ 0``.
+        consistent: ``Π``, the orthogonal projector onto the consistent wheel speeds
+            (:func:`consistent_projector`), the first level's ``P_0``; None for ``P_0 = I``.
+        box: Per-joint box bounds (:mod:`omni_gym.control.bounds`): rows ``r`` (the current
+            speeds), ``lo``, ``hi`` (3, n), ``lo ≤ r ≤ hi``, within ``±budget``; None for
+            ``±budget`` around 0. Each task's change from ``r`` is scaled: level ``k`` aims at
+            ``J_k r`` plus its sub-tasks' changes, the first sub-task's being ``ẋ − J_k r``.
 
     Returns:
-        The command (``‖qdot‖∞ ≤ budget``) and one scale per task; no capacities.
+        The command (``‖qdot‖∞ ≤ budget``, inside the box) and one scale per task; no
+        capacities.
     """
     n = tasks[0].n_joints
     # Work in units of 2^e, the budget's binade (exact scaling), so that c is about 1.
     e = math.frexp(budget)[1]
     c = math.ldexp(budget, -e)
+    if box is None:
+        lim = _Limits.of(np.full(n, -c), np.full(n, c))
+        qdot = np.zeros(n)
+    else:
+        lim = _Limits.of(np.ldexp(box[1], -e), np.ldexp(box[2], -e))
+        qdot = np.ldexp(box[0], -e)
     scales = np.zeros(len(tasks))
-    qdot = np.zeros(n)
-    projector = np.eye(n)
-    top = True
-    for group in _shared_jacobian_groups(tasks):
+    projector = np.eye(n) if consistent is None else consistent
+    top = consistent is None  # P_0 = I: the top level needs no projection
+    for group in shared_jacobian_groups(tasks):
         jac = tasks[group[0]].jacobian
         level = _Level(
             jac,
@@ -93,12 +162,18 @@ def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
             tasks[group[0]].pinv if top else None,
             _RANK_RTOL * float(np.linalg.norm(jac)),  # Frobenius: no SVD, within √m of ‖J‖₂
         )
+        changes = [tasks[k].target for k in group]
+        offset = None
+        if box is not None:
+            current = jac @ box[0]  # the quantity's current value J_k r
+            changes[0] = changes[0] - current
+            offset = np.ldexp(current, -e)
         if not top and np.linalg.norm(jac @ projector) <= level.rank_tol:
             # No freedom left by the higher levels: nothing of this level can be executed.
-            scales[group] = [float(not np.any(tasks[k].target)) for k in group]
+            scales[group] = [float(not np.any(x)) for x in changes]
             continue
-        targets = [_sns_target(tasks[k].target, e) for k in group]
-        solved = _sns_group(level, targets, qdot, c)
+        targets = [_sns_target(x, e) for x in changes]
+        solved = _sns_group(level, targets, offset, qdot, lim)
         if solved is None:
             continue  # dropped: scales stay 0 and P_k = P_{k−1}
         qdot, group_scales = solved
@@ -106,8 +181,28 @@ def saturate_sns(tasks: Sequence[Task], budget: float) -> SaturationResult:
         projector = _augmented_projector(level)
         top = False
     with np.errstate(over="ignore"):
-        out = np.clip(np.ldexp(qdot, e), -budget, budget)
+        if box is None:
+            out = np.clip(np.ldexp(qdot, e), -budget, budget)
+        else:
+            out = np.clip(np.ldexp(qdot, e), box[1], box[2])
     return SaturationResult(out, scales, None, "sns")
+
+
+def consistent_projector(ik: FloatArray) -> FloatArray | None:
+    """``Π = IK IK⁺``, the projector onto the consistent wheel speeds; None where ``Π = I``.
+
+    Args:
+        ik: A validated inverse kinematics (n×k), finite.
+
+    Returns:
+        None if ``IK`` has rank n (every wheel-speed vector is consistent: ``Π = I`` exactly,
+        e.g. three omni wheels), else the symmetric ``Π`` (n×n).
+    """
+    pinv, rank = pinv_rank(ik, max(ik.shape) * float(np.finfo(np.float64).eps), relative=True)
+    if rank >= ik.shape[0]:
+        return None
+    p = ik @ pinv
+    return np.asarray(0.5 * (p + p.T), dtype=np.float64)
 
 
 def _sns_target(target: FloatArray, e: int) -> tuple[FloatArray, int]:
@@ -121,46 +216,41 @@ def _sns_target(target: FloatArray, e: int) -> tuple[FloatArray, int]:
     return np.ldexp(target, -(e + shift)), shift
 
 
-def _shared_jacobian_groups(tasks: Sequence[Task]) -> list[list[int]]:
-    """Indices of consecutive tasks with an identical Jacobian, one list per SNS level."""
-    groups = [[0]]
-    for k in range(1, len(tasks)):
-        a, b = tasks[groups[-1][0]].jacobian, tasks[k].jacobian
-        if a is b or (a.shape == b.shape and np.array_equal(a, b)):
-            groups[-1].append(k)
-        else:
-            groups.append([k])
-    return groups
-
-
 def _sns_group(
-    level: _Level, targets: list[tuple[FloatArray, int]], q_prev: FloatArray, c: float
+    level: _Level,
+    targets: list[tuple[FloatArray, int]],
+    offset: FloatArray | None,
+    q_prev: FloatArray,
+    lim: _Limits,
 ) -> tuple[FloatArray, list[float]] | None:
     """One SNS level made of sub-tasks sharing its Jacobian, scaled lowest sub-task first.
 
     Args:
         level: The level's Jacobian and projector.
-        targets: Per sub-task, by priority, the target and its extra exponent (:func:`_sns_target`).
+        targets: Per sub-task, by priority, the target (its change, with a box) and its extra
+            exponent (:func:`_sns_target`).
+        offset: The level's current value ``J_k r`` (with a box), added to the fixed target.
         q_prev: The command of the higher levels.
-        c: The budget.
+        lim: The joint bounds.
 
     Returns:
         The command after this level and one scale per sub-task, or None if the level is
         infeasible even with every sub-task dropped.
     """
     zero = np.zeros_like(targets[0][0])
+    start = zero if offset is None else offset
     active = [k for k, (x, _) in enumerate(targets) if np.any(x != 0.0)]
     if not active:
-        solved = _sns_level(level, zero, zero, q_prev, c)
+        solved = _sns_level(level, start, zero, q_prev, lim)
         return None if solved is None else (solved[0], [1.0] * len(targets))
     for pos in range(len(active) - 1, -1, -1):
         if any(targets[k][1] > 0 for k in active[:pos]):
             continue  # a target beyond 2^_SNS_SPAN budgets cannot be met in full
-        fixed = zero
+        fixed = start
         for k in active[:pos]:
             fixed = fixed + targets[k][0]
         x_scaled, shift = targets[active[pos]]
-        solved = _sns_level(level, fixed, x_scaled, q_prev, c)
+        solved = _sns_level(level, fixed, x_scaled, q_prev, lim)
         if solved is not None:
             scales = [1.0] * len(targets)
             scales[active[pos]] = math.ldexp(solved[1], -shift)
@@ -171,7 +261,7 @@ def _sns_group(
 
 
 def _sns_level(
-    level: _Level, x_fixed: FloatArray, x_scaled: FloatArray, q_prev: FloatArray, c: float
+    level: _Level, x_fixed: FloatArray, x_scaled: FloatArray, q_prev: FloatArray, lim: _Limits
 ) -> tuple[FloatArray, float] | None:
     """SNS iteration of one priority level k, T-RO 2015 (multi-task algorithm, velocity level).
 
@@ -181,7 +271,8 @@ def _sns_level(
     higher levels; stop if it fits; else record the task scale factor this saturation set allows
     (keeping the best, ``s*``), saturate the most critical joint, and stop when the rank of
     ``J_k P̄_k`` drops (then ``s*`` is the answer). The rank is compared with that of the
-    unsaturated ``J_k P_{k−1}`` (``m_k`` in the paper when the level is full rank).
+    unsaturated ``J_k P_{k−1}`` (``m_k`` in the paper when the level is full rank). The joint
+    limits are the box ``[lo_i, hi_i]`` (the acceleration-level SNS's box; ``±c`` without one).
 
     Returns:
         The command and the scale, or None if no saturation set admits an ``s ∈ [0, 1]``.
@@ -189,7 +280,6 @@ def _sns_level(
     n = q_prev.size
     saturated = np.zeros(n, dtype=bool)
     q_null = np.zeros(n)
-    limit = c * (1.0 + SNS_LIMIT_RTOL)
     best: tuple[FloatArray, float] | None = None
     full_rank = -1
     for _ in range(n + 1):
@@ -202,17 +292,18 @@ def _sns_level(
         b = base + jp_pinv @ (x_fixed - level.jacobian @ base)  # the command at s = 0
         a = jp_pinv @ x_scaled  # its change per unit of s
         q_full = a + b
-        if np.abs(q_full).max() <= limit:
+        if lim.fits(q_full):
             return q_full, 1.0
-        s, feasible, critical = _task_scaling_factor(a, b, q_full, saturated, c, limit)
+        s, feasible, critical = _task_scaling_factor(a, b, q_full, saturated, lim)
         if feasible and (best is None or s > best[1]):
             candidate = b + s * a
-            if np.abs(candidate).max() <= limit:
+            if lim.fits(candidate):
                 best = (candidate, s)
         if critical < 0:
             break
         saturated[critical] = True
-        q_null[critical] = math.copysign(c, q_full[critical])
+        over = q_full[critical] > lim.hi_tol[critical]
+        q_null[critical] = lim.hi[critical] if over else lim.lo[critical]
     return best
 
 
@@ -247,10 +338,9 @@ def _task_scaling_factor(
     b: FloatArray,
     q_full: FloatArray,
     saturated: BoolArray,
-    c: float,
-    limit: float,
+    lim: _Limits,
 ) -> tuple[float, bool, int]:
-    """Largest ``s ∈ [0, 1]`` with ``|a_i s + b_i| ≤ c`` for all joints, and the critical joint.
+    """Largest ``s ∈ [0, 1]`` with ``lo_i ≤ a_i s + b_i ≤ hi_i`` on every joint; the critical one.
 
     Generalizes the paper's getTaskScalingFactor: the most critical joint is the unsaturated
     joint, among those over the limit at ``s = 1``, whose bound on ``s`` is smallest; a joint that
@@ -262,16 +352,19 @@ def _task_scaling_factor(
     lo, hi = -math.inf, math.inf
     critical, critical_bound = -1, math.inf
     tiny = _DIRECTION_RTOL * float(np.abs(a).max())
-    for i, (ai, bi, qi, sat) in enumerate(
-        zip(a.tolist(), b.tolist(), q_full.tolist(), saturated.tolist(), strict=True)
+    columns = (a, b, q_full, lim.lo, lim.hi, lim.lo_tol, lim.hi_tol)
+    for i, (ai, bi, qi, low, high, low_tol, high_tol) in enumerate(
+        zip(*(col.tolist() for col in columns), strict=True)
     ):
         if abs(ai) <= tiny:
-            bound_lo, bound_hi = -math.inf, (math.inf if abs(bi) <= limit else -math.inf)
+            inside = low_tol <= bi <= high_tol
+            bound_lo, bound_hi = -math.inf, (math.inf if inside else -math.inf)
         else:
-            s1, s2 = (-c - bi) / ai, (c - bi) / ai
+            s1, s2 = (low - bi) / ai, (high - bi) / ai
             bound_lo, bound_hi = min(s1, s2), max(s1, s2)
         lo, hi = max(lo, bound_lo), min(hi, bound_hi)
-        if not sat and abs(qi) > limit and bound_hi < critical_bound:
+        over = qi > high_tol or qi < low_tol
+        if not saturated[i] and over and bound_hi < critical_bound:
             critical, critical_bound = i, bound_hi
     s = min(hi, 1.0)
     feasible = s >= max(lo, 0.0) - _SCALE_SLACK
