@@ -121,6 +121,12 @@ class EnvConfig:
         lookahead_steps: Future reference samples in the observation, in steps ahead.
         reward_weights: Weights of the reward terms.
         physics: Overrides of :class:`omni_gym.sim.physics.PhysicsParams` fields.
+        wheel_accel_limit_rad_s2: The wheels' available acceleration ``a_i`` (rad/s², issue 11):
+            ``None`` (default) for velocity limits only (the paper), ``"auto"`` for the value
+            derived from the physics (:func:`omni_gym.sim.accel.wheel_accel_limit`), or a
+            positive number. With it the safety layer (safe and residual modes) certifies against
+            the box ``[max(−q̇_max, r_i − a_i T), min(q̇_max, r_i + a_i T)]`` around the measured
+            wheel speeds ``r`` (clipped to ``±q̇_max``).
     """
 
     robot: str | Mapping[str, Any] = "paper3"
@@ -147,6 +153,7 @@ class EnvConfig:
     lookahead_steps: tuple[int, ...] = (5, 10, 20)
     reward_weights: RewardWeights = field(default_factory=RewardWeights)
     physics: Mapping[str, Any] = field(default_factory=dict)
+    wheel_accel_limit_rad_s2: float | str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.trajectory, str) or self.trajectory not in TRAJECTORIES:
@@ -182,6 +189,16 @@ class EnvConfig:
         if self.wheel_speed_limit_rad_s is not None:
             limit = _finite("wheel_speed_limit_rad_s", self.wheel_speed_limit_rad_s, positive=True)
             object.__setattr__(self, "wheel_speed_limit_rad_s", limit)
+        accel = self.wheel_accel_limit_rad_s2
+        if isinstance(accel, str):
+            if accel != "auto":
+                raise ValueError(
+                    f"wheel_accel_limit_rad_s2 must be None, 'auto' or a positive number, "
+                    f"got {accel!r}"
+                )
+        elif accel is not None:
+            accel = _finite("wheel_accel_limit_rad_s2", accel, positive=True)
+            object.__setattr__(self, "wheel_accel_limit_rad_s2", accel)
         if isinstance(self.robot, Mapping):
             object.__setattr__(self, "robot", dict(self.robot))
         robot_design(self.robot)  # validates the name or the layout

@@ -79,6 +79,7 @@ from omni_gym.envs.step_math import (
     step_constants,
     twist_wheel_commands,
 )
+from omni_gym.envs.wheel_box import accel_step, box_kwargs, wheel_box
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
@@ -108,6 +109,7 @@ class Sensed:
     wall_contact: BoolArray
     slip: FloatArray
     rows: FloatArray
+    torque_saturated: FloatArray
 
 
 class TrackingCore:
@@ -153,6 +155,8 @@ class TrackingCore:
         if mode != "direct":
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
         self._position_first = cfg.priority == "position"
+        # a_i T per wheel with the option wheel_accel_limit_rad_s2, else None (velocity only).
+        self.accel_step = accel_step(cfg, self.true_robot, self.physics_params)
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.
@@ -392,6 +396,7 @@ class TrackingCore:
             phys.wall_contact,
             phys.wheel_slip_m_s,
             sensed,
+            phys.torque_saturated_share,
         )
 
     # -------------------------------------------------------------------- state
@@ -516,6 +521,11 @@ class TrackingCore:
         layer = self.safety_layer
         assert layer is not None
         flat = self._flat(None)
+        box, kw = None, []
+        if self.accel_step is not None:
+            limit = layer.robot.wheel_speed_limit_rad_s
+            box = wheel_box(self._wheels, self.accel_step, limit)
+            kw = box_kwargs(box, limit)
         if self.mode == "safe":
             c, s = self._cos, self._sin
             vx, vy = self._flat_vel.take(flat, axis=0).T
@@ -524,6 +534,11 @@ class TrackingCore:
             np.add(-s * vx, c * vy, out=ff_t[1])
             self._flat_rate.take(flat, out=ff_t[2])
             ff = ff_t.T
+            if kw:
+                return self._boxed(
+                    box,
+                    self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
+                )
             if layer.strategy == "sns":
                 return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))
             # The layer's own robot and priority, as the single env's layer.certify uses them
@@ -545,12 +560,32 @@ class TrackingCore:
         q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
         q = np.concatenate([contributions, q_res[:, None, :]], axis=1)
         names = (*self.controller.task_names, "residual")
+        if kw:
+            sns = layer.strategy == "sns"
+            return self._boxed(
+                box,
+                self._certify_each(
+                    skip,
+                    lambda i: layer.certify_contributions(
+                        names, q[i], self._residual_tasks(i, a[i]) if sns else None, **kw[i]
+                    ),
+                ),
+            )
         if layer.strategy == "sns":
             return self._certify_each(
                 skip,
                 lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
             )
         return self._certify_batch(names, q)
+
+    @staticmethod
+    def _boxed(
+        box: FloatArray | None, certified: tuple[FloatArray, dict[str, Any]]
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """The certificate with the boxes ``(lo, hi)`` (N, 2, n) in the report."""
+        assert box is not None
+        certified[1]["bounds"] = box[:, 1:]
+        return certified
 
     def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
         """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""

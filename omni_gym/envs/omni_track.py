@@ -139,11 +139,14 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     Every step: ``t`` (s), ``e_pos`` (m), ``e_heading`` (rad), ``wheel_cmd`` (what reached the
     actuators, rad/s), ``wheel_applied`` (after the actuator's clip), ``wheel_measured``,
     ``wheel_slip`` (m/s per wheel: the rim speed ahead of the floor at the contact, along the
-    wheel's constrained direction; zero while a wheel rolls),
+    wheel's constrained direction; zero while a wheel rolls), ``torque_saturated`` (the share
+    of wheel-substeps of the period with the motor at ``±τ_max``, in ``[0, 1]``),
     ``clipped`` (the actuator clipped), ``wall_contact``, ``cost`` (1.0 when the actuator
     clipped or the robot touched a wall, else 0.0), ``action_clipped``, ``reward_terms``, and
     behind the safety layer ``safety`` (``scales`` per task, ``task_names``, ``intervened``,
-    ``correction`` = ``‖q̇_cert − q̇_raw‖∞`` in rad/s).
+    ``correction`` = ``‖q̇_cert − q̇_raw‖∞`` in rad/s; with ``wheel_accel_limit_rad_s2`` also
+    ``bounds``, the box ``(lo, hi)`` the command was certified against, which holds
+    ``wheel_cmd``).
 
     ## Arguments
 
@@ -275,6 +278,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             "wheel_applied": out.applied[0],
             "wheel_measured": out.measured_wheels[0],
             "wheel_slip": out.slip[0],
+            "torque_saturated": float(out.torque_saturated[0]),
             "clipped": clipped,
             "wall_contact": wall,
             "cost": 1.0 if (clipped or wall) else 0.0,
@@ -288,6 +292,9 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 "intervened": bool(safety["intervened"][0]),
                 "correction": float(safety["correction"][0]),
             }
+            if "bounds" in safety:
+                lo, hi = safety["bounds"][0]
+                info["safety"]["bounds"] = (lo, hi)
         self._last_info = info
         if self.render_mode == "human":
             self.render()

@@ -284,6 +284,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                 ("wheel_applied", out.applied),
                 ("wheel_measured", out.measured_wheels),
                 ("wheel_slip", out.slip),
+                ("torque_saturated", out.torque_saturated),
                 ("clipped", out.clipped),
                 ("wall_contact", out.wall_contact),
                 ("cost", cost),

@@ -147,10 +147,12 @@ class BatchOmniPhysics:
         # The next step writes these, then each pair swaps (no allocation per step).
         self._u_next = np.zeros((nenv, n))
         self._clipped_next = np.zeros(nenv, dtype=bool)
+        self._saturated_next = np.zeros(nenv)
         self._contact_next = np.zeros(nenv, dtype=bool)
         self._walled = np.zeros(nenv, dtype=bool)  # scratch: robots near a wall this period
         self._backup = np.zeros((nenv, 6 + 2 * n))  # scratch: the state before the period
         self._clipped = np.zeros(nenv, dtype=bool)
+        self._saturated = np.zeros(nenv)  # wheel-substeps at ±τ_max in the last period
         self._contact = np.zeros(nenv, dtype=bool)
         self._steps = np.zeros(nenv, dtype=np.int64)
         c = self._constants
@@ -226,6 +228,7 @@ class BatchOmniPhysics:
         self._yi[idx] = 0.0
         self._u[idx] = 0.0
         self._clipped[idx] = False
+        self._saturated[idx] = 0.0
         self._contact[idx] = False
         self._steps[idx] = 0
         self._world.release(idx)  # no contact history survives a reset
@@ -245,17 +248,18 @@ class BatchOmniPhysics:
         cmd = _float_rows(wheel_cmd, self.num_envs, self.n_wheels, "wheel_cmd")
         k, world = self._kernel, self._world
         u, clipped, contact = self._u_next, self._clipped_next, self._contact_next
+        saturated = self._saturated_next
         walled = self._walled
         try:
             status = free_periods(
                 k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
-                self._backup, self.contact_free_fast_path,
+                self._backup, self.contact_free_fast_path, saturated,
             )  # fmt: skip
             if status >= 0 and len(world.members):  # free robots leave the space
                 world.release(np.flatnonzero(~walled))
             if status > 0:
                 world.admit(np.flatnonzero(walled), self._pos, self._vel)
-                if not self._walled_period(u, contact):
+                if not self._walled_period(u, contact, saturated):
                     status = STEP_DIVERGED
         except (ValueError, ArithmeticError) as exc:  # interpreted: math.cos(inf) and the like
             self._diverged(exc)
@@ -266,10 +270,11 @@ class BatchOmniPhysics:
             self._diverged(None)
         self._u_next, self._u = self._u, u
         self._clipped_next, self._clipped = self._clipped, clipped
+        self._saturated_next, self._saturated = self._saturated, saturated
         self._contact_next, self._contact = self._contact, contact
         self._steps += 1
 
-    def _walled_period(self, u: FloatArray, contact: BoolArray) -> bool:
+    def _walled_period(self, u: FloatArray, contact: BoolArray, saturated: FloatArray) -> bool:
         """The period of the robots near a wall, substep by substep through pymunk.
 
         Returns:
@@ -283,7 +288,7 @@ class BatchOmniPhysics:
         dt = float(k.scalars[DT])
         pos, vel, q, yi, forces = self._pos, self._vel, self._q, self._yi, world.force_records
         for _ in range(int(k.scalars[SUBSTEPS])):
-            if not walled_substep(k, rows, slots, pos, vel, q, yi, u, st, lam, forces):
+            if not walled_substep(k, rows, slots, pos, vel, q, yi, u, st, lam, forces, saturated):
                 return False
             records = world.step(dt)
             read_back(k, rows, slots, records, offsets, pos, vel, contact)
@@ -359,6 +364,15 @@ class BatchOmniPhysics:
         return self._clipped.copy()
 
     @property
+    def torque_saturated_share(self) -> FloatArray:
+        """Per robot, the share of wheel-substeps of the last period with the motor at ``±τ_max``.
+
+        Counted in the compiled substep (:func:`~omni_gym.sim.traction.free_periods`,
+        :func:`~omni_gym.sim.traction.walled_substep`), in ``[0, 1]``; 0 before any step.
+        """
+        return self._saturated / (self.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
+
+    @property
     def wall_contact(self) -> BoolArray:
         """Whether each chassis touched a wall (within 1 mm) in the last step, (N,)."""
         return self._contact.copy()
@@ -386,7 +400,8 @@ class BatchOmniPhysics:
         out = BatchOmniPhysics(
             self.robot, self.params, 1, contact_free_fast_path=self.contact_free_fast_path
         )
-        for name in ("_pos", "_vel", "_q", "_yi", "_u", "_clipped", "_contact", "_steps"):
+        names = ("_pos", "_vel", "_q", "_yi", "_u", "_clipped", "_saturated", "_contact", "_steps")
+        for name in names:
             getattr(out, name)[0] = getattr(self, name)[i]
         out._world = self._world.extract(i)
         return out

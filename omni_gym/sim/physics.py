@@ -208,6 +208,11 @@ class OmniPhysics:
         return row
 
     @property
+    def torque_saturated_share(self) -> float:
+        """Share of wheel-substeps of the last period with the motor at ``±τ_max``."""
+        return float(self._batch.torque_saturated_share[0])
+
+    @property
     def integral_torques_nm(self) -> FloatArray:
         """PI integrator states ``y_i`` (N·m), shape ``(n,)``."""
         row: FloatArray = self._batch.integral_torques_nm[0]

@@ -486,6 +486,7 @@ def free_periods(
     contact: BoolArray,
     backup: FloatArray,
     contact_free_fast_path: bool,
+    saturated: FloatArray,
 ) -> int:
     """The start of one control period of every robot, and the whole period of the free ones.
 
@@ -507,6 +508,9 @@ def free_periods(
         backup: Out ``(N, 6 + 2n)``: the state before the period (pose, velocity, wheel
             speeds, integrators), for the caller to restore if the period diverges.
         contact_free_fast_path: ``False`` leaves every robot for pymunk.
+        saturated: Out ``(N,)``: the wheel-substeps of the period with the motor at
+            ``±τ_max`` (cleared for every robot; the walled period adds its own,
+            :func:`walled_substep`).
 
     Returns:
         The number of robots left for pymunk (``≥ 0``); :data:`STEP_DIVERGED` if some free
@@ -534,6 +538,7 @@ def free_periods(
             backup[r, 6 + i] = q[r, i]
             backup[r, 6 + n + i] = yi[r, i]
         contact[r] = False
+        saturated[r] = 0.0
         any_clip = False
         for i in range(n):
             v = cmd[r, i]
@@ -559,6 +564,9 @@ def free_periods(
             work[WORK_LAM, i] = 0.0
         for _ in range(substeps):
             fx, fy, tq = traction_substep(k, a, vx, vy, w, q, yi, u, r, st, sat, work, n)
+            for i in range(n):
+                if sat[i] != 0:
+                    saturated[r] += 1.0
             px += vx * dt
             py += vy * dt
             a += w * dt
@@ -607,6 +615,7 @@ def walled_substep(
     st: IntArray,
     lam: FloatArray,
     forces: FloatArray,
+    saturated: FloatArray,
 ) -> bool:
     """Steps 1-8 and the force of step 9 of one substep for the robots ``rows`` near a wall.
 
@@ -625,6 +634,7 @@ def walled_substep(
         lam: Last impulses ``(N, n)`` (the Gauss-Seidel warm start), updated.
         forces: Out: pymunk's force records, ``(F_x, F_y, τ)`` of robot ``rows[j]`` in record
             ``slots[j]``.
+        saturated: ``(N,)``, adds the substep's wheels with the motor at ``±τ_max``.
 
     Returns:
         Whether every force is finite.
@@ -645,6 +655,8 @@ def walled_substep(
         for i in range(n):
             lam[r, i] = work[WORK_LAM, i]
             st[r, i] = wst[i]
+            if sat[i] != 0:
+                saturated[r] += 1.0
         slot = slots[j]
         forces[slot, 0], forces[slot, 1], forces[slot, 2] = fx, fy, tq
         if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tq)):
