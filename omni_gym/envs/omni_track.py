@@ -292,9 +292,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 "intervened": bool(safety["intervened"][0]),
                 "correction": float(safety["correction"][0]),
             }
-            if "bounds" in safety:
-                lo, hi = safety["bounds"][0]
-                info["safety"]["bounds"] = (lo, hi)
+            if "bounds" in safety:  # (2, n): lo, hi = info["safety"]["bounds"]
+                info["safety"]["bounds"] = safety["bounds"][0]
         self._last_info = info
         if self.render_mode == "human":
             self.render()

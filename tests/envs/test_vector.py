@@ -165,6 +165,26 @@ EQUIVALENCE_CASES = [
         {**SHORT, "strategy": "uniform", "trajectory": "figure_eight"},
         id="residual-uniform-eight",
     ),
+    pytest.param(
+        "OmniTrackSafe-v0",
+        {**SHORT, "strategy": "paper", "wheel_accel_limit_rad_s2": "auto"},
+        id="safe-paper-box",
+    ),
+    pytest.param(
+        "OmniTrackSafe-v0",
+        {**SHORT, "strategy": "sns", "robot": "omni4", "wheel_accel_limit_rad_s2": 30.0},
+        id="safe-sns-omni4-box",
+    ),
+    pytest.param(
+        "OmniTrackResidual-v0",
+        {**SHORT, "strategy": "margin", "robot": "mecanum4", "wheel_accel_limit_rad_s2": "auto"},
+        id="residual-margin-mecanum4-box",
+    ),
+    pytest.param(
+        "OmniTrackResidual-v0",
+        {**SHORT, "strategy": "sns", "priority": "heading", "wheel_accel_limit_rad_s2": "auto"},
+        id="residual-sns-box",
+    ),
 ]
 
 
@@ -192,7 +212,9 @@ def test_matches_sync_vector_env_of_single_envs_bit_for_bit(
         ends += int(np.sum(out_b[2] | out_b[3]))
         terminations += int(np.sum(out_b[2]))
     assert ends >= n  # every robot went through at least one autoreset
-    if env_id != "OmniTrackResidual-v0":  # the controller holds the residual env's robot
+    # The controller holds the residual env's robot; the box's acceleration limit keeps the
+    # robot from driving that far off within these steps.
+    if env_id != "OmniTrackResidual-v0" and "wheel_accel_limit_rad_s2" not in kwargs:
         assert terminations > 0
 
 
