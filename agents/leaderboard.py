@@ -122,7 +122,10 @@ def markdown(
         "time after which its error stays below 5 cm / 0.05 rad (censored at the episode length; "
         "'settled' = share of episodes that settled); clipped steps: the actuator clipped a "
         "command; safety active: the safety layer changed the command; slipping steps: some "
-        "wheel slipped faster than 1 cm/s over the floor."
+        "wheel slipped faster than 1 cm/s over the floor; torque-saturated: share of the "
+        "wheel-substeps with a motor at its torque limit; Δq̇ direction error: mean angle between "
+        "the commanded and the realised change of the wheel speeds, over the steps in which the "
+        "command changes."
     )
     return "\n".join(lines) + "\n"
 

@@ -28,6 +28,8 @@ DETAIL_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("clipped steps", "clip_frac", "pct"),
     ("safety active", "intervention_rate", "pct"),
     ("slipping steps", "slip_frac", "pct"),
+    ("torque-saturated", "torque_sat_frac", "pct"),
+    ("Δq̇ direction error [rad]", "direction_error_rad", "sig"),
     ("return", "episode_return", "fix1"),
 )
 #: Header of the per-scenario tables.

@@ -24,6 +24,15 @@ Definitions (``e_k`` the true error after step ``k``, ``t_k`` its time):
 - ``slip_frac``: fraction of steps in which some wheel slips faster than
   :data:`SLIP_THRESHOLD_M_S` (1 cm/s) over the floor, ``max_i |info["wheel_slip"]_i|``; NaN
   when the infos carry no ``wheel_slip``.
+- ``torque_sat_frac``: mean over the steps of ``info["torque_saturated"]``, the share of the
+  period's wheel-substeps with the motor at ``±τ_max``; NaN when the infos carry none.
+- ``direction_error_rad``: how the motors distort the direction of a commanded change (issue
+  11). At step ``k ≥ 1`` the command asks the wheels to change by ``δc_k = q̇_cmd,k − q̇_k−1``
+  (``q̇`` the measured speeds, ``info["wheel_measured"]``) and they change by
+  ``δm_k = q̇_k − q̇_k−1``; the metric is the mean angle ``arccos(δc·δm / (‖δc‖ ‖δm‖))`` over the
+  steps in which the command changes (``‖q̇_cmd,k − q̇_cmd,k−1‖ >``
+  :data:`COMMAND_CHANGE_THRESHOLD_RAD_S`) and both changes exceed that threshold; NaN when no
+  step qualifies or the infos carry no ``wheel_measured``.
 - ``episode_return``: sum of the rewards; ``length``: number of steps; ``terminated``: the episode
   ended early (position error past ``max_position_error_m``).
 
@@ -60,6 +69,9 @@ PRIORITY_NAMES = ("position", "heading")
 #: A wheel slipping faster than this over the floor (m/s) counts in ``slip_frac``; a rolling
 #: wheel's slip at the end of a period is a few mm/s at most (the chassis turns during a substep).
 SLIP_THRESHOLD_M_S = 0.01
+#: A command change (rad/s, ∞-norm over the wheels) below this is no change for
+#: ``direction_error_rad``: the angle of a vanishing change is noise.
+COMMAND_CHANGE_THRESHOLD_RAD_S = 1e-3
 
 
 @dataclass(frozen=True)
@@ -83,6 +95,8 @@ class EpisodeMetrics:
     clip_frac: float
     intervention_rate: float
     slip_frac: float
+    torque_sat_frac: float
+    direction_error_rad: float
 
     def as_dict(self) -> dict[str, float | int | bool]:
         """Plain data (JSON-ready)."""
@@ -189,6 +203,10 @@ def episode_metrics(
         slip_frac = float(np.mean(np.array(slip) > SLIP_THRESHOLD_M_S))
     else:
         slip_frac = math.nan
+    if "torque_saturated" in infos[0]:
+        torque_sat_frac = float(np.mean([float(i["torque_saturated"]) for i in infos]))
+    else:
+        torque_sat_frac = math.nan
     ts_pos, settled_pos = settling_time(t, e_pos, position_threshold_m)
     ts_head, settled_head = settling_time(t, e_head, heading_threshold_rad)
     high_pos = priority == "position"
@@ -211,7 +229,27 @@ def episode_metrics(
         clip_frac=float(np.mean(clipped)),
         intervention_rate=float(np.mean(intervened)),
         slip_frac=slip_frac,
+        torque_sat_frac=torque_sat_frac,
+        direction_error_rad=direction_error(infos),
     )
+
+
+def direction_error(infos: Sequence[Mapping[str, Any]]) -> float:
+    """``direction_error_rad`` of the module docstring (NaN without ``wheel_measured``)."""
+    if "wheel_measured" not in infos[0] or len(infos) < 2:
+        return math.nan
+    cmd = np.array([np.asarray(i["wheel_cmd"], dtype=np.float64) for i in infos])
+    meas = np.array([np.asarray(i["wheel_measured"], dtype=np.float64) for i in infos])
+    asked = cmd[1:] - meas[:-1]
+    done = meas[1:] - meas[:-1]
+    eps = COMMAND_CHANGE_THRESHOLD_RAD_S
+    changed = np.max(np.abs(cmd[1:] - cmd[:-1]), axis=1) > eps
+    use = changed & (np.max(np.abs(asked), axis=1) > eps) & (np.max(np.abs(done), axis=1) > eps)
+    if not use.any():
+        return math.nan
+    a, d = asked[use], done[use]
+    cos = np.sum(a * d, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(d, axis=1))
+    return float(np.mean(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
 def aggregate(episodes: Sequence[EpisodeMetrics]) -> dict[str, MeanStd]:
@@ -230,12 +268,14 @@ def aggregate(episodes: Sequence[EpisodeMetrics]) -> dict[str, MeanStd]:
 
 
 __all__ = [
+    "COMMAND_CHANGE_THRESHOLD_RAD_S",
     "HEADING_SETTLING_THRESHOLD_RAD",
     "METRIC_NAMES",
     "POSITION_SETTLING_THRESHOLD_M",
     "EpisodeMetrics",
     "MeanStd",
     "aggregate",
+    "direction_error",
     "episode_metrics",
     "settling_time",
 ]

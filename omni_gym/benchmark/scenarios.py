@@ -43,6 +43,17 @@ FIGURE_EIGHT_FAST_SPEED_RAD_S = 0.2388
 MECANUM_FIGURE_EIGHT_SPEED_RAD_S = 0.225
 #: Friction coefficient of ``mecanum_low_grip`` (a dusty or polished floor).
 LOW_GRIP_FRICTION = 0.3
+#: Friction coefficient of ``low_grip`` (issue 11): below it the traction, not the motors,
+#: limits the paper robot's wheel acceleration (20 rad/s² against the motors' 42, see
+#: :mod:`omni_gym.sim.accel`).
+PAPER_LOW_GRIP_FRICTION = 0.25
+#: ``sharp_corners``: a square of half-side 0.8 m with corners of radius 2 cm at 0.2 m/s (peak
+#: position feed-forward 4.0 rad/s, 92 % of eq. (28)'s ``q̇_max/2``). In a corner the reference
+#: accelerates by ``v²/r_c = 2`` m/s² at once, a feed-forward change of about 2 rad/s per period
+#: per wheel, as much as the paper robot's wheels gain in one period (``a T = 2.1`` rad/s).
+SHARP_CORNERS_HALF_SIDE_M = 0.8
+SHARP_CORNERS_RADIUS_M = 0.02
+SHARP_CORNERS_SPEED_M_S = 0.2
 
 
 @dataclass(frozen=True)
@@ -137,6 +148,12 @@ class Scenario:
 
 def _scenarios() -> dict[str, Scenario]:
     half_pi = math.pi / 2.0
+    paper_circle = {
+        "trajectory": "circle",
+        "wheel_speed_limit_rad_s": PAPER_WHEEL_SPEED_LIMIT_RAD_S,
+        "initial_position_offset_m": (1.5, 1.5),
+        "initial_heading_offset_rad": (half_pi, half_pi),
+    }
     items = [
         Scenario(
             name="paper_circle",
@@ -146,12 +163,7 @@ def _scenarios() -> dict[str, Scenario]:
                 "heading, q̇_max = 8.7 rad/s, started 1.5 m off with a 90° heading error, so the "
                 "feedback tasks saturate at the start."
             ),
-            env_kwargs={
-                "trajectory": "circle",
-                "wheel_speed_limit_rad_s": PAPER_WHEEL_SPEED_LIMIT_RAD_S,
-                "initial_position_offset_m": (1.5, 1.5),
-                "initial_heading_offset_rad": (half_pi, half_pi),
-            },
+            env_kwargs=paper_circle,
             episode_steps=600,
         ),
         Scenario(
@@ -278,6 +290,40 @@ def _scenarios() -> dict[str, Scenario]:
                 "initial_position_offset_m": (1.5, 1.5),
                 "initial_heading_offset_rad": (half_pi, half_pi),
                 "physics": {"friction_coefficient": LOW_GRIP_FRICTION},
+            },
+            episode_steps=600,
+        ),
+        Scenario(
+            name="sharp_corners",
+            version="v0",
+            description=(
+                "A square with 2 cm corners at 0.2 m/s: each corner asks for 2 m/s² at once, "
+                "about what the wheels can gain in one period, so the motors' torque limit, "
+                "not the wheel-speed limit, distorts the command."
+            ),
+            env_kwargs={
+                "trajectory": "rounded_square",
+                "trajectory_kwargs": {
+                    "half_side_m": SHARP_CORNERS_HALF_SIDE_M,
+                    "corner_radius_m": SHARP_CORNERS_RADIUS_M,
+                    "speed_m_s": SHARP_CORNERS_SPEED_M_S,
+                },
+                "initial_position_offset_m": (0.1, 0.3),
+                "initial_heading_offset_rad": (0.0, 0.3),
+            },
+            episode_steps=640,
+        ),
+        Scenario(
+            name="low_grip",
+            version="v0",
+            description=(
+                "The paper's circle and start (1.5 m off, 90° heading error) on paper3 on a "
+                "floor with μ = 0.25: the traction limits the wheels' acceleration to half "
+                "of what the motors give, and a command beyond it makes the wheels slip."
+            ),
+            env_kwargs={
+                **paper_circle,
+                "physics": {"friction_coefficient": PAPER_LOW_GRIP_FRICTION},
             },
             episode_steps=600,
         ),

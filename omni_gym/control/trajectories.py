@@ -362,8 +362,68 @@ class RandomCurve(Trajectory):
         return pos, np.stack([rate[0], rate[1]], axis=1), value[2], rate[2]
 
 
+class RoundedSquare(Trajectory):
+    """A square with rounded corners, driven at constant speed with constant heading.
+
+    The square of side ``2h`` around ``c`` with quarter-circle corners of radius ``r_c``: four
+    straight sides of length ``2(h − r_c)`` and four arcs, counter-clockwise from the middle of
+    the right side, arc length ``s = v t`` (one lap ``8(h − r_c) + 2π r_c``). On the sides the
+    reference has no acceleration, on the corners ``v²/r_c``, switched on and off at once: a
+    step the wheels can follow only as fast as their acceleration allows (issue 11).
+
+    Args:
+        half_side_m: Half the side ``h``.
+        corner_radius_m: Corner radius ``r_c`` in ``(0, h]`` (``h``: a circle).
+        speed_m_s: Path speed ``v``.
+        center: Centre ``c`` in the world frame.
+        heading_rad: The constant heading.
+    """
+
+    name = "rounded_square"
+
+    def __init__(
+        self,
+        half_side_m: float = 1.0,
+        corner_radius_m: float = 0.15,
+        speed_m_s: float = 0.2,
+        center: tuple[float, float] = (0.0, 0.0),
+        heading_rad: float = 0.0,
+    ) -> None:
+        self.half_side_m = _check_positive("half_side_m", half_side_m)
+        self.corner_radius_m = _check_positive("corner_radius_m", corner_radius_m)
+        if self.corner_radius_m > self.half_side_m:
+            raise ValueError(
+                f"corner_radius_m must be at most half_side_m ({self.half_side_m}), got "
+                f"{corner_radius_m!r}"
+            )
+        self.speed_m_s = _check_finite("speed_m_s", speed_m_s)
+        self.center = _check_point("center", center)
+        self.heading_rad = _check_finite("heading_rad", heading_rad)
+
+    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        h, rc, v = self.half_side_m, self.corner_radius_m, self.speed_m_s
+        side = 2.0 * (h - rc)
+        quarter = side + 0.5 * np.pi * rc  # one side and one corner
+        s = np.mod(v * t + 0.5 * side, 4.0 * quarter)  # t = 0: the middle of the right side
+        k = np.floor(s / quarter)
+        u = s - k * quarter
+        on_side = u < side
+        theta = np.where(on_side, 0.0, (u - side) / rc)
+        # Quadrant k = 0 (right side, then the upper-right corner), rotated by k·π/2.
+        lx = np.where(on_side, h, (h - rc) + rc * np.cos(theta))
+        ly = np.where(on_side, -(h - rc) + u, (h - rc) + rc * np.sin(theta))
+        direction = 1.0 if v >= 0.0 else -1.0
+        lvx = np.where(on_side, 0.0, -abs(v) * np.sin(theta)) * direction
+        lvy = np.where(on_side, abs(v), abs(v) * np.cos(theta)) * direction
+        c, sn = np.cos(0.5 * np.pi * k), np.sin(0.5 * np.pi * k)
+        pos = np.stack([self.center[0] + c * lx - sn * ly, self.center[1] + sn * lx + c * ly], 1)
+        vel = np.stack([c * lvx - sn * lvy, sn * lvx + c * lvy], axis=1)
+        return pos, vel, np.full_like(t, self.heading_rad), np.zeros_like(t)
+
+
 TRAJECTORIES: dict[str, type[Trajectory]] = {
-    cls.name: cls for cls in (Circle, RotatingCircle, FigureEight, FixedPoint, RandomCurve)
+    cls.name: cls
+    for cls in (Circle, RotatingCircle, FigureEight, FixedPoint, RandomCurve, RoundedSquare)
 }
 
 
@@ -372,7 +432,7 @@ def make_trajectory(name: str, **kwargs: Any) -> Trajectory:
 
     Args:
         name: One of ``circle``, ``circle_rotating``, ``figure_eight``, ``fixed_point``,
-            ``random_curve``.
+            ``random_curve``, ``rounded_square``.
         **kwargs: Constructor arguments of that trajectory.
 
     Raises:

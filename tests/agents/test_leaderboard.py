@@ -38,6 +38,8 @@ COLUMNS = [
     "clipped steps",
     "safety active",
     "slipping steps",
+    "torque-saturated",
+    "Δq̇ direction error [rad]",
     "return",
 ]
 

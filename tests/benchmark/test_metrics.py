@@ -181,3 +181,40 @@ def test_slip_frac_counts_steps_with_a_wheel_slipping_over_1_cm_per_s() -> None:
         del info["wheel_slip"]
     m = episode_metrics(infos, [0.0] * 4, priority="position", wheel_speed_limit_rad_s=8.7)
     assert np.isnan(m.slip_frac)
+
+
+def test_torque_sat_frac_is_the_mean_share_and_nan_without_the_key() -> None:
+    from omni_gym.benchmark.metrics import episode_metrics
+
+    infos = [
+        {"t": 0.05 * (k + 1), "e_pos": 0.1, "e_heading": 0.0, "wheel_cmd": np.zeros(3),
+         "clipped": False, "torque_saturated": s}
+        for k, s in enumerate([0.0, 0.5, 1.0, 0.1])
+    ]  # fmt: skip
+    m = episode_metrics(infos, [0.0] * 4, priority="position", wheel_speed_limit_rad_s=8.7)
+    assert m.torque_sat_frac == pytest.approx(0.4)
+    for info in infos:
+        del info["torque_saturated"]
+    m = episode_metrics(infos, [0.0] * 4, priority="position", wheel_speed_limit_rad_s=8.7)
+    assert np.isnan(m.torque_sat_frac)
+
+
+def test_direction_error_is_the_angle_between_asked_and_realised_changes() -> None:
+    from omni_gym.benchmark.metrics import direction_error
+
+    def info(cmd: list[float], meas: list[float]) -> dict[str, object]:
+        return {"wheel_cmd": np.array(cmd), "wheel_measured": np.array(meas)}
+
+    infos = [
+        info([1.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+        # asked (2, 0, 0) from (0, 0, 0), realised (1, 1, 0): 45°
+        info([2.0, 0.0, 0.0], [1.0, 1.0, 0.0]),
+        # the command does not change: not counted, whatever the wheels do
+        info([2.0, 0.0, 0.0], [0.0, 5.0, 0.0]),
+        # asked (0, -5, 1) from (0, 5, 0), realised (0, -1, 0) scaled: angle of (0,-5,1),(0,-1,0)
+        info([0.0, 0.0, 1.0], [0.0, 4.0, 0.0]),
+    ]
+    expected = (np.pi / 4 + np.arccos(5 / np.sqrt(26))) / 2
+    assert direction_error(infos) == pytest.approx(expected, rel=1e-12)
+    assert np.isnan(direction_error(infos[:1]))
+    assert np.isnan(direction_error([{"wheel_cmd": np.zeros(3)}] * 3))

@@ -110,6 +110,27 @@ PINNED: dict[str, dict[str, Any]] = {
             "physics": {"friction_coefficient": 0.3},
         },
     },
+    "sharp_corners-v0": {
+        "episode_steps": 640,
+        "eval_seeds": SEEDS,
+        "env_kwargs": {
+            "trajectory": "rounded_square",
+            "trajectory_kwargs": {"half_side_m": 0.8, "corner_radius_m": 0.02, "speed_m_s": 0.2},
+            "initial_position_offset_m": (0.1, 0.3),
+            "initial_heading_offset_rad": (0.0, 0.3),
+        },
+    },
+    "low_grip-v0": {
+        "episode_steps": 600,
+        "eval_seeds": SEEDS,
+        "env_kwargs": {
+            "trajectory": "circle",
+            "wheel_speed_limit_rad_s": 8.7,
+            "initial_position_offset_m": (1.5, 1.5),
+            "initial_heading_offset_rad": (HALF_PI, HALF_PI),
+            "physics": {"friction_coefficient": 0.25},
+        },
+    },
 }
 
 

@@ -8,26 +8,43 @@ from omni_gym.control.trajectories import (
     FixedPoint,
     RandomCurve,
     RotatingCircle,
+    RoundedSquare,
     make_trajectory,
 )
 from omni_gym.model.robot import OmniRobot
 
-ALL = [Circle(), RotatingCircle(), FigureEight(), FixedPoint((0.5, -0.2), 0.3), RandomCurve(3)]
+ALL = [
+    Circle(),
+    RotatingCircle(),
+    FigureEight(),
+    FixedPoint((0.5, -0.2), 0.3),
+    RandomCurve(3),
+]
+#: C¹ only (the acceleration jumps at the corners), so checked with their own tolerance.
+SQUARES = [RoundedSquare(), RoundedSquare(0.8, 0.03, -0.3, (0.5, -0.5), 1.0)]
 
 
-@pytest.mark.parametrize("traj", ALL, ids=lambda t: t.name)
+def derivative_tolerance(traj) -> float:
+    """1e-6; across a rounded square's acceleration jump Δa central differences err by h·Δa/2."""
+    if isinstance(traj, RoundedSquare):
+        return 1e-5 * (traj.speed_m_s**2 / traj.corner_radius_m) / 2 + 1e-7
+    return 1e-6
+
+
+@pytest.mark.parametrize("traj", ALL + SQUARES, ids=lambda t: t.name)
 def test_velocities_are_the_derivatives_of_positions(traj) -> None:
     t = np.linspace(0.0, 30.0, 3001)
     ref = traj.sample_many(t)
     h = 1e-5
     plus, minus = traj.sample_many(t + h), traj.sample_many(t - h)
-    np.testing.assert_allclose((plus.position - minus.position) / (2 * h), ref.velocity, atol=1e-6)
+    atol = derivative_tolerance(traj)
+    np.testing.assert_allclose((plus.position - minus.position) / (2 * h), ref.velocity, atol=atol)
     np.testing.assert_allclose(
         (plus.heading - minus.heading) / (2 * h), ref.heading_rate, atol=1e-6
     )
 
 
-@pytest.mark.parametrize("traj", ALL, ids=lambda t: t.name)
+@pytest.mark.parametrize("traj", ALL + SQUARES, ids=lambda t: t.name)
 def test_sample_agrees_with_sample_many(traj) -> None:
     one = traj.sample(2.5)
     many = traj.sample_many(np.array([2.5]))
@@ -44,7 +61,7 @@ def test_circle_has_constant_heading_and_radius() -> None:
 
 def test_default_trajectories_satisfy_feasibility_eqs_28_29() -> None:
     robot = OmniRobot.paper()
-    for traj in ALL:
+    for traj in [*ALL, SQUARES[0]]:
         report = traj.feasibility(robot, 60.0)
         assert report.feasible, (traj.name, report)
 
@@ -81,6 +98,7 @@ def test_make_trajectory_by_name_and_errors() -> None:
         "figure_eight",
         "fixed_point",
         "random_curve",
+        "rounded_square",
     }
     assert isinstance(make_trajectory("circle", radius_m=2.0), Circle)
     with pytest.raises(ValueError, match="unknown trajectory 'cirle'; valid trajectories: circle"):
@@ -97,6 +115,8 @@ def test_make_trajectory_by_name_and_errors() -> None:
         (lambda: RandomCurve(seed=-1), "seed"),
         (lambda: FigureEight(amplitude_m=-1.0), "amplitude_m"),
         (lambda: FixedPoint((float("inf"), 0.0)), "position"),
+        (lambda: RoundedSquare(1.0, 1.5), r"corner_radius_m must be at most half_side_m \(1\.0\)"),
+        (lambda: RoundedSquare(speed_m_s=float("nan")), "speed_m_s"),
     ],
 )
 def test_bad_parameters_raise(factory, match: str) -> None:
@@ -109,3 +129,18 @@ def test_bad_times_raise() -> None:
         Circle().sample(float("nan"))
     with pytest.raises(ValueError, match="1-D"):
         Circle().sample_many(np.zeros((2, 2)))
+
+
+def test_rounded_square_runs_on_its_square_and_accelerates_only_in_the_corners() -> None:
+    sq = RoundedSquare(half_side_m=0.8, corner_radius_m=0.05, speed_m_s=0.25, center=(1.0, 0.0))
+    lap = (8 * 0.75 + 2 * np.pi * 0.05) / 0.25
+    t = np.linspace(0.0, lap, 20001)
+    ref = sq.sample_many(t)
+    np.testing.assert_allclose(np.hypot(*ref.velocity.T), 0.25, rtol=1e-12)
+    x, y = ref.position[:, 0] - 1.0, ref.position[:, 1]
+    assert np.max(np.maximum(np.abs(x), np.abs(y))) == pytest.approx(0.8, rel=1e-9)
+    np.testing.assert_allclose(ref.position[0], ref.position[-1], atol=1e-12)  # one lap closes
+    accel = np.hypot(*np.diff(ref.velocity, axis=0).T) / np.diff(t)
+    assert accel.max() == pytest.approx(0.25**2 / 0.05, rel=1e-2)
+    corner = (np.abs(x) > 0.75 + 1e-6) | (np.abs(y) > 0.75 + 1e-6)
+    assert np.all(accel[~(corner[:-1] | corner[1:])] < 1e-6)  # straight sides: no acceleration
