@@ -79,7 +79,14 @@ from omni_gym.envs.step_math import (
     step_constants,
     twist_wheel_commands,
 )
-from omni_gym.envs.wheel_box import accel_step, box_kwargs, wheel_box
+from omni_gym.envs.wheel_box import (
+    accel_step,
+    box_kwargs,
+    certify_mixed,
+    full_boxes,
+    wheel_box,
+    with_bounds,
+)
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
@@ -521,11 +528,14 @@ class TrackingCore:
         layer = self.safety_layer
         assert layer is not None
         flat = self._flat(None)
-        box, kw = None, []
+        box: FloatArray | None = None
+        kw: list[dict[str, Any]] = []  # sns: each robot's certify keywords in its box
+        full: BoolArray | None = None
         if self.accel_step is not None:
             limit = layer.robot.wheel_speed_limit_rad_s
             box = wheel_box(self._wheels, self.accel_step, limit)
-            kw = box_kwargs(box, limit)
+            full = full_boxes(box, limit)
+            kw = box_kwargs(box, full) if layer.strategy == "sns" else []
         if self.mode == "safe":
             c, s = self._cos, self._sin
             vx, vy = self._flat_vel.take(flat, axis=0).T
@@ -534,8 +544,11 @@ class TrackingCore:
             np.add(-s * vx, c * vy, out=ff_t[1])
             self._flat_rate.take(flat, out=ff_t[2])
             ff = ff_t.T
+            if box is not None and not kw:
+                q = layer.twist_contributions_batch(scaled, ff)
+                return certify_mixed(self._certify_batch(layer.task_names, q), layer, q, box, full)
             if kw:
-                return self._boxed(
+                return with_bounds(
                     box,
                     self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
                 )
@@ -560,9 +573,11 @@ class TrackingCore:
         q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
         q = np.concatenate([contributions, q_res[:, None, :]], axis=1)
         names = (*self.controller.task_names, "residual")
+        if box is not None and not kw:
+            return certify_mixed(self._certify_batch(names, q), layer, q, box, full)
         if kw:
             sns = layer.strategy == "sns"
-            return self._boxed(
+            return with_bounds(
                 box,
                 self._certify_each(
                     skip,
@@ -577,15 +592,6 @@ class TrackingCore:
                 lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
             )
         return self._certify_batch(names, q)
-
-    @staticmethod
-    def _boxed(
-        box: FloatArray | None, certified: tuple[FloatArray, dict[str, Any]]
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """The certificate with the boxes ``(lo, hi)`` (N, 2, n) in the report."""
-        assert box is not None
-        certified[1]["bounds"] = box[:, 1:]
-        return certified
 
     def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
         """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""

@@ -12,17 +12,30 @@ paper, so a huge acceleration limit gives the velocity-only results bit for bit.
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 import numpy as np
 
+from omni_gym.control.bounds import reference_changes
+from omni_gym.control.safety import SafetyLayer
+from omni_gym.control.safety_kernels import COMPILED_STRATEGIES, certify_box_compiled
+from omni_gym.control.tasks import check_finite
 from omni_gym.envs.config import EnvConfig
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.accel import wheel_accel_limit
 from omni_gym.sim.params import PhysicsParams
-from omni_gym.types import FloatArray
+from omni_gym.types import BoolArray, FloatArray
 
-__all__ = ["accel_step", "box_kwargs", "wheel_box"]
+__all__ = [
+    "accel_step",
+    "box_kwargs",
+    "certify_boxes",
+    "certify_mixed",
+    "full_boxes",
+    "wheel_box",
+    "with_bounds",
+]
 
 
 def accel_step(cfg: EnvConfig, robot: OmniRobot, params: PhysicsParams) -> FloatArray | None:
@@ -43,18 +56,88 @@ def wheel_box(speeds: FloatArray, step: FloatArray, limit: float) -> FloatArray:
     return np.stack([r, np.maximum(-limit, r - step), np.minimum(limit, r + step)], axis=1)
 
 
-def box_kwargs(box: FloatArray, limit: float) -> list[dict[str, Any]]:
+def full_boxes(box: FloatArray, limit: float) -> BoolArray:
+    """Per robot (N,), whether its box is the whole ``±q̇_max`` (certified velocity-only)."""
+    full: BoolArray = np.all((box[:, 1] == -limit) & (box[:, 2] == limit), axis=1)
+    return full
+
+
+def box_kwargs(box: FloatArray, full: BoolArray) -> list[dict[str, Any]]:
     """Per robot, the certify keywords: none for a full box (velocity-only), else its box.
 
     Args:
         box: The boxes (N, 3, n) of :func:`wheel_box`.
-        limit: ``q̇_max`` of the layer.
+        full: :func:`full_boxes`.
 
     Returns:
         ``{}`` or ``{"bounds": (lo, hi), "current": r}`` per robot.
     """
-    full = np.all((box[:, 1] == -limit) & (box[:, 2] == limit), axis=1)
     return [
         {} if full[b] else {"bounds": (box[b, 1], box[b, 2]), "current": box[b, 0]}
         for b in range(box.shape[0])
     ]
+
+
+def certify_boxes(
+    layer: SafetyLayer, q: FloatArray, box: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
+    """The layer's certificate of the stacks ``q`` (B, T, n) in their boxes (B, 3, n), batched.
+
+    What :meth:`SafetyLayer.certify_contributions` does with ``bounds`` and ``current`` for one
+    stack (the first four rows the layer's tasks, which carry the current speeds), for every row
+    in one compiled call; the kernels run row by row, so a row's bits do not depend on the
+    batch. Not for ``sns`` (its layer runs per row).
+
+    Returns:
+        ``(qdot (B, n), scales (B, T), correction (B,), intervened (B,))``.
+    """
+    rows, tasks, n = q.shape
+    q = np.ascontiguousarray(q)
+    changes = reference_changes(q, box[:, 0], layer.carriers())
+    check_finite(changes, "the tasks' changes from current")
+    qdot, scales, raw = np.empty((rows, n)), np.empty((rows, tasks)), np.empty((rows, n))
+    correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
+    certify_box_compiled(
+        q, changes, np.ascontiguousarray(box), layer.robot.wheel_speed_limit_rad_s,
+        COMPILED_STRATEGIES[layer.strategy], sys.version_info >= (3, 12),
+        qdot, scales, raw, correction, intervened,
+    )  # fmt: skip
+    return qdot, scales, correction, intervened
+
+
+def with_bounds(
+    box: FloatArray | None, certified: tuple[FloatArray, dict[str, Any]]
+) -> tuple[FloatArray, dict[str, Any]]:
+    """The env's certificate with the boxes ``(lo, hi)`` (N, 2, n) in its report."""
+    assert box is not None
+    certified[1]["bounds"] = box[:, 1:]
+    return certified
+
+
+def certify_mixed(
+    velocity_only: tuple[FloatArray, dict[str, Any]],
+    layer: SafetyLayer,
+    q: FloatArray,
+    box: FloatArray | None,
+    full: BoolArray | None,
+) -> tuple[FloatArray, dict[str, Any]]:
+    """The robots with a full box keep their velocity-only certificate, the others get the box's.
+
+    Args:
+        velocity_only: The env's velocity-only certificate of every robot and its report.
+        layer: The safety layer (not ``sns``).
+        q: The stacks (N, T, n).
+        box: The boxes (N, 3, n).
+        full: :func:`full_boxes`.
+
+    Returns:
+        The commands and the report, with the boxes.
+    """
+    assert box is not None and full is not None
+    qdot, info = velocity_only
+    rows = np.flatnonzero(~full)
+    if rows.size:
+        qdot[rows], info["scales"][rows], info["correction"][rows], info["intervened"][rows] = (
+            certify_boxes(layer, q[rows], box[rows])
+        )
+    return with_bounds(box, (qdot, info))
