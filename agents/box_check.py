@@ -62,10 +62,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=100_000, help="steps per case")
     parser.add_argument("--robot", default="paper3")
+    parser.add_argument("--env-ids", nargs="+", default=list(SAFE_IDS), choices=SAFE_IDS)
     args = parser.parse_args(argv)
     bad = False
     total = 0
-    for env_id, strategy, priority in itertools.product(SAFE_IDS, STRATEGIES, PRIORITIES):
+    for env_id, strategy, priority in itertools.product(args.env_ids, STRATEGIES, PRIORITIES):
         start = time.perf_counter()
         worst = box_excess(env_id, strategy, priority, args.steps, robot=args.robot)
         total += args.steps

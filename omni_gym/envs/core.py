@@ -163,7 +163,7 @@ class TrackingCore:
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
         self._position_first = cfg.priority == "position"
         # a_i T per wheel with the option wheel_accel_limit_rad_s2, else None (velocity only).
-        self.accel_step = accel_step(cfg, self.true_robot, self.physics_params)
+        self.accel_step = accel_step(cfg, self.true_robot, self.physics_params, mode)
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.

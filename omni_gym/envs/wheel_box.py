@@ -38,11 +38,23 @@ __all__ = [
 ]
 
 
-def accel_step(cfg: EnvConfig, robot: OmniRobot, params: PhysicsParams) -> FloatArray | None:
-    """Each wheel's speed change per period ``a_i T`` (rad/s, (n,)), None without the option."""
+def accel_step(
+    cfg: EnvConfig, robot: OmniRobot, params: PhysicsParams, mode: str
+) -> FloatArray | None:
+    """Each wheel's speed change per period ``a_i T`` (rad/s, (n,)), None without the option.
+
+    Raises:
+        ValueError: With the option in the ``direct`` mode (``OmniTrack-v0``), which has no
+            layer to certify in the box.
+    """
     option = cfg.wheel_accel_limit_rad_s2
     if option is None:
         return None
+    if mode == "direct":
+        raise ValueError(
+            "wheel_accel_limit_rad_s2 needs the safety layer (OmniTrackSafe-v0 or "
+            "OmniTrackResidual-v0); OmniTrack-v0 sends its twist to the actuators unfiltered"
+        )
     if option == "auto":
         accel = wheel_accel_limit(robot, params)
     else:

@@ -40,6 +40,13 @@ def test_bad_values_are_refused_by_name_and_change_nothing(value: object, match:
         gym.make("OmniTrackSafe-v0", **{OPTION: value})
 
 
+def test_the_plain_env_has_no_layer_to_certify_in_the_box() -> None:
+    with pytest.raises(ValueError, match="wheel_accel_limit_rad_s2 needs the safety layer"):
+        gym.make("OmniTrack-v0", **{OPTION: "auto"})
+    with pytest.raises(ValueError, match="wheel_accel_limit_rad_s2 needs the safety layer"):
+        gym.make_vec("OmniTrack-v0", 2, vectorization_mode="vector_entry_point", **{OPTION: 9.0})
+
+
 def test_without_the_option_there_is_no_box_and_the_saturation_share_is_reported() -> None:
     env = gym.make("OmniTrackSafe-v0")
     env.reset(seed=0)
