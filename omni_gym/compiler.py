@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 __all__ = ["JIT_ENABLED", "jit", "jit_inline"]
 
@@ -56,7 +56,7 @@ def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., An
             compiled = numba.njit(cache=True, fastmath=False, **options)(func)
         except RuntimeError:  # "cannot cache function ...: no locator available"
             compiled = numba.njit(cache=False, fastmath=False, **options)(func)
-        return compiled
+        return cast(Callable[..., Any], compiled)
 
     return compile_
 

@@ -327,24 +327,35 @@ def bench_safety(budget: Budget) -> list[Row]:
     n = 16 if budget.quick else TARGET_N
     steps = budget.batched_steps(n)
     rows = []
-    for strategy in ("paper",) if budget.quick else ("paper", "margin"):
-        print(f"  safety N={n} strategy={strategy}", file=sys.stderr, flush=True)
+    # (strategy, wheel_accel_limit_rad_s2, target in %): velocity bounds only, and the
+    # acceleration box around the measured wheel speeds (issue 11: at most 15 %).
+    cases: tuple[tuple[str, str | None, float | None], ...] = (
+        (("paper", None, 10.0),)
+        if budget.quick
+        else (("paper", None, 10.0), ("margin", None, None), ("paper", "auto", 15.0))
+    )
+    for strategy, accel, goal in cases:
+        box = "" if accel is None else f", box {accel}"
+        print(f"  safety N={n} strategy={strategy}{box}", file=sys.stderr, flush=True)
         plain = vector_rate(_make_batched("OmniTrack-v0", n), steps)
-        safe = vector_rate(_make_batched("OmniTrackSafe-v0", n, strategy=strategy), steps)
+        safe = vector_rate(
+            _make_batched("OmniTrackSafe-v0", n, strategy=strategy, wheel_accel_limit_rad_s2=accel),
+            steps,
+        )
         rate, ref_rate = compare(safe, plain, budget.rounds)
         overhead = 100.0 * (ref_rate / rate - 1.0)
-        target = "<= 10 %" if strategy == "paper" else ""
+        target = "" if goal is None else f"<= {goal:g} %"
         rows.append(
             _row(
                 "safety",
-                f"OmniTrackSafe-v0 ({strategy}) batched N={n}",
+                f"OmniTrackSafe-v0 ({strategy}{box}) batched N={n}",
                 f"OmniTrack-v0 batched N={n}",
                 rate,
                 ref_rate,
                 ratio=overhead,
                 unit="steps/s; ratio = % overhead",
                 target=target,
-                met=overhead <= 10.0 if target else None,
+                met=None if goal is None else overhead <= goal,
             )
         )
     return rows

@@ -79,6 +79,14 @@ from omni_gym.envs.step_math import (
     step_constants,
     twist_wheel_commands,
 )
+from omni_gym.envs.wheel_box import (
+    accel_step,
+    box_kwargs,
+    certify_mixed,
+    full_boxes,
+    wheel_box,
+    with_bounds,
+)
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
@@ -108,6 +116,7 @@ class Sensed:
     wall_contact: BoolArray
     slip: FloatArray
     rows: FloatArray
+    torque_saturated: FloatArray
 
 
 class TrackingCore:
@@ -153,6 +162,8 @@ class TrackingCore:
         if mode != "direct":
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
         self._position_first = cfg.priority == "position"
+        # a_i T per wheel with the option wheel_accel_limit_rad_s2, else None (velocity only).
+        self.accel_step = accel_step(cfg, self.true_robot, self.physics_params, mode)
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.
@@ -392,6 +403,7 @@ class TrackingCore:
             phys.wall_contact,
             phys.wheel_slip_m_s,
             sensed,
+            phys.torque_saturated_share,
         )
 
     # -------------------------------------------------------------------- state
@@ -462,6 +474,8 @@ class TrackingCore:
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        # Pickles of the versions before the acceleration box have no box: velocity bounds only.
+        state.setdefault("accel_step", None)
         self.__dict__.update(state)
         self._bind_flat_views()
         self._compiled_constants()
@@ -516,6 +530,14 @@ class TrackingCore:
         layer = self.safety_layer
         assert layer is not None
         flat = self._flat(None)
+        box: FloatArray | None = None
+        kw: list[dict[str, Any]] = []  # sns: each robot's certify keywords in its box
+        full: BoolArray | None = None
+        if self.accel_step is not None:
+            limit = layer.robot.wheel_speed_limit_rad_s
+            box = wheel_box(self._wheels, self.accel_step, limit)
+            full = full_boxes(box, limit)
+            kw = box_kwargs(box, full) if layer.strategy == "sns" else []
         if self.mode == "safe":
             c, s = self._cos, self._sin
             vx, vy = self._flat_vel.take(flat, axis=0).T
@@ -524,6 +546,14 @@ class TrackingCore:
             np.add(-s * vx, c * vy, out=ff_t[1])
             self._flat_rate.take(flat, out=ff_t[2])
             ff = ff_t.T
+            if box is not None and not kw:
+                q = layer.twist_contributions_batch(scaled, ff)
+                return certify_mixed(self._certify_batch(layer.task_names, q), layer, q, box, full)
+            if kw:
+                return with_bounds(
+                    box,
+                    self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
+                )
             if layer.strategy == "sns":
                 return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))
             # The layer's own robot and priority, as the single env's layer.certify uses them
@@ -545,6 +575,19 @@ class TrackingCore:
         q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
         q = np.concatenate([contributions, q_res[:, None, :]], axis=1)
         names = (*self.controller.task_names, "residual")
+        if box is not None and not kw:
+            return certify_mixed(self._certify_batch(names, q), layer, q, box, full)
+        if kw:
+            sns = layer.strategy == "sns"
+            return with_bounds(
+                box,
+                self._certify_each(
+                    skip,
+                    lambda i: layer.certify_contributions(
+                        names, q[i], self._residual_tasks(i, a[i]) if sns else None, **kw[i]
+                    ),
+                ),
+            )
         if layer.strategy == "sns":
             return self._certify_each(
                 skip,

@@ -85,7 +85,7 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
         self.info_mode: InfoMode = info_mode
         config = base.config
         self._priority: str = config.priority
-        self._limit = config.wheel_speed_limit_rad_s
+        self._limit = config.wheel_limit
         self._safe = base.safety_layer is not None
         n = base.num_envs
         # The step infos (batched, as the env gives them) since the oldest ongoing episode
