@@ -3,7 +3,7 @@
 # paper, position first), 3 seeds each: 3 x 2 x 3 = 18 trials. Each trial's chosen model is
 # evaluated on the six leaderboard scenarios with their evaluation seeds (about 30 episodes).
 #
-#   python -m agents.sweep configs/sweeps/reference.yaml --cpus 2     # about 90 minutes
+#   python -m agents.sweep configs/sweeps/reference.yaml --cpus 2     # about 60-90 minutes
 #
 # Budgets: the whole sweep is meant to fit in about 90 minutes on 2 cores, so 18 trials run two
 # at a time in 9 rounds of about 10 minutes, one core per trial. About 1.5 of those minutes go
@@ -18,20 +18,23 @@
 # 15k steps/s of the issue's own from-scratch run (1M steps in 64 s), which checks the scaling.
 # Scaled so, and rounded down for the second trial sharing the machine: PPO about 10k steps/s,
 # SAC about 600, TD3 about 2k, so 500 s of training is about PPO 5M, SAC 300k, TD3 1M steps.
+# The committed reference results were run with 60 % of those (PPO 3M, SAC 200k, TD3 600k) so
+# that the sweep fits beside the other work of one session; docs/reference_results.md gives the
+# wall time it took.
 # OmniTrack-v0 steps cost about what OmniTrackSafe-v0 steps do (the safety layer is one
 # compiled call per step), so both envs get the same budget.
 name: reference
 description: PPO, SAC and TD3 from scratch (no warm start) on OmniTrack-v0 and OmniTrackSafe-v0, 3 seeds each
 configs:
   - config: configs/agents/ppo_scratch.yaml
-    total_timesteps: 5000000
-    set: [eval_freq=500000, checkpoint_freq=1000000]
+    total_timesteps: 3000000
+    set: [eval_freq=300000, checkpoint_freq=600000]
   - config: configs/agents/sac_scratch.yaml
-    total_timesteps: 300000
-    set: [eval_freq=30000, checkpoint_freq=60000]
+    total_timesteps: 200000
+    set: [eval_freq=20000, checkpoint_freq=40000]
   - config: configs/agents/td3_scratch.yaml
-    total_timesteps: 1000000
-    set: [eval_freq=100000, checkpoint_freq=200000]
+    total_timesteps: 600000
+    set: [eval_freq=60000, checkpoint_freq=120000]
 set: [eval_episodes=12]
 grid:
   env_id: [OmniTrack-v0, OmniTrackSafe-v0]
