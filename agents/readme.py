@@ -6,10 +6,12 @@ Example::
     python -m agents.readme --check         # exit 1 if README.md differs from those files
     python -m agents.readme --bench results/bench.json   # publish a full bench run, then render
 
-The results the README states come from two committed files next to it: ``docs/leaderboard.json``
-(written by ``python -m agents.leaderboard --readme README.md``: the main job's
-``leaderboard.json`` without its wall time) and ``docs/bench.json`` (the ``results/bench.json``
-of one full ``python -m omni_gym.bench`` run). A generated section sits between
+The results the README states come from two committed files next to it:
+``docs/leaderboard.json`` (written by ``python -m agents.leaderboard --readme README.md``: the
+main job's ``leaderboard.json`` without its wall time) and ``docs/bench.json`` (the
+``results/bench.json`` of one full ``python -m omni_gym.bench`` run); the shipped-models
+table is rendered from each ``models/*/`` folder's ``config.yaml`` and ``summary.json``. A
+generated section sits between
 ``<!-- results:NAME:start -->`` and ``<!-- results:NAME:end -->``; everything else in the README
 is left as it is. The sentences about results are written here from the numbers, with the
 tables' own formatting, so the prose cannot disagree with the tables.
@@ -31,12 +33,19 @@ from typing import Any
 from agents import leaderboard_tables as tables
 from agents.cli import CLI_ERRORS, cli_error
 from agents.config_checks import ConfigError
+from agents.readme_box import box_section
+from agents.readme_models import MODELS_DIR, models_section
+from agents.readme_robots import robots_section
+from omni_gym.benchmark.scenarios import get_scenario
+from omni_gym.envs.config import EnvConfig
 
 #: Where the committed results files lie, relative to the README's folder.
 LEADERBOARD_FILE = Path("docs/leaderboard.json")
 BENCH_FILE = Path("docs/bench.json")
 #: The main job's plots the README shows, copied next to the results file on publishing.
 PUBLISHED_PLOTS = ("fig2_paper_circle.png", "rms_pos_m.png", "rms_heading_rad.png")
+#: The robot of a scenario whose options name none (the envs' default).
+DEFAULT_ROBOT = str(EnvConfig().robot)
 #: Line width of the generated prose (the README's own).
 WIDTH = 96
 MARKER = re.compile(r"<!-- results:([a-z_]+):(start|end) -->")
@@ -116,6 +125,17 @@ class Board:
                 f"entries: {', '.join(self.names)}; scenarios: {', '.join(self.scenarios)}"
             ) from None
 
+    def scenarios_of(self, entry: str) -> list[str]:
+        """The scenarios ``entry`` ran on (a model runs only on its own robot's scenarios)."""
+        return [s for s in self.scenarios if (entry, s) in self.results]
+
+    def robot_groups(self) -> dict[str, list[str]]:
+        """The scenarios by robot (a scenario's ``robot`` option; the paper's robot if unset)."""
+        groups: dict[str, list[str]] = {}
+        for s in self.scenarios:
+            groups.setdefault(scenario_robot(s), []).append(s)
+        return groups
+
     def mean(self, entry: str, scenario: str, metric: str) -> float:
         """The mean of ``metric`` over the result's episodes."""
         return float(self.result(entry, scenario)["mean"][metric])
@@ -123,6 +143,12 @@ class Board:
     def text(self, entry: str, scenario: str, metric: str) -> str:
         """The mean of ``metric`` as the tables print it (3 significant digits)."""
         return tables.number(self.mean(entry, scenario, metric))
+
+
+def scenario_robot(key: str) -> str:
+    """The robot a scenario runs (``paper3`` unless its options name another)."""
+    robot = get_scenario(key).env_kwargs.get("robot", DEFAULT_ROBOT)
+    return robot if isinstance(robot, str) else "custom"
 
 
 def _span(values: Sequence[str]) -> str:
@@ -139,15 +165,19 @@ def leaderboard_section(board: Board) -> str:
         f"Mean ± std over each scenario's {seeds} evaluation seeds (`python -m agents.leaderboard`;"
         " best per column in bold). Classical entries run the paper's controller (K_r = 1,"
         " K_φ = 2; the `K4` entries K_r = K_φ = 4) with the named strategy and priority on"
-        " `OmniTrack-v0`; model entries run on the env they were trained on. Full tables per"
+        " `OmniTrack-v0` (the `box` entries on `OmniTrackResidual-v0` with a zero residual,"
+        " certified in the acceleration box); model entries run on the env they were trained"
+        " on, on the scenarios of their robot. Full tables per"
         " scenario (final errors, settling time of the high-priority task, peak ‖q̇‖∞/q̇_max,"
         " clipped steps, safety-layer interventions, return) are in `results/leaderboard.md`"
         " after the main job."
     )
     lines = [textwrap.fill(intro, WIDTH)]
-    for title, metric in tables.OVERVIEW_METRICS:
-        lines += ["", f"{title}:", ""]
-        lines += tables.overview_table(board.results, board.names, board.scenarios, metric)
+    for robot, scens in board.robot_groups().items():
+        names = [n for n in board.names if set(board.scenarios_of(n)) & set(scens)]
+        for title, metric in tables.OVERVIEW_METRICS:
+            lines += ["", f"{title}, the scenarios on `{robot}`:", ""]
+            lines += tables.overview_table(board.results, names, scens, metric)
     return "\n".join(lines)
 
 
@@ -155,7 +185,7 @@ def _safety_finding(board: Board) -> str:
     models = board.kind("model")
     filtered = [e["name"] for e in models if e["env_id"] != UNFILTERED_ENV]
     unfiltered = [e["name"] for e in models if e["env_id"] == UNFILTERED_ENV]
-    runs = [board.result(n, s) for n in filtered for s in board.scenarios]
+    runs = [board.result(n, s) for n in filtered for s in board.scenarios_of(n)]
     peak = max(tables.worst_peak(r) for r in runs)
     clipped = max(max(float(e["clip_frac"]) for e in r["episodes"]) for r in runs)
     if peak <= 1 + PEAK_TOLERANCE and clipped == 0:
@@ -169,8 +199,9 @@ def _safety_finding(board: Board) -> str:
             f"{peak:.3f} and clip on up to {100 * clipped:.0f} % of an episode's steps"
         )
     for name in unfiltered:
-        by_clip = max(board.scenarios, key=lambda s: board.mean(name, s, "clip_frac"))
-        by_peak = max(board.scenarios, key=lambda s: tables.worst_peak(board.result(name, s)))
+        ran = board.scenarios_of(name)
+        by_clip = max(ran, key=lambda s: board.mean(name, s, "clip_frac"))
+        by_peak = max(ran, key=lambda s: tables.worst_peak(board.result(name, s)))
         clip = tables.cell(board.result(name, by_clip), "clip_frac", "pct")
         peak_text = tables.cell(board.result(name, by_peak), "peak_cmd_ratio", "max")
         text += (
@@ -181,9 +212,15 @@ def _safety_finding(board: Board) -> str:
 
 
 def _mismatch_finding(board: Board) -> str:
-    safe = [e["name"] for e in board.kind("model") if e["env_id"] == "OmniTrackSafe-v0"]
+    safe = [
+        e["name"]
+        for e in board.kind("model")
+        if e["env_id"] == "OmniTrackSafe-v0" and MISMATCH in board.scenarios_of(e["name"])
+    ]
     paper_gains = [
-        e["name"] for e in board.kind("classical") if not {"k_r", "k_phi"} & set(e["env_kwargs"])
+        e["name"]
+        for e in board.kind("classical")
+        if not {"k_r", "k_phi", "wheel_accel_limit_rad_s2"} & set(e["env_kwargs"])
     ]
     scen = (MISMATCH, NOISE)
     learned = [board.text(n, s, "rms_pos_m") for n in safe for s in scen]
@@ -246,7 +283,7 @@ def _heading_finding(board: Board) -> str:
     wins = [
         (e["name"], s)
         for e in board.kind("model")
-        for s in board.scenarios
+        for s in board.scenarios_of(e["name"])
         if board.mean(e["name"], s, "rms_heading_rad")
         < min(board.mean(n, s, "rms_heading_rad") for n in heading_first)
     ]
@@ -271,7 +308,8 @@ def findings_section(board: Board) -> str:
 
 def details_section(board: Board) -> str:
     """RMS and final errors under calibration mismatch and sensor noise, selected entries."""
-    names = [*DETAIL_CLASSICAL, *(e["name"] for e in board.kind("model"))]
+    models = [e["name"] for e in board.kind("model") if MISMATCH in board.scenarios_of(e["name"])]
+    names = [*DETAIL_CLASSICAL, *models]
     for name in names:
         board.result(name, MISMATCH)  # a clear error if the file lacks an entry
     blocks = []
@@ -319,6 +357,9 @@ SECTIONS: dict[str, tuple[str, Callable[[Any], str]]] = {
     "findings": ("leaderboard", findings_section),
     "details": ("leaderboard", details_section),
     "bench": ("bench", bench_section),
+    "box": ("leaderboard", box_section),
+    "robots": ("leaderboard", lambda board: robots_section(board, DEFAULT_ROBOT)),
+    "models": ("models", models_section),
 }
 
 
@@ -336,11 +377,13 @@ def read_json(path: Path) -> Any:
         raise ConfigError(f"results file {str(path)!r} is not JSON: {exc}") from None
 
 
-def render_sections(leaderboard_file: Path, bench_file: Path) -> dict[str, str]:
-    """Every generated section's text, from the two results files."""
+def render_sections(leaderboard_file: Path, bench_file: Path, models_dir: Path) -> dict[str, str]:
+    """Every generated section's text, from the two results files and the shipped models."""
+    board = Board.from_payload(read_json(leaderboard_file), str(leaderboard_file))
     sources = {
-        "leaderboard": Board.from_payload(read_json(leaderboard_file), str(leaderboard_file)),
+        "leaderboard": board,
         "bench": read_json(bench_file),
+        "models": models_dir,
     }
     return {name: render(sources[src]) for name, (src, render) in SECTIONS.items()}
 
@@ -384,7 +427,10 @@ def replace_sections(text: str, sections: Mapping[str, str], source: str = "READ
 
 
 def render_readme(
-    readme: Path, leaderboard_file: Path | None = None, bench_file: Path | None = None
+    readme: Path,
+    leaderboard_file: Path | None = None,
+    bench_file: Path | None = None,
+    models_dir: Path | None = None,
 ) -> tuple[str, str]:
     """The README's current text and the text it should have.
 
@@ -393,6 +439,8 @@ def render_readme(
         leaderboard_file: The leaderboard results (default ``docs/leaderboard.json`` next to
             the README).
         bench_file: The bench results (default ``docs/bench.json`` next to the README).
+        models_dir: The shipped models, each folder's ``config.yaml`` and ``summary.json``
+            (default ``models/`` next to the README).
     """
     if not readme.is_file():
         raise ConfigError(f"README {str(readme)!r} does not exist")
@@ -400,6 +448,7 @@ def render_readme(
     sections = render_sections(
         leaderboard_file or readme.parent / LEADERBOARD_FILE,
         bench_file or readme.parent / BENCH_FILE,
+        models_dir or readme.parent / MODELS_DIR,
     )
     return text, replace_sections(text, sections, str(readme))
 
@@ -453,7 +502,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m agents.readme",
         description="Render the README's results sections from the committed results files "
-        f"({LEADERBOARD_FILE}, {BENCH_FILE} next to it), without running anything.",
+        f"({LEADERBOARD_FILE}, {BENCH_FILE} next to it), without running "
+        "anything.",
     )
     p.add_argument("readme", nargs="?", default="README.md", help="the README (README.md)")
     p.add_argument("--leaderboard", help=f"leaderboard results (default {LEADERBOARD_FILE})")

@@ -46,7 +46,7 @@ def test_readme_agrees_with_the_committed_results() -> None:
             old.splitlines(True), new.splitlines(True), "README.md", "rendered from docs/*.json"
         )
     )
-    assert old == new, f"README.md disagrees with docs/leaderboard.json / docs/bench.json:\n{diff}"
+    assert old == new, f"README.md disagrees with docs/*.json (its results files):\n{diff}"
 
 
 def _changed_digit(text: str, section: str) -> str:
@@ -68,6 +68,7 @@ def test_a_changed_number_in_the_readme_fails_the_check(
     (tmp_path / "docs").mkdir()
     for f in (BOARD, BENCH):
         shutil.copy(f, tmp_path / "docs" / f.name)
+    (tmp_path / "models").symlink_to(ROOT / "models")
     old, new = readme.render_readme(changed)
     assert old != new
     assert readme.main(["--check", str(changed)]) == 1
@@ -125,6 +126,7 @@ def test_published_file_is_the_main_jobs_json_without_its_wall_time(tmp_path: Pa
     shutil.copy(README, tmp_path / "README.md")
     (tmp_path / "docs").mkdir()
     shutil.copy(BENCH, tmp_path / "docs" / "bench.json")
+    (tmp_path / "models").symlink_to(ROOT / "models")
     written = readme.publish_leaderboard(results_json, tmp_path / "README.md", [plot])
     assert written.read_text() == BOARD.read_text()  # the committed file, byte for byte
     assert (tmp_path / "docs" / "fig2_paper_circle.png").read_bytes() == b"\x89PNG"
