@@ -24,8 +24,9 @@ Sections (``--only`` picks some):
   ``learn``, rollouts and updates) on :class:`~omni_gym.integrations.sb3.OmniTrackSB3VecEnv`
   with 64 robots (``n_steps`` 256) against ``DummyVecEnv`` (and ``SubprocVecEnv``) of 8 single
   envs (``n_steps`` 2048): same rollout size (16384), other hyperparameters default, one torch
-  thread; for each of :data:`SB3_SETTINGS` (``batch_size``, ``n_epochs``). Target: ≥ 3 against
-  ``DummyVecEnv`` with the settings of the shipped vectorized configs (batch 1024, 5 epochs).
+  thread; for each of :data:`omni_gym.bench.sb3.SB3_SETTINGS` (``batch_size``, ``n_epochs``).
+  Target: ≥ 3 against ``DummyVecEnv`` with the settings of the shipped vectorized configs
+  (batch 1024, 5 epochs).
   A ceiling row per setting runs PPO on a ``VecEnv`` that costs nothing: PPO's own limit, which
   bounds the ratio (with batch 256 and 10 epochs it is about 2 on these machines, so no env
   could meet the target there). Needs the ``train`` extra.
@@ -53,7 +54,6 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +61,17 @@ import gymnasium as gym
 import numpy as np
 
 import omni_gym  # noqa: F401  (registers the ids)
+from omni_gym.bench.measure import (
+    Budget,
+    Row,
+    compare,
+    make_batched,
+    make_sync,
+    median_rate,
+    row,
+    vector_rate,
+)
+from omni_gym.bench.sb3 import bench_sb3
 from omni_gym.envs.registration import ENV_IDS
 
 #: The Box2D reference env of the single-env section.
@@ -73,131 +84,6 @@ TARGET_N = 256
 MEMORY_BUDGET_MIB = 1024.0
 MEMORY_N = 1024
 
-Row = dict[str, Any]
-
-
-@dataclass(frozen=True)
-class Budget:
-    """Step counts of one run (``--steps``, ``--rounds``, ``--quick``)."""
-
-    steps: int
-    rounds: int
-    quick: bool = False
-
-    def batched_steps(self, n: int) -> int:
-        """Batched steps per measurement at ``n`` robots.
-
-        About ``4·steps`` env steps, and outside ``--quick`` at least one default episode (400
-        steps), so that every measurement includes the step in which robots that started
-        together reset together.
-        """
-        steps = max(3, min(self.steps, 4 * self.steps // n))
-        return steps if self.quick else max(steps, 400)
-
-    def sync_steps(self, n: int) -> int:
-        """``SyncVectorEnv`` steps per measurement: fewer, it is slow at large ``n``."""
-        return max(2, self.steps // n)
-
-
-def steps_per_second(env: gym.Env[Any, Any], steps: int, seed: int = 0) -> float:
-    """Steps per second of ``env`` under uniformly random actions, resets included.
-
-    Args:
-        env: The environment (made with ``gym.make``, so wrappers count as they do for users).
-        steps: Number of ``step`` calls timed.
-        seed: Seed of the env and of the action sampler.
-    """
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    actions = [env.action_space.sample() for _ in range(steps)]
-    start = time.perf_counter()
-    for action in actions:
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - start)
-
-
-def _median_rate(make: Callable[[], gym.Env[Any, Any]], steps: int) -> Callable[[], float]:
-    env = make()
-    steps_per_second(env, min(steps, 500))  # warm-up: imports, caches, first reset
-
-    def measure() -> float:
-        return steps_per_second(env, steps)
-
-    return measure
-
-
-def vector_rate(envs: gym.vector.VectorEnv[Any, Any, Any], steps: int) -> Callable[[], float]:
-    """A measurement of a vector env's env steps per second (it keeps running between calls).
-
-    The env is reset once here; each call times ``steps`` batched steps under uniformly random
-    actions (drawn before the clock starts), autoresets included.
-    """
-    envs.reset(seed=0)
-    rng = np.random.default_rng(0)
-    shape = envs.action_space.shape
-    assert shape is not None
-
-    def measure() -> float:
-        actions = rng.uniform(-1.0, 1.0, (steps, *shape)).astype(np.float32)
-        start = time.perf_counter()
-        for a in actions:
-            envs.step(a)
-        return steps * envs.num_envs / (time.perf_counter() - start)
-
-    measure()  # warm-up
-    return measure
-
-
-def compare(
-    candidate: Callable[[], float], reference: Callable[[], float], rounds: int
-) -> tuple[float, float]:
-    """Median rates of a candidate and its reference, measured alternately."""
-    cand, ref = [], []
-    for _ in range(rounds):
-        ref.append(reference())
-        cand.append(candidate())
-    return statistics.median(cand), statistics.median(ref)
-
-
-def _row(
-    section: str,
-    name: str,
-    reference: str,
-    value: float,
-    reference_value: float,
-    *,
-    unit: str = "steps/s",
-    ratio: float | None = None,
-    target: str = "",
-    met: bool | None = None,
-) -> Row:
-    row: Row = {
-        "section": section,
-        "name": name,
-        "reference": reference,
-        "value": value,
-        "reference_value": reference_value,
-        "unit": unit,
-        "ratio": value / reference_value if ratio is None else ratio,
-        "target": target,
-        "met": met,
-    }
-    if unit == "steps/s":  # the single section's original keys
-        row["steps_per_s"] = value
-        row["reference_steps_per_s"] = reference_value
-    return row
-
-
-def _make_batched(env_id: str, n: int, **kwargs: Any) -> gym.vector.VectorEnv[Any, Any, Any]:
-    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
-
-
-def _make_sync(env_id: str, n: int, **kwargs: Any) -> gym.vector.VectorEnv[Any, Any, Any]:
-    return gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs)
-
-
 # ------------------------------------------------------------------------------------------
 # Sections
 # ------------------------------------------------------------------------------------------
@@ -207,16 +93,16 @@ def bench_single(budget: Budget) -> list[Row]:
     """The single envs against ``LunarLanderContinuous-v3``."""
     steps, rounds = budget.steps, budget.rounds
     try:
-        reference = _median_rate(lambda: gym.make(REFERENCE_ENV_ID), steps)
+        reference = median_rate(lambda: gym.make(REFERENCE_ENV_ID), steps)
     except gym.error.DependencyNotInstalled as err:  # Box2D is an optional extra
         print(f"skipping the single-env section: {err}", file=sys.stderr)
         return []
     rows = []
     for env_id in ENV_IDS:
-        candidate = _median_rate(functools.partial(gym.make, env_id), steps)
+        candidate = median_rate(functools.partial(gym.make, env_id), steps)
         rate, ref_rate = compare(candidate, reference, rounds)
         rows.append(
-            _row(
+            row(
                 "single",
                 env_id,
                 REFERENCE_ENV_ID,
@@ -238,14 +124,14 @@ def bench_vector(budget: Budget) -> list[Row]:
     rows = []
     for env_id, n in cases:
         print(f"  vector {env_id} N={n}", file=sys.stderr, flush=True)
-        batched = vector_rate(_make_batched(env_id, n), budget.batched_steps(n))
-        sync_env = _make_sync(env_id, n)
+        batched = vector_rate(make_batched(env_id, n), budget.batched_steps(n))
+        sync_env = make_sync(env_id, n)
         sync = vector_rate(sync_env, budget.sync_steps(n))
         rate, ref_rate = compare(batched, sync, budget.rounds)
         sync_env.close()
         is_target = n == TARGET_N
         rows.append(
-            _row(
+            row(
                 "vector",
                 f"{env_id} batched N={n}",
                 f"SyncVectorEnv N={n}",
@@ -268,15 +154,13 @@ def bench_robots(budget: Budget) -> list[Row]:
     rows = []
     for robot, goal in ROBOT_TARGETS.items():
         print(f"  robots {robot} N={n}", file=sys.stderr, flush=True)
-        batched = vector_rate(
-            _make_batched("OmniTrack-v0", n, robot=robot), budget.batched_steps(n)
-        )
-        sync_env = _make_sync("OmniTrack-v0", n, robot=robot)
+        batched = vector_rate(make_batched("OmniTrack-v0", n, robot=robot), budget.batched_steps(n))
+        sync_env = make_sync("OmniTrack-v0", n, robot=robot)
         sync = vector_rate(sync_env, budget.sync_steps(n))
         rate, ref_rate = compare(batched, sync, budget.rounds)
         sync_env.close()
         rows.append(
-            _row(
+            row(
                 "robots",
                 f"OmniTrack-v0 robot={robot} batched N={n}",
                 f"SyncVectorEnv N={n}",
@@ -297,7 +181,7 @@ def bench_bare(budget: Budget) -> list[Row]:
     rows = []
     for n in sizes:
         print(f"  bare N={n}", file=sys.stderr, flush=True)
-        envs = _make_batched("OmniTrack-v0", n)
+        envs = make_batched("OmniTrack-v0", n)
         steps = budget.batched_steps(n)
         batched = vector_rate(envs, steps)
         unwrapped: Any = envs.unwrapped
@@ -309,7 +193,7 @@ def bench_bare(budget: Budget) -> list[Row]:
         rate, ref_rate = compare(batched, bare, budget.rounds)
         is_target = n == TARGET_N
         rows.append(
-            _row(
+            row(
                 "bare",
                 f"OmniTrack-v0 batched N={n}",
                 f"bare pymunk N={n}",
@@ -337,16 +221,16 @@ def bench_safety(budget: Budget) -> list[Row]:
     for strategy, accel, goal in cases:
         box = "" if accel is None else f", box {accel}"
         print(f"  safety N={n} strategy={strategy}{box}", file=sys.stderr, flush=True)
-        plain = vector_rate(_make_batched("OmniTrack-v0", n), steps)
+        plain = vector_rate(make_batched("OmniTrack-v0", n), steps)
         safe = vector_rate(
-            _make_batched("OmniTrackSafe-v0", n, strategy=strategy, wheel_accel_limit_rad_s2=accel),
+            make_batched("OmniTrackSafe-v0", n, strategy=strategy, wheel_accel_limit_rad_s2=accel),
             steps,
         )
         rate, ref_rate = compare(safe, plain, budget.rounds)
         overhead = 100.0 * (ref_rate / rate - 1.0)
         target = "" if goal is None else f"<= {goal:g} %"
         rows.append(
-            _row(
+            row(
                 "safety",
                 f"OmniTrackSafe-v0 ({strategy}{box}) batched N={n}",
                 f"OmniTrack-v0 batched N={n}",
@@ -359,171 +243,6 @@ def bench_safety(budget: Budget) -> list[Row]:
             )
         )
     return rows
-
-
-#: PPO settings of the ``sb3`` section: ``(label, batch_size, n_epochs, has the target)``. The
-#: first are the batch size and epochs of the shipped vectorized configs
-#: (``configs/agents/ppo_safe.yaml``, ``ppo_residual.yaml``; the bench trains ``OmniTrack-v0``
-#: with PPO's other defaults), the second SB3's default ``n_epochs`` with a small batch, where
-#: PPO's own update leaves an env almost no room (see the ceiling rows).
-SB3_SETTINGS = (
-    ("batch 1024, 5 epochs", 1024, 5, True),
-    ("batch 256, 10 epochs", 256, 10, False),
-)
-
-
-def bench_sb3(budget: Budget) -> list[Row]:
-    """PPO training throughput on the batched adapter against Dummy/SubprocVecEnv."""
-    try:
-        import torch
-        from stable_baselines3 import PPO
-        from stable_baselines3.common.env_util import make_vec_env
-        from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
-
-        from omni_gym.integrations.sb3 import make_sb3_vec_env
-    except ImportError as err:
-        print(f"skipping the sb3 section: {err}", file=sys.stderr)
-        return []
-    torch.set_num_threads(1)
-    if budget.quick:
-        batched_envs, single_envs, rollout = 16, 2, 256
-    else:
-        batched_envs, single_envs, rollout = 64, 8, 16384
-    env_id = "OmniTrack-v0"
-
-    def learn_rate(
-        make: Callable[[], VecEnv], n_envs: int, batch_size: int, epochs: int
-    ) -> Callable[[], float]:
-        def measure() -> float:
-            venv = make()
-            model = PPO(
-                "MlpPolicy",
-                venv,
-                n_steps=rollout // n_envs,
-                batch_size=batch_size,
-                n_epochs=epochs,
-                seed=0,
-                device="cpu",
-                verbose=0,
-            )
-            start = time.perf_counter()
-            model.learn(total_timesteps=rollout)
-            elapsed = time.perf_counter() - start
-            venv.close()
-            return model.num_timesteps / elapsed
-
-        return measure
-
-    probe = make_sb3_vec_env(env_id, 1)
-    spaces = (probe.observation_space, probe.action_space)
-    probe.close()
-    rows = []
-    # --quick: one setting (both would shrink to the same smoke run).
-    for _, batch, epochs, has_target in SB3_SETTINGS[:1] if budget.quick else SB3_SETTINGS:
-        batch_size = min(batch, rollout)
-        n_epochs = 1 if budget.quick else epochs
-        setting = f"batch {batch_size}, {n_epochs} epoch{'s' if n_epochs > 1 else ''}"
-        runs = {
-            "batched": learn_rate(
-                lambda: make_sb3_vec_env(env_id, batched_envs, seed=0),
-                batched_envs, batch_size, n_epochs,
-            ),
-            "dummy": learn_rate(
-                lambda: make_vec_env(env_id, n_envs=single_envs, seed=0, vec_env_cls=DummyVecEnv),
-                single_envs, batch_size, n_epochs,
-            ),
-            "null": learn_rate(
-                lambda: _null_vec_env(VecEnv, batched_envs, *spaces),
-                batched_envs, batch_size, n_epochs,
-            ),
-        }  # fmt: skip
-        if has_target:
-            runs["subproc"] = learn_rate(
-                # "omni_gym:" makes each worker import (and so register) the package: a worker
-                # does not re-import a package's __main__.
-                lambda: make_vec_env(
-                    f"omni_gym:{env_id}", n_envs=single_envs, seed=0, vec_env_cls=SubprocVecEnv
-                ),
-                single_envs, batch_size, n_epochs,
-            )  # fmt: skip
-        print(f"  sb3 ({setting}): {', '.join(runs)}", file=sys.stderr, flush=True)
-        rate = _interleaved_medians(runs, budget.rounds)
-        label = f"PPO ({setting}) on OmniTrackSB3VecEnv ({batched_envs} robots)"
-        dummy_name = f"PPO ({setting}) on DummyVecEnv ({single_envs} envs)"
-        target = ">= 3" if has_target else ""
-        rows.append(
-            _row("sb3", label, dummy_name, rate["batched"], rate["dummy"], target=target,
-                 met=rate["batched"] >= 3.0 * rate["dummy"] if has_target else None)
-        )  # fmt: skip
-        if has_target:
-            subproc_name = f"PPO ({setting}) on SubprocVecEnv ({single_envs} envs)"
-            rows.append(_row("sb3", label, subproc_name, rate["batched"], rate["subproc"]))
-        # The ceiling: PPO alone (an env that costs nothing), against the same DummyVecEnv
-        # measurements. No env can make PPO train faster than this, so it bounds the ratio.
-        null_name = f"PPO ({setting}) on a zero-cost VecEnv ({batched_envs} envs, the ceiling)"
-        rows.append(_row("sb3", null_name, dummy_name, rate["null"], rate["dummy"]))
-    return rows
-
-
-def _interleaved_medians(runs: dict[str, Callable[[], float]], rounds: int) -> dict[str, float]:
-    """Each measurement's median over ``rounds`` rounds, run in turn within each round.
-
-    A first round that nobody keeps warms up what the first runs pay once (imports, caches).
-    """
-    for measure in runs.values():
-        measure()
-    rates: dict[str, list[float]] = {name: [] for name in runs}
-    for _ in range(rounds):
-        for name, measure in runs.items():
-            rates[name].append(measure())
-    return {name: statistics.median(values) for name, values in rates.items()}
-
-
-def _null_vec_env(base: type, n_envs: int, observation_space: Any, action_space: Any) -> Any:
-    """A stable-baselines3 ``VecEnv`` whose step costs (almost) nothing: PPO's own ceiling.
-
-    Observations are zeros, rewards zero, and every env ends its episode each 400 steps (the
-    default episode length), so PPO's bookkeeping of episode ends is exercised as with ours.
-    """
-
-    class NullVecEnv(base):  # type: ignore[misc]
-        def __init__(self) -> None:
-            super().__init__(n_envs, observation_space, action_space)
-            self._obs = np.zeros((n_envs, *observation_space.shape), dtype=np.float32)
-            self._t = 0
-
-        def reset(self) -> Any:
-            self._t = 0
-            return self._obs.copy()
-
-        def step_async(self, actions: Any) -> None:
-            self._t += 1
-
-        def step_wait(self) -> Any:
-            done = self._t % 400 == 0
-            dones = np.full(n_envs, done)
-            infos: list[dict[str, Any]] = [
-                {"terminal_observation": self._obs[0], "TimeLimit.truncated": True} if done else {}
-                for _ in range(n_envs)
-            ]
-            return self._obs.copy(), np.zeros(n_envs, dtype=np.float32), dones, infos
-
-        def close(self) -> None:
-            pass
-
-        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-            return [None] * n_envs
-
-        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-            pass
-
-        def env_method(self, method_name: str, *args: Any, indices: Any = None, **kw: Any) -> Any:
-            return [None] * n_envs
-
-        def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
-            return [False] * n_envs
-
-    return NullVecEnv()
 
 
 _MEMORY_PROBE = """
@@ -568,7 +287,7 @@ def bench_memory(budget: Budget) -> list[Row]:
     print(f"  memory N={n}", file=sys.stderr, flush=True)
     rss = peak_rss_mib(n, 3 if budget.quick else 20)
     return [
-        _row(
+        row(
             "memory",
             f"peak RSS, OmniTrack-v0 batched N={n}",
             "budget 1 GiB",
@@ -590,7 +309,7 @@ def drift_rates(n: int, steps: int, start: int, seed: int) -> tuple[float, float
 
     The actions are 8 rows of uniformly random actions drawn once, repeated in turn.
     """
-    envs = _make_batched("OmniTrack-v0", n)
+    envs = make_batched("OmniTrack-v0", n)
     envs.reset(seed=seed)
     shape: tuple[int, ...] = (8, *np.shape(envs.action_space.sample()))
     rows = np.random.default_rng(seed).uniform(-1.0, 1.0, shape).astype(np.float32)
@@ -613,7 +332,7 @@ def bench_drift(budget: Budget) -> list[Row]:
     whole = statistics.median(r[0] for r in runs)
     first = statistics.median(r[1] for r in runs)
     return [
-        _row(
+        row(
             "drift",
             f"OmniTrack-v0 batched N={n}, {steps} steps from reset, 8 action rows repeated",
             f"its first {start} steps",
@@ -643,7 +362,7 @@ def bench_wheels(budget: Budget) -> list[Row]:
 
     four_rate, three_rate = compare(rate(four), rate(three), budget.rounds)
     return [
-        _row(
+        row(
             "wheels",
             f"BatchOmniPhysics N={n}, four omni wheels (X)",
             f"BatchOmniPhysics N={n}, the paper's three wheels",

@@ -34,7 +34,7 @@ from omni_gym.sim.constants import (
     traction_constants,
 )
 from omni_gym.sim.params import PhysicsParams
-from omni_gym.sim.traction import (
+from omni_gym.sim.periods import (
     STEP_BAD_COMMAND,
     STEP_DIVERGED,
     contact_slip,
@@ -367,8 +367,8 @@ class BatchOmniPhysics:
     def torque_saturated_share(self) -> FloatArray:
         """Per robot, the share of wheel-substeps of the last period with the motor at ``±τ_max``.
 
-        Counted in the compiled substep (:func:`~omni_gym.sim.traction.free_periods`,
-        :func:`~omni_gym.sim.traction.walled_substep`), in ``[0, 1]``; 0 before any step.
+        Counted in the compiled substep (:func:`~omni_gym.sim.periods.free_periods`,
+        :func:`~omni_gym.sim.periods.walled_substep`), in ``[0, 1]``; 0 before any step.
         """
         return self._saturated / (self.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from omni_gym.bench import main as bench
+from omni_gym.bench.measure import row as bench_row
 
 
 def test_quick_run_writes_json_with_every_section(tmp_path: Path) -> None:
@@ -53,7 +54,7 @@ def test_only_selects_sections_and_bad_arguments_fail(
 
 
 def test_format_rows_marks_targets() -> None:
-    row = bench._row("vector", "a", "b", 60.0, 2.0, target=">= 30", met=True)
+    row = bench_row("vector", "a", "b", 60.0, 2.0, target=">= 30", met=True)
     assert row["ratio"] == 30.0 and row["steps_per_s"] == 60.0
     table = bench.format_rows([row])
     assert "30.00" in table and "(met)" in table

@@ -1,0 +1,330 @@
+"""The batch drivers of the substep: whole free periods, the walled substeps, pymunk's read-back.
+
+:mod:`omni_gym.sim.traction` holds one robot's substep (steps 1-8 and the force of step 9 of
+its docstring); this module runs it over a batch of robots ``(N, n)`` for
+:class:`~omni_gym.sim.batch.BatchOmniPhysics`:
+
+- :func:`free_periods`: the actuator clip and the contact-free test of every robot, and the
+  whole period of each robot that provably cannot reach a wall, integrated here with pymunk's
+  float operations for a free body;
+- :func:`walled_substep`: one substep's forces for the robots near a wall, which pymunk then
+  integrates with the contacts (:mod:`omni_gym.sim.world`), and :func:`read_back` to copy its
+  state records back and flag the contacts;
+- :func:`restore_backup`: the state before a period that diverged;
+- :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``.
+
+Compiled like the substep (:mod:`omni_gym.compiler`); the same source runs interpreted with
+``OMNI_GYM_JIT=0`` and gives the same bits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from omni_gym.compiler import jit
+from omni_gym.sim.constants import (
+    ACCEL_BOUND,
+    BOX_A,
+    BOX_C,
+    CHASSIS_BOX,
+    CONTACT_LIMIT,
+    CONTACT_MARGIN,
+    DT,
+    FREE_LIMIT,
+    I_INV,
+    M_INV,
+    PERIOD,
+    QDOT_MAX,
+    SPIN_ACCEL_BOUND,
+    SPIN_WEIGHT,
+    SUBSTEPS,
+    W_GW,
+    W_GX,
+    W_GY,
+    W_RIM,
+    WALL_LIMIT,
+    KernelConstants,
+)
+from omni_gym.sim.traction import WORK_LAM, WORK_ROWS, traction_substep
+from omni_gym.types import BoolArray, FloatArray, IntArray
+
+__all__ = [
+    "STEP_BAD_COMMAND",
+    "STEP_DIVERGED",
+    "contact_slip",
+    "free_periods",
+    "read_back",
+    "restore_backup",
+    "walled_substep",
+]
+
+
+#: :func:`free_periods` status: some robot's state diverged (the caller restores the backup).
+STEP_DIVERGED = -1
+#: :func:`free_periods` status ``STEP_BAD_COMMAND - r``: robot ``r``'s command is not finite
+#: (nothing was changed).
+STEP_BAD_COMMAND = -2
+
+
+@jit
+def free_periods(
+    k: KernelConstants,
+    cmd: FloatArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    q: FloatArray,
+    yi: FloatArray,
+    u: FloatArray,
+    clipped: BoolArray,
+    walled: BoolArray,
+    contact: BoolArray,
+    backup: FloatArray,
+    contact_free_fast_path: bool,
+    saturated: FloatArray,
+) -> int:
+    """The start of one control period of every robot, and the whole period of the free ones.
+
+    For every robot: the actuator clip (into ``u``), the contact-free test, and for a robot that
+    cannot reach a wall the whole period (``S`` substeps) with pymunk's free-body integration
+    (``x += v h``, then ``v += (0 + F/m) h``).
+
+    Args:
+        k: The robots' kernel constants.
+        cmd: Commanded wheel speeds ``(N, n)`` (rad/s).
+        pos: Poses ``(N, 3)``, updated for the free robots (as are the next three).
+        vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``.
+        q: Wheel speeds ``(N, n)``.
+        yi: PI integrator states ``(N, n)``.
+        u: Out: the clipped commands ``(N, n)``.
+        clipped: Out: whether the actuator clipped a wheel ``(N,)``.
+        walled: Out: whether the robot may reach a wall (it is left for pymunk) ``(N,)``.
+        contact: Out: cleared (the walled period sets it) ``(N,)``.
+        backup: Out ``(N, 6 + 2n)``: the state before the period (pose, velocity, wheel
+            speeds, integrators), for the caller to restore if the period diverges.
+        contact_free_fast_path: ``False`` leaves every robot for pymunk.
+        saturated: Out ``(N,)``: the wheel-substeps of the period with the motor at
+            ``±τ_max`` (cleared for every robot; the walled period adds its own,
+            :func:`walled_substep`).
+
+    Returns:
+        The number of robots left for pymunk (``≥ 0``); :data:`STEP_DIVERGED` if some free
+        robot's state became non-finite; ``STEP_BAD_COMMAND - r`` if robot ``r``'s command is
+        NaN or infinite (checked before anything changes).
+    """
+    s = k.scalars
+    n = q.shape[1]
+    for r in range(cmd.shape[0]):
+        for i in range(n):
+            if not math.isfinite(cmd[r, i]):
+                return STEP_BAD_COMMAND - r
+    lim, period = s[QDOT_MAX], s[PERIOD]
+    dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
+    substeps = int(s[SUBSTEPS])
+    st = np.zeros(n, dtype=np.int64)
+    sat = np.zeros(n, dtype=np.int64)
+    work = np.zeros((WORK_ROWS, n))
+    n_walled = 0
+    for r in range(cmd.shape[0]):
+        for j in range(3):
+            backup[r, j] = pos[r, j]
+            backup[r, 3 + j] = vel[r, j]
+        for i in range(n):
+            backup[r, 6 + i] = q[r, i]
+            backup[r, 6 + n + i] = yi[r, i]
+        contact[r] = False
+        saturated[r] = 0.0
+        any_clip = False
+        for i in range(n):
+            v = cmd[r, i]
+            ui = lim if v > lim else (-lim if v < -lim else v)
+            any_clip = any_clip or ui != v
+            u[r, i] = ui
+        clipped[r] = any_clip
+        px, py, a = pos[r, 0], pos[r, 1], pos[r, 2]
+        vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
+        if s[SPIN_WEIGHT] == 0.0:
+            reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
+        else:
+            speed = math.sqrt(vx * vx + vy * vy + s[SPIN_WEIGHT] * w * w)
+            reach = (speed + s[SPIN_ACCEL_BOUND] * period) * period
+        near = max(abs(px), abs(py)) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
+        if near or not contact_free_fast_path:
+            walled[r] = True
+            n_walled += 1
+            continue
+        walled[r] = False
+        for i in range(n):
+            st[i] = 0
+            work[WORK_LAM, i] = 0.0
+        for _ in range(substeps):
+            fx, fy, tq = traction_substep(k, a, vx, vy, w, q, yi, u, r, st, sat, work, n)
+            for i in range(n):
+                if sat[i] != 0:
+                    saturated[r] += 1.0
+            px += vx * dt
+            py += vy * dt
+            a += w * dt
+            vx = vx + (0.0 + fx * m_inv) * dt
+            vy = vy + (0.0 + fy * m_inv) * dt
+            w = w + tq * i_inv * dt
+        pos[r, 0], pos[r, 1], pos[r, 2] = px, py, a
+        vel[r, 0], vel[r, 1], vel[r, 2] = vx, vy, w
+        if not (
+            math.isfinite(px)
+            and math.isfinite(py)
+            and math.isfinite(a)
+            and math.isfinite(vx)
+            and math.isfinite(vy)
+            and math.isfinite(w)
+        ):
+            return STEP_DIVERGED
+    return n_walled
+
+
+@jit
+def restore_backup(
+    backup: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, yi: FloatArray
+) -> None:
+    """Put back the state :func:`free_periods` saved in ``backup``."""
+    n = q.shape[1]
+    for r in range(pos.shape[0]):
+        for j in range(3):
+            pos[r, j] = backup[r, j]
+            vel[r, j] = backup[r, 3 + j]
+        for i in range(n):
+            q[r, i] = backup[r, 6 + i]
+            yi[r, i] = backup[r, 6 + n + i]
+
+
+@jit
+def walled_substep(
+    k: KernelConstants,
+    rows: IntArray,
+    slots: IntArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    q: FloatArray,
+    yi: FloatArray,
+    u: FloatArray,
+    st: IntArray,
+    lam: FloatArray,
+    forces: FloatArray,
+    saturated: FloatArray,
+) -> bool:
+    """Steps 1-8 and the force of step 9 of one substep for the robots ``rows`` near a wall.
+
+    pymunk then integrates the forces and resolves the contacts (:mod:`omni_gym.sim.world`).
+
+    Args:
+        k: The robots' kernel constants.
+        rows: The robots to step.
+        slots: Their records in pymunk's body order.
+        pos: Poses ``(N, 3)``.
+        vel: World velocities ``(N, 3)``.
+        q: Wheel speeds ``(N, n)``, updated in place.
+        yi: PI integrators ``(N, n)``, updated in place.
+        u: Clipped commands ``(N, n)``.
+        st: Wheel states ``(N, n)`` carried between the substeps of a period, updated.
+        lam: Last impulses ``(N, n)`` (the Gauss-Seidel warm start), updated.
+        forces: Out: pymunk's force records, ``(F_x, F_y, τ)`` of robot ``rows[j]`` in record
+            ``slots[j]``.
+        saturated: ``(N,)``, adds the substep's wheels with the motor at ``±τ_max``.
+
+    Returns:
+        Whether every force is finite.
+    """
+    n = q.shape[1]
+    sat = np.zeros(n, dtype=np.int64)
+    wst = np.zeros(n, dtype=np.int64)
+    work = np.zeros((WORK_ROWS, n))
+    finite = True
+    for j in range(rows.shape[0]):
+        r = rows[j]
+        for i in range(n):
+            work[WORK_LAM, i] = lam[r, i]
+            wst[i] = st[r, i]
+        fx, fy, tq = traction_substep(
+            k, pos[r, 2], vel[r, 0], vel[r, 1], vel[r, 2], q, yi, u, r, wst, sat, work, n
+        )
+        for i in range(n):
+            lam[r, i] = work[WORK_LAM, i]
+            st[r, i] = wst[i]
+            if sat[i] != 0:
+                saturated[r] += 1.0
+        slot = slots[j]
+        forces[slot, 0], forces[slot, 1], forces[slot, 2] = fx, fy, tq
+        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tq)):
+            finite = False
+    return finite
+
+
+@jit
+def read_back(
+    k: KernelConstants,
+    rows: IntArray,
+    slots: IntArray,
+    records: FloatArray,
+    offsets: IntArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    contact: BoolArray,
+) -> None:
+    """Copy pymunk's state records of the robots ``rows`` into the arrays; flag wall contacts.
+
+    Args:
+        k: The robots' kernel constants (the contact limit).
+        rows: The robots.
+        slots: Their records in pymunk's body order.
+        records: The state records of ``pymunk.batch``, one row per body.
+        offsets: Where position, angle, velocity and angular velocity start in a record.
+        pos: Poses ``(N, 3)``, overwritten for ``rows``.
+        vel: World velocities ``(N, 3)``, likewise.
+        contact: Set where a chassis is within the contact tolerance of a wall.
+    """
+    s = k.scalars
+    climit, box = s[CONTACT_LIMIT], s[CHASSIS_BOX] != 0.0
+    p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
+    for j in range(rows.shape[0]):
+        r, o = rows[j], slots[j]
+        x, y, phi = records[o, p], records[o, p + 1], records[o, a]
+        pos[r, 0], pos[r, 1], pos[r, 2] = x, y, phi
+        vel[r, 0], vel[r, 1], vel[r, 2] = records[o, v], records[o, v + 1], records[o, w]
+        if box:
+            # The box's extent along the world axes at heading φ.
+            c, sn = abs(math.cos(phi)), abs(math.sin(phi))
+            ex = s[BOX_A] * c + s[BOX_C] * sn
+            ey = s[BOX_A] * sn + s[BOX_C] * c
+            if abs(x) + ex > s[WALL_LIMIT] or abs(y) + ey > s[WALL_LIMIT]:
+                contact[r] = True
+        elif abs(x) > climit or abs(y) > climit:
+            contact[r] = True
+
+
+@jit
+def contact_slip(
+    k: KernelConstants, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
+) -> None:
+    """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
+
+    The rim speed ahead of the contact point along the wheel's constrained direction; a rolling
+    wheel's is zero up to roundoff, a sliding one's is its speed over the floor.
+
+    Args:
+        k: The robots' kernel constants.
+        pos: Poses ``(N, 3)``.
+        vel: World velocities ``(N, 3)``.
+        q: Wheel speeds ``(N, n)``.
+        out: Out ``(N, n)``.
+    """
+    wc = k.wheels
+    n = q.shape[1]
+    for r in range(pos.shape[0]):
+        ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
+        vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
+        bx = ca * vx + sa * vy
+        by = ca * vy - sa * vx
+        for i in range(n):
+            contact = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * w
+            out[r, i] = wc[W_RIM, i] * q[r, i] - contact
