@@ -6,11 +6,14 @@ Example::
     python -m agents.readme --check         # exit 1 if README.md differs from those files
     python -m agents.readme --bench results/bench.json   # publish a full bench run, then render
 
-The results the README states come from two committed files next to it:
+The results the README states come from three committed files next to it:
 ``docs/leaderboard.json`` (written by ``python -m agents.leaderboard --readme README.md``: the
-main job's ``leaderboard.json`` without its wall time) and ``docs/bench.json`` (the
-``results/bench.json`` of one full ``python -m omni_gym.bench`` run); the shipped-models
-table is rendered from each ``models/*/`` folder's ``config.yaml`` and ``summary.json``. A
+main job's ``leaderboard.json`` without its wall time), ``docs/bench.json`` (the
+``results/bench.json`` of one full ``python -m omni_gym.bench`` run) and
+``docs/reference_results.json`` (a reference sweep, published by ``python -m
+agents.reference_results``); the shipped-models
+table is rendered from each ``models/*/`` folder's ``config.yaml`` and ``summary.json``, and the
+scenario table from the scenario registry (:func:`omni_gym.benchmark.scenarios.scenario_table`). A
 generated section sits between
 ``<!-- results:NAME:start -->`` and ``<!-- results:NAME:end -->``; everything else in the README
 is left as it is. The sentences about results are written here from the numbers, with the
@@ -36,7 +39,8 @@ from agents.config_checks import ConfigError
 from agents.readme_box import box_section
 from agents.readme_models import MODELS_DIR, models_section
 from agents.readme_robots import robots_section
-from omni_gym.benchmark.scenarios import get_scenario
+from agents.reference_results import REFERENCE_FILE, reference_section
+from omni_gym.benchmark.scenarios import get_scenario, scenario_table
 from omni_gym.envs.config import EnvConfig
 
 #: Where the committed results files lie, relative to the README's folder.
@@ -360,6 +364,8 @@ SECTIONS: dict[str, tuple[str, Callable[[Any], str]]] = {
     "box": ("leaderboard", box_section),
     "robots": ("leaderboard", lambda board: robots_section(board, DEFAULT_ROBOT)),
     "models": ("models", models_section),
+    "reference": ("reference", lambda src: reference_section(*src)),
+    "scenarios": ("scenarios", lambda _: scenario_table()),
 }
 
 
@@ -377,13 +383,17 @@ def read_json(path: Path) -> Any:
         raise ConfigError(f"results file {str(path)!r} is not JSON: {exc}") from None
 
 
-def render_sections(leaderboard_file: Path, bench_file: Path, models_dir: Path) -> dict[str, str]:
-    """Every generated section's text, from the two results files and the shipped models."""
+def render_sections(
+    leaderboard_file: Path, bench_file: Path, reference_file: Path, models_dir: Path
+) -> dict[str, str]:
+    """Every generated section's text, from the three results files and the shipped models."""
     board = Board.from_payload(read_json(leaderboard_file), str(leaderboard_file))
     sources = {
         "leaderboard": board,
         "bench": read_json(bench_file),
         "models": models_dir,
+        "reference": (read_json(reference_file), board),
+        "scenarios": None,  # the scenario registry itself
     }
     return {name: render(sources[src]) for name, (src, render) in SECTIONS.items()}
 
@@ -430,6 +440,7 @@ def render_readme(
     readme: Path,
     leaderboard_file: Path | None = None,
     bench_file: Path | None = None,
+    reference_file: Path | None = None,
     models_dir: Path | None = None,
 ) -> tuple[str, str]:
     """The README's current text and the text it should have.
@@ -439,6 +450,8 @@ def render_readme(
         leaderboard_file: The leaderboard results (default ``docs/leaderboard.json`` next to
             the README).
         bench_file: The bench results (default ``docs/bench.json`` next to the README).
+        reference_file: The reference sweep's results (default
+            ``docs/reference_results.json`` next to the README).
         models_dir: The shipped models, each folder's ``config.yaml`` and ``summary.json``
             (default ``models/`` next to the README).
     """
@@ -448,6 +461,7 @@ def render_readme(
     sections = render_sections(
         leaderboard_file or readme.parent / LEADERBOARD_FILE,
         bench_file or readme.parent / BENCH_FILE,
+        reference_file or readme.parent / REFERENCE_FILE,
         models_dir or readme.parent / MODELS_DIR,
     )
     return text, replace_sections(text, sections, str(readme))
@@ -502,7 +516,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m agents.readme",
         description="Render the README's results sections from the committed results files "
-        f"({LEADERBOARD_FILE}, {BENCH_FILE} next to it), without running "
+        f"({LEADERBOARD_FILE}, {BENCH_FILE}, {REFERENCE_FILE} next to it), without running "
         "anything.",
     )
     p.add_argument("readme", nargs="?", default="README.md", help="the README (README.md)")

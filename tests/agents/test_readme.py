@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 BOARD = ROOT / "docs" / "leaderboard.json"
 BENCH = ROOT / "docs" / "bench.json"
+REFERENCE = ROOT / "docs" / "reference_results.json"
 #: Re-run on every commit: the baselines and one shipped model on the scenario whose README
 #: rows were once stale (sensor noise), and one where the priorities differ most.
 REPRODUCED_ENTRIES = ("paper/position", "sns/heading", "ppo_safe")
@@ -66,7 +67,7 @@ def test_a_changed_number_in_the_readme_fails_the_check(
     changed = tmp_path / "README.md"
     changed.write_text(_changed_digit(README.read_text(encoding="utf-8"), section))
     (tmp_path / "docs").mkdir()
-    for f in (BOARD, BENCH):
+    for f in (BOARD, BENCH, REFERENCE):
         shutil.copy(f, tmp_path / "docs" / f.name)
     (tmp_path / "models").symlink_to(ROOT / "models")
     old, new = readme.render_readme(changed)
@@ -126,6 +127,7 @@ def test_published_file_is_the_main_jobs_json_without_its_wall_time(tmp_path: Pa
     shutil.copy(README, tmp_path / "README.md")
     (tmp_path / "docs").mkdir()
     shutil.copy(BENCH, tmp_path / "docs" / "bench.json")
+    shutil.copy(REFERENCE, tmp_path / "docs" / "reference_results.json")
     (tmp_path / "models").symlink_to(ROOT / "models")
     written = readme.publish_leaderboard(results_json, tmp_path / "README.md", [plot])
     assert written.read_text() == BOARD.read_text()  # the committed file, byte for byte
