@@ -35,7 +35,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import pickle
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -43,12 +42,7 @@ import numpy as np
 
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
-from omni_gym.control.safety_kernels import (
-    COMPILED_STRATEGIES,
-    certify_compiled,
-)
 from omni_gym.control.saturation import Task
-from omni_gym.control.tasks import check_finite
 from omni_gym.control.trajectories import ReferenceSample, Trajectory
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import Episode, ResetPlan
@@ -83,6 +77,7 @@ from omni_gym.envs.wheel_box import (
     accel_step,
     box_kwargs,
     certify_mixed,
+    certify_velocity_only,
     full_boxes,
     wheel_box,
     with_bounds,
@@ -548,7 +543,7 @@ class TrackingCore:
             ff = ff_t.T
             if box is not None and not kw:
                 q = layer.twist_contributions_batch(scaled, ff)
-                return certify_mixed(self._certify_batch(layer.task_names, q), layer, q, box, full)
+                return self._certify_in_boxes(layer.task_names, q, box, full)
             if kw:
                 return with_bounds(
                     box,
@@ -576,7 +571,7 @@ class TrackingCore:
         q = np.concatenate([contributions, q_res[:, None, :]], axis=1)
         names = (*self.controller.task_names, "residual")
         if box is not None and not kw:
-            return certify_mixed(self._certify_batch(names, q), layer, q, box, full)
+            return self._certify_in_boxes(names, q, box, full)
         if kw:
             sns = layer.strategy == "sns"
             return with_bounds(
@@ -616,19 +611,17 @@ class TrackingCore:
     def _certify_batch(
         self, names: tuple[str, ...], q: FloatArray
     ) -> tuple[FloatArray, dict[str, Any]]:
-        layer = self.safety_layer
-        assert layer is not None
-        limit = layer.robot.wheel_speed_limit_rad_s  # the layer's, as layer.certify uses it
-        check_finite(q, "qdots")  # saturate_batch's check
-        rows, tasks = q.shape[0], q.shape[1]
-        qdot, scales = np.empty((rows, self._n)), np.empty((rows, tasks))
-        correction, intervened = np.empty(rows), np.empty(rows, dtype=bool)
-        certify_compiled(
-            np.ascontiguousarray(q), limit, COMPILED_STRATEGIES[layer.strategy],
-            sys.version_info >= (3, 12), qdot, scales, correction, intervened,
-            np.empty((rows, self._n)),
-        )  # fmt: skip
+        assert self.safety_layer is not None
+        qdot, scales, correction, intervened = certify_velocity_only(self.safety_layer, q)
         return qdot, self._safety_info(names, scales, correction, intervened)
+
+    def _certify_in_boxes(
+        self, names: tuple[str, ...], q: FloatArray, box: FloatArray | None, full: BoolArray | None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """:func:`certify_mixed` of the stacks ``q``, and its report."""
+        assert self.safety_layer is not None
+        qdot, scales, correction, intervened = certify_mixed(self.safety_layer, q, box, full)
+        return with_bounds(box, (qdot, self._safety_info(names, scales, correction, intervened)))
 
     def _certify_each(
         self, skip: BoolArray | None, certify: Callable[[int], tuple[FloatArray, SafetyReport]]

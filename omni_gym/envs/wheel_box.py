@@ -19,7 +19,11 @@ import numpy as np
 
 from omni_gym.control.bounds import reference_changes
 from omni_gym.control.safety import SafetyLayer
-from omni_gym.control.safety_kernels import COMPILED_STRATEGIES, certify_box_compiled
+from omni_gym.control.safety_kernels import (
+    COMPILED_STRATEGIES,
+    certify_box_compiled,
+    certify_compiled,
+)
 from omni_gym.control.tasks import check_finite
 from omni_gym.envs.config import EnvConfig
 from omni_gym.model.robot import OmniRobot
@@ -27,11 +31,16 @@ from omni_gym.sim.accel import wheel_accel_limit
 from omni_gym.sim.params import PhysicsParams
 from omni_gym.types import BoolArray, FloatArray
 
+#: A batch's certificate: ``(qdot (B, n), scales (B, T), correction (B,), intervened (B,))``.
+CertifiedRows = tuple[FloatArray, FloatArray, FloatArray, BoolArray]
+
 __all__ = [
+    "CertifiedRows",
     "accel_step",
     "box_kwargs",
     "certify_boxes",
     "certify_mixed",
+    "certify_velocity_only",
     "full_boxes",
     "wheel_box",
     "with_bounds",
@@ -90,9 +99,7 @@ def box_kwargs(box: FloatArray, full: BoolArray) -> list[dict[str, Any]]:
     ]
 
 
-def certify_boxes(
-    layer: SafetyLayer, q: FloatArray, box: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
+def certify_boxes(layer: SafetyLayer, q: FloatArray, box: FloatArray) -> CertifiedRows:
     """The layer's certificate of the stacks ``q`` (B, T, n) in their boxes (B, 3, n), batched.
 
     What :meth:`SafetyLayer.certify_contributions` does with ``bounds`` and ``current`` for one
@@ -126,30 +133,63 @@ def with_bounds(
     return certified
 
 
+def certify_velocity_only(layer: SafetyLayer, q: FloatArray) -> CertifiedRows:
+    """The layer's velocity-only certificate (``±q̇_max``) of the stacks ``q`` (B, T, n), batched.
+
+    :meth:`SafetyLayer.certify_contributions` without bounds for every row, in one compiled
+    call; not for ``sns``. The layer's ``q̇_max`` is used, as ``layer.certify`` uses it.
+
+    Returns:
+        ``(qdot (B, n), scales (B, T), correction (B,), intervened (B,))``.
+    """
+    check_finite(q, "qdots")  # saturate_batch's check
+    rows, tasks, n = q.shape
+    qdot, scales = np.empty((rows, n)), np.empty((rows, tasks))
+    correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
+    certify_compiled(
+        np.ascontiguousarray(q), layer.robot.wheel_speed_limit_rad_s,
+        COMPILED_STRATEGIES[layer.strategy], sys.version_info >= (3, 12),
+        qdot, scales, correction, intervened, np.empty((rows, n)),
+    )  # fmt: skip
+    return qdot, scales, correction, intervened
+
+
 def certify_mixed(
-    velocity_only: tuple[FloatArray, dict[str, Any]],
     layer: SafetyLayer,
     q: FloatArray,
     box: FloatArray | None,
     full: BoolArray | None,
-) -> tuple[FloatArray, dict[str, Any]]:
-    """The robots with a full box keep their velocity-only certificate, the others get the box's.
+) -> CertifiedRows:
+    """The robots with a full box get the velocity-only certificate, the others the box's.
+
+    Each robot's stack is certified once, by the kernel its box calls for; the kernels run row
+    by row, so a robot's bits do not depend on which others share the call.
 
     Args:
-        velocity_only: The env's velocity-only certificate of every robot and its report.
         layer: The safety layer (not ``sns``).
         q: The stacks (N, T, n).
         box: The boxes (N, 3, n).
         full: :func:`full_boxes`.
 
     Returns:
-        The commands and the report, with the boxes.
+        ``(qdot (N, n), scales (N, T), correction (N,), intervened (N,))``.
     """
     assert box is not None and full is not None
-    qdot, info = velocity_only
-    rows = np.flatnonzero(~full)
-    if rows.size:
-        qdot[rows], info["scales"][rows], info["correction"][rows], info["intervened"][rows] = (
-            certify_boxes(layer, q[rows], box[rows])
-        )
-    return with_bounds(box, (qdot, info))
+    if full.all():
+        return certify_velocity_only(layer, q)
+    if not full.any():
+        return certify_boxes(layer, q, box)
+    rows, tasks, n = q.shape
+    out: CertifiedRows = (
+        np.empty((rows, n)),
+        np.empty((rows, tasks)),
+        np.empty(rows),
+        np.empty(rows, dtype=np.bool_),
+    )
+    for pick, part in (
+        (np.flatnonzero(full), certify_velocity_only(layer, q[full])),
+        (np.flatnonzero(~full), certify_boxes(layer, q[~full], box[~full])),
+    ):
+        for whole, values in zip(out, part, strict=True):
+            whole[pick] = values
+    return out
