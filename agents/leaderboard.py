@@ -200,6 +200,18 @@ def run_leaderboard(
     pairs = [
         (e, s) for e in entries for s in scen if runs_on(e, get_scenario(s), models.get(e.name))
     ]
+    idle = [e.name for e in entries if not any(x is e for x, _ in pairs)]
+    if idle:
+        if len(idle) == len(entries):
+            raise ValueError(
+                f"no entry runs on the scenarios {', '.join(scen)} (a model runs only on its "
+                "own robot's scenarios)"
+            )
+        print(
+            f"left out (no scenario of their robot among those chosen): {', '.join(idle)}",
+            file=sys.stderr,
+        )
+        entries = [e for e in entries if e.name not in idle]
     n_episodes = sum(len(run_seeds or get_scenario(s).eval_seeds) for _, s in pairs)
     results: dict[tuple[str, str], EvaluationResult] = {}
     start = time.perf_counter()

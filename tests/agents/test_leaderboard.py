@@ -130,3 +130,19 @@ def test_default_leaderboard_runs_with_the_shipped_models(tmp_path: Path) -> Non
     data = json.loads((tmp_path / "leaderboard.json").read_text())
     assert {e["kind"] for e in data["entries"]} == {"classical", "model"}
     assert (tmp_path / "fig2_paper_circle.png").is_file()
+
+
+def test_a_model_without_a_scenario_of_its_robot_is_left_out(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mecanum = {"name": "mecanum", "kind": "model", "model": "models/ppo_safe_mecanum4"}
+    cfg = LeaderboardConfig.from_dict({**SMALL, "entries": [*SMALL["entries"], mecanum]}, "small")
+    files = leaderboard.run_leaderboard(cfg, tmp_path, seeds=[5], plots=False, progress=False)
+    payload = json.loads(files["json"].read_text())
+    assert [e["name"] for e in payload["entries"]] == ["paper/position", "sns/heading"]
+    assert "left out (no scenario of their robot among those chosen): mecanum" in (
+        capsys.readouterr().err
+    )
+    alone = LeaderboardConfig.from_dict({**SMALL, "entries": [mecanum], "fig2": None}, "alone")
+    with pytest.raises(ValueError, match="no entry runs on the scenarios heading_error"):
+        leaderboard.run_leaderboard(alone, tmp_path / "b", seeds=[5], plots=False, progress=False)
