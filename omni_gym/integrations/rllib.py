@@ -54,8 +54,18 @@ InfoMode = Literal["metrics", "full"]
 INFO_MODES: tuple[InfoMode, ...] = ("metrics", "full")
 #: Env-config key of the wrapper's info mode (the other keys are the env's options).
 INFO_MODE_KEY = "info_mode"
-#: The step-info entries :func:`episode_metrics` reads (``safety`` only behind the layer).
-_METRIC_INFO_KEYS = ("t", "e_pos", "e_heading", "wheel_cmd", "clipped")
+#: The step-info entries :func:`episode_metrics` reads (``safety`` only behind the layer; the
+#: last three, where the env reports them, for the slip, torque and direction metrics).
+_METRIC_INFO_KEYS = (
+    "t",
+    "e_pos",
+    "e_heading",
+    "wheel_cmd",
+    "clipped",
+    "wheel_slip",
+    "torque_saturated",
+    "wheel_measured",
+)
 
 
 class EpisodeMetricsVectorEnv(VectorWrapper):
@@ -157,7 +167,7 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
 
     def _row_info(self, record: Mapping[str, Any], k: int) -> dict[str, Any]:
         """Robot ``k``'s entries of one batched step record, as a single env's info."""
-        info: dict[str, Any] = {key: record[key][k] for key in _METRIC_INFO_KEYS}
+        info: dict[str, Any] = {key: record[key][k] for key in _METRIC_INFO_KEYS if key in record}
         if "intervened" in record:
             info["safety"] = {"intervened": record["intervened"][k]}
         return info

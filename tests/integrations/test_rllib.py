@@ -123,7 +123,7 @@ def test_reported_metrics_are_episode_metrics_of_the_robots_own_steps(env_id: st
         np.testing.assert_array_equal(info["_" + METRICS_KEY], ended)
         for k in np.flatnonzero(ended):
             reported[k].append({name: info[METRICS_KEY][name][k] for name in METRIC_NAMES})
-    limit = env.unwrapped.config.wheel_speed_limit_rad_s
+    limit = env.unwrapped.config.wheel_limit
     priority = env.unwrapped.config.priority
     for k in range(n):
         robot_actions = [a[k] for a in actions]
