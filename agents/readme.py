@@ -40,7 +40,8 @@ from agents.readme_box import box_section
 from agents.readme_models import MODELS_DIR, models_section
 from agents.readme_robots import robots_section
 from agents.reference_results import REFERENCE_FILE, reference_section
-from omni_gym.benchmark.scenarios import get_scenario, scenario_table
+from agents.yaml_io import read_json
+from omni_gym.benchmark.scenarios import scenario_table
 from omni_gym.envs.config import EnvConfig
 
 #: Where the committed results files lie, relative to the README's folder.
@@ -80,11 +81,14 @@ class Board:
         entries: The entries' records (name, kind, strategy, priority, env_kwargs, env_id, ...).
         scenarios: Scenario keys, in the file's order.
         results: Results (JSON form) by (entry name, scenario key).
+        robots: The robot of each scenario, from its options in the file (``robot``; the envs'
+            default robot where unset).
     """
 
     entries: tuple[Mapping[str, Any], ...]
     scenarios: tuple[str, ...]
     results: Mapping[tuple[str, str], tables.Result]
+    robots: Mapping[str, str]
 
     @classmethod
     def from_payload(cls, payload: Any, source: str) -> Board:
@@ -103,8 +107,17 @@ class Board:
                 f"{source} has entries without env_kwargs ({', '.join(old)}): it was written "
                 "by an older agents.leaderboard; run the main job again"
             )
+        if not isinstance(payload["scenarios"], Mapping):
+            raise ValueError(
+                f"{source} lists its scenarios without their options: it was written by an "
+                "older agents.leaderboard; run the main job again"
+            )
         results = {(r["entry"], r["scenario"]): r for r in payload["results"]}
-        return cls(tuple(payload["entries"]), tuple(payload["scenarios"]), results)
+        robots = {
+            key: _robot_name(spec.get("env_kwargs", {}).get("robot", DEFAULT_ROBOT))
+            for key, spec in payload["scenarios"].items()
+        }
+        return cls(tuple(payload["entries"]), tuple(payload["scenarios"]), results, robots)
 
     @property
     def names(self) -> list[str]:
@@ -137,21 +150,26 @@ class Board:
         """The scenarios by robot (a scenario's ``robot`` option; the paper's robot if unset)."""
         groups: dict[str, list[str]] = {}
         for s in self.scenarios:
-            groups.setdefault(scenario_robot(s), []).append(s)
+            groups.setdefault(self.robots[s], []).append(s)
         return groups
 
     def mean(self, entry: str, scenario: str, metric: str) -> float:
         """The mean of ``metric`` over the result's episodes."""
         return float(self.result(entry, scenario)["mean"][metric])
 
+    def pct_range(self, scenario: str, names: Sequence[str], metric: str) -> str:
+        """The smallest and largest mean of ``metric`` over ``names``, as percentages."""
+        values = [100 * self.mean(n, scenario, metric) for n in names]
+        lo, hi = f"{min(values):.0f}", f"{max(values):.0f}"
+        return f"{lo} %" if lo == hi else f"{lo}-{hi} %"
+
     def text(self, entry: str, scenario: str, metric: str) -> str:
         """The mean of ``metric`` as the tables print it (3 significant digits)."""
         return tables.number(self.mean(entry, scenario, metric))
 
 
-def scenario_robot(key: str) -> str:
-    """The robot a scenario runs (``paper3`` unless its options name another)."""
-    robot = get_scenario(key).env_kwargs.get("robot", DEFAULT_ROBOT)
+def _robot_name(robot: Any) -> str:
+    """A scenario's ``robot`` option as the README names it (a layout mapping: ``custom``)."""
     return robot if isinstance(robot, str) else "custom"
 
 
@@ -367,20 +385,6 @@ SECTIONS: dict[str, tuple[str, Callable[[Any], str]]] = {
     "reference": ("reference", lambda src: reference_section(*src)),
     "scenarios": ("scenarios", lambda _: scenario_table()),
 }
-
-
-def read_json(path: Path) -> Any:
-    """A committed results file.
-
-    Raises:
-        ConfigError: If it is missing or not JSON, naming it.
-    """
-    if not path.is_file():
-        raise ConfigError(f"results file {str(path)!r} does not exist")
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"results file {str(path)!r} is not JSON: {exc}") from None
 
 
 def render_sections(

@@ -65,13 +65,6 @@ def _count(board: Board, scenario: str, pairs: Sequence[tuple[str, str]], metric
     return sum(board.mean(b, scenario, metric) < board.mean(v, scenario, metric) for v, b in pairs)
 
 
-def _range(board: Board, scenario: str, names: Sequence[str], metric: str) -> str:
-    """The smallest and largest mean of ``metric`` over ``names``, as percentages."""
-    values = [100 * board.mean(n, scenario, metric) for n in names]
-    lo, hi = min(values), max(values)
-    return f"{lo:.0f} %" if f"{lo:.0f}" == f"{hi:.0f}" else f"{lo:.0f}-{hi:.0f} %"
-
-
 def _scenario_finding(board: Board, scenario: str, pairs: Sequence[tuple[str, str]]) -> str:
     n = len(pairs)
     velocity = [v for v, _ in pairs]
@@ -111,10 +104,10 @@ def _scenario_finding(board: Board, scenario: str, pairs: Sequence[tuple[str, st
             f"{board.text(worst_loss[0], scenario, 'rms_pos_m')} m)"
         )
     text += (
-        f". Slipping steps: {_range(board, scenario, velocity, 'slip_frac')} velocity-only, "
-        f"{_range(board, scenario, boxed, 'slip_frac')} in the box; torque-saturated "
-        f"wheel-substeps: {_range(board, scenario, velocity, 'torque_sat_frac')} and "
-        f"{_range(board, scenario, boxed, 'torque_sat_frac')}. The Δq̇ direction error is "
+        f". Slipping steps: {board.pct_range(scenario, velocity, 'slip_frac')} velocity-only, "
+        f"{board.pct_range(scenario, boxed, 'slip_frac')} in the box; torque-saturated "
+        f"wheel-substeps: {board.pct_range(scenario, velocity, 'torque_sat_frac')} and "
+        f"{board.pct_range(scenario, boxed, 'torque_sat_frac')}. The Δq̇ direction error is "
         f"smaller in the box for {direction} of the {n} pairs"
     )
     if unsettled:

@@ -9,14 +9,13 @@ run did not record.
 
 from __future__ import annotations
 
-import json
 import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from agents.config_checks import ConfigError
-from agents.yaml_io import read_yaml
+from agents.yaml_io import read_json, read_yaml
 
 #: The shipped models, relative to the README's folder.
 MODELS_DIR = Path("models")
@@ -30,15 +29,6 @@ CHOSEN = {
     "best": "best evaluation",
     "warmstart": "warm start (training did not beat it)",
 }
-
-
-def _json(path: Path) -> Mapping[str, Any]:
-    if not path.is_file():
-        raise ConfigError(f"model file {str(path)!r} does not exist")
-    data = json.loads(path.read_text(encoding="utf-8"))
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"model file {str(path)!r} is not a JSON object")
-    return data
 
 
 def model_records(models_dir: Path) -> list[tuple[str, Mapping[str, Any], Mapping[str, Any]]]:
@@ -55,7 +45,10 @@ def model_records(models_dir: Path) -> list[tuple[str, Mapping[str, Any], Mappin
         config = read_yaml(folder / "config.yaml")
         if not isinstance(config, Mapping):
             raise ConfigError(f"{str(folder / 'config.yaml')!r} is not a mapping")
-        out.append((folder.name, config, _json(folder / "summary.json")))
+        summary = read_json(folder / "summary.json")
+        if not isinstance(summary, Mapping):
+            raise ConfigError(f"{str(folder / 'summary.json')!r} is not a JSON object")
+        out.append((folder.name, config, summary))
     return out
 
 

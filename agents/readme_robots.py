@@ -63,12 +63,6 @@ def robot_table(board: Board, scenario: str) -> list[str]:
     )
 
 
-def _pct_range(board: Board, scenario: str, names: list[str], metric: str) -> str:
-    values = [100 * board.mean(n, scenario, metric) for n in names]
-    lo, hi = f"{min(values):.0f}", f"{max(values):.0f}"
-    return f"{lo} %" if lo == hi else f"{lo}-{hi} %"
-
-
 def _slip_finding(board: Board, scenario: str) -> str:
     classical = velocity_only(board)
     strategy = {e["name"]: e["strategy"] for e in board.kind("classical")}
@@ -76,10 +70,10 @@ def _slip_finding(board: Board, scenario: str) -> str:
     consistent = [n for n in classical if strategy[n] != INCONSISTENT]
     final = max(board.mean(n, scenario, "final_pos_m") for n in classical)
     return (
-        f"On `{scenario}` the wheels slip on {_pct_range(board, scenario, clip, 'slip_frac')} of "
+        f"On `{scenario}` the wheels slip on {board.pct_range(scenario, clip, 'slip_frac')} of "
         f"the steps with `{INCONSISTENT}` (which clips on "
-        f"{_pct_range(board, scenario, clip, 'clip_frac')}), against "
-        f"{_pct_range(board, scenario, consistent, 'slip_frac')} with the consistent strategies; "
+        f"{board.pct_range(scenario, clip, 'clip_frac')}), against "
+        f"{board.pct_range(scenario, consistent, 'slip_frac')} with the consistent strategies; "
         f"every classical entry ends within {tables.number(final)} m of the reference."
     )
 

@@ -39,6 +39,7 @@ from agents import leaderboard_tables as tables
 from agents.cli import CLI_ERRORS, cli_error
 from agents.config_checks import ConfigError
 from agents.sweep_trial import RESULT_FILE, read_json
+from agents.yaml_io import read_json as load_json
 from agents.yaml_io import read_yaml
 
 if TYPE_CHECKING:  # agents.readme imports this module
@@ -178,10 +179,6 @@ def pooled_table(payload: Mapping[str, Any]) -> list[str]:
     return lines
 
 
-def _classical_mean(board: Board, scenario: str, metric: str) -> float:
-    return board.mean(CLASSICAL, scenario, metric)
-
-
 def _best_classical(board: Board, scenario: str, metric: str, lower: bool) -> str:
     names = [e["name"] for e in board.kind("classical") if (e["name"], scenario) in board.results]
     pick = min if lower else max
@@ -223,14 +220,14 @@ def findings(payload: Mapping[str, Any], board: Board) -> list[str]:
             key=lambda p: np.mean([point_mean(payload, p, s, "rms_pos_m") for s in scens]),
         )
         ratios = {
-            s: point_mean(payload, best, s, "rms_pos_m") / _classical_mean(board, s, "rms_pos_m")
+            s: point_mean(payload, best, s, "rms_pos_m") / board.mean(CLASSICAL, s, "rms_pos_m")
             for s in scens
         }
         beats = [s for s in scens if ratios[s] < 1.0]
         worst = max(scens, key=lambda s: ratios[s])
         head = {
             s: point_mean(payload, best, s, "rms_heading_rad")
-            / _classical_mean(board, s, "rms_heading_rad")
+            / board.mean(CLASSICAL, s, "rms_heading_rad")
             for s in scens
         }
         text = (
@@ -330,11 +327,10 @@ def publish(sweep_dir: Path, readme: Path, config: str) -> list[Path]:
         The written files.
     """
     from agents.readme import LEADERBOARD_FILE, Board, update_readme
-    from agents.readme import read_json as read_results
 
     payload = collect(sweep_dir, config)
     base = readme.parent
-    board = Board.from_payload(read_results(base / LEADERBOARD_FILE), str(LEADERBOARD_FILE))
+    board = Board.from_payload(load_json(base / LEADERBOARD_FILE), str(LEADERBOARD_FILE))
     for s in scenarios(payload):
         board.result(CLASSICAL, s)  # a clear error before anything is written
     target = base / REFERENCE_FILE

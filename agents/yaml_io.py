@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -34,6 +35,21 @@ _Loader.add_implicit_resolver(
 def load_yaml_text(text: str) -> Any:
     """Parse YAML text (safe; ``1e-4`` is a float)."""
     return yaml.load(text, Loader=_Loader)
+
+
+def read_json(path: str | Path) -> Any:
+    """Read one committed JSON results file.
+
+    Raises:
+        ConfigError: If it is missing or not JSON, naming it.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"results file {str(p)!r} does not exist")
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"results file {str(p)!r} is not JSON: {exc}") from None
 
 
 def read_yaml(path: str | Path) -> Any:

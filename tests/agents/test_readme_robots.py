@@ -52,7 +52,7 @@ def test_the_slip_finding_compares_clip_with_the_consistent_strategies() -> None
 def test_a_file_without_other_robots_is_a_clear_error() -> None:
     payload = copy.deepcopy(_payload())
     keep = ("paper_circle-v0",)
-    payload["scenarios"] = list(keep)
+    payload["scenarios"] = {k: v for k, v in payload["scenarios"].items() if k in keep}
     payload["results"] = [r for r in payload["results"] if r["scenario"] in keep]
     with pytest.raises(ValueError, match="no scenario on a robot other than 'paper3'"):
         readme_robots.robots_section(Board.from_payload(payload, "test"), DEFAULT_ROBOT)
