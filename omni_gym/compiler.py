@@ -65,6 +65,9 @@ def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., An
 jit = _compiler()
 #: :data:`jit` for helpers that compiled callers inline (numba's ``inline="always"``): a call
 #: between compiled functions passes every array as a reference-counted struct, which costs
-#: more than a short helper's arithmetic. Source files of inlined helpers and their callers
-#: must be the same, since numba's cache checks only the caller's file.
+#: more than a short helper's arithmetic. An inlined call still binds its array arguments anew
+#: (an atomic reference-count increment and decrement each), so a helper that a hot loop calls
+#: holds that loop itself (:func:`omni_gym.sim.traction.traction_substeps`). Source files of
+#: inlined helpers and their callers must be the same, since numba's cache checks only the
+#: caller's file.
 jit_inline = _compiler(inline="always")

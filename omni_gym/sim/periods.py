@@ -1,11 +1,12 @@
 """The batch drivers of the substep: whole free periods, the walled substeps, pymunk's read-back.
 
-:mod:`omni_gym.sim.traction` holds one robot's substep (steps 1-8 and the force of step 9 of
-its docstring); this module runs it over a batch of robots ``(N, n)`` for
+:mod:`omni_gym.sim.traction` holds one robot's substeps (steps 1-8 and the force of step 9 of
+its docstring, with pymunk's free-body integration between them); this module runs them over a
+batch of robots ``(N, n)`` for
 :class:`~omni_gym.sim.batch.BatchOmniPhysics`:
 
 - :func:`free_periods`: the actuator clip and the contact-free test of every robot, and the
-  whole period of each robot that provably cannot reach a wall, integrated here with pymunk's
+  whole period of each robot that provably cannot reach a wall, integrated with pymunk's
   float operations for a free body;
 - :func:`walled_substep`: one substep's forces for the robots near a wall, which pymunk then
   integrates with the contacts (:mod:`omni_gym.sim.world`), and :func:`read_back` to copy its
@@ -31,10 +32,7 @@ from omni_gym.sim.constants import (
     CHASSIS_BOX,
     CONTACT_LIMIT,
     CONTACT_MARGIN,
-    DT,
     FREE_LIMIT,
-    I_INV,
-    M_INV,
     PERIOD,
     QDOT_MAX,
     SPIN_ACCEL_BOUND,
@@ -47,7 +45,7 @@ from omni_gym.sim.constants import (
     WALL_LIMIT,
     KernelConstants,
 )
-from omni_gym.sim.traction import WORK_LAM, WORK_ROWS, traction_substep
+from omni_gym.sim.traction import WORK_LAM, WORK_ROWS, traction_substeps
 from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
@@ -120,7 +118,6 @@ def free_periods(
             if not math.isfinite(cmd[r, i]):
                 return STEP_BAD_COMMAND - r
     lim, period = s[QDOT_MAX], s[PERIOD]
-    dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
     substeps = int(s[SUBSTEPS])
     st = np.zeros(n, dtype=np.int64)
     sat = np.zeros(n, dtype=np.int64)
@@ -158,17 +155,9 @@ def free_periods(
         for i in range(n):
             st[i] = 0
             work[WORK_LAM, i] = 0.0
-        for _ in range(substeps):
-            fx, fy, tq = traction_substep(k, a, vx, vy, w, q, yi, u, r, st, sat, work, n)
-            for i in range(n):
-                if sat[i] != 0:
-                    saturated[r] += 1.0
-            px += vx * dt
-            py += vy * dt
-            a += w * dt
-            vx = vx + (0.0 + fx * m_inv) * dt
-            vy = vy + (0.0 + fy * m_inv) * dt
-            w = w + tq * i_inv * dt
+        px, py, a, vx, vy, w, _, _, _ = traction_substeps(
+            k, px, py, a, vx, vy, w, q, yi, u, r, st, sat, work, n, substeps, saturated
+        )
         pos[r, 0], pos[r, 1], pos[r, 2] = px, py, a
         vel[r, 0], vel[r, 1], vel[r, 2] = vx, vy, w
         if not (
@@ -245,14 +234,13 @@ def walled_substep(
         for i in range(n):
             work[WORK_LAM, i] = lam[r, i]
             wst[i] = st[r, i]
-        fx, fy, tq = traction_substep(
-            k, pos[r, 2], vel[r, 0], vel[r, 1], vel[r, 2], q, yi, u, r, wst, sat, work, n
-        )
+        fx, fy, tq = traction_substeps(
+            k, pos[r, 0], pos[r, 1], pos[r, 2], vel[r, 0], vel[r, 1], vel[r, 2],
+            q, yi, u, r, wst, sat, work, n, 1, saturated,
+        )[6:]  # fmt: skip
         for i in range(n):
             lam[r, i] = work[WORK_LAM, i]
             st[r, i] = wst[i]
-            if sat[i] != 0:
-                saturated[r] += 1.0
         slot = slots[j]
         forces[slot, 0], forces[slot, 1], forces[slot, 2] = fx, fy, tq
         if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tq)):

@@ -49,9 +49,10 @@ substeps of ``h = T/S``, each the following sequence (every constant comes from
    and resolves the contacts (:mod:`omni_gym.sim.world`); a period in which the chassis provably
    cannot reach a wall (travel ``≤ (|v_x| + |v_y| + μ g T) T``: the traction bounds the
    acceleration by ``μ g``, and an isotropic damping that does not couple only brakes; for other
-   dampings the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) integrates
-   in :func:`omni_gym.sim.periods.free_periods` with the float operations of pymunk's
-   integrator for a free body (``x += v h``, then ``v += (0 + F/m) h``), bit for bit.
+   dampings the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) runs its
+   substeps in one call of :func:`traction_substeps` (from
+   :func:`omni_gym.sim.periods.free_periods`), integrated between them with the float operations
+   of pymunk's integrator for a free body (``x += v h``, then ``v += (0 + F/m) h``), bit for bit.
 
 Every function here is compiled by numba (:mod:`omni_gym.compiler`) without fast-math, so the
 IEEE operations keep their order; with ``OMNI_GYM_JIT=0`` the same source runs interpreted and
@@ -76,12 +77,15 @@ from omni_gym.sim.constants import (
     D22,
     DAMP_COUPLED,
     DQ,
+    DT,
     DTJ,
+    I_INV,
     IB,
     IH,
     KIDT,
     KP,
     LMAX,
+    M_INV,
     MH,
     PGS_SWEEPS,
     TMAX,
@@ -105,7 +109,7 @@ __all__ = [
     "active_set_solve",
     "first_state",
     "gauss_seidel_solve",
-    "traction_substep",
+    "traction_substeps",
 ]
 
 #: Rows of a robot's work array (``n`` columns, one per wheel): the substep's inputs and results.
@@ -324,8 +328,10 @@ def gauss_seidel_solve(
 
 
 @jit_inline
-def traction_substep(
+def traction_substeps(
     k: KernelConstants,
+    px: float,
+    py: float,
     a: float,
     vx: float,
     vy: float,
@@ -338,11 +344,25 @@ def traction_substep(
     sat: IntArray,
     work: FloatArray,
     n: int,
-) -> tuple[float, float, float]:
-    """Steps 1-8 and the force of step 9 for robot ``r`` and one substep.
+    count: int,
+    saturated: FloatArray,
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """Steps 1-8 and the force of step 9 for robot ``r``, ``count`` substeps in a row.
+
+    Between substeps the chassis is integrated as pymunk integrates a free body (``x += v h``,
+    then ``v += (0 + F/m) h``), the whole period of a robot that cannot reach a wall
+    (:func:`omni_gym.sim.periods.free_periods`). A robot near a wall takes one substep at a time
+    (``count = 1``), and pymunk integrates its force with the contacts.
+
+    The substep loop is in here, not in the callers, because the callers inline this function
+    (:data:`omni_gym.compiler.jit_inline`): each inlined call binds its array arguments anew,
+    an atomic reference-count increment and decrement apiece, which cost a quarter of a substep
+    when they were paid per substep.
 
     Args:
         k: The robot's kernel constants.
+        px: World position x (m).
+        py: World position y (m).
         a: Heading ``φ`` (rad).
         vx: World velocity x (m/s).
         vy: World velocity y (m/s).
@@ -356,85 +376,101 @@ def traction_substep(
         work: Scratch ``(WORK_ROWS, n)``; its impulse row carries the last impulses (the
             Gauss-Seidel warm start, zero at a period's start).
         n: Wheels per robot.
+        count: Substeps to run (``≥ 1``).
+        saturated: ``(N,)``; entry ``r`` adds the wheel-substeps with the motor at ``±τ_max``.
 
     Returns:
-        The force ``(F_x, F_y)`` (N, world frame) and torque (N·m) of step 9.
+        The pose ``(x, y, φ)`` and world velocity ``(v_x, v_y, ω)`` after the substeps
+        (integrated as a free body), and the last substep's force ``(F_x, F_y)`` (N, world
+        frame) and torque (N·m) of step 9.
     """
     s = k.scalars
     wc = k.wheels
     dtj, ib = s[DTJ], s[IB]
     kp, kidt, lmax, tmax = s[KP], s[KIDT], s[LMAX], s[TMAX]
-    ca = math.cos(a)
-    sa = math.sin(a)
-    bx = ca * vx + sa * vy
-    by = ca * vy - sa * vx
-    bw = w
-    if s[DAMP_COUPLED] == 0.0:
-        bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
-    else:
-        bx, by, bw = (
-            s[D00] * bx + s[D01] * by + s[D02] * w,
-            s[D10] * bx + s[D11] * by + s[D12] * w,
-            s[D20] * bx + s[D21] * by + s[D22] * w,
-        )
-    all_rolling = True
-    for i in range(n):
-        mi = kp * u[r, i] + yi[r, i]
-        ti = (q[r, i] + dtj * mi) * ib
-        ci = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * bw
-        work[WORK_M, i] = mi
-        work[WORK_T, i] = ti
-        work[WORK_CC, i] = ci
-        work[WORK_R, i] = wc[W_RIM, i] * ti - ci
-        sat[i] = 0
-        if st[i] != 0:
-            all_rolling = False
-    solved = False
-    if all_rolling:
-        kinv = k.kinv
-        solved = True
-        for i in range(n):
-            li = _dot(kinv, i, work, WORK_R, n)
-            qn = work[WORK_T, i] - wc[W_CW, i] * li
-            tau = work[WORK_M, i] - kp * qn
-            work[WORK_LAM, i] = li
-            work[WORK_QN, i] = qn
-            if not (-tmax <= tau <= tmax and -lmax <= li <= lmax):
-                solved = False
-        if not solved:
-            for i in range(n):
-                tau = work[WORK_M, i] - kp * work[WORK_QN, i]
-                st[i] = first_state(work[WORK_LAM, i], tau, lmax, tmax)
-    if not solved:
-        if active_set_solve(k, q, r, st, sat, work, n):
-            for i in range(n):
-                work[WORK_LAM, i] = work[WORK_LAM_TRY, i]
-                work[WORK_QN, i] = work[WORK_QN_TRY, i]
+    dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
+    fx = fy = tq = 0.0
+    for _ in range(count):
+        ca = math.cos(a)
+        sa = math.sin(a)
+        bx = ca * vx + sa * vy
+        by = ca * vy - sa * vx
+        bw = w
+        if s[DAMP_COUPLED] == 0.0:
+            bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
         else:
-            gauss_seidel_solve(k, bx, by, bw, q, r, sat, work, n)
-            for i in range(n):
-                li = work[WORK_LAM, i]
-                st[i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
-    bx += _dot(wc, W_AX, work, WORK_LAM, n)
-    by += _dot(wc, W_AY, work, WORK_LAM, n)
-    nw = bw + _dot(wc, W_AW, work, WORK_LAM, n)
-    clamp = False
-    for i in range(n):
-        qn = work[WORK_QN, i]
-        err = u[r, i] - qn
-        gi = sat[i]
-        y = yi[r, i]
-        if gi == 0 or (err > 0.0) != (gi > 0):
-            y += kidt * err
-            yi[r, i] = y
-        if not -tmax <= y <= tmax:
-            clamp = True
-        q[r, i] = qn
-    if clamp:
+            bx, by, bw = (
+                s[D00] * bx + s[D01] * by + s[D02] * w,
+                s[D10] * bx + s[D11] * by + s[D12] * w,
+                s[D20] * bx + s[D21] * by + s[D22] * w,
+            )
+        all_rolling = True
         for i in range(n):
-            yi[r, i] = max(-tmax, min(tmax, yi[r, i]))
-    mh, ih = s[MH], s[IH]
-    fx = mh * ((ca * bx - sa * by) - vx)
-    fy = mh * ((sa * bx + ca * by) - vy)
-    tq = ih * (nw - w)
-    return fx, fy, tq
+            mi = kp * u[r, i] + yi[r, i]
+            ti = (q[r, i] + dtj * mi) * ib
+            ci = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * bw
+            work[WORK_M, i] = mi
+            work[WORK_T, i] = ti
+            work[WORK_CC, i] = ci
+            work[WORK_R, i] = wc[W_RIM, i] * ti - ci
+            sat[i] = 0
+            if st[i] != 0:
+                all_rolling = False
+        solved = False
+        if all_rolling:
+            kinv = k.kinv
+            solved = True
+            for i in range(n):
+                li = _dot(kinv, i, work, WORK_R, n)
+                qn = work[WORK_T, i] - wc[W_CW, i] * li
+                tau = work[WORK_M, i] - kp * qn
+                work[WORK_LAM, i] = li
+                work[WORK_QN, i] = qn
+                if not (-tmax <= tau <= tmax and -lmax <= li <= lmax):
+                    solved = False
+            if not solved:
+                for i in range(n):
+                    tau = work[WORK_M, i] - kp * work[WORK_QN, i]
+                    st[i] = first_state(work[WORK_LAM, i], tau, lmax, tmax)
+        if not solved:
+            if active_set_solve(k, q, r, st, sat, work, n):
+                for i in range(n):
+                    work[WORK_LAM, i] = work[WORK_LAM_TRY, i]
+                    work[WORK_QN, i] = work[WORK_QN_TRY, i]
+            else:
+                gauss_seidel_solve(k, bx, by, bw, q, r, sat, work, n)
+                for i in range(n):
+                    li = work[WORK_LAM, i]
+                    st[i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
+        bx += _dot(wc, W_AX, work, WORK_LAM, n)
+        by += _dot(wc, W_AY, work, WORK_LAM, n)
+        nw = bw + _dot(wc, W_AW, work, WORK_LAM, n)
+        clamp = False
+        for i in range(n):
+            qn = work[WORK_QN, i]
+            err = u[r, i] - qn
+            gi = sat[i]
+            y = yi[r, i]
+            if gi == 0 or (err > 0.0) != (gi > 0):
+                y += kidt * err
+                yi[r, i] = y
+            if not -tmax <= y <= tmax:
+                clamp = True
+            q[r, i] = qn
+        if clamp:
+            for i in range(n):
+                yi[r, i] = max(-tmax, min(tmax, yi[r, i]))
+        mh, ih = s[MH], s[IH]
+        fx = mh * ((ca * bx - sa * by) - vx)
+        fy = mh * ((sa * bx + ca * by) - vy)
+        tq = ih * (nw - w)
+        for i in range(n):
+            if sat[i] != 0:
+                saturated[r] += 1.0
+        px += vx * dt
+        py += vy * dt
+        a += w * dt
+        vx = vx + (0.0 + fx * m_inv) * dt
+        vy = vy + (0.0 + fy * m_inv) * dt
+        w = w + tq * i_inv * dt
+    return px, py, a, vx, vy, w, fx, fy, tq
