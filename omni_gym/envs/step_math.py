@@ -3,11 +3,12 @@
 Every env, the single :class:`~omni_gym.envs.omni_track.OmniTrackEnv` (a batch of one) and the
 :class:`~omni_gym.envs.vector.OmniTrackVectorEnv` alike, computes what follows the physics with
 these kernels through :class:`~omni_gym.envs.core.TrackingCore`: the sensed pose
-(:func:`measure_row`), the true errors (:func:`errors_row`), the named reward terms and the
-termination (:func:`reward_row`), the observation (:func:`observe_row`) and the angle wrap
-(:func:`wrap_angle`). Each formula is one row function; the batch kernels :func:`post_step` and
-:func:`observe_start` loop over the robots and call them. With numba the row functions are
-inlined into the compiled loops (:func:`omni_gym.compiler.jit_inline`); with ``OMNI_GYM_JIT=0``
+(:func:`measure_rows`), the true errors (:func:`errors_rows`), the named reward terms
+(:func:`reward_rows`), the observation (:func:`observe_rows`) and the angle wrap
+(:func:`wrap_angle`). Each formula is one function over the batch's robots; the batch kernels
+:func:`post_step` and :func:`observe_start` call them in turn. With numba they are inlined into
+those kernels (:func:`omni_gym.compiler.jit_inline`), each holding its loop over the robots so
+that its arrays are bound once per call, not once per robot; with ``OMNI_GYM_JIT=0``
 the same source runs interpreted, with the same IEEE operations in the same order (numba
 compiles without fast-math), so results do not depend on the switch nor on the batch size.
 
@@ -51,12 +52,12 @@ SENSED_ROWS = 12
 __all__ = [
     "SENSED_ROWS",
     "controller_contributions",
-    "errors_row",
-    "measure_row",
-    "observe_row",
+    "errors_rows",
+    "measure_rows",
+    "observe_rows",
     "observe_start",
     "post_step",
-    "reward_row",
+    "reward_rows",
     "step_constants",
     "twist_wheel_commands",
     "wrap_angle",
@@ -89,93 +90,96 @@ def wrap_angles(angle: FloatArray) -> FloatArray:
 
 
 @jit_inline
-def measure_row(
-    b: int,
+def measure_rows(
     poses: FloatArray,
     bias: FloatArray,
     noise: FloatArray,
     consts: FloatArray,
     sensed: FloatArray,
 ) -> None:
-    """Robot ``b``'s sensed pose: true pose, plus white noise, plus the episode's bias.
+    """Every robot's sensed pose: true pose, plus white noise, plus the episode's bias.
 
     ``noise`` holds standard-normal draws ``(B, 3)`` (scaled here by the position and heading
-    standard deviations of ``consts``), or is ``(0, 3)`` for a noise-free sensor. Writes the
-    pose and ``(cos φ, sin φ)`` of the sensed heading to column ``b`` of ``sensed``.
+    standard deviations of ``consts``), or is ``(0, 3)`` for a noise-free sensor. Writes robot
+    ``b``'s pose and ``(cos φ, sin φ)`` of its sensed heading to column ``b`` of ``sensed``.
     """
-    mx, my, mphi = poses[b, 0], poses[b, 1], poses[b, 2]
-    if noise.shape[0] > 0:
-        std_m, std_rad = consts[C_NOISE_POSITION], consts[C_NOISE_HEADING]
-        mx = mx + std_m * noise[b, 0]
-        my = my + std_m * noise[b, 1]
-        mphi = mphi + std_rad * noise[b, 2]
-    sensed[S_X, b] = mx + bias[b, 0]
-    sensed[S_Y, b] = my + bias[b, 1]
-    sensed[S_PHI, b] = mphi
-    sensed[S_COS, b] = math.cos(mphi)
-    sensed[S_SIN, b] = math.sin(mphi)
+    for b in range(poses.shape[0]):
+        mx, my, mphi = poses[b, 0], poses[b, 1], poses[b, 2]
+        if noise.shape[0] > 0:
+            std_m, std_rad = consts[C_NOISE_POSITION], consts[C_NOISE_HEADING]
+            mx = mx + std_m * noise[b, 0]
+            my = my + std_m * noise[b, 1]
+            mphi = mphi + std_rad * noise[b, 2]
+        sensed[S_X, b] = mx + bias[b, 0]
+        sensed[S_Y, b] = my + bias[b, 1]
+        sensed[S_PHI, b] = mphi
+        sensed[S_COS, b] = math.cos(mphi)
+        sensed[S_SIN, b] = math.sin(mphi)
 
 
 @jit_inline
-def errors_row(
-    b: int,
+def errors_rows(
     poses: FloatArray,
-    k: int,
+    flat: IntArray,
     ref_pos: FloatArray,
     ref_heading: FloatArray,
     sensed: FloatArray,
 ) -> None:
-    """Robot ``b``'s true errors ``‖r_d − r‖`` and ``wrap(φ_d − φ)`` into column ``b``.
+    """Every robot's true errors ``‖r_d − r‖`` and ``wrap(φ_d − φ)``, robot ``b``'s in column ``b``.
 
-    ``k`` is the row of the robot's current reference point in the flat reference arrays.
+    ``flat[b]`` is the row of robot ``b``'s current reference point in the flat reference arrays.
     """
-    ex, ey = ref_pos[k, 0] - poses[b, 0], ref_pos[k, 1] - poses[b, 1]
-    sensed[S_E_POS, b] = math.sqrt(ex * ex + ey * ey)
-    sensed[S_E_HEADING, b] = wrap_angle(ref_heading[k] - poses[b, 2])
+    for b in range(flat.shape[0]):
+        k = flat[b]
+        ex, ey = ref_pos[k, 0] - poses[b, 0], ref_pos[k, 1] - poses[b, 1]
+        sensed[S_E_POS, b] = math.sqrt(ex * ex + ey * ey)
+        sensed[S_E_HEADING, b] = wrap_angle(ref_heading[k] - poses[b, 2])
 
 
 @jit_inline
-def reward_row(
-    b: int,
+def reward_rows(
     cmd: FloatArray,
     action: FloatArray,
     prev: FloatArray,
     consts: FloatArray,
     sensed: FloatArray,
 ) -> None:
-    """Robot ``b``'s named reward terms and their sum, from its errors in ``sensed``.
+    """Every robot's named reward terms and their sum, from its errors in ``sensed``.
 
     ``(position, heading, clip, command_rate)``: ``w_p (1 − tanh(e_pos / s_p))``,
     ``w_h (1 − tanh(|e_φ| / s_h))``, ``−w_c max_i(|q̇_cmd,i| − q̇_max)⁺ / q̇_max`` and
     ``−w_r ‖a − a_prev‖² / 3`` (the env docstring's table), summed in that order.
     """
-    peak = abs(cmd[b, 0])
-    for i in range(1, cmd.shape[1]):
-        v = abs(cmd[b, i])
-        if v > peak:
-            peak = v
-    limit = consts[C_LIMIT]
-    over = peak - limit
-    excess = (over if over > 0.0 else 0.0) / limit
-    d0 = action[b, 0] - prev[b, 0]
-    d1 = action[b, 1] - prev[b, 1]
-    d2 = action[b, 2] - prev[b, 2]
-    da2 = d0 * d0 + d1 * d1 + d2 * d2
-    e_pos, e_head = sensed[S_E_POS, b], sensed[S_E_HEADING, b]
-    t_pos = consts[C_W_POSITION] * (1.0 - math.tanh(e_pos / consts[C_POSITION_SCALE]))
-    t_head = consts[C_W_HEADING] * (1.0 - math.tanh(abs(e_head) / consts[C_HEADING_SCALE]))
-    t_clip = -consts[C_W_CLIP] * excess
-    t_rate = -consts[C_W_RATE] * da2 / 3.0
-    sensed[S_POSITION, b], sensed[S_HEADING, b] = t_pos, t_head
-    sensed[S_CLIP, b], sensed[S_RATE, b] = t_clip, t_rate
-    sensed[S_REWARD, b] = t_pos + t_head + t_clip + t_rate
+    for b in range(cmd.shape[0]):
+        peak = abs(cmd[b, 0])
+        for i in range(1, cmd.shape[1]):
+            v = abs(cmd[b, i])
+            peak = max(peak, v)
+        limit = consts[C_LIMIT]
+        over = peak - limit
+        excess = max(0.0, over) / limit
+        d0 = action[b, 0] - prev[b, 0]
+        d1 = action[b, 1] - prev[b, 1]
+        d2 = action[b, 2] - prev[b, 2]
+        da2 = d0 * d0 + d1 * d1 + d2 * d2
+        e_pos, e_head = sensed[S_E_POS, b], sensed[S_E_HEADING, b]
+        t_pos = consts[C_W_POSITION] * (
+            1.0 - math.tanh(e_pos / consts[C_POSITION_SCALE])
+        )
+        t_head = consts[C_W_HEADING] * (
+            1.0 - math.tanh(abs(e_head) / consts[C_HEADING_SCALE])
+        )
+        t_clip = -consts[C_W_CLIP] * excess
+        t_rate = -consts[C_W_RATE] * da2 / 3.0
+        sensed[S_POSITION, b], sensed[S_HEADING, b] = t_pos, t_head
+        sensed[S_CLIP, b], sensed[S_RATE, b] = t_clip, t_rate
+        sensed[S_REWARD, b] = t_pos + t_head + t_clip + t_rate
 
 
 @jit_inline
-def observe_row(
-    b: int,
+def observe_rows(
     sensed: FloatArray,
-    k: int,
+    flat: IntArray,
     wheels: FloatArray,
     prev: FloatArray,
     points: IntArray,
@@ -187,43 +191,49 @@ def observe_row(
     row: FloatArray,
     out: Float32Array,
 ) -> None:
-    """Robot ``b``'s observation into ``out[b]`` (the env docstring's table).
+    """Every robot's observation, robot ``b``'s into ``out[b]`` (the env docstring's table).
 
     From the sensed pose in column ``b`` of ``sensed``, in the body frame: the position error
-    and the wrapped heading error at the current reference point (row ``k`` of the flat
+    and the wrapped heading error at the current reference point (row ``flat[b]`` of the flat
     reference arrays), the
-    feed-forward velocities, the same errors at each look-ahead point ``k + points[j]``, the
+    feed-forward velocities, the same errors at each look-ahead point ``flat[b] + points[j]``, the
     wheel speeds, the previous action and ``(cos φ, sin φ)``; each scaled, cast to float32 and
     clipped to ``±consts[C_BOUND]``. ``row`` is float64 scratch of the observation's length.
     """
-    x, y, phi = sensed[S_X, b], sensed[S_Y, b], sensed[S_PHI, b]
-    cb, sb = sensed[S_COS, b], sensed[S_SIN, b]
-    inv_p, inv_pi, inv_v = consts[C_INV_POSITION], consts[C_INV_PI], consts[C_INV_SPEED]
-    bound = np.float32(consts[C_BOUND])
-    n_pts = points.shape[0]
-    nw = wheels.shape[1]
-    col_w = 3 + 3 * n_pts
-    for j in range(n_pts):
-        p = k + points[j]
-        ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
-        col = 0 if j == 0 else 3 + 3 * j
-        row[col] = (cb * ex + sb * ey) * inv_p
-        row[col + 1] = (-sb * ex + cb * ey) * inv_p
-        row[col + 2] = wrap_angle(ref_heading[p] - phi) * inv_pi
-    vx, vy = ref_vel[k, 0], ref_vel[k, 1]
-    row[3] = (cb * vx + sb * vy) * inv_v
-    row[4] = (-sb * vx + cb * vy) * inv_v
-    row[5] = ref_rate[k] / consts[C_MAX_RATE]
-    inv_lim = consts[C_INV_LIMIT]
-    for i in range(nw):
-        row[col_w + i] = wheels[b, i] * inv_lim
-    for i in range(3):
-        row[col_w + nw + i] = prev[b, i]
-    row[col_w + nw + 3] = cb
-    row[col_w + nw + 4] = sb
-    for i in range(out.shape[1]):
-        v = np.float32(row[i])
-        out[b, i] = max(min(v, bound), -bound)
+    for b in range(flat.shape[0]):
+        k = flat[b]
+        x, y, phi = sensed[S_X, b], sensed[S_Y, b], sensed[S_PHI, b]
+        cb, sb = sensed[S_COS, b], sensed[S_SIN, b]
+        inv_p, inv_pi, inv_v = (
+            consts[C_INV_POSITION],
+            consts[C_INV_PI],
+            consts[C_INV_SPEED],
+        )
+        bound = np.float32(consts[C_BOUND])
+        n_pts = points.shape[0]
+        nw = wheels.shape[1]
+        col_w = 3 + 3 * n_pts
+        for j in range(n_pts):
+            p = k + points[j]
+            ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
+            col = 0 if j == 0 else 3 + 3 * j
+            row[col] = (cb * ex + sb * ey) * inv_p
+            row[col + 1] = (-sb * ex + cb * ey) * inv_p
+            row[col + 2] = wrap_angle(ref_heading[p] - phi) * inv_pi
+        vx, vy = ref_vel[k, 0], ref_vel[k, 1]
+        row[3] = (cb * vx + sb * vy) * inv_v
+        row[4] = (-sb * vx + cb * vy) * inv_v
+        row[5] = ref_rate[k] / consts[C_MAX_RATE]
+        inv_lim = consts[C_INV_LIMIT]
+        for i in range(nw):
+            row[col_w + i] = wheels[b, i] * inv_lim
+        for i in range(3):
+            row[col_w + nw + i] = prev[b, i]
+        row[col_w + nw + 3] = cb
+        row[col_w + nw + 4] = sb
+        for i in range(out.shape[1]):
+            v = np.float32(row[i])
+            out[b, i] = max(min(v, bound), -bound)
 
 
 # ------------------------------------------------------------------------------------------
@@ -247,7 +257,11 @@ def twist_wheel_commands(
         out: Destination (B, n).
     """
     for b in range(action.shape[0]):
-        vx, vy, w = action[b, 0] * scale[0], action[b, 1] * scale[1], action[b, 2] * scale[2]
+        vx, vy, w = (
+            action[b, 0] * scale[0],
+            action[b, 1] * scale[1],
+            action[b, 2] * scale[2],
+        )
         for i in range(ik.shape[0]):
             out[b, i] = ik[i, 0] * vx + ik[i, 1] * vy + ik[i, 2] * w
 
@@ -289,14 +303,12 @@ def observe_start(
         obs: Out: observations, float32 (B, obs_dim).
     """
     row = np.empty(obs.shape[1])
-    for b in range(flat.shape[0]):
-        k = flat[b]
-        measure_row(b, poses, bias, noise, consts, sensed)
-        errors_row(b, poses, k, ref_pos, ref_heading, sensed)
-        observe_row(
-            b, sensed, k, wheels, prev, points, ref_pos, ref_heading, ref_vel, ref_rate, consts,
-            row, obs,
-        )  # fmt: skip
+    measure_rows(poses, bias, noise, consts, sensed)
+    errors_rows(poses, flat, ref_pos, ref_heading, sensed)
+    observe_rows(
+        sensed, flat, wheels, prev, points, ref_pos, ref_heading, ref_vel, ref_rate, consts,
+        row, obs,
+    )  # fmt: skip
 
 
 @jit
@@ -322,8 +334,8 @@ def post_step(
 ) -> None:
     """Everything an env computes after the physics, for ``B`` robots.
 
-    Per robot: :func:`errors_row`, :func:`measure_row`, :func:`reward_row`, termination
-    (``e_pos`` beyond ``consts[C_MAX_ERROR]``) and :func:`observe_row`.
+    :func:`errors_rows`, :func:`measure_rows`, :func:`reward_rows`, the termination (``e_pos``
+    beyond ``consts[C_MAX_ERROR]``) and :func:`observe_rows`.
 
     Args:
         poses: True poses (B, 3).
@@ -348,16 +360,15 @@ def post_step(
     """
     row = np.empty(obs.shape[1])
     max_err = consts[C_MAX_ERROR]
+    errors_rows(poses, flat, ref_pos, ref_heading, sensed)
+    measure_rows(poses, bias, noise, consts, sensed)
+    reward_rows(cmd, action, prev, consts, sensed)
     for b in range(flat.shape[0]):
-        k = flat[b]
-        errors_row(b, poses, k, ref_pos, ref_heading, sensed)
-        measure_row(b, poses, bias, noise, consts, sensed)
-        reward_row(b, cmd, action, prev, consts, sensed)
         terminated[b] = sensed[S_E_POS, b] > max_err
-        observe_row(
-            b, sensed, k, wheels, obs_prev, points, ref_pos, ref_heading, ref_vel, ref_rate,
-            consts, row, obs,
-        )  # fmt: skip
+    observe_rows(
+        sensed, flat, wheels, obs_prev, points, ref_pos, ref_heading, ref_vel, ref_rate,
+        consts, row, obs,
+    )  # fmt: skip
 
 
 def step_constants(
@@ -397,7 +408,9 @@ def step_constants(
     consts[C_MAX_RATE] = max_rate_rad_s
     consts[C_INV_LIMIT] = 1.0 / limit_rad_s
     consts[C_BOUND] = bound
-    consts[C_W_POSITION], consts[C_W_HEADING], consts[C_W_CLIP], consts[C_W_RATE] = weights
+    consts[C_W_POSITION], consts[C_W_HEADING], consts[C_W_CLIP], consts[C_W_RATE] = (
+        weights
+    )
     consts[C_POSITION_SCALE] = position_reward_scale_m
     consts[C_HEADING_SCALE] = heading_reward_scale_rad
     consts[C_LIMIT] = limit_rad_s
