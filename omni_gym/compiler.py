@@ -8,16 +8,24 @@ call the same C library as CPython's. They are tested bit for bit against that c
 numba is optional: without it, or with the environment variable ``OMNI_GYM_JIT=0`` set before
 ``omni_gym`` is imported, everything runs interpreted (same numbers, slower). Compiled code is
 cached next to the source (numba's ``cache=True``), so only the first process compiles (a few
-seconds).
+seconds). numba checks a cached function against its own source file only, so a kernel that
+inlines or calls a helper of another file would keep stale machine code after an edit of that
+file; the caches of the whole package are therefore dropped whenever any of its sources changed
+(:func:`drop_stale_caches`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, cast
 
-__all__ = ["JIT_ENABLED", "jit", "jit_inline"]
+__all__ = ["JIT_ENABLED", "drop_stale_caches", "jit", "jit_inline"]
+
+#: The file beside the package's caches that records the sources they were compiled from.
+SOURCES_STAMP = "numba-sources.sha256"
 
 # Intel's SVML would vectorize loops of math functions with its own implementations, which are
 # not the C library's to the last bit; numba reads this before it is first imported.
@@ -34,6 +42,43 @@ except ImportError:  # pragma: no cover
 
 #: Whether compiled kernels are used (numba importable and ``OMNI_GYM_JIT`` not ``"0"``).
 JIT_ENABLED: bool = _HAVE_NUMBA and os.environ.get("OMNI_GYM_JIT", "1") != "0"
+
+
+def drop_stale_caches(package: Path) -> bool:
+    """Delete the numba caches under ``package`` if any of its sources changed since the last call.
+
+    The sources are recorded by the path, size and modification time of every ``.py`` file
+    (what numba records of one), digested into :data:`SOURCES_STAMP` in the package's
+    ``__pycache__``. A package whose ``__pycache__`` cannot be written (a read-only install,
+    where numba caches elsewhere or in memory) is left alone.
+
+    Args:
+        package: The package's folder.
+
+    Returns:
+        Whether caches were dropped (the digest differed or none was recorded).
+    """
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        st = path.stat()
+        digest.update(f"{path.relative_to(package)}:{st.st_size}:{st.st_mtime_ns};".encode())
+    stamp = package / "__pycache__" / SOURCES_STAMP
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return False
+    except OSError:
+        pass  # first run, or no cache folder
+    try:
+        for cached in [*package.rglob("*.nbi"), *package.rglob("*.nbc")]:
+            cached.unlink(missing_ok=True)
+        stamp.write_text(digest.hexdigest())
+    except OSError:
+        return False
+    return True
+
+
+if JIT_ENABLED:
+    drop_stale_caches(Path(__file__).resolve().parent)
 
 
 def _identity(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -67,7 +112,6 @@ jit = _compiler()
 #: between compiled functions passes every array as a reference-counted struct, which costs
 #: more than a short helper's arithmetic. An inlined call still binds its array arguments anew
 #: (an atomic reference-count increment and decrement each), so a helper that a hot loop calls
-#: holds that loop itself (:func:`omni_gym.sim.traction.traction_substeps`). Source files of
-#: inlined helpers and their callers must be the same, since numba's cache checks only the
-#: caller's file.
+#: holds that loop itself (:func:`omni_gym.sim.traction.traction_substeps`). Helpers may live
+#: in other files than their callers: :func:`drop_stale_caches` keeps the callers' caches fresh.
 jit_inline = _compiler(inline="always")

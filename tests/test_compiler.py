@@ -35,3 +35,37 @@ def test_import_works_where_numba_cannot_cache(tmp_path: Path) -> None:
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["True", "True"]
+
+
+@pytest.mark.skipif(not JIT_ENABLED, reason="numba kernels disabled")
+def test_an_edit_of_an_inlined_helpers_file_recompiles_its_callers(tmp_path: Path) -> None:
+    """After an edit of :mod:`omni_gym.sim.traction` alone, ``free_periods`` runs the new code.
+
+    numba's own check of ``periods.py``'s cache would pass (that file is unchanged), so without
+    :func:`~omni_gym.compiler.drop_stale_caches` the second run would load the first run's
+    machine code and repeat its pose.
+    """
+    copy = tmp_path / "omni_gym"
+    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CACHE")}
+    env.update(PYTHONPATH=str(tmp_path))
+    code = (
+        "import omni_gym.sim.physics as p, omni_gym.model.robot as r;"
+        "s = p.OmniPhysics(r.OmniRobot.paper()); s.step([3.0, -2.0, 1.0]); print(repr(s.pose[0]))"
+    )
+
+    def run() -> str:
+        out = subprocess.run(
+            [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True
+        )
+        assert out.returncode == 0, out.stderr[-2000:]
+        return out.stdout.strip()
+
+    before = run()
+    assert list(copy.rglob("periods.free_periods-*.nbi")), "the first run cached nothing"
+    traction = copy / "sim" / "traction.py"
+    source = traction.read_text()
+    force = "    fx = mh * ((ca * bx - sa * by) - vx)"
+    assert force in source
+    traction.write_text(source.replace(force, "    fx = 2.0 * mh * ((ca * bx - sa * by) - vx)"))
+    assert run() != before
