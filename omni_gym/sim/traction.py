@@ -27,7 +27,7 @@ substeps of ``h = T/S``, each the following sequence (every constant comes from
 6. If every ``|τ_i| ≤ τ_max`` and every ``|λ_i| ≤ λ_max = μ N_i h`` (Coulomb, ``N_i = m g/n``),
    step 5 is the exact solution (the common case). Otherwise:
 
-   a. Active sets (:func:`active_set_solve`). Each wheel rolls with its motor linear, rolls with
+   a. Active sets (in :func:`traction_substeps`). Each wheel rolls with its motor linear, rolls with
       its motor at ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal ``ρ_i'²/J_w``), or
       slides with ``λ_i = ±λ_max``. For a given pattern the impulses are one linear solve with a
       precomputed inverse (3ⁿ patterns); the pattern is corrected wheel by wheel until it agrees
@@ -106,7 +106,6 @@ from omni_gym.types import FloatArray, IntArray
 
 __all__ = [
     "WORK_ROWS",
-    "active_set_solve",
     "first_state",
     "gauss_seidel_solve",
     "traction_substeps",
@@ -156,104 +155,6 @@ def first_state(lam: float, tau: float, lmax: float, tmax: float) -> int:
     if lam < -lmax:
         return -2
     return 0
-
-
-@jit_inline
-def active_set_solve(
-    k: KernelConstants,
-    q: FloatArray,
-    r: int,
-    st: IntArray,
-    sat: IntArray,
-    work: FloatArray,
-    n: int,
-) -> bool:
-    """Step 6a: the exact solve with torque and Coulomb limits, by active sets.
-
-    Each wheel is in one of five states: ``0`` rolling with its motor linear, ``±1`` rolling with
-    its motor at ``±τ_max``, ``±2`` sliding with ``λ_i = ±λ_max``. For a given pattern the
-    impulses are one linear solve with the precomputed inverse ``A_P⁻¹``; the pattern is then
-    corrected wheel by wheel (a motor past its limit saturates, a saturated one whose linear torque
-    is back inside is released, a rolling wheel needing more than ``λ_max`` slides, a sliding
-    wheel whose rim no longer runs ahead in the impulse's direction rolls again, with its motor in
-    the mode it has at that impulse) until it is consistent: the exact solution.
-
-    Args:
-        k: The robot's kernel constants.
-        q: Wheel speeds ``(N, n)`` at the start of the substep (rad/s); row ``r`` is used.
-        r: The robot's row.
-        st: Wheel states, updated in place (the first guess in, the solution's pattern out).
-        sat: Out: each motor's saturation sign.
-        work: The substep's work array: reads the motor drives, predictors and contact speeds;
-            writes the impulses and wheel speeds into the ``_TRY`` rows.
-        n: Wheels per robot.
-
-    Returns:
-        Whether the pattern settled within ``2n + 2`` solves (``False`` also for robots without
-        active-set tables); only then are the outputs the solution.
-    """
-    s = k.scalars
-    if s[ACTIVE_SET] == 0.0:
-        return False
-    dq, kp, tmax, lmax = s[DQ], s[KP], s[TMAX], s[LMAX]
-    ops, wmat, wc = k.ops, k.wmat, k.wheels
-    for i in range(n):
-        work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
-        work[WORK_QM, i] = q[r, i] - dq
-    for _ in range(2 * n + 2):
-        code = 0
-        pow3 = 1
-        for i in range(n):
-            code += abs(st[i]) * pow3
-            pow3 *= 3
-        for i in range(n):
-            si, rho = st[i], wc[W_RIM, i]
-            if si == 0:
-                work[WORK_R, i] = rho * work[WORK_T, i] - work[WORK_CC, i]
-            elif si == 1:
-                work[WORK_R, i] = rho * work[WORK_QP, i] - work[WORK_CC, i]
-            elif si == -1:
-                work[WORK_R, i] = rho * work[WORK_QM, i] - work[WORK_CC, i]
-            else:
-                work[WORK_R, i] = lmax if si > 0 else -lmax
-        for i in range(n):
-            work[WORK_LAM_TRY, i] = _dot3(ops, code, i, work, WORK_R, n)
-        changed = False
-        for i in range(n):
-            si, li = st[i], work[WORK_LAM_TRY, i]
-            ti, mi = work[WORK_T, i], work[WORK_M, i]
-            rho, cw, cs = wc[W_RIM, i], wc[W_CW, i], wc[W_CS, i]
-            if si == 0:
-                ni = ti - cw * li
-                gi = 0
-                tau = mi - kp * ni
-                new = 1 if tau > tmax else (-1 if tau < -tmax else 0)
-            elif si == 1 or si == -1:
-                gi = si
-                ni = (work[WORK_QP, i] if si > 0 else work[WORK_QM, i]) - cs * li
-                tau = mi - kp * (ti - cw * li)
-                new = si if (tau > tmax if si > 0 else tau < -tmax) else 0
-            else:
-                ni = ti - cw * li
-                tau = mi - kp * ni
-                gi = 1 if tau > tmax else (-1 if tau < -tmax else 0)
-                if gi != 0:
-                    ni = (work[WORK_QP, i] if gi > 0 else work[WORK_QM, i]) - cs * li
-                slip = rho * ni - (work[WORK_CC, i] + _dot(wmat, i, work, WORK_LAM_TRY, n))
-                new = si if (slip >= 0.0 if si > 0 else slip <= 0.0) else gi
-            if new == si and -1 <= si <= 1:
-                if li > lmax:
-                    new = 2
-                elif li < -lmax:
-                    new = -2
-            if new != si:
-                st[i] = new
-                changed = True
-            work[WORK_QN_TRY, i] = ni
-            sat[i] = gi
-        if not changed:
-            return True
-    return False
 
 
 @jit_inline
@@ -354,10 +255,21 @@ def traction_substeps(
     (:func:`omni_gym.sim.periods.free_periods`). A robot near a wall takes one substep at a time
     (``count = 1``), and pymunk integrates its force with the contacts.
 
-    The substep loop is in here, not in the callers, because the callers inline this function
-    (:data:`omni_gym.compiler.jit_inline`): each inlined call binds its array arguments anew,
-    an atomic reference-count increment and decrement apiece, which cost a quarter of a substep
-    when they were paid per substep.
+    Step 6a's active sets are solved in here: each wheel is in one of five states, ``0``
+    rolling with its motor linear, ``±1`` rolling with its motor at ``±τ_max``, ``±2`` sliding
+    with ``λ_i = ±λ_max``. For a given pattern the impulses are one linear solve with the
+    precomputed inverse ``A_P⁻¹``; the pattern is then corrected wheel by wheel (a motor past
+    its limit saturates, a saturated one whose linear torque is back inside is released, a
+    rolling wheel needing more than ``λ_max`` slides, a sliding wheel whose rim no longer runs
+    ahead in the impulse's direction rolls again, with its motor in the mode it has at that
+    impulse) until it is consistent: the exact solution. If it does not settle within
+    ``2n + 2`` solves, or the robot has no active-set tables, :func:`gauss_seidel_solve`.
+
+    The substep loop and the active sets are in here, not in the callers nor in helpers,
+    because compiled callers inline their helpers (:data:`omni_gym.compiler.jit_inline`), and
+    each inlined call binds its array arguments anew, an atomic reference-count increment and
+    decrement apiece. Paid per substep, they cost half the substep's time under saturating
+    commands (the active sets run in most substeps then).
 
     Args:
         k: The robot's kernel constants.
@@ -389,6 +301,8 @@ def traction_substeps(
     dtj, ib = s[DTJ], s[IB]
     kp, kidt, lmax, tmax = s[KP], s[KIDT], s[LMAX], s[TMAX]
     dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
+    dq = s[DQ]
+    ops, wmat = k.ops, k.wmat
     fx = fy = tq = 0.0
     for _ in range(count):
         ca = math.cos(a)
@@ -432,16 +346,75 @@ def traction_substeps(
                 for i in range(n):
                     tau = work[WORK_M, i] - kp * work[WORK_QN, i]
                     st[i] = first_state(work[WORK_LAM, i], tau, lmax, tmax)
-        if not solved:
-            if active_set_solve(k, q, r, st, sat, work, n):
+        # Step 6a: active sets, from the previous substep's pattern or the first guess above.
+        # (Written out here, not as a helper: an inlined helper binds its arrays at every call.)
+        settled = solved
+        if not solved and s[ACTIVE_SET] != 0.0:
+            for i in range(n):
+                work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
+                work[WORK_QM, i] = q[r, i] - dq
+            for _ in range(2 * n + 2):
+                code = 0
+                pow3 = 1
                 for i in range(n):
-                    work[WORK_LAM, i] = work[WORK_LAM_TRY, i]
-                    work[WORK_QN, i] = work[WORK_QN_TRY, i]
-            else:
-                gauss_seidel_solve(k, bx, by, bw, q, r, sat, work, n)
+                    code += abs(st[i]) * pow3
+                    pow3 *= 3
                 for i in range(n):
-                    li = work[WORK_LAM, i]
-                    st[i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
+                    si, rho = st[i], wc[W_RIM, i]
+                    if si == 0:
+                        work[WORK_R, i] = rho * work[WORK_T, i] - work[WORK_CC, i]
+                    elif si == 1:
+                        work[WORK_R, i] = rho * work[WORK_QP, i] - work[WORK_CC, i]
+                    elif si == -1:
+                        work[WORK_R, i] = rho * work[WORK_QM, i] - work[WORK_CC, i]
+                    else:
+                        work[WORK_R, i] = lmax if si > 0 else -lmax
+                for i in range(n):
+                    work[WORK_LAM_TRY, i] = _dot3(ops, code, i, work, WORK_R, n)
+                changed = False
+                for i in range(n):
+                    si, li = st[i], work[WORK_LAM_TRY, i]
+                    ti, mi = work[WORK_T, i], work[WORK_M, i]
+                    rho, cw, cs = wc[W_RIM, i], wc[W_CW, i], wc[W_CS, i]
+                    if si == 0:
+                        ni = ti - cw * li
+                        gi = 0
+                        tau = mi - kp * ni
+                        new = 1 if tau > tmax else (-1 if tau < -tmax else 0)
+                    elif si == 1 or si == -1:
+                        gi = si
+                        ni = (work[WORK_QP, i] if si > 0 else work[WORK_QM, i]) - cs * li
+                        tau = mi - kp * (ti - cw * li)
+                        new = si if (tau > tmax if si > 0 else tau < -tmax) else 0
+                    else:
+                        ni = ti - cw * li
+                        tau = mi - kp * ni
+                        gi = 1 if tau > tmax else (-1 if tau < -tmax else 0)
+                        if gi != 0:
+                            ni = (work[WORK_QP, i] if gi > 0 else work[WORK_QM, i]) - cs * li
+                        slip = rho * ni - (work[WORK_CC, i] + _dot(wmat, i, work, WORK_LAM_TRY, n))
+                        new = si if (slip >= 0.0 if si > 0 else slip <= 0.0) else gi
+                    if new == si and -1 <= si <= 1:
+                        if li > lmax:
+                            new = 2
+                        elif li < -lmax:
+                            new = -2
+                    if new != si:
+                        st[i] = new
+                        changed = True
+                    work[WORK_QN_TRY, i] = ni
+                    sat[i] = gi
+                if not changed:  # consistent: the exact solution
+                    settled = True
+                    for i in range(n):
+                        work[WORK_LAM, i] = work[WORK_LAM_TRY, i]
+                        work[WORK_QN, i] = work[WORK_QN_TRY, i]
+                    break
+        if not settled:  # step 6b
+            gauss_seidel_solve(k, bx, by, bw, q, r, sat, work, n)
+            for i in range(n):
+                li = work[WORK_LAM, i]
+                st[i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
         bx += _dot(wc, W_AX, work, WORK_LAM, n)
         by += _dot(wc, W_AY, work, WORK_LAM, n)
         nw = bw + _dot(wc, W_AW, work, WORK_LAM, n)

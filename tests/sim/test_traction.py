@@ -21,15 +21,12 @@ from omni_gym.sim.physics import OmniPhysics
 from omni_gym.sim.traction import (
     WORK_CC,
     WORK_LAM,
-    WORK_LAM_TRY,
     WORK_M,
     WORK_QN,
-    WORK_QN_TRY,
     WORK_ROWS,
     WORK_T,
-    active_set_solve,
-    first_state,
     gauss_seidel_solve,
+    traction_substeps,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -40,38 +37,42 @@ FOUR = OmniRobot.circular(
 )
 
 
-def draw_inputs(
-    rng: np.random.Generator, robot: OmniRobot, params: PhysicsParams
-) -> tuple[float, float, float, np.ndarray, np.ndarray]:
-    """A substep's inputs: body velocity after damping, wheel speeds, motor drives (N·m), work."""
-    c = traction_constants(robot, params)
+def draw_state(
+    rng: np.random.Generator, robot: OmniRobot
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A robot's state: world twist at heading 0, wheel speeds, commands, PI integrators."""
     n = robot.n_wheels
-    bx, by = rng.normal(0.0, 0.3, 2).tolist()
-    w = float(rng.normal(0.0, 1.0))
+    twist = np.array([*rng.normal(0.0, 0.3, 2), rng.normal(0.0, 1.0)])
     q = rng.uniform(-10.0, 10.0, n)
-    work = np.zeros((WORK_ROWS, n))
-    work[WORK_M] = rng.uniform(-2.0, 2.0, n)
-    work[WORK_T] = (q + c.drive_gain_rad_s_per_nm * work[WORK_M]) / c.beta
-    work[WORK_CC] = c.generalized_directions @ [bx, by, w]
-    return bx, by, w, q, work
+    u = rng.uniform(-QMAX, QMAX, n)
+    yi = rng.uniform(-0.5, 0.5, n)
+    return twist, q, u, yi
 
 
 def exact_solve(
-    robot: OmniRobot, params: PhysicsParams, q: np.ndarray, work: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The active-set solve from the unconstrained guess; its impulses, speeds, states, signs."""
-    c = traction_constants(robot, params)
+    robot: OmniRobot,
+    params: PhysicsParams,
+    twist: np.ndarray,
+    q: np.ndarray,
+    u: np.ndarray,
+    yi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One substep from rest of the wheel states; its impulses, speeds, states, signs and work.
+
+    The work array keeps the solve's inputs (motor drives, predictors, contact speeds), so the
+    conditions the solution must meet can be checked against them.
+    """
     k = kernel_constants(robot, params)
     n = robot.n_wheels
-    lam0 = c.effective_mass_inverse @ (c.rim_factors * work[WORK_T] - work[WORK_CC])
-    tau0 = work[WORK_M] - c.speed_loop_kp * (work[WORK_T] - c.wheel_compliance_linear * lam0)
-    st = np.array(
-        [first_state(lam0[i], tau0[i], c.impulse_limit_n_s, c.torque_limit_nm) for i in range(n)],
-        dtype=np.int64,
-    )
+    st = np.zeros(n, dtype=np.int64)
     sat = np.zeros(n, dtype=np.int64)
-    assert active_set_solve(k, q[None], 0, st, sat, work, n)
-    return work[WORK_LAM_TRY].copy(), work[WORK_QN_TRY].copy(), st, sat
+    work = np.zeros((WORK_ROWS, n))
+    q_after, yi_after = q[None].copy(), yi[None].copy()
+    traction_substeps(
+        k, 0.0, 0.0, 0.0, *twist.tolist(), q_after, yi_after, u[None], 0, st, sat, work, n, 1,
+        np.zeros(1),
+    )  # fmt: skip
+    return work[WORK_LAM].copy(), q_after[0], st, sat, work
 
 
 @pytest.mark.parametrize("mu", [0.8, 0.3, 0.05])
@@ -87,8 +88,8 @@ def test_active_set_solution_satisfies_the_contact_and_motor_conditions(
     rng = np.random.default_rng(5)
     seen = set()
     for _ in range(300):
-        _, _, _, q, work = draw_inputs(rng, robot, params)
-        lam, qn, st, sat = exact_solve(robot, params, q, work)
+        twist, q, u, yi = draw_state(rng, robot)
+        lam, qn, st, sat, work = exact_solve(robot, params, twist, q, u, yi)
         slip = rho * qn - (work[WORK_CC] + c.chassis_response @ lam)
         tau_lin = work[WORK_M] - c.speed_loop_kp * (work[WORK_T] - c.wheel_compliance_linear * lam)
         for i in range(robot.n_wheels):
@@ -104,6 +105,7 @@ def test_active_set_solution_satisfies_the_contact_and_motor_conditions(
                 assert tau_lin[i] * sat[i] >= tmax * (1 - 1e-12)
                 expected = q[i] + sat[i] * c.drive_gain_rad_s_per_nm * tmax
                 assert qn[i] == pytest.approx(expected - c.wheel_compliance_saturated * lam[i])
+    assert {1, -1} <= seen  # the draws leave the unconstrained solve: motors saturate
     if mu == 0.05:
         assert {2, -2} <= seen  # the draws do exercise sliding
 
@@ -114,9 +116,13 @@ def test_gauss_seidel_fallback_agrees_with_the_exact_active_set_solve(mu: float)
     c = traction_constants(ROBOT, params)
     k = kernel_constants(ROBOT, params)
     rng = np.random.default_rng(5)
+    s = k.scalars
+    assert s[kc.DAMP_COUPLED] == 0.0  # the paper's robot: the damping leaves ω alone
     for _ in range(300):
-        bx, by, w, q, work = draw_inputs(rng, ROBOT, params)
-        lam, qn, _, sat = exact_solve(ROBOT, params, q, work)
+        twist, q, u, yi = draw_state(rng, ROBOT)
+        lam, qn, _, sat, work = exact_solve(ROBOT, params, twist, q, u, yi)
+        vx, vy, w = twist.tolist()  # heading 0: the body frame is the world frame
+        bx, by = s[kc.D00] * vx + s[kc.D01] * vy, s[kc.D10] * vx + s[kc.D11] * vy
         work[WORK_LAM] = 0.0
         gs_sat = np.zeros(3, dtype=np.int64)
         gauss_seidel_solve(k, bx, by, w, q[None], 0, gs_sat, work, 3)
