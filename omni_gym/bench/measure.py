@@ -56,23 +56,29 @@ class Budget:
         return max(2, self.steps // n)
 
 
-def steps_per_second(env: gym.Env[Any, Any], steps: int, seed: int = 0) -> float:
+def steps_per_second(
+    env: gym.Env[Any, Any],
+    steps: int,
+    seed: int = 0,
+    clock: Callable[[], float] = time.perf_counter,
+) -> float:
     """Steps per second of ``env`` under uniformly random actions, resets included.
 
     Args:
         env: The environment (made with ``gym.make``, so wrappers count as they do for users).
         steps: Number of ``step`` calls timed.
         seed: Seed of the env and of the action sampler.
+        clock: The clock (wall time; ``time.process_time`` ignores other processes).
     """
     env.reset(seed=seed)
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(steps)]
-    start = time.perf_counter()
+    start = clock()
     for action in actions:
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
-    return steps / (time.perf_counter() - start)
+    return steps / (clock() - start)
 
 
 def median_rate(make: Callable[[], gym.Env[Any, Any]], steps: int) -> Callable[[], float]:

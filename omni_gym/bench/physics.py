@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from omni_gym.bench.measure import steps_per_second
 from omni_gym.model.robot import FloatArray, OmniRobot
 from omni_gym.sim.physics import OmniPhysics, PhysicsParams
 
@@ -41,21 +42,14 @@ def time_steps(
 
 
 def time_lunar_lander(steps: int) -> float:
-    """Mean time of one ``LunarLanderContinuous-v3`` step with random actions (µs)."""
+    """Mean time of one ``LunarLanderContinuous-v3`` step with random actions (µs, CPU time)."""
     import gymnasium as gym  # only for this comparison
 
     env = gym.make("LunarLanderContinuous-v3")
-    env.reset(seed=0)
-    env.action_space.seed(0)
-    actions = [env.action_space.sample() for _ in range(steps)]
-    t0 = time.process_time()
-    for action in actions:
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-    elapsed = time.process_time() - t0
-    env.close()
-    return elapsed / steps * 1e6
+    try:
+        return 1e6 / steps_per_second(env, steps, clock=time.process_time)
+    finally:
+        env.close()
 
 
 def main(argv: Sequence[str] | None = None) -> dict[str, float]:

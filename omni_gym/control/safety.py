@@ -67,6 +67,10 @@ from omni_gym.validation import finite_vector
 #: Python ≥ 3.12's ``sum`` compensates its rounding; the report's raw sum adds as it does.
 _NEUMAIER_SUM = sys.version_info >= (3, 12)
 
+#: A batch's certificate (:meth:`SafetyLayer.certify_stacks`): ``qdot`` (B, n), ``scales``
+#: (B, T), the raw sums (B, n), ``correction`` (B,) and ``intervened`` (B,).
+CertifiedStacks = tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]
+
 
 @dataclass(frozen=True)
 class SafetyReport:
@@ -293,17 +297,9 @@ class SafetyLayer:
             correction = np.array([r.correction_rad_s for r in reports])
             intervened = np.array([r.intervened for r in reports], dtype=bool)
         else:
-            qdot, scales, raw = np.empty((rows, n)), np.empty((rows, n_tasks)), np.empty((rows, n))
-            correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
-            changes = q
-            if current is not None:
-                changes = reference_changes(q, box[:, 0], self.carriers())
-                check_finite_rows(changes.reshape(rows, -1), "the tasks' changes from current")
-            with quiet_overflow():
-                certify_box_compiled(
-                    q, changes, box, self._limit, COMPILED_STRATEGIES[self.strategy],
-                    _NEUMAIER_SUM, qdot, scales, raw, correction, intervened,
-                )  # fmt: skip
+            qdot, scales, raw, correction, intervened = self.certify_stacks(
+                q, box, moving=current is not None
+            )
         report = BatchSafetyReport(
             self.task_names, scales, raw, qdot, correction, intervened,
             (box[:, 1].copy(), box[:, 2].copy()),
@@ -342,6 +338,103 @@ class SafetyLayer:
         return self._certify(
             tuple(names), np.ascontiguousarray(q[None]), tasks, box, current is not None
         )
+
+    def certify_stacks(
+        self,
+        q: FloatArray,
+        box: FloatArray | None = None,
+        *,
+        moving: bool = True,
+        full: BoolArray | None = None,
+    ) -> CertifiedStacks:
+        """The certificate of stacks of contributions, batched, for the scaling strategies.
+
+        What :meth:`certify`, :meth:`certify_batch` and :meth:`certify_contributions` run for
+        every strategy but ``sns``, and what the batched envs call with their stacks: one
+        compiled call per kernel for the whole batch. The kernels run row by row, so a row's
+        bits do not depend on the batch it comes in.
+
+        Args:
+            q: The stacks (B, T, n), highest priority first; with ``moving`` the first four rows
+                of each are this layer's tasks (:meth:`carriers`).
+            box: The boxes ``(r, lo, hi)`` (B, 3, n), validated
+                (:func:`~omni_gym.control.bounds.checked_box`); None for ``±q̇_max`` on every
+                row (velocity only, eq. 8).
+            moving: Whether the tasks carry the current speeds ``r`` (each task's change from
+                them is scaled); otherwise the changes are from zero.
+            full: Rows (B,) certified velocity-only although they have a box: an env gives a
+                robot whose box is the whole ``±q̇_max`` the paper's certificate. None: no row.
+
+        Returns:
+            ``(qdot (B, n), scales (B, T), raw (B, n), correction (B,), intervened (B,))``.
+
+        Raises:
+            ValueError: For ``sns`` (it certifies row by row, :meth:`certify`), or on
+                contributions, or changes from the current speeds, that are not finite (naming
+                the flat task row ``b·T + t``); nothing changes.
+        """
+        if self.strategy == "sns":
+            raise ValueError("certify_stacks is for the scaling strategies; sns certifies per row")
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        if box is None or full is None or not full.any():
+            return self._certify_stacks(q, box, moving)
+        if full.all():
+            return self._certify_stacks(q, None, moving)
+        rows, tasks, n = q.shape
+        out: CertifiedStacks = (
+            np.empty((rows, n)),
+            np.empty((rows, tasks)),
+            np.empty((rows, n)),
+            np.empty(rows),
+            np.empty(rows, dtype=np.bool_),
+        )
+        for pick, part in (
+            (np.flatnonzero(full), self._certify_stacks(q[full], None, moving)),
+            (np.flatnonzero(~full), self._certify_stacks(q[~full], box[~full], moving)),
+        ):
+            for whole, values in zip(out, part, strict=True):
+                whole[pick] = values
+        return out
+
+    def _certify_stacks(
+        self, q: FloatArray, box: FloatArray | None, moving: bool
+    ) -> CertifiedStacks:
+        """:meth:`certify_stacks` of one kernel: velocity-only (``box`` None) or in the boxes."""
+        rows, tasks, n = q.shape
+        check_finite_rows(q.reshape(rows * tasks, n), "qdots")  # the kernels need finite input
+        qdot, scales, raw = (
+            np.empty((rows, n)),
+            np.empty((rows, tasks)),
+            np.empty((rows, n)),
+        )
+        correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
+        code = COMPILED_STRATEGIES[self.strategy]
+        with quiet_overflow():
+            if box is None:
+                certify_compiled(
+                    q,
+                    self._limit,
+                    code,
+                    _NEUMAIER_SUM,
+                    qdot,
+                    scales,
+                    correction,
+                    intervened,
+                    raw,
+                )
+            else:
+                changes = q
+                if moving:
+                    changes = reference_changes(q, box[:, 0], self.carriers())
+                    check_finite_rows(
+                        changes.reshape(rows * tasks, n),
+                        "the tasks' changes from current",
+                    )
+                certify_box_compiled(
+                    q, changes, np.ascontiguousarray(box), self._limit, code, _NEUMAIER_SUM,
+                    qdot, scales, raw, correction, intervened,
+                )  # fmt: skip
+        return qdot, scales, raw, correction, intervened
 
     def _box(
         self, bounds: tuple[ArrayLike, ArrayLike] | None, current: ArrayLike | None
@@ -395,34 +488,20 @@ class SafetyLayer:
                 qdot[0], scales[0] = result.qdot, result.scales
                 report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
             else:
-                check_finite_rows(q[0], "qdots")  # the kernel needs finite contributions
-                code = COMPILED_STRATEGIES[self.strategy]
-                if box is None:
-                    certify_compiled(
-                        q,
-                        self._limit,
-                        code,
-                        _NEUMAIER_SUM,
-                        qdot,
-                        scales,
-                        correction,
-                        intervened,
-                        raw,
-                    )
-                else:
-                    changes = q
-                    if moving:
-                        changes = reference_changes(q, box[None, 0], self.carriers())
-                        check_finite_rows(changes[0], "the tasks' changes from current")
-                    certify_box_compiled(
-                        q, changes, box[None], self._limit, code, _NEUMAIER_SUM,
-                        qdot, scales, raw, correction, intervened,
-                    )  # fmt: skip
+                qdot, scales, raw, correction, intervened = self.certify_stacks(
+                    q, None if box is None else box[None], moving=moving
+                )
         lo, hi = (
             (np.full(n, -self._limit), np.full(n, self._limit)) if box is None else (box[1], box[2])
         )
         report = SafetyReport(
-            names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0]), (lo, hi)
+            names,
+            scales[0],
+            raw[0],
+            qdot[0],
+            float(correction[0]),
+            bool(intervened[0]),
+            (lo, hi),
         )
         return qdot[0], report
 

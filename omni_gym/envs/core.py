@@ -76,8 +76,6 @@ from omni_gym.envs.step_math import (
 from omni_gym.envs.wheel_box import (
     accel_step,
     box_kwargs,
-    certify_mixed,
-    certify_velocity_only,
     full_boxes,
     wheel_box,
     with_bounds,
@@ -612,15 +610,19 @@ class TrackingCore:
         self, names: tuple[str, ...], q: FloatArray
     ) -> tuple[FloatArray, dict[str, Any]]:
         assert self.safety_layer is not None
-        qdot, scales, correction, intervened = certify_velocity_only(self.safety_layer, q)
+        qdot, scales, _, correction, intervened = self.safety_layer.certify_stacks(q)
         return qdot, self._safety_info(names, scales, correction, intervened)
 
     def _certify_in_boxes(
         self, names: tuple[str, ...], q: FloatArray, box: FloatArray | None, full: BoolArray | None
     ) -> tuple[FloatArray, dict[str, Any]]:
-        """:func:`certify_mixed` of the stacks ``q``, and its report."""
+        """The layer's certificate of the stacks ``q`` in their boxes, and its report.
+
+        Robots whose box is ``full`` (the whole ``±q̇_max``) are certified velocity-only.
+        """
         assert self.safety_layer is not None
-        qdot, scales, correction, intervened = certify_mixed(self.safety_layer, q, box, full)
+        layer = self.safety_layer
+        qdot, scales, _, correction, intervened = layer.certify_stacks(q, box, full=full)
         return with_bounds(box, (qdot, self._safety_info(names, scales, correction, intervened)))
 
     def _certify_each(

@@ -163,12 +163,8 @@ def reward_rows(
         d2 = action[b, 2] - prev[b, 2]
         da2 = d0 * d0 + d1 * d1 + d2 * d2
         e_pos, e_head = sensed[S_E_POS, b], sensed[S_E_HEADING, b]
-        t_pos = consts[C_W_POSITION] * (
-            1.0 - math.tanh(e_pos / consts[C_POSITION_SCALE])
-        )
-        t_head = consts[C_W_HEADING] * (
-            1.0 - math.tanh(abs(e_head) / consts[C_HEADING_SCALE])
-        )
+        t_pos = consts[C_W_POSITION] * (1.0 - math.tanh(e_pos / consts[C_POSITION_SCALE]))
+        t_head = consts[C_W_HEADING] * (1.0 - math.tanh(abs(e_head) / consts[C_HEADING_SCALE]))
         t_clip = -consts[C_W_CLIP] * excess
         t_rate = -consts[C_W_RATE] * da2 / 3.0
         sensed[S_POSITION, b], sensed[S_HEADING, b] = t_pos, t_head
@@ -408,9 +404,7 @@ def step_constants(
     consts[C_MAX_RATE] = max_rate_rad_s
     consts[C_INV_LIMIT] = 1.0 / limit_rad_s
     consts[C_BOUND] = bound
-    consts[C_W_POSITION], consts[C_W_HEADING], consts[C_W_CLIP], consts[C_W_RATE] = (
-        weights
-    )
+    consts[C_W_POSITION], consts[C_W_HEADING], consts[C_W_CLIP], consts[C_W_RATE] = weights
     consts[C_POSITION_SCALE] = position_reward_scale_m
     consts[C_HEADING_SCALE] = heading_reward_scale_rad
     consts[C_LIMIT] = limit_rad_s

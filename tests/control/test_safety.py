@@ -287,3 +287,45 @@ def test_batched_twist_split_equals_the_formulas_row_by_row() -> None:
         layer.twist_contributions_batch(cmd, ff[:, :2])
     with pytest.raises(ValueError, match="feedforwards has NaN"):
         layer.twist_contributions_batch(cmd, np.full((50, 3), np.nan))
+
+
+@pytest.mark.parametrize("strategy", ["clip", "uniform", "paper", "margin"])
+@pytest.mark.parametrize("robot", ["paper3", "mecanum4"])
+def test_certify_stacks_certifies_each_row_as_certify_contributions_does(
+    strategy: str, robot: str
+) -> None:
+    """A batch through ``certify_stacks`` gives each row what ``certify_contributions`` gives
+    it alone, bit for bit: in its box, or velocity-only where ``full`` says so."""
+    from omni_gym.envs.wheel_box import full_boxes, wheel_box
+    from omni_gym.model.catalog import robot_design
+
+    model = robot_design(robot).robot
+    layer = SafetyLayer(model, "heading", strategy)  # type: ignore[arg-type]
+    rng = np.random.default_rng(7)
+    n, limit = model.n_wheels, model.wheel_speed_limit_rad_s
+    twists = rng.normal(0.0, 0.6, (6, 5, 3)) * np.array([1.0, 1.0, 4.0])
+    q = np.einsum("ij,btj->bti", model.IK, twists)
+    box = wheel_box(rng.uniform(-1.2 * limit, 1.2 * limit, (6, n)), np.full(n, 2.0), limit)
+    box[::3, 1], box[::3, 2] = -limit, limit  # rows 0 and 3: the whole ±q̇_max
+    full = full_boxes(box, limit)
+    assert full.tolist() == [True, False, False, True, False, False]
+    qdot, scales, raw, correction, intervened = layer.certify_stacks(q, box, full=full)
+    names = (*layer.task_names, "residual")
+    for b in range(6):
+        bounds = {} if full[b] else {"bounds": (box[b, 1], box[b, 2]), "current": box[b, 0]}
+        want, report = layer.certify_contributions(names, q[b], **bounds)
+        assert qdot[b].tobytes() == want.tobytes()
+        assert scales[b].tobytes() == report.scales.tobytes()
+        assert raw[b].tobytes() == report.raw_wheel_cmd.tobytes()
+        assert correction[b] == report.correction_rad_s and intervened[b] == report.intervened
+        assert np.all(box[b, 1] <= qdot[b]) and np.all(qdot[b] <= box[b, 2])
+
+
+def test_certify_stacks_refuses_sns_and_names_a_bad_row() -> None:
+    """``sns`` has no batched certificate; a non-finite contribution is named by its flat row."""
+    q = np.zeros((2, 4, 3))
+    with pytest.raises(ValueError, match="certify_stacks is for the scaling strategies"):
+        SafetyLayer(ROBOT, "position", "sns").certify_stacks(q)
+    q[1, 2, 0] = np.inf
+    with pytest.raises(ValueError, match=r"qdots\[6\] has an infinite value"):
+        SafetyLayer(ROBOT, "position", "paper").certify_stacks(q)

@@ -111,29 +111,3 @@ def test_a_huge_acceleration_gives_the_velocity_only_results_bit_for_bit(
         assert info_p["safety"]["scales"].tobytes() == info_b["safety"]["scales"].tobytes()
         lo, hi = info_b["safety"]["bounds"]
         assert np.all(lo == -8.7) and np.all(hi == 8.7)
-
-
-@pytest.mark.parametrize("strategy", ["clip", "uniform", "paper", "margin"])
-@pytest.mark.parametrize("robot", ["paper3", "mecanum4"])
-def test_the_batched_certificate_is_the_layers_row_by_row(strategy: str, robot: str) -> None:
-    """``certify_boxes`` of a batch equals ``certify_contributions`` of each row, bit for bit."""
-    from omni_gym.control.safety import SafetyLayer
-    from omni_gym.envs.wheel_box import certify_boxes, wheel_box
-
-    model = robot_design(robot).robot
-    layer = SafetyLayer(model, "heading", strategy)  # type: ignore[arg-type]
-    rng = np.random.default_rng(7)
-    n, limit = model.n_wheels, model.wheel_speed_limit_rad_s
-    twists = rng.normal(0.0, 0.6, (6, 5, 3)) * np.array([1.0, 1.0, 4.0])
-    q = np.einsum("ij,btj->bti", model.IK, twists)
-    box = wheel_box(rng.uniform(-1.2 * limit, 1.2 * limit, (6, n)), np.full(n, 2.0), limit)
-    qdot, scales, correction, intervened = certify_boxes(layer, q, box)
-    names = (*layer.task_names, "residual")
-    for b in range(6):
-        want, report = layer.certify_contributions(
-            names, q[b], bounds=(box[b, 1], box[b, 2]), current=box[b, 0]
-        )
-        assert qdot[b].tobytes() == want.tobytes()
-        assert scales[b].tobytes() == report.scales.tobytes()
-        assert correction[b] == report.correction_rad_s and intervened[b] == report.intervened
-        assert np.all(box[b, 1] <= qdot[b]) and np.all(qdot[b] <= box[b, 2])
