@@ -33,7 +33,7 @@ from agents.leaderboard_config import EntryConfig
 from agents.model_loading import BARE_MODEL_ENV_ID, LoadedModel, load_model
 from agents.paths import check_output_dir
 from agents.plots import fig2_plot
-from agents.yaml_io import parse_override
+from agents.yaml_io import add_overrides_argument, parse_override
 from omni_gym.benchmark.evaluation import EvaluationResult, run_episode
 from omni_gym.benchmark.metrics import METRIC_NAMES
 from omni_gym.benchmark.scenarios import DEFAULT_SCENARIOS, Scenario, get_scenario
@@ -69,13 +69,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=non_negative_int,
         help="reset seeds, integers >= 0 (default: the scenario's)",
     )
-    p.add_argument(
-        "--set",
+    add_overrides_argument(
+        p,
+        "env option on top of the scenario's, e.g. --set strategy=margin",
         dest="env_overrides",
-        action="append",
-        default=[],
         metavar="OPTION=VALUE",
-        help="env option on top of the scenario's, e.g. --set strategy=margin",
     )
     p.add_argument("--name", help="entry name in the outputs (default: from the arguments)")
     p.add_argument("--out", help="output folder (default: results/eval/<name>); not a file")

@@ -34,7 +34,7 @@ from agents.cli import CLI_ERRORS, cli_error, set_torch_threads
 from agents.config_checks import ConfigError
 from agents.paths import check_output_dir, find_config
 from agents.rllib_config import RLlibConfig
-from agents.yaml_io import apply_overrides, dump_yaml, read_yaml
+from agents.yaml_io import add_overrides_argument, apply_overrides, dump_yaml, read_yaml
 
 #: The benchmark metrics a progress row shows (of ``omni_gym.benchmark.metrics.METRIC_NAMES``).
 PROGRESS_METRICS = (
@@ -205,13 +205,8 @@ def _parser() -> argparse.ArgumentParser:
         description="Train RLlib PPO on the native OmniTrack vector env (needs the rllib extra).",
     )
     parser.add_argument("config", help="YAML config, e.g. configs/rllib/ppo_safe.yaml")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a config key (dotted for nested keys), e.g. total_timesteps=16384",
+    add_overrides_argument(
+        parser, "override a config key (dotted for nested keys), e.g. total_timesteps=16384"
     )
     parser.add_argument("--out", default="runs/rllib", help="output folder (default runs/rllib)")
     parser.add_argument(

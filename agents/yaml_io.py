@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import copy
 import json
 import re
@@ -97,6 +98,19 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return [k.strip() for k in key.split(".")], parsed
 
 
+def add_overrides_argument(
+    parser: argparse.ArgumentParser,
+    help_text: str,
+    *,
+    dest: str = "overrides",
+    metavar: str = "KEY=VALUE",
+) -> None:
+    """Add the repeatable ``--set`` option (a list of overrides in ``dest``) to ``parser``."""
+    parser.add_argument(
+        "--set", dest=dest, action="append", default=[], metavar=metavar, help=help_text
+    )
+
+
 def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """A copy of ``raw`` with each ``key.sub=value`` override set.
 
@@ -119,6 +133,7 @@ def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[st
 
 
 __all__ = [
+    "add_overrides_argument",
     "apply_overrides",
     "dump_yaml",
     "load_yaml_text",

@@ -115,6 +115,16 @@ def bench_single(budget: Budget) -> list[Row]:
     return rows
 
 
+def batched_against_sync(budget: Budget, env_id: str, n: int, **kwargs: Any) -> tuple[float, float]:
+    """Median env steps per second of the batched env and of ``SyncVectorEnv``, side by side."""
+    batched = vector_rate(make_batched(env_id, n, **kwargs), budget.batched_steps(n))
+    sync_env = make_sync(env_id, n, **kwargs)
+    try:
+        return compare(batched, vector_rate(sync_env, budget.sync_steps(n)), budget.rounds)
+    finally:
+        sync_env.close()
+
+
 def bench_vector(budget: Budget) -> list[Row]:
     """The batched env against ``SyncVectorEnv`` of single envs, at several ``N``."""
     sizes = (1, 16) if budget.quick else VECTOR_SIZES
@@ -124,11 +134,7 @@ def bench_vector(budget: Budget) -> list[Row]:
     rows = []
     for env_id, n in cases:
         print(f"  vector {env_id} N={n}", file=sys.stderr, flush=True)
-        batched = vector_rate(make_batched(env_id, n), budget.batched_steps(n))
-        sync_env = make_sync(env_id, n)
-        sync = vector_rate(sync_env, budget.sync_steps(n))
-        rate, ref_rate = compare(batched, sync, budget.rounds)
-        sync_env.close()
+        rate, ref_rate = batched_against_sync(budget, env_id, n)
         is_target = n == TARGET_N
         rows.append(
             row(
@@ -154,11 +160,7 @@ def bench_robots(budget: Budget) -> list[Row]:
     rows = []
     for robot, goal in ROBOT_TARGETS.items():
         print(f"  robots {robot} N={n}", file=sys.stderr, flush=True)
-        batched = vector_rate(make_batched("OmniTrack-v0", n, robot=robot), budget.batched_steps(n))
-        sync_env = make_sync("OmniTrack-v0", n, robot=robot)
-        sync = vector_rate(sync_env, budget.sync_steps(n))
-        rate, ref_rate = compare(batched, sync, budget.rounds)
-        sync_env.close()
+        rate, ref_rate = batched_against_sync(budget, "OmniTrack-v0", n, robot=robot)
         rows.append(
             row(
                 "robots",
