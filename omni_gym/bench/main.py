@@ -329,7 +329,7 @@ def bench_drift(budget: Budget) -> list[Row]:
     n = 16 if budget.quick else TARGET_N
     steps, start = (20, 5) if budget.quick else (DRIFT_STEPS, DRIFT_START)
     print(f"  drift N={n}", file=sys.stderr, flush=True)
-    drift_rates(n, start, start, seed=100)  # warm-up: compiles, caches
+    drift_rates(n, steps, start, seed=100)  # warm-up: compiles or loads the walled kernels too
     runs = [drift_rates(n, steps, start, seed=k) for k in range(budget.rounds)]
     whole = statistics.median(r[0] for r in runs)
     first = statistics.median(r[1] for r in runs)

@@ -185,7 +185,10 @@ def reference_changes(
     delta = np.empty((rows, q.shape[1], n))
     reference_changes_compiled(
         np.ascontiguousarray(q, dtype=np.float64),
-        np.ascontiguousarray(np.broadcast_to(current, (rows, n)), dtype=np.float64),
+        np.ascontiguousarray(
+            current if np.shape(current) == (rows, n) else np.broadcast_to(current, (rows, n)),
+            dtype=np.float64,
+        ),
         index,
         proj,
         delta,

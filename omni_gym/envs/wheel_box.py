@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from omni_gym.compiler import jit
 from omni_gym.envs.config import EnvConfig
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.accel import wheel_accel_limit
@@ -57,15 +58,36 @@ def accel_step(
     return accel * params.control_period_s
 
 
+@jit
 def wheel_box(speeds: FloatArray, step: FloatArray, limit: float) -> FloatArray:
-    """The boxes ``(r, lo, hi)`` (N, 3, n) around the measured ``speeds`` (N, n), see the module."""
-    r = np.clip(speeds, -limit, limit)
-    return np.stack([r, np.maximum(-limit, r - step), np.minimum(limit, r + step)], axis=1)
+    """The boxes ``(r, lo, hi)`` (N, 3, n) around the measured ``speeds`` (N, n), see the module.
+
+    ``r = clip(speeds, ±limit)``, ``lo = max(−limit, r − step)``, ``hi = min(limit, r + step)``
+    per wheel; compiled, one pass over the batch.
+    """
+    rows, n = speeds.shape
+    box = np.empty((rows, 3, n))
+    for b in range(rows):
+        for i in range(n):
+            v = speeds[b, i]
+            r = -limit if v < -limit else (limit if v > limit else v)
+            lo, hi = r - step[i], r + step[i]
+            box[b, 0, i] = r
+            box[b, 1, i] = -limit if lo < -limit else lo
+            box[b, 2, i] = limit if hi > limit else hi
+    return box
 
 
+@jit
 def full_boxes(box: FloatArray, limit: float) -> BoolArray:
     """Per robot (N,), whether its box is the whole ``±q̇_max`` (certified velocity-only)."""
-    full: BoolArray = np.all((box[:, 1] == -limit) & (box[:, 2] == limit), axis=1)
+    rows, _, n = box.shape
+    full = np.empty(rows, dtype=np.bool_)
+    for b in range(rows):
+        whole = True
+        for i in range(n):
+            whole = whole and box[b, 1, i] == -limit and box[b, 2, i] == limit
+        full[b] = whole
     return full
 
 

@@ -21,6 +21,7 @@ chassis into a wall; an overlap only arises at impact and is at most one substep
 
 from __future__ import annotations
 
+import functools
 import pickle
 from typing import Any
 
@@ -50,6 +51,27 @@ _STATE = (
     | pmb.BodyFields.ANGULAR_VELOCITY
 )
 _FORCES = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
+
+
+@functools.cache
+def _state_layout() -> tuple[int, tuple[int, int, int, int]]:
+    """pymunk.batch's state record: its stride and where its four fields start.
+
+    The fields are position, angle, velocity and angular velocity. Checked once: the force
+    records must be ``(F_x, F_y, τ)``.
+    """
+    flayout = pmb.get_body_layout(_FORCES)
+    if (flayout[pmb.BodyFields.FORCE], flayout[pmb.BodyFields.TORQUE]) != ((0, 2), (2, 1)):
+        raise RuntimeError("pymunk.batch's force layout is not (F_x, F_y, torque)")
+    slayout = pmb.get_body_layout(_STATE)
+    fields = (
+        pmb.BodyFields.POSITION,
+        pmb.BodyFields.ANGLE,
+        pmb.BodyFields.VELOCITY,
+        pmb.BodyFields.ANGULAR_VELOCITY,
+    )
+    p, a, v, w = (slayout[f][0] for f in fields)
+    return slayout.float_stride, (p, a, v, w)
 
 
 def add_arena_walls(
@@ -115,9 +137,11 @@ class ArenaWorld:
             vel: World velocities ``(N, 3)``.
         """
         radius, box, mass, moment = self._params
+        changed = False
         for r in robots.tolist():
             if self._member[r]:
                 continue
+            changed = True
             body = self._bodies[r]
             if body is None:
                 body = self._bodies[r] = pymunk.Body(mass, moment)
@@ -137,7 +161,8 @@ class ArenaWorld:
             body.angular_velocity = w
             self.space.add(body, *body.shapes)
             self._member[r] = True
-        self._reindex()
+        if changed:
+            self._reindex()
 
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history)."""
@@ -202,26 +227,14 @@ class ArenaWorld:
         pairs = [(slot, robot_of_id[i]) for slot, i in enumerate(order) if i in robot_of_id]
         self._slots = np.array([slot for slot, _ in pairs], dtype=np.int64)
         self._rows = np.array([r for _, r in pairs], dtype=np.int64)
-        flayout = pmb.get_body_layout(_FORCES)
-        if (flayout[pmb.BodyFields.FORCE], flayout[pmb.BodyFields.TORQUE]) != ((0, 2), (2, 1)):
-            raise RuntimeError("pymunk.batch's force layout is not (F_x, F_y, torque)")
         bodies = len(order)
         self._forces = np.zeros((bodies, 3))
         self._forces_in = pmb.Buffer()
         self._forces_in.set_float_buf(self._forces)
-        slayout = pmb.get_body_layout(_STATE)
-        self._stride = slayout.float_stride
+        self._stride, offsets = _state_layout()
+        self._offsets = np.array(offsets, dtype=np.int64)
         # Not a buffer of ours: get_space_bodies may reallocate the array it appends to.
         self._state_out = pmb.Buffer()
-        self._offsets = np.array(
-            [
-                slayout[pmb.BodyFields.POSITION][0],
-                slayout[pmb.BodyFields.ANGLE][0],
-                slayout[pmb.BodyFields.VELOCITY][0],
-                slayout[pmb.BodyFields.ANGULAR_VELOCITY][0],
-            ],
-            dtype=np.int64,
-        )
 
     def __getstate__(self) -> dict[str, Any]:
         return {
