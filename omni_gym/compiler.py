@@ -67,8 +67,11 @@ def drop_stale_caches(package: Path) -> bool:
         if stamp.read_text() == digest.hexdigest():
             return False
     except OSError:
-        pass  # first run, or no cache folder
+        pass  # first run, or no cache folder yet (Python may not write bytecode)
     try:
+        stamp.parent.mkdir(exist_ok=True)
+        if not os.access(stamp.parent, os.W_OK):
+            return False  # nothing could record the sources: leave the caches be
         for cached in [*package.rglob("*.nbi"), *package.rglob("*.nbc")]:
             cached.unlink(missing_ok=True)
         stamp.write_text(digest.hexdigest())

@@ -69,3 +69,31 @@ def test_an_edit_of_an_inlined_helpers_file_recompiles_its_callers(tmp_path: Pat
     assert force in source
     traction.write_text(source.replace(force, "    fx = 2.0 * mh * ((ca * bx - sa * by) - vx)"))
     assert run() != before
+
+
+def test_drop_stale_caches_keeps_fresh_caches_and_drops_stale_ones(tmp_path: Path) -> None:
+    """Caches survive while the sources stand still, and go when one changes.
+
+    The package starts without a ``__pycache__`` folder, as under ``PYTHONDONTWRITEBYTECODE``,
+    where an earlier version could not record the sources and so dropped the caches at every
+    import.
+    """
+    from omni_gym.compiler import SOURCES_STAMP, drop_stale_caches
+
+    package = tmp_path / "pkg"
+    (package / "sub" / "__pycache__").mkdir(parents=True)
+    source = package / "sub" / "kernels.py"
+    source.write_text("x = 1\n")
+    first = package / "sub" / "__pycache__" / "kernels.f-1.py311.nbi"
+    first.write_text("old")
+    assert drop_stale_caches(package)  # nothing recorded yet: drop and record
+    assert not first.exists() and (package / "__pycache__" / SOURCES_STAMP).is_file()
+    fresh = package / "sub" / "__pycache__" / "kernels.f-1.py311.nbc"
+    fresh.write_text("compiled from the recorded sources")
+    assert not drop_stale_caches(package)
+    assert not drop_stale_caches(package)
+    assert fresh.exists()
+    stat = source.stat()
+    os.utime(source, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000_000))
+    assert drop_stale_caches(package)
+    assert not fresh.exists()
