@@ -402,33 +402,20 @@ class SafetyLayer:
         """:meth:`certify_stacks` of one kernel: velocity-only (``box`` None) or in the boxes."""
         rows, tasks, n = q.shape
         check_finite_rows(q.reshape(rows * tasks, n), "qdots")  # the kernels need finite input
-        qdot, scales, raw = (
-            np.empty((rows, n)),
-            np.empty((rows, tasks)),
-            np.empty((rows, n)),
-        )
+        qdot, scales, raw = np.empty((rows, n)), np.empty((rows, tasks)), np.empty((rows, n))
         correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
         code = COMPILED_STRATEGIES[self.strategy]
         with quiet_overflow():
             if box is None:
                 certify_compiled(
-                    q,
-                    self._limit,
-                    code,
-                    _NEUMAIER_SUM,
-                    qdot,
-                    scales,
-                    correction,
-                    intervened,
-                    raw,
+                    q, self._limit, code, _NEUMAIER_SUM, qdot, scales, correction, intervened, raw
                 )
             else:
                 changes = q
                 if moving:
                     changes = reference_changes(q, box[:, 0], self.carriers())
                     check_finite_rows(
-                        changes.reshape(rows * tasks, n),
-                        "the tasks' changes from current",
+                        changes.reshape(rows * tasks, n), "the tasks' changes from current"
                     )
                 certify_box_compiled(
                     q, changes, np.ascontiguousarray(box), self._limit, code, _NEUMAIER_SUM,
@@ -470,13 +457,17 @@ class SafetyLayer:
         report (raw sum, correction, intervention) is the same kernel for every strategy.
         """
         _, n_tasks, n = q.shape
-        qdot, scales, raw = np.empty((1, n)), np.empty((1, n_tasks)), np.empty((1, n))
-        correction, intervened = np.empty(1), np.empty(1, dtype=np.bool_)
-        with quiet_overflow():
-            if self.strategy == "sns":
-                assert tasks is not None  # certify builds them, certify_contributions demands them
-                bounds = None if box is None else (box[1], box[2])
-                current = box[0] if moving and box is not None else None
+        if self.strategy != "sns":
+            qdot, scales, raw, correction, intervened = self.certify_stacks(
+                q, None if box is None else box[None], moving=moving
+            )
+        else:
+            assert tasks is not None  # certify builds them, certify_contributions demands them
+            qdot, scales, raw = np.empty((1, n)), np.empty((1, n_tasks)), np.empty((1, n))
+            correction, intervened = np.empty(1), np.empty(1, dtype=np.bool_)
+            bounds = None if box is None else (box[1], box[2])
+            current = box[0] if moving and box is not None else None
+            with quiet_overflow():
                 result = saturate(
                     list(tasks),
                     self._limit,
@@ -487,21 +478,11 @@ class SafetyLayer:
                 )
                 qdot[0], scales[0] = result.qdot, result.scales
                 report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
-            else:
-                qdot, scales, raw, correction, intervened = self.certify_stacks(
-                    q, None if box is None else box[None], moving=moving
-                )
         lo, hi = (
             (np.full(n, -self._limit), np.full(n, self._limit)) if box is None else (box[1], box[2])
         )
         report = SafetyReport(
-            names,
-            scales[0],
-            raw[0],
-            qdot[0],
-            float(correction[0]),
-            bool(intervened[0]),
-            (lo, hi),
+            names, scales[0], raw[0], qdot[0], float(correction[0]), bool(intervened[0]), (lo, hi)
         )
         return qdot[0], report
 
