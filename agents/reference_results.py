@@ -38,9 +38,8 @@ import numpy as np
 from agents import leaderboard_tables as tables
 from agents.cli import CLI_ERRORS, cli_error
 from agents.config_checks import ConfigError
-from agents.sweep_trial import RESULT_FILE, read_json
-from agents.yaml_io import read_json as load_json
-from agents.yaml_io import read_yaml
+from agents.sweep_trial import ATTEMPTS_FILE, RESULT_FILE
+from agents.yaml_io import read_json, read_yaml
 
 if TYPE_CHECKING:  # agents.readme imports this module
     from agents.readme import Board
@@ -98,13 +97,13 @@ def collect(sweep_dir: Path, config: str) -> dict[str, Any]:
     trials = []
     starts, ends = [], []
     for name, spec in resolved["trials"].items():
-        result = read_json(sweep_dir / "trials" / name / RESULT_FILE)
+        result = read_json(sweep_dir / "trials" / name / RESULT_FILE, missing_ok=True)
         if result is None:
             raise ConfigError(
                 f"trial {name!r} of {str(sweep_dir)!r} has not finished; run the sweep with "
                 "--resume first"
             )
-        attempts = read_json(sweep_dir / "trials" / name / "sweep_trial.json") or {}
+        attempts = read_json(sweep_dir / "trials" / name / ATTEMPTS_FILE, missing_ok=True) or {}
         first = attempts.get("attempts", [{}])[0].get("started_unix")
         if first is not None:
             starts.append(float(first))
@@ -330,7 +329,7 @@ def publish(sweep_dir: Path, readme: Path, config: str) -> list[Path]:
 
     payload = collect(sweep_dir, config)
     base = readme.parent
-    board = Board.from_payload(load_json(base / LEADERBOARD_FILE), str(LEADERBOARD_FILE))
+    board = Board.from_payload(read_json(base / LEADERBOARD_FILE), str(LEADERBOARD_FILE))
     for s in scenarios(payload):
         board.result(CLASSICAL, s)  # a clear error before anything is written
     target = base / REFERENCE_FILE

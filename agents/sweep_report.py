@@ -22,7 +22,8 @@ import numpy as np
 from agents.csv_files import write_csv
 from agents.plots import sweep_curves_plot
 from agents.sweep_config import SweepConfig, TrialSpec
-from agents.sweep_trial import ATTEMPTS_FILE, RESULT_FILE, RESULT_METRICS, read_json
+from agents.sweep_trial import ATTEMPTS_FILE, RESULT_FILE, RESULT_METRICS
+from agents.yaml_io import read_json
 
 #: Columns of ``summary.md`` after the grid point: (header, ``sweep.csv`` column).
 SUMMARY_COLUMNS = (
@@ -44,8 +45,8 @@ def trial_row(spec: TrialSpec, run_dir: Path, status: str | None = None) -> dict
             with ``sweep_result.json`` is ``finished``, one started without finishing
             ``interrupted``, one never started ``pending``.
     """
-    result = read_json(run_dir / RESULT_FILE)
-    attempts = (read_json(run_dir / ATTEMPTS_FILE) or {}).get("attempts", [])
+    result = read_json(run_dir / RESULT_FILE, missing_ok=True)
+    attempts = (read_json(run_dir / ATTEMPTS_FILE, missing_ok=True) or {}).get("attempts", [])
     last = attempts[-1] if attempts else {}
     row: dict[str, Any] = {"trial": spec.name, "point": spec.point, "base": spec.base}
     row.update({k: v for k, v in spec.grid.items()})
@@ -125,7 +126,7 @@ def point_curve(run_dirs: Sequence[Path]) -> dict[str, np.ndarray[Any, Any]] | N
     """
     curves = []
     for d in run_dirs:
-        rows = read_json(d / "learning_curve.json")
+        rows = read_json(d / "learning_curve.json", missing_ok=True)
         if rows:
             curves.append({r["timesteps"]: r["mean_return"] for r in rows})
     if not curves:

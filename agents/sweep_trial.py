@@ -29,6 +29,7 @@ import numpy as np
 
 from agents.sweep_config import TrialSpec
 from agents.train_state import CheckpointFiles, latest_checkpoint
+from agents.yaml_io import read_json
 
 #: Attempts of a trial and where they ran.
 ATTEMPTS_FILE = "sweep_trial.json"
@@ -41,17 +42,12 @@ CRASH_ONCE_ENV = "OMNI_GYM_SWEEP_CRASH_ONCE"
 RESULT_METRICS = ("final_eval_return", "eval_return", "rms_pos_m", "rms_heading_rad")
 
 
-def read_json(path: Path) -> Any:
-    """A JSON file's content, or None if there is no such file."""
-    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
-
-
 def record_attempt(run_dir: Path, spec: TrialSpec, resumed_from: int | None) -> int:
     """Append this attempt (node, host, pid, time) to ``sweep_trial.json``; its number (1, ...)."""
     from ray import get_runtime_context
 
     path = run_dir / ATTEMPTS_FILE
-    record = read_json(path) or {"trial": spec.name, "attempts": []}
+    record = read_json(path, missing_ok=True) or {"trial": spec.name, "attempts": []}
     record["attempts"].append(
         {
             "node_id": get_runtime_context().get_node_id(),
@@ -157,7 +153,7 @@ def run_trial(param: dict[str, Any], sweep: dict[str, Any]) -> None:
 
     spec = TrialSpec.from_dict(sweep["trials"][param["trial"]])
     run_dir = Path(sweep["out"]) / "trials" / spec.name
-    done = read_json(run_dir / RESULT_FILE)
+    done = read_json(run_dir / RESULT_FILE, missing_ok=True)
     if done is not None:  # finished earlier: report its result, train nothing
         tune.report({"report": "result", **{k: done[k] for k in ("env_steps", *RESULT_METRICS)}})
         return
@@ -179,7 +175,7 @@ def run_trial(param: dict[str, Any], sweep: dict[str, Any]) -> None:
     per_scenario, pooled = evaluate_trial(
         run_dir, tuple(evaluation["scenarios"]), tuple(evaluation["seeds"])
     )
-    record = read_json(run_dir / ATTEMPTS_FILE)
+    record = read_json(run_dir / ATTEMPTS_FILE, missing_ok=True)
     summary = result.summary
     payload = {
         "trial": spec.name,
@@ -202,7 +198,6 @@ __all__ = [
     "RESULT_METRICS",
     "TuneReporter",
     "evaluate_trial",
-    "read_json",
     "record_attempt",
     "run_trial",
     "tune_checkpoint",

@@ -38,14 +38,21 @@ def load_yaml_text(text: str) -> Any:
     return yaml.load(text, Loader=_Loader)
 
 
-def read_json(path: str | Path) -> Any:
-    """Read one committed JSON results file.
+def read_json(path: str | Path, *, missing_ok: bool = False) -> Any:
+    """Read one JSON results file.
+
+    Args:
+        path: The file.
+        missing_ok: Return None for a file that does not exist (yet), such as a trial's result
+            before the trial has finished.
 
     Raises:
-        ConfigError: If it is missing or not JSON, naming it.
+        ConfigError: If it is missing (unless ``missing_ok``) or not JSON, naming it.
     """
     p = Path(path)
     if not p.is_file():
+        if missing_ok:
+            return None
         raise ConfigError(f"results file {str(p)!r} does not exist")
     try:
         return json.loads(p.read_text(encoding="utf-8"))
