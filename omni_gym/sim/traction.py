@@ -301,8 +301,8 @@ def traction_substeps(
     dtj, ib = s[DTJ], s[IB]
     kp, kidt, lmax, tmax = s[KP], s[KIDT], s[LMAX], s[TMAX]
     dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
-    dq = s[DQ]
-    ops, wmat = k.ops, k.wmat
+    dq, mh, ih = s[DQ], s[MH], s[IH]
+    kinv, ops, wmat = k.kinv, k.ops, k.wmat
     fx = fy = tq = 0.0
     for _ in range(count):
         ca = math.cos(a)
@@ -332,7 +332,6 @@ def traction_substeps(
                 all_rolling = False
         solved = False
         if all_rolling:
-            kinv = k.kinv
             solved = True
             for i in range(n):
                 li = _dot(kinv, i, work, WORK_R, n)
@@ -433,7 +432,6 @@ def traction_substeps(
         if clamp:
             for i in range(n):
                 yi[r, i] = max(-tmax, min(tmax, yi[r, i]))
-        mh, ih = s[MH], s[IH]
         fx = mh * ((ca * bx - sa * by) - vx)
         fy = mh * ((sa * bx + ca * by) - vy)
         tq = ih * (nw - w)
