@@ -8,7 +8,9 @@ from saturation_reference import reference
 import omni_gym  # noqa: F401
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.saturation import STRATEGIES, Task, saturate
+from omni_gym.envs.wheel_box import full_boxes, wheel_box
 from omni_gym.envs.wrappers import SafetyWrapper
+from omni_gym.model.catalog import robot_design
 from omni_gym.model.robot import OmniRobot
 
 ROBOT = OmniRobot.paper()
@@ -296,9 +298,6 @@ def test_certify_stacks_certifies_each_row_as_certify_contributions_does(
 ) -> None:
     """A batch through ``certify_stacks`` gives each row what ``certify_contributions`` gives
     it alone, bit for bit: in its box, or velocity-only where ``full`` says so."""
-    from omni_gym.envs.wheel_box import full_boxes, wheel_box
-    from omni_gym.model.catalog import robot_design
-
     model = robot_design(robot).robot
     layer = SafetyLayer(model, "heading", strategy)  # type: ignore[arg-type]
     rng = np.random.default_rng(7)
