@@ -20,5 +20,9 @@ DATA_PACKAGES = [
 setup(
     packages=[*find_packages(include=["omni_gym*", "agents", "agents.*"]), *DATA_PACKAGES],
     package_dir=SHIPPED,
-    package_data={"omni_gym": ["py.typed"], **{p: ["*"] for p in DATA_PACKAGES}},
+    package_data={
+        "omni_gym": ["py.typed"],
+        "omni_gym.benchmark": ["scenarios.yaml"],
+        **{p: ["*"] for p in DATA_PACKAGES},
+    },
 )

@@ -80,6 +80,7 @@ def test_wheel_carries_the_packages_configs_and_models(wheel: Path) -> None:
         missing = [s for s in sources if s not in names]
         assert sources and not missing, missing
     assert "omni_gym/py.typed" in names
+    assert "omni_gym/benchmark/scenarios.yaml" in names
     # configs/ and models/ (the whole trees) as package data of agents, under their own names.
     for folder, shipped in (("configs", "shipped_configs"), ("models", "shipped_models")):
         files = _tracked(folder)

@@ -6,6 +6,9 @@ seeds it is evaluated on. It fixes the *task* (reference, starting state, sensor
 mismatch); the *agent* side (env id, priority, strategy, action scales) is chosen by whoever
 evaluates on it. A scenario never changes once published: a change gets a new ``version``.
 
+The published scenarios are data: ``scenarios.yaml`` beside this module, read once at import by
+:func:`load_scenarios` (the comments there say how each scenario's numbers were chosen).
+
 Example:
     >>> from omni_gym.benchmark.scenarios import get_scenario
     >>> scenario = get_scenario("paper_circle")
@@ -20,40 +23,19 @@ The module imports gymnasium only inside :meth:`Scenario.make_env`.
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from importlib import resources
 from typing import Any
+
+import yaml
 
 from omni_gym.envs.config import EnvConfig
 
-#: The paper's wheel-speed limit, Section V (rad/s).
-PAPER_WHEEL_SPEED_LIMIT_RAD_S = 8.7
 #: The evaluation seeds shared by the default scenarios.
 DEFAULT_EVAL_SEEDS = (1000, 1001, 1002, 1003, 1004)
-#: Figure-eight of ``figure_eight_fast``: half-width (m) and angular speed (rad/s). The speed is
-#: chosen so that the peak position feed-forward wheel speed, the left side of eq. (28), is 0.90
-#: of its bound ``q̇_max / 2`` (checked in ``tests/test_scenarios.py`` with
-#: :meth:`omni_gym.control.trajectories.FigureEight.feasibility`); one lap takes 26.3 s.
-FIGURE_EIGHT_FAST_AMPLITUDE_M = 0.6
-FIGURE_EIGHT_FAST_SPEED_RAD_S = 0.2388
-#: ``mecanum_figure_eight``: the same 0.6 m figure-eight on ``mecanum4``, at the speed whose peak
-#: position feed-forward is again 0.90 of ``q̇_max / 2`` (6 rad/s for its 12 rad/s wheels); one
-#: lap takes 27.9 s.
-MECANUM_FIGURE_EIGHT_SPEED_RAD_S = 0.225
-#: Friction coefficient of ``mecanum_low_grip`` (a dusty or polished floor).
-LOW_GRIP_FRICTION = 0.3
-#: Friction coefficient of ``low_grip`` (issue 11): below it the traction, not the motors,
-#: limits the paper robot's wheel acceleration (20 rad/s² against the motors' 42, see
-#: :mod:`omni_gym.sim.accel`).
-PAPER_LOW_GRIP_FRICTION = 0.25
-#: ``sharp_corners``: a square of half-side 0.8 m with corners of radius 2 cm at 0.2 m/s (peak
-#: position feed-forward 4.0 rad/s, 92 % of eq. (28)'s ``q̇_max/2``). In a corner the reference
-#: accelerates by ``v²/r_c = 2`` m/s² at once, a feed-forward change of about 2 rad/s per period
-#: per wheel, as much as the paper robot's wheels gain in one period (``a T = 2.1`` rad/s).
-SHARP_CORNERS_HALF_SIDE_M = 0.8
-SHARP_CORNERS_RADIUS_M = 0.02
-SHARP_CORNERS_SPEED_M_S = 0.2
+#: The file the published scenarios are read from, beside this module.
+SCENARIOS_FILE = "scenarios.yaml"
 
 
 @dataclass(frozen=True)
@@ -146,193 +128,47 @@ class Scenario:
         return gym.make(env_id, render_mode=render_mode, **kwargs)
 
 
-def _scenarios() -> dict[str, Scenario]:
-    half_pi = math.pi / 2.0
-    paper_circle = {
-        "trajectory": "circle",
-        "wheel_speed_limit_rad_s": PAPER_WHEEL_SPEED_LIMIT_RAD_S,
-        "initial_position_offset_m": (1.5, 1.5),
-        "initial_heading_offset_rad": (half_pi, half_pi),
-    }
-    items = [
-        Scenario(
-            name="paper_circle",
-            version="v0",
-            description=(
-                "The paper's experiment (Fig. 2): unit circle at 0.15 rad/s with constant "
-                "heading, q̇_max = 8.7 rad/s, started 1.5 m off with a 90° heading error, so the "
-                "feedback tasks saturate at the start."
-            ),
-            env_kwargs=paper_circle,
-            episode_steps=600,
-        ),
-        Scenario(
-            name="figure_eight_fast",
-            version="v0",
-            description=(
-                "Figure-eight (0.6 m, one lap in 26 s) whose position feed-forward takes 90 % "
-                "of the bound q̇_max/2 of eq. (28); little capacity is left for feedback."
-            ),
-            env_kwargs={
-                "trajectory": "figure_eight",
-                "trajectory_kwargs": {
-                    "amplitude_m": FIGURE_EIGHT_FAST_AMPLITUDE_M,
-                    "angular_speed_rad_s": FIGURE_EIGHT_FAST_SPEED_RAD_S,
-                },
-                "initial_position_offset_m": (0.1, 0.3),
-                "initial_heading_offset_rad": (0.0, 0.3),
-            },
-            episode_steps=540,
-        ),
-        Scenario(
-            name="heading_error",
-            version="v0",
-            description=(
-                "Circle with a rotating heading (0.5 rad/s), started near the reference but "
-                "2.5-3.0 rad off in heading: the heading tasks saturate."
-            ),
-            env_kwargs={
-                "trajectory": "circle_rotating",
-                "initial_position_offset_m": (0.0, 0.2),
-                "initial_heading_offset_rad": (2.5, 3.0),
-            },
-        ),
-        Scenario(
-            name="calibration_mismatch",
-            version="v0",
-            description=(
-                "Circle with a rotating heading; the controller's model has a wheel radius 4 % "
-                "too large and a wheel distance 4 % too small, the cause the paper gives for "
-                "its steady tracking error."
-            ),
-            env_kwargs={
-                "trajectory": "circle_rotating",
-                "model_wheel_radius_scale": 1.04,
-                "model_wheel_distance_scale": 0.96,
-                "initial_position_offset_m": (0.3, 1.0),
-                "initial_heading_offset_rad": (0.0, half_pi),
-            },
-        ),
-        Scenario(
-            name="sensor_noise",
-            version="v0",
-            description=(
-                "The paper's circle with its laser figures: white position noise σ = 5 mm, a "
-                "constant bias up to ±15 mm per axis per episode, heading noise σ = 0.01 rad "
-                "(our choice; the paper gives no figure)."
-            ),
-            env_kwargs={
-                "trajectory": "circle",
-                "pose_noise_std_m": 0.005,
-                "pose_noise_bias_m": 0.015,
-                "heading_noise_std_rad": 0.01,
-                "initial_position_offset_m": (0.3, 1.0),
-                "initial_heading_offset_rad": (0.0, half_pi),
-            },
-        ),
-        Scenario(
-            name="random_curve",
-            version="v0",
-            description=(
-                "A smooth random curve (peak 0.2 m/s, 0.3 rad/s) drawn from the env's rng at "
-                "each reset, so the seed fixes the curve."
-            ),
-            env_kwargs={
-                "trajectory": "random_curve",
-                "initial_position_offset_m": (0.2, 0.5),
-                "initial_heading_offset_rad": (0.0, 0.5),
-            },
-        ),
-        Scenario(
-            name="mecanum_figure_eight",
-            version="v0",
-            description=(
-                "The fast figure-eight on the mecanum4 robot: its position feed-forward takes "
-                "90 % of the bound q̇_max/2 of eq. (28) for that robot's 12 rad/s wheels."
-            ),
-            env_kwargs={
-                "robot": "mecanum4",
-                "trajectory": "figure_eight",
-                "trajectory_kwargs": {
-                    "amplitude_m": FIGURE_EIGHT_FAST_AMPLITUDE_M,
-                    "angular_speed_rad_s": MECANUM_FIGURE_EIGHT_SPEED_RAD_S,
-                },
-                "initial_position_offset_m": (0.1, 0.3),
-                "initial_heading_offset_rad": (0.0, 0.3),
-            },
-            episode_steps=560,
-        ),
-        Scenario(
-            name="omni4_heading_error",
-            version="v0",
-            description=(
-                "heading_error on the four-wheel omni robot: started near the rotating-heading "
-                "circle but 2.5-3.0 rad off in heading, so the heading tasks saturate."
-            ),
-            env_kwargs={
-                "robot": "omni4",
-                "trajectory": "circle_rotating",
-                "initial_position_offset_m": (0.0, 0.2),
-                "initial_heading_offset_rad": (2.5, 3.0),
-            },
-        ),
-        Scenario(
-            name="mecanum_low_grip",
-            version="v0",
-            description=(
-                "The paper's circle and start (1.5 m off, 90° heading error) on mecanum4 on a "
-                "floor with μ = 0.3: the wheels' grip, not only their speed, is scarce, and "
-                "inconsistent (clipped) wheel speeds make the wheels fight and slip."
-            ),
-            env_kwargs={
-                "robot": "mecanum4",
-                "trajectory": "circle",
-                "initial_position_offset_m": (1.5, 1.5),
-                "initial_heading_offset_rad": (half_pi, half_pi),
-                "physics": {"friction_coefficient": LOW_GRIP_FRICTION},
-            },
-            episode_steps=600,
-        ),
-        Scenario(
-            name="sharp_corners",
-            version="v0",
-            description=(
-                "A square with 2 cm corners at 0.2 m/s: each corner asks for 2 m/s² at once, "
-                "about what the wheels can gain in one period, so the motors' torque limit, "
-                "not the wheel-speed limit, distorts the command."
-            ),
-            env_kwargs={
-                "trajectory": "rounded_square",
-                "trajectory_kwargs": {
-                    "half_side_m": SHARP_CORNERS_HALF_SIDE_M,
-                    "corner_radius_m": SHARP_CORNERS_RADIUS_M,
-                    "speed_m_s": SHARP_CORNERS_SPEED_M_S,
-                },
-                "initial_position_offset_m": (0.1, 0.3),
-                "initial_heading_offset_rad": (0.0, 0.3),
-            },
-            episode_steps=640,
-        ),
-        Scenario(
-            name="low_grip",
-            version="v0",
-            description=(
-                "The paper's circle and start (1.5 m off, 90° heading error) on paper3 on a "
-                "floor with μ = 0.25: the traction limits the wheels' acceleration to half "
-                "of what the motors give, and a command beyond it makes the wheels slip."
-            ),
-            env_kwargs={
-                **paper_circle,
-                "physics": {"friction_coefficient": PAPER_LOW_GRIP_FRICTION},
-            },
-            episode_steps=600,
-        ),
-    ]
-    return {s.name: s for s in items}
+def _as_tuples(value: Any) -> Any:
+    """``value`` with every list (YAML sequence) turned into a tuple, recursively."""
+    if isinstance(value, list):
+        return tuple(_as_tuples(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _as_tuples(v) for k, v in value.items()}
+    return value
+
+
+def load_scenarios(text: str) -> dict[str, Scenario]:
+    """The scenarios of a YAML document, by name, in the document's order.
+
+    Each top-level key is a scenario name; its mapping gives the other fields of
+    :class:`Scenario`. Sequences become tuples.
+
+    Raises:
+        ValueError: On a document that is not a mapping of mappings, a field that
+            :class:`Scenario` does not have, or an invalid scenario.
+    """
+    data = yaml.safe_load(text)
+    if not isinstance(data, dict):
+        raise ValueError("a scenarios file must map scenario names to their fields")
+    known = {f.name for f in fields(Scenario)} - {"name"}
+    out: dict[str, Scenario] = {}
+    for name, entry in data.items():
+        if not isinstance(entry, dict):
+            raise ValueError(f"scenario {name!r} must be a mapping of its fields")
+        unknown = sorted(set(entry) - known)
+        if unknown:
+            raise ValueError(
+                f"scenario {name!r}: unknown field(s) {', '.join(unknown)}; "
+                f"valid fields: {', '.join(sorted(known))}"
+            )
+        out[name] = Scenario(name=name, **_as_tuples(entry))
+    return out
 
 
 #: Every published scenario by name.
-SCENARIOS: dict[str, Scenario] = _scenarios()
+SCENARIOS: dict[str, Scenario] = load_scenarios(
+    resources.files("omni_gym.benchmark").joinpath(SCENARIOS_FILE).read_text(encoding="utf-8")
+)
 #: The scenarios of the leaderboard, in table order.
 DEFAULT_SCENARIOS: tuple[str, ...] = tuple(SCENARIOS)
 
@@ -389,5 +225,6 @@ __all__ = [
     "SCENARIOS",
     "Scenario",
     "get_scenario",
+    "load_scenarios",
     "scenario_table",
 ]

@@ -8,11 +8,10 @@ import pytest
 import omni_gym
 from omni_gym.benchmark.scenarios import (
     DEFAULT_SCENARIOS,
-    FIGURE_EIGHT_FAST_AMPLITUDE_M,
-    FIGURE_EIGHT_FAST_SPEED_RAD_S,
     SCENARIOS,
     Scenario,
     get_scenario,
+    load_scenarios,
     scenario_table,
 )
 from omni_gym.control.trajectories import FigureEight
@@ -66,11 +65,35 @@ def test_scenario_refuses_bad_options_naming_them() -> None:
         Scenario("x", "v0", "d", {"pose_noise_std_m": -1.0})
 
 
+def test_load_scenarios_reads_sequences_as_tuples_and_defaults_the_rest() -> None:
+    text = "a: {version: v1, description: d, env_kwargs: {initial_position_offset_m: [0.1, 0.2]}}"
+    scenario = load_scenarios(text)["a"]
+    assert scenario.key == "a-v1" and scenario.episode_steps == 400
+    assert scenario.env_kwargs["initial_position_offset_m"] == (0.1, 0.2)
+    assert scenario.eval_seeds == (1000, 1001, 1002, 1003, 1004)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("- a\n- b\n", "must map scenario names to their fields"),
+        ("a: 3\n", "scenario 'a' must be a mapping of its fields"),
+        ("a:\n  version: v0\n  description: d\n  env_kwargs: {}\n  episode_step: 9\n",
+         "scenario 'a': unknown field\\(s\\) episode_step; valid fields: description"),
+        ("a:\n  version: v0\n  description: d\n  env_kwargs: {pose_noise_std_m: -1.0}\n",
+         "pose_noise_std_m"),
+    ],
+)  # fmt: skip
+def test_load_scenarios_names_what_is_wrong(text: str, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        load_scenarios(text)
+
+
 def test_kwargs_are_a_copy_and_overrides_apply() -> None:
     s = get_scenario("figure_eight_fast")
     kw = s.kwargs(priority="heading")
     kw["trajectory_kwargs"]["amplitude_m"] = 99.0
-    assert s.kwargs()["trajectory_kwargs"]["amplitude_m"] == FIGURE_EIGHT_FAST_AMPLITUDE_M
+    assert s.kwargs()["trajectory_kwargs"]["amplitude_m"] == 0.6
     assert kw["priority"] == "heading" and s.config(priority="heading").priority == "heading"
 
 
@@ -103,9 +126,8 @@ def test_paper_circle_has_constant_heading_and_unit_circle() -> None:
 def test_figure_eight_fast_uses_90_percent_of_the_feasibility_bound() -> None:
     robot = OmniRobot.paper()
     cfg = get_scenario("figure_eight_fast").config()
-    assert cfg.trajectory_kwargs["angular_speed_rad_s"] == FIGURE_EIGHT_FAST_SPEED_RAD_S
     traj = FigureEight(**cfg.trajectory_kwargs)
-    lap = 2.0 * math.pi / FIGURE_EIGHT_FAST_SPEED_RAD_S
+    lap = 2.0 * math.pi / cfg.trajectory_kwargs["angular_speed_rad_s"]
     report = traj.feasibility(robot, lap, dt_s=0.001)
     assert report.feasible
     assert report.peak_position_ff_rad_s / report.half_limit_rad_s == pytest.approx(0.9, abs=0.005)
