@@ -14,8 +14,8 @@ from __future__ import annotations
 import inspect
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -104,11 +104,34 @@ def _check_point(name: str, point: tuple[float, float]) -> tuple[float, float]:
     return (_check_finite(f"{name}[0]", point[0]), _check_finite(f"{name}[1]", point[1]))
 
 
+def _linear_heading(heading: float, rate: float, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``φ_d(t) = φ0 + φ̇ t`` and its constant rate ``φ̇``, at times ``t``."""
+    return heading + rate * t, np.full_like(t, rate)
+
+
 class Trajectory(ABC):
-    """A reference trajectory: position and heading with analytic first derivatives."""
+    """A reference trajectory: position and heading with analytic first derivatives.
+
+    The concrete trajectories are dataclasses of their parameters. :meth:`__post_init__`
+    checks each: a point (``tuple[float, float]``) must be finite, a name in ``POSITIVE``
+    positive, every other number finite. Each is stored as a float.
+    """
 
     #: Registry name, used by :func:`make_trajectory` and env configs.
-    name: str = ""
+    name: ClassVar[str] = ""
+    #: The parameters that must be positive.
+    POSITIVE: ClassVar[tuple[str, ...]] = ()
+
+    def __post_init__(self) -> None:
+        for f in fields(self):  # type: ignore[arg-type]
+            value = getattr(self, f.name)
+            if f.type == "tuple[float, float]":
+                value = _check_point(f.name, value)
+            elif f.name in self.POSITIVE:
+                value = _check_positive(f.name, value)
+            else:
+                value = _check_finite(f.name, value)
+            setattr(self, f.name, value)
 
     @abstractmethod
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -158,6 +181,7 @@ class Trajectory(ABC):
         )
 
 
+@dataclass(eq=False)
 class Circle(Trajectory):
     """A circle traversed at constant speed, with constant or linearly rotating heading.
 
@@ -174,22 +198,14 @@ class Circle(Trajectory):
     """
 
     name = "circle"
+    POSITIVE = ("radius_m",)
 
-    def __init__(
-        self,
-        radius_m: float = 1.0,
-        angular_speed_rad_s: float = 0.15,
-        center: tuple[float, float] = (0.0, 0.0),
-        phase_rad: float = 0.0,
-        heading_rad: float = 0.0,
-        heading_rate_rad_s: float = 0.0,
-    ) -> None:
-        self.radius_m = _check_positive("radius_m", radius_m)
-        self.angular_speed_rad_s = _check_finite("angular_speed_rad_s", angular_speed_rad_s)
-        self.center = _check_point("center", center)
-        self.phase_rad = _check_finite("phase_rad", phase_rad)
-        self.heading_rad = _check_finite("heading_rad", heading_rad)
-        self.heading_rate_rad_s = _check_finite("heading_rate_rad_s", heading_rate_rad_s)
+    radius_m: float = 1.0
+    angular_speed_rad_s: float = 0.15
+    center: tuple[float, float] = (0.0, 0.0)
+    phase_rad: float = 0.0
+    heading_rad: float = 0.0
+    heading_rate_rad_s: float = 0.0
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         r, w = self.radius_m, self.angular_speed_rad_s
@@ -197,29 +213,19 @@ class Circle(Trajectory):
         c, s = np.cos(theta), np.sin(theta)
         pos = np.stack([self.center[0] + r * c, self.center[1] + r * s], axis=1)
         vel = np.stack([-r * w * s, r * w * c], axis=1)
-        heading = self.heading_rad + self.heading_rate_rad_s * t
-        return pos, vel, heading, np.full_like(t, self.heading_rate_rad_s)
+        return pos, vel, *_linear_heading(self.heading_rad, self.heading_rate_rad_s, t)
 
 
+@dataclass(eq=False)
 class RotatingCircle(Circle):
     """The circle with a heading that rotates at a constant rate (default 0.5 rad/s)."""
 
     name = "circle_rotating"
 
-    def __init__(
-        self,
-        radius_m: float = 1.0,
-        angular_speed_rad_s: float = 0.15,
-        center: tuple[float, float] = (0.0, 0.0),
-        phase_rad: float = 0.0,
-        heading_rad: float = 0.0,
-        heading_rate_rad_s: float = 0.5,
-    ) -> None:
-        super().__init__(
-            radius_m, angular_speed_rad_s, center, phase_rad, heading_rad, heading_rate_rad_s
-        )
+    heading_rate_rad_s: float = 0.5
 
 
+@dataclass(eq=False)
 class FigureEight(Trajectory):
     """A figure-eight (lemniscate of Gerono) with heading along or fixed.
 
@@ -235,20 +241,13 @@ class FigureEight(Trajectory):
     """
 
     name = "figure_eight"
+    POSITIVE = ("amplitude_m",)
 
-    def __init__(
-        self,
-        amplitude_m: float = 1.0,
-        angular_speed_rad_s: float = 0.15,
-        center: tuple[float, float] = (0.0, 0.0),
-        heading_rad: float = 0.0,
-        heading_rate_rad_s: float = 0.0,
-    ) -> None:
-        self.amplitude_m = _check_positive("amplitude_m", amplitude_m)
-        self.angular_speed_rad_s = _check_finite("angular_speed_rad_s", angular_speed_rad_s)
-        self.center = _check_point("center", center)
-        self.heading_rad = _check_finite("heading_rad", heading_rad)
-        self.heading_rate_rad_s = _check_finite("heading_rate_rad_s", heading_rate_rad_s)
+    amplitude_m: float = 1.0
+    angular_speed_rad_s: float = 0.15
+    center: tuple[float, float] = (0.0, 0.0)
+    heading_rad: float = 0.0
+    heading_rate_rad_s: float = 0.0
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         a, w = self.amplitude_m, self.angular_speed_rad_s
@@ -257,24 +256,22 @@ class FigureEight(Trajectory):
             axis=1,
         )
         vel = np.stack([a * w * np.cos(w * t), a * w * np.cos(2 * w * t)], axis=1)
-        heading = self.heading_rad + self.heading_rate_rad_s * t
-        return pos, vel, heading, np.full_like(t, self.heading_rate_rad_s)
+        return pos, vel, *_linear_heading(self.heading_rad, self.heading_rate_rad_s, t)
 
 
+@dataclass(eq=False)
 class FixedPoint(Trajectory):
-    """Regulation to a fixed pose: ``ṙ_d = 0`` and ``φ̇_d = 0``."""
+    """Regulation to a fixed pose: ``ṙ_d = 0`` and ``φ̇_d = 0``.
+
+    Args:
+        position: Target position in the world frame (m).
+        heading_rad: Target heading (rad).
+    """
 
     name = "fixed_point"
 
-    def __init__(self, position: tuple[float, float] = (0.0, 0.0), heading_rad: float = 0.0):
-        """Create the fixed pose.
-
-        Args:
-            position: Target position in the world frame (m).
-            heading_rad: Target heading (rad).
-        """
-        self.position = _check_point("position", position)
-        self.heading_rad = _check_finite("heading_rad", heading_rad)
+    position: tuple[float, float] = (0.0, 0.0)
+    heading_rad: float = 0.0
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         n = t.shape[0]
@@ -362,6 +359,7 @@ class RandomCurve(Trajectory):
         return pos, np.stack([rate[0], rate[1]], axis=1), value[2], rate[2]
 
 
+@dataclass(eq=False)
 class RoundedSquare(Trajectory):
     """A square with rounded corners, driven at constant speed with constant heading.
 
@@ -380,25 +378,21 @@ class RoundedSquare(Trajectory):
     """
 
     name = "rounded_square"
+    POSITIVE = ("half_side_m", "corner_radius_m")
 
-    def __init__(
-        self,
-        half_side_m: float = 1.0,
-        corner_radius_m: float = 0.15,
-        speed_m_s: float = 0.2,
-        center: tuple[float, float] = (0.0, 0.0),
-        heading_rad: float = 0.0,
-    ) -> None:
-        self.half_side_m = _check_positive("half_side_m", half_side_m)
-        self.corner_radius_m = _check_positive("corner_radius_m", corner_radius_m)
+    half_side_m: float = 1.0
+    corner_radius_m: float = 0.15
+    speed_m_s: float = 0.2
+    center: tuple[float, float] = (0.0, 0.0)
+    heading_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
         if self.corner_radius_m > self.half_side_m:
             raise ValueError(
                 f"corner_radius_m must be at most half_side_m ({self.half_side_m}), got "
-                f"{corner_radius_m!r}"
+                f"{self.corner_radius_m!r}"
             )
-        self.speed_m_s = _check_finite("speed_m_s", speed_m_s)
-        self.center = _check_point("center", center)
-        self.heading_rad = _check_finite("heading_rad", heading_rad)
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         h, rc, v = self.half_side_m, self.corner_radius_m, self.speed_m_s
