@@ -56,26 +56,6 @@ def runs_on(entry: EntryConfig, scenario: Scenario, model: LoadedModel | None = 
     return scenario.config().true_robot().wheels == trained.wheels
 
 
-class ModelPolicy:
-    """A loaded model as a predictor (the SB3 ``predict`` interface)."""
-
-    def __init__(self, model: Any) -> None:
-        self.model = model
-
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[Any, Any]:
-        """The model's action."""
-        action, state = self.model.predict(
-            observation, state=state, episode_start=episode_start, deterministic=deterministic
-        )
-        return action, state
-
-
 def entry_policy(entry: EntryConfig, model: LoadedModel | None) -> Any:
     """A policy (or a factory ``env -> policy``) for an entry."""
     if entry.kind == "classical":
@@ -88,9 +68,9 @@ def entry_policy(entry: EntryConfig, model: LoadedModel | None) -> Any:
     assert model is not None
     loaded = model
 
-    def model_factory(env: gym.Env[Any, Any]) -> ModelPolicy:
+    def model_factory(env: gym.Env[Any, Any]) -> Any:
         check_spaces(loaded.path, env)
-        return ModelPolicy(loaded.model)
+        return loaded.model  # a stable-baselines3 model is a predictor itself
 
     return model_factory
 
@@ -138,7 +118,6 @@ def evaluate_entry(
 
 
 __all__ = [
-    "ModelPolicy",
     "entry_env",
     "entry_policy",
     "evaluate_entry",

@@ -40,23 +40,19 @@ def test_the_paper_case_saturates_the_wheels() -> None:
 
 
 @pytest.mark.parametrize("strategy", ["paper", "margin", "sns"])
-def test_position_priority_v1_never_increases_and_errors_converge(strategy: str) -> None:
-    roll = run("position", strategy)
+@pytest.mark.parametrize(
+    ("priority", "high", "low"), [("position", "V1", "V2"), ("heading", "V2", "V1")]
+)
+def test_the_high_priority_lyapunov_function_never_increases_and_the_low_one_after_finite_time(
+    priority: str, high: str, low: str, strategy: str
+) -> None:
+    # V1 (position) and V2 (heading) of eqs. (30)-(39): the high-priority one is non-increasing
+    # from the start; the low-priority one converges after a finite time t* (eq. 35).
+    roll = run(priority, strategy)
+    v_high, v_low = getattr(roll, high), getattr(roll, low)
     assert np.max(np.abs(roll.wheel_cmd)) <= ROBOT.wheel_speed_limit_rad_s * (1 + 1e-12)
-    assert np.max(np.diff(roll.V1)) <= 1e-9 * roll.V1[0]
-    # The low-priority heading task converges after a finite time t* (eq. 35).
-    k_star = first_time_monotone(roll.V2, 1e-9 * roll.V2[0])
-    assert k_star is not None and roll.t[k_star] < DURATION / 2
-    assert roll.position_error[-1] < 1e-3
-    assert abs(roll.e_phi[-1]) < 1e-3
-
-
-@pytest.mark.parametrize("strategy", ["paper", "margin", "sns"])
-def test_heading_priority_v2_never_increases_and_v1_after_finite_time(strategy: str) -> None:
-    roll = run("heading", strategy)
-    assert np.max(np.abs(roll.wheel_cmd)) <= ROBOT.wheel_speed_limit_rad_s * (1 + 1e-12)
-    assert np.max(np.diff(roll.V2)) <= 1e-9 * roll.V2[0]
-    k_star = first_time_monotone(roll.V1, 1e-9 * roll.V1[0])
+    assert np.max(np.diff(v_high)) <= 1e-9 * v_high[0]
+    k_star = first_time_monotone(v_low, 1e-9 * v_low[0])
     assert k_star is not None and roll.t[k_star] < DURATION / 2
     assert roll.position_error[-1] < 1e-3
     assert abs(roll.e_phi[-1]) < 1e-3
