@@ -34,7 +34,7 @@ from agents.cli import CLI_ERRORS, cli_error, set_torch_threads
 from agents.config_checks import ConfigError
 from agents.paths import check_output_dir, find_config
 from agents.rllib_config import RLlibConfig
-from agents.yaml_io import add_overrides_argument, apply_overrides, dump_yaml, read_yaml
+from agents.yaml_io import apply_overrides, config_parser, dump_yaml, read_yaml
 
 #: The benchmark metrics a progress row shows (of ``omni_gym.benchmark.metrics.METRIC_NAMES``).
 PROGRESS_METRICS = (
@@ -200,13 +200,11 @@ def train(
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m agents.rllib_train",
-        description="Train RLlib PPO on the native OmniTrack vector env (needs the rllib extra).",
-    )
-    parser.add_argument("config", help="YAML config, e.g. configs/rllib/ppo_safe.yaml")
-    add_overrides_argument(
-        parser, "override a config key (dotted for nested keys), e.g. total_timesteps=16384"
+    parser = config_parser(
+        "python -m agents.rllib_train",
+        "Train RLlib PPO on the native OmniTrack vector env (needs the rllib extra).",
+        "YAML config, e.g. configs/rllib/ppo_safe.yaml",
+        "override a config key (dotted for nested keys), e.g. total_timesteps=16384",
     )
     parser.add_argument("--out", default="runs/rllib", help="output folder (default runs/rllib)")
     parser.add_argument(

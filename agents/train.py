@@ -58,7 +58,7 @@ from agents.sb3_introspection import algo_class, sb3_policy_kwargs
 from agents.train_state import CheckpointFiles, TrainReporter, TrainState, curve_arrays
 from agents.training_envs import EVAL_SEED_OFFSET, make_training_env_fn
 from agents.warm_start import behaviour_cloning
-from agents.yaml_io import add_overrides_argument, dump_yaml
+from agents.yaml_io import config_parser, dump_yaml
 
 
 @dataclass
@@ -86,13 +86,10 @@ class TrainResult:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line interface."""
-    p = argparse.ArgumentParser(
-        prog="python -m agents.train",
-        description="Train a stable-baselines3 agent on an OmniTrack env from a YAML config.",
-    )
-    p.add_argument("config", help="agent config, e.g. configs/agents/ppo_safe.yaml")
-    add_overrides_argument(
-        p,
+    p = config_parser(
+        "python -m agents.train",
+        "Train a stable-baselines3 agent on an OmniTrack env from a YAML config.",
+        "agent config, e.g. configs/agents/ppo_safe.yaml",
         "override a config key (dotted for nested keys, value parsed as YAML), repeatable: "
         "--set hyperparameters.learning_rate=1e-4 --set env_kwargs.priority=heading",
     )

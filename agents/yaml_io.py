@@ -118,6 +118,16 @@ def add_overrides_argument(
     )
 
 
+def config_parser(
+    prog: str, description: str, config_help: str, set_help: str
+) -> argparse.ArgumentParser:
+    """A parser whose first argument is a YAML config, with the ``--set`` overrides of it."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("config", help=config_help)
+    add_overrides_argument(parser, set_help)
+    return parser
+
+
 def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """A copy of ``raw`` with each ``key.sub=value`` override set.
 
@@ -142,6 +152,7 @@ def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[st
 __all__ = [
     "add_overrides_argument",
     "apply_overrides",
+    "config_parser",
     "dump_yaml",
     "load_yaml_text",
     "parse_override",
