@@ -21,6 +21,18 @@ def is_real_number(value: object) -> bool:
     )
 
 
+def check_positive(**values: Any) -> None:
+    """Check that each keyword's value is a finite positive real number.
+
+    Raises:
+        ValueError: Naming the first that is not (``dt_s must be a finite positive number,
+            got nan``); booleans are refused.
+    """
+    for name, value in values.items():
+        if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
+            raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+
+
 def finite_vector(value: ArrayLike, size: int, name: str) -> list[float]:
     """``value`` as ``size`` finite Python floats.
 

@@ -24,6 +24,7 @@ from omni_gym.control.saturation import STRATEGIES, Strategy
 from omni_gym.control.trajectories import Circle, Trajectory
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
+from omni_gym.validation import check_positive
 
 
 @dataclass(frozen=True)
@@ -126,10 +127,7 @@ def simulate_kinematic(
         ValueError: On a non-positive duration or step, or a pose that is not three finite
             numbers.
     """
-    if not (math.isfinite(duration_s) and duration_s > 0.0):
-        raise ValueError(f"duration_s must be a finite positive number, got {duration_s}")
-    if not (math.isfinite(dt_s) and dt_s > 0.0):
-        raise ValueError(f"dt_s must be a finite positive number, got {dt_s}")
+    check_positive(duration_s=duration_s, dt_s=dt_s)
     pose = np.asarray(initial_pose, dtype=np.float64)
     if pose.shape != (3,) or not np.all(np.isfinite(pose)):
         raise ValueError(f"initial_pose must be three finite numbers, got {initial_pose!r}")

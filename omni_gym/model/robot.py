@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 
 from omni_gym.model.wheel import Wheel
 from omni_gym.types import FloatArray as FloatArray  # explicit re-export: sim/ imports it here
-from omni_gym.validation import is_real_number
+from omni_gym.validation import check_positive
 
 #: Wheel radius of the paper's Volksbot omni robot, Section V ("5cm radius").
 PAPER_WHEEL_RADIUS_M = 0.05
@@ -102,12 +102,8 @@ class OmniRobot:
         object.__setattr__(self, "wheels", wheels)
         if len(wheels) < 3:
             raise ValueError(f"an omni robot needs at least 3 wheels, got {len(wheels)}")
-        limit = self.wheel_speed_limit_rad_s
-        if not is_real_number(limit) or not math.isfinite(limit) or limit <= 0.0:
-            raise ValueError(
-                f"wheel_speed_limit_rad_s must be a finite positive number, got {limit!r}"
-            )
-        object.__setattr__(self, "wheel_speed_limit_rad_s", float(limit))
+        check_positive(wheel_speed_limit_rad_s=self.wheel_speed_limit_rad_s)
+        object.__setattr__(self, "wheel_speed_limit_rad_s", float(self.wheel_speed_limit_rad_s))
         ik = np.array(
             [(*w.constrained_direction, w.moment_arm_m) for w in wheels], dtype=np.float64
         ) / np.array([[w.rim_factor_m] for w in wheels])
@@ -145,12 +141,7 @@ class OmniRobot:
         Raises:
             ValueError: On non-finite or non-positive lengths, or fewer than three angles.
         """
-        for name, value in (
-            ("wheel_distance_m", wheel_distance_m),
-            ("wheel_radius_m", wheel_radius_m),
-        ):
-            if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+        check_positive(wheel_distance_m=wheel_distance_m, wheel_radius_m=wheel_radius_m)
         angles = tuple(float(a) for a in wheel_angles_rad)
         if not all(math.isfinite(a) for a in angles):
             raise ValueError(f"wheel_angles_rad must be finite, got {angles}")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from omni_gym.validation import is_integer, is_real_number
+from omni_gym.validation import check_positive, is_integer, is_real_number
 
 __all__ = [
     "DEFAULT_WHEEL_INERTIA_KG_M2",
@@ -85,20 +85,20 @@ def motor_torque_limit_from_rating(
     Raises:
         ValueError: On non-finite or non-positive inputs, or a fraction/efficiency above 1.
     """
-    values = {
-        "power_w": power_w,
-        "voltage_v": voltage_v,
-        "gear_ratio": gear_ratio,
-        "speed_constant_rpm_per_v": speed_constant_rpm_per_v,
+    fractions = {
         "nominal_speed_fraction": nominal_speed_fraction,
         "gear_efficiency": gear_efficiency,
     }
-    for name, value in values.items():
-        if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
-            raise ValueError(f"{name} must be a finite positive number, got {value!r}")
-    for name in ("nominal_speed_fraction", "gear_efficiency"):
-        if values[name] > 1.0:
-            raise ValueError(f"{name} must be at most 1, got {values[name]!r}")
+    check_positive(
+        power_w=power_w,
+        voltage_v=voltage_v,
+        gear_ratio=gear_ratio,
+        speed_constant_rpm_per_v=speed_constant_rpm_per_v,
+        **fractions,
+    )
+    for name, value in fractions.items():
+        if value > 1.0:
+            raise ValueError(f"{name} must be at most 1, got {value!r}")
     nominal_speed_rad_s = speed_constant_rpm_per_v * voltage_v * nominal_speed_fraction
     nominal_speed_rad_s *= 2.0 * math.pi / 60.0
     return float(power_w / nominal_speed_rad_s * gear_ratio * gear_efficiency)
@@ -128,15 +128,12 @@ def wheel_inertia_from_parts(
     Raises:
         ValueError: On non-finite or non-positive inputs.
     """
-    values = {
-        "wheel_mass_kg": wheel_mass_kg,
-        "wheel_radius_m": wheel_radius_m,
-        "rotor_inertia_kg_m2": rotor_inertia_kg_m2,
-        "gear_ratio": gear_ratio,
-    }
-    for name, value in values.items():
-        if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
-            raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+    check_positive(
+        wheel_mass_kg=wheel_mass_kg,
+        wheel_radius_m=wheel_radius_m,
+        rotor_inertia_kg_m2=rotor_inertia_kg_m2,
+        gear_ratio=gear_ratio,
+    )
     return float(0.5 * wheel_mass_kg * wheel_radius_m**2 + rotor_inertia_kg_m2 * gear_ratio**2)
 
 
