@@ -15,23 +15,32 @@ from typing import Any
 Result = Mapping[str, Any]
 Results = Mapping[tuple[str, str], Result]
 
-#: Columns of the per-scenario tables: (header, metric, format: "sig" = 3 significant digits,
+#: Every metric a table can show: its header and format ("sig" = 3 significant digits,
 #: "fix1"/"fix2" = fixed decimals, "pct" = percent of the mean, "max" = worst episode).
-DETAIL_COLUMNS: tuple[tuple[str, str, str], ...] = (
-    ("RMS pos [m]", "rms_pos_m", "sig"),
-    ("final pos [m]", "final_pos_m", "sig"),
-    ("RMS heading [rad]", "rms_heading_rad", "sig"),
-    ("final heading [rad]", "final_heading_rad", "sig"),
-    ("settling HP [s]", "settling_time_s", "fix2"),
-    ("settled", "settled", "pct"),
-    ("peak ‖q̇‖∞/q̇max", "peak_cmd_ratio", "max"),
-    ("clipped steps", "clip_frac", "pct"),
-    ("safety active", "intervention_rate", "pct"),
-    ("slipping steps", "slip_frac", "pct"),
-    ("torque-saturated", "torque_sat_frac", "pct"),
-    ("Δq̇ direction error [rad]", "direction_error_rad", "sig"),
-    ("return", "episode_return", "fix1"),
-)
+METRIC_COLUMNS: dict[str, tuple[str, str]] = {
+    "rms_pos_m": ("RMS pos [m]", "sig"),
+    "final_pos_m": ("final pos [m]", "sig"),
+    "rms_heading_rad": ("RMS heading [rad]", "sig"),
+    "final_heading_rad": ("final heading [rad]", "sig"),
+    "settling_time_s": ("settling HP [s]", "fix2"),
+    "settled": ("settled", "pct"),
+    "peak_cmd_ratio": ("peak ‖q̇‖∞/q̇max", "max"),
+    "clip_frac": ("clipped steps", "pct"),
+    "intervention_rate": ("safety active", "pct"),
+    "slip_frac": ("slipping steps", "pct"),
+    "torque_sat_frac": ("torque-saturated", "pct"),
+    "direction_error_rad": ("Δq̇ direction error [rad]", "sig"),
+    "episode_return": ("return", "fix1"),
+}
+
+
+def columns(*metrics: str) -> tuple[tuple[str, str, str], ...]:
+    """The columns ``(header, metric, format)`` of a table of ``metrics``, in that order."""
+    return tuple((METRIC_COLUMNS[m][0], m, METRIC_COLUMNS[m][1]) for m in metrics)
+
+
+#: Columns of the per-scenario tables: every metric.
+DETAIL_COLUMNS: tuple[tuple[str, str, str], ...] = columns(*METRIC_COLUMNS)
 #: Header of the per-scenario tables.
 TABLE_HEADER = ("entry", "env", *(c[0] for c in DETAIL_COLUMNS))
 #: The overview tables: (title, metric), one row per entry and one column per scenario.
@@ -112,15 +121,27 @@ def detail_rows(
     return rows
 
 
+def scenario_table(
+    results: Results, entries: Sequence[str], scenario: str, columns: Sequence[tuple[str, str, str]]
+) -> list[str]:
+    """A Markdown table of ``entries`` on ``scenario``, named in its corner, without the env."""
+    header = [f"| {scenario} | " + " | ".join(c[0] for c in columns) + " |"]
+    header.append("|---|" + "---|" * len(columns))
+    return header + detail_rows(results, entries, scenario, columns, env_column=False)
+
+
 __all__ = [
     "DETAIL_COLUMNS",
+    "METRIC_COLUMNS",
     "OVERVIEW_METRICS",
     "TABLE_HEADER",
     "Result",
     "Results",
     "cell",
+    "columns",
     "detail_rows",
     "number",
     "overview_table",
+    "scenario_table",
     "worst_peak",
 ]

@@ -336,11 +336,10 @@ def details_section(board: Board) -> str:
         board.result(name, MISMATCH)  # a clear error if the file lacks an entry
     blocks = []
     for scenario in (MISMATCH, NOISE):
-        header = [f"| {scenario} | " + " | ".join(c[0] for c in DETAIL_COLUMNS) + " |"]
-        header.append("|---|" + "---|" * len(DETAIL_COLUMNS))
         # The env column is left out: the overview tables above have it.
-        rows = tables.detail_rows(board.results, names, scenario, DETAIL_COLUMNS, env_column=False)
-        blocks.append("\n".join(header + rows))
+        blocks.append(
+            "\n".join(tables.scenario_table(board.results, names, scenario, DETAIL_COLUMNS))
+        )
     return "\n\n".join(blocks)
 
 

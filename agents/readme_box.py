@@ -24,15 +24,15 @@ BOX_SCENARIOS = ("sharp_corners-v0", "low_grip-v0")
 BOX_STRATEGIES = ("paper", "margin", "sns")
 #: The suffix of a box entry's name.
 BOX_SUFFIX = " box"
-#: The table's columns: (header, metric, format as in :data:`tables.DETAIL_COLUMNS`).
-BOX_COLUMNS: tuple[tuple[str, str, str], ...] = (
-    ("RMS pos [m]", "rms_pos_m", "sig"),
-    ("RMS heading [rad]", "rms_heading_rad", "sig"),
-    ("settling HP [s]", "settling_time_s", "fix2"),
-    ("settled", "settled", "pct"),
-    ("slipping steps", "slip_frac", "pct"),
-    ("torque-saturated", "torque_sat_frac", "pct"),
-    ("Δq̇ direction error [rad]", "direction_error_rad", "sig"),
+#: The table's columns (:func:`tables.columns`).
+BOX_COLUMNS = tables.columns(
+    "rms_pos_m",
+    "rms_heading_rad",
+    "settling_time_s",
+    "settled",
+    "slip_frac",
+    "torque_sat_frac",
+    "direction_error_rad",
 )
 #: Line width of the generated prose (the README's own).
 WIDTH = 96
@@ -53,11 +53,7 @@ def box_pairs(board: Board) -> list[tuple[str, str]]:
 def box_table(board: Board, scenario: str, pairs: Sequence[tuple[str, str]]) -> list[str]:
     """One scenario's table: each velocity-only entry followed by its box entry."""
     names = [n for pair in pairs for n in pair]
-    header = [f"| {scenario} | " + " | ".join(c[0] for c in BOX_COLUMNS) + " |"]
-    header.append("|---|" + "---|" * len(BOX_COLUMNS))
-    return header + tables.detail_rows(
-        board.results, names, scenario, BOX_COLUMNS, env_column=False
-    )
+    return tables.scenario_table(board.results, names, scenario, BOX_COLUMNS)
 
 
 def _count(board: Board, scenario: str, pairs: Sequence[tuple[str, str]], metric: str) -> int:

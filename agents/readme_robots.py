@@ -18,14 +18,9 @@ from agents import leaderboard_tables as tables
 if TYPE_CHECKING:  # agents.readme imports this module
     from agents.readme import Board
 
-#: The table's columns: (header, metric, format as in :data:`tables.DETAIL_COLUMNS`).
-ROBOT_COLUMNS: tuple[tuple[str, str, str], ...] = (
-    ("RMS pos [m]", "rms_pos_m", "sig"),
-    ("final pos [m]", "final_pos_m", "sig"),
-    ("RMS heading [rad]", "rms_heading_rad", "sig"),
-    ("clipped steps", "clip_frac", "pct"),
-    ("slipping steps", "slip_frac", "pct"),
-    ("return", "episode_return", "fix1"),
+#: The table's columns (:func:`tables.columns`).
+ROBOT_COLUMNS = tables.columns(
+    "rms_pos_m", "final_pos_m", "rms_heading_rad", "clip_frac", "slip_frac", "episode_return"
 )
 #: The one strategy whose wheel speeds may leave the range of the inverse kinematics.
 INCONSISTENT = "clip"
@@ -55,12 +50,8 @@ def robot_scenarios(board: Board, default: str) -> list[tuple[str, str]]:
 def robot_table(board: Board, scenario: str) -> list[str]:
     """One scenario's table: the velocity-only classical entries and the models that ran."""
     models = [e["name"] for e in board.kind("model") if scenario in board.scenarios_of(e["name"])]
-    header = [f"| {scenario} | " + " | ".join(c[0] for c in ROBOT_COLUMNS) + " |"]
-    header.append("|---|" + "---|" * len(ROBOT_COLUMNS))
     names = [*velocity_only(board), *models]
-    return header + tables.detail_rows(
-        board.results, names, scenario, ROBOT_COLUMNS, env_column=False
-    )
+    return tables.scenario_table(board.results, names, scenario, ROBOT_COLUMNS)
 
 
 def _slip_finding(board: Board, scenario: str) -> str:
