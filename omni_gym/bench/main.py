@@ -108,8 +108,7 @@ def bench_single(budget: Budget) -> list[Row]:
                 REFERENCE_ENV_ID,
                 rate,
                 ref_rate,
-                target=">= 1.5",
-                met=rate >= 1.5 * ref_rate,
+                at_least=1.5,
             )
         )
     return rows
@@ -143,8 +142,7 @@ def bench_vector(budget: Budget) -> list[Row]:
                 f"SyncVectorEnv N={n}",
                 rate,
                 ref_rate,
-                target=">= 30" if is_target else "",
-                met=rate >= 30 * ref_rate if is_target else None,
+                at_least=30 if is_target else None,
             )
         )
     return rows
@@ -168,8 +166,7 @@ def bench_robots(budget: Budget) -> list[Row]:
                 f"SyncVectorEnv N={n}",
                 rate,
                 ref_rate,
-                target="" if goal is None else f">= {goal:g}",
-                met=None if goal is None else rate >= goal * ref_rate,
+                at_least=goal,
             )
         )
     return rows
@@ -201,8 +198,7 @@ def bench_bare(budget: Budget) -> list[Row]:
                 f"bare pymunk N={n}",
                 rate,
                 ref_rate,
-                target=">= 0.7" if is_target else "",
-                met=rate >= 0.7 * ref_rate if is_target else None,
+                at_least=0.7 if is_target else None,
             )
         )
     return rows
@@ -340,8 +336,7 @@ def bench_drift(budget: Budget) -> list[Row]:
             f"its first {start} steps",
             whole,
             first,
-            target=">= 0.6",
-            met=whole >= 0.6 * first,
+            at_least=0.6,
         )
     ]
 

@@ -136,8 +136,15 @@ def row(
     ratio: float | None = None,
     target: str = "",
     met: bool | None = None,
+    at_least: float | None = None,
 ) -> Row:
-    """One result row: a measurement against its reference (``ratio`` defaults to their ratio)."""
+    """One result row: a measurement against its reference (``ratio`` defaults to their ratio).
+
+    ``at_least=k`` sets the usual target, ``value >= k · reference_value`` (``target`` reads
+    ``">= k"``, ``met`` is computed); otherwise ``target`` and ``met`` are as given.
+    """
+    if at_least is not None:
+        target, met = f">= {at_least:g}", bool(value >= at_least * reference_value)
     out: Row = {
         "section": section,
         "name": name,

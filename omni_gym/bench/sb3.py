@@ -106,10 +106,9 @@ def bench_sb3(budget: Budget) -> list[Row]:
         rate = interleaved_medians(runs, budget.rounds)
         label = f"PPO ({setting}) on OmniTrackSB3VecEnv ({batched_envs} robots)"
         dummy_name = f"PPO ({setting}) on DummyVecEnv ({single_envs} envs)"
-        target = ">= 3" if has_target else ""
         rows.append(
-            row("sb3", label, dummy_name, rate["batched"], rate["dummy"], target=target,
-                 met=rate["batched"] >= 3.0 * rate["dummy"] if has_target else None)
+            row("sb3", label, dummy_name, rate["batched"], rate["dummy"],
+                at_least=3 if has_target else None)
         )  # fmt: skip
         if has_target:
             subproc_name = f"PPO ({setting}) on SubprocVecEnv ({single_envs} envs)"
