@@ -413,27 +413,22 @@ def test_history_restarts_when_the_wheel_count_changes() -> None:
 
 
 # ------------------------------------------------------------------ robustness
-def test_draws_without_fonts(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(painting, "load_font", lambda pg, size: None)
+class BrokenFont:
+    """A font whose every render fails, as an uninitialised pygame font does."""
+
+    def get_linesize(self) -> int:
+        return 14
+
+    def render(self, *args: Any) -> Any:
+        raise RuntimeError("font not initialised")
+
+
+@pytest.mark.parametrize("font", [None, BrokenFont()], ids=["no-font", "broken-font"])
+def test_draws_without_a_working_font(monkeypatch: pytest.MonkeyPatch, font: Any) -> None:
+    monkeypatch.setattr(painting, "load_font", lambda pg, size: font)
     r = Renderer("rgb_array")
     episode(r, 5)
     frame = r.draw(make_scene(step=5, clipped=True))
-    r.close()
-    assert frame is not None and frame.shape == (600, 800, 3)
-
-
-def test_a_font_that_fails_while_rendering_does_not_crash(monkeypatch: pytest.MonkeyPatch) -> None:
-    class BrokenFont:
-        def get_linesize(self) -> int:
-            return 14
-
-        def render(self, *args: Any) -> Any:
-            raise RuntimeError("font not initialised")
-
-    monkeypatch.setattr(painting, "load_font", lambda pg, size: BrokenFont())
-    r = Renderer("rgb_array")
-    episode(r, 3)
-    frame = r.draw(make_scene(step=3, clipped=True))
     r.close()
     assert frame is not None and frame.shape == (600, 800, 3)
 
