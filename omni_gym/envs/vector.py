@@ -247,7 +247,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         core = self.core
         resetting = self._autoreset
         a, action_clipped = self._check_actions(actions, resetting)
-        n_reset = int(resetting.sum())
+        n_reset = np.count_nonzero(resetting)
         active = ~resetting
         if n_reset:
             a[resetting] = 0.0
@@ -262,7 +262,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         rngs = self.np_randoms if core.sensor_noise else ()
         out = core.sense(cmd, a, prev, rngs, active if n_reset else None)
         reward, terminated = out.reward, out.terminated
-        truncated = (core.step_count >= self.config.episode_steps) & ~terminated
+        steps = core.step_count  # a copy
+        truncated = (steps >= self.config.episode_steps) & ~terminated
         if n_reset:
             reward[resetting] = 0.0
             terminated &= active
@@ -273,11 +274,12 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
 
         mask_all = self._all_true
         info: dict[str, Any] = {}
-        self._put(info, "t", core.step_count * self.dt, mask_all)
+        self._put(info, "t", steps * self.dt, mask_all)
         self._put(info, "e_pos", out.e_pos, mask_all)
         self._put(info, "e_heading", out.e_heading, mask_all)
         if n_reset < self.num_envs:
             mask = active if n_reset else None
+            rows_out = idx if n_reset else None
             cost = np.where(out.clipped | out.wall_contact, 1.0, 0.0)
             for key, value in (
                 ("wheel_cmd", cmd),
@@ -290,11 +292,11 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                 ("cost", cost),
                 ("action_clipped", action_clipped),
             ):
-                self._put(info, key, value, mask)
+                self._put(info, key, value, mask, rows_out)
             terms = dict(zip(REWARD_TERMS, out.terms, strict=True))
-            self._put_dict(info, "reward_terms", terms, mask)
+            self._put_dict(info, "reward_terms", terms, mask, rows_out)
             if safety is not None:
-                self._put_dict(info, "safety", safety, mask)
+                self._put_dict(info, "safety", safety, mask, rows_out)
         return obs, reward, terminated, truncated, info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
@@ -455,30 +457,43 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         if self._renderer is not None and idx.size and idx[0] == 0:
             self._renderer.reset()
 
-    def _put(self, info: dict[str, Any], key: str, value: Any, mask: BoolArray | None) -> None:
-        """Add a batched value and its ``_key`` mask; masked-out rows are zero (or None)."""
+    def _put(
+        self,
+        info: dict[str, Any],
+        key: str,
+        value: Any,
+        mask: BoolArray | None,
+        rows_out: IntArray | None = None,
+    ) -> None:
+        """Add a batched value and its ``_key`` mask; masked-out rows are zero (or None).
+
+        ``rows_out`` are the masked-out rows, ``np.flatnonzero(~mask)``, which the caller finds
+        once for all the keys of a step; ``None``: ``value`` is already zero there.
+        """
         if mask is None:
             info[key] = np.asarray(value)
             info["_" + key] = self._all_true.copy()
             return
-        arr = np.array(value)
-        if mask is self._all_true:  # nothing to zero
-            info[key] = arr
+        if rows_out is None or not rows_out.size:  # nothing to zero
+            info[key] = np.array(value)
             info["_" + key] = mask.copy()
             return
-        if arr.dtype == object:
-            arr[~mask] = None
-        else:
-            arr[~mask] = 0
+        arr = np.array(value)
+        arr[rows_out] = None if arr.dtype == object else 0
         info[key] = arr
         info["_" + key] = mask.copy()
 
     def _put_dict(
-        self, info: dict[str, Any], key: str, values: dict[str, Any], mask: BoolArray | None
+        self,
+        info: dict[str, Any],
+        key: str,
+        values: dict[str, Any],
+        mask: BoolArray | None,
+        rows_out: IntArray | None,
     ) -> None:
         sub: dict[str, Any] = {}
         for name, value in values.items():
-            self._put(sub, name, value, mask)
+            self._put(sub, name, value, mask, rows_out)
         info[key] = sub
         info["_" + key] = (self._all_true if mask is None else mask).copy()
 
