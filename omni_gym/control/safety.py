@@ -161,15 +161,6 @@ class SafetyLayer:
         self._plv_rows = np.ascontiguousarray(robot.J_lv_pinv, dtype=np.float64)
         self._pw_row = np.ascontiguousarray(robot.J_w_pinv[:, 0], dtype=np.float64)
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        # Pickles of earlier versions: Python-float copies of the pseudo-inverses, since unused,
-        # and, in the oldest ones, no arrays.
-        state = {k: v for k, v in state.items() if k not in ("_plv", "_pw")}
-        self.__dict__.update(state)
-        if "_plv_rows" not in state:
-            self._plv_rows = np.ascontiguousarray(self.robot.J_lv_pinv, dtype=np.float64)
-            self._pw_row = np.ascontiguousarray(self.robot.J_w_pinv[:, 0], dtype=np.float64)
-
     def twist_contributions(
         self, command: ArrayLike, feedforward: ArrayLike = (0.0, 0.0, 0.0)
     ) -> FloatArray:

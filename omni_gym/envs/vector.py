@@ -33,17 +33,8 @@ from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.core import TrackingCore
-from omni_gym.envs.episode_start import Reference, ResetPlan, reset_options
+from omni_gym.envs.episode_start import reset_options
 from omni_gym.envs.spec import REWARD_TERMS, Mode
-from omni_gym.envs.step_math import (
-    S_COS,
-    S_E_HEADING,
-    S_E_POS,
-    S_PHI,
-    S_SIN,
-    S_X,
-    SENSED_ROWS,
-)
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
@@ -447,11 +438,6 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         count = len(actions) if isinstance(actions, Sequence) else "?"
         return f"actions must be ({n}, 3) numbers, one (v_x, v_y, omega) per env; got {count} rows"
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        if "core" not in state:  # a pickle of the previous version: one flat object
-            state = _split_previous_state(state, self.mode)
-        self.__dict__.update(state)
-
     def _renderer_reset(self, idx: IntArray) -> None:
         """A new episode of sub-env 0 (the one rendered) starts a new drawing."""
         if self._renderer is not None and idx.size and idx[0] == 0:
@@ -520,57 +506,6 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
 
     mode: Mode = "residual"
 
-
-#: What the previous version's vector env held of what the core holds now, by the same names.
-_PREVIOUS_CORE_NAMES = (
-    "config", "true_robot", "model_robot", "physics_params", "physics", "dt", "_n", "_limit",
-    "_look", "_obs_dim", "_action_scale", "_residual_scale", "_ik_model",
-    "controller", "safety_layer", "_position_first", "_noise", "_ref_pos", "_ref_vel",
-    "_ref_heading", "_ref_rate", "_row_base", "_trajectories",
-    "_step_count", "_prev_action", "_bias", "_poses", "_wheels", "_last_cmd", "_has_cmd",
-    "_last_clipped",
-)  # fmt: skip
-
-
-def _split_previous_state(state: dict[str, Any], mode: Mode) -> dict[str, Any]:
-    """The state of a vector env pickled before the core existed, as this version's.
-
-    That version held the core's attributes itself, under the same names but for the
-    what the kernels sensed (``_measured``, ``_cos``,
-    ``_sin``, ``_e_pos``, ``_e_heading``), the reference length and the reset plan.
-    """
-    state = dict(state)
-    vector_names = (
-        "metadata", "render_mode", "num_envs", "single_observation_space",
-        "single_action_space", "observation_space", "action_space", "_rngs", "_obs",
-        "_autoreset", "_all_true", "_was_reset", "_renderer",
-    )  # fmt: skip
-    own = {name: state.pop(name) for name in vector_names if name in state}
-    core_state = {name: state[name] for name in _PREVIOUS_CORE_NAMES}
-    core_state.update(
-        _ik_rows=np.ascontiguousarray(state["_ik_model"]),
-        num_envs=own["num_envs"],
-        mode=mode,
-        observation_space=own["single_observation_space"],
-        action_space=own["single_action_space"],
-        ref_steps=state["_ref_steps"],
-        default_plan=state["_default_plan"],
-        _no_noise=np.zeros((0, 3)),
-        _all_stepped=np.ones(own["num_envs"], dtype=bool),
-    )
-    sensed = np.zeros((SENSED_ROWS, own["num_envs"]))
-    sensed[S_X : S_PHI + 1] = np.asarray(state["_measured"]).T
-    sensed[S_COS], sensed[S_SIN] = state["_cos"], state["_sin"]
-    sensed[S_E_POS], sensed[S_E_HEADING] = state["_e_pos"], state["_e_heading"]
-    core_state.update(_sensed=sensed, _e_pos=sensed[S_E_POS])
-    core_state["_e_heading"] = sensed[S_E_HEADING]
-    core = TrackingCore.__new__(TrackingCore)
-    core.__setstate__(core_state)
-    return {**own, "core": core}
-
-
-#: The names under which pickles of the previous version refer to the episode classes.
-_ResetPlan, _Reference = ResetPlan, Reference
 
 __all__ = [
     "OmniTrackResidualVectorEnv",

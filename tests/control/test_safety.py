@@ -232,24 +232,6 @@ def test_heading_first_certificate_equals_the_reference(strategy: str) -> None:
     assert protected > 20 or strategy in ("clip", "uniform")
 
 
-def test_a_layer_pickled_by_the_previous_version_still_certifies() -> None:
-    layer = SafetyLayer(OmniRobot.paper(), "position", "margin")
-    state = dict(layer.__dict__)
-    state["_plv"], state["_pw"] = [(0.0, 0.0)] * 3, [0.0] * 3  # removed since
-    previous = SafetyLayer.__new__(SafetyLayer)
-    previous.__setstate__(dict(state))
-    del state["_plv_rows"], state["_pw_row"]  # added in the previous version
-    oldest = SafetyLayer.__new__(SafetyLayer)
-    oldest.__setstate__(state)
-    q_new, report_new = layer.certify([1.5, -0.5, 6.0], [0.1, 0.0, 0.2])
-    for old in (previous, oldest):
-        assert "_plv" not in old.__dict__ and "_pw" not in old.__dict__
-        q_old, report_old = old.certify([1.5, -0.5, 6.0], [0.1, 0.0, 0.2])
-        assert q_old.tobytes() == q_new.tobytes()
-        assert report_old.scales.tobytes() == report_new.scales.tobytes()
-
-
-@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_extra_tasks_rank_below_the_four_twist_tasks(strategy: str) -> None:
     """``certify(extra=...)`` is ``certify_contributions`` of the twist tasks and the extra."""
     layer = SafetyLayer(ROBOT, "position", strategy)  # type: ignore[arg-type]

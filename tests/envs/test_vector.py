@@ -603,7 +603,6 @@ def test_compiled_certificate_equals_the_single_safety_layer(strategy: str, prio
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_a_pickled_copy_continues_bit_for_bit_across_autoresets(env_id: str) -> None:
-    import copy
     import pickle
 
     kwargs = {**SHORT, "trajectory": "random_curve"}  # every episode draws a new reference
@@ -645,40 +644,6 @@ def test_a_replaced_layer_with_another_priority_acts_like_that_priority() -> Non
         assert got[0].tobytes() == want[0].tobytes()
         assert got[4]["wheel_cmd"].tobytes() == want[4]["wheel_cmd"].tobytes()
         assert got[4]["safety"]["scales"].tobytes() == want[4]["safety"]["scales"].tobytes()
-
-
-def previous_version_state(envs: OmniTrackVectorEnv) -> dict[str, Any]:
-    """What the previous version pickled: the core's state on the vector env itself, with the
-    sensed pose, cos/sin and errors as arrays of their own.
-    """
-    state = dict(envs.__dict__)
-    core = state.pop("core").__getstate__()
-    for name in ("mode", "observation_space", "action_space", "_points_row", "_consts"):
-        del core[name]
-    sensed = core.pop("_sensed")
-    state.update(core)
-    state.update(
-        _measured=sensed[0:3].T.copy(),
-        _cos=sensed[3].copy(),
-        _sin=sensed[4].copy(),
-        _e_pos=sensed[5].copy(),
-        _e_heading=sensed[6].copy(),
-        _ref_steps=core["ref_steps"],
-        _default_plan=core["default_plan"],
-    )
-    for name in ("ref_steps", "default_plan", "_no_noise", "_all_stepped"):
-        del state[name]
-    state["_compiled_certify"] = True  # an attribute of an even earlier version
-    return state
-
-
-def test_pickles_of_the_previous_version_load_and_continue() -> None:
-    envs = make_batched("OmniTrackSafe-v0", 3, strategy="margin")
-    envs.reset(seed=5)
-    old = OmniTrackSafeVectorEnv.__new__(OmniTrackSafeVectorEnv)
-    old.__setstate__(copy.deepcopy(previous_version_state(envs)))
-    for a in actions_for(3, 10, seed=3):
-        assert old.step(a)[0].tobytes() == envs.step(a)[0].tobytes()
 
 
 def test_overflowing_contributions_raise_the_layers_error() -> None:
