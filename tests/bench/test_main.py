@@ -58,3 +58,12 @@ def test_format_rows_marks_targets() -> None:
     assert row["ratio"] == 30.0 and row["steps_per_s"] == 60.0
     table = bench.format_rows([row])
     assert "30.00" in table and "(met)" in table
+
+
+def test_a_row_at_least_k_times_its_reference_is_met_only_there() -> None:
+    met = bench_row("s", "a", "b", 30.0, 10.0, at_least=3)
+    assert (met["target"], met["met"], met["ratio"]) == (">= 3", True, 3.0)
+    missed = bench_row("s", "a", "b", 29.0, 10.0, at_least=3)
+    assert (missed["target"], missed["met"]) == (">= 3", False)
+    untargeted = bench_row("s", "a", "b", 29.0, 10.0)
+    assert (untargeted["target"], untargeted["met"]) == ("", None)

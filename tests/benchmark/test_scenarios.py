@@ -220,3 +220,10 @@ def test_scenarios_and_metrics_modules_import_neither_gymnasium_nor_pymunk_at_to
         names = [a.name for n in top if isinstance(n, ast.Import) for a in n.names]
         names += [n.module or "" for n in top if isinstance(n, ast.ImportFrom)]
         assert not any(n.split(".")[0] in ("gymnasium", "pymunk") for n in names), (mod, names)
+
+
+def test_heading_error_rotates_its_heading_at_half_a_radian_per_second() -> None:
+    # As its description says: the rotating-heading circle's default rate.
+    ref = get_scenario("heading_error").config().make_trajectory().sample_many([0.0, 10.0])
+    np.testing.assert_allclose(ref.heading_rate, 0.5)
+    assert ref.heading[1] - ref.heading[0] == pytest.approx(5.0)
