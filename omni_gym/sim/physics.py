@@ -12,8 +12,9 @@ State: chassis pose ``(x, y, φ)`` and world velocity ``(v_x, v_y, ω)``; wheel 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar, overload
 
 from numpy.typing import ArrayLike
 
@@ -52,6 +53,40 @@ class PhysicsState:
     robot: OmniRobot
     params: PhysicsParams
     blob: bytes = field(repr=False)
+
+
+_T = TypeVar("_T")
+
+
+def _row(value: FloatArray) -> FloatArray:
+    return value
+
+
+class _RobotZero(Generic[_T]):
+    """A read-out of the single robot: robot 0 of the batch's read-out of the same name.
+
+    Args:
+        convert: Makes the row the read-out's type (``float``, ``bool``, or :func:`_row` for
+            an array row, a view of the batch's fresh copy).
+        doc: The read-out's docstring.
+    """
+
+    def __init__(self, convert: Callable[[Any], _T], doc: str) -> None:
+        self._convert = convert
+        self.__doc__ = doc
+        self._name = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._name = name
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> _RobotZero[_T]: ...
+    @overload
+    def __get__(self, obj: OmniPhysics, owner: type | None = None) -> _T: ...
+    def __get__(self, obj: OmniPhysics | None, owner: type | None = None) -> Any:
+        if obj is None:
+            return self
+        return self._convert(getattr(obj.batch, self._name)[0])
 
 
 class OmniPhysics:
@@ -184,55 +219,27 @@ class OmniPhysics:
         vx, vy = self._batch.velocity_world[0].tolist()
         return (vx, vy)
 
-    @property
-    def angular_velocity(self) -> float:
-        """Chassis angular velocity ``ω`` (rad/s, counter-clockwise positive)."""
-        return float(self._batch.angular_velocity[0])
-
-    @property
-    def twist_body(self) -> FloatArray:
-        """Body twist ``(ᴮv_x, ᴮv_y, ω)`` (m/s, m/s, rad/s)."""
-        row: FloatArray = self._batch.twist_body[0]
-        return row
-
-    @property
-    def wheel_speeds(self) -> FloatArray:
-        """Measured (encoder) wheel speeds ``q̇_i`` (rad/s), shape ``(n,)``."""
-        row: FloatArray = self._batch.wheel_speeds[0]
-        return row
-
-    @property
-    def wheel_slip_m_s(self) -> FloatArray:
-        """Slip ``ρ q̇_i − (d_i·ᴮv − b ω)`` of each wheel (m/s); positive: rim runs ahead."""
-        row: FloatArray = self._batch.wheel_slip_m_s[0]
-        return row
-
-    @property
-    def torque_saturated_share(self) -> float:
-        """Share of wheel-substeps of the last period with the motor at ``±τ_max``."""
-        return float(self._batch.torque_saturated_share[0])
-
-    @property
-    def integral_torques_nm(self) -> FloatArray:
-        """PI integrator states ``y_i`` (N·m), shape ``(n,)``."""
-        row: FloatArray = self._batch.integral_torques_nm[0]
-        return row
-
-    @property
-    def last_applied_cmd(self) -> FloatArray:
-        """The last command after the actuator's clip to ``±q̇_max`` (rad/s), shape ``(n,)``."""
-        row: FloatArray = self._batch.last_applied_cmd[0]
-        return row
-
-    @property
-    def last_clipped(self) -> bool:
-        """Whether the actuator clipped any wheel of the last command."""
-        return bool(self._batch.last_clipped[0])
-
-    @property
-    def wall_contact(self) -> bool:
-        """Whether the chassis touched a wall (within 1 mm) during the last step."""
-        return bool(self._batch.wall_contact[0])
+    angular_velocity = _RobotZero(
+        float, "Chassis angular velocity ``ω`` (rad/s, counter-clockwise positive)."
+    )
+    twist_body = _RobotZero(_row, "Body twist ``(ᴮv_x, ᴮv_y, ω)`` (m/s, m/s, rad/s).")
+    wheel_speeds = _RobotZero(
+        _row, "Measured (encoder) wheel speeds ``q̇_i`` (rad/s), shape ``(n,)``."
+    )
+    wheel_slip_m_s = _RobotZero(
+        _row, "Slip ``ρ q̇_i − (d_i·ᴮv − b ω)`` of each wheel (m/s); positive: rim runs ahead."
+    )
+    torque_saturated_share = _RobotZero(
+        float, "Share of wheel-substeps of the last period with the motor at ``±τ_max``."
+    )
+    integral_torques_nm = _RobotZero(_row, "PI integrator states ``y_i`` (N·m), shape ``(n,)``.")
+    last_applied_cmd = _RobotZero(
+        _row, "The last command after the actuator's clip to ``±q̇_max`` (rad/s), shape ``(n,)``."
+    )
+    last_clipped = _RobotZero(bool, "Whether the actuator clipped any wheel of the last command.")
+    wall_contact = _RobotZero(
+        bool, "Whether the chassis touched a wall (within 1 mm) during the last step."
+    )
 
     @property
     def time_s(self) -> float:
