@@ -6,9 +6,10 @@ env, each the core's attribute of the same name.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Generic, TypeVar, overload
+from typing import TYPE_CHECKING
 
 from omni_gym.control.controller import TrackingController
+from omni_gym.delegation import Delegated
 from omni_gym.envs.config import EnvConfig
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.physics import PhysicsParams
@@ -19,39 +20,19 @@ if TYPE_CHECKING:
 
 __all__ = ["CoreAttributes"]
 
-_T = TypeVar("_T")
-
-
-class _FromCore(Generic[_T]):
-    """A read-only attribute of the env: its core's attribute of the same name."""
-
-    def __init__(self, doc: str) -> None:
-        self.__doc__ = doc
-        self._name = ""
-
-    def __set_name__(self, owner: type, name: str) -> None:
-        self._name = name
-
-    @overload
-    def __get__(self, obj: None, owner: type | None = None) -> _FromCore[_T]: ...
-    @overload
-    def __get__(self, obj: CoreAttributes, owner: type | None = None) -> _T: ...
-    def __get__(self, obj: CoreAttributes | None, owner: type | None = None) -> Any:
-        return self if obj is None else getattr(obj.core, self._name)
-
 
 class CoreAttributes:
     """An env's configuration and models, read from its :class:`TrackingCore` (both envs)."""
 
     core: TrackingCore
 
-    config = _FromCore[EnvConfig]("The validated configuration.")
-    true_robot = _FromCore[OmniRobot]("The simulated robot.")
-    model_robot = _FromCore[OmniRobot](
-        "The robot model the controller and the safety layer assume."
+    config = Delegated[EnvConfig]("core", "The validated configuration.")
+    true_robot = Delegated[OmniRobot]("core", "The simulated robot.")
+    model_robot = Delegated[OmniRobot](
+        "core", "The robot model the controller and the safety layer assume."
     )
-    physics_params = _FromCore[PhysicsParams]("The physical parameters.")
-    dt = _FromCore[float]("The control period (s).")
-    controller = _FromCore[TrackingController](
-        "The classical controller (the residual env's first tasks)."
+    physics_params = Delegated[PhysicsParams]("core", "The physical parameters.")
+    dt = Delegated[float]("core", "The control period (s).")
+    controller = Delegated[TrackingController](
+        "core", "The classical controller (the residual env's first tasks)."
     )

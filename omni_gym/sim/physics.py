@@ -12,12 +12,12 @@ State: chassis pose ``(x, y, φ)`` and world velocity ``(v_x, v_y, ω)``; wheel 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Generic, TypeVar, overload
 
 from numpy.typing import ArrayLike
 
+from omni_gym.delegation import Delegated
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.sim.constants import TractionConstants
@@ -27,7 +27,7 @@ from omni_gym.sim.params import (
     motor_torque_limit_from_rating,
     wheel_inertia_from_parts,
 )
-from omni_gym.types import FloatArray
+from omni_gym.types import BoolArray, FloatArray
 from omni_gym.validation import finite_vector
 
 __all__ = [
@@ -55,38 +55,17 @@ class PhysicsState:
     blob: bytes = field(repr=False)
 
 
-_T = TypeVar("_T")
+def _row0(value: FloatArray) -> FloatArray:
+    row: FloatArray = value[0]
+    return row
 
 
-def _row(value: FloatArray) -> FloatArray:
-    return value
+def _float0(value: FloatArray) -> float:
+    return float(value[0])
 
 
-class _RobotZero(Generic[_T]):
-    """A read-out of the single robot: robot 0 of the batch's read-out of the same name.
-
-    Args:
-        convert: Makes the row the read-out's type (``float``, ``bool``, or :func:`_row` for
-            an array row, a view of the batch's fresh copy).
-        doc: The read-out's docstring.
-    """
-
-    def __init__(self, convert: Callable[[Any], _T], doc: str) -> None:
-        self._convert = convert
-        self.__doc__ = doc
-        self._name = ""
-
-    def __set_name__(self, owner: type, name: str) -> None:
-        self._name = name
-
-    @overload
-    def __get__(self, obj: None, owner: type | None = None) -> _RobotZero[_T]: ...
-    @overload
-    def __get__(self, obj: OmniPhysics, owner: type | None = None) -> _T: ...
-    def __get__(self, obj: OmniPhysics | None, owner: type | None = None) -> Any:
-        if obj is None:
-            return self
-        return self._convert(getattr(obj.batch, self._name)[0])
+def _bool0(value: BoolArray) -> bool:
+    return bool(value[0])
 
 
 class OmniPhysics:
@@ -219,26 +198,35 @@ class OmniPhysics:
         vx, vy = self._batch.velocity_world[0].tolist()
         return (vx, vy)
 
-    angular_velocity = _RobotZero(
-        float, "Chassis angular velocity ``ω`` (rad/s, counter-clockwise positive)."
+    # Robot 0 of the batch's read-out of the same name.
+    angular_velocity = Delegated(
+        "batch", "Chassis angular velocity ``ω`` (rad/s, counter-clockwise positive).", _float0
     )
-    twist_body = _RobotZero(_row, "Body twist ``(ᴮv_x, ᴮv_y, ω)`` (m/s, m/s, rad/s).")
-    wheel_speeds = _RobotZero(
-        _row, "Measured (encoder) wheel speeds ``q̇_i`` (rad/s), shape ``(n,)``."
+    twist_body = Delegated("batch", "Body twist ``(ᴮv_x, ᴮv_y, ω)`` (m/s, m/s, rad/s).", _row0)
+    wheel_speeds = Delegated(
+        "batch", "Measured (encoder) wheel speeds ``q̇_i`` (rad/s), shape ``(n,)``.", _row0
     )
-    wheel_slip_m_s = _RobotZero(
-        _row, "Slip ``ρ q̇_i − (d_i·ᴮv − b ω)`` of each wheel (m/s); positive: rim runs ahead."
+    wheel_slip_m_s = Delegated(
+        "batch",
+        "Slip ``ρ q̇_i − (d_i·ᴮv − b ω)`` of each wheel (m/s); positive: rim runs ahead.",
+        _row0,
     )
-    torque_saturated_share = _RobotZero(
-        float, "Share of wheel-substeps of the last period with the motor at ``±τ_max``."
+    torque_saturated_share = Delegated(
+        "batch", "Share of wheel-substeps of the last period with the motor at ``±τ_max``.", _float0
     )
-    integral_torques_nm = _RobotZero(_row, "PI integrator states ``y_i`` (N·m), shape ``(n,)``.")
-    last_applied_cmd = _RobotZero(
-        _row, "The last command after the actuator's clip to ``±q̇_max`` (rad/s), shape ``(n,)``."
+    integral_torques_nm = Delegated(
+        "batch", "PI integrator states ``y_i`` (N·m), shape ``(n,)``.", _row0
     )
-    last_clipped = _RobotZero(bool, "Whether the actuator clipped any wheel of the last command.")
-    wall_contact = _RobotZero(
-        bool, "Whether the chassis touched a wall (within 1 mm) during the last step."
+    last_applied_cmd = Delegated(
+        "batch",
+        "The last command after the actuator's clip to ``±q̇_max`` (rad/s), shape ``(n,)``.",
+        _row0,
+    )
+    last_clipped = Delegated(
+        "batch", "Whether the actuator clipped any wheel of the last command.", _bool0
+    )
+    wall_contact = Delegated(
+        "batch", "Whether the chassis touched a wall (within 1 mm) during the last step.", _bool0
     )
 
     @property
