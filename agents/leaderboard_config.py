@@ -11,17 +11,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from agents.config_checks import (
-    ConfigError,
-    bad_value,
-    check_bool,
-    check_env_kwargs,
-    check_int,
-    check_known_keys,
-    check_mapping,
-    check_scenario_names,
-    check_str,
-)
+from agents import config_checks as checks
+from agents.config_checks import ConfigError
 from agents.yaml_io import read_yaml
 from omni_gym.benchmark.scenarios import DEFAULT_SCENARIOS
 from omni_gym.control.controller import PRIORITIES
@@ -65,21 +56,21 @@ class EntryConfig:
         if not isinstance(raw, Mapping):
             raise ConfigError(f"each entry in {source} must be a mapping, got {raw!r}")
         valid = [f.name for f in fields(cls)]
-        check_known_keys(raw, valid, source, "entries.")
+        checks.check_known_keys(raw, valid, source, "entries.")
         for key in ("name", "kind"):
             if key not in raw:
                 raise ConfigError(f"missing key 'entries.{key}' in {source} (entry {raw!r})")
-        name = check_str("entries.name", raw["name"], source)
-        kind = check_str("entries.kind", raw["kind"], source, ("classical", "model"))
+        name = checks.check_str("entries.name", raw["name"], source)
+        kind = checks.check_str("entries.kind", raw["kind"], source, ("classical", "model"))
         strategy = raw.get("strategy")
         priority = raw.get("priority")
         if strategy is not None:
-            check_str("entries.strategy", strategy, source, STRATEGIES)
+            checks.check_str("entries.strategy", strategy, source, STRATEGIES)
         if priority is not None:
-            check_str("entries.priority", priority, source, PRIORITIES)
+            checks.check_str("entries.priority", priority, source, PRIORITIES)
         env_id = raw.get("env_id")
         if env_id is not None:
-            check_str("entries.env_id", env_id, source, ENV_IDS)
+            checks.check_str("entries.env_id", env_id, source, ENV_IDS)
         model = raw.get("model")
         if kind == "classical" and (strategy is None or priority is None):
             raise ConfigError(f"classical entry {name!r} in {source} needs strategy and priority")
@@ -88,7 +79,7 @@ class EntryConfig:
         if kind == "model":
             if model is None:
                 raise ConfigError(f"model entry {name!r} in {source} needs 'model' (a path)")
-            check_str("entries.model", model, source)
+            checks.check_str("entries.model", model, source)
         return cls(
             name=name,
             kind=kind,
@@ -96,8 +87,8 @@ class EntryConfig:
             priority=priority,
             env_id=env_id,
             model=model,
-            env_kwargs=check_env_kwargs("entries.env_kwargs", raw.get("env_kwargs"), source),
-            description=check_str("entries.description", raw.get("description", ""), source),
+            env_kwargs=checks.check_env_kwargs("entries.env_kwargs", raw.get("env_kwargs"), source),
+            description=checks.check_str("entries.description", raw.get("description", ""), source),
         )
 
 
@@ -143,39 +134,42 @@ class LeaderboardConfig:
         """
         if not isinstance(raw, Mapping):
             raise ConfigError(f"{source} must hold a mapping of keys, got {type(raw).__name__}")
-        check_known_keys(raw, [f.name for f in fields(cls)], source)
+        checks.check_known_keys(raw, [f.name for f in fields(cls)], source)
         raw_entries = raw.get("entries")
         if not isinstance(raw_entries, list) or not raw_entries:
-            raise bad_value("entries", source, "must be a non-empty list of entries", raw_entries)
+            raise checks.bad_value(
+                "entries", source, "must be a non-empty list of entries", raw_entries
+            )
         entries = tuple(EntryConfig.from_dict(e, source) for e in raw_entries)
         names = [e.name for e in entries]
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
-            raise bad_value("entries", source, "entry names must be unique", dupes)
+            raise checks.bad_value("entries", source, "entry names must be unique", dupes)
         scenarios = (
-            check_scenario_names("scenarios", raw.get("scenarios"), source) or DEFAULT_SCENARIOS
+            checks.check_scenario_names("scenarios", raw.get("scenarios"), source)
+            or DEFAULT_SCENARIOS
         )
         seeds = raw.get("seeds")
         if seeds is not None:
             if not isinstance(seeds, list) or not seeds:
-                raise bad_value(
+                raise checks.bad_value(
                     "seeds", source, "must be a non-empty list of integers or null", seeds
                 )
-            seeds = tuple(check_int("seeds", s, source) for s in seeds)
-        deterministic = check_bool("deterministic", raw.get("deterministic", True), source)
-        fig = check_mapping("fig2", raw.get("fig2"), source)
-        check_known_keys(fig, [f.name for f in fields(Fig2Config)], source, "fig2.")
-        fig_scenario = check_scenario_names(
+            seeds = tuple(checks.check_int("seeds", s, source) for s in seeds)
+        deterministic = checks.check_bool("deterministic", raw.get("deterministic", True), source)
+        fig = checks.check_mapping("fig2", raw.get("fig2"), source)
+        checks.check_known_keys(fig, [f.name for f in fields(Fig2Config)], source, "fig2.")
+        fig_scenario = checks.check_scenario_names(
             "fig2.scenario", [fig.get("scenario", "paper_circle")], source
         )
         fig_entries = fig.get("entries") or names[:2]
         if not isinstance(fig_entries, list | tuple) or any(e not in names for e in fig_entries):
-            raise bad_value(
+            raise checks.bad_value(
                 "fig2.entries", source, f"must be entry names ({', '.join(names)})", fig_entries
             )
         fig_seed = fig.get("seed")
         if fig_seed is not None:
-            fig_seed = check_int("fig2.seed", fig_seed, source)
+            fig_seed = checks.check_int("fig2.seed", fig_seed, source)
         return cls(
             entries=entries,
             scenarios=scenarios,
