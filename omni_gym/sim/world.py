@@ -165,9 +165,13 @@ class ArenaWorld:
             self._reindex()
 
     def release(self, robots: IntArray) -> None:
-        """Take the chassis of ``robots`` out of the space (with their contact history)."""
+        """Take the chassis of ``robots`` out of the space (with their contact history).
+
+        Robots that are not members (or repeated) are skipped; the non-members in one array
+        operation first, since the batch passes every free robot, every period.
+        """
         changed = False
-        for r in robots.tolist():
+        for r in robots[self._member[robots]].tolist():
             body = self._bodies[r]
             if self._member[r] and body is not None:
                 self.space.remove(body, *body.shapes)
