@@ -8,8 +8,9 @@ axis and advances them one control period at a time (the substep of :mod:`omni_g
 2. One compiled call runs the whole period of every robot that cannot, integrating it with
    pymunk's float operations for a free body.
 3. The robots that may reach a wall share one pymunk space (:mod:`omni_gym.sim.world`): each
-   substep, one compiled call computes their traction forces, one ``space.step`` integrates them
-   and resolves the contacts, and their state is read back in bulk.
+   substep, one compiled call copies back their state from pymunk's last substep (in bulk) and
+   computes their traction forces, and one ``space.step`` integrates them and resolves the
+   contacts.
 
 The single env and :class:`~omni_gym.sim.physics.OmniPhysics` are a batch of one, so a single
 robot and robot ``k`` of a batch run the same code on the same numbers.
@@ -39,7 +40,6 @@ from omni_gym.sim.periods import (
     STEP_DIVERGED,
     contact_slip,
     free_periods,
-    read_back,
     restore_backup,
     walled_substep,
 )
@@ -282,16 +282,23 @@ class BatchOmniPhysics:
         """
         world, k = self._world, self._kernel
         rows, slots, offsets = world.members, world.slots, world.state_offsets
+        records, forces = world.state_records, world.force_records
         n = self.n_wheels
         st = np.zeros((self.num_envs, n), dtype=np.int64)
         lam = np.zeros((self.num_envs, n))
         dt = float(k.scalars[DT])
-        pos, vel, q, yi, forces = self._pos, self._vel, self._q, self._yi, world.force_records
-        for _ in range(int(k.scalars[SUBSTEPS])):
-            if not walled_substep(k, rows, slots, pos, vel, q, yi, u, st, lam, forces, saturated):
+        substeps = int(k.scalars[SUBSTEPS])
+        pos, vel, q, yi, sat = self._pos, self._vel, self._q, self._yi, saturated
+        # Each call reads back the substep pymunk just took (none before the first) and drives
+        # the next (none after the last).
+        for s in range(substeps + 1):
+            if not walled_substep(
+                k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
+                contact, s > 0, s < substeps,
+            ):  # fmt: skip
                 return False
-            records = world.step(dt)
-            read_back(k, rows, slots, records, offsets, pos, vel, contact)
+            if s < substeps:
+                world.step(dt)
         return True
 
     def _diverged(self, exc: BaseException | None) -> None:

@@ -8,9 +8,9 @@ batch of robots ``(N, n)`` for
 - :func:`free_periods`: the actuator clip and the contact-free test of every robot, and the
   whole period of each robot that provably cannot reach a wall, integrated with pymunk's
   float operations for a free body;
-- :func:`walled_substep`: one substep's forces for the robots near a wall, which pymunk then
-  integrates with the contacts (:mod:`omni_gym.sim.world`), and :func:`read_back` to copy its
-  state records back and flag the contacts;
+- :func:`walled_substep`: the robots near a wall, substep by substep around pymunk's
+  (:mod:`omni_gym.sim.world`): pymunk's state records of the last substep copied back and the
+  contacts flagged, then the next substep's forces, which pymunk integrates with the contacts;
 - :func:`restore_backup`: the state before a period that diverged;
 - :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``.
 
@@ -53,7 +53,6 @@ __all__ = [
     "STEP_DIVERGED",
     "contact_slip",
     "free_periods",
-    "read_back",
     "restore_backup",
     "walled_substep",
 ]
@@ -192,6 +191,8 @@ def walled_substep(
     k: KernelConstants,
     rows: IntArray,
     slots: IntArray,
+    records: FloatArray,
+    offsets: IntArray,
     pos: FloatArray,
     vel: FloatArray,
     q: FloatArray,
@@ -201,17 +202,29 @@ def walled_substep(
     lam: FloatArray,
     forces: FloatArray,
     saturated: FloatArray,
+    contact: BoolArray,
+    read: bool,
+    drive: bool,
 ) -> bool:
-    """Steps 1-8 and the force of step 9 of one substep for the robots ``rows`` near a wall.
+    """One substep of the robots ``rows`` near a wall: pymunk's last read back, the next driven.
 
-    pymunk then integrates the forces and resolves the contacts (:mod:`omni_gym.sim.world`).
+    The walled period is ``S`` substeps through pymunk (:mod:`omni_gym.sim.world`), each one
+    :meth:`~omni_gym.sim.world.ArenaWorld.step` between two calls of this kernel: the first call
+    of a period only drives (``read=False``), the last only reads (``drive=False``), so a
+    substep costs one compiled call, not one to read and one to drive.
+
+    Reading (``read``): copy pymunk's state records into the arrays and flag the chassis within
+    the contact tolerance of a wall. Driving (``drive``): steps 1-8 and the force of step 9 of
+    one substep, which pymunk then integrates with the contacts.
 
     Args:
         k: The robots' kernel constants.
-        rows: The robots to step.
+        rows: The robots.
         slots: Their records in pymunk's body order.
-        pos: Poses ``(N, 3)``.
-        vel: World velocities ``(N, 3)``.
+        records: The state records of ``pymunk.batch``, one row per body.
+        offsets: Where position, angle, velocity and angular velocity start in a record.
+        pos: Poses ``(N, 3)``, overwritten for ``rows`` by a read.
+        vel: World velocities ``(N, 3)``, likewise.
         q: Wheel speeds ``(N, n)``, updated in place.
         yi: PI integrators ``(N, n)``, updated in place.
         u: Clipped commands ``(N, n)``.
@@ -220,10 +233,33 @@ def walled_substep(
         forces: Out: pymunk's force records, ``(F_x, F_y, τ)`` of robot ``rows[j]`` in record
             ``slots[j]``.
         saturated: ``(N,)``, adds the substep's wheels with the motor at ``±τ_max``.
+        contact: Set by a read where a chassis is within the contact tolerance of a wall.
+        read: Read ``records`` back first (they hold the substep pymunk just took).
+        drive: Compute the forces of the next substep.
 
     Returns:
-        Whether every force is finite.
+        Whether every force is finite (``True`` without ``drive``).
     """
+    s = k.scalars
+    if read:
+        climit, box = s[CONTACT_LIMIT], s[CHASSIS_BOX] != 0.0
+        p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
+        for j in range(rows.shape[0]):
+            r, o = rows[j], slots[j]
+            x, y, phi = records[o, p], records[o, p + 1], records[o, a]
+            pos[r, 0], pos[r, 1], pos[r, 2] = x, y, phi
+            vel[r, 0], vel[r, 1], vel[r, 2] = records[o, v], records[o, v + 1], records[o, w]
+            if box:
+                # The box's extent along the world axes at heading φ.
+                c, sn = abs(math.cos(phi)), abs(math.sin(phi))
+                ex = s[BOX_A] * c + s[BOX_C] * sn
+                ey = s[BOX_A] * sn + s[BOX_C] * c
+                if abs(x) + ex > s[WALL_LIMIT] or abs(y) + ey > s[WALL_LIMIT]:
+                    contact[r] = True
+            elif abs(x) > climit or abs(y) > climit:
+                contact[r] = True
+    if not drive:
+        return True
     n = q.shape[1]
     sat = np.zeros(n, dtype=np.int64)
     wst = np.zeros(n, dtype=np.int64)
@@ -246,48 +282,6 @@ def walled_substep(
         if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tq)):
             finite = False
     return finite
-
-
-@jit
-def read_back(
-    k: KernelConstants,
-    rows: IntArray,
-    slots: IntArray,
-    records: FloatArray,
-    offsets: IntArray,
-    pos: FloatArray,
-    vel: FloatArray,
-    contact: BoolArray,
-) -> None:
-    """Copy pymunk's state records of the robots ``rows`` into the arrays; flag wall contacts.
-
-    Args:
-        k: The robots' kernel constants (the contact limit).
-        rows: The robots.
-        slots: Their records in pymunk's body order.
-        records: The state records of ``pymunk.batch``, one row per body.
-        offsets: Where position, angle, velocity and angular velocity start in a record.
-        pos: Poses ``(N, 3)``, overwritten for ``rows``.
-        vel: World velocities ``(N, 3)``, likewise.
-        contact: Set where a chassis is within the contact tolerance of a wall.
-    """
-    s = k.scalars
-    climit, box = s[CONTACT_LIMIT], s[CHASSIS_BOX] != 0.0
-    p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
-    for j in range(rows.shape[0]):
-        r, o = rows[j], slots[j]
-        x, y, phi = records[o, p], records[o, p + 1], records[o, a]
-        pos[r, 0], pos[r, 1], pos[r, 2] = x, y, phi
-        vel[r, 0], vel[r, 1], vel[r, 2] = records[o, v], records[o, v + 1], records[o, w]
-        if box:
-            # The box's extent along the world axes at heading φ.
-            c, sn = abs(math.cos(phi)), abs(math.sin(phi))
-            ex = s[BOX_A] * c + s[BOX_C] * sn
-            ey = s[BOX_A] * sn + s[BOX_C] * c
-            if abs(x) + ex > s[WALL_LIMIT] or abs(y) + ey > s[WALL_LIMIT]:
-                contact[r] = True
-        elif abs(x) > climit or abs(y) > climit:
-            contact[r] = True
 
 
 @jit

@@ -195,19 +195,22 @@ class ArenaWorld:
         """Where position, angle, velocity and angular velocity start in a state record."""
         return self._offsets
 
-    def step(self, dt: float) -> FloatArray:
-        """Apply :attr:`force_records`, step the space by ``dt``, return the state records.
+    @property
+    def state_records(self) -> FloatArray:
+        """The state records :meth:`step` reads: one per body, in the order of :attr:`slots`.
 
-        Returns:
-            One record per body (see :attr:`slots` and :attr:`state_offsets`), valid until the
-            next call.
+        A view of pymunk's own array, made once per change of the members (see :meth:`step`);
+        its fields start at :attr:`state_offsets`.
         """
+        return self._records
+
+    def step(self, dt: float) -> None:
+        """Apply :attr:`force_records`, step the space by ``dt``, read :attr:`state_records`."""
         pmb.set_space_bodies(self.space, _FORCES, self._forces_in)
         self.space.step(dt)
         out = self._state_out
-        out.clear()  # keeps pymunk's own array, which grows as it needs
+        out.clear()  # keeps pymunk's array, already as long as the records need (_reindex)
         pmb.get_space_bodies(self.space, _STATE, out)
-        return np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
 
     def extract(self, robot: int) -> ArenaWorld:
         """A world of one robot: a copy of robot ``robot``'s chassis with its contact history."""
@@ -237,8 +240,14 @@ class ArenaWorld:
         self._forces_in.set_float_buf(self._forces)
         self._stride, offsets = _state_layout()
         self._offsets = np.array(offsets, dtype=np.int64)
-        # Not a buffer of ours: get_space_bodies may reallocate the array it appends to.
+        # Not a buffer of ours: get_space_bodies may reallocate the array it appends to. It
+        # grows only while it is too short, so after this first read of the members' records it
+        # holds every later read of the same bodies in place, and one view of it serves them.
         self._state_out = pmb.Buffer()
+        pmb.get_space_bodies(self.space, _STATE, self._state_out)
+        self._records = np.frombuffer(self._state_out.float_buf(), dtype=np.float64).reshape(
+            -1, self._stride
+        )
 
     def __getstate__(self) -> dict[str, Any]:
         return {

@@ -322,3 +322,30 @@ def test_contact_free_periods_equal_pymunk_integration_bit_for_bit() -> None:
         slow.step(cmd)
         assert snapshot(fast) == snapshot(slow)
     assert len(slow.world.members) == 6 and len(fast.world.members) == 0
+
+
+def test_the_state_records_view_follows_pymunk_as_members_come_and_go() -> None:
+    """``world.state_records`` (one view per change of the members) is pymunk's latest read."""
+    import pymunk.batch as pmb
+
+    fields = (
+        pmb.BodyFields.POSITION
+        | pmb.BodyFields.ANGLE
+        | pmb.BodyFields.VELOCITY
+        | pmb.BodyFields.ANGULAR_VELOCITY
+    )
+    rng = np.random.default_rng(14)
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 10)
+    batch.reset(range(10), np.column_stack([rng.uniform(-2.5, 2.5, (10, 2)), np.zeros(10)]))
+    sizes = set()
+    for k in range(300):
+        if k % 100 == 0:  # a fast translation in a new direction each
+            ang = rng.uniform(-math.pi, math.pi, 10)
+            cmd = np.array([ROBOT.IK @ np.array([math.cos(a), math.sin(a), 0.0]) for a in ang])
+            cmd *= 3.0
+        batch.step(cmd)
+        fresh = pmb.Buffer()
+        pmb.get_space_bodies(batch.world.space, fields, fresh)
+        assert batch.world.state_records.tobytes() == bytes(fresh.float_buf()), k
+        sizes.add(len(batch.world.members))
+    assert len(sizes) > 3
