@@ -116,6 +116,7 @@ class ArenaWorld:
         self.space = space
         self._params = (params.chassis_radius_m, params.chassis_box_m, mass_kg, moment_kg_m2)
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
+        self._ids = [0] * num_envs  # each chassis's pymunk id (0: none yet), read once
         self._member = np.zeros(num_envs, dtype=bool)
         self._reindex()
 
@@ -138,8 +139,8 @@ class ArenaWorld:
         """
         radius, box, mass, moment = self._params
         changed = False
-        for r in robots.tolist():
-            if self._member[r]:
+        for r in robots[~self._member[robots]].tolist():  # the members in one array operation
+            if self._member[r]:  # repeated
                 continue
             changed = True
             body = self._bodies[r]
@@ -153,6 +154,7 @@ class ArenaWorld:
                 chassis.friction = BUMPER_FRICTION
                 chassis.elasticity = 0.0
                 chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
+                self._ids[r] = body.id
             x, y, a = pos[r].tolist()
             vx, vy, w = vel[r].tolist()
             body.position = (x, y)
@@ -217,6 +219,7 @@ class ArenaWorld:
         out: ArenaWorld = pickle.loads(pickle.dumps(self))
         out.release(np.array([r for r in out.members.tolist() if r != robot], dtype=np.int64))
         out._bodies = [out._bodies[robot]]
+        out._ids = [out._ids[robot]]
         out._member = out._member[robot : robot + 1].copy()
         out._reindex()
         return out
@@ -226,11 +229,7 @@ class ArenaWorld:
         ids = pmb.Buffer()
         pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
         order = list(memoryview(ids.int_buf()).cast("P"))
-        robot_of_id = {}
-        for r in np.flatnonzero(self._member).tolist():
-            body = self._bodies[r]
-            assert body is not None
-            robot_of_id[body.id] = r
+        robot_of_id = {self._ids[r]: r for r in np.flatnonzero(self._member).tolist()}
         pairs = [(slot, robot_of_id[i]) for slot, i in enumerate(order) if i in robot_of_id]
         self._slots = np.array([slot for slot, _ in pairs], dtype=np.int64)
         self._rows = np.array([r for _, r in pairs], dtype=np.int64)
@@ -260,6 +259,7 @@ class ArenaWorld:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.space = state["space"]
         self._bodies = state["bodies"]
+        self._ids = [0 if body is None else body.id for body in self._bodies]
         self._member = state["member"]
         self._params = state["params"]
         self._reindex()  # body ids are addresses: new after unpickling
