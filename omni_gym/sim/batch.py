@@ -255,12 +255,10 @@ class BatchOmniPhysics:
                 k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
                 self._backup, self.contact_free_fast_path, saturated,
             )  # fmt: skip
-            if status >= 0 and len(world.members):  # free robots leave the space
-                world.release(np.flatnonzero(~walled))
-            if status > 0:
-                world.admit(np.flatnonzero(walled), self._pos, self._vel)
-                if not self._walled_period(u, contact, saturated):
-                    status = STEP_DIVERGED
+            if status >= 0:  # free robots leave the space, the walled ones are in it
+                world.follow(walled, self._pos, self._vel)
+            if status > 0 and not self._walled_period(u, contact, saturated):
+                status = STEP_DIVERGED
         except (ValueError, ArithmeticError) as exc:  # interpreted: math.cos(inf) and the like
             self._diverged(exc)
         if status <= STEP_BAD_COMMAND:  # checked before anything changed

@@ -30,7 +30,7 @@ import pymunk
 import pymunk.batch as pmb
 
 from omni_gym.sim.params import PhysicsParams
-from omni_gym.types import FloatArray, IntArray
+from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["BUMPER_FRICTION", "COLLISION_BIAS", "WALL_RADIUS_M", "ArenaWorld", "add_arena_walls"]
 
@@ -95,9 +95,9 @@ class ArenaWorld:
     """The shared pymunk space of ``N`` robots in one walled square arena.
 
     The arrays of the batch physics hold the authoritative state; a robot's chassis joins the
-    space (:meth:`admit`) when it may reach a wall, takes part in every :meth:`step` while it is
-    a member (the space's state and the arrays' then stay equal, bit for bit), and leaves it
-    (:meth:`release`) when it is free again or is reset.
+    space when it may reach a wall, takes part in every :meth:`step` while it is a member (the
+    space's state and the arrays' then stay equal, bit for bit), and leaves it when it is free
+    again (both :meth:`follow`) or is reset (:meth:`release`).
 
     Args:
         params: The arena size and the chassis shape (a circle, or a box: a pymunk ``Poly``).
@@ -129,20 +129,24 @@ class ArenaWorld:
         """Whether robot ``robot``'s chassis is in the space."""
         return bool(self._member[robot])
 
-    def admit(self, robots: IntArray, pos: FloatArray, vel: FloatArray) -> None:
-        """Add the chassis of ``robots`` (not yet members) with their state from the arrays.
+    def follow(self, walled: BoolArray, pos: FloatArray, vel: FloatArray) -> None:
+        """Make the members the robots ``walled``, re-indexing once if that changes them.
+
+        The members that are not ``walled`` leave first (with their contact history), then
+        the chassis of the new ones join with their state from the arrays, each in robot order.
 
         Args:
-            robots: Robot indices.
+            walled: Whether each robot may reach a wall this period ``(N,)``.
             pos: Poses ``(N, 3)``.
             vel: World velocities ``(N, 3)``.
         """
+        change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
+        if not change.size:
+            return
+        member = self._member[change]
+        self._remove(change[member].tolist())
         radius, box, mass, moment = self._params
-        changed = False
-        for r in robots[~self._member[robots]].tolist():  # the members in one array operation
-            if self._member[r]:  # repeated
-                continue
-            changed = True
+        for r in change[~member].tolist():
             body = self._bodies[r]
             if body is None:
                 body = self._bodies[r] = pymunk.Body(mass, moment)
@@ -163,24 +167,26 @@ class ArenaWorld:
             body.angular_velocity = w
             self.space.add(body, *body.shapes)
             self._member[r] = True
-        if changed:
-            self._reindex()
+        self._reindex()
 
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history).
 
-        Robots that are not members (or repeated) are skipped; the non-members in one array
-        operation first, since the batch passes every free robot, every period.
+        Robots that are not members (or repeated) are skipped.
         """
+        if self._remove(robots[self._member[robots]].tolist()):
+            self._reindex()
+
+    def _remove(self, robots: list[int]) -> bool:
+        """Take the chassis of the members ``robots`` out of the space; whether there were any."""
         changed = False
-        for r in robots[self._member[robots]].tolist():
+        for r in robots:
             body = self._bodies[r]
-            if self._member[r] and body is not None:
+            if self._member[r] and body is not None:  # a repeated index is out already
                 self.space.remove(body, *body.shapes)
                 self._member[r] = False
                 changed = True
-        if changed:
-            self._reindex()
+        return changed
 
     @property
     def slots(self) -> IntArray:
