@@ -70,11 +70,12 @@ def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArra
 
 def _check_indices(indices: ArrayLike, num_envs: int) -> IntArray:
     idx = np.asarray(indices)
-    if idx.size and not np.issubdtype(idx.dtype, np.integer):
+    # The dtype's kind first: issubdtype costs more than the rest of a reset of one robot.
+    if idx.size and idx.dtype.kind not in "iu" and not np.issubdtype(idx.dtype, np.integer):
         raise ValueError(f"indices must be integers, got dtype {idx.dtype}")
     idx = idx.astype(np.int64).reshape(-1)
     out = (idx < 0) | (idx >= num_envs)
-    if out.any():
+    if np.count_nonzero(out):
         raise ValueError(f"env index {int(idx[np.argmax(out)])} is out of range [0, {num_envs})")
     return idx
 
@@ -209,7 +210,7 @@ class BatchOmniPhysics:
                 if qs is not None:
                     q = finite_vector(qs[j], n, "wheel_speeds")
                 else:
-                    q = [float(v) for v in self.robot.IK @ np.asarray(twist)]
+                    q = (self.robot.IK @ np.asarray(twist)).tolist()
                 if abs(x) > lim or abs(y) > lim:
                     raise ValueError(
                         f"pose {(x, y)} puts the chassis (bounding radius "
