@@ -118,6 +118,7 @@ class ArenaWorld:
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
         self._ids = [0] * num_envs  # each chassis's pymunk id (0: none yet), read once
         self._member = np.zeros(num_envs, dtype=bool)
+        self._make_buffers()
         self._reindex()
 
     @property
@@ -230,9 +231,18 @@ class ArenaWorld:
         out._reindex()
         return out
 
+    def _make_buffers(self) -> None:
+        """The world's ``pymunk.batch`` buffers, made once: pymunk never frees one's arrays."""
+        self._ids_out = pmb.Buffer()
+        self._forces_in = pmb.Buffer()
+        self._state_out = pmb.Buffer()
+        self._stride, offsets = _state_layout()
+        self._offsets = np.array(offsets, dtype=np.int64)
+
     def _reindex(self) -> None:
         """Map pymunk's body order (which adding and removing change) to robot indices."""
-        ids = pmb.Buffer()
+        ids = self._ids_out
+        ids.clear()
         pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
         order = list(memoryview(ids.int_buf()).cast("P"))
         robot_of_id = {self._ids[r]: r for r in np.flatnonzero(self._member).tolist()}
@@ -241,18 +251,14 @@ class ArenaWorld:
         self._rows = np.array([r for _, r in pairs], dtype=np.int64)
         bodies = len(order)
         self._forces = np.zeros((bodies, 3))
-        self._forces_in = pmb.Buffer()
         self._forces_in.set_float_buf(self._forces)
-        self._stride, offsets = _state_layout()
-        self._offsets = np.array(offsets, dtype=np.int64)
-        # Not a buffer of ours: get_space_bodies may reallocate the array it appends to. It
+        # Not an array of ours: get_space_bodies may reallocate the array it appends to. It
         # grows only while it is too short, so after this first read of the members' records it
         # holds every later read of the same bodies in place, and one view of it serves them.
-        self._state_out = pmb.Buffer()
-        pmb.get_space_bodies(self.space, _STATE, self._state_out)
-        self._records = np.frombuffer(self._state_out.float_buf(), dtype=np.float64).reshape(
-            -1, self._stride
-        )
+        out = self._state_out
+        out.clear()
+        pmb.get_space_bodies(self.space, _STATE, out)
+        self._records = np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
 
     def __getstate__(self) -> dict[str, Any]:
         return {
@@ -268,4 +274,5 @@ class ArenaWorld:
         self._ids = [0 if body is None else body.id for body in self._bodies]
         self._member = state["member"]
         self._params = state["params"]
+        self._make_buffers()
         self._reindex()  # body ids are addresses: new after unpickling
