@@ -8,9 +8,9 @@ batch of robots ``(N, n)`` for
 - :func:`free_periods`: the actuator clip and the contact-free test of every robot, and the
   whole period of each robot that provably cannot reach a wall, integrated with pymunk's
   float operations for a free body;
-- :func:`walled_substep`: the robots near a wall, substep by substep around pymunk's
-  (:mod:`omni_gym.sim.world`): pymunk's state records of the last substep copied back and the
-  contacts flagged, then the next substep's forces, which pymunk integrates with the contacts;
+- :func:`walled_substep`: a substep of the robots near a wall, between two of pymunk's
+  (:mod:`omni_gym.sim.world`): the state records of pymunk's last substep copied back and the
+  contacts flagged, then the forces of the next, which pymunk integrates with the contacts;
 - :func:`restore_backup`: the state before a period that diverged;
 - :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``.
 

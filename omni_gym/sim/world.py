@@ -208,8 +208,8 @@ class ArenaWorld:
     def state_records(self) -> FloatArray:
         """The state records :meth:`step` reads: one per body, in the order of :attr:`slots`.
 
-        A view of pymunk's own array, made once per change of the members (see :meth:`step`);
-        its fields start at :attr:`state_offsets`.
+        A view of pymunk's own array, made anew when the members change (the array then holds
+        each later read of the same bodies in place); its fields start at :attr:`state_offsets`.
         """
         return self._records
 
