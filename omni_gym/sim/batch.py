@@ -256,8 +256,8 @@ class BatchOmniPhysics:
                 k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
                 self._backup, self.contact_free_fast_path, saturated,
             )  # fmt: skip
-            if status >= 0:  # free robots leave the space, the walled ones are in it
-                world.follow(walled, self._pos, self._vel)
+            if status > 0 or (status == 0 and len(world.members)):
+                world.follow(walled, self._pos, self._vel)  # the walled robots, and only they
             if status > 0 and not self._walled_period(u, contact, saturated):
                 status = STEP_DIVERGED
         except (ValueError, ArithmeticError) as exc:  # interpreted: math.cos(inf) and the like
