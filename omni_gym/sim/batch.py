@@ -8,8 +8,9 @@ axis and advances them one control period at a time (the substep of :mod:`omni_g
 2. One compiled call runs the whole period of every robot that cannot, integrating it with
    pymunk's float operations for a free body.
 3. The robots that may reach a wall share one pymunk space (:mod:`omni_gym.sim.world`): each
-   substep, one compiled call computes their traction forces, one ``space.step`` integrates them
-   and resolves the contacts, and their state is read back in bulk.
+   substep, one compiled call copies back their state from pymunk's last substep (in bulk) and
+   computes their traction forces, and one ``space.step`` integrates them and resolves the
+   contacts.
 
 The single env and :class:`~omni_gym.sim.physics.OmniPhysics` are a batch of one, so a single
 robot and robot ``k`` of a batch run the same code on the same numbers.
@@ -39,7 +40,6 @@ from omni_gym.sim.periods import (
     STEP_DIVERGED,
     contact_slip,
     free_periods,
-    read_back,
     restore_backup,
     walled_substep,
 )
@@ -70,11 +70,12 @@ def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArra
 
 def _check_indices(indices: ArrayLike, num_envs: int) -> IntArray:
     idx = np.asarray(indices)
-    if idx.size and not np.issubdtype(idx.dtype, np.integer):
+    # The dtype's kind first: issubdtype costs more than the rest of a reset of one robot.
+    if idx.size and idx.dtype.kind not in "iu" and not np.issubdtype(idx.dtype, np.integer):
         raise ValueError(f"indices must be integers, got dtype {idx.dtype}")
     idx = idx.astype(np.int64).reshape(-1)
     out = (idx < 0) | (idx >= num_envs)
-    if out.any():
+    if np.count_nonzero(out):
         raise ValueError(f"env index {int(idx[np.argmax(out)])} is out of range [0, {num_envs})")
     return idx
 
@@ -209,7 +210,7 @@ class BatchOmniPhysics:
                 if qs is not None:
                     q = finite_vector(qs[j], n, "wheel_speeds")
                 else:
-                    q = [float(v) for v in self.robot.IK @ np.asarray(twist)]
+                    q = (self.robot.IK @ np.asarray(twist)).tolist()
                 if abs(x) > lim or abs(y) > lim:
                     raise ValueError(
                         f"pose {(x, y)} puts the chassis (bounding radius "
@@ -255,12 +256,10 @@ class BatchOmniPhysics:
                 k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
                 self._backup, self.contact_free_fast_path, saturated,
             )  # fmt: skip
-            if status >= 0 and len(world.members):  # free robots leave the space
-                world.release(np.flatnonzero(~walled))
-            if status > 0:
-                world.admit(np.flatnonzero(walled), self._pos, self._vel)
-                if not self._walled_period(u, contact, saturated):
-                    status = STEP_DIVERGED
+            if status > 0 or (status == 0 and len(world.members)):
+                world.follow(walled, self._pos, self._vel)  # the walled robots, and only they
+            if status > 0 and not self._walled_period(u, contact, saturated):
+                status = STEP_DIVERGED
         except (ValueError, ArithmeticError) as exc:  # interpreted: math.cos(inf) and the like
             self._diverged(exc)
         if status <= STEP_BAD_COMMAND:  # checked before anything changed
@@ -282,16 +281,23 @@ class BatchOmniPhysics:
         """
         world, k = self._world, self._kernel
         rows, slots, offsets = world.members, world.slots, world.state_offsets
+        records, forces = world.state_records, world.force_records
         n = self.n_wheels
         st = np.zeros((self.num_envs, n), dtype=np.int64)
         lam = np.zeros((self.num_envs, n))
         dt = float(k.scalars[DT])
-        pos, vel, q, yi, forces = self._pos, self._vel, self._q, self._yi, world.force_records
-        for _ in range(int(k.scalars[SUBSTEPS])):
-            if not walled_substep(k, rows, slots, pos, vel, q, yi, u, st, lam, forces, saturated):
+        substeps = int(k.scalars[SUBSTEPS])
+        pos, vel, q, yi, sat = self._pos, self._vel, self._q, self._yi, saturated
+        # Each call reads back the substep pymunk just took (none before the first) and drives
+        # the next (none after the last).
+        for s in range(substeps + 1):
+            if not walled_substep(
+                k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
+                contact, s > 0, s < substeps,
+            ):  # fmt: skip
                 return False
-            records = world.step(dt)
-            read_back(k, rows, slots, records, offsets, pos, vel, contact)
+            if s < substeps:
+                world.step(dt)
         return True
 
     def _diverged(self, exc: BaseException | None) -> None:

@@ -30,7 +30,7 @@ import pymunk
 import pymunk.batch as pmb
 
 from omni_gym.sim.params import PhysicsParams
-from omni_gym.types import FloatArray, IntArray
+from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["BUMPER_FRICTION", "COLLISION_BIAS", "WALL_RADIUS_M", "ArenaWorld", "add_arena_walls"]
 
@@ -95,9 +95,9 @@ class ArenaWorld:
     """The shared pymunk space of ``N`` robots in one walled square arena.
 
     The arrays of the batch physics hold the authoritative state; a robot's chassis joins the
-    space (:meth:`admit`) when it may reach a wall, takes part in every :meth:`step` while it is
-    a member (the space's state and the arrays' then stay equal, bit for bit), and leaves it
-    (:meth:`release`) when it is free again or is reset.
+    space when it may reach a wall, takes part in every :meth:`step` while it is a member (the
+    space's state and the arrays' then stay equal, bit for bit), and leaves it when it is free
+    again (both :meth:`follow`) or is reset (:meth:`release`).
 
     Args:
         params: The arena size and the chassis shape (a circle, or a box: a pymunk ``Poly``).
@@ -116,7 +116,9 @@ class ArenaWorld:
         self.space = space
         self._params = (params.chassis_radius_m, params.chassis_box_m, mass_kg, moment_kg_m2)
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
+        self._ids = [0] * num_envs  # each chassis's pymunk id (0: none yet), read once
         self._member = np.zeros(num_envs, dtype=bool)
+        self._make_buffers()
         self._reindex()
 
     @property
@@ -128,20 +130,24 @@ class ArenaWorld:
         """Whether robot ``robot``'s chassis is in the space."""
         return bool(self._member[robot])
 
-    def admit(self, robots: IntArray, pos: FloatArray, vel: FloatArray) -> None:
-        """Add the chassis of ``robots`` (not yet members) with their state from the arrays.
+    def follow(self, walled: BoolArray, pos: FloatArray, vel: FloatArray) -> None:
+        """Make the members the robots ``walled``, re-indexing once if that changes them.
+
+        The members that are not ``walled`` leave first (with their contact history), then
+        the chassis of the new ones join with their state from the arrays, each in robot order.
 
         Args:
-            robots: Robot indices.
+            walled: Whether each robot may reach a wall this period ``(N,)``.
             pos: Poses ``(N, 3)``.
             vel: World velocities ``(N, 3)``.
         """
+        change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
+        if not change.size:
+            return
+        member = self._member[change]
+        self._remove(change[member].tolist())
         radius, box, mass, moment = self._params
-        changed = False
-        for r in robots.tolist():
-            if self._member[r]:
-                continue
-            changed = True
+        for r in change[~member].tolist():
             body = self._bodies[r]
             if body is None:
                 body = self._bodies[r] = pymunk.Body(mass, moment)
@@ -153,6 +159,7 @@ class ArenaWorld:
                 chassis.friction = BUMPER_FRICTION
                 chassis.elasticity = 0.0
                 chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
+                self._ids[r] = body.id
             x, y, a = pos[r].tolist()
             vx, vy, w = vel[r].tolist()
             body.position = (x, y)
@@ -161,20 +168,26 @@ class ArenaWorld:
             body.angular_velocity = w
             self.space.add(body, *body.shapes)
             self._member[r] = True
-        if changed:
-            self._reindex()
+        self._reindex()
 
     def release(self, robots: IntArray) -> None:
-        """Take the chassis of ``robots`` out of the space (with their contact history)."""
+        """Take the chassis of ``robots`` out of the space (with their contact history).
+
+        Robots that are not members (or repeated) are skipped.
+        """
+        if self._remove(robots[self._member[robots]].tolist()):
+            self._reindex()
+
+    def _remove(self, robots: list[int]) -> bool:
+        """Take the chassis of the members ``robots`` out of the space; whether there were any."""
         changed = False
-        for r in robots.tolist():
+        for r in robots:
             body = self._bodies[r]
-            if self._member[r] and body is not None:
+            if self._member[r] and body is not None:  # a repeated index is out already
                 self.space.remove(body, *body.shapes)
                 self._member[r] = False
                 changed = True
-        if changed:
-            self._reindex()
+        return changed
 
     @property
     def slots(self) -> IntArray:
@@ -191,50 +204,61 @@ class ArenaWorld:
         """Where position, angle, velocity and angular velocity start in a state record."""
         return self._offsets
 
-    def step(self, dt: float) -> FloatArray:
-        """Apply :attr:`force_records`, step the space by ``dt``, return the state records.
+    @property
+    def state_records(self) -> FloatArray:
+        """The state records :meth:`step` reads: one per body, in the order of :attr:`slots`.
 
-        Returns:
-            One record per body (see :attr:`slots` and :attr:`state_offsets`), valid until the
-            next call.
+        A view of pymunk's own array, made anew when the members change (the array then holds
+        each later read of the same bodies in place); its fields start at :attr:`state_offsets`.
         """
+        return self._records
+
+    def step(self, dt: float) -> None:
+        """Apply :attr:`force_records`, step the space by ``dt``, read :attr:`state_records`."""
         pmb.set_space_bodies(self.space, _FORCES, self._forces_in)
         self.space.step(dt)
         out = self._state_out
-        out.clear()  # keeps pymunk's own array, which grows as it needs
+        out.clear()  # keeps pymunk's array, already as long as the records need (_reindex)
         pmb.get_space_bodies(self.space, _STATE, out)
-        return np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
 
     def extract(self, robot: int) -> ArenaWorld:
         """A world of one robot: a copy of robot ``robot``'s chassis with its contact history."""
         out: ArenaWorld = pickle.loads(pickle.dumps(self))
         out.release(np.array([r for r in out.members.tolist() if r != robot], dtype=np.int64))
         out._bodies = [out._bodies[robot]]
+        out._ids = [out._ids[robot]]
         out._member = out._member[robot : robot + 1].copy()
         out._reindex()
         return out
 
+    def _make_buffers(self) -> None:
+        """The world's ``pymunk.batch`` buffers, made once: pymunk never frees one's arrays."""
+        self._ids_out = pmb.Buffer()
+        self._forces_in = pmb.Buffer()
+        self._state_out = pmb.Buffer()
+        self._stride, offsets = _state_layout()
+        self._offsets = np.array(offsets, dtype=np.int64)
+
     def _reindex(self) -> None:
         """Map pymunk's body order (which adding and removing change) to robot indices."""
-        ids = pmb.Buffer()
+        ids = self._ids_out
+        ids.clear()
         pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
         order = list(memoryview(ids.int_buf()).cast("P"))
-        robot_of_id = {}
-        for r in np.flatnonzero(self._member).tolist():
-            body = self._bodies[r]
-            assert body is not None
-            robot_of_id[body.id] = r
+        robot_of_id = {self._ids[r]: r for r in np.flatnonzero(self._member).tolist()}
         pairs = [(slot, robot_of_id[i]) for slot, i in enumerate(order) if i in robot_of_id]
         self._slots = np.array([slot for slot, _ in pairs], dtype=np.int64)
         self._rows = np.array([r for _, r in pairs], dtype=np.int64)
         bodies = len(order)
         self._forces = np.zeros((bodies, 3))
-        self._forces_in = pmb.Buffer()
         self._forces_in.set_float_buf(self._forces)
-        self._stride, offsets = _state_layout()
-        self._offsets = np.array(offsets, dtype=np.int64)
-        # Not a buffer of ours: get_space_bodies may reallocate the array it appends to.
-        self._state_out = pmb.Buffer()
+        # Not an array of ours: get_space_bodies may reallocate the array it appends to. It
+        # grows only while it is too short, so after this first read of the members' records it
+        # holds every later read of the same bodies in place, and one view of it serves them.
+        out = self._state_out
+        out.clear()
+        pmb.get_space_bodies(self.space, _STATE, out)
+        self._records = np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
 
     def __getstate__(self) -> dict[str, Any]:
         return {
@@ -247,6 +271,8 @@ class ArenaWorld:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.space = state["space"]
         self._bodies = state["bodies"]
+        self._ids = [0 if body is None else body.id for body in self._bodies]
         self._member = state["member"]
         self._params = state["params"]
+        self._make_buffers()
         self._reindex()  # body ids are addresses: new after unpickling
