@@ -33,8 +33,8 @@ def finite_vector(value: ArrayLike, size: int, name: str) -> list[float]:
         ValueError: Naming ``name``, on something that is not ``size`` real numbers (booleans
             and complex numbers are refused) or on NaN/inf.
     """
-    if isinstance(value, np.ndarray) and value.dtype == np.float64:
-        arr = value
+    if isinstance(value, np.ndarray) and value.dtype.char in "fd":
+        arr = value  # float32 or float64: tolist gives the floats of astype(float64)
     else:
         raw = np.asarray(value)
         if raw.dtype.kind not in "iuf":  # bool, complex, strings, objects: not real numbers

@@ -330,15 +330,17 @@ class TrackingCore:
         Returns:
             The previous actions (for the command-rate term); ``a`` becomes the previous one.
         """
+        # New step-count arrays (never written in place here): numpy's in-place add costs
+        # several times a new array of a few robots.
         if resetting is None:
             self.physics.step(cmd)
-            self._step_count += 1
+            self._step_count = self._step_count + 1
         else:
             if not resetting.all():
                 phys_cmd = cmd.copy()
                 phys_cmd[resetting] = 0.0
                 self.physics.step(phys_cmd)
-            self._step_count += ~resetting
+            self._step_count = self._step_count + ~resetting
         prev = self._prev_action
         self._prev_action = a
         return prev
@@ -372,9 +374,9 @@ class TrackingCore:
         obs = np.empty((n, self._obs_dim), dtype=np.float32)
         post_step(
             self._poses, self._bias, self._noise_draws(rngs), wheels, np.ascontiguousarray(cmd),
-            a, prev, self._prev_action, self._flat(None), self._points_row, self._flat_pos,
-            self._flat_heading, self._flat_vel, self._flat_rate, self._consts, sensed,
-            terminated, obs,
+            a, prev, self._prev_action, self._row_base, self._step_count, self._points_row,
+            self._flat_pos, self._flat_heading, self._flat_vel, self._flat_rate, self._consts,
+            sensed, terminated, obs,
         )  # fmt: skip
         self._sensed = sensed
         self._e_pos, self._e_heading = sensed[S_E_POS], sensed[S_E_HEADING]

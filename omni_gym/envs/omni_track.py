@@ -384,11 +384,12 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     # ------------------------------------------------------------------ internals
     def _check_action(self, action: Any) -> tuple[FloatArray, bool]:
         """The action as a (1, 3) batch in the box, and whether it had to be clipped."""
-        a0, a1, a2 = finite_vector(action, 3, "action")
+        values = finite_vector(action, 3, "action")
+        a0, a1, a2 = values
         clipped = abs(a0) > 1.0 or abs(a1) > 1.0 or abs(a2) > 1.0
         if clipped:
-            a0, a1, a2 = (min(1.0, max(-1.0, v)) for v in (a0, a1, a2))
-        return np.array([[a0, a1, a2]]), clipped
+            values = [min(1.0, max(-1.0, v)) for v in values]
+        return np.array([values]), clipped
 
 
 class OmniTrackSafeEnv(OmniTrackEnv):

@@ -317,7 +317,8 @@ def post_step(
     action: FloatArray,
     prev: FloatArray,
     obs_prev: FloatArray,
-    flat: IntArray,
+    row_base: IntArray,
+    steps: IntArray,
     points: IntArray,
     ref_pos: FloatArray,
     ref_heading: FloatArray,
@@ -343,7 +344,9 @@ def post_step(
         prev: The previous actions (B, 3), for the command-rate term.
         obs_prev: The previous actions the observations show (``action``, zero where a robot
             was just reset).
-        flat: Row of each robot's current reference point in the flat references (B,).
+        row_base: Row of each robot's first reference point in the flat references (B,).
+        steps: Each robot's step count (B,): its current reference point is at row
+            ``row_base + steps``.
         points: Offsets of the current and look-ahead points.
         ref_pos: Flat reference positions (R, 2).
         ref_heading: Flat reference headings (R,).
@@ -355,6 +358,7 @@ def post_step(
         obs: Out: observations, float32 (B, obs_dim).
     """
     row = np.empty(obs.shape[1])
+    flat = row_base + steps
     max_err = consts[C_MAX_ERROR]
     errors_rows(poses, flat, ref_pos, ref_heading, sensed)
     measure_rows(poses, bias, noise, consts, sensed)

@@ -162,6 +162,8 @@ class BatchOmniPhysics:
         """The constants, recomputed (by the same code, so to the same bits) after unpickling."""
         self._constants = traction_constants(self.robot, self.params)
         self._kernel = kernel_constants(self.robot, self.params)
+        # The wheel-substeps of a period, the denominator of the torque-saturated share.
+        self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -272,7 +274,8 @@ class BatchOmniPhysics:
         self._clipped_next, self._clipped = self._clipped, clipped
         self._saturated_next, self._saturated = self._saturated, saturated
         self._contact_next, self._contact = self._contact, contact
-        self._steps += 1
+        # A new array: numpy's in-place add costs several times a new small array.
+        self._steps = self._steps + 1
 
     def _walled_period(self, u: FloatArray, contact: BoolArray, saturated: FloatArray) -> bool:
         """The period of the robots near a wall, substep by substep through pymunk.
@@ -345,7 +348,7 @@ class BatchOmniPhysics:
         paper's robot ``ρ q̇_i − (d_i·ᴮv − b ω)``).
         """
         slip = np.empty_like(self._q)
-        contact_slip(self._kernel, self._pos, self._vel, self._q, slip)
+        contact_slip(self._kernel.wheels, self._pos, self._vel, self._q, slip)
         return slip
 
     @property
@@ -370,7 +373,7 @@ class BatchOmniPhysics:
         Counted in the compiled substep (:func:`~omni_gym.sim.periods.free_periods`,
         :func:`~omni_gym.sim.periods.walled_substep`), in ``[0, 1]``; 0 before any step.
         """
-        return self._saturated / (self.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
+        return self._saturated / self._wheel_substeps
 
     @property
     def wall_contact(self) -> BoolArray:
@@ -410,7 +413,7 @@ class BatchOmniPhysics:
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
-        del state["_constants"], state["_kernel"]
+        del state["_constants"], state["_kernel"], state["_wheel_substeps"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

@@ -292,7 +292,7 @@ def read_back(
 
 @jit
 def contact_slip(
-    k: KernelConstants, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
+    wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
 ) -> None:
     """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
 
@@ -300,13 +300,14 @@ def contact_slip(
     wheel's is zero up to roundoff, a sliding one's is its speed over the floor.
 
     Args:
-        k: The robots' kernel constants.
+        wheels: The per-wheel rows of the robots' kernel constants (``KernelConstants.wheels``;
+            the array alone: numba types a record of arrays in Python on every call, which
+            costs more than this kernel's arithmetic for a few robots).
         pos: Poses ``(N, 3)``.
         vel: World velocities ``(N, 3)``.
         q: Wheel speeds ``(N, n)``.
         out: Out ``(N, n)``.
     """
-    wc = k.wheels
     n = q.shape[1]
     for r in range(pos.shape[0]):
         ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
@@ -314,5 +315,5 @@ def contact_slip(
         bx = ca * vx + sa * vy
         by = ca * vy - sa * vx
         for i in range(n):
-            contact = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * w
-            out[r, i] = wc[W_RIM, i] * q[r, i] - contact
+            contact = wheels[W_GX, i] * bx + wheels[W_GY, i] * by + wheels[W_GW, i] * w
+            out[r, i] = wheels[W_RIM, i] * q[r, i] - contact
