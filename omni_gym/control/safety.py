@@ -70,6 +70,8 @@ _NEUMAIER_SUM = sys.version_info >= (3, 12)
 #: A batch's certificate (:meth:`SafetyLayer.certify_stacks`): ``qdot`` (B, n), ``scales``
 #: (B, T), the raw sums (B, n), ``correction`` (B,) and ``intervened`` (B,).
 CertifiedStacks = tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]
+#: :meth:`SafetyLayer.kernel_operands`.
+TwistKernelOperands = tuple[FloatArray, FloatArray, bool, float, int, bool]
 
 
 @dataclass(frozen=True)
@@ -169,6 +171,24 @@ class SafetyLayer:
         if "_plv_rows" not in state:
             self._plv_rows = np.ascontiguousarray(self.robot.J_lv_pinv, dtype=np.float64)
             self._pw_row = np.ascontiguousarray(self.robot.J_w_pinv[:, 0], dtype=np.float64)
+
+    def kernel_operands(self) -> TwistKernelOperands:
+        """What a compiled caller passes for this layer's twist split and velocity-only certificate.
+
+        ``(J_lv⁺ (n, 2), J_w⁺ as a vector (n,), position first, q̇_max, strategy code,
+        Neumaier sum)``, the operands of
+        :func:`~omni_gym.control.safety_kernels.certify_twists_compiled`, whose result is
+        :meth:`certify_stacks` of :meth:`twist_contributions_batch` bit for bit.
+
+        Raises:
+            ValueError: For ``sns``, which the kernels do not implement.
+        """
+        if self.strategy == "sns":
+            raise ValueError("the compiled certificate is for the scaling strategies, not sns")
+        return (
+            self._plv_rows, self._pw_row, self._position_first, self._limit,
+            COMPILED_STRATEGIES[self.strategy], _NEUMAIER_SUM,
+        )  # fmt: skip
 
     def twist_contributions(
         self, command: ArrayLike, feedforward: ArrayLike = (0.0, 0.0, 0.0)

@@ -46,6 +46,7 @@ __all__ = [
     "COMPILED_STRATEGIES",
     "certify_box_compiled",
     "certify_compiled",
+    "certify_twists_compiled",
     "quiet_overflow",
     "reference_changes_compiled",
     "report_compiled",
@@ -558,3 +559,57 @@ def twist_tasks_compiled(
             out[b, first + 1, i] = plv[i, 0] * cx + plv[i, 1] * cy
             out[b, second, i] = pw[i] * fw
             out[b, second + 1, i] = pw[i] * cw
+
+
+@jit
+def certify_twists_compiled(
+    command: FloatArray,
+    feedforward: FloatArray,
+    plv: FloatArray,
+    pw: FloatArray,
+    position_first: bool,
+    limit: float,
+    strategy: int,
+    neumaier: bool,
+    q: FloatArray,
+    qdot: FloatArray,
+    scales: FloatArray,
+    correction: FloatArray,
+    intervened: BoolArray,
+    raw: FloatArray,
+) -> bool:
+    """The safety layer's velocity-only certificate of twist commands, in one call.
+
+    :func:`twist_tasks_compiled` of the twists into ``q``, then, if every contribution is
+    finite, :func:`certify_compiled` of them (what :meth:`SafetyLayer.certify_stacks` runs):
+    one dispatch instead of the two kernels and a check in numpy between them, which cost more
+    than their arithmetic for a few robots.
+
+    Args:
+        command: Commanded body twists (B, 3), finite.
+        feedforward: Feed-forward body twists (B, 3).
+        plv: ``J_lv⁺`` (n, 2).
+        pw: ``J_w⁺`` as a vector (n,).
+        position_first: Position tasks first, else heading first.
+        limit: ``q̇_max``.
+        strategy: A :data:`COMPILED_STRATEGIES` code.
+        neumaier: Python ≥ 3.12's compensated ``sum``.
+        q: Out: the four tasks' contributions (B, 4, n).
+        qdot: Out: certified commands (B, n).
+        scales: Out: per-task scales (B, 4).
+        correction: Out: ``‖q̇ − Σ_j q̇_j‖∞`` (B,).
+        intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
+        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
+
+    Returns:
+        Whether every contribution was finite; if not, nothing but ``q`` was written (the
+        caller names the bad value with the layer's own checks).
+    """
+    twist_tasks_compiled(command, feedforward, plv, pw, position_first, q)
+    for b in range(q.shape[0]):
+        for j in range(q.shape[1]):
+            for i in range(q.shape[2]):
+                if not math.isfinite(q[b, j, i]):
+                    return False
+    certify_compiled(q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw)
+    return True

@@ -24,10 +24,8 @@ agree bit for bit by construction. Random draws stay with the envs, which own th
 (the single env's ``np_random``, the vector env's one per sub-env): the core takes them as
 arguments (``rngs``), one per robot concerned, and draws in the single env's order.
 
-The safety layer's batched certification (``_wheel_command`` for the safe and residual modes,
-``_certify_batch``, ``_certify_each``, ``_residual_tasks``) is the vector env's, moved here
-unchanged while the control package reworks it; it reads the core's arrays under their former
-names (``_measured``, ``_cos``, ``_sin``, ``_flat_*``).
+The safety layer's batched certification (``_wheel_command`` for the safe and residual modes)
+is the core's base :class:`~omni_gym.envs.certification.SafetyCommands`.
 """
 
 from __future__ import annotations
@@ -35,15 +33,15 @@ from __future__ import annotations
 import copy
 import dataclasses
 import pickle
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from omni_gym.control.controller import TrackingController
-from omni_gym.control.safety import SafetyLayer, SafetyReport
-from omni_gym.control.saturation import Task
-from omni_gym.control.trajectories import ReferenceSample, Trajectory
+from omni_gym.control.safety import SafetyLayer
+from omni_gym.control.trajectories import Trajectory
+from omni_gym.envs.certification import SafetyCommands
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import Episode, ResetPlan
 from omni_gym.envs.spec import (
@@ -60,26 +58,16 @@ from omni_gym.envs.step_math import (
     S_COS,
     S_E_HEADING,
     S_E_POS,
-    S_PHI,
     S_POSITION,
     S_RATE,
     S_REWARD,
-    S_SIN,
-    S_X,
     SENSED_ROWS,
-    controller_contributions,
     observe_start,
     post_step,
     step_constants,
     twist_wheel_commands,
 )
-from omni_gym.envs.wheel_box import (
-    accel_step,
-    box_kwargs,
-    full_boxes,
-    wheel_box,
-    with_bounds,
-)
+from omni_gym.envs.wheel_box import accel_step
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
@@ -112,7 +100,7 @@ class Sensed:
     torque_saturated: FloatArray
 
 
-class TrackingCore:
+class TrackingCore(SafetyCommands):
     """``N`` robots tracking their references: physics, reference, step math (module doc).
 
     Args:
@@ -219,22 +207,6 @@ class TrackingCore:
     def trajectories(self) -> tuple[Trajectory | None, ...]:
         """Each robot's current reference trajectory (None before its first episode)."""
         return tuple(self._trajectories)
-
-    # The names the certification code reads (rows and column views of the arrays above).
-    @property
-    def _measured(self) -> FloatArray:
-        rows: FloatArray = self._sensed[S_X : S_PHI + 1].T
-        return rows
-
-    @property
-    def _cos(self) -> FloatArray:
-        row: FloatArray = self._sensed[S_COS]
-        return row
-
-    @property
-    def _sin(self) -> FloatArray:
-        row: FloatArray = self._sensed[S_SIN]
-        return row
 
     # -------------------------------------------------------------------- episodes
     def plan(self, opts: dict[str, Any]) -> ResetPlan:
@@ -488,8 +460,12 @@ class TrackingCore:
         self._flat_rate = self._ref_rate.reshape(rows)
 
     def _compiled_constants(self) -> None:
-        """The constants of the step kernels, derived from the config."""
+        """The constants of the step kernels, derived from the config, and their scratch."""
         cfg = self.config
+        # What the safe env's kernels write and the core reads only within the call.
+        self._ff = np.empty((self.num_envs, 3))
+        self._twist_q = np.empty((self.num_envs, 4, self._n))
+        self._raw = np.empty((self.num_envs, self._n))
         self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
         w = cfg.reward_weights
         self._consts = step_constants(
@@ -510,164 +486,6 @@ class TrackingCore:
         if not self._noise:
             return self._no_noise
         return np.array([rng.normal(size=3) for rng in rngs]).reshape(-1, 3)
-
-    def _flat(self, idx: IntArray | None) -> IntArray:
-        if idx is None:
-            return self._row_base + self._step_count
-        return self._row_base[idx] + self._step_count[idx]
-
-    # -------------------------------------------------------------------- certification
-    def _wheel_command(
-        self, a: FloatArray, skip: BoolArray | None
-    ) -> tuple[FloatArray, dict[str, Any] | None]:
-        """What reaches the actuators behind the safety layer, and its report (batched)."""
-        scaled = a * self._action_scale
-        layer = self.safety_layer
-        assert layer is not None
-        flat = self._flat(None)
-        box: FloatArray | None = None
-        kw: list[dict[str, Any]] = []  # sns: each robot's certify keywords in its box
-        full: BoolArray | None = None
-        if self.accel_step is not None:
-            limit = layer.robot.wheel_speed_limit_rad_s
-            box = wheel_box(self._wheels, self.accel_step, limit)
-            full = full_boxes(box, limit)
-            kw = box_kwargs(box, full) if layer.strategy == "sns" else []
-        if self.mode == "safe":
-            c, s = self._cos, self._sin
-            vx, vy = self._flat_vel.take(flat, axis=0).T
-            ff_t = np.empty((3, len(flat)))  # the feed-forward twists, (3, B); ff is (B, 3)
-            np.add(c * vx, s * vy, out=ff_t[0])
-            np.add(-s * vx, c * vy, out=ff_t[1])
-            self._flat_rate.take(flat, out=ff_t[2])
-            ff = ff_t.T
-            if box is not None and not kw:
-                q = layer.twist_contributions_batch(scaled, ff)
-                return self._certify_in_boxes(layer.task_names, q, box, full)
-            if kw:
-                return with_bounds(
-                    box,
-                    self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
-                )
-            if layer.strategy == "sns":
-                return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))
-            # The layer's own robot and priority, as the single env's layer.certify uses them
-            # (a layer replaced with set_attr may differ from the config's).
-            q = layer.twist_contributions_batch(scaled, ff)
-            return self._certify_batch(layer.task_names, q)
-        contributions = controller_contributions(
-            self._measured,
-            self._flat_pos[flat],
-            self._flat_vel[flat],
-            self._flat_heading[flat],
-            self._flat_rate[flat],
-            self.model_robot,
-            self.controller.gains,
-            self._position_first,
-            (self._cos, self._sin),
-        )
-        residual = a * self._residual_scale
-        q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
-        q = np.concatenate([contributions, q_res[:, None, :]], axis=1)
-        names = (*self.controller.task_names, "residual")
-        if box is not None and not kw:
-            return self._certify_in_boxes(names, q, box, full)
-        if kw:
-            sns = layer.strategy == "sns"
-            return with_bounds(
-                box,
-                self._certify_each(
-                    skip,
-                    lambda i: layer.certify_contributions(
-                        names, q[i], self._residual_tasks(i, a[i]) if sns else None, **kw[i]
-                    ),
-                ),
-            )
-        if layer.strategy == "sns":
-            return self._certify_each(
-                skip,
-                lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
-            )
-        return self._certify_batch(names, q)
-
-    def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
-        """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
-        k = int(self._step_count[i])
-        m = self._measured[i]
-        ref = ReferenceSample(
-            0.0,
-            self._ref_pos[i, k],
-            self._ref_vel[i, k],
-            float(self._ref_heading[i, k]),
-            float(self._ref_rate[i, k]),
-        )
-        pose = (float(m[0]), float(m[1]), float(m[2]))
-        tasks = list(self.controller.tasks(pose, ref))
-        r = self.model_robot
-        residual = np.asarray(action) * self._residual_scale
-        tasks.append(Task(r.J, residual, "residual", r.IK))
-        return tasks
-
-    def _certify_batch(
-        self, names: tuple[str, ...], q: FloatArray
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        assert self.safety_layer is not None
-        qdot, scales, _, correction, intervened = self.safety_layer.certify_stacks(q)
-        return qdot, self._safety_info(names, scales, correction, intervened)
-
-    def _certify_in_boxes(
-        self, names: tuple[str, ...], q: FloatArray, box: FloatArray | None, full: BoolArray | None
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """The layer's certificate of the stacks ``q`` in their boxes, and its report.
-
-        Robots whose box is ``full`` (the whole ``±q̇_max``) are certified velocity-only.
-        """
-        assert self.safety_layer is not None
-        layer = self.safety_layer
-        qdot, scales, _, correction, intervened = layer.certify_stacks(q, box, full=full)
-        return with_bounds(box, (qdot, self._safety_info(names, scales, correction, intervened)))
-
-    def _certify_each(
-        self, skip: BoolArray | None, certify: Callable[[int], tuple[FloatArray, SafetyReport]]
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """``sns``: the single layer per sub-env (no batched SNS exists)."""
-        n = self.num_envs
-        qdot = np.zeros((n, self._n))
-        names: tuple[str, ...] = ()
-        scales: list[FloatArray] = []
-        correction = np.zeros(n)
-        intervened = np.zeros(n, dtype=bool)
-        for i in range(n):
-            if skip is not None and skip[i]:
-                scales.append(np.zeros(0))
-                continue
-            q_i, report = certify(i)
-            qdot[i] = q_i
-            names = report.task_names
-            scales.append(report.scales)
-            correction[i] = report.correction_rad_s
-            intervened[i] = report.intervened
-        width = max(len(s) for s in scales)
-        scale_arr = np.zeros((n, width))
-        for i, s in enumerate(scales):
-            scale_arr[i, : len(s)] = s
-        return qdot, self._safety_info(names, scale_arr, correction, intervened)
-
-    def _safety_info(
-        self,
-        names: tuple[str, ...],
-        scales: FloatArray,
-        correction: FloatArray,
-        intervened: BoolArray,
-    ) -> dict[str, Any]:
-        task_names = np.empty(self.num_envs, dtype=object)
-        task_names.fill(names)
-        return {
-            "task_names": task_names,
-            "scales": scales,
-            "intervened": intervened,
-            "correction": correction,
-        }
 
 
 #: The attributes of :meth:`TrackingCore.episode_state`.

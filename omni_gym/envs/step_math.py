@@ -29,6 +29,7 @@ import numpy as np
 
 from omni_gym.compiler import jit, jit_inline
 from omni_gym.control.controller import Gains
+from omni_gym.control.safety_kernels import certify_twists_compiled
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import Float32Array, FloatArray, IntArray
 
@@ -53,11 +54,14 @@ __all__ = [
     "SENSED_ROWS",
     "controller_contributions",
     "errors_rows",
+    "feedforward_rows",
+    "feedforward_twists",
     "measure_rows",
     "observe_rows",
     "observe_start",
     "post_step",
     "reward_rows",
+    "safe_wheel_commands",
     "step_constants",
     "twist_wheel_commands",
     "wrap_angle",
@@ -87,6 +91,15 @@ def wrap_angles(angle: FloatArray) -> FloatArray:
     for i in range(angle.shape[0]):
         out[i] = wrap_angle(angle[i])
     return out
+
+
+@jit_inline
+def world_to_body(c: float, s: float, x: float, y: float) -> tuple[float, float]:
+    """The world-frame vector ``(x, y)`` in the body frame at heading ``φ``: ``R(φ)ᵀ (x, y)``.
+
+    ``c``, ``s`` are ``cos φ``, ``sin φ``; the components are ``c·x + s·y`` and ``−s·x + c·y``.
+    """
+    return c * x + s * y, -s * x + c * y
 
 
 @jit_inline
@@ -211,14 +224,14 @@ def observe_rows(
         col_w = 3 + 3 * n_pts
         for j in range(n_pts):
             p = k + points[j]
-            ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
+            bx, by = world_to_body(cb, sb, ref_pos[p, 0] - x, ref_pos[p, 1] - y)
             col = 0 if j == 0 else 3 + 3 * j
-            row[col] = (cb * ex + sb * ey) * inv_p
-            row[col + 1] = (-sb * ex + cb * ey) * inv_p
+            row[col] = bx * inv_p
+            row[col + 1] = by * inv_p
             row[col + 2] = wrap_angle(ref_heading[p] - phi) * inv_pi
-        vx, vy = ref_vel[k, 0], ref_vel[k, 1]
-        row[3] = (cb * vx + sb * vy) * inv_v
-        row[4] = (-sb * vx + cb * vy) * inv_v
+        bx, by = world_to_body(cb, sb, ref_vel[k, 0], ref_vel[k, 1])
+        row[3] = bx * inv_v
+        row[4] = by * inv_v
         row[5] = ref_rate[k] / consts[C_MAX_RATE]
         inv_lim = consts[C_INV_LIMIT]
         for i in range(nw):
@@ -260,6 +273,99 @@ def twist_wheel_commands(
         )
         for i in range(ik.shape[0]):
             out[b, i] = ik[i, 0] * vx + ik[i, 1] * vy + ik[i, 2] * w
+
+
+@jit_inline
+def feedforward_rows(
+    row_base: IntArray,
+    steps: IntArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    out: FloatArray,
+) -> None:
+    """Every robot's feed-forward twist, robot ``b``'s into ``out[b]``.
+
+    Its reference velocity at the current point (row ``row_base[b] + steps[b]`` of the flat
+    references) in the body frame of its sensed heading (:func:`world_to_body` with ``cos φ``,
+    ``sin φ`` of ``sensed``), and the reference heading rate there.
+    """
+    for b in range(out.shape[0]):
+        k = row_base[b] + steps[b]
+        fx, fy = world_to_body(sensed[S_COS, b], sensed[S_SIN, b], ref_vel[k, 0], ref_vel[k, 1])
+        out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref_rate[k]
+
+
+@jit
+def feedforward_twists(
+    row_base: IntArray,
+    steps: IntArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    out: FloatArray,
+) -> None:
+    """:func:`feedforward_rows` for Python callers: the feed-forward twists (B, 3) into ``out``."""
+    feedforward_rows(row_base, steps, ref_vel, ref_rate, sensed, out)
+
+
+@jit
+def safe_wheel_commands(
+    action: FloatArray,
+    scale: FloatArray,
+    row_base: IntArray,
+    steps: IntArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    layer: Any,
+    feedforward: FloatArray,
+    q: FloatArray,
+    raw: FloatArray,
+    qdot: FloatArray,
+    scales: FloatArray,
+    correction: FloatArray,
+    intervened: Any,
+) -> bool:
+    """``OmniTrackSafe-v0``'s wheel commands behind a velocity-only layer, for ``B`` robots.
+
+    Each robot's commanded twist ``a ⊙ scale`` and feed-forward twist (its reference velocity
+    at the current point in the body frame of its sensed heading, :func:`world_to_body`, and
+    the reference heading rate), then the layer's twist split and certificate
+    (:func:`~omni_gym.control.safety_kernels.certify_twists_compiled`).
+
+    Args:
+        action: Actions in ``[-1, 1]`` (B, 3).
+        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
+        row_base: Row of each robot's first reference point in the flat references (B,).
+        steps: Each robot's step count (B,).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_rate: Flat reference heading rates (R,).
+        sensed: The last sensed rows (``S_COS``, ``S_SIN`` are read).
+        layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
+        feedforward: Out: the feed-forward twists (B, 3).
+        q: Out: the four tasks' contributions (B, 4, n).
+        raw: Out: the unfiltered commands (B, n).
+        qdot: Out: the certified commands (B, n).
+        scales: Out: per-task scales (B, 4).
+        correction: Out: the corrections (B,).
+        intervened: Out: whether the layer changed the command (B,), bool.
+
+    Returns:
+        Whether every contribution was finite (if not, only ``feedforward`` and ``q`` were
+        written).
+    """
+    plv, pw, position_first, limit, strategy, neumaier = layer
+    command = np.empty((action.shape[0], 3))
+    for b in range(action.shape[0]):
+        for j in range(3):
+            command[b, j] = action[b, j] * scale[j]
+    feedforward_rows(row_base, steps, ref_vel, ref_rate, sensed, feedforward)
+    ok: bool = certify_twists_compiled(
+        command, feedforward, plv, pw, position_first, limit, strategy, neumaier, q, qdot,
+        scales, correction, intervened, raw,
+    )  # fmt: skip
+    return ok
 
 
 @jit

@@ -1,0 +1,263 @@
+"""What reaches the wheels behind the safety layer, for the core's batch of robots.
+
+:class:`SafetyCommands` is the part of :class:`~omni_gym.envs.core.TrackingCore` that turns
+the checked actions of ``OmniTrackSafe-v0`` and ``OmniTrackResidual-v0`` into certified wheel
+commands and the layer's batched report (``task_names``, ``scales``, ``intervened``,
+``correction``; with the acceleration box also ``bounds``). The common case, the safe env
+behind a velocity-only layer with a scaling strategy, is one compiled call for the whole batch
+(:func:`~omni_gym.envs.step_math.safe_wheel_commands`); boxes, ``sns`` and the residual env's
+stacks go through the layer's batched certificate
+(:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) or, for ``sns``, the single
+layer per robot. It reads the core's arrays under their former names (``_measured``, ``_cos``,
+``_sin``, ``_flat_*``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from omni_gym.control.controller import TrackingController
+from omni_gym.control.safety import SafetyLayer, SafetyReport
+from omni_gym.control.safety_kernels import quiet_overflow
+from omni_gym.control.saturation import Task
+from omni_gym.control.trajectories import ReferenceSample
+from omni_gym.envs.spec import Mode
+from omni_gym.envs.step_math import (
+    S_COS,
+    S_PHI,
+    S_SIN,
+    S_X,
+    controller_contributions,
+    feedforward_twists,
+    safe_wheel_commands,
+)
+from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
+from omni_gym.model.robot import OmniRobot
+from omni_gym.types import BoolArray, FloatArray, IntArray
+
+__all__ = ["SafetyCommands"]
+
+
+class SafetyCommands:
+    """The safe and residual modes' wheel commands of :class:`~omni_gym.envs.core.TrackingCore`.
+
+    A base of the core, which sets every attribute declared here.
+    """
+
+    num_envs: int
+    mode: Mode
+    model_robot: OmniRobot
+    controller: TrackingController
+    safety_layer: SafetyLayer | None
+    accel_step: FloatArray | None
+    _n: int
+    _action_scale: FloatArray
+    _residual_scale: FloatArray
+    _ik_model: FloatArray
+    _position_first: bool
+    _sensed: FloatArray
+    _wheels: FloatArray
+    _step_count: IntArray
+    _row_base: IntArray
+    _ref_pos: FloatArray
+    _ref_vel: FloatArray
+    _ref_heading: FloatArray
+    _ref_rate: FloatArray
+    _flat_pos: FloatArray
+    _flat_vel: FloatArray
+    _flat_heading: FloatArray
+    _flat_rate: FloatArray
+    # Scratch of the safe env's kernels, written and read within one call.
+    _ff: FloatArray
+    _twist_q: FloatArray
+    _raw: FloatArray
+
+    # The names the certification code reads (rows of the core's sensed array).
+    @property
+    def _measured(self) -> FloatArray:
+        rows: FloatArray = self._sensed[S_X : S_PHI + 1].T
+        return rows
+
+    @property
+    def _cos(self) -> FloatArray:
+        row: FloatArray = self._sensed[S_COS]
+        return row
+
+    @property
+    def _sin(self) -> FloatArray:
+        row: FloatArray = self._sensed[S_SIN]
+        return row
+
+    def _flat(self, idx: IntArray | None) -> IntArray:
+        if idx is None:
+            return self._row_base + self._step_count
+        return self._row_base[idx] + self._step_count[idx]
+
+    def _wheel_command(
+        self, a: FloatArray, skip: BoolArray | None
+    ) -> tuple[FloatArray, dict[str, Any] | None]:
+        """What reaches the actuators behind the safety layer, and its report (batched)."""
+        layer = self.safety_layer
+        assert layer is not None
+        box: FloatArray | None = None
+        kw: list[dict[str, Any]] = []  # sns: each robot's certify keywords in its box
+        full: BoolArray | None = None
+        if self.accel_step is not None:
+            limit = layer.robot.wheel_speed_limit_rad_s
+            box = wheel_box(self._wheels, self.accel_step, limit)
+            full = full_boxes(box, limit)
+            kw = box_kwargs(box, full) if layer.strategy == "sns" else []
+        if self.mode == "safe":
+            # The layer's own robot and priority, as the single env's layer.certify uses them
+            # (a layer replaced with set_attr may differ from the config's).
+            if box is None and layer.strategy != "sns":
+                return self._certify_twists(a, layer)
+            scaled = a * self._action_scale
+            ff = self._ff
+            feedforward_twists(
+                self._row_base, self._step_count, self._flat_vel, self._flat_rate, self._sensed, ff
+            )
+            if box is not None and not kw:
+                q = layer.twist_contributions_batch(scaled, ff)
+                return self._certify_in_boxes(layer.task_names, q, box, full)
+            if kw:
+                return with_bounds(
+                    box,
+                    self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
+                )
+            return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))  # sns
+        flat = self._flat(None)
+        contributions = controller_contributions(
+            self._measured,
+            self._flat_pos[flat],
+            self._flat_vel[flat],
+            self._flat_heading[flat],
+            self._flat_rate[flat],
+            self.model_robot,
+            self.controller.gains,
+            self._position_first,
+            (self._cos, self._sin),
+        )
+        residual = a * self._residual_scale
+        q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
+        q = np.concatenate([contributions, q_res[:, None, :]], axis=1)
+        names = (*self.controller.task_names, "residual")
+        if box is not None and not kw:
+            return self._certify_in_boxes(names, q, box, full)
+        if kw:
+            sns = layer.strategy == "sns"
+            return with_bounds(
+                box,
+                self._certify_each(
+                    skip,
+                    lambda i: layer.certify_contributions(
+                        names, q[i], self._residual_tasks(i, a[i]) if sns else None, **kw[i]
+                    ),
+                ),
+            )
+        if layer.strategy == "sns":
+            return self._certify_each(
+                skip,
+                lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
+            )
+        return self._certify_batch(names, q)
+
+    def _certify_twists(
+        self, a: FloatArray, layer: SafetyLayer
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """The safe env's velocity-only certificate (scaling strategies), in one compiled call."""
+        n = self.num_envs
+        qdot, scales = np.empty((n, self._n)), np.empty((n, 4))
+        correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
+        with quiet_overflow():
+            ok = safe_wheel_commands(
+                a, self._action_scale, self._row_base, self._step_count, self._flat_vel,
+                self._flat_rate, self._sensed, layer.kernel_operands(), self._ff,
+                self._twist_q, self._raw, qdot, scales, correction, intervened,
+            )  # fmt: skip
+        if not ok:  # a non-finite contribution: the layer's own checks name it
+            layer.certify_stacks(layer.twist_contributions_batch(a * self._action_scale, self._ff))
+            raise AssertionError("the compiled certificate refused finite contributions")
+        return qdot, self._safety_info(layer.task_names, scales, correction, intervened)
+
+    def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
+        """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
+        k = int(self._step_count[i])
+        m = self._measured[i]
+        ref = ReferenceSample(
+            0.0,
+            self._ref_pos[i, k],
+            self._ref_vel[i, k],
+            float(self._ref_heading[i, k]),
+            float(self._ref_rate[i, k]),
+        )
+        pose = (float(m[0]), float(m[1]), float(m[2]))
+        tasks = list(self.controller.tasks(pose, ref))
+        r = self.model_robot
+        residual = np.asarray(action) * self._residual_scale
+        tasks.append(Task(r.J, residual, "residual", r.IK))
+        return tasks
+
+    def _certify_batch(
+        self, names: tuple[str, ...], q: FloatArray
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        assert self.safety_layer is not None
+        qdot, scales, _, correction, intervened = self.safety_layer.certify_stacks(q)
+        return qdot, self._safety_info(names, scales, correction, intervened)
+
+    def _certify_in_boxes(
+        self, names: tuple[str, ...], q: FloatArray, box: FloatArray | None, full: BoolArray | None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """The layer's certificate of the stacks ``q`` in their boxes, and its report.
+
+        Robots whose box is ``full`` (the whole ``±q̇_max``) are certified velocity-only.
+        """
+        assert self.safety_layer is not None
+        layer = self.safety_layer
+        qdot, scales, _, correction, intervened = layer.certify_stacks(q, box, full=full)
+        return with_bounds(box, (qdot, self._safety_info(names, scales, correction, intervened)))
+
+    def _certify_each(
+        self, skip: BoolArray | None, certify: Callable[[int], tuple[FloatArray, SafetyReport]]
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """``sns``: the single layer per sub-env (no batched SNS exists)."""
+        n = self.num_envs
+        qdot = np.zeros((n, self._n))
+        names: tuple[str, ...] = ()
+        scales: list[FloatArray] = []
+        correction = np.zeros(n)
+        intervened = np.zeros(n, dtype=bool)
+        for i in range(n):
+            if skip is not None and skip[i]:
+                scales.append(np.zeros(0))
+                continue
+            q_i, report = certify(i)
+            qdot[i] = q_i
+            names = report.task_names
+            scales.append(report.scales)
+            correction[i] = report.correction_rad_s
+            intervened[i] = report.intervened
+        width = max(len(s) for s in scales)
+        scale_arr = np.zeros((n, width))
+        for i, s in enumerate(scales):
+            scale_arr[i, : len(s)] = s
+        return qdot, self._safety_info(names, scale_arr, correction, intervened)
+
+    def _safety_info(
+        self,
+        names: tuple[str, ...],
+        scales: FloatArray,
+        correction: FloatArray,
+        intervened: BoolArray,
+    ) -> dict[str, Any]:
+        task_names = np.empty(self.num_envs, dtype=object)
+        task_names.fill(names)
+        return {
+            "task_names": task_names,
+            "scales": scales,
+            "intervened": intervened,
+            "correction": correction,
+        }
