@@ -20,11 +20,13 @@ strategies of eqs. (2)-(8) had before boxes existed, so the same bits (a test co
 :func:`saturate_compiled` runs a strategy, :func:`report_compiled` adds the safety layer's
 report (the unfiltered sum as Python's ``sum`` adds it, the correction, whether it intervened),
 :func:`certify_box_compiled` does both in one pass (:func:`certify_compiled` in the box
-``±q̇_max``), and :func:`twist_tasks_compiled` splits twist commands into the safety layer's four
-tasks. :mod:`omni_gym.control.saturation` and :class:`omni_gym.control.safety.SafetyLayer` call
-them with a batch of one, the vector envs with every robot. With ``OMNI_GYM_JIT=0`` the same
-source runs interpreted (same bits: numba compiles without fast-math, so it keeps every IEEE
-operation and its order).
+``±q̇_max``; :func:`certify_finite_compiled` after checking that the input is finite), and
+:func:`twist_tasks_compiled` splits twist commands into the safety layer's four tasks
+(:func:`certify_twists_compiled`: split, check and certificate in one call).
+:mod:`omni_gym.control.saturation` and :class:`omni_gym.control.safety.SafetyLayer` call
+them with a batch of one, the envs (:mod:`omni_gym.envs.command_math`) with every robot. With
+``OMNI_GYM_JIT=0`` the same source runs interpreted (same bits: numba compiles without
+fast-math, so it keeps every IEEE operation and its order).
 
 The kernels do not validate (numba does not check bounds): callers pass C-contiguous float64
 arrays of the documented shapes with at least one task and one wheel, finite changes and boxes
@@ -46,6 +48,7 @@ __all__ = [
     "COMPILED_STRATEGIES",
     "certify_box_compiled",
     "certify_compiled",
+    "certify_finite_compiled",
     "certify_twists_compiled",
     "quiet_overflow",
     "reference_changes_compiled",
@@ -606,6 +609,33 @@ def certify_twists_compiled(
         caller names the bad value with the layer's own checks).
     """
     twist_tasks_compiled(command, feedforward, plv, pw, position_first, q)
+    ok: bool = certify_finite_compiled(
+        q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
+    )
+    return ok
+
+
+@jit
+def certify_finite_compiled(
+    q: FloatArray,
+    limit: float,
+    strategy: int,
+    neumaier: bool,
+    qdot: FloatArray,
+    scales: FloatArray,
+    correction: FloatArray,
+    intervened: BoolArray,
+    raw: FloatArray,
+) -> bool:
+    """:func:`certify_compiled` of contributions ``q`` (B, T, n) if every one is finite.
+
+    The check :meth:`SafetyLayer.certify_stacks` makes in numpy before the kernel, in the
+    kernel. The arguments are :func:`certify_compiled`'s.
+
+    Returns:
+        Whether every contribution was finite; if not, nothing was written (the caller names
+        the bad value with the layer's own checks).
+    """
     for b in range(q.shape[0]):
         for j in range(q.shape[1]):
             for i in range(q.shape[2]):

@@ -24,16 +24,14 @@ from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
 from omni_gym.control.saturation import Task
 from omni_gym.control.trajectories import ReferenceSample
-from omni_gym.envs.spec import Mode
-from omni_gym.envs.step_math import (
-    S_COS,
-    S_PHI,
-    S_SIN,
-    S_X,
-    controller_contributions,
+from omni_gym.envs.command_math import (
     feedforward_twists,
+    residual_stacks,
+    residual_wheel_commands,
     safe_wheel_commands,
 )
+from omni_gym.envs.spec import Mode
+from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, controller_products
 from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray, IntArray
@@ -73,6 +71,7 @@ class SafetyCommands:
     # Scratch of the safe env's kernels, written and read within one call.
     _ff: FloatArray
     _twist_q: FloatArray
+    _stack_q: FloatArray
     _raw: FloatArray
 
     # The names the certification code reads (rows of the core's sensed array).
@@ -129,22 +128,29 @@ class SafetyCommands:
                     self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
                 )
             return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))  # sns
-        flat = self._flat(None)
-        contributions = controller_contributions(
-            self._measured,
-            self._flat_pos[flat],
-            self._flat_vel[flat],
-            self._flat_heading[flat],
-            self._flat_rate[flat],
-            self.model_robot,
+        q_pos_ff, q_pos_fb, q_head = controller_products(
+            self._measured, self._cos, self._sin, self._flat(None), self._flat_pos,
+            self._flat_vel, self._flat_heading, self._flat_rate, self.model_robot,
             self.controller.gains,
-            self._position_first,
-            (self._cos, self._sin),
-        )
+        )  # fmt: skip
         residual = a * self._residual_scale
         q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
-        q = np.concatenate([contributions, q_res[:, None, :]], axis=1)
         names = (*self.controller.task_names, "residual")
+        q = self._stack_q
+        if box is None and layer.strategy != "sns":
+            n = self.num_envs
+            qdot, scales = np.empty((n, self._n)), np.empty((n, 5))
+            correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
+            with quiet_overflow():
+                ok = residual_wheel_commands(
+                    q_pos_ff, q_pos_fb, q_head, q_res, self._position_first,
+                    layer.kernel_operands(), q, self._raw, qdot, scales, correction, intervened,
+                )  # fmt: skip
+            if not ok:  # a non-finite contribution: the layer's own check names it
+                layer.certify_stacks(q)
+                raise AssertionError("the compiled certificate refused finite contributions")
+            return qdot, self._safety_info(names, scales, correction, intervened)
+        residual_stacks(q_pos_ff, q_pos_fb, q_head, q_res, self._position_first, q)
         if box is not None and not kw:
             return self._certify_in_boxes(names, q, box, full)
         if kw:
@@ -158,12 +164,10 @@ class SafetyCommands:
                     ),
                 ),
             )
-        if layer.strategy == "sns":
-            return self._certify_each(
-                skip,
-                lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
-            )
-        return self._certify_batch(names, q)
+        return self._certify_each(  # sns
+            skip,
+            lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
+        )
 
     def _certify_twists(
         self, a: FloatArray, layer: SafetyLayer
@@ -200,13 +204,6 @@ class SafetyCommands:
         residual = np.asarray(action) * self._residual_scale
         tasks.append(Task(r.J, residual, "residual", r.IK))
         return tasks
-
-    def _certify_batch(
-        self, names: tuple[str, ...], q: FloatArray
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        assert self.safety_layer is not None
-        qdot, scales, _, correction, intervened = self.safety_layer.certify_stacks(q)
-        return qdot, self._safety_info(names, scales, correction, intervened)
 
     def _certify_in_boxes(
         self, names: tuple[str, ...], q: FloatArray, box: FloatArray | None, full: BoolArray | None

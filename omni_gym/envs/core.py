@@ -42,6 +42,7 @@ from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.certification import SafetyCommands
+from omni_gym.envs.command_math import twist_wheel_commands
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import Episode, ResetPlan
 from omni_gym.envs.spec import (
@@ -65,7 +66,6 @@ from omni_gym.envs.step_math import (
     observe_start,
     post_step,
     step_constants,
-    twist_wheel_commands,
 )
 from omni_gym.envs.wheel_box import accel_step
 from omni_gym.model.robot import OmniRobot
@@ -462,9 +462,10 @@ class TrackingCore(SafetyCommands):
     def _compiled_constants(self) -> None:
         """The constants of the step kernels, derived from the config, and their scratch."""
         cfg = self.config
-        # What the safe env's kernels write and the core reads only within the call.
+        # What the safe and residual envs' kernels write and the core reads only within the call.
         self._ff = np.empty((self.num_envs, 3))
         self._twist_q = np.empty((self.num_envs, 4, self._n))
+        self._stack_q = np.empty((self.num_envs, 5, self._n))
         self._raw = np.empty((self.num_envs, self._n))
         self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
         w = cfg.reward_weights

@@ -17,7 +17,9 @@ compiles without fast-math), so results do not depend on the switch nor on the b
 leaderboard records.
 
 :func:`controller_contributions` is the classical controller's task split for a batch (the
-residual env's first four tasks).
+residual env's first four tasks): its elementwise part compiled, its matrix products numpy's.
+What reaches the wheels (the direct env's ``IK·twist``, the safe env's certificate, the
+residual env's stack) is :mod:`omni_gym.envs.command_math`.
 """
 
 from __future__ import annotations
@@ -29,7 +31,6 @@ import numpy as np
 
 from omni_gym.compiler import jit, jit_inline
 from omni_gym.control.controller import Gains
-from omni_gym.control.safety_kernels import certify_twists_compiled
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import Float32Array, FloatArray, IntArray
 
@@ -53,17 +54,17 @@ SENSED_ROWS = 12
 __all__ = [
     "SENSED_ROWS",
     "controller_contributions",
+    "controller_operands",
+    "controller_products",
+    "controller_task_rows",
+    "controller_tasks",
     "errors_rows",
-    "feedforward_rows",
-    "feedforward_twists",
     "measure_rows",
     "observe_rows",
     "observe_start",
     "post_step",
     "reward_rows",
-    "safe_wheel_commands",
     "step_constants",
-    "twist_wheel_commands",
     "wrap_angle",
     "wrap_angles",
 ]
@@ -251,124 +252,6 @@ def observe_rows(
 
 
 @jit
-def twist_wheel_commands(
-    action: FloatArray, scale: FloatArray, ik: FloatArray, out: FloatArray
-) -> None:
-    """``OmniTrack-v0``'s wheel commands: ``IK · (a ⊙ scale)`` per robot, into ``out`` (B, n).
-
-    Each wheel's speed is the dot product of its IK row with the scaled twist, summed left to
-    right (the actuators clip it later).
-
-    Args:
-        action: Actions in ``[-1, 1]`` (B, 3).
-        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
-        ik: The model robot's inverse kinematics (n, 3), C-contiguous.
-        out: Destination (B, n).
-    """
-    for b in range(action.shape[0]):
-        vx, vy, w = (
-            action[b, 0] * scale[0],
-            action[b, 1] * scale[1],
-            action[b, 2] * scale[2],
-        )
-        for i in range(ik.shape[0]):
-            out[b, i] = ik[i, 0] * vx + ik[i, 1] * vy + ik[i, 2] * w
-
-
-@jit_inline
-def feedforward_rows(
-    row_base: IntArray,
-    steps: IntArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    sensed: FloatArray,
-    out: FloatArray,
-) -> None:
-    """Every robot's feed-forward twist, robot ``b``'s into ``out[b]``.
-
-    Its reference velocity at the current point (row ``row_base[b] + steps[b]`` of the flat
-    references) in the body frame of its sensed heading (:func:`world_to_body` with ``cos φ``,
-    ``sin φ`` of ``sensed``), and the reference heading rate there.
-    """
-    for b in range(out.shape[0]):
-        k = row_base[b] + steps[b]
-        fx, fy = world_to_body(sensed[S_COS, b], sensed[S_SIN, b], ref_vel[k, 0], ref_vel[k, 1])
-        out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref_rate[k]
-
-
-@jit
-def feedforward_twists(
-    row_base: IntArray,
-    steps: IntArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    sensed: FloatArray,
-    out: FloatArray,
-) -> None:
-    """:func:`feedforward_rows` for Python callers: the feed-forward twists (B, 3) into ``out``."""
-    feedforward_rows(row_base, steps, ref_vel, ref_rate, sensed, out)
-
-
-@jit
-def safe_wheel_commands(
-    action: FloatArray,
-    scale: FloatArray,
-    row_base: IntArray,
-    steps: IntArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    sensed: FloatArray,
-    layer: Any,
-    feedforward: FloatArray,
-    q: FloatArray,
-    raw: FloatArray,
-    qdot: FloatArray,
-    scales: FloatArray,
-    correction: FloatArray,
-    intervened: Any,
-) -> bool:
-    """``OmniTrackSafe-v0``'s wheel commands behind a velocity-only layer, for ``B`` robots.
-
-    Each robot's commanded twist ``a ⊙ scale`` and feed-forward twist (its reference velocity
-    at the current point in the body frame of its sensed heading, :func:`world_to_body`, and
-    the reference heading rate), then the layer's twist split and certificate
-    (:func:`~omni_gym.control.safety_kernels.certify_twists_compiled`).
-
-    Args:
-        action: Actions in ``[-1, 1]`` (B, 3).
-        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
-        row_base: Row of each robot's first reference point in the flat references (B,).
-        steps: Each robot's step count (B,).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_rate: Flat reference heading rates (R,).
-        sensed: The last sensed rows (``S_COS``, ``S_SIN`` are read).
-        layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
-        feedforward: Out: the feed-forward twists (B, 3).
-        q: Out: the four tasks' contributions (B, 4, n).
-        raw: Out: the unfiltered commands (B, n).
-        qdot: Out: the certified commands (B, n).
-        scales: Out: per-task scales (B, 4).
-        correction: Out: the corrections (B,).
-        intervened: Out: whether the layer changed the command (B,), bool.
-
-    Returns:
-        Whether every contribution was finite (if not, only ``feedforward`` and ``q`` were
-        written).
-    """
-    plv, pw, position_first, limit, strategy, neumaier = layer
-    command = np.empty((action.shape[0], 3))
-    for b in range(action.shape[0]):
-        for j in range(3):
-            command[b, j] = action[b, j] * scale[j]
-    feedforward_rows(row_base, steps, ref_vel, ref_rate, sensed, feedforward)
-    ok: bool = certify_twists_compiled(
-        command, feedforward, plv, pw, position_first, limit, strategy, neumaier, q, qdot,
-        scales, correction, intervened, raw,
-    )  # fmt: skip
-    return ok
-
-
-@jit
 def observe_start(
     poses: FloatArray,
     bias: FloatArray,
@@ -524,7 +407,7 @@ def step_constants(
 
 
 # ------------------------------------------------------------------------------------------
-# The safety layer's batched task splits (kept as they are for the control package)
+# The classical controller's batched task split
 # ------------------------------------------------------------------------------------------
 
 
@@ -542,9 +425,10 @@ def controller_contributions(
     """The tracking law's four tasks for a batch of robots, eqs. (30)-(33) or (36)-(39).
 
     ``J_lv⁺ R(φ)ᵀ ṙ_d``, ``J_lv⁺ R(φ)ᵀ K_r e_r``, ``J_w⁺ φ̇_d`` and ``J_w⁺ K_φ e_φ`` (the body-frame
-    rotation of the controller module's docstring), by priority. The matrix products go through
-    ``np.matmul`` on stacks of the operands :meth:`TrackingController.contributions` multiplies,
-    so every row equals it bit for bit.
+    rotation of the controller module's docstring), by priority: :func:`controller_products`,
+    whose matrix products go through ``np.matmul`` on stacks of the operands
+    :meth:`TrackingController.contributions` multiplies, so every row equals it bit for bit,
+    ordered by :func:`controller_tasks`.
 
     Args:
         pose: Measured poses ``(x, y, φ)``, (B, 3).
@@ -562,24 +446,139 @@ def controller_contributions(
     """
     phi = pose[:, 2]
     c, s = (np.cos(phi), np.sin(phi)) if cos_sin is None else cos_sin
-    rot_t = np.empty((len(phi), 2, 2))  # R(φ)ᵀ: world → body
-    rot_t[:, 0, 0] = c
-    rot_t[:, 0, 1] = s
-    rot_t[:, 1, 0] = -s
-    rot_t[:, 1, 1] = c
-    e_r = ref_position - pose[:, :2]
-    e_phi = wrap_angles(ref_heading - phi)
-    plv = robot.J_lv_pinv
-    pw = robot.J_w_pinv[:, 0]
-    body_ff = np.matmul(rot_t, ref_velocity[:, :, None])
-    body_fb = np.matmul(rot_t, np.matmul(gains.K_r_matrix, e_r[:, :, None]))
-    q_pos_ff = np.matmul(plv, body_ff)[:, :, 0]
-    q_pos_fb = np.matmul(plv, body_fb)[:, :, 0]
-    q_head_ff = pw * ref_rate[:, None]
-    q_head_fb = pw * (gains.K_phi * e_phi)[:, None]
-    rows = (
-        (q_pos_ff, q_pos_fb, q_head_ff, q_head_fb)
-        if position_first
-        else (q_head_ff, q_head_fb, q_pos_ff, q_pos_fb)
+    rows = np.arange(len(phi))
+    q_pos_ff, q_pos_fb, q_head = controller_products(
+        pose, c, s, rows, ref_position, ref_velocity, ref_heading, ref_rate, robot, gains
     )
-    return np.stack(rows, axis=1)
+    out = np.empty((len(phi), 4, robot.n_wheels))
+    controller_tasks(q_pos_ff, q_pos_fb, q_head, position_first, out)
+    return out
+
+
+def controller_products(
+    pose: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    rows: IntArray,
+    ref_pos: FloatArray,
+    ref_vel: FloatArray,
+    ref_heading: FloatArray,
+    ref_rate: FloatArray,
+    robot: OmniRobot,
+    gains: Gains,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The tracking law's contributions for a batch, before they are ordered by priority.
+
+    :func:`controller_operands` (compiled) for the elementwise part, then the matrix products
+    through ``np.matmul`` on stacks of the operands :meth:`TrackingController.contributions`
+    multiplies (numpy's BLAS fuses multiply-adds, so they stay numpy's to keep its bits).
+
+    Args:
+        pose: Measured poses ``(x, y, φ)`` (B, 3).
+        cos: ``cos φ`` (B,).
+        sin: ``sin φ`` (B,).
+        rows: Each robot's row in the reference arrays (B,).
+        ref_pos: Reference positions ``r_d`` (R, 2), world frame.
+        ref_vel: Reference velocities ``ṙ_d`` (R, 2), world frame.
+        ref_heading: Reference headings ``φ_d`` (R,).
+        ref_rate: Reference heading rates ``φ̇_d`` (R,).
+        robot: The robot model the controller assumes.
+        gains: ``K_r`` and ``K_φ``.
+
+    Returns:
+        ``J_lv⁺ R(φ)ᵀ ṙ_d`` (B, n), ``J_lv⁺ R(φ)ᵀ K_r e_r`` (B, n) and the heading tasks
+        ``J_w⁺ φ̇_d``, ``J_w⁺ K_φ e_φ`` (B, 2, n).
+    """
+    b = pose.shape[0]
+    rot_t = np.empty((b, 2, 2))  # R(φ)ᵀ: world → body
+    e_r, ref_v, q_head = np.empty((b, 2)), np.empty((b, 2)), np.empty((b, 2, robot.n_wheels))
+    controller_operands(
+        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, robot.J_w_pinv[:, 0],
+        gains.K_phi, rot_t, e_r, ref_v, q_head,
+    )  # fmt: skip
+    plv = robot.J_lv_pinv
+    body_ff = np.matmul(rot_t, ref_v[:, :, None])
+    body_fb = np.matmul(rot_t, np.matmul(gains.K_r_matrix, e_r[:, :, None]))
+    return np.matmul(plv, body_ff)[:, :, 0], np.matmul(plv, body_fb)[:, :, 0], q_head
+
+
+@jit
+def controller_operands(
+    pose: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    rows: IntArray,
+    ref_pos: FloatArray,
+    ref_vel: FloatArray,
+    ref_heading: FloatArray,
+    ref_rate: FloatArray,
+    pw: FloatArray,
+    k_phi: float,
+    rot_t: FloatArray,
+    e_r: FloatArray,
+    ref_v: FloatArray,
+    q_head: FloatArray,
+) -> None:
+    """The elementwise part of the tracking law for a batch: the operands of its products.
+
+    For robot ``b`` at reference row ``rows[b]``: ``R(φ)ᵀ`` (``cos φ``, ``sin φ`` given), the
+    position error ``e_r = r_d − r``, the reference velocity ``ṙ_d``, and the heading tasks
+    ``J_w⁺ φ̇_d`` and ``J_w⁺ (K_φ e_φ)`` with ``e_φ = wrap(φ_d − φ)``, as numpy computed them
+    element by element (:func:`controller_contributions` multiplies the rest with ``np.matmul``).
+
+    Args:
+        pose: Measured poses ``(x, y, φ)`` (B, 3).
+        cos: ``cos φ`` (B,).
+        sin: ``sin φ`` (B,).
+        rows: Each robot's row in the reference arrays (B,).
+        ref_pos: Reference positions (R, 2), world frame.
+        ref_vel: Reference velocities (R, 2), world frame.
+        ref_heading: Reference headings (R,).
+        ref_rate: Reference heading rates (R,).
+        pw: ``J_w⁺`` as a vector (n,).
+        k_phi: ``K_φ``.
+        rot_t: Out: ``R(φ)ᵀ`` (B, 2, 2).
+        e_r: Out: ``r_d − r`` (B, 2).
+        ref_v: Out: ``ṙ_d`` (B, 2).
+        q_head: Out: the heading feed-forward and feedback contributions (B, 2, n).
+    """
+    for b in range(pose.shape[0]):
+        k = rows[b]
+        c, s = cos[b], sin[b]
+        rot_t[b, 0, 0], rot_t[b, 0, 1], rot_t[b, 1, 0], rot_t[b, 1, 1] = c, s, -s, c
+        e_r[b, 0], e_r[b, 1] = ref_pos[k, 0] - pose[b, 0], ref_pos[k, 1] - pose[b, 1]
+        ref_v[b, 0], ref_v[b, 1] = ref_vel[k, 0], ref_vel[k, 1]
+        fb = k_phi * wrap_angle(ref_heading[k] - pose[b, 2])
+        for i in range(pw.shape[0]):
+            q_head[b, 0, i] = pw[i] * ref_rate[k]
+            q_head[b, 1, i] = pw[i] * fb
+
+
+@jit_inline
+def controller_task_rows(
+    q_pos_ff: FloatArray,
+    q_pos_fb: FloatArray,
+    q_head: FloatArray,
+    position_first: bool,
+    out: FloatArray,
+) -> None:
+    """The four tasks of every robot into ``out[b, 0:4]`` by priority (eqs. 30-33 or 36-39)."""
+    first, second = (0, 2) if position_first else (2, 0)
+    for b in range(out.shape[0]):
+        for i in range(out.shape[2]):
+            out[b, first, i] = q_pos_ff[b, i]
+            out[b, first + 1, i] = q_pos_fb[b, i]
+            out[b, second, i] = q_head[b, 0, i]
+            out[b, second + 1, i] = q_head[b, 1, i]
+
+
+@jit
+def controller_tasks(
+    q_pos_ff: FloatArray,
+    q_pos_fb: FloatArray,
+    q_head: FloatArray,
+    position_first: bool,
+    out: FloatArray,
+) -> None:
+    """:func:`controller_task_rows` for Python callers, ``out`` (B, 4, n)."""
+    controller_task_rows(q_pos_ff, q_pos_fb, q_head, position_first, out)

@@ -1,0 +1,230 @@
+"""What reaches the wheels, written once as compiled kernels over a batch of robots.
+
+The single env (a batch of one) and the vector env compute their wheel commands with these
+through :class:`~omni_gym.envs.core.TrackingCore`: ``OmniTrack-v0``'s ``IK·twist``
+(:func:`twist_wheel_commands`), ``OmniTrackSafe-v0``'s feed-forward twists
+(:func:`feedforward_rows`) and, behind a velocity-only layer with a scaling strategy, the whole
+certified command in one call (:func:`safe_wheel_commands`), and ``OmniTrackResidual-v0``'s
+stack of the controller's four tasks and the residual (:func:`residual_stack_rows`), certified
+in the same call (:func:`residual_wheel_commands`). A compiled call costs a dispatch that grows
+with its arguments, more than the arithmetic of a few robots, so each env's command is one
+call where it can be. With ``OMNI_GYM_JIT=0`` the same source runs interpreted, same bits.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from omni_gym.compiler import jit, jit_inline
+from omni_gym.control.safety_kernels import certify_finite_compiled, certify_twists_compiled
+from omni_gym.envs.step_math import S_COS, S_SIN, controller_task_rows, world_to_body
+from omni_gym.types import FloatArray, IntArray
+
+__all__ = [
+    "feedforward_rows",
+    "feedforward_twists",
+    "residual_stack_rows",
+    "residual_stacks",
+    "residual_wheel_commands",
+    "safe_wheel_commands",
+    "twist_wheel_commands",
+]
+
+
+@jit
+def twist_wheel_commands(
+    action: FloatArray, scale: FloatArray, ik: FloatArray, out: FloatArray
+) -> None:
+    """``OmniTrack-v0``'s wheel commands: ``IK · (a ⊙ scale)`` per robot, into ``out`` (B, n).
+
+    Each wheel's speed is the dot product of its IK row with the scaled twist, summed left to
+    right (the actuators clip it later).
+
+    Args:
+        action: Actions in ``[-1, 1]`` (B, 3).
+        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
+        ik: The model robot's inverse kinematics (n, 3), C-contiguous.
+        out: Destination (B, n).
+    """
+    for b in range(action.shape[0]):
+        vx, vy, w = (
+            action[b, 0] * scale[0],
+            action[b, 1] * scale[1],
+            action[b, 2] * scale[2],
+        )
+        for i in range(ik.shape[0]):
+            out[b, i] = ik[i, 0] * vx + ik[i, 1] * vy + ik[i, 2] * w
+
+
+@jit_inline
+def feedforward_rows(
+    row_base: IntArray,
+    steps: IntArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    out: FloatArray,
+) -> None:
+    """Every robot's feed-forward twist, robot ``b``'s into ``out[b]``.
+
+    Its reference velocity at the current point (row ``row_base[b] + steps[b]`` of the flat
+    references) in the body frame of its sensed heading (:func:`world_to_body` with ``cos φ``,
+    ``sin φ`` of ``sensed``), and the reference heading rate there.
+    """
+    for b in range(out.shape[0]):
+        k = row_base[b] + steps[b]
+        fx, fy = world_to_body(sensed[S_COS, b], sensed[S_SIN, b], ref_vel[k, 0], ref_vel[k, 1])
+        out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref_rate[k]
+
+
+@jit
+def feedforward_twists(
+    row_base: IntArray,
+    steps: IntArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    out: FloatArray,
+) -> None:
+    """:func:`feedforward_rows` for Python callers: the feed-forward twists (B, 3) into ``out``."""
+    feedforward_rows(row_base, steps, ref_vel, ref_rate, sensed, out)
+
+
+@jit
+def safe_wheel_commands(
+    action: FloatArray,
+    scale: FloatArray,
+    row_base: IntArray,
+    steps: IntArray,
+    ref_vel: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    layer: Any,
+    feedforward: FloatArray,
+    q: FloatArray,
+    raw: FloatArray,
+    qdot: FloatArray,
+    scales: FloatArray,
+    correction: FloatArray,
+    intervened: Any,
+) -> bool:
+    """``OmniTrackSafe-v0``'s wheel commands behind a velocity-only layer, for ``B`` robots.
+
+    Each robot's commanded twist ``a ⊙ scale`` and feed-forward twist (its reference velocity
+    at the current point in the body frame of its sensed heading, :func:`world_to_body`, and
+    the reference heading rate), then the layer's twist split and certificate
+    (:func:`~omni_gym.control.safety_kernels.certify_twists_compiled`).
+
+    Args:
+        action: Actions in ``[-1, 1]`` (B, 3).
+        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
+        row_base: Row of each robot's first reference point in the flat references (B,).
+        steps: Each robot's step count (B,).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_rate: Flat reference heading rates (R,).
+        sensed: The last sensed rows (``S_COS``, ``S_SIN`` are read).
+        layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
+        feedforward: Out: the feed-forward twists (B, 3).
+        q: Out: the four tasks' contributions (B, 4, n).
+        raw: Out: the unfiltered commands (B, n).
+        qdot: Out: the certified commands (B, n).
+        scales: Out: per-task scales (B, 4).
+        correction: Out: the corrections (B,).
+        intervened: Out: whether the layer changed the command (B,), bool.
+
+    Returns:
+        Whether every contribution was finite (if not, only ``feedforward`` and ``q`` were
+        written).
+    """
+    plv, pw, position_first, limit, strategy, neumaier = layer
+    command = np.empty((action.shape[0], 3))
+    for b in range(action.shape[0]):
+        for j in range(3):
+            command[b, j] = action[b, j] * scale[j]
+    feedforward_rows(row_base, steps, ref_vel, ref_rate, sensed, feedforward)
+    ok: bool = certify_twists_compiled(
+        command, feedforward, plv, pw, position_first, limit, strategy, neumaier, q, qdot,
+        scales, correction, intervened, raw,
+    )  # fmt: skip
+    return ok
+
+
+@jit_inline
+def residual_stack_rows(
+    q_pos_ff: FloatArray,
+    q_pos_fb: FloatArray,
+    q_head: FloatArray,
+    q_res: FloatArray,
+    position_first: bool,
+    out: FloatArray,
+) -> None:
+    """``OmniTrackResidual-v0``'s stacks (B, 5, n): the controller's four tasks, the residual.
+
+    The tasks by priority (:func:`~omni_gym.envs.step_math.controller_task_rows` of the
+    products of :func:`~omni_gym.envs.step_math.controller_products`), then the residual's
+    contribution ``q_res`` (B, n) at the lowest priority.
+    """
+    controller_task_rows(q_pos_ff, q_pos_fb, q_head, position_first, out)
+    for b in range(out.shape[0]):
+        for i in range(out.shape[2]):
+            out[b, 4, i] = q_res[b, i]
+
+
+@jit
+def residual_stacks(
+    q_pos_ff: FloatArray,
+    q_pos_fb: FloatArray,
+    q_head: FloatArray,
+    q_res: FloatArray,
+    position_first: bool,
+    out: FloatArray,
+) -> None:
+    """:func:`residual_stack_rows` for Python callers (the box and ``sns`` paths)."""
+    residual_stack_rows(q_pos_ff, q_pos_fb, q_head, q_res, position_first, out)
+
+
+@jit
+def residual_wheel_commands(
+    q_pos_ff: FloatArray,
+    q_pos_fb: FloatArray,
+    q_head: FloatArray,
+    q_res: FloatArray,
+    position_first: bool,
+    layer: Any,
+    q: FloatArray,
+    raw: FloatArray,
+    qdot: FloatArray,
+    scales: FloatArray,
+    correction: FloatArray,
+    intervened: Any,
+) -> bool:
+    """``OmniTrackResidual-v0``'s wheel commands behind a velocity-only layer, for ``B`` robots.
+
+    :func:`residual_stack_rows` into ``q``, then the layer's velocity-only certificate of the
+    stacks (:func:`~omni_gym.control.safety_kernels.certify_finite_compiled`).
+
+    Args:
+        q_pos_ff: ``J_lv⁺ R(φ)ᵀ ṙ_d`` (B, n).
+        q_pos_fb: ``J_lv⁺ R(φ)ᵀ K_r e_r`` (B, n).
+        q_head: The heading tasks (B, 2, n).
+        q_res: The residual's contribution (B, n).
+        position_first: The controller's priority.
+        layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
+        q: Out: the stacks (B, 5, n).
+        raw: Out: the unfiltered commands (B, n).
+        qdot: Out: the certified commands (B, n).
+        scales: Out: per-task scales (B, 5).
+        correction: Out: the corrections (B,).
+        intervened: Out: whether the layer changed the command (B,), bool.
+
+    Returns:
+        Whether every contribution was finite (if not, only ``q`` was written).
+    """
+    limit, strategy, neumaier = layer[3], layer[4], layer[5]
+    residual_stack_rows(q_pos_ff, q_pos_fb, q_head, q_res, position_first, q)
+    ok: bool = certify_finite_compiled(
+        q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
+    )
+    return ok
