@@ -254,7 +254,7 @@ class BatchOmniPhysics:
         walled = self._walled
         try:
             status = free_periods(
-                k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
+                *k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
                 self._backup, self.contact_free_fast_path, saturated,
             )  # fmt: skip
             if status >= 0 and len(world.members):  # free robots leave the space

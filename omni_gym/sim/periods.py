@@ -68,7 +68,11 @@ STEP_BAD_COMMAND = -2
 
 @jit
 def free_periods(
-    k: KernelConstants,
+    scalars: FloatArray,
+    wheels: FloatArray,
+    kinv: FloatArray,
+    wmat: FloatArray,
+    ops: FloatArray,
     cmd: FloatArray,
     pos: FloatArray,
     vel: FloatArray,
@@ -89,7 +93,13 @@ def free_periods(
     (``x += v h``, then ``v += (0 + F/m) h``).
 
     Args:
-        k: The robots' kernel constants.
+        scalars: The robots' kernel constants (:class:`KernelConstants`), field by field (the
+            caller passes ``*k``): numba types a record of arrays in Python on every call, which
+            costs more than typing its five arrays.
+        wheels: ``KernelConstants.wheels``.
+        kinv: ``KernelConstants.kinv``.
+        wmat: ``KernelConstants.wmat``.
+        ops: ``KernelConstants.ops``.
         cmd: Commanded wheel speeds ``(N, n)`` (rad/s).
         pos: Poses ``(N, 3)``, updated for the free robots (as are the next three).
         vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``.
@@ -111,7 +121,8 @@ def free_periods(
         robot's state became non-finite; ``STEP_BAD_COMMAND - r`` if robot ``r``'s command is
         NaN or infinite (checked before anything changes).
     """
-    s = k.scalars
+    k = KernelConstants(scalars, wheels, kinv, wmat, ops)
+    s = scalars
     n = q.shape[1]
     for r in range(cmd.shape[0]):
         for i in range(n):
