@@ -491,15 +491,18 @@ def controller_products(
     """
     b = pose.shape[0]
     rot_t = np.empty((b, 2, 2))  # R(φ)ᵀ: world → body
-    e_r, ref_v, q_head = np.empty((b, 2)), np.empty((b, 2)), np.empty((b, 2, robot.n_wheels))
+    # The world-frame vectors R(φ)ᵀ turns, ṙ_d and K_r e_r, stacked (2, B, 2, 1): one np.matmul
+    # turns both and one more maps both by J_lv⁺, each (2, 2)·(2, 1) and (n, 2)·(2, 1) product
+    # still its own BLAS call on the same operands (numpy loops over the stacked axes).
+    world = np.empty((2, b, 2, 1))
+    e_r, q_head = np.empty((b, 2)), np.empty((b, 2, robot.n_wheels))
     controller_operands(
         pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, robot.J_w_pinv[:, 0],
-        gains.K_phi, rot_t, e_r, ref_v, q_head,
+        gains.K_phi, rot_t, e_r, world[0, :, :, 0], q_head,
     )  # fmt: skip
-    plv = robot.J_lv_pinv
-    body_ff = np.matmul(rot_t, ref_v[:, :, None])
-    body_fb = np.matmul(rot_t, np.matmul(gains.K_r_matrix, e_r[:, :, None]))
-    return np.matmul(plv, body_ff)[:, :, 0], np.matmul(plv, body_fb)[:, :, 0], q_head
+    np.matmul(gains.K_r_matrix, e_r[:, :, None], out=world[1])
+    q_pos = np.matmul(robot.J_lv_pinv, np.matmul(rot_t, world))
+    return q_pos[0, :, :, 0], q_pos[1, :, :, 0], q_head
 
 
 @jit
