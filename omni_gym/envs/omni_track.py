@@ -33,7 +33,15 @@ from omni_gym.envs.spec import (
     action_scales,
     env_spaces,
 )
-from omni_gym.envs.step_math import S_E_HEADING, S_E_POS, S_POSITION, S_RATE, S_REWARD
+from omni_gym.envs.step_math import (
+    S_CLIP,
+    S_E_HEADING,
+    S_E_POS,
+    S_HEADING,
+    S_POSITION,
+    S_RATE,
+    S_REWARD,
+)
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.physics import OmniPhysics
 from omni_gym.types import FloatArray, ObsArray
@@ -54,6 +62,9 @@ __all__ = [
 
 #: The one robot of the single env's core.
 _ONLY = np.zeros(1, dtype=np.int64)
+#: The reward terms' names, in the order of the sensed rows ``S_POSITION`` … ``S_RATE`` (a
+#: dict display of them costs a third of ``dict(zip(...))`` in every step).
+_POSITION, _HEADING, _CLIP, _RATE = REWARD_TERMS
 
 
 class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
@@ -283,7 +294,12 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             "wall_contact": wall,
             "cost": 1.0 if (clipped or wall) else 0.0,
             "action_clipped": action_clipped,
-            "reward_terms": dict(zip(REWARD_TERMS, col[S_POSITION : S_RATE + 1], strict=True)),
+            "reward_terms": {
+                _POSITION: col[S_POSITION],
+                _HEADING: col[S_HEADING],
+                _CLIP: col[S_CLIP],
+                _RATE: col[S_RATE],
+            },
         }
         if safety is not None:
             info["safety"] = {
