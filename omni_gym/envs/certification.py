@@ -68,11 +68,6 @@ class SafetyCommands:
     _flat_vel: FloatArray
     _flat_heading: FloatArray
     _flat_rate: FloatArray
-    # Scratch of the safe env's kernels, written and read within one call.
-    _ff: FloatArray
-    _twist_q: FloatArray
-    _stack_q: FloatArray
-    _raw: FloatArray
 
     # The names the certification code reads (rows of the core's sensed array).
     @property
@@ -115,10 +110,7 @@ class SafetyCommands:
             if box is None and layer.strategy != "sns":
                 return self._certify_twists(a, layer)
             scaled = a * self._action_scale
-            ff = self._ff
-            feedforward_twists(
-                self._row_base, self._step_count, self._flat_vel, self._flat_rate, self._sensed, ff
-            )
+            ff = self._feedforwards()
             if box is not None and not kw:
                 q = layer.twist_contributions_batch(scaled, ff)
                 return self._certify_in_boxes(layer.task_names, q, box, full)
@@ -136,21 +128,20 @@ class SafetyCommands:
         residual = a * self._residual_scale
         q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
         names = (*self.controller.task_names, "residual")
-        q = self._stack_q
+        parts = (q_pos_ff, q_pos_fb, q_head, q_res, self._position_first)
         if box is None and layer.strategy != "sns":
             n = self.num_envs
             qdot, scales = np.empty((n, self._n)), np.empty((n, 5))
             correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
             with quiet_overflow():
                 ok = residual_wheel_commands(
-                    q_pos_ff, q_pos_fb, q_head, q_res, self._position_first,
-                    layer.kernel_operands(), q, self._raw, qdot, scales, correction, intervened,
-                )  # fmt: skip
+                    *parts, layer.kernel_operands(), qdot, scales, correction, intervened
+                )
             if not ok:  # a non-finite contribution: the layer's own check names it
-                layer.certify_stacks(q)
+                layer.certify_stacks(self._residual_stacks(parts))
                 raise AssertionError("the compiled certificate refused finite contributions")
             return qdot, self._safety_info(names, scales, correction, intervened)
-        residual_stacks(q_pos_ff, q_pos_fb, q_head, q_res, self._position_first, q)
+        q = self._residual_stacks(parts)
         if box is not None and not kw:
             return self._certify_in_boxes(names, q, box, full)
         if kw:
@@ -179,13 +170,30 @@ class SafetyCommands:
         with quiet_overflow():
             ok = safe_wheel_commands(
                 a, self._action_scale, self._row_base, self._step_count, self._flat_vel,
-                self._flat_rate, self._sensed, layer.kernel_operands(), self._ff,
-                self._twist_q, self._raw, qdot, scales, correction, intervened,
+                self._flat_rate, self._sensed, layer.kernel_operands(), qdot, scales,
+                correction, intervened,
             )  # fmt: skip
         if not ok:  # a non-finite contribution: the layer's own checks name it
-            layer.certify_stacks(layer.twist_contributions_batch(a * self._action_scale, self._ff))
+            ff = self._feedforwards()
+            layer.certify_stacks(layer.twist_contributions_batch(a * self._action_scale, ff))
             raise AssertionError("the compiled certificate refused finite contributions")
         return qdot, self._safety_info(layer.task_names, scales, correction, intervened)
+
+    def _feedforwards(self) -> FloatArray:
+        """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
+        ff = np.empty((self.num_envs, 3))
+        feedforward_twists(
+            self._row_base, self._step_count, self._flat_vel, self._flat_rate, self._sensed, ff
+        )
+        return ff
+
+    def _residual_stacks(
+        self, parts: tuple[FloatArray, FloatArray, FloatArray, FloatArray, bool]
+    ) -> FloatArray:
+        """The residual env's stacks (B, 5, n) of the controller's products and the residual."""
+        q = np.empty((self.num_envs, 5, self._n))
+        residual_stacks(*parts, q)
+        return q
 
     def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
         """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""

@@ -102,9 +102,6 @@ def safe_wheel_commands(
     ref_rate: FloatArray,
     sensed: FloatArray,
     layer: Any,
-    feedforward: FloatArray,
-    q: FloatArray,
-    raw: FloatArray,
     qdot: FloatArray,
     scales: FloatArray,
     correction: FloatArray,
@@ -126,19 +123,20 @@ def safe_wheel_commands(
         ref_rate: Flat reference heading rates (R,).
         sensed: The last sensed rows (``S_COS``, ``S_SIN`` are read).
         layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
-        feedforward: Out: the feed-forward twists (B, 3).
-        q: Out: the four tasks' contributions (B, 4, n).
-        raw: Out: the unfiltered commands (B, n).
         qdot: Out: the certified commands (B, n).
         scales: Out: per-task scales (B, 4).
         correction: Out: the corrections (B,).
         intervened: Out: whether the layer changed the command (B,), bool.
 
     Returns:
-        Whether every contribution was finite (if not, only ``feedforward`` and ``q`` were
-        written).
+        Whether every contribution was finite (if not, nothing was written; the caller names
+        the bad value with the layer's own checks).
     """
     plv, pw, position_first, limit, strategy, neumaier = layer
+    # The intermediates live in the kernel (arguments cost more to pass than to allocate here).
+    feedforward = np.empty((action.shape[0], 3))
+    q = np.empty((action.shape[0], 4, plv.shape[0]))
+    raw = np.empty((action.shape[0], plv.shape[0]))
     command = np.empty((action.shape[0], 3))
     for b in range(action.shape[0]):
         for j in range(3):
@@ -193,8 +191,6 @@ def residual_wheel_commands(
     q_res: FloatArray,
     position_first: bool,
     layer: Any,
-    q: FloatArray,
-    raw: FloatArray,
     qdot: FloatArray,
     scales: FloatArray,
     correction: FloatArray,
@@ -202,8 +198,8 @@ def residual_wheel_commands(
 ) -> bool:
     """``OmniTrackResidual-v0``'s wheel commands behind a velocity-only layer, for ``B`` robots.
 
-    :func:`residual_stack_rows` into ``q``, then the layer's velocity-only certificate of the
-    stacks (:func:`~omni_gym.control.safety_kernels.certify_finite_compiled`).
+    :func:`residual_stack_rows`, then the layer's velocity-only certificate of the stacks
+    (:func:`~omni_gym.control.safety_kernels.certify_finite_compiled`).
 
     Args:
         q_pos_ff: ``J_lv⁺ R(φ)ᵀ ṙ_d`` (B, n).
@@ -212,17 +208,18 @@ def residual_wheel_commands(
         q_res: The residual's contribution (B, n).
         position_first: The controller's priority.
         layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
-        q: Out: the stacks (B, 5, n).
-        raw: Out: the unfiltered commands (B, n).
         qdot: Out: the certified commands (B, n).
         scales: Out: per-task scales (B, 5).
         correction: Out: the corrections (B,).
         intervened: Out: whether the layer changed the command (B,), bool.
 
     Returns:
-        Whether every contribution was finite (if not, only ``q`` was written).
+        Whether every contribution was finite (if not, nothing was written; the caller names
+        the bad value with the layer's own check of :func:`residual_stacks`).
     """
     limit, strategy, neumaier = layer[3], layer[4], layer[5]
+    q = np.empty((q_res.shape[0], 5, q_res.shape[1]))
+    raw = np.empty(q_res.shape)
     residual_stack_rows(q_pos_ff, q_pos_fb, q_head, q_res, position_first, q)
     ok: bool = certify_finite_compiled(
         q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw

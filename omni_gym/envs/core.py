@@ -82,13 +82,11 @@ class Sensed:
     ``terms`` holds the reward terms as rows ``(4, N)``, in the order of
     :data:`~omni_gym.envs.spec.REWARD_TERMS`; ``rows`` is the kernel's whole ``sensed`` array
     (rows ``step_math.S_*``), of which ``e_pos``, ``e_heading``, ``terms`` and ``reward`` are
-    views.
+    views (``terms`` and ``reward`` taken when read: the single env reads ``rows`` only).
     """
 
     e_pos: FloatArray
     e_heading: FloatArray
-    terms: FloatArray
-    reward: FloatArray
     terminated: BoolArray
     obs: ObsBatch
     applied: FloatArray
@@ -98,6 +96,18 @@ class Sensed:
     slip: FloatArray
     rows: FloatArray
     torque_saturated: FloatArray
+
+    @property
+    def terms(self) -> FloatArray:
+        """The reward terms, rows ``(4, N)``."""
+        view: FloatArray = self.rows[S_POSITION : S_RATE + 1]
+        return view
+
+    @property
+    def reward(self) -> FloatArray:
+        """The rewards ``(N,)``, the sums of the terms."""
+        view: FloatArray = self.rows[S_REWARD]
+        return view
 
 
 class TrackingCore(SafetyCommands):
@@ -360,8 +370,6 @@ class TrackingCore(SafetyCommands):
         return Sensed(
             self._e_pos,
             self._e_heading,
-            sensed[S_POSITION : S_RATE + 1],
-            sensed[S_REWARD],
             terminated,
             obs,
             phys.last_applied_cmd,
@@ -460,13 +468,8 @@ class TrackingCore(SafetyCommands):
         self._flat_rate = self._ref_rate.reshape(rows)
 
     def _compiled_constants(self) -> None:
-        """The constants of the step kernels, derived from the config, and their scratch."""
+        """The constants of the step kernels, derived from the config."""
         cfg = self.config
-        # What the safe and residual envs' kernels write and the core reads only within the call.
-        self._ff = np.empty((self.num_envs, 3))
-        self._twist_q = np.empty((self.num_envs, 4, self._n))
-        self._stack_q = np.empty((self.num_envs, 5, self._n))
-        self._raw = np.empty((self.num_envs, self._n))
         self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
         w = cfg.reward_weights
         self._consts = step_constants(

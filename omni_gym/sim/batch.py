@@ -57,6 +57,9 @@ def check_num_envs(num_envs: int) -> int:
     return int(num_envs)
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArray:
     """``value`` as a float64 ``(rows, width)`` array, or ``ValueError`` naming ``name``."""
     try:
@@ -247,7 +250,14 @@ class BatchOmniPhysics:
                 simulation diverges; the robots' state is then unchanged (robots near a wall
                 lose only their contact history).
         """
-        cmd = _float_rows(wheel_cmd, self.num_envs, self.n_wheels, "wheel_cmd")
+        cmd = wheel_cmd
+        if not (
+            type(cmd) is np.ndarray
+            and cmd.dtype == _FLOAT64
+            and cmd.shape == self._q.shape
+            and cmd.flags.c_contiguous
+        ):  # the envs' commands are such arrays already
+            cmd = _float_rows(wheel_cmd, self.num_envs, self.n_wheels, "wheel_cmd")
         k, world = self._kernel, self._world
         u, clipped, contact = self._u_next, self._clipped_next, self._contact_next
         saturated = self._saturated_next
