@@ -354,11 +354,13 @@ class TrackingCore(SafetyCommands):
         sensed = np.empty((SENSED_ROWS, n))
         terminated = np.empty(n, dtype=bool)
         obs = np.empty((n, self._obs_dim), dtype=np.float32)
+        slip = np.empty((n, self._n))
+        wheel_rows, vel = phys.slip_operands()
         post_step(
             self._poses, self._bias, self._noise_draws(rngs), wheels, np.ascontiguousarray(cmd),
             a, prev, self._prev_action, self._row_base, self._step_count, self._points_row,
             self._flat_pos, self._flat_heading, self._flat_vel, self._flat_rate, self._consts,
-            sensed, terminated, obs,
+            wheel_rows, vel, sensed, terminated, obs, slip,
         )  # fmt: skip
         self._sensed = sensed
         self._e_pos, self._e_heading = sensed[S_E_POS], sensed[S_E_HEADING]
@@ -376,7 +378,7 @@ class TrackingCore(SafetyCommands):
             wheels,
             clipped,
             phys.wall_contact,
-            phys.wheel_slip_m_s,
+            slip,
             sensed,
             phys.torque_saturated_share,
         )

@@ -32,6 +32,7 @@ import numpy as np
 from omni_gym.compiler import jit, jit_inline
 from omni_gym.control.controller import Gains
 from omni_gym.model.robot import OmniRobot
+from omni_gym.sim.periods import slip_rows
 from omni_gym.types import Float32Array, FloatArray, IntArray
 
 TWO_PI = 2.0 * math.pi
@@ -314,14 +315,18 @@ def post_step(
     ref_vel: FloatArray,
     ref_rate: FloatArray,
     consts: FloatArray,
+    wheel_rows: FloatArray,
+    vel: FloatArray,
     sensed: FloatArray,
     terminated: Any,
     obs: Float32Array,
+    slip: FloatArray,
 ) -> None:
     """Everything an env computes after the physics, for ``B`` robots.
 
     :func:`errors_rows`, :func:`measure_rows`, :func:`reward_rows`, the termination (``e_pos``
-    beyond ``consts[C_MAX_ERROR]``) and :func:`observe_rows`.
+    beyond ``consts[C_MAX_ERROR]``), :func:`observe_rows` and the physics' wheel slip
+    (:func:`~omni_gym.sim.periods.slip_rows`).
 
     Args:
         poses: True poses (B, 3).
@@ -342,12 +347,17 @@ def post_step(
         ref_vel: Flat reference velocities (R, 2).
         ref_rate: Flat reference heading rates (R,).
         consts: :func:`step_constants`.
+        wheel_rows: The physics' kernel constants' wheel rows
+            (:meth:`~omni_gym.sim.batch.BatchOmniPhysics.slip_operands`).
+        vel: The true world velocities (B, 3) (likewise).
         sensed: Out: ``(SENSED_ROWS, B)``, rows ``S_*``.
         terminated: Out: whether ``e_pos`` exceeds the termination error (B,), bool.
         obs: Out: observations, float32 (B, obs_dim).
+        slip: Out: every wheel's slip (B, n), m/s.
     """
     row = np.empty(obs.shape[1])
     flat = row_base + steps
+    slip_rows(wheel_rows, poses, vel, wheels, slip)
     max_err = consts[C_MAX_ERROR]
     errors_rows(poses, flat, ref_pos, ref_heading, sensed)
     measure_rows(poses, bias, noise, consts, sensed)

@@ -361,6 +361,15 @@ class BatchOmniPhysics:
         contact_slip(self._kernel.wheels, self._pos, self._vel, self._q, slip)
         return slip
 
+    def slip_operands(self) -> tuple[FloatArray, FloatArray]:
+        """What a compiled reader needs besides the poses and wheel speeds for the slip.
+
+        The kernel constants' wheel rows and the world velocities ``(N, 3)`` (the state
+        itself, not a copy: read it, never write it), the operands of
+        :func:`~omni_gym.sim.periods.slip_rows`, which gives :attr:`wheel_slip_m_s`.
+        """
+        return self._kernel.wheels, self._vel
+
     @property
     def integral_torques_nm(self) -> FloatArray:
         """PI integrator states ``y`` (N·m), (N, n)."""

@@ -12,7 +12,8 @@ batch of robots ``(N, n)`` for
   integrates with the contacts (:mod:`omni_gym.sim.world`), and :func:`read_back` to copy its
   state records back and flag the contacts;
 - :func:`restore_backup`: the state before a period that diverged;
-- :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``.
+- :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``
+  (:func:`slip_rows`, which the envs' post-step kernel inlines too).
 
 Compiled like the substep (:mod:`omni_gym.compiler`); the same source runs interpreted with
 ``OMNI_GYM_JIT=0`` and gives the same bits.
@@ -24,7 +25,7 @@ import math
 
 import numpy as np
 
-from omni_gym.compiler import jit
+from omni_gym.compiler import jit, jit_inline
 from omni_gym.sim.constants import (
     ACCEL_BOUND,
     BOX_A,
@@ -55,6 +56,7 @@ __all__ = [
     "free_periods",
     "read_back",
     "restore_backup",
+    "slip_rows",
     "walled_substep",
 ]
 
@@ -301,14 +303,15 @@ def read_back(
             contact[r] = True
 
 
-@jit
-def contact_slip(
+@jit_inline
+def slip_rows(
     wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
 ) -> None:
     """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
 
     The rim speed ahead of the contact point along the wheel's constrained direction; a rolling
-    wheel's is zero up to roundoff, a sliding one's is its speed over the floor.
+    wheel's is zero up to roundoff, a sliding one's is its speed over the floor. Inlined by
+    :func:`contact_slip` and by the envs' post-step kernel.
 
     Args:
         wheels: The per-wheel rows of the robots' kernel constants (``KernelConstants.wheels``;
@@ -328,3 +331,11 @@ def contact_slip(
         for i in range(n):
             contact = wheels[W_GX, i] * bx + wheels[W_GY, i] * by + wheels[W_GW, i] * w
             out[r, i] = wheels[W_RIM, i] * q[r, i] - contact
+
+
+@jit
+def contact_slip(
+    wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
+) -> None:
+    """:func:`slip_rows` for Python callers (:attr:`BatchOmniPhysics.wheel_slip_m_s`)."""
+    slip_rows(wheels, pos, vel, q, out)
