@@ -3,11 +3,12 @@
 :class:`SafetyCommands` is the part of :class:`~omni_gym.envs.core.TrackingCore` that turns
 the checked actions of ``OmniTrackSafe-v0`` and ``OmniTrackResidual-v0`` into certified wheel
 commands and the layer's batched report (``task_names``, ``scales``, ``intervened``,
-``correction``; with the acceleration box also ``bounds``). The common case, the safe env
-behind a velocity-only layer with a scaling strategy, is one compiled call for the whole batch
-(:func:`~omni_gym.envs.step_math.safe_wheel_commands`); boxes, ``sns`` and the residual env's
-stacks go through the layer's batched certificate
-(:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) or, for ``sns``, the single
+``correction``; with the acceleration box also ``bounds``). The common case, a velocity-only
+layer with a scaling strategy, is one compiled call for the whole batch
+(:func:`~omni_gym.envs.command_math.safe_wheel_commands`; the residual env's after the
+controller's products, :func:`~omni_gym.envs.command_math.residual_wheel_commands`); in boxes
+the stacks go through the layer's batched certificate
+(:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) and ``sns`` through the single
 layer per robot. It reads the core's arrays under their former names (``_measured``, ``_cos``,
 ``_sin``, ``_flat_*``).
 """
