@@ -17,7 +17,9 @@ compiles without fast-math), so results do not depend on the switch nor on the b
 leaderboard records.
 
 :func:`controller_contributions` is the classical controller's task split for a batch (the
-residual env's first four tasks).
+residual env's first four tasks): its elementwise part compiled, its matrix products numpy's.
+What reaches the wheels (the direct env's ``IK·twist``, the safe env's certificate, the
+residual env's stack) is :mod:`omni_gym.envs.command_math`.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import numpy as np
 from omni_gym.compiler import jit, jit_inline
 from omni_gym.control.controller import Gains
 from omni_gym.model.robot import OmniRobot
+from omni_gym.sim.periods import slip_rows
 from omni_gym.types import Float32Array, FloatArray, IntArray
 
 TWO_PI = 2.0 * math.pi
@@ -52,6 +55,10 @@ SENSED_ROWS = 12
 __all__ = [
     "SENSED_ROWS",
     "controller_contributions",
+    "controller_operands",
+    "controller_products",
+    "controller_task_rows",
+    "controller_tasks",
     "errors_rows",
     "measure_rows",
     "observe_rows",
@@ -59,7 +66,6 @@ __all__ = [
     "post_step",
     "reward_rows",
     "step_constants",
-    "twist_wheel_commands",
     "wrap_angle",
     "wrap_angles",
 ]
@@ -87,6 +93,15 @@ def wrap_angles(angle: FloatArray) -> FloatArray:
     for i in range(angle.shape[0]):
         out[i] = wrap_angle(angle[i])
     return out
+
+
+@jit_inline
+def world_to_body(c: float, s: float, x: float, y: float) -> tuple[float, float]:
+    """The world-frame vector ``(x, y)`` in the body frame at heading ``φ``: ``R(φ)ᵀ (x, y)``.
+
+    ``c``, ``s`` are ``cos φ``, ``sin φ``; the components are ``c·x + s·y`` and ``−s·x + c·y``.
+    """
+    return c * x + s * y, -s * x + c * y
 
 
 @jit_inline
@@ -211,14 +226,14 @@ def observe_rows(
         col_w = 3 + 3 * n_pts
         for j in range(n_pts):
             p = k + points[j]
-            ex, ey = ref_pos[p, 0] - x, ref_pos[p, 1] - y
+            bx, by = world_to_body(cb, sb, ref_pos[p, 0] - x, ref_pos[p, 1] - y)
             col = 0 if j == 0 else 3 + 3 * j
-            row[col] = (cb * ex + sb * ey) * inv_p
-            row[col + 1] = (-sb * ex + cb * ey) * inv_p
+            row[col] = bx * inv_p
+            row[col + 1] = by * inv_p
             row[col + 2] = wrap_angle(ref_heading[p] - phi) * inv_pi
-        vx, vy = ref_vel[k, 0], ref_vel[k, 1]
-        row[3] = (cb * vx + sb * vy) * inv_v
-        row[4] = (-sb * vx + cb * vy) * inv_v
+        bx, by = world_to_body(cb, sb, ref_vel[k, 0], ref_vel[k, 1])
+        row[3] = bx * inv_v
+        row[4] = by * inv_v
         row[5] = ref_rate[k] / consts[C_MAX_RATE]
         inv_lim = consts[C_INV_LIMIT]
         for i in range(nw):
@@ -235,31 +250,6 @@ def observe_rows(
 # ------------------------------------------------------------------------------------------
 # The batch kernels
 # ------------------------------------------------------------------------------------------
-
-
-@jit
-def twist_wheel_commands(
-    action: FloatArray, scale: FloatArray, ik: FloatArray, out: FloatArray
-) -> None:
-    """``OmniTrack-v0``'s wheel commands: ``IK · (a ⊙ scale)`` per robot, into ``out`` (B, n).
-
-    Each wheel's speed is the dot product of its IK row with the scaled twist, summed left to
-    right (the actuators clip it later).
-
-    Args:
-        action: Actions in ``[-1, 1]`` (B, 3).
-        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
-        ik: The model robot's inverse kinematics (n, 3), C-contiguous.
-        out: Destination (B, n).
-    """
-    for b in range(action.shape[0]):
-        vx, vy, w = (
-            action[b, 0] * scale[0],
-            action[b, 1] * scale[1],
-            action[b, 2] * scale[2],
-        )
-        for i in range(ik.shape[0]):
-            out[b, i] = ik[i, 0] * vx + ik[i, 1] * vy + ik[i, 2] * w
 
 
 @jit
@@ -317,21 +307,26 @@ def post_step(
     action: FloatArray,
     prev: FloatArray,
     obs_prev: FloatArray,
-    flat: IntArray,
+    row_base: IntArray,
+    steps: IntArray,
     points: IntArray,
     ref_pos: FloatArray,
     ref_heading: FloatArray,
     ref_vel: FloatArray,
     ref_rate: FloatArray,
     consts: FloatArray,
+    wheel_rows: FloatArray,
+    vel: FloatArray,
     sensed: FloatArray,
     terminated: Any,
     obs: Float32Array,
+    slip: FloatArray,
 ) -> None:
     """Everything an env computes after the physics, for ``B`` robots.
 
     :func:`errors_rows`, :func:`measure_rows`, :func:`reward_rows`, the termination (``e_pos``
-    beyond ``consts[C_MAX_ERROR]``) and :func:`observe_rows`.
+    beyond ``consts[C_MAX_ERROR]``), :func:`observe_rows` and the physics' wheel slip
+    (:func:`~omni_gym.sim.periods.slip_rows`).
 
     Args:
         poses: True poses (B, 3).
@@ -343,18 +338,26 @@ def post_step(
         prev: The previous actions (B, 3), for the command-rate term.
         obs_prev: The previous actions the observations show (``action``, zero where a robot
             was just reset).
-        flat: Row of each robot's current reference point in the flat references (B,).
+        row_base: Row of each robot's first reference point in the flat references (B,).
+        steps: Each robot's step count (B,): its current reference point is at row
+            ``row_base + steps``.
         points: Offsets of the current and look-ahead points.
         ref_pos: Flat reference positions (R, 2).
         ref_heading: Flat reference headings (R,).
         ref_vel: Flat reference velocities (R, 2).
         ref_rate: Flat reference heading rates (R,).
         consts: :func:`step_constants`.
+        wheel_rows: The physics' kernel constants' wheel rows
+            (:meth:`~omni_gym.sim.batch.BatchOmniPhysics.slip_operands`).
+        vel: The true world velocities (B, 3) (likewise).
         sensed: Out: ``(SENSED_ROWS, B)``, rows ``S_*``.
         terminated: Out: whether ``e_pos`` exceeds the termination error (B,), bool.
         obs: Out: observations, float32 (B, obs_dim).
+        slip: Out: every wheel's slip (B, n), m/s.
     """
     row = np.empty(obs.shape[1])
+    flat = row_base + steps
+    slip_rows(wheel_rows, poses, vel, wheels, slip)
     max_err = consts[C_MAX_ERROR]
     errors_rows(poses, flat, ref_pos, ref_heading, sensed)
     measure_rows(poses, bias, noise, consts, sensed)
@@ -414,7 +417,7 @@ def step_constants(
 
 
 # ------------------------------------------------------------------------------------------
-# The safety layer's batched task splits (kept as they are for the control package)
+# The classical controller's batched task split
 # ------------------------------------------------------------------------------------------
 
 
@@ -432,9 +435,10 @@ def controller_contributions(
     """The tracking law's four tasks for a batch of robots, eqs. (30)-(33) or (36)-(39).
 
     ``J_lv⁺ R(φ)ᵀ ṙ_d``, ``J_lv⁺ R(φ)ᵀ K_r e_r``, ``J_w⁺ φ̇_d`` and ``J_w⁺ K_φ e_φ`` (the body-frame
-    rotation of the controller module's docstring), by priority. The matrix products go through
-    ``np.matmul`` on stacks of the operands :meth:`TrackingController.contributions` multiplies,
-    so every row equals it bit for bit.
+    rotation of the controller module's docstring), by priority: :func:`controller_products`,
+    whose matrix products go through ``np.matmul`` on stacks of the operands
+    :meth:`TrackingController.contributions` multiplies, so every row equals it bit for bit,
+    ordered by :func:`controller_tasks`.
 
     Args:
         pose: Measured poses ``(x, y, φ)``, (B, 3).
@@ -452,24 +456,142 @@ def controller_contributions(
     """
     phi = pose[:, 2]
     c, s = (np.cos(phi), np.sin(phi)) if cos_sin is None else cos_sin
-    rot_t = np.empty((len(phi), 2, 2))  # R(φ)ᵀ: world → body
-    rot_t[:, 0, 0] = c
-    rot_t[:, 0, 1] = s
-    rot_t[:, 1, 0] = -s
-    rot_t[:, 1, 1] = c
-    e_r = ref_position - pose[:, :2]
-    e_phi = wrap_angles(ref_heading - phi)
-    plv = robot.J_lv_pinv
-    pw = robot.J_w_pinv[:, 0]
-    body_ff = np.matmul(rot_t, ref_velocity[:, :, None])
-    body_fb = np.matmul(rot_t, np.matmul(gains.K_r_matrix, e_r[:, :, None]))
-    q_pos_ff = np.matmul(plv, body_ff)[:, :, 0]
-    q_pos_fb = np.matmul(plv, body_fb)[:, :, 0]
-    q_head_ff = pw * ref_rate[:, None]
-    q_head_fb = pw * (gains.K_phi * e_phi)[:, None]
-    rows = (
-        (q_pos_ff, q_pos_fb, q_head_ff, q_head_fb)
-        if position_first
-        else (q_head_ff, q_head_fb, q_pos_ff, q_pos_fb)
+    rows = np.arange(len(phi))
+    q_pos_ff, q_pos_fb, q_head = controller_products(
+        pose, c, s, rows, ref_position, ref_velocity, ref_heading, ref_rate, robot, gains
     )
-    return np.stack(rows, axis=1)
+    out = np.empty((len(phi), 4, robot.n_wheels))
+    controller_tasks(q_pos_ff, q_pos_fb, q_head, position_first, out)
+    return out
+
+
+def controller_products(
+    pose: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    rows: IntArray,
+    ref_pos: FloatArray,
+    ref_vel: FloatArray,
+    ref_heading: FloatArray,
+    ref_rate: FloatArray,
+    robot: OmniRobot,
+    gains: Gains,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The tracking law's contributions for a batch, before they are ordered by priority.
+
+    :func:`controller_operands` (compiled) for the elementwise part, then the matrix products
+    through ``np.matmul`` on stacks of the operands :meth:`TrackingController.contributions`
+    multiplies (numpy's BLAS fuses multiply-adds, so they stay numpy's to keep its bits).
+
+    Args:
+        pose: Measured poses ``(x, y, φ)`` (B, 3).
+        cos: ``cos φ`` (B,).
+        sin: ``sin φ`` (B,).
+        rows: Each robot's row in the reference arrays (B,).
+        ref_pos: Reference positions ``r_d`` (R, 2), world frame.
+        ref_vel: Reference velocities ``ṙ_d`` (R, 2), world frame.
+        ref_heading: Reference headings ``φ_d`` (R,).
+        ref_rate: Reference heading rates ``φ̇_d`` (R,).
+        robot: The robot model the controller assumes.
+        gains: ``K_r`` and ``K_φ``.
+
+    Returns:
+        ``J_lv⁺ R(φ)ᵀ ṙ_d`` (B, n), ``J_lv⁺ R(φ)ᵀ K_r e_r`` (B, n) and the heading tasks
+        ``J_w⁺ φ̇_d``, ``J_w⁺ K_φ e_φ`` (B, 2, n).
+    """
+    b = pose.shape[0]
+    rot_t = np.empty((b, 2, 2))  # R(φ)ᵀ: world → body
+    # The world-frame vectors R(φ)ᵀ turns, ṙ_d and K_r e_r, stacked (2, B, 2, 1): one np.matmul
+    # turns both and one more maps both by J_lv⁺, each (2, 2)·(2, 1) and (n, 2)·(2, 1) product
+    # still its own BLAS call on the same operands (numpy loops over the stacked axes).
+    world = np.empty((2, b, 2, 1))
+    e_r, q_head = np.empty((b, 2)), np.empty((b, 2, robot.n_wheels))
+    controller_operands(
+        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, robot.J_w_pinv[:, 0],
+        gains.K_phi, rot_t, e_r, world[0, :, :, 0], q_head,
+    )  # fmt: skip
+    np.matmul(gains.K_r_matrix, e_r[:, :, None], out=world[1])
+    q_pos = np.matmul(robot.J_lv_pinv, np.matmul(rot_t, world))
+    return q_pos[0, :, :, 0], q_pos[1, :, :, 0], q_head
+
+
+@jit
+def controller_operands(
+    pose: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    rows: IntArray,
+    ref_pos: FloatArray,
+    ref_vel: FloatArray,
+    ref_heading: FloatArray,
+    ref_rate: FloatArray,
+    pw: FloatArray,
+    k_phi: float,
+    rot_t: FloatArray,
+    e_r: FloatArray,
+    ref_v: FloatArray,
+    q_head: FloatArray,
+) -> None:
+    """The elementwise part of the tracking law for a batch: the operands of its products.
+
+    For robot ``b`` at reference row ``rows[b]``: ``R(φ)ᵀ`` (``cos φ``, ``sin φ`` given), the
+    position error ``e_r = r_d − r``, the reference velocity ``ṙ_d``, and the heading tasks
+    ``J_w⁺ φ̇_d`` and ``J_w⁺ (K_φ e_φ)`` with ``e_φ = wrap(φ_d − φ)``, as numpy computed them
+    element by element (:func:`controller_contributions` multiplies the rest with ``np.matmul``).
+
+    Args:
+        pose: Measured poses ``(x, y, φ)`` (B, 3).
+        cos: ``cos φ`` (B,).
+        sin: ``sin φ`` (B,).
+        rows: Each robot's row in the reference arrays (B,).
+        ref_pos: Reference positions (R, 2), world frame.
+        ref_vel: Reference velocities (R, 2), world frame.
+        ref_heading: Reference headings (R,).
+        ref_rate: Reference heading rates (R,).
+        pw: ``J_w⁺`` as a vector (n,).
+        k_phi: ``K_φ``.
+        rot_t: Out: ``R(φ)ᵀ`` (B, 2, 2).
+        e_r: Out: ``r_d − r`` (B, 2).
+        ref_v: Out: ``ṙ_d`` (B, 2).
+        q_head: Out: the heading feed-forward and feedback contributions (B, 2, n).
+    """
+    for b in range(pose.shape[0]):
+        k = rows[b]
+        c, s = cos[b], sin[b]
+        rot_t[b, 0, 0], rot_t[b, 0, 1], rot_t[b, 1, 0], rot_t[b, 1, 1] = c, s, -s, c
+        e_r[b, 0], e_r[b, 1] = ref_pos[k, 0] - pose[b, 0], ref_pos[k, 1] - pose[b, 1]
+        ref_v[b, 0], ref_v[b, 1] = ref_vel[k, 0], ref_vel[k, 1]
+        fb = k_phi * wrap_angle(ref_heading[k] - pose[b, 2])
+        for i in range(pw.shape[0]):
+            q_head[b, 0, i] = pw[i] * ref_rate[k]
+            q_head[b, 1, i] = pw[i] * fb
+
+
+@jit_inline
+def controller_task_rows(
+    q_pos_ff: FloatArray,
+    q_pos_fb: FloatArray,
+    q_head: FloatArray,
+    position_first: bool,
+    out: FloatArray,
+) -> None:
+    """The four tasks of every robot into ``out[b, 0:4]`` by priority (eqs. 30-33 or 36-39)."""
+    first, second = (0, 2) if position_first else (2, 0)
+    for b in range(out.shape[0]):
+        for i in range(out.shape[2]):
+            out[b, first, i] = q_pos_ff[b, i]
+            out[b, first + 1, i] = q_pos_fb[b, i]
+            out[b, second, i] = q_head[b, 0, i]
+            out[b, second + 1, i] = q_head[b, 1, i]
+
+
+@jit
+def controller_tasks(
+    q_pos_ff: FloatArray,
+    q_pos_fb: FloatArray,
+    q_head: FloatArray,
+    position_first: bool,
+    out: FloatArray,
+) -> None:
+    """:func:`controller_task_rows` for Python callers, ``out`` (B, 4, n)."""
+    controller_task_rows(q_pos_ff, q_pos_fb, q_head, position_first, out)

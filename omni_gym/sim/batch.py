@@ -57,6 +57,9 @@ def check_num_envs(num_envs: int) -> int:
     return int(num_envs)
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArray:
     """``value`` as a float64 ``(rows, width)`` array, or ``ValueError`` naming ``name``."""
     try:
@@ -163,6 +166,8 @@ class BatchOmniPhysics:
         """The constants, recomputed (by the same code, so to the same bits) after unpickling."""
         self._constants = traction_constants(self.robot, self.params)
         self._kernel = kernel_constants(self.robot, self.params)
+        # The wheel-substeps of a period, the denominator of the torque-saturated share.
+        self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -246,14 +251,21 @@ class BatchOmniPhysics:
                 simulation diverges; the robots' state is then unchanged (robots near a wall
                 lose only their contact history).
         """
-        cmd = _float_rows(wheel_cmd, self.num_envs, self.n_wheels, "wheel_cmd")
+        cmd = wheel_cmd
+        if not (
+            type(cmd) is np.ndarray
+            and cmd.dtype == _FLOAT64
+            and cmd.shape == self._q.shape
+            and cmd.flags.c_contiguous
+        ):  # the envs' commands are such arrays already
+            cmd = _float_rows(wheel_cmd, self.num_envs, self.n_wheels, "wheel_cmd")
         k, world = self._kernel, self._world
         u, clipped, contact = self._u_next, self._clipped_next, self._contact_next
         saturated = self._saturated_next
         walled = self._walled
         try:
             status = free_periods(
-                k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
+                *k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
                 self._backup, self.contact_free_fast_path, saturated,
             )  # fmt: skip
             if status > 0 or (status == 0 and len(world.members)):
@@ -271,7 +283,8 @@ class BatchOmniPhysics:
         self._clipped_next, self._clipped = self._clipped, clipped
         self._saturated_next, self._saturated = self._saturated, saturated
         self._contact_next, self._contact = self._contact, contact
-        self._steps += 1
+        # A new array: numpy's in-place add costs several times a new small array.
+        self._steps = self._steps + 1
 
     def _walled_period(self, u: FloatArray, contact: BoolArray, saturated: FloatArray) -> bool:
         """The period of the robots near a wall, substep by substep through pymunk.
@@ -351,8 +364,17 @@ class BatchOmniPhysics:
         paper's robot ``ρ q̇_i − (d_i·ᴮv − b ω)``).
         """
         slip = np.empty_like(self._q)
-        contact_slip(self._kernel, self._pos, self._vel, self._q, slip)
+        contact_slip(self._kernel.wheels, self._pos, self._vel, self._q, slip)
         return slip
+
+    def slip_operands(self) -> tuple[FloatArray, FloatArray]:
+        """What a compiled reader needs besides the poses and wheel speeds for the slip.
+
+        The kernel constants' wheel rows and the world velocities ``(N, 3)`` (the state
+        itself, not a copy: read it, never write it), the operands of
+        :func:`~omni_gym.sim.periods.slip_rows`, which gives :attr:`wheel_slip_m_s`.
+        """
+        return self._kernel.wheels, self._vel
 
     @property
     def integral_torques_nm(self) -> FloatArray:
@@ -376,7 +398,7 @@ class BatchOmniPhysics:
         Counted in the compiled substep (:func:`~omni_gym.sim.periods.free_periods`,
         :func:`~omni_gym.sim.periods.walled_substep`), in ``[0, 1]``; 0 before any step.
         """
-        return self._saturated / (self.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
+        return self._saturated / self._wheel_substeps
 
     @property
     def wall_contact(self) -> BoolArray:
@@ -416,7 +438,7 @@ class BatchOmniPhysics:
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
-        del state["_constants"], state["_kernel"]
+        del state["_constants"], state["_kernel"], state["_wheel_substeps"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

@@ -12,7 +12,8 @@ batch of robots ``(N, n)`` for
   (:mod:`omni_gym.sim.world`): the state records of pymunk's last substep copied back and the
   contacts flagged, then the forces of the next, which pymunk integrates with the contacts;
 - :func:`restore_backup`: the state before a period that diverged;
-- :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``.
+- :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``
+  (:func:`slip_rows`, which the envs' post-step kernel inlines too).
 
 Compiled like the substep (:mod:`omni_gym.compiler`); the same source runs interpreted with
 ``OMNI_GYM_JIT=0`` and gives the same bits.
@@ -24,7 +25,7 @@ import math
 
 import numpy as np
 
-from omni_gym.compiler import jit
+from omni_gym.compiler import jit, jit_inline
 from omni_gym.sim.constants import (
     ACCEL_BOUND,
     BOX_A,
@@ -54,6 +55,7 @@ __all__ = [
     "contact_slip",
     "free_periods",
     "restore_backup",
+    "slip_rows",
     "walled_substep",
 ]
 
@@ -67,7 +69,11 @@ STEP_BAD_COMMAND = -2
 
 @jit
 def free_periods(
-    k: KernelConstants,
+    scalars: FloatArray,
+    wheels: FloatArray,
+    kinv: FloatArray,
+    wmat: FloatArray,
+    ops: FloatArray,
     cmd: FloatArray,
     pos: FloatArray,
     vel: FloatArray,
@@ -88,7 +94,13 @@ def free_periods(
     (``x += v h``, then ``v += (0 + F/m) h``).
 
     Args:
-        k: The robots' kernel constants.
+        scalars: The robots' kernel constants (:class:`KernelConstants`), field by field (the
+            caller passes ``*k``): numba types a record of arrays in Python on every call, which
+            costs more than typing its five arrays.
+        wheels: ``KernelConstants.wheels``.
+        kinv: ``KernelConstants.kinv``.
+        wmat: ``KernelConstants.wmat``.
+        ops: ``KernelConstants.ops``.
         cmd: Commanded wheel speeds ``(N, n)`` (rad/s).
         pos: Poses ``(N, 3)``, updated for the free robots (as are the next three).
         vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``.
@@ -110,7 +122,8 @@ def free_periods(
         robot's state became non-finite; ``STEP_BAD_COMMAND - r`` if robot ``r``'s command is
         NaN or infinite (checked before anything changes).
     """
-    s = k.scalars
+    k = KernelConstants(scalars, wheels, kinv, wmat, ops)
+    s = scalars
     n = q.shape[1]
     for r in range(cmd.shape[0]):
         for i in range(n):
@@ -284,23 +297,25 @@ def walled_substep(
     return finite
 
 
-@jit
-def contact_slip(
-    k: KernelConstants, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
+@jit_inline
+def slip_rows(
+    wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
 ) -> None:
     """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
 
     The rim speed ahead of the contact point along the wheel's constrained direction; a rolling
-    wheel's is zero up to roundoff, a sliding one's is its speed over the floor.
+    wheel's is zero up to roundoff, a sliding one's is its speed over the floor. Inlined by
+    :func:`contact_slip` and by the envs' post-step kernel.
 
     Args:
-        k: The robots' kernel constants.
+        wheels: The per-wheel rows of the robots' kernel constants (``KernelConstants.wheels``;
+            the array alone: numba types a record of arrays in Python on every call, which
+            costs more than this kernel's arithmetic for a few robots).
         pos: Poses ``(N, 3)``.
         vel: World velocities ``(N, 3)``.
         q: Wheel speeds ``(N, n)``.
         out: Out ``(N, n)``.
     """
-    wc = k.wheels
     n = q.shape[1]
     for r in range(pos.shape[0]):
         ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
@@ -308,5 +323,13 @@ def contact_slip(
         bx = ca * vx + sa * vy
         by = ca * vy - sa * vx
         for i in range(n):
-            contact = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * w
-            out[r, i] = wc[W_RIM, i] * q[r, i] - contact
+            contact = wheels[W_GX, i] * bx + wheels[W_GY, i] * by + wheels[W_GW, i] * w
+            out[r, i] = wheels[W_RIM, i] * q[r, i] - contact
+
+
+@jit
+def contact_slip(
+    wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
+) -> None:
+    """:func:`slip_rows` for Python callers (:attr:`BatchOmniPhysics.wheel_slip_m_s`)."""
+    slip_rows(wheels, pos, vel, q, out)
