@@ -451,8 +451,6 @@ class TrackingCore(SafetyCommands):
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        # Pickles of the versions before the acceleration box have no box: velocity bounds only.
-        state.setdefault("accel_step", None)
         self.__dict__.update(state)
         self._bind_flat_views()
         self._compiled_constants()
