@@ -232,6 +232,7 @@ def test_heading_first_certificate_equals_the_reference(strategy: str) -> None:
     assert protected > 20 or strategy in ("clip", "uniform")
 
 
+@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_extra_tasks_rank_below_the_four_twist_tasks(strategy: str) -> None:
     """``certify(extra=...)`` is ``certify_contributions`` of the twist tasks and the extra."""
     layer = SafetyLayer(ROBOT, "position", strategy)  # type: ignore[arg-type]
