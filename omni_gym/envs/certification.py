@@ -131,17 +131,12 @@ class SafetyCommands:
         names = (*self.controller.task_names, "residual")
         parts = (q_pos_ff, q_pos_fb, q_head, q_res, self._position_first)
         if box is None and layer.strategy != "sns":
-            n = self.num_envs
-            qdot, scales = np.empty((n, self._n)), np.empty((n, 5))
-            correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
-            with quiet_overflow():
-                ok = residual_wheel_commands(
-                    *parts, layer.kernel_operands(), qdot, scales, correction, intervened
-                )
-            if not ok:  # a non-finite contribution: the layer's own check names it
-                layer.certify_stacks(self._residual_stacks(parts))
-                raise AssertionError("the compiled certificate refused finite contributions")
-            return qdot, self._safety_info(names, scales, correction, intervened)
+            return self._certify_compiled(
+                layer,
+                names,
+                lambda *out: residual_wheel_commands(*parts, layer.kernel_operands(), *out),
+                lambda: self._residual_stacks(parts),
+            )
         q = self._residual_stacks(parts)
         if box is not None and not kw:
             return self._certify_in_boxes(names, q, box, full)
@@ -165,20 +160,43 @@ class SafetyCommands:
         self, a: FloatArray, layer: SafetyLayer
     ) -> tuple[FloatArray, dict[str, Any]]:
         """The safe env's velocity-only certificate (scaling strategies), in one compiled call."""
+        operands = (
+            a, self._action_scale, self._row_base, self._step_count, self._flat_vel,
+            self._flat_rate, self._sensed, layer.kernel_operands(),
+        )  # fmt: skip
+        return self._certify_compiled(
+            layer,
+            layer.task_names,
+            lambda *out: safe_wheel_commands(*operands, *out),
+            lambda: layer.twist_contributions_batch(a * self._action_scale, self._feedforwards()),
+        )
+
+    def _certify_compiled(
+        self,
+        layer: SafetyLayer,
+        names: tuple[str, ...],
+        kernel: Callable[..., bool],
+        stacks: Callable[[], FloatArray],
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """A velocity-only certificate in one compiled call, and its report.
+
+        Args:
+            layer: The safety layer.
+            names: The tasks' names, one per row of each stack.
+            kernel: Called with the outputs ``qdot`` (B, n), ``scales`` (B, T), ``correction``
+                (B,) and ``intervened`` (B,); returns whether every contribution was finite.
+            stacks: The stacks (B, T, n) the kernel certified, for the layer's own checks to
+                name a non-finite contribution when the kernel refused one.
+        """
         n = self.num_envs
-        qdot, scales = np.empty((n, self._n)), np.empty((n, 4))
+        qdot, scales = np.empty((n, self._n)), np.empty((n, len(names)))
         correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
         with quiet_overflow():
-            ok = safe_wheel_commands(
-                a, self._action_scale, self._row_base, self._step_count, self._flat_vel,
-                self._flat_rate, self._sensed, layer.kernel_operands(), qdot, scales,
-                correction, intervened,
-            )  # fmt: skip
+            ok = kernel(qdot, scales, correction, intervened)
         if not ok:  # a non-finite contribution: the layer's own checks name it
-            ff = self._feedforwards()
-            layer.certify_stacks(layer.twist_contributions_batch(a * self._action_scale, ff))
+            layer.certify_stacks(stacks())
             raise AssertionError("the compiled certificate refused finite contributions")
-        return qdot, self._safety_info(layer.task_names, scales, correction, intervened)
+        return qdot, self._safety_info(names, scales, correction, intervened)
 
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""

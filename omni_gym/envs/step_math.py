@@ -537,7 +537,7 @@ def controller_operands(
     For robot ``b`` at reference row ``rows[b]``: ``R(φ)ᵀ`` (``cos φ``, ``sin φ`` given), the
     position error ``e_r = r_d − r``, the reference velocity ``ṙ_d``, and the heading tasks
     ``J_w⁺ φ̇_d`` and ``J_w⁺ (K_φ e_φ)`` with ``e_φ = wrap(φ_d − φ)``, as numpy computed them
-    element by element (:func:`controller_contributions` multiplies the rest with ``np.matmul``).
+    element by element (:func:`controller_products` multiplies the rest with ``np.matmul``).
 
     Args:
         pose: Measured poses ``(x, y, φ)`` (B, 3).
