@@ -113,19 +113,21 @@ class Trajectory(ABC):
     """A reference trajectory: position and heading with analytic first derivatives.
 
     The concrete trajectories are dataclasses of their parameters. :meth:`__post_init__`
-    checks each: a point (``tuple[float, float]``) must be finite, a name in ``POSITIVE``
-    positive, every other number finite. Each is stored as a float.
+    checks each: a point (a name in ``POINTS``) must be two finite numbers, a name in
+    ``POSITIVE`` positive, every other number finite. Each is stored as floats.
     """
 
     #: Registry name, used by :func:`make_trajectory` and env configs.
     name: ClassVar[str] = ""
+    #: The parameters that are points ``(x, y)`` in the world frame (m).
+    POINTS: ClassVar[tuple[str, ...]] = ()
     #: The parameters that must be positive.
     POSITIVE: ClassVar[tuple[str, ...]] = ()
 
     def __post_init__(self) -> None:
         for f in fields(self):  # type: ignore[arg-type]
             value = getattr(self, f.name)
-            if f.type == "tuple[float, float]":
+            if f.name in self.POINTS:
                 value = _check_point(f.name, value)
             elif f.name in self.POSITIVE:
                 value = _check_positive(f.name, value)
@@ -198,6 +200,7 @@ class Circle(Trajectory):
     """
 
     name = "circle"
+    POINTS = ("center",)
     POSITIVE = ("radius_m",)
 
     radius_m: float = 1.0
@@ -241,6 +244,7 @@ class FigureEight(Trajectory):
     """
 
     name = "figure_eight"
+    POINTS = ("center",)
     POSITIVE = ("amplitude_m",)
 
     amplitude_m: float = 1.0
@@ -269,6 +273,7 @@ class FixedPoint(Trajectory):
     """
 
     name = "fixed_point"
+    POINTS = ("position",)
 
     position: tuple[float, float] = (0.0, 0.0)
     heading_rad: float = 0.0
@@ -378,6 +383,7 @@ class RoundedSquare(Trajectory):
     """
 
     name = "rounded_square"
+    POINTS = ("center",)
     POSITIVE = ("half_side_m", "corner_radius_m")
 
     half_side_m: float = 1.0

@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -114,7 +116,10 @@ def test_make_trajectory_by_name_and_errors() -> None:
         (lambda: Circle(angular_speed_rad_s=float("nan")), "angular_speed_rad_s"),
         (lambda: RandomCurve(seed=-1), "seed"),
         (lambda: FigureEight(amplitude_m=-1.0), "amplitude_m"),
-        (lambda: FixedPoint((float("inf"), 0.0)), "position"),
+        (lambda: FixedPoint((float("inf"), 0.0)), r"position\[0\] must be finite"),
+        (lambda: Circle(center=(0.0, float("nan"))), r"center\[1\] must be finite"),
+        (lambda: FigureEight(center=(float("inf"), 0.0)), r"center\[0\] must be finite"),
+        (lambda: RoundedSquare(center=(0.0, float("-inf"))), r"center\[1\] must be finite"),
         (lambda: RoundedSquare(1.0, 1.5), r"corner_radius_m must be at most half_side_m \(1\.0\)"),
         (lambda: RoundedSquare(speed_m_s=float("nan")), "speed_m_s"),
     ],
@@ -122,6 +127,16 @@ def test_make_trajectory_by_name_and_errors() -> None:
 def test_bad_parameters_raise(factory, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         factory()
+
+
+@pytest.mark.parametrize("cls", [Circle, RotatingCircle, FigureEight, FixedPoint, RoundedSquare])
+def test_point_parameters_are_declared_and_stored_as_float_pairs(cls) -> None:
+    points = [f.name for f in dataclasses.fields(cls) if f.type == "tuple[float, float]"]
+    assert points and tuple(points) == cls.POINTS
+    traj = cls(**{name: (1, np.float32(2.5)) for name in points})
+    for name in points:
+        value = getattr(traj, name)
+        assert value == (1.0, 2.5) and all(type(v) is float for v in value)
 
 
 def test_bad_times_raise() -> None:
