@@ -34,6 +34,7 @@ def bench_sb3(budget: Budget) -> list[Row]:
         import torch
         from stable_baselines3 import PPO
         from stable_baselines3.common.env_util import make_vec_env
+        from stable_baselines3.common.logger import Logger
         from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
         from omni_gym.integrations.sb3 import make_sb3_vec_env
@@ -62,6 +63,7 @@ def bench_sb3(budget: Budget) -> list[Row]:
                 device="cpu",
                 verbose=0,
             )
+            model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-* folder in /tmp
             start = time.perf_counter()
             model.learn(total_timesteps=rollout)
             elapsed = time.perf_counter() - start

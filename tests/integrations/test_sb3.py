@@ -13,6 +13,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from stable_baselines3 import PPO
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import check_for_correct_spaces
 from stable_baselines3.common.vec_env import DummyVecEnv, VecCheckNan, VecMonitor
@@ -96,6 +97,7 @@ def test_ppo_learns_on_the_adapter_with_sb3_checks() -> None:
     check_for_correct_spaces(venv, single.observation_space, single.action_space)
     checked = VecCheckNan(venv, raise_exception=True, check_inf=True)
     model = PPO("MlpPolicy", checked, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-* folder in /tmp
     model.learn(total_timesteps=256)
     assert model.num_timesteps == 256
     assert len(model.ep_info_buffer) > 0  # VecMonitor saw episodes end
