@@ -46,7 +46,7 @@ from omni_gym.sim.constants import (
     WALL_LIMIT,
     KernelConstants,
 )
-from omni_gym.sim.traction import WORK_LAM, WORK_ROWS, traction_substeps
+from omni_gym.sim.traction import WORK_ROWS, traction_substeps
 from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
@@ -131,9 +131,8 @@ def free_periods(
                 return STEP_BAD_COMMAND - r
     lim, period = s[QDOT_MAX], s[PERIOD]
     substeps = int(s[SUBSTEPS])
-    st = np.zeros(n, dtype=np.int64)
-    sat = np.zeros(n, dtype=np.int64)
-    work = np.zeros((WORK_ROWS, n))
+    free = np.empty(cmd.shape[0], dtype=np.int64)
+    n_free = 0
     n_walled = 0
     for r in range(cmd.shape[0]):
         for j in range(3):
@@ -151,7 +150,7 @@ def free_periods(
             any_clip = any_clip or ui != v
             u[r, i] = ui
         clipped[r] = any_clip
-        px, py, a = pos[r, 0], pos[r, 1], pos[r, 2]
+        px, py = pos[r, 0], pos[r, 1]
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
         if s[SPIN_WEIGHT] == 0.0:
             reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
@@ -159,28 +158,22 @@ def free_periods(
             speed = math.sqrt(vx * vx + vy * vy + s[SPIN_WEIGHT] * w * w)
             reach = (speed + s[SPIN_ACCEL_BOUND] * period) * period
         near = max(abs(px), abs(py)) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
-        if near or not contact_free_fast_path:
-            walled[r] = True
+        walled[r] = near or not contact_free_fast_path
+        if walled[r]:
             n_walled += 1
-            continue
-        walled[r] = False
-        for i in range(n):
-            st[i] = 0
-            work[WORK_LAM, i] = 0.0
-        px, py, a, vx, vy, w, _, _, _ = traction_substeps(
-            k, px, py, a, vx, vy, w, q, yi, u, r, st, sat, work, n, substeps, saturated
-        )
-        pos[r, 0], pos[r, 1], pos[r, 2] = px, py, a
-        vel[r, 0], vel[r, 1], vel[r, 2] = vx, vy, w
-        if not (
-            math.isfinite(px)
-            and math.isfinite(py)
-            and math.isfinite(a)
-            and math.isfinite(vx)
-            and math.isfinite(vy)
-            and math.isfinite(w)
-        ):
-            return STEP_DIVERGED
+        else:
+            free[n_free] = r
+            n_free += 1
+    # Every robot's backup is taken before any robot moves, so a divergence restores all.
+    st = np.zeros((cmd.shape[0], n), dtype=np.int64)
+    lam = np.zeros((cmd.shape[0], n))
+    sat = np.zeros(n, dtype=np.int64)
+    work = np.zeros((WORK_ROWS, n))
+    if not traction_substeps(
+        k, free[:n_free], free[:0], pos, vel, q, yi, u, st, lam, sat, work, saturated,
+        backup[:0], substeps, True,
+    ):  # fmt: skip
+        return STEP_DIVERGED
     return n_walled
 
 
@@ -275,25 +268,10 @@ def walled_substep(
         return True
     n = q.shape[1]
     sat = np.zeros(n, dtype=np.int64)
-    wst = np.zeros(n, dtype=np.int64)
     work = np.zeros((WORK_ROWS, n))
-    finite = True
-    for j in range(rows.shape[0]):
-        r = rows[j]
-        for i in range(n):
-            work[WORK_LAM, i] = lam[r, i]
-            wst[i] = st[r, i]
-        fx, fy, tq = traction_substeps(
-            k, pos[r, 0], pos[r, 1], pos[r, 2], vel[r, 0], vel[r, 1], vel[r, 2],
-            q, yi, u, r, wst, sat, work, n, 1, saturated,
-        )[6:]  # fmt: skip
-        for i in range(n):
-            lam[r, i] = work[WORK_LAM, i]
-            st[r, i] = wst[i]
-        slot = slots[j]
-        forces[slot, 0], forces[slot, 1], forces[slot, 2] = fx, fy, tq
-        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tq)):
-            finite = False
+    finite: bool = traction_substeps(
+        k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, 1, False
+    )
     return finite
 
 

@@ -128,15 +128,6 @@ def _dot(a: FloatArray, i: int, b: FloatArray, j: int, n: int) -> float:
 
 
 @jit_inline
-def _dot3(a: FloatArray, p: int, i: int, b: FloatArray, j: int, n: int) -> float:
-    """``a[p, i] · b[j]`` over ``n`` entries, left to right."""
-    acc: float = a[p, i, 0] * b[j, 0]
-    for m in range(1, n):
-        acc += a[p, i, m] * b[j, m]
-    return acc
-
-
-@jit_inline
 def first_state(lam: float, tau: float, lmax: float, tmax: float) -> int:
     """A wheel's state from a violated unconstrained solve (step 6a's first guess).
 
@@ -231,29 +222,30 @@ def gauss_seidel_solve(
 @jit_inline
 def traction_substeps(
     k: KernelConstants,
-    px: float,
-    py: float,
-    a: float,
-    vx: float,
-    vy: float,
-    w: float,
+    rows: IntArray,
+    slots: IntArray,
+    pos: FloatArray,
+    vel: FloatArray,
     q: FloatArray,
     yi: FloatArray,
     u: FloatArray,
-    r: int,
     st: IntArray,
+    lam: FloatArray,
     sat: IntArray,
     work: FloatArray,
-    n: int,
-    count: int,
     saturated: FloatArray,
-) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """Steps 1-8 and the force of step 9 for robot ``r``, ``count`` substeps in a row.
+    forces: FloatArray,
+    count: int,
+    integrate: bool,
+) -> bool:
+    """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
 
     Between substeps the chassis is integrated as pymunk integrates a free body (``x += v h``,
-    then ``v += (0 + F/m) h``), the whole period of a robot that cannot reach a wall
-    (:func:`omni_gym.sim.periods.free_periods`). A robot near a wall takes one substep at a time
-    (``count = 1``), and pymunk integrates its force with the contacts.
+    then ``v += (0 + F/m) h``). With ``integrate`` the robots cannot reach a wall: their whole
+    period runs here and their pose and velocity are written back
+    (:func:`omni_gym.sim.periods.free_periods`). Without, the robots are near a wall and take
+    one substep (``count = 1``) whose force goes to ``forces``; pymunk integrates it with the
+    contacts (:func:`omni_gym.sim.periods.walled_substep`).
 
     Step 6a's active sets are solved in here: each wheel is in one of five states, ``0``
     rolling with its motor linear, ``±1`` rolling with its motor at ``±τ_max``, ``±2`` sliding
@@ -265,36 +257,41 @@ def traction_substeps(
     impulse) until it is consistent: the exact solution. If it does not settle within
     ``2n + 2`` solves, or the robot has no active-set tables, :func:`gauss_seidel_solve`.
 
-    The substep loop and the active sets are in here, not in the callers nor in helpers,
-    because compiled callers inline their helpers (:data:`omni_gym.compiler.jit_inline`), and
-    each inlined call binds its array arguments anew, an atomic reference-count increment and
-    decrement apiece. Paid per substep, they cost half the substep's time under saturating
-    commands (the active sets run in most substeps then).
+    The loops over the robots and the substeps, the active sets and the dot products are in
+    here, not in the callers nor in helpers, because compiled callers inline their helpers
+    (:data:`omni_gym.compiler.jit_inline`), and each inlined call binds its array arguments
+    anew, an atomic reference-count increment and decrement apiece. Paid per substep, they
+    cost half the substep's time under saturating commands (the active sets run in most
+    substeps then); here they are paid once per call. For the same reason a robot's count of
+    saturated wheel-substeps is kept in a local integer and added to ``saturated`` once (the
+    same float: a sum of ones is exact).
 
     Args:
-        k: The robot's kernel constants.
-        px: World position x (m).
-        py: World position y (m).
-        a: Heading ``φ`` (rad).
-        vx: World velocity x (m/s).
-        vy: World velocity y (m/s).
-        w: Angular velocity (rad/s).
-        q: Wheel speeds ``(N, n)`` (rad/s); row ``r`` is updated in place.
-        yi: PI integrator states ``(N, n)`` (N·m); row ``r`` is updated in place.
+        k: The robots' kernel constants.
+        rows: The robots.
+        slots: Their force records (read only without ``integrate``).
+        pos: Poses ``(N, 3)``; written back for ``rows`` with ``integrate``.
+        vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``; likewise.
+        q: Wheel speeds ``(N, n)`` (rad/s); the rows of ``rows`` are updated in place.
+        yi: PI integrator states ``(N, n)`` (N·m); likewise.
         u: The clipped commands ``ū`` ``(N, n)`` (rad/s).
-        r: The robot's row.
-        st: Wheel states of step 6, carried from substep to substep (zero at a period's start).
-        sat: Scratch: each motor's saturation sign.
-        work: Scratch ``(WORK_ROWS, n)``; its impulse row carries the last impulses (the
-            Gauss-Seidel warm start, zero at a period's start).
-        n: Wheels per robot.
-        count: Substeps to run (``≥ 1``).
+        st: Wheel states of step 6 ``(N, n)``, carried from substep to substep (zero at a
+            period's start), updated.
+        lam: Last impulses ``(N, n)``, the Gauss-Seidel warm start (zero at a period's start),
+            updated.
+        sat: Scratch ``(n,)``: each motor's saturation sign (the last substep's, after).
+        work: Scratch ``(WORK_ROWS, n)``; after the call it holds the last robot's last substep.
         saturated: ``(N,)``; entry ``r`` adds the wheel-substeps with the motor at ``±τ_max``.
+        forces: Out without ``integrate``: the last substep's force ``(F_x, F_y)`` (N, world
+            frame) and torque (N·m) of step 9 of robot ``rows[j]`` in record ``slots[j]``.
+        count: Substeps to run (``≥ 1``).
+        integrate: Write back the pose and velocity after the substeps (integrated as a free
+            body), not the force.
 
     Returns:
-        The pose ``(x, y, φ)`` and world velocity ``(v_x, v_y, ω)`` after the substeps
-        (integrated as a free body), and the last substep's force ``(F_x, F_y)`` (N, world
-        frame) and torque (N·m) of step 9.
+        With ``integrate``, whether every robot's pose and velocity stayed finite (the robots
+        after the first that did not are left unchanged); without, whether every force is
+        finite.
     """
     s = k.scalars
     wc = k.wheels
@@ -303,145 +300,189 @@ def traction_substeps(
     dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
     dq, mh, ih = s[DQ], s[MH], s[IH]
     kinv, ops, wmat = k.kinv, k.ops, k.wmat
-    fx = fy = tq = 0.0
-    for _ in range(count):
-        ca = math.cos(a)
-        sa = math.sin(a)
-        bx = ca * vx + sa * vy
-        by = ca * vy - sa * vx
-        bw = w
-        if s[DAMP_COUPLED] == 0.0:
-            bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
-        else:
-            bx, by, bw = (
-                s[D00] * bx + s[D01] * by + s[D02] * w,
-                s[D10] * bx + s[D11] * by + s[D12] * w,
-                s[D20] * bx + s[D21] * by + s[D22] * w,
-            )
-        all_rolling = True
+    n = q.shape[1]
+    finite = True
+    for j in range(rows.shape[0]):
+        r = rows[j]
+        px, py, a = pos[r, 0], pos[r, 1], pos[r, 2]
+        vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
         for i in range(n):
-            mi = kp * u[r, i] + yi[r, i]
-            ti = (q[r, i] + dtj * mi) * ib
-            ci = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * bw
-            work[WORK_M, i] = mi
-            work[WORK_T, i] = ti
-            work[WORK_CC, i] = ci
-            work[WORK_R, i] = wc[W_RIM, i] * ti - ci
-            sat[i] = 0
-            if st[i] != 0:
-                all_rolling = False
-        solved = False
-        if all_rolling:
-            solved = True
+            work[WORK_LAM, i] = lam[r, i]
+        fx = fy = tq = 0.0
+        n_sat = 0  # wheel-substeps at ±τ_max, added to saturated[r] once (exact: integers)
+        for _ in range(count):
+            ca = math.cos(a)
+            sa = math.sin(a)
+            bx = ca * vx + sa * vy
+            by = ca * vy - sa * vx
+            bw = w
+            if s[DAMP_COUPLED] == 0.0:
+                bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
+            else:
+                bx, by, bw = (
+                    s[D00] * bx + s[D01] * by + s[D02] * w,
+                    s[D10] * bx + s[D11] * by + s[D12] * w,
+                    s[D20] * bx + s[D21] * by + s[D22] * w,
+                )
+            all_rolling = True
             for i in range(n):
-                li = _dot(kinv, i, work, WORK_R, n)
-                qn = work[WORK_T, i] - wc[W_CW, i] * li
-                tau = work[WORK_M, i] - kp * qn
-                work[WORK_LAM, i] = li
-                work[WORK_QN, i] = qn
-                if not (-tmax <= tau <= tmax and -lmax <= li <= lmax):
-                    solved = False
-            if not solved:
+                mi = kp * u[r, i] + yi[r, i]
+                ti = (q[r, i] + dtj * mi) * ib
+                ci = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * bw
+                work[WORK_M, i] = mi
+                work[WORK_T, i] = ti
+                work[WORK_CC, i] = ci
+                work[WORK_R, i] = wc[W_RIM, i] * ti - ci
+                sat[i] = 0
+                if st[r, i] != 0:
+                    all_rolling = False
+            solved = False
+            if all_rolling:
+                solved = True
                 for i in range(n):
-                    tau = work[WORK_M, i] - kp * work[WORK_QN, i]
-                    st[i] = first_state(work[WORK_LAM, i], tau, lmax, tmax)
-        # Step 6a: active sets, from the previous substep's pattern or the first guess above.
-        # (Written out here, not as a helper: an inlined helper binds its arrays at every call.)
-        settled = solved
-        if not solved and s[ACTIVE_SET] != 0.0:
-            for i in range(n):
-                work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
-                work[WORK_QM, i] = q[r, i] - dq
-            for _ in range(2 * n + 2):
-                code = 0
-                pow3 = 1
-                for i in range(n):
-                    code += abs(st[i]) * pow3
-                    pow3 *= 3
-                for i in range(n):
-                    si, rho = st[i], wc[W_RIM, i]
-                    if si == 0:
-                        work[WORK_R, i] = rho * work[WORK_T, i] - work[WORK_CC, i]
-                    elif si == 1:
-                        work[WORK_R, i] = rho * work[WORK_QP, i] - work[WORK_CC, i]
-                    elif si == -1:
-                        work[WORK_R, i] = rho * work[WORK_QM, i] - work[WORK_CC, i]
-                    else:
-                        work[WORK_R, i] = lmax if si > 0 else -lmax
-                for i in range(n):
-                    work[WORK_LAM_TRY, i] = _dot3(ops, code, i, work, WORK_R, n)
-                changed = False
-                for i in range(n):
-                    si, li = st[i], work[WORK_LAM_TRY, i]
-                    ti, mi = work[WORK_T, i], work[WORK_M, i]
-                    rho, cw, cs = wc[W_RIM, i], wc[W_CW, i], wc[W_CS, i]
-                    if si == 0:
-                        ni = ti - cw * li
-                        gi = 0
-                        tau = mi - kp * ni
-                        new = 1 if tau > tmax else (-1 if tau < -tmax else 0)
-                    elif si == 1 or si == -1:
-                        gi = si
-                        ni = (work[WORK_QP, i] if si > 0 else work[WORK_QM, i]) - cs * li
-                        tau = mi - kp * (ti - cw * li)
-                        new = si if (tau > tmax if si > 0 else tau < -tmax) else 0
-                    else:
-                        ni = ti - cw * li
-                        tau = mi - kp * ni
-                        gi = 1 if tau > tmax else (-1 if tau < -tmax else 0)
-                        if gi != 0:
-                            ni = (work[WORK_QP, i] if gi > 0 else work[WORK_QM, i]) - cs * li
-                        slip = rho * ni - (work[WORK_CC, i] + _dot(wmat, i, work, WORK_LAM_TRY, n))
-                        new = si if (slip >= 0.0 if si > 0 else slip <= 0.0) else gi
-                    if new == si and -1 <= si <= 1:
-                        if li > lmax:
-                            new = 2
-                        elif li < -lmax:
-                            new = -2
-                    if new != si:
-                        st[i] = new
-                        changed = True
-                    work[WORK_QN_TRY, i] = ni
-                    sat[i] = gi
-                if not changed:  # consistent: the exact solution
-                    settled = True
+                    li = kinv[i, 0] * work[WORK_R, 0]
+                    for m in range(1, n):
+                        li += kinv[i, m] * work[WORK_R, m]
+                    qn = work[WORK_T, i] - wc[W_CW, i] * li
+                    tau = work[WORK_M, i] - kp * qn
+                    work[WORK_LAM, i] = li
+                    work[WORK_QN, i] = qn
+                    if not (-tmax <= tau <= tmax and -lmax <= li <= lmax):
+                        solved = False
+                if not solved:
                     for i in range(n):
-                        work[WORK_LAM, i] = work[WORK_LAM_TRY, i]
-                        work[WORK_QN, i] = work[WORK_QN_TRY, i]
-                    break
-        if not settled:  # step 6b
-            gauss_seidel_solve(k, bx, by, bw, q, r, sat, work, n)
-            for i in range(n):
+                        tau = work[WORK_M, i] - kp * work[WORK_QN, i]
+                        st[r, i] = first_state(work[WORK_LAM, i], tau, lmax, tmax)
+            # Step 6a: active sets, from the previous substep's pattern or the first guess above.
+            # (Written out here, not as a helper: an inlined helper binds its arrays at every call.)
+            settled = solved
+            if not solved and s[ACTIVE_SET] != 0.0:
+                for i in range(n):
+                    work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
+                    work[WORK_QM, i] = q[r, i] - dq
+                for _ in range(2 * n + 2):
+                    code = 0
+                    pow3 = 1
+                    for i in range(n):
+                        code += abs(st[r, i]) * pow3
+                        pow3 *= 3
+                    for i in range(n):
+                        si, rho = st[r, i], wc[W_RIM, i]
+                        if si == 0:
+                            work[WORK_R, i] = rho * work[WORK_T, i] - work[WORK_CC, i]
+                        elif si == 1:
+                            work[WORK_R, i] = rho * work[WORK_QP, i] - work[WORK_CC, i]
+                        elif si == -1:
+                            work[WORK_R, i] = rho * work[WORK_QM, i] - work[WORK_CC, i]
+                        else:
+                            work[WORK_R, i] = lmax if si > 0 else -lmax
+                    for i in range(n):
+                        li = ops[code, i, 0] * work[WORK_R, 0]
+                        for m in range(1, n):
+                            li += ops[code, i, m] * work[WORK_R, m]
+                        work[WORK_LAM_TRY, i] = li
+                    changed = False
+                    for i in range(n):
+                        si, li = st[r, i], work[WORK_LAM_TRY, i]
+                        ti, mi = work[WORK_T, i], work[WORK_M, i]
+                        rho, cw, cs = wc[W_RIM, i], wc[W_CW, i], wc[W_CS, i]
+                        if si == 0:
+                            ni = ti - cw * li
+                            gi = 0
+                            tau = mi - kp * ni
+                            new = 1 if tau > tmax else (-1 if tau < -tmax else 0)
+                        elif si == 1 or si == -1:
+                            gi = si
+                            ni = (work[WORK_QP, i] if si > 0 else work[WORK_QM, i]) - cs * li
+                            tau = mi - kp * (ti - cw * li)
+                            new = si if (tau > tmax if si > 0 else tau < -tmax) else 0
+                        else:
+                            ni = ti - cw * li
+                            tau = mi - kp * ni
+                            gi = 1 if tau > tmax else (-1 if tau < -tmax else 0)
+                            if gi != 0:
+                                ni = (work[WORK_QP, i] if gi > 0 else work[WORK_QM, i]) - cs * li
+                            ci = wmat[i, 0] * work[WORK_LAM_TRY, 0]
+                            for m in range(1, n):
+                                ci += wmat[i, m] * work[WORK_LAM_TRY, m]
+                            slip = rho * ni - (work[WORK_CC, i] + ci)
+                            new = si if (slip >= 0.0 if si > 0 else slip <= 0.0) else gi
+                        if new == si and -1 <= si <= 1:
+                            if li > lmax:
+                                new = 2
+                            elif li < -lmax:
+                                new = -2
+                        if new != si:
+                            st[r, i] = new
+                            changed = True
+                        work[WORK_QN_TRY, i] = ni
+                        sat[i] = gi
+                    if not changed:  # consistent: the exact solution
+                        settled = True
+                        for i in range(n):
+                            work[WORK_LAM, i] = work[WORK_LAM_TRY, i]
+                            work[WORK_QN, i] = work[WORK_QN_TRY, i]
+                        break
+            if not settled:  # step 6b
+                gauss_seidel_solve(k, bx, by, bw, q, r, sat, work, n)
+                for i in range(n):
+                    li = work[WORK_LAM, i]
+                    st[r, i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
+            # Step 7's M⁻¹ Gᵀ λ, its three dot products left to right in one loop.
+            l0 = work[WORK_LAM, 0]
+            dbx, dby, dbw = wc[W_AX, 0] * l0, wc[W_AY, 0] * l0, wc[W_AW, 0] * l0
+            for i in range(1, n):
                 li = work[WORK_LAM, i]
-                st[i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
-        bx += _dot(wc, W_AX, work, WORK_LAM, n)
-        by += _dot(wc, W_AY, work, WORK_LAM, n)
-        nw = bw + _dot(wc, W_AW, work, WORK_LAM, n)
-        clamp = False
-        for i in range(n):
-            qn = work[WORK_QN, i]
-            err = u[r, i] - qn
-            gi = sat[i]
-            y = yi[r, i]
-            if gi == 0 or (err > 0.0) != (gi > 0):
-                y += kidt * err
-                yi[r, i] = y
-            if not -tmax <= y <= tmax:
-                clamp = True
-            q[r, i] = qn
-        if clamp:
+                dbx += wc[W_AX, i] * li
+                dby += wc[W_AY, i] * li
+                dbw += wc[W_AW, i] * li
+            bx += dbx
+            by += dby
+            nw = bw + dbw
+            clamp = False
             for i in range(n):
-                yi[r, i] = max(-tmax, min(tmax, yi[r, i]))
-        fx = mh * ((ca * bx - sa * by) - vx)
-        fy = mh * ((sa * bx + ca * by) - vy)
-        tq = ih * (nw - w)
+                qn = work[WORK_QN, i]
+                err = u[r, i] - qn
+                gi = sat[i]
+                if gi != 0:
+                    n_sat += 1
+                y = yi[r, i]
+                if gi == 0 or (err > 0.0) != (gi > 0):
+                    y += kidt * err
+                    yi[r, i] = y
+                if not -tmax <= y <= tmax:
+                    clamp = True
+                q[r, i] = qn
+            if clamp:
+                for i in range(n):
+                    yi[r, i] = max(-tmax, min(tmax, yi[r, i]))
+            fx = mh * ((ca * bx - sa * by) - vx)
+            fy = mh * ((sa * bx + ca * by) - vy)
+            tq = ih * (nw - w)
+            px += vx * dt
+            py += vy * dt
+            a += w * dt
+            vx = vx + (0.0 + fx * m_inv) * dt
+            vy = vy + (0.0 + fy * m_inv) * dt
+            w = w + tq * i_inv * dt
         for i in range(n):
-            if sat[i] != 0:
-                saturated[r] += 1.0
-        px += vx * dt
-        py += vy * dt
-        a += w * dt
-        vx = vx + (0.0 + fx * m_inv) * dt
-        vy = vy + (0.0 + fy * m_inv) * dt
-        w = w + tq * i_inv * dt
-    return px, py, a, vx, vy, w, fx, fy, tq
+            lam[r, i] = work[WORK_LAM, i]
+        saturated[r] += n_sat
+        if integrate:
+            pos[r, 0], pos[r, 1], pos[r, 2] = px, py, a
+            vel[r, 0], vel[r, 1], vel[r, 2] = vx, vy, w
+            if not (
+                math.isfinite(px)
+                and math.isfinite(py)
+                and math.isfinite(a)
+                and math.isfinite(vx)
+                and math.isfinite(vy)
+                and math.isfinite(w)
+            ):
+                return False
+        else:
+            slot = slots[j]
+            forces[slot, 0], forces[slot, 1], forces[slot, 2] = fx, fy, tq
+            if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tq)):
+                finite = False
+    return finite

@@ -64,15 +64,16 @@ def exact_solve(
     """
     k = kernel_constants(robot, params)
     n = robot.n_wheels
-    st = np.zeros(n, dtype=np.int64)
+    st = np.zeros((1, n), dtype=np.int64)
     sat = np.zeros(n, dtype=np.int64)
     work = np.zeros((WORK_ROWS, n))
     q_after, yi_after = q[None].copy(), yi[None].copy()
+    row = np.zeros(1, dtype=np.int64)
     traction_substeps(
-        k, 0.0, 0.0, 0.0, *twist.tolist(), q_after, yi_after, u[None], 0, st, sat, work, n, 1,
-        np.zeros(1),
+        k, row, row, np.zeros((1, 3)), twist[None].copy(), q_after, yi_after, u[None], st,
+        np.zeros((1, n)), sat, work, np.zeros(1), np.zeros((1, 3)), 1, False,
     )  # fmt: skip
-    return work[WORK_LAM].copy(), q_after[0], st, sat, work
+    return work[WORK_LAM].copy(), q_after[0], st[0], sat, work
 
 
 @pytest.mark.parametrize("mu", [0.8, 0.3, 0.05])
