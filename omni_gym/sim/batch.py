@@ -305,7 +305,7 @@ class BatchOmniPhysics:
         # the next (none after the last).
         for s in range(substeps + 1):
             if not walled_substep(
-                k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
+                *k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
                 contact, s > 0, s < substeps,
             ):  # fmt: skip
                 return False

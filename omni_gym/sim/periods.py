@@ -194,7 +194,11 @@ def restore_backup(
 
 @jit
 def walled_substep(
-    k: KernelConstants,
+    scalars: FloatArray,
+    wheels: FloatArray,
+    kinv: FloatArray,
+    wmat: FloatArray,
+    ops: FloatArray,
     rows: IntArray,
     slots: IntArray,
     records: FloatArray,
@@ -224,7 +228,12 @@ def walled_substep(
     one substep, which pymunk then integrates with the contacts.
 
     Args:
-        k: The robots' kernel constants.
+        scalars: The robots' kernel constants (:class:`KernelConstants`), field by field, as
+            :func:`free_periods` takes them.
+        wheels: ``KernelConstants.wheels``.
+        kinv: ``KernelConstants.kinv``.
+        wmat: ``KernelConstants.wmat``.
+        ops: ``KernelConstants.ops``.
         rows: The robots.
         slots: Their records in pymunk's body order.
         records: The state records of ``pymunk.batch``, one row per body.
@@ -246,7 +255,8 @@ def walled_substep(
     Returns:
         Whether every force is finite (``True`` without ``drive``).
     """
-    s = k.scalars
+    k = KernelConstants(scalars, wheels, kinv, wmat, ops)
+    s = scalars
     if read:
         climit, box = s[CONTACT_LIMIT], s[CHASSIS_BOX] != 0.0
         p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
