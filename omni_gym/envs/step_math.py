@@ -357,10 +357,12 @@ def post_step(
     """
     row = np.empty(obs.shape[1])
     flat = row_base + steps
-    slip_rows(wheel_rows, poses, vel, wheels, slip)
     max_err = consts[C_MAX_ERROR]
     errors_rows(poses, flat, ref_pos, ref_heading, sensed)
     measure_rows(poses, bias, noise, consts, sensed)
+    # Without noise the sensed heading is the true one: its cos and sin serve the slip.
+    trig = sensed[S_COS : S_SIN + 1] if noise.shape[0] == 0 else sensed[:0]
+    slip_rows(wheel_rows, poses, vel, wheels, trig, slip)
     reward_rows(cmd, action, prev, consts, sensed)
     for b in range(flat.shape[0]):
         terminated[b] = sensed[S_E_POS, b] > max_err

@@ -19,6 +19,7 @@ strategy (which has no batched implementation).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, cast
 
@@ -29,6 +30,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from omni_gym.compiler import jit
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
@@ -47,6 +49,41 @@ Seeds = int | Sequence[int | None] | None
 
 #: ``reset`` option that picks the sub-environments to reset (as in ``SyncVectorEnv``).
 RESET_MASK = "reset_mask"
+
+
+@jit
+def clip_actions(a: FloatArray, ignored: BoolArray, clipped: BoolArray) -> int:
+    """Clip every stepped row of the actions ``a`` ``(N, 3)`` to ``[-1, 1]``, in one pass.
+
+    The rows of ``ignored`` (sub-envs being reset) become zeros, unchecked, with
+    ``clipped`` ``False``; in the others a NaN or infinite component is an error.
+
+    Args:
+        a: The actions, float64, changed in place.
+        ignored: The rows whose action is ignored ``(N,)``.
+        clipped: Out ``(N,)``: whether a component of the row lay outside ``[-1, 1]``.
+
+    Returns:
+        The first stepped row with a non-finite component (its row not changed), or ``-1``.
+    """
+    for r in range(a.shape[0]):
+        if not ignored[r]:
+            for j in range(3):
+                if not math.isfinite(a[r, j]):
+                    return r
+    for r in range(a.shape[0]):
+        out = False
+        for j in range(3):
+            if ignored[r]:
+                a[r, j] = 0.0
+            elif a[r, j] > 1.0:
+                a[r, j] = 1.0
+                out = True
+            elif a[r, j] < -1.0:
+                a[r, j] = -1.0
+                out = True
+        clipped[r] = out
+    return -1
 
 
 # ------------------------------------------------------------------------------------------
@@ -135,6 +172,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         self._autoreset = np.zeros(n_envs, dtype=bool)
         self._all_true = np.ones(n_envs, dtype=bool)  # copied for every info mask
         self._was_reset = np.zeros(n_envs, dtype=bool)
+        self._all_were_reset = False  # whether every sub-env has been reset once
         self._renderer: Any = None
 
     # -------------------------------------------------------------------- properties
@@ -207,6 +245,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         core.start_episodes(idx, episodes)
         self._renderer_reset(idx)
         self._was_reset[idx] = True
+        self._all_were_reset = bool(self._was_reset.all())
         self._autoreset[idx] = False
         obs = self._obs.copy()  # arrays handed out earlier stay as they were
         obs[idx] = core.observe_started(idx, [rngs[i] for i in idx.tolist()])
@@ -232,7 +271,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                 naming the sub-env; the state is then unchanged.
             RuntimeError: Before every sub-env has been reset once.
         """
-        if not self._was_reset.all():
+        if not self._all_were_reset:
             missing = np.flatnonzero(~self._was_reset).tolist()
             raise RuntimeError(f"call reset() before step() (sub-envs never reset: {missing})")
         core = self.core
@@ -240,9 +279,6 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         a, action_clipped = self._check_actions(actions, resetting)
         n_reset = np.count_nonzero(resetting)
         active = ~resetting
-        if n_reset:
-            a[resetting] = 0.0
-            action_clipped[resetting] = False
         skip = resetting if n_reset else None
         cmd, safety = core.wheel_command(a, skip)
         prev = core.advance(cmd, a, skip)
@@ -397,31 +433,25 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         return m
 
     def _check_actions(self, actions: Any, ignored: BoolArray) -> tuple[FloatArray, BoolArray]:
+        """The actions as a float64 ``(N, 3)`` copy in the box, and which rows were clipped.
+
+        The rows of ``ignored`` are zeros (not checked, not flagged).
+        """
         n = self.num_envs
         try:
-            a = np.array(actions, dtype=np.float64)
+            a = np.array(actions, dtype=np.float64, order="C")
         except (TypeError, ValueError):
             raise ValueError(self._shape_problem(actions)) from None
         if a.shape != (n, 3):
             raise ValueError(
                 f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {a.shape}"
             )
-        finite_all = np.isfinite(a)
-        if np.count_nonzero(finite_all) != finite_all.size:
-            finite = np.logical_and.reduce(finite_all, axis=1)
-            bad = ~finite & ~ignored
-            if bad.any():
-                i = int(np.argmax(bad))
-                raise ValueError(
-                    f"action of env {i} has NaN or infinite components: {a[i].tolist()}"
-                )
-            a[~finite] = 0.0
-        outside = np.abs(a) > 1.0
-        # Per row, as column ORs (a reduction along the 3-long axis costs several times more).
-        clipped: BoolArray = outside[:, 0] | outside[:, 1]
-        clipped |= outside[:, 2]
-        if np.count_nonzero(outside):
-            np.clip(a, -1.0, 1.0, out=a)
+        clipped = np.empty(n, dtype=bool)
+        bad = clip_actions(a, ignored, clipped)
+        if bad >= 0:
+            raise ValueError(
+                f"action of env {bad} has NaN or infinite components: {a[bad].tolist()}"
+            )
         return a, clipped
 
     def _shape_problem(self, actions: Any) -> str:

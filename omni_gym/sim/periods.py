@@ -287,7 +287,12 @@ def walled_substep(
 
 @jit_inline
 def slip_rows(
-    wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
+    wheels: FloatArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    q: FloatArray,
+    trig: FloatArray,
+    out: FloatArray,
 ) -> None:
     """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
 
@@ -302,11 +307,17 @@ def slip_rows(
         pos: Poses ``(N, 3)``.
         vel: World velocities ``(N, 3)``.
         q: Wheel speeds ``(N, n)``.
+        trig: ``cos φ`` and ``sin φ`` of every true heading as rows ``(2, N)``, where the
+            caller has them already (``math.cos`` and ``math.sin`` of ``pos[:, 2]``, to the
+            bit), or ``(0, N)``: computed here.
         out: Out ``(N, n)``.
     """
     n = q.shape[1]
     for r in range(pos.shape[0]):
-        ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
+        if trig.shape[0] > 0:
+            ca, sa = trig[0, r], trig[1, r]
+        else:
+            ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
         bx = ca * vx + sa * vy
         by = ca * vy - sa * vx
@@ -320,4 +331,4 @@ def contact_slip(
     wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
 ) -> None:
     """:func:`slip_rows` for Python callers (:attr:`BatchOmniPhysics.wheel_slip_m_s`)."""
-    slip_rows(wheels, pos, vel, q, out)
+    slip_rows(wheels, pos, vel, q, np.empty((0, pos.shape[0])), out)
