@@ -38,6 +38,7 @@ from omni_gym.sim.params import PhysicsParams
 from omni_gym.sim.periods import (
     STEP_BAD_COMMAND,
     STEP_DIVERGED,
+    clear_rows,
     contact_slip,
     free_periods,
     restore_backup,
@@ -58,6 +59,8 @@ def check_num_envs(num_envs: int) -> int:
 
 
 _FLOAT64 = np.dtype(np.float64)
+#: The body twist of a robot at rest, a reset's default.
+_AT_REST = (0.0, 0.0, 0.0)
 
 
 def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArray:
@@ -168,6 +171,8 @@ class BatchOmniPhysics:
         self._kernel = kernel_constants(self.robot, self.params)
         # The wheel-substeps of a period, the denominator of the torque-saturated share.
         self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
+        # The wheel speeds a reset without twist or wheel speeds gives: IK @ (0, 0, 0).
+        self._rest_speeds: list[float] = (self.robot.IK @ np.asarray(_AT_REST)).tolist()
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -211,9 +216,11 @@ class BatchOmniPhysics:
         for j, i in enumerate(idx.tolist()):
             try:
                 x, y, a = finite_vector(p[j], 3, "pose")
-                twist = [0.0, 0.0, 0.0] if tw is None else finite_vector(tw[j], 3, "twist_body")
+                twist = _AT_REST if tw is None else finite_vector(tw[j], 3, "twist_body")
                 if qs is not None:
                     q = finite_vector(qs[j], n, "wheel_speeds")
+                elif tw is None:
+                    q = self._rest_speeds
                 else:
                     q = (self.robot.IK @ np.asarray(twist)).tolist()
                 if abs(x) > lim or abs(y) > lim:
@@ -231,12 +238,9 @@ class BatchOmniPhysics:
             self._pos[i] = pose
             self._vel[i] = vel
             self._q[i] = q
-        self._yi[idx] = 0.0
-        self._u[idx] = 0.0
-        self._clipped[idx] = False
-        self._saturated[idx] = 0.0
-        self._contact[idx] = False
-        self._steps[idx] = 0
+        clear_rows(
+            idx, self._yi, self._u, self._clipped, self._saturated, self._contact, self._steps
+        )
         self._world.release(idx)  # no contact history survives a reset
 
     def step(self, wheel_cmd: ArrayLike) -> None:
@@ -438,7 +442,7 @@ class BatchOmniPhysics:
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
-        del state["_constants"], state["_kernel"], state["_wheel_substeps"]
+        del state["_constants"], state["_kernel"], state["_wheel_substeps"], state["_rest_speeds"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

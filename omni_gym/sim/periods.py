@@ -11,7 +11,8 @@ batch of robots ``(N, n)`` for
 - :func:`walled_substep`: a substep of the robots near a wall, between two of pymunk's
   (:mod:`omni_gym.sim.world`): the state records of pymunk's last substep copied back and the
   contacts flagged, then the forces of the next, which pymunk integrates with the contacts;
-- :func:`restore_backup`: the state before a period that diverged;
+- :func:`restore_backup`: the state before a period that diverged; :func:`clear_rows`, the
+  motor loops and flags of reset robots;
 - :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``
   (:func:`slip_rows`, which the envs' post-step kernel inlines too).
 
@@ -52,6 +53,7 @@ from omni_gym.types import BoolArray, FloatArray, IntArray
 __all__ = [
     "STEP_BAD_COMMAND",
     "STEP_DIVERGED",
+    "clear_rows",
     "contact_slip",
     "free_periods",
     "restore_backup",
@@ -190,6 +192,38 @@ def restore_backup(
         for i in range(n):
             q[r, i] = backup[r, 6 + i]
             yi[r, i] = backup[r, 6 + n + i]
+
+
+@jit
+def clear_rows(
+    rows: IntArray,
+    yi: FloatArray,
+    u: FloatArray,
+    clipped: BoolArray,
+    saturated: FloatArray,
+    contact: BoolArray,
+    steps: IntArray,
+) -> None:
+    """Clear the motor loops, flags and step counts of robots ``rows`` (a reset), in one call.
+
+    Args:
+        rows: The robots.
+        yi: PI integrator states ``(N, n)``, zeroed.
+        u: Clipped commands ``(N, n)``, zeroed.
+        clipped: ``(N,)``, cleared.
+        saturated: ``(N,)``, zeroed.
+        contact: ``(N,)``, cleared.
+        steps: Control periods since the reset ``(N,)``, zeroed.
+    """
+    for j in range(rows.shape[0]):
+        r = rows[j]
+        for i in range(yi.shape[1]):
+            yi[r, i] = 0.0
+            u[r, i] = 0.0
+        clipped[r] = False
+        saturated[r] = 0.0
+        contact[r] = False
+        steps[r] = 0
 
 
 @jit
