@@ -308,20 +308,27 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             mask = active if n_reset else None
             rows_out = idx if n_reset else None
             cost = np.where(out.clipped | out.wall_contact, 1.0, 0.0)
-            for key, value in (
-                ("wheel_cmd", cmd),
-                ("wheel_applied", out.applied),
-                ("wheel_measured", out.measured_wheels),
-                ("wheel_slip", out.slip),
-                ("torque_saturated", out.torque_saturated),
-                ("clipped", out.clipped),
-                ("wall_contact", out.wall_contact),
-                ("cost", cost),
-                ("action_clipped", action_clipped),
+            # fresh: made for this step and held by nothing else, so zeroed in place; the
+            # commands, measured wheel speeds and clip flags are also the core's (copied).
+            for key, value, fresh in (
+                ("wheel_cmd", cmd, False),
+                ("wheel_applied", out.applied, True),
+                ("wheel_measured", out.measured_wheels, False),
+                ("wheel_slip", out.slip, True),
+                ("torque_saturated", out.torque_saturated, True),
+                ("clipped", out.clipped, False),
+                ("wall_contact", out.wall_contact, True),
+                ("cost", cost, True),
+                ("action_clipped", action_clipped, True),
             ):
-                self._put(info, key, value, mask, rows_out)
-            terms = dict(zip(REWARD_TERMS, out.terms, strict=True))
-            self._put_dict(info, "reward_terms", terms, mask, rows_out)
+                self._put(info, key, value, mask, rows_out, fresh)
+            if rows_out is None:  # views of the core's rows, as the other unmasked values
+                terms = dict(zip(REWARD_TERMS, out.terms, strict=True))
+            else:  # one copy of the four rows, zeroed at once
+                block = np.array(out.terms)
+                block[:, rows_out] = 0.0
+                terms = dict(zip(REWARD_TERMS, block, strict=True))
+            self._put_dict(info, "reward_terms", terms, mask, None, rows_out is not None)
             if safety is not None:
                 self._put_dict(info, "safety", safety, mask, rows_out)
         return obs, reward, terminated, truncated, info
@@ -480,22 +487,22 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         value: Any,
         mask: BoolArray | None,
         rows_out: IntArray | None = None,
+        fresh: bool = False,
     ) -> None:
         """Add a batched value and its ``_key`` mask; masked-out rows are zero (or None).
 
         ``rows_out`` are the masked-out rows, ``np.flatnonzero(~mask)``, which the caller finds
-        once for all the keys of a step; ``None``: ``value`` is already zero there.
+        once for all the keys of a step; ``None``: ``value`` is already zero there. Behind a
+        mask the value is copied first, unless it is ``fresh`` (an array of this step that
+        nothing else holds): then it is zeroed and handed out in place.
         """
         if mask is None:
             info[key] = np.asarray(value)
             info["_" + key] = self._all_true.copy()
             return
-        if rows_out is None or not rows_out.size:  # nothing to zero
-            info[key] = np.array(value)
-            info["_" + key] = mask.copy()
-            return
-        arr = np.array(value)
-        arr[rows_out] = None if arr.dtype == object else 0
+        arr = value if fresh else np.array(value)
+        if rows_out is not None and rows_out.size:
+            arr[rows_out] = None if arr.dtype == object else 0
         info[key] = arr
         info["_" + key] = mask.copy()
 
@@ -506,10 +513,11 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         values: dict[str, Any],
         mask: BoolArray | None,
         rows_out: IntArray | None,
+        fresh: bool = False,
     ) -> None:
         sub: dict[str, Any] = {}
         for name, value in values.items():
-            self._put(sub, name, value, mask, rows_out)
+            self._put(sub, name, value, mask, rows_out, fresh)
         info[key] = sub
         info["_" + key] = (self._all_true if mask is None else mask).copy()
 
