@@ -11,7 +11,8 @@ batch of robots ``(N, n)`` for
 - :func:`walled_substep`: a substep of the robots near a wall, between two of pymunk's
   (:mod:`omni_gym.sim.world`): the state records of pymunk's last substep copied back and the
   contacts flagged, then the forces of the next, which pymunk integrates with the contacts;
-- :func:`restore_backup`: the state before a period that diverged;
+- :func:`restore_backup`: the state before a period that diverged; :func:`clear_rows`, the
+  motor loops and flags of reset robots;
 - :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``
   (:func:`slip_rows`, which the envs' post-step kernel inlines too).
 
@@ -46,12 +47,13 @@ from omni_gym.sim.constants import (
     WALL_LIMIT,
     KernelConstants,
 )
-from omni_gym.sim.traction import WORK_LAM, WORK_ROWS, traction_substeps
+from omni_gym.sim.traction import WORK_ROWS, traction_substeps
 from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "STEP_BAD_COMMAND",
     "STEP_DIVERGED",
+    "clear_rows",
     "contact_slip",
     "free_periods",
     "restore_backup",
@@ -131,9 +133,8 @@ def free_periods(
                 return STEP_BAD_COMMAND - r
     lim, period = s[QDOT_MAX], s[PERIOD]
     substeps = int(s[SUBSTEPS])
-    st = np.zeros(n, dtype=np.int64)
-    sat = np.zeros(n, dtype=np.int64)
-    work = np.zeros((WORK_ROWS, n))
+    free = np.empty(cmd.shape[0], dtype=np.int64)
+    n_free = 0
     n_walled = 0
     for r in range(cmd.shape[0]):
         for j in range(3):
@@ -151,7 +152,7 @@ def free_periods(
             any_clip = any_clip or ui != v
             u[r, i] = ui
         clipped[r] = any_clip
-        px, py, a = pos[r, 0], pos[r, 1], pos[r, 2]
+        px, py = pos[r, 0], pos[r, 1]
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
         if s[SPIN_WEIGHT] == 0.0:
             reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
@@ -159,28 +160,22 @@ def free_periods(
             speed = math.sqrt(vx * vx + vy * vy + s[SPIN_WEIGHT] * w * w)
             reach = (speed + s[SPIN_ACCEL_BOUND] * period) * period
         near = max(abs(px), abs(py)) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
-        if near or not contact_free_fast_path:
-            walled[r] = True
+        walled[r] = near or not contact_free_fast_path
+        if walled[r]:
             n_walled += 1
-            continue
-        walled[r] = False
-        for i in range(n):
-            st[i] = 0
-            work[WORK_LAM, i] = 0.0
-        px, py, a, vx, vy, w, _, _, _ = traction_substeps(
-            k, px, py, a, vx, vy, w, q, yi, u, r, st, sat, work, n, substeps, saturated
-        )
-        pos[r, 0], pos[r, 1], pos[r, 2] = px, py, a
-        vel[r, 0], vel[r, 1], vel[r, 2] = vx, vy, w
-        if not (
-            math.isfinite(px)
-            and math.isfinite(py)
-            and math.isfinite(a)
-            and math.isfinite(vx)
-            and math.isfinite(vy)
-            and math.isfinite(w)
-        ):
-            return STEP_DIVERGED
+        else:
+            free[n_free] = r
+            n_free += 1
+    # Every robot's backup is taken before any robot moves, so a divergence restores all.
+    st = np.zeros((cmd.shape[0], n), dtype=np.int64)
+    lam = np.zeros((cmd.shape[0], n))
+    sat = np.zeros(n, dtype=np.int64)
+    work = np.zeros((WORK_ROWS, n))
+    if not traction_substeps(
+        k, free[:n_free], free[:0], pos, vel, q, yi, u, st, lam, sat, work, saturated,
+        backup[:0], substeps, True,
+    ):  # fmt: skip
+        return STEP_DIVERGED
     return n_walled
 
 
@@ -200,8 +195,44 @@ def restore_backup(
 
 
 @jit
+def clear_rows(
+    rows: IntArray,
+    yi: FloatArray,
+    u: FloatArray,
+    clipped: BoolArray,
+    saturated: FloatArray,
+    contact: BoolArray,
+    steps: IntArray,
+) -> None:
+    """Clear the motor loops, flags and step counts of robots ``rows`` (a reset), in one call.
+
+    Args:
+        rows: The robots.
+        yi: PI integrator states ``(N, n)``, zeroed.
+        u: Clipped commands ``(N, n)``, zeroed.
+        clipped: ``(N,)``, cleared.
+        saturated: ``(N,)``, zeroed.
+        contact: ``(N,)``, cleared.
+        steps: Control periods since the reset ``(N,)``, zeroed.
+    """
+    for j in range(rows.shape[0]):
+        r = rows[j]
+        for i in range(yi.shape[1]):
+            yi[r, i] = 0.0
+            u[r, i] = 0.0
+        clipped[r] = False
+        saturated[r] = 0.0
+        contact[r] = False
+        steps[r] = 0
+
+
+@jit
 def walled_substep(
-    k: KernelConstants,
+    scalars: FloatArray,
+    wheels: FloatArray,
+    kinv: FloatArray,
+    wmat: FloatArray,
+    ops: FloatArray,
     rows: IntArray,
     slots: IntArray,
     records: FloatArray,
@@ -231,7 +262,12 @@ def walled_substep(
     one substep, which pymunk then integrates with the contacts.
 
     Args:
-        k: The robots' kernel constants.
+        scalars: The robots' kernel constants (:class:`KernelConstants`), field by field, as
+            :func:`free_periods` takes them.
+        wheels: ``KernelConstants.wheels``.
+        kinv: ``KernelConstants.kinv``.
+        wmat: ``KernelConstants.wmat``.
+        ops: ``KernelConstants.ops``.
         rows: The robots.
         slots: Their records in pymunk's body order.
         records: The state records of ``pymunk.batch``, one row per body.
@@ -253,7 +289,8 @@ def walled_substep(
     Returns:
         Whether every force is finite (``True`` without ``drive``).
     """
-    s = k.scalars
+    k = KernelConstants(scalars, wheels, kinv, wmat, ops)
+    s = scalars
     if read:
         climit, box = s[CONTACT_LIMIT], s[CHASSIS_BOX] != 0.0
         p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
@@ -275,31 +312,21 @@ def walled_substep(
         return True
     n = q.shape[1]
     sat = np.zeros(n, dtype=np.int64)
-    wst = np.zeros(n, dtype=np.int64)
     work = np.zeros((WORK_ROWS, n))
-    finite = True
-    for j in range(rows.shape[0]):
-        r = rows[j]
-        for i in range(n):
-            work[WORK_LAM, i] = lam[r, i]
-            wst[i] = st[r, i]
-        fx, fy, tq = traction_substeps(
-            k, pos[r, 0], pos[r, 1], pos[r, 2], vel[r, 0], vel[r, 1], vel[r, 2],
-            q, yi, u, r, wst, sat, work, n, 1, saturated,
-        )[6:]  # fmt: skip
-        for i in range(n):
-            lam[r, i] = work[WORK_LAM, i]
-            st[r, i] = wst[i]
-        slot = slots[j]
-        forces[slot, 0], forces[slot, 1], forces[slot, 2] = fx, fy, tq
-        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tq)):
-            finite = False
+    finite: bool = traction_substeps(
+        k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, 1, False
+    )
     return finite
 
 
 @jit_inline
 def slip_rows(
-    wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
+    wheels: FloatArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    q: FloatArray,
+    trig: FloatArray,
+    out: FloatArray,
 ) -> None:
     """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
 
@@ -314,11 +341,17 @@ def slip_rows(
         pos: Poses ``(N, 3)``.
         vel: World velocities ``(N, 3)``.
         q: Wheel speeds ``(N, n)``.
+        trig: ``cos φ`` and ``sin φ`` of every true heading as rows ``(2, N)``, where the
+            caller has them already (``math.cos`` and ``math.sin`` of ``pos[:, 2]``, to the
+            bit), or ``(0, N)``: computed here.
         out: Out ``(N, n)``.
     """
     n = q.shape[1]
     for r in range(pos.shape[0]):
-        ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
+        if trig.shape[0] > 0:
+            ca, sa = trig[0, r], trig[1, r]
+        else:
+            ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
         bx = ca * vx + sa * vy
         by = ca * vy - sa * vx
@@ -332,4 +365,4 @@ def contact_slip(
     wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
 ) -> None:
     """:func:`slip_rows` for Python callers (:attr:`BatchOmniPhysics.wheel_slip_m_s`)."""
-    slip_rows(wheels, pos, vel, q, out)
+    slip_rows(wheels, pos, vel, q, np.empty((0, pos.shape[0])), out)
