@@ -10,7 +10,9 @@ maps wheel speeds to the velocity in the body frame ⟨B⟩ (eq. 9), so the robo
 vector rotated into its own frame: ``q̇_lv = J_lv⁺ R(φ)ᵀ (ṙ_d + K_r e_r)``. Then eq. (34) still
 holds with ``e_r`` in the world frame, because ``R(φ)`` is orthogonal.
 
-The tasks are saturated by any strategy of :mod:`omni_gym.control.saturation`. Pure numpy.
+The tasks are saturated by any strategy of :mod:`omni_gym.control.saturation`. The law itself
+is written once for a batch of robots, :mod:`omni_gym.control.tracking_math`; the controller
+runs it on a batch of one.
 """
 
 from __future__ import annotations
@@ -32,6 +34,11 @@ from omni_gym.control.saturation import (
     saturate,
     saturate_contributions,
 )
+from omni_gym.control.tracking_math import (
+    ControllerTerms,
+    controller_tasks,
+    controller_terms,
+)
 from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
@@ -43,11 +50,6 @@ PRIORITIES: tuple[Priority, ...] = get_args(Priority)
 POSITION_FIRST = ("position_ff", "position_fb", "heading_ff", "heading_fb")
 #: Task names in the order of eqs. (36)-(39) (heading first).
 HEADING_FIRST = ("heading_ff", "heading_fb", "position_ff", "position_fb")
-
-
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle to ``[−π, π)``."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def task_order(priority: Priority) -> tuple[str, ...]:
@@ -171,60 +173,61 @@ class TrackingController:
         self.task_names = task_order(priority)
         self.strategy: Strategy = strategy
         self._position_first = priority == "position"
-        self._k_r = self.gains.K_r_matrix
-        self._jlv_pinv = robot.J_lv_pinv
-        self._jw_pinv = robot.J_w_pinv[:, 0]
 
     def errors(self, pose: Sequence[float], ref: ReferenceSample) -> tuple[FloatArray, float]:
         """Position error (world frame, eq. 16) and wrapped heading error (eq. 17)."""
-        x, y, phi = _check_pose(pose)
-        e_r = np.array([ref.position[0] - x, ref.position[1] - y])
-        return e_r, wrap_angle(ref.heading - phi)
+        terms = self._terms(pose, ref)
+        return terms.e_r[0], float(terms.e_phi[0])
 
     def contributions(
         self, pose: Sequence[float], ref: ReferenceSample
     ) -> tuple[FloatArray, FloatArray, float]:
         """The tasks' joint contributions in priority order, eqs. (30)-(33) or (36)-(39).
 
+        :func:`~omni_gym.control.tracking_math.controller_tasks` of the batched law on a batch
+        of one (the residual env's tasks, bit for bit).
+
         Returns:
             ``(contributions (4×n), e_r, e_phi)``.
         """
-        x, y, phi = _check_pose(pose)
-        e_r = np.array([ref.position[0] - x, ref.position[1] - y])
-        e_phi = wrap_angle(ref.heading - phi)
-        c, s = math.cos(phi), math.sin(phi)
-        rot_t = np.array([[c, s], [-s, c]])  # R(φ)ᵀ: world → body
-        q_pos_ff = self._jlv_pinv @ (rot_t @ ref.velocity)
-        q_pos_fb = self._jlv_pinv @ (rot_t @ (self._k_r @ e_r))
-        q_head_ff = self._jw_pinv * ref.heading_rate
-        q_head_fb = self._jw_pinv * (self.gains.K_phi * e_phi)
-        if self._position_first:
-            rows = (q_pos_ff, q_pos_fb, q_head_ff, q_head_fb)
-        else:
-            rows = (q_head_ff, q_head_fb, q_pos_ff, q_pos_fb)
-        return np.stack(rows), e_r, e_phi
+        terms = self._terms(pose, ref)
+        out = np.empty((1, 4, self.robot.n_wheels))
+        q_pos = terms.q_pos[:, :, :, 0]
+        controller_tasks(q_pos[0], q_pos[1], terms.q_head, self._position_first, out)
+        return out[0], terms.e_r[0], float(terms.e_phi[0])
 
     def tasks(self, pose: Sequence[float], ref: ReferenceSample) -> list[Task]:
         """The four tasks as :class:`~omni_gym.control.saturation.Task` objects, by priority.
 
         Task-space targets are body-frame: ``R(φ)ᵀ ṙ_d``, ``R(φ)ᵀ K_r e_r``, ``φ̇_d`` and
-        ``K_φ e_φ``.
+        ``K_φ e_φ`` (the batched law's, on a batch of one).
         """
-        x, y, phi = _check_pose(pose)
-        e_r = np.array([ref.position[0] - x, ref.position[1] - y])
-        e_phi = wrap_angle(ref.heading - phi)
-        c, s = math.cos(phi), math.sin(phi)
-        rot_t = np.array([[c, s], [-s, c]])
+        terms = self._terms(pose, ref)
+        body, heading = terms.body[:, 0, :, 0], terms.heading[0]
         r = self.robot
         by_name = {
-            "position_ff": Task(r.J_lv, rot_t @ ref.velocity, "position_ff", r.J_lv_pinv),
-            "position_fb": Task(r.J_lv, rot_t @ (self._k_r @ e_r), "position_fb", r.J_lv_pinv),
-            "heading_ff": Task(r.J_w, np.array([ref.heading_rate]), "heading_ff", r.J_w_pinv),
-            "heading_fb": Task(
-                r.J_w, np.array([self.gains.K_phi * e_phi]), "heading_fb", r.J_w_pinv
-            ),
+            "position_ff": Task(r.J_lv, body[0], "position_ff", r.J_lv_pinv),
+            "position_fb": Task(r.J_lv, body[1], "position_fb", r.J_lv_pinv),
+            "heading_ff": Task(r.J_w, heading[0:1], "heading_ff", r.J_w_pinv),
+            "heading_fb": Task(r.J_w, heading[1:2], "heading_fb", r.J_w_pinv),
         }
         return [by_name[name] for name in self.task_names]
+
+    def _terms(self, pose: Sequence[float], ref: ReferenceSample) -> ControllerTerms:
+        """The law's terms of one robot (:func:`~.tracking_math.controller_terms`)."""
+        x, y, phi = _check_pose(pose)
+        return controller_terms(
+            np.array([[x, y, phi]]),
+            np.array([math.cos(phi)]),
+            np.array([math.sin(phi)]),
+            np.zeros(1, dtype=np.intp),
+            np.asarray(ref.position, dtype=np.float64).reshape(1, 2),
+            np.asarray(ref.velocity, dtype=np.float64).reshape(1, 2),
+            np.array([ref.heading], dtype=np.float64),
+            np.array([ref.heading_rate], dtype=np.float64),
+            self.robot,
+            self.gains,
+        )
 
     def compute(
         self,

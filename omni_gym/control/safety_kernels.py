@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from omni_gym.compiler import JIT_ENABLED, jit, jit_inline
+from omni_gym.control.tracking_math import task_rows
 from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
@@ -542,6 +543,8 @@ def twist_tasks_compiled(
 ) -> None:
     """The safety layer's four twist tasks into ``out`` (B, 4, n), by priority.
 
+    The rows are the tracking law's (:func:`~omni_gym.control.tracking_math.task_rows`).
+
     ``position_ff = J_lv⁺ ᴮṙ_d``, ``position_cmd = J_lv⁺ (v_cmd − ᴮṙ_d)``, ``heading_ff = J_w⁺ φ̇_d``
     and ``heading_cmd = J_w⁺ (ω_cmd − φ̇_d)`` (see :mod:`omni_gym.control.safety`).
 
@@ -553,15 +556,15 @@ def twist_tasks_compiled(
         position_first: Position tasks first (eqs. 30-33 order), else heading first (36-39).
         out: Destination (B, 4, n).
     """
-    first, second = (0, 2) if position_first else (2, 0)
+    pos, head = task_rows(position_first)
     for b in range(command.shape[0]):
         fx, fy, fw = feedforward[b, 0], feedforward[b, 1], feedforward[b, 2]
         cx, cy, cw = command[b, 0] - fx, command[b, 1] - fy, command[b, 2] - fw
         for i in range(plv.shape[0]):
-            out[b, first, i] = plv[i, 0] * fx + plv[i, 1] * fy
-            out[b, first + 1, i] = plv[i, 0] * cx + plv[i, 1] * cy
-            out[b, second, i] = pw[i] * fw
-            out[b, second + 1, i] = pw[i] * cw
+            out[b, pos, i] = plv[i, 0] * fx + plv[i, 1] * fy
+            out[b, pos + 1, i] = plv[i, 0] * cx + plv[i, 1] * cy
+            out[b, head, i] = pw[i] * fw
+            out[b, head + 1, i] = pw[i] * cw
 
 
 @jit

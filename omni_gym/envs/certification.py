@@ -24,6 +24,7 @@ from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
 from omni_gym.control.saturation import Task
+from omni_gym.control.tracking_math import controller_products
 from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.command_math import (
     feedforward_twists,
@@ -32,7 +33,7 @@ from omni_gym.envs.command_math import (
     safe_wheel_commands,
 )
 from omni_gym.envs.spec import Mode
-from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, controller_products
+from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X
 from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray, IntArray

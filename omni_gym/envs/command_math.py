@@ -19,7 +19,8 @@ import numpy as np
 
 from omni_gym.compiler import jit, jit_inline
 from omni_gym.control.safety_kernels import certify_finite_compiled, certify_twists_compiled
-from omni_gym.envs.step_math import S_COS, S_SIN, controller_task_rows, world_to_body
+from omni_gym.control.tracking_math import controller_task_rows
+from omni_gym.envs.step_math import S_COS, S_SIN, world_to_body
 from omni_gym.types import FloatArray, IntArray
 
 __all__ = [
@@ -160,8 +161,8 @@ def residual_stack_rows(
 ) -> None:
     """``OmniTrackResidual-v0``'s stacks (B, 5, n): the controller's four tasks, the residual.
 
-    The tasks by priority (:func:`~omni_gym.envs.step_math.controller_task_rows` of the
-    products of :func:`~omni_gym.envs.step_math.controller_products`), then the residual's
+    The tasks by priority (:func:`~omni_gym.control.tracking_math.controller_task_rows` of the
+    products of :func:`~omni_gym.control.tracking_math.controller_products`), then the residual's
     contribution ``q_res`` (B, n) at the lowest priority.
     """
     controller_task_rows(q_pos_ff, q_pos_fb, q_head, position_first, out)

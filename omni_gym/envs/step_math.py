@@ -4,22 +4,23 @@ Every env, the single :class:`~omni_gym.envs.omni_track.OmniTrackEnv` (a batch o
 :class:`~omni_gym.envs.vector.OmniTrackVectorEnv` alike, computes what follows the physics with
 these kernels through :class:`~omni_gym.envs.core.TrackingCore`: the sensed pose
 (:func:`measure_rows`), the true errors (:func:`errors_rows`), the named reward terms
-(:func:`reward_rows`), the observation (:func:`observe_rows`) and the angle wrap
-(:func:`wrap_angle`). Each formula is one function over the batch's robots; the batch kernels
-:func:`post_step` and :func:`observe_start` call them in turn. With numba they are inlined into
-those kernels (:func:`omni_gym.compiler.jit_inline`), each holding its loop over the robots so
-that its arrays are bound once per call, not once per robot; with ``OMNI_GYM_JIT=0``
-the same source runs interpreted, with the same IEEE operations in the same order (numba
-compiles without fast-math), so results do not depend on the switch nor on the batch size.
+(:func:`reward_rows`) and the observation (:func:`observe_rows`), with the tracking law's angle
+wrap (:func:`~omni_gym.control.tracking_math.wrap_angle`). Each formula is one function over
+the batch's robots; the batch kernels :func:`post_step` and :func:`observe_start` call them in
+turn. With numba they are inlined into those kernels (:func:`omni_gym.compiler.jit_inline`),
+each holding its loop over the robots so that its arrays are bound once per call, not once per
+robot; with ``OMNI_GYM_JIT=0`` the same source runs interpreted, with the same IEEE operations
+in the same order (numba compiles without fast-math), so results do not depend on the switch
+nor on the batch size.
 
 ``math.hypot`` and ``**`` (C's ``pow``) are avoided: ``‖e_r‖`` is ``sqrt(ex·ex + ey·ey)`` and
 ``‖Δa‖²`` a sum of products, the operations of the first single env, whose numbers the
 leaderboard records.
 
-:func:`controller_contributions` is the classical controller's task split for a batch (the
-residual env's first four tasks): its elementwise part compiled, its matrix products numpy's.
-What reaches the wheels (the direct env's ``IK·twist``, the safe env's certificate, the
-residual env's stack) is :mod:`omni_gym.envs.command_math`.
+The classical controller's task split (the residual env's first four tasks) is the tracking
+law's own, :mod:`omni_gym.control.tracking_math`. What reaches the wheels (the direct env's
+``IK·twist``, the safe env's certificate, the residual env's stack) is
+:mod:`omni_gym.envs.command_math`.
 """
 
 from __future__ import annotations
@@ -30,12 +31,9 @@ from typing import Any
 import numpy as np
 
 from omni_gym.compiler import jit, jit_inline
-from omni_gym.control.controller import Gains
-from omni_gym.model.robot import OmniRobot
+from omni_gym.control.tracking_math import wrap_angle
 from omni_gym.sim.periods import slip_rows
 from omni_gym.types import Float32Array, FloatArray, IntArray
-
-TWO_PI = 2.0 * math.pi
 
 #: Entries of the constants array (:func:`step_constants`).
 (
@@ -54,11 +52,6 @@ SENSED_ROWS = 12
 
 __all__ = [
     "SENSED_ROWS",
-    "controller_contributions",
-    "controller_operands",
-    "controller_products",
-    "controller_task_rows",
-    "controller_tasks",
     "errors_rows",
     "measure_rows",
     "observe_rows",
@@ -66,33 +59,12 @@ __all__ = [
     "post_step",
     "reward_rows",
     "step_constants",
-    "wrap_angle",
-    "wrap_angles",
 ]
 
 
 # ------------------------------------------------------------------------------------------
 # The formulas, one row each
 # ------------------------------------------------------------------------------------------
-
-
-@jit_inline
-def wrap_angle(angle: float) -> float:
-    """``angle`` wrapped to ``[−π, π)``: ``(angle + π) mod 2π − π``.
-
-    The float ``%`` is CPython's in both runs (numba reproduces it: C's ``fmod``, then a
-    negative remainder gets ``+ 2π`` and a zero one is ``+0.0``).
-    """
-    return (angle + math.pi) % TWO_PI - math.pi
-
-
-@jit
-def wrap_angles(angle: FloatArray) -> FloatArray:
-    """:func:`wrap_angle` of every element of a 1-D array (a new array)."""
-    out = np.empty(angle.shape[0])
-    for i in range(angle.shape[0]):
-        out[i] = wrap_angle(angle[i])
-    return out
 
 
 @jit_inline
@@ -414,184 +386,3 @@ def step_constants(
     consts[C_MAX_ERROR] = max_error_m
     consts[C_NOISE_POSITION], consts[C_NOISE_HEADING] = noise_std
     return consts
-
-
-# ------------------------------------------------------------------------------------------
-# The classical controller's batched task split
-# ------------------------------------------------------------------------------------------
-
-
-def controller_contributions(
-    pose: FloatArray,
-    ref_position: FloatArray,
-    ref_velocity: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
-    robot: OmniRobot,
-    gains: Gains,
-    position_first: bool = True,
-    cos_sin: tuple[FloatArray, FloatArray] | None = None,
-) -> FloatArray:
-    """The tracking law's four tasks for a batch of robots, eqs. (30)-(33) or (36)-(39).
-
-    ``J_lv⁺ R(φ)ᵀ ṙ_d``, ``J_lv⁺ R(φ)ᵀ K_r e_r``, ``J_w⁺ φ̇_d`` and ``J_w⁺ K_φ e_φ`` (the body-frame
-    rotation of the controller module's docstring), by priority: :func:`controller_products`,
-    whose matrix products go through ``np.matmul`` on stacks of the operands
-    :meth:`TrackingController.contributions` multiplies, so every row equals it bit for bit,
-    ordered by :func:`controller_tasks`.
-
-    Args:
-        pose: Measured poses ``(x, y, φ)``, (B, 3).
-        ref_position: ``r_d`` (B, 2), world frame.
-        ref_velocity: ``ṙ_d`` (B, 2), world frame.
-        ref_heading: ``φ_d`` (B,).
-        ref_rate: ``φ̇_d`` (B,).
-        robot: The robot model the controller assumes.
-        gains: ``K_r`` and ``K_φ``.
-        position_first: Eqs. (30)-(33) order, else (36)-(39).
-        cos_sin: ``cos φ`` and ``sin φ`` if already computed.
-
-    Returns:
-        Contributions (B, 4, n).
-    """
-    phi = pose[:, 2]
-    c, s = (np.cos(phi), np.sin(phi)) if cos_sin is None else cos_sin
-    rows = np.arange(len(phi))
-    q_pos_ff, q_pos_fb, q_head = controller_products(
-        pose, c, s, rows, ref_position, ref_velocity, ref_heading, ref_rate, robot, gains
-    )
-    out = np.empty((len(phi), 4, robot.n_wheels))
-    controller_tasks(q_pos_ff, q_pos_fb, q_head, position_first, out)
-    return out
-
-
-def controller_products(
-    pose: FloatArray,
-    cos: FloatArray,
-    sin: FloatArray,
-    rows: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
-    robot: OmniRobot,
-    gains: Gains,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The tracking law's contributions for a batch, before they are ordered by priority.
-
-    :func:`controller_operands` (compiled) for the elementwise part, then the matrix products
-    through ``np.matmul`` on stacks of the operands :meth:`TrackingController.contributions`
-    multiplies (numpy's BLAS fuses multiply-adds, so they stay numpy's to keep its bits).
-
-    Args:
-        pose: Measured poses ``(x, y, φ)`` (B, 3).
-        cos: ``cos φ`` (B,).
-        sin: ``sin φ`` (B,).
-        rows: Each robot's row in the reference arrays (B,).
-        ref_pos: Reference positions ``r_d`` (R, 2), world frame.
-        ref_vel: Reference velocities ``ṙ_d`` (R, 2), world frame.
-        ref_heading: Reference headings ``φ_d`` (R,).
-        ref_rate: Reference heading rates ``φ̇_d`` (R,).
-        robot: The robot model the controller assumes.
-        gains: ``K_r`` and ``K_φ``.
-
-    Returns:
-        ``J_lv⁺ R(φ)ᵀ ṙ_d`` (B, n), ``J_lv⁺ R(φ)ᵀ K_r e_r`` (B, n) and the heading tasks
-        ``J_w⁺ φ̇_d``, ``J_w⁺ K_φ e_φ`` (B, 2, n).
-    """
-    b = pose.shape[0]
-    rot_t = np.empty((b, 2, 2))  # R(φ)ᵀ: world → body
-    # The world-frame vectors R(φ)ᵀ turns, ṙ_d and K_r e_r, stacked (2, B, 2, 1): one np.matmul
-    # turns both and one more maps both by J_lv⁺, each (2, 2)·(2, 1) and (n, 2)·(2, 1) product
-    # still its own BLAS call on the same operands (numpy loops over the stacked axes).
-    world = np.empty((2, b, 2, 1))
-    e_r, q_head = np.empty((b, 2)), np.empty((b, 2, robot.n_wheels))
-    controller_operands(
-        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, robot.J_w_pinv[:, 0],
-        gains.K_phi, rot_t, e_r, world[0, :, :, 0], q_head,
-    )  # fmt: skip
-    np.matmul(gains.K_r_matrix, e_r[:, :, None], out=world[1])
-    q_pos = np.matmul(robot.J_lv_pinv, np.matmul(rot_t, world))
-    return q_pos[0, :, :, 0], q_pos[1, :, :, 0], q_head
-
-
-@jit
-def controller_operands(
-    pose: FloatArray,
-    cos: FloatArray,
-    sin: FloatArray,
-    rows: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
-    pw: FloatArray,
-    k_phi: float,
-    rot_t: FloatArray,
-    e_r: FloatArray,
-    ref_v: FloatArray,
-    q_head: FloatArray,
-) -> None:
-    """The elementwise part of the tracking law for a batch: the operands of its products.
-
-    For robot ``b`` at reference row ``rows[b]``: ``R(φ)ᵀ`` (``cos φ``, ``sin φ`` given), the
-    position error ``e_r = r_d − r``, the reference velocity ``ṙ_d``, and the heading tasks
-    ``J_w⁺ φ̇_d`` and ``J_w⁺ (K_φ e_φ)`` with ``e_φ = wrap(φ_d − φ)``, as numpy computed them
-    element by element (:func:`controller_products` multiplies the rest with ``np.matmul``).
-
-    Args:
-        pose: Measured poses ``(x, y, φ)`` (B, 3).
-        cos: ``cos φ`` (B,).
-        sin: ``sin φ`` (B,).
-        rows: Each robot's row in the reference arrays (B,).
-        ref_pos: Reference positions (R, 2), world frame.
-        ref_vel: Reference velocities (R, 2), world frame.
-        ref_heading: Reference headings (R,).
-        ref_rate: Reference heading rates (R,).
-        pw: ``J_w⁺`` as a vector (n,).
-        k_phi: ``K_φ``.
-        rot_t: Out: ``R(φ)ᵀ`` (B, 2, 2).
-        e_r: Out: ``r_d − r`` (B, 2).
-        ref_v: Out: ``ṙ_d`` (B, 2).
-        q_head: Out: the heading feed-forward and feedback contributions (B, 2, n).
-    """
-    for b in range(pose.shape[0]):
-        k = rows[b]
-        c, s = cos[b], sin[b]
-        rot_t[b, 0, 0], rot_t[b, 0, 1], rot_t[b, 1, 0], rot_t[b, 1, 1] = c, s, -s, c
-        e_r[b, 0], e_r[b, 1] = ref_pos[k, 0] - pose[b, 0], ref_pos[k, 1] - pose[b, 1]
-        ref_v[b, 0], ref_v[b, 1] = ref_vel[k, 0], ref_vel[k, 1]
-        fb = k_phi * wrap_angle(ref_heading[k] - pose[b, 2])
-        for i in range(pw.shape[0]):
-            q_head[b, 0, i] = pw[i] * ref_rate[k]
-            q_head[b, 1, i] = pw[i] * fb
-
-
-@jit_inline
-def controller_task_rows(
-    q_pos_ff: FloatArray,
-    q_pos_fb: FloatArray,
-    q_head: FloatArray,
-    position_first: bool,
-    out: FloatArray,
-) -> None:
-    """The four tasks of every robot into ``out[b, 0:4]`` by priority (eqs. 30-33 or 36-39)."""
-    first, second = (0, 2) if position_first else (2, 0)
-    for b in range(out.shape[0]):
-        for i in range(out.shape[2]):
-            out[b, first, i] = q_pos_ff[b, i]
-            out[b, first + 1, i] = q_pos_fb[b, i]
-            out[b, second, i] = q_head[b, 0, i]
-            out[b, second + 1, i] = q_head[b, 1, i]
-
-
-@jit
-def controller_tasks(
-    q_pos_ff: FloatArray,
-    q_pos_fb: FloatArray,
-    q_head: FloatArray,
-    position_first: bool,
-    out: FloatArray,
-) -> None:
-    """:func:`controller_task_rows` for Python callers, ``out`` (B, 4, n)."""
-    controller_task_rows(q_pos_ff, q_pos_fb, q_head, position_first, out)

@@ -8,9 +8,9 @@ from omni_gym.control.controller import (
     POSITION_FIRST,
     Gains,
     TrackingController,
-    wrap_angle,
 )
 from omni_gym.control.saturation import STRATEGIES
+from omni_gym.control.tracking_math import wrap_angle
 from omni_gym.control.trajectories import Circle, ReferenceSample
 from omni_gym.model.robot import OmniRobot
 

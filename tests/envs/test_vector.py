@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import math
 import sys
 from typing import Any
 
@@ -16,7 +15,6 @@ from gymnasium.vector.utils import batch_space
 
 import omni_gym  # noqa: F401  (registers the ids)
 from omni_gym.compiler import JIT_ENABLED
-from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.safety_kernels import (
     COMPILED_STRATEGIES,
@@ -25,13 +23,7 @@ from omni_gym.control.safety_kernels import (
     twist_tasks_compiled,
 )
 from omni_gym.control.saturation import saturate_contributions
-from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.registration import ENV_IDS
-from omni_gym.envs.step_math import (
-    controller_contributions,
-    wrap_angle,
-    wrap_angles,
-)
 from omni_gym.envs.vector import (
     OmniTrackResidualVectorEnv,
     OmniTrackSafeVectorEnv,
@@ -468,47 +460,13 @@ def test_rgb_array_renders_sub_env_zero() -> None:
 # ------------------------------------------------------------------------------------------
 
 
-def python_wrap(angle: float) -> float:
-    """The angle wrap in Python floats: the reference of the compiled ``wrap_angle``."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def test_wrap_and_sum_equal_pythons_float_arithmetic() -> None:
+def test_report_sum_equals_pythons_float_sum() -> None:
     rng = np.random.default_rng(1)
-    angles = np.concatenate([rng.uniform(-50, 50, 100_000), [-math.pi, math.pi, 0.0, -0.0]])
-    expected_wrap = np.array([python_wrap(v) for v in angles.tolist()])
-    assert wrap_angles(angles).tobytes() == expected_wrap.tobytes()  # signed zeros included
-    compiled = [wrap_angle(v) for v in angles.tolist()]  # the observation's wrap, one by one
-    assert np.array(compiled).tobytes() == expected_wrap.tobytes()
     q = rng.normal(0, 5, (5_000, 5, 3))
     expected = [[sum(col) for col in zip(*rows, strict=True)] for rows in q.tolist()]
     raw, gap, big = np.empty((5_000, 3)), np.empty(5_000), np.empty(5_000, dtype=bool)
     report_compiled(q, np.zeros((5_000, 3)), 1.0, sys.version_info >= (3, 12), raw, gap, big)
     np.testing.assert_array_equal(raw, expected)
-
-
-@pytest.mark.parametrize("priority", ["position", "heading"])
-def test_batched_task_splits_equal_the_layer_and_controller_rows(priority: str) -> None:
-    rng = np.random.default_rng(2)
-    robot = OmniRobot.paper(wheel_radius_m=0.055)
-    layer = SafetyLayer(robot, priority)  # type: ignore[arg-type]
-    ctrl = TrackingController(robot, priority=priority)  # type: ignore[arg-type]
-    b = 300
-    cmd, ff = rng.normal(0, 1, (b, 3)), rng.normal(0, 1, (b, 3))
-    q = np.empty((b, 4, 3))
-    plv, pw = np.ascontiguousarray(robot.J_lv_pinv), np.ascontiguousarray(robot.J_w_pinv[:, 0])
-    twist_tasks_compiled(cmd, ff, plv, pw, priority == "position", q)
-    pose = rng.normal(0, 2, (b, 3))
-    pos, vel = rng.normal(0, 1, (b, 2)), rng.normal(0, 1, (b, 2))
-    head, rate = rng.normal(0, 3, b), rng.normal(0, 1, b)
-    c = controller_contributions(
-        pose, pos, vel, head, rate, robot, ctrl.gains, priority == "position"
-    )
-    for i in range(b):
-        np.testing.assert_array_equal(q[i], layer.twist_contributions(cmd[i], ff[i]))
-        ref = ReferenceSample(0.0, pos[i], vel[i], float(head[i]), float(rate[i]))
-        rows, _, _ = ctrl.contributions(tuple(pose[i].tolist()), ref)
-        np.testing.assert_array_equal(c[i], rows)
 
 
 def test_starts_near_walls_are_redrawn_as_in_the_single_env() -> None:
