@@ -12,17 +12,25 @@ seconds). numba checks a cached function against its own source file only, so a 
 inlines or calls a helper of another file would keep stale machine code after an edit of that
 file; the caches of the whole package are therefore dropped whenever any of its sources changed
 (:func:`drop_stale_caches`).
+
+The one fused operation is explicit: :func:`fma` (``a·b + c`` rounded once), LLVM's
+``llvm.fma.f64`` when compiled, exact rational arithmetic when interpreted. With it
+:func:`blas_dot2` and :func:`blas_dot3` round a short dot product as numpy's ``np.matmul``
+does through OpenBLAS (which fuses multiply-adds), so a kernel can take over such a product
+without changing its bits (a test compares them with ``np.matmul`` on millions of inputs).
 """
 
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from collections.abc import Callable
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, cast
 
-__all__ = ["JIT_ENABLED", "drop_stale_caches", "jit", "jit_inline"]
+__all__ = ["JIT_ENABLED", "blas_dot2", "blas_dot3", "drop_stale_caches", "fma", "jit", "jit_inline"]
 
 #: The file beside the package's caches that records the sources they were compiled from.
 SOURCES_STAMP = "numba-sources.sha256"
@@ -118,3 +126,74 @@ jit = _compiler()
 #: holds that loop itself (:func:`omni_gym.sim.traction.traction_substeps`). Helpers may live
 #: in other files than their callers: :func:`drop_stale_caches` keeps the callers' caches fresh.
 jit_inline = _compiler(inline="always")
+
+
+def fma(a: float, b: float, c: float) -> float:
+    """``a·b + c`` with one rounding (IEEE 754 fusedMultiplyAdd), in Python floats.
+
+    Interpreted, the exact value is formed with :class:`fractions.Fraction` and rounded once
+    (to nearest, ties to even); compiled kernels call LLVM's ``llvm.fma.f64`` instead (the
+    hardware instruction, or the C library's correctly rounded ``fma``), which gives the same
+    bits. Non-finite operands follow IEEE: an infinite or NaN product is ``a·b + c``; a finite
+    product plus an infinite or NaN ``c`` is ``c``. An exact zero from non-zero terms is ``+0``.
+    """
+    a, b, c = float(a), float(b), float(c)
+    if not (math.isfinite(a) and math.isfinite(b)) or a == 0.0 or b == 0.0:
+        return a * b + c  # the product is exact (±0, ±inf or NaN)
+    if not math.isfinite(c):
+        return c
+    exact = Fraction(a) * Fraction(b) + Fraction(c)
+    if exact == 0:
+        return 0.0
+    try:
+        return float(exact)  # int / int, correctly rounded
+    except OverflowError:
+        return math.inf if exact > 0 else -math.inf
+
+
+if JIT_ENABLED:
+    from llvmlite import ir  # type: ignore[import-untyped]
+    from numba.core import types as _nb_types
+    from numba.core.errors import TypingError
+    from numba.extending import intrinsic, overload
+
+    @intrinsic
+    def _llvm_fma(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
+        sig = _nb_types.float64(_nb_types.float64, _nb_types.float64, _nb_types.float64)
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            d = ir.DoubleType()
+            fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
+            return builder.call(fn, args)
+
+        return sig, codegen
+
+    @overload(fma, inline="always")
+    def _fma_compiled(a: Any, b: Any, c: Any) -> Any:
+        if not all(t == _nb_types.float64 for t in (a, b, c)):
+            raise TypingError(f"fma takes three float64, got {a}, {b}, {c}")
+
+        def impl(a: Any, b: Any, c: Any) -> Any:  # the typing signature's annotations
+            return _llvm_fma(a, b, c)  # type: ignore[call-arg]  # typingctx is numba's
+
+        return impl
+
+
+@jit_inline
+def blas_dot2(a0: float, a1: float, x0: float, x1: float) -> float:
+    """``a0·x0 + a1·x1`` rounded as ``np.matmul`` of a row of two by a column (OpenBLAS's gemv).
+
+    The second product, then the first fused onto it, added to a zeroed output (so an exact
+    zero is ``+0``): ``0 + fma(a0, x0, a1·x1)``.
+    """
+    return 0.0 + fma(a0, x0, a1 * x1)
+
+
+@jit_inline
+def blas_dot3(a0: float, a1: float, a2: float, x0: float, x1: float, x2: float) -> float:
+    """``a0·x0 + a1·x1 + a2·x2`` rounded as ``np.matmul`` of a row of three by a column.
+
+    :func:`blas_dot2` of the first two terms without its zero, the third fused onto it:
+    ``0 + fma(a2, x2, fma(a0, x0, a1·x1))``.
+    """
+    return 0.0 + fma(a2, x2, fma(a0, x0, a1 * x1))

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from omni_gym.compiler import JIT_ENABLED
+from omni_gym.compiler import JIT_ENABLED, blas_dot2, blas_dot3, fma, jit
 
 PACKAGE = Path(__file__).resolve().parents[1] / "omni_gym"
 
@@ -97,3 +99,55 @@ def test_drop_stale_caches_keeps_fresh_caches_and_drops_stale_ones(tmp_path: Pat
     os.utime(source, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000_000))
     assert drop_stale_caches(package)
     assert not fresh.exists()
+
+
+@jit
+def _fma_rows(x: np.ndarray, out: np.ndarray) -> None:
+    for i in range(x.shape[0]):
+        out[i] = fma(x[i, 0], x[i, 1], x[i, 2])
+
+
+@jit
+def _blas_rows(a: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    for b in range(a.shape[0]):
+        for i in range(a.shape[1]):
+            if a.shape[2] == 2:
+                out[b, i] = blas_dot2(a[b, i, 0], a[b, i, 1], x[b, 0], x[b, 1])
+            else:
+                out[b, i] = blas_dot3(a[b, i, 0], a[b, i, 1], a[b, i, 2], x[b, 0], x[b, 1], x[b, 2])
+
+
+def test_fma_rounds_once() -> None:
+    """Python's exact fma, and the kernels' (``llvm.fma.f64``), on the same inputs."""
+    assert fma(0.1, 10.0, -1.0) == 2.0**-54
+    assert 0.1 * 10.0 - 1.0 == 0.0  # two roundings lose what one keeps
+    assert math.copysign(1.0, fma(-0.0, 1.0, 0.0)) == 1.0  # -0 + 0 = +0
+    assert math.copysign(1.0, fma(-0.0, 1.0, -0.0)) == -1.0
+    assert math.copysign(1.0, fma(2.0, 3.0, -6.0)) == 1.0  # an exact zero is +0
+    assert fma(1e308, 10.0, -math.inf) == -math.inf  # the exact product is finite
+    assert fma(1e308, 10.0, 0.0) == math.inf
+    assert math.isnan(fma(math.inf, 0.0, 1.0))
+    rng = np.random.default_rng(3)
+    x = rng.normal(0, 1, (20_000, 3)) * rng.choice([1e-300, 1e-5, 1.0, 1e5, 1e300], (20_000, 3))
+    x[:2000] = rng.normal(0, 1, (2000, 3))
+    x[:2000, 2] = -x[:2000, 0] * x[:2000, 1]  # cancellation: the product's rounding error
+    x[2000:2100] = 0.0
+    expected = np.array([fma(*row) for row in x.tolist()])
+    got = np.empty(len(x))
+    _fma_rows(x, got)
+    assert got.tobytes() == expected.tobytes()
+
+
+@pytest.mark.parametrize(("m", "k"), [(2, 2), (3, 2), (4, 2), (3, 3), (4, 3)])
+def test_blas_dots_round_as_numpys_matmul(m: int, k: int) -> None:
+    """Rows of two or three by a column, as the tracking law and the residual multiply them."""
+    rng = np.random.default_rng(m * 10 + k)
+    b = 100_000
+    a = rng.normal(0, 1, (b, m, k)) * rng.choice([1e-3, 1.0, 1e3], (b, 1, 1))
+    a[rng.random((b, m, k)) < 0.05] = 0.0
+    x = rng.normal(0, 1, (b, k))
+    x[rng.random((b, k)) < 0.05] = 0.0
+    x[rng.random((b, k)) < 0.02] = -0.0
+    got = np.empty((b, m))
+    _blas_rows(a, x, got)
+    assert got.tobytes() == np.matmul(a, x[:, :, None])[:, :, 0].tobytes()

@@ -36,6 +36,7 @@ from omni_gym.control.saturation import (
 )
 from omni_gym.control.tracking_math import (
     ControllerTerms,
+    controller_operands,
     controller_tasks,
     controller_terms,
 )
@@ -192,8 +193,7 @@ class TrackingController:
         """
         terms = self._terms(pose, ref)
         out = np.empty((1, 4, self.robot.n_wheels))
-        q_pos = terms.q_pos[:, :, :, 0]
-        controller_tasks(q_pos[0], q_pos[1], terms.q_head, self._position_first, out)
+        controller_tasks(terms.q_pos, terms.q_head, self._position_first, out)
         return out[0], terms.e_r[0], float(terms.e_phi[0])
 
     def tasks(self, pose: Sequence[float], ref: ReferenceSample) -> list[Task]:
@@ -203,7 +203,7 @@ class TrackingController:
         ``K_φ e_φ`` (the batched law's, on a batch of one).
         """
         terms = self._terms(pose, ref)
-        body, heading = terms.body[:, 0, :, 0], terms.heading[0]
+        body, heading = terms.body[0], terms.heading[0]
         r = self.robot
         by_name = {
             "position_ff": Task(r.J_lv, body[0], "position_ff", r.J_lv_pinv),
@@ -225,8 +225,7 @@ class TrackingController:
             np.asarray(ref.velocity, dtype=np.float64).reshape(1, 2),
             np.array([ref.heading], dtype=np.float64),
             np.array([ref.heading_rate], dtype=np.float64),
-            self.robot,
-            self.gains,
+            controller_operands(self.robot, self.gains, self._position_first),
         )
 
     def compute(

@@ -12,10 +12,10 @@ priority rule the safety layer's twist tasks share
 (:func:`~omni_gym.control.safety_kernels.twist_tasks_compiled`).
 
 :class:`~omni_gym.control.controller.TrackingController` is these functions on a batch of one,
-the residual env (:mod:`omni_gym.envs.certification`) on every robot: :func:`controller_terms`
-computes the elementwise part compiled (:func:`controller_operands`) and the matrix products
-with ``np.matmul`` (numpy's BLAS fuses multiply-adds, so they stay numpy's to keep its bits);
-:func:`controller_products` and :func:`controller_contributions` are its envs' views. With
+the residual env (:mod:`omni_gym.envs.command_math`) inlines :func:`controller_rows` into its
+one compiled call for every robot. The matrix-vector products are rounded as ``np.matmul``
+rounds them through OpenBLAS, which fuses multiply-adds (:func:`~omni_gym.compiler.blas_dot2`):
+the first controller's products were numpy's, and the leaderboard records its numbers. With
 ``OMNI_GYM_JIT=0`` the same source runs interpreted, with the same IEEE operations.
 """
 
@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from omni_gym.compiler import jit, jit_inline
+from omni_gym.compiler import blas_dot2, jit, jit_inline
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray, IntArray
 
@@ -34,10 +34,12 @@ if TYPE_CHECKING:
     from omni_gym.control.controller import Gains
 
 __all__ = [
+    "ControllerOperands",
     "ControllerTerms",
     "controller_contributions",
+    "controller_kernel",
     "controller_operands",
-    "controller_products",
+    "controller_rows",
     "controller_task_rows",
     "controller_tasks",
     "controller_terms",
@@ -85,10 +87,11 @@ class ControllerTerms(NamedTuple):
     Attributes:
         e_r: Position errors ``r_d − r`` (B, 2), world frame (eq. 16).
         e_phi: Heading errors ``wrap(φ_d − φ)`` (B,) (eq. 17).
-        body: The position tasks' body-frame targets ``R(φ)ᵀ ṙ_d`` (``body[0]``) and
-            ``R(φ)ᵀ K_r e_r`` (``body[1]``), (2, B, 2, 1).
+        body: The position tasks' body-frame targets ``R(φ)ᵀ ṙ_d`` (``body[:, 0]``) and
+            ``R(φ)ᵀ K_r e_r`` (``body[:, 1]``), (B, 2, 2).
         heading: The heading tasks' targets ``φ̇_d`` and ``K_φ e_φ`` (B, 2).
-        q_pos: ``J_lv⁺`` times ``body`` (2, B, n, 1): the position contributions.
+        q_pos: ``J_lv⁺ R(φ)ᵀ ṙ_d`` and ``J_lv⁺ R(φ)ᵀ K_r e_r`` (B, 2, n): the position
+            contributions.
         q_head: ``J_w⁺ φ̇_d`` and ``J_w⁺ K_φ e_φ`` (B, 2, n): the heading contributions.
     """
 
@@ -100,6 +103,22 @@ class ControllerTerms(NamedTuple):
     q_head: FloatArray
 
 
+#: What the compiled law needs of the robot and the gains (:func:`controller_operands`):
+#: ``J_lv⁺`` (n, 2), ``J_w⁺`` as a vector (n,), ``K_r`` (2, 2), ``K_φ`` and the priority.
+ControllerOperands = tuple[FloatArray, FloatArray, FloatArray, float, bool]
+
+
+def controller_operands(robot: OmniRobot, gains: Gains, position_first: bool) -> ControllerOperands:
+    """The robot's and gains' operands of the compiled law, C-contiguous float64."""
+    return (
+        np.ascontiguousarray(robot.J_lv_pinv, dtype=np.float64),
+        np.ascontiguousarray(robot.J_w_pinv[:, 0], dtype=np.float64),
+        np.ascontiguousarray(gains.K_r_matrix, dtype=np.float64),
+        float(gains.K_phi),
+        bool(position_first),
+    )
+
+
 def controller_terms(
     pose: FloatArray,
     cos: FloatArray,
@@ -109,13 +128,9 @@ def controller_terms(
     ref_vel: FloatArray,
     ref_heading: FloatArray,
     ref_rate: FloatArray,
-    robot: OmniRobot,
-    gains: Gains,
+    operands: ControllerOperands,
 ) -> ControllerTerms:
-    """The tracking law's errors, task targets and contributions for a batch.
-
-    :func:`controller_operands` (compiled) for the elementwise part, then the matrix products
-    through ``np.matmul``: ``K_r e_r``, ``R(φ)ᵀ`` of it and of ``ṙ_d``, and ``J_lv⁺`` of both.
+    """The tracking law's errors, task targets and contributions for a batch (one call).
 
     Args:
         pose: Measured poses ``(x, y, φ)`` (B, 3).
@@ -126,50 +141,17 @@ def controller_terms(
         ref_vel: Reference velocities ``ṙ_d`` (R, 2), world frame.
         ref_heading: Reference headings ``φ_d`` (R,).
         ref_rate: Reference heading rates ``φ̇_d`` (R,).
-        robot: The robot model the controller assumes.
-        gains: ``K_r`` and ``K_φ``.
+        operands: :func:`controller_operands` of the robot and the gains.
     """
-    b = pose.shape[0]
-    rot_t = np.empty((b, 2, 2))  # R(φ)ᵀ: world → body
-    # The world-frame vectors R(φ)ᵀ turns, ṙ_d and K_r e_r, stacked (2, B, 2, 1): one np.matmul
-    # turns both and one more maps both by J_lv⁺, each (2, 2)·(2, 1) and (n, 2)·(2, 1) product
-    # still its own BLAS call on the same operands (numpy loops over the stacked axes).
-    world = np.empty((2, b, 2, 1))
-    e_r, e_phi, heading = np.empty((b, 2)), np.empty(b), np.empty((b, 2))
-    q_head = np.empty((b, 2, robot.n_wheels))
-    controller_operands(
-        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, robot.J_w_pinv[:, 0],
-        gains.K_phi, rot_t, e_r, world[0, :, :, 0], e_phi, heading, q_head,
+    b, n = pose.shape[0], operands[0].shape[0]
+    terms = ControllerTerms(
+        np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2)),
+        np.empty((b, 2, n)), np.empty((b, 2, n)),
     )  # fmt: skip
-    np.matmul(gains.K_r_matrix, e_r[:, :, None], out=world[1])
-    body = np.matmul(rot_t, world)
-    return ControllerTerms(e_r, e_phi, body, heading, np.matmul(robot.J_lv_pinv, body), q_head)
-
-
-def controller_products(
-    pose: FloatArray,
-    cos: FloatArray,
-    sin: FloatArray,
-    rows: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
-    robot: OmniRobot,
-    gains: Gains,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The tracking law's contributions for a batch, before they are ordered by priority.
-
-    The arguments are :func:`controller_terms`'s.
-
-    Returns:
-        ``J_lv⁺ R(φ)ᵀ ṙ_d`` (B, n), ``J_lv⁺ R(φ)ᵀ K_r e_r`` (B, n) and the heading tasks
-        ``J_w⁺ φ̇_d``, ``J_w⁺ K_φ e_φ`` (B, 2, n).
-    """
-    terms = controller_terms(
-        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, robot, gains
+    controller_kernel(
+        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, operands, *terms
     )
-    return terms.q_pos[0, :, :, 0], terms.q_pos[1, :, :, 0], terms.q_head
+    return terms
 
 
 def controller_contributions(
@@ -185,7 +167,7 @@ def controller_contributions(
 ) -> FloatArray:
     """The tracking law's four tasks for a batch of robots, eqs. (30)-(33) or (36)-(39).
 
-    :func:`controller_products` (robot ``b`` at reference row ``b``), ordered by
+    :func:`controller_terms` (robot ``b`` at reference row ``b``), ordered by
     :func:`controller_tasks`. :meth:`TrackingController.contributions
     <omni_gym.control.controller.TrackingController.contributions>` is this on a batch of one.
 
@@ -208,17 +190,17 @@ def controller_contributions(
     if cos_sin is None:
         phi = pose[:, 2].tolist()
         cos_sin = np.array([math.cos(p) for p in phi]), np.array([math.sin(p) for p in phi])
-    q_pos_ff, q_pos_fb, q_head = controller_products(
+    terms = controller_terms(
         pose, *cos_sin, np.arange(b), ref_position, ref_velocity, ref_heading, ref_rate,
-        robot, gains,
+        controller_operands(robot, gains, position_first),
     )  # fmt: skip
     out = np.empty((b, 4, robot.n_wheels))
-    controller_tasks(q_pos_ff, q_pos_fb, q_head, position_first, out)
+    controller_tasks(terms.q_pos, terms.q_head, position_first, out)
     return out
 
 
-@jit
-def controller_operands(
+@jit_inline
+def controller_rows(
     pose: FloatArray,
     cos: FloatArray,
     sin: FloatArray,
@@ -227,79 +209,94 @@ def controller_operands(
     ref_vel: FloatArray,
     ref_heading: FloatArray,
     ref_rate: FloatArray,
-    pw: FloatArray,
-    k_phi: float,
-    rot_t: FloatArray,
+    operands: ControllerOperands,
     e_r: FloatArray,
-    ref_v: FloatArray,
     e_phi: FloatArray,
+    body: FloatArray,
     heading: FloatArray,
+    q_pos: FloatArray,
     q_head: FloatArray,
 ) -> None:
-    """The elementwise part of the tracking law for a batch: the operands of its products.
+    """The tracking law of every robot of a batch (:func:`controller_terms`' outputs).
 
-    For robot ``b`` at reference row ``rows[b]``: ``R(φ)ᵀ`` (``cos φ``, ``sin φ`` given), the
-    position error ``e_r = r_d − r`` (eq. 16), the reference velocity ``ṙ_d``, the heading error
-    ``e_φ = wrap(φ_d − φ)`` (eq. 17), the heading targets ``φ̇_d``, ``K_φ e_φ`` and the heading
-    tasks ``J_w⁺ φ̇_d``, ``J_w⁺ (K_φ e_φ)`` (:func:`controller_terms` multiplies the rest).
-
-    Args:
-        pose: Measured poses ``(x, y, φ)`` (B, 3).
-        cos: ``cos φ`` (B,).
-        sin: ``sin φ`` (B,).
-        rows: Each robot's row in the reference arrays (B,).
-        ref_pos: Reference positions (R, 2), world frame.
-        ref_vel: Reference velocities (R, 2), world frame.
-        ref_heading: Reference headings (R,).
-        ref_rate: Reference heading rates (R,).
-        pw: ``J_w⁺`` as a vector (n,).
-        k_phi: ``K_φ``.
-        rot_t: Out: ``R(φ)ᵀ`` (B, 2, 2).
-        e_r: Out: ``r_d − r`` (B, 2).
-        ref_v: Out: ``ṙ_d`` (B, 2).
-        e_phi: Out: ``wrap(φ_d − φ)`` (B,).
-        heading: Out: ``φ̇_d`` and ``K_φ e_φ`` (B, 2).
-        q_head: Out: the heading feed-forward and feedback contributions (B, 2, n).
+    For robot ``b`` at reference row ``rows[b]``: the position error ``e_r = r_d − r`` (eq. 16),
+    ``K_r e_r``, the body-frame targets ``R(φ)ᵀ ṙ_d`` and ``R(φ)ᵀ K_r e_r`` (``R(φ)ᵀ`` has rows
+    ``(cos φ, sin φ)`` and ``(−sin φ, cos φ)``), their contributions through ``J_lv⁺``, the
+    heading error ``e_φ = wrap(φ_d − φ)`` (eq. 17), the heading targets ``φ̇_d``, ``K_φ e_φ`` and
+    their contributions through ``J_w⁺``. Each matrix-vector product is rounded as
+    ``np.matmul`` rounds it (:func:`~omni_gym.compiler.blas_dot2`), the numbers of the first
+    controller, whose products were numpy's.
     """
+    plv, pw, k_r, k_phi = operands[0], operands[1], operands[2], operands[3]
     for b in range(pose.shape[0]):
         k = rows[b]
         c, s = cos[b], sin[b]
-        rot_t[b, 0, 0], rot_t[b, 0, 1], rot_t[b, 1, 0], rot_t[b, 1, 1] = c, s, -s, c
-        e_r[b, 0], e_r[b, 1] = ref_pos[k, 0] - pose[b, 0], ref_pos[k, 1] - pose[b, 1]
-        ref_v[b, 0], ref_v[b, 1] = ref_vel[k, 0], ref_vel[k, 1]
+        ex, ey = ref_pos[k, 0] - pose[b, 0], ref_pos[k, 1] - pose[b, 1]
+        vx, vy = ref_vel[k, 0], ref_vel[k, 1]
+        kx = blas_dot2(k_r[0, 0], k_r[0, 1], ex, ey)
+        ky = blas_dot2(k_r[1, 0], k_r[1, 1], ex, ey)
+        fx, fy = blas_dot2(c, s, vx, vy), blas_dot2(-s, c, vx, vy)
+        gx, gy = blas_dot2(c, s, kx, ky), blas_dot2(-s, c, kx, ky)
         e = wrap_angle(ref_heading[k] - pose[b, 2])
         ff, fb = ref_rate[k], k_phi * e
-        e_phi[b], heading[b, 0], heading[b, 1] = e, ff, fb
+        e_r[b, 0], e_r[b, 1], e_phi[b] = ex, ey, e
+        body[b, 0, 0], body[b, 0, 1], body[b, 1, 0], body[b, 1, 1] = fx, fy, gx, gy
+        heading[b, 0], heading[b, 1] = ff, fb
         for i in range(pw.shape[0]):
+            q_pos[b, 0, i] = blas_dot2(plv[i, 0], plv[i, 1], fx, fy)
+            q_pos[b, 1, i] = blas_dot2(plv[i, 0], plv[i, 1], gx, gy)
             q_head[b, 0, i] = pw[i] * ff
             q_head[b, 1, i] = pw[i] * fb
 
 
+@jit
+def controller_kernel(
+    pose: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    rows: IntArray,
+    ref_pos: FloatArray,
+    ref_vel: FloatArray,
+    ref_heading: FloatArray,
+    ref_rate: FloatArray,
+    operands: ControllerOperands,
+    e_r: FloatArray,
+    e_phi: FloatArray,
+    body: FloatArray,
+    heading: FloatArray,
+    q_pos: FloatArray,
+    q_head: FloatArray,
+) -> None:
+    """:func:`controller_rows` for Python callers.
+
+    The arguments of :func:`controller_terms`, then the fields of :class:`ControllerTerms`.
+    """
+    controller_rows(
+        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, operands, e_r, e_phi,
+        body, heading, q_pos, q_head,
+    )  # fmt: skip
+
+
 @jit_inline
 def controller_task_rows(
-    q_pos_ff: FloatArray,
-    q_pos_fb: FloatArray,
-    q_head: FloatArray,
-    position_first: bool,
-    out: FloatArray,
+    q_pos: FloatArray, q_head: FloatArray, position_first: bool, out: FloatArray
 ) -> None:
-    """The four tasks of every robot into ``out[b, 0:4]`` by :func:`task_rows` (eqs. 30-39)."""
+    """The four tasks of every robot into ``out[b, 0:4]`` by :func:`task_rows` (eqs. 30-39).
+
+    ``q_pos`` and ``q_head`` (B, 2, n) are :class:`ControllerTerms`' contributions.
+    """
     pos, head = task_rows(position_first)
     for b in range(out.shape[0]):
         for i in range(out.shape[2]):
-            out[b, pos, i] = q_pos_ff[b, i]
-            out[b, pos + 1, i] = q_pos_fb[b, i]
+            out[b, pos, i] = q_pos[b, 0, i]
+            out[b, pos + 1, i] = q_pos[b, 1, i]
             out[b, head, i] = q_head[b, 0, i]
             out[b, head + 1, i] = q_head[b, 1, i]
 
 
 @jit
 def controller_tasks(
-    q_pos_ff: FloatArray,
-    q_pos_fb: FloatArray,
-    q_head: FloatArray,
-    position_first: bool,
-    out: FloatArray,
+    q_pos: FloatArray, q_head: FloatArray, position_first: bool, out: FloatArray
 ) -> None:
     """:func:`controller_task_rows` for Python callers, ``out`` (B, 4, n)."""
-    controller_task_rows(q_pos_ff, q_pos_fb, q_head, position_first, out)
+    controller_task_rows(q_pos, q_head, position_first, out)

@@ -24,7 +24,7 @@ from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
 from omni_gym.control.saturation import Task
-from omni_gym.control.tracking_math import controller_products
+from omni_gym.control.tracking_math import controller_operands
 from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.command_math import (
     feedforward_twists,
@@ -57,6 +57,7 @@ class SafetyCommands:
     _action_scale: FloatArray
     _residual_scale: FloatArray
     _ik_model: FloatArray
+    _ik_rows: FloatArray
     _position_first: bool
     _sensed: FloatArray
     _wheels: FloatArray
@@ -122,15 +123,12 @@ class SafetyCommands:
                     self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
                 )
             return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))  # sns
-        q_pos_ff, q_pos_fb, q_head = controller_products(
-            self._measured, self._cos, self._sin, self._flat(None), self._flat_pos,
-            self._flat_vel, self._flat_heading, self._flat_rate, self.model_robot,
-            self.controller.gains,
+        parts = (
+            a, self._residual_scale, self._ik_rows, self._row_base, self._step_count,
+            self._flat_pos, self._flat_vel, self._flat_heading, self._flat_rate, self._sensed,
+            controller_operands(self.model_robot, self.controller.gains, self._position_first),
         )  # fmt: skip
-        residual = a * self._residual_scale
-        q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
         names = (*self.controller.task_names, "residual")
-        parts = (q_pos_ff, q_pos_fb, q_head, q_res, self._position_first)
         if box is None and layer.strategy != "sns":
             return self._certify_compiled(
                 layer,
@@ -207,10 +205,8 @@ class SafetyCommands:
         )
         return ff
 
-    def _residual_stacks(
-        self, parts: tuple[FloatArray, FloatArray, FloatArray, FloatArray, bool]
-    ) -> FloatArray:
-        """The residual env's stacks (B, 5, n) of the controller's products and the residual."""
+    def _residual_stacks(self, parts: tuple[Any, ...]) -> FloatArray:
+        """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
         q = np.empty((self.num_envs, 5, self._n))
         residual_stacks(*parts, q)
         return q

@@ -5,8 +5,9 @@ through :class:`~omni_gym.envs.core.TrackingCore`: ``OmniTrack-v0``'s ``IK·twis
 (:func:`twist_wheel_commands`), ``OmniTrackSafe-v0``'s feed-forward twists
 (:func:`feedforward_rows`) and, behind a velocity-only layer with a scaling strategy, the whole
 certified command in one call (:func:`safe_wheel_commands`), and ``OmniTrackResidual-v0``'s
-stack of the controller's four tasks and the residual (:func:`residual_stack_rows`), certified
-in the same call (:func:`residual_wheel_commands`). A compiled call costs a dispatch that grows
+stack of the controller's four tasks and the residual (:func:`residual_stack_rows`, the
+tracking law and the residual's products included), certified in the same call
+(:func:`residual_wheel_commands`). A compiled call costs a dispatch that grows
 with its arguments, more than the arithmetic of a few robots, so each env's command is one
 call where it can be. With ``OMNI_GYM_JIT=0`` the same source runs interpreted, same bits.
 """
@@ -17,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.compiler import jit, jit_inline
+from omni_gym.compiler import blas_dot3, jit, jit_inline
 from omni_gym.control.safety_kernels import certify_finite_compiled, certify_twists_compiled
-from omni_gym.control.tracking_math import controller_task_rows
-from omni_gym.envs.step_math import S_COS, S_SIN, world_to_body
+from omni_gym.control.tracking_math import controller_rows, controller_task_rows
+from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, world_to_body
 from omni_gym.types import FloatArray, IntArray
 
 __all__ = [
@@ -152,45 +153,95 @@ def safe_wheel_commands(
 
 @jit_inline
 def residual_stack_rows(
-    q_pos_ff: FloatArray,
-    q_pos_fb: FloatArray,
-    q_head: FloatArray,
-    q_res: FloatArray,
-    position_first: bool,
+    action: FloatArray,
+    residual_scale: FloatArray,
+    ik: FloatArray,
+    row_base: IntArray,
+    steps: IntArray,
+    ref_pos: FloatArray,
+    ref_vel: FloatArray,
+    ref_heading: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    controller: Any,
     out: FloatArray,
 ) -> None:
     """``OmniTrackResidual-v0``'s stacks (B, 5, n): the controller's four tasks, the residual.
 
-    The tasks by priority (:func:`~omni_gym.control.tracking_math.controller_task_rows` of the
-    products of :func:`~omni_gym.control.tracking_math.controller_products`), then the residual's
-    contribution ``q_res`` (B, n) at the lowest priority.
+    The tracking law at each robot's sensed pose and current reference point
+    (:func:`~omni_gym.control.tracking_math.controller_rows`), its tasks by priority
+    (:func:`~omni_gym.control.tracking_math.controller_task_rows`), then the residual's
+    contribution ``IK (a ⊙ scale)`` at the lowest priority, rounded as ``np.matmul`` rounds it
+    (:func:`~omni_gym.compiler.blas_dot3`).
+
+    Args:
+        action: Actions in ``[-1, 1]`` (B, 3).
+        residual_scale: What an action of 1 adds to the twist, ``(v_x, v_y, ω)``.
+        ik: The model robot's inverse kinematics (n, 3), C-contiguous.
+        row_base: Row of each robot's first reference point in the flat references (B,).
+        steps: Each robot's step count (B,).
+        ref_pos: Flat reference positions (R, 2).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_heading: Flat reference headings (R,).
+        ref_rate: Flat reference heading rates (R,).
+        sensed: The last sensed rows (the pose and its ``cos φ``, ``sin φ`` are read).
+        controller: :func:`~omni_gym.control.tracking_math.controller_operands`.
+        out: Out: the stacks (B, 5, n).
     """
-    controller_task_rows(q_pos_ff, q_pos_fb, q_head, position_first, out)
-    for b in range(out.shape[0]):
-        for i in range(out.shape[2]):
-            out[b, 4, i] = q_res[b, i]
+    b, n = action.shape[0], ik.shape[0]
+    rows = np.empty(b, dtype=np.int64)
+    for j in range(b):
+        rows[j] = row_base[j] + steps[j]
+    e_r, e_phi, body, heading = np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2))
+    q_pos, q_head = np.empty((b, 2, n)), np.empty((b, 2, n))
+    controller_rows(
+        sensed[S_X : S_PHI + 1].T, sensed[S_COS], sensed[S_SIN], rows, ref_pos, ref_vel,
+        ref_heading, ref_rate, controller, e_r, e_phi, body, heading, q_pos, q_head,
+    )  # fmt: skip
+    controller_task_rows(q_pos, q_head, controller[4], out)
+    for j in range(b):
+        r0 = action[j, 0] * residual_scale[0]
+        r1 = action[j, 1] * residual_scale[1]
+        r2 = action[j, 2] * residual_scale[2]
+        for i in range(n):
+            out[j, 4, i] = blas_dot3(ik[i, 0], ik[i, 1], ik[i, 2], r0, r1, r2)
 
 
 @jit
 def residual_stacks(
-    q_pos_ff: FloatArray,
-    q_pos_fb: FloatArray,
-    q_head: FloatArray,
-    q_res: FloatArray,
-    position_first: bool,
+    action: FloatArray,
+    residual_scale: FloatArray,
+    ik: FloatArray,
+    row_base: IntArray,
+    steps: IntArray,
+    ref_pos: FloatArray,
+    ref_vel: FloatArray,
+    ref_heading: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    controller: Any,
     out: FloatArray,
 ) -> None:
     """:func:`residual_stack_rows` for Python callers (the box and ``sns`` paths)."""
-    residual_stack_rows(q_pos_ff, q_pos_fb, q_head, q_res, position_first, out)
+    residual_stack_rows(
+        action, residual_scale, ik, row_base, steps, ref_pos, ref_vel, ref_heading, ref_rate,
+        sensed, controller, out,
+    )  # fmt: skip
 
 
 @jit
 def residual_wheel_commands(
-    q_pos_ff: FloatArray,
-    q_pos_fb: FloatArray,
-    q_head: FloatArray,
-    q_res: FloatArray,
-    position_first: bool,
+    action: FloatArray,
+    residual_scale: FloatArray,
+    ik: FloatArray,
+    row_base: IntArray,
+    steps: IntArray,
+    ref_pos: FloatArray,
+    ref_vel: FloatArray,
+    ref_heading: FloatArray,
+    ref_rate: FloatArray,
+    sensed: FloatArray,
+    controller: Any,
     layer: Any,
     qdot: FloatArray,
     scales: FloatArray,
@@ -200,14 +251,20 @@ def residual_wheel_commands(
     """``OmniTrackResidual-v0``'s wheel commands behind a velocity-only layer, for ``B`` robots.
 
     :func:`residual_stack_rows`, then the layer's velocity-only certificate of the stacks
-    (:func:`~omni_gym.control.safety_kernels.certify_finite_compiled`).
+    (:func:`~omni_gym.control.safety_kernels.certify_finite_compiled`), in one call.
 
     Args:
-        q_pos_ff: ``J_lv⁺ R(φ)ᵀ ṙ_d`` (B, n).
-        q_pos_fb: ``J_lv⁺ R(φ)ᵀ K_r e_r`` (B, n).
-        q_head: The heading tasks (B, 2, n).
-        q_res: The residual's contribution (B, n).
-        position_first: The controller's priority.
+        action: Actions in ``[-1, 1]`` (B, 3).
+        residual_scale: What an action of 1 adds to the twist.
+        ik: The model robot's inverse kinematics (n, 3), C-contiguous.
+        row_base: Row of each robot's first reference point in the flat references (B,).
+        steps: Each robot's step count (B,).
+        ref_pos: Flat reference positions (R, 2).
+        ref_vel: Flat reference velocities (R, 2).
+        ref_heading: Flat reference headings (R,).
+        ref_rate: Flat reference heading rates (R,).
+        sensed: The last sensed rows.
+        controller: :func:`~omni_gym.control.tracking_math.controller_operands`.
         layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
         qdot: Out: the certified commands (B, n).
         scales: Out: per-task scales (B, 5).
@@ -219,9 +276,12 @@ def residual_wheel_commands(
         the bad value with the layer's own check of :func:`residual_stacks`).
     """
     limit, strategy, neumaier = layer[3], layer[4], layer[5]
-    q = np.empty((q_res.shape[0], 5, q_res.shape[1]))
-    raw = np.empty(q_res.shape)
-    residual_stack_rows(q_pos_ff, q_pos_fb, q_head, q_res, position_first, q)
+    q = np.empty((action.shape[0], 5, ik.shape[0]))
+    raw = np.empty((action.shape[0], ik.shape[0]))
+    residual_stack_rows(
+        action, residual_scale, ik, row_base, steps, ref_pos, ref_vel, ref_heading, ref_rate,
+        sensed, controller, q,
+    )  # fmt: skip
     ok: bool = certify_finite_compiled(
         q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
     )

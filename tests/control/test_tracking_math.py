@@ -12,6 +12,8 @@ from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.safety_kernels import twist_tasks_compiled
 from omni_gym.control.tracking_math import (
     controller_contributions,
+    controller_operands,
+    controller_terms,
     task_rows,
     wrap_angle,
     wrap_angles,
@@ -105,3 +107,37 @@ def test_twist_tasks_equal_the_single_layer(priority: str) -> None:
     twist_tasks_compiled(cmd, ff, plv, pw, priority == "position", q)
     for i in range(b):
         np.testing.assert_array_equal(q[i], layer.twist_contributions(cmd[i], ff[i]))
+
+
+@pytest.mark.parametrize("robot_name", ROBOT_NAMES)
+def test_compiled_products_equal_numpys_stacked_matmul(robot_name: str) -> None:
+    """The law's products, compiled, against ``np.matmul`` on the stacks the envs once used.
+
+    ``K_r e_r``, ``R(φ)ᵀ`` of it and of ``ṙ_d``, and ``J_lv⁺`` of both, each a BLAS product of
+    numpy's (OpenBLAS fuses multiply-adds): 10⁵ robots with zeros, signed zeros and wide
+    magnitudes, for two gains.
+    """
+    rng = np.random.default_rng(5)
+    robot = robot_design(robot_name).robot
+    b = 100_000
+    for gains in (Gains(), Gains(np.array([[1.5, 0.2], [0.2, 0.8]]), 2.5)):
+        pose = rng.normal(0, 2, (b, 3)) * rng.choice([1e-6, 1.0, 1e3], (b, 1))
+        pose[rng.random(b) < 0.02, 2] = 0.0
+        ref_pos = rng.normal(0, 2, (b, 2))
+        ref_pos[rng.random(b) < 0.02] = pose[:1, :2]
+        ref_pos[:100] = pose[:100, :2]  # zero position errors
+        ref_vel = rng.normal(0, 1, (b, 2)) * rng.choice([0.0, 1e-3, 1.0, 30.0], (b, 1))
+        ref_vel[rng.random((b, 2)) < 0.01] = -0.0
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        ops = controller_operands(robot, gains, True)
+        t = controller_terms(
+            pose, c, s, np.arange(b), ref_pos, ref_vel, np.zeros(b), np.zeros(b), ops
+        )
+        rot_t = np.stack([np.stack([c, s], 1), np.stack([-s, c], 1)], 1)
+        world = np.empty((2, b, 2, 1))
+        world[0, :, :, 0] = ref_vel
+        np.matmul(gains.K_r_matrix, (ref_pos - pose[:, :2])[:, :, None], out=world[1])
+        body = np.matmul(rot_t, world)
+        q_pos = np.matmul(robot.J_lv_pinv, body)
+        assert t.body.tobytes() == np.moveaxis(body[..., 0], 0, 1).copy().tobytes()
+        assert t.q_pos.tobytes() == np.moveaxis(q_pos[..., 0], 0, 1).copy().tobytes()
