@@ -9,8 +9,7 @@ layer with a scaling strategy, is one compiled call for the whole batch
 controller's products, :func:`~omni_gym.envs.command_math.residual_wheel_commands`); in boxes
 the stacks go through the layer's batched certificate
 (:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) and ``sns`` through the single
-layer per robot. It reads the core's arrays under their former names (``_measured``, ``_cos``,
-``_sin``, ``_flat_*``).
+layer per robot. It reads the core's arrays under their former names (``_measured``, ``_flat_*``).
 """
 
 from __future__ import annotations
@@ -24,7 +23,7 @@ from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
 from omni_gym.control.saturation import Task
-from omni_gym.control.tracking_math import controller_operands
+from omni_gym.control.tracking_math import ControllerOperands
 from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.command_math import (
     feedforward_twists,
@@ -33,7 +32,7 @@ from omni_gym.envs.command_math import (
     safe_wheel_commands,
 )
 from omni_gym.envs.spec import Mode
-from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X
+from omni_gym.envs.step_math import S_PHI, S_X
 from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray, IntArray
@@ -59,6 +58,10 @@ class SafetyCommands:
     _ik_model: FloatArray
     _ik_rows: FloatArray
     _position_first: bool
+    #: The residual env's controller operands (the model robot's, the controller's gains, the
+    #: configured priority) and task names, fixed at construction.
+    _controller_operands: ControllerOperands
+    _residual_names: tuple[str, ...]
     _sensed: FloatArray
     _wheels: FloatArray
     _step_count: IntArray
@@ -77,16 +80,6 @@ class SafetyCommands:
     def _measured(self) -> FloatArray:
         rows: FloatArray = self._sensed[S_X : S_PHI + 1].T
         return rows
-
-    @property
-    def _cos(self) -> FloatArray:
-        row: FloatArray = self._sensed[S_COS]
-        return row
-
-    @property
-    def _sin(self) -> FloatArray:
-        row: FloatArray = self._sensed[S_SIN]
-        return row
 
     def _flat(self, idx: IntArray | None) -> IntArray:
         if idx is None:
@@ -126,9 +119,9 @@ class SafetyCommands:
         parts = (
             a, self._residual_scale, self._ik_rows, self._row_base, self._step_count,
             self._flat_pos, self._flat_vel, self._flat_heading, self._flat_rate, self._sensed,
-            controller_operands(self.model_robot, self.controller.gains, self._position_first),
+            self._controller_operands,
         )  # fmt: skip
-        names = (*self.controller.task_names, "residual")
+        names = self._residual_names
         if box is None and layer.strategy != "sns":
             return self._certify_compiled(
                 layer,
@@ -274,10 +267,9 @@ class SafetyCommands:
         correction: FloatArray,
         intervened: BoolArray,
     ) -> dict[str, Any]:
-        task_names = np.empty(self.num_envs, dtype=object)
-        task_names.fill(names)
+        """The batched report; ``task_names`` is the one tuple every robot's tasks have."""
         return {
-            "task_names": task_names,
+            "task_names": names,
             "scales": scales,
             "intervened": intervened,
             "correction": correction,

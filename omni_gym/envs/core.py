@@ -40,6 +40,7 @@ import numpy as np
 
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer
+from omni_gym.control.tracking_math import controller_operands
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.certification import SafetyCommands
 from omni_gym.envs.command_math import twist_wheel_commands
@@ -153,6 +154,10 @@ class TrackingCore(SafetyCommands):
         if mode != "direct":
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
         self._position_first = cfg.priority == "position"
+        self._controller_operands = controller_operands(
+            self.model_robot, self.controller.gains, self._position_first
+        )
+        self._residual_names = (*self.controller.task_names, "residual")
         # a_i T per wheel with the option wheel_accel_limit_rad_s2, else None (velocity only).
         self.accel_step = accel_step(cfg, self.true_robot, self.physics_params, mode)
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
@@ -298,7 +303,8 @@ class TrackingCore(SafetyCommands):
 
         Returns:
             The wheel commands (N, n) and, behind the safety layer, its batched report
-            (``task_names``, ``scales``, ``intervened``, ``correction``).
+            (``task_names``, one tuple for every robot, and the arrays ``scales``,
+            ``intervened``, ``correction``).
         """
         if self.mode == "direct":
             cmd = np.empty((len(a), self._n))

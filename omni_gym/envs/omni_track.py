@@ -303,7 +303,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         }
         if safety is not None:
             info["safety"] = {
-                "task_names": safety["task_names"][0],
+                "task_names": safety["task_names"],
                 "scales": safety["scales"][0],
                 "intervened": bool(safety["intervened"][0]),
                 "correction": float(safety["correction"][0]),

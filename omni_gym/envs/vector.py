@@ -287,7 +287,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             terms = dict(zip(REWARD_TERMS, out.terms, strict=True))
             self._put_dict(info, "reward_terms", terms, mask, rows_out)
             if safety is not None:
-                self._put_dict(info, "safety", safety, mask, rows_out)
+                names = np.empty(self.num_envs, dtype=object)
+                names.fill(safety["task_names"])
+                self._put_dict(info, "safety", {**safety, "task_names": names}, mask, rows_out)
         return obs, reward, terminated, truncated, info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
