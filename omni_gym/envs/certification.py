@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from omni_gym.compiler import JIT_ENABLED
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
@@ -126,7 +127,8 @@ class SafetyCommands:
             return self._certify_compiled(
                 layer,
                 names,
-                lambda *out: residual_wheel_commands(*parts, layer.kernel_operands(), *out),
+                residual_wheel_commands,
+                (*parts, layer.kernel_operands()),
                 lambda: self._residual_stacks(parts),
             )
         q = self._residual_stacks(parts)
@@ -159,7 +161,8 @@ class SafetyCommands:
         return self._certify_compiled(
             layer,
             layer.task_names,
-            lambda *out: safe_wheel_commands(*operands, *out),
+            safe_wheel_commands,
+            operands,
             lambda: layer.twist_contributions_batch(a * self._action_scale, self._feedforwards()),
         )
 
@@ -168,6 +171,7 @@ class SafetyCommands:
         layer: SafetyLayer,
         names: tuple[str, ...],
         kernel: Callable[..., bool],
+        operands: tuple[Any, ...],
         stacks: Callable[[], FloatArray],
     ) -> tuple[FloatArray, dict[str, Any]]:
         """A velocity-only certificate in one compiled call, and its report.
@@ -175,16 +179,21 @@ class SafetyCommands:
         Args:
             layer: The safety layer.
             names: The tasks' names, one per row of each stack.
-            kernel: Called with the outputs ``qdot`` (B, n), ``scales`` (B, T), ``correction``
-                (B,) and ``intervened`` (B,); returns whether every contribution was finite.
+            kernel: The compiled command, called with ``operands`` and then the outputs
+                ``qdot`` (B, n), ``scales`` (B, T), ``correction`` (B,) and ``intervened``
+                (B,); returns whether every contribution was finite.
+            operands: The kernel's inputs.
             stacks: The stacks (B, T, n) the kernel certified, for the layer's own checks to
                 name a non-finite contribution when the kernel refused one.
         """
         n = self.num_envs
         qdot, scales = np.empty((n, self._n)), np.empty((n, len(names)))
         correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
-        with quiet_overflow():
-            ok = kernel(qdot, scales, correction, intervened)
+        if JIT_ENABLED:  # compiled kernels never warn (quiet_overflow is a null context)
+            ok = kernel(*operands, qdot, scales, correction, intervened)
+        else:
+            with quiet_overflow():
+                ok = kernel(*operands, qdot, scales, correction, intervened)
         if not ok:  # a non-finite contribution: the layer's own checks name it
             layer.certify_stacks(stacks())
             raise AssertionError("the compiled certificate refused finite contributions")
