@@ -184,7 +184,9 @@ def blas_dot2(a0: float, a1: float, x0: float, x1: float) -> float:
     """``a0·x0 + a1·x1`` rounded as ``np.matmul`` of a row of two by a column (OpenBLAS's gemv).
 
     The second product, then the first fused onto it, added to a zeroed output (so an exact
-    zero is ``+0``): ``0 + fma(a0, x0, a1·x1)``.
+    zero is ``+0``): ``0 + fma(a0, x0, a1·x1)``. Found and checked against numpy 2.4's
+    scipy-openblas 0.3.31 (its Haswell kernels, an x86-64 CPU with FMA); the tests compare it
+    with ``np.matmul`` wherever they run, so another BLAS that rounds otherwise shows up there.
     """
     return 0.0 + fma(a0, x0, a1 * x1)
 
