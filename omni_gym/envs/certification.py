@@ -9,8 +9,7 @@ layer with a scaling strategy, is one compiled call for the whole batch
 controller's products, :func:`~omni_gym.envs.command_math.residual_wheel_commands`); in boxes
 the stacks go through the layer's batched certificate
 (:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) and ``sns`` through the single
-layer per robot. It reads the core's arrays under their former names (``_measured``, ``_cos``,
-``_sin``, ``_flat_*``).
+layer per robot. It reads the core's arrays under their former names (``_measured``, ``_flat_*``).
 """
 
 from __future__ import annotations
@@ -20,10 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from omni_gym.compiler import JIT_ENABLED
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
 from omni_gym.control.saturation import Task
+from omni_gym.control.tracking_math import ControllerOperands
 from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.command_math import (
     feedforward_twists,
@@ -32,7 +33,7 @@ from omni_gym.envs.command_math import (
     safe_wheel_commands,
 )
 from omni_gym.envs.spec import Mode
-from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, controller_products
+from omni_gym.envs.step_math import S_PHI, S_X
 from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray, IntArray
@@ -56,7 +57,12 @@ class SafetyCommands:
     _action_scale: FloatArray
     _residual_scale: FloatArray
     _ik_model: FloatArray
+    _ik_rows: FloatArray
     _position_first: bool
+    #: The residual env's controller operands (the model robot's, the controller's gains, the
+    #: configured priority) and task names, fixed at construction.
+    _controller_operands: ControllerOperands
+    _residual_names: tuple[str, ...]
     _sensed: FloatArray
     _wheels: FloatArray
     _step_count: IntArray
@@ -75,16 +81,6 @@ class SafetyCommands:
     def _measured(self) -> FloatArray:
         rows: FloatArray = self._sensed[S_X : S_PHI + 1].T
         return rows
-
-    @property
-    def _cos(self) -> FloatArray:
-        row: FloatArray = self._sensed[S_COS]
-        return row
-
-    @property
-    def _sin(self) -> FloatArray:
-        row: FloatArray = self._sensed[S_SIN]
-        return row
 
     def _flat(self, idx: IntArray | None) -> IntArray:
         if idx is None:
@@ -121,20 +117,18 @@ class SafetyCommands:
                     self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
                 )
             return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))  # sns
-        q_pos_ff, q_pos_fb, q_head = controller_products(
-            self._measured, self._cos, self._sin, self._flat(None), self._flat_pos,
-            self._flat_vel, self._flat_heading, self._flat_rate, self.model_robot,
-            self.controller.gains,
+        parts = (
+            a, self._residual_scale, self._ik_rows, self._row_base, self._step_count,
+            self._flat_pos, self._flat_vel, self._flat_heading, self._flat_rate, self._sensed,
+            self._controller_operands,
         )  # fmt: skip
-        residual = a * self._residual_scale
-        q_res = np.matmul(self._ik_model, residual[:, :, None])[:, :, 0]
-        names = (*self.controller.task_names, "residual")
-        parts = (q_pos_ff, q_pos_fb, q_head, q_res, self._position_first)
+        names = self._residual_names
         if box is None and layer.strategy != "sns":
             return self._certify_compiled(
                 layer,
                 names,
-                lambda *out: residual_wheel_commands(*parts, layer.kernel_operands(), *out),
+                residual_wheel_commands,
+                (*parts, layer.kernel_operands()),
                 lambda: self._residual_stacks(parts),
             )
         q = self._residual_stacks(parts)
@@ -167,7 +161,8 @@ class SafetyCommands:
         return self._certify_compiled(
             layer,
             layer.task_names,
-            lambda *out: safe_wheel_commands(*operands, *out),
+            safe_wheel_commands,
+            operands,
             lambda: layer.twist_contributions_batch(a * self._action_scale, self._feedforwards()),
         )
 
@@ -176,6 +171,7 @@ class SafetyCommands:
         layer: SafetyLayer,
         names: tuple[str, ...],
         kernel: Callable[..., bool],
+        operands: tuple[Any, ...],
         stacks: Callable[[], FloatArray],
     ) -> tuple[FloatArray, dict[str, Any]]:
         """A velocity-only certificate in one compiled call, and its report.
@@ -183,16 +179,21 @@ class SafetyCommands:
         Args:
             layer: The safety layer.
             names: The tasks' names, one per row of each stack.
-            kernel: Called with the outputs ``qdot`` (B, n), ``scales`` (B, T), ``correction``
-                (B,) and ``intervened`` (B,); returns whether every contribution was finite.
+            kernel: The compiled command, called with ``operands`` and then the outputs
+                ``qdot`` (B, n), ``scales`` (B, T), ``correction`` (B,) and ``intervened``
+                (B,); returns whether every contribution was finite.
+            operands: The kernel's inputs.
             stacks: The stacks (B, T, n) the kernel certified, for the layer's own checks to
                 name a non-finite contribution when the kernel refused one.
         """
         n = self.num_envs
         qdot, scales = np.empty((n, self._n)), np.empty((n, len(names)))
         correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
-        with quiet_overflow():
-            ok = kernel(qdot, scales, correction, intervened)
+        if JIT_ENABLED:  # compiled kernels never warn (quiet_overflow is a null context)
+            ok = kernel(*operands, qdot, scales, correction, intervened)
+        else:
+            with quiet_overflow():
+                ok = kernel(*operands, qdot, scales, correction, intervened)
         if not ok:  # a non-finite contribution: the layer's own checks name it
             layer.certify_stacks(stacks())
             raise AssertionError("the compiled certificate refused finite contributions")
@@ -206,10 +207,8 @@ class SafetyCommands:
         )
         return ff
 
-    def _residual_stacks(
-        self, parts: tuple[FloatArray, FloatArray, FloatArray, FloatArray, bool]
-    ) -> FloatArray:
-        """The residual env's stacks (B, 5, n) of the controller's products and the residual."""
+    def _residual_stacks(self, parts: tuple[Any, ...]) -> FloatArray:
+        """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
         q = np.empty((self.num_envs, 5, self._n))
         residual_stacks(*parts, q)
         return q
@@ -277,10 +276,9 @@ class SafetyCommands:
         correction: FloatArray,
         intervened: BoolArray,
     ) -> dict[str, Any]:
-        task_names = np.empty(self.num_envs, dtype=object)
-        task_names.fill(names)
+        """The batched report; ``task_names`` is the one tuple every robot's tasks have."""
         return {
-            "task_names": task_names,
+            "task_names": names,
             "scales": scales,
             "intervened": intervened,
             "correction": correction,

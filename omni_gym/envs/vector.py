@@ -330,7 +330,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                 terms = dict(zip(REWARD_TERMS, block, strict=True))
             self._put_dict(info, "reward_terms", terms, mask, None, rows_out is not None)
             if safety is not None:
-                self._put_dict(info, "safety", safety, mask, rows_out)
+                names = np.empty(self.num_envs, dtype=object)
+                names.fill(safety["task_names"])
+                self._put_dict(info, "safety", {**safety, "task_names": names}, mask, rows_out)
         return obs, reward, terminated, truncated, info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
@@ -537,8 +539,9 @@ class OmniTrackSafeVectorEnv(OmniTrackVectorEnv):
 class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
     """``OmniTrackResidual-v0`` batched: the classical controller's tasks and the residual.
 
-    The controller's four contributions (eqs. 30-33 or 36-39, :func:`controller_contributions`)
-    are computed for all sub-envs at once; the residual is the lowest-priority fifth task. See
+    The controller's four contributions (eqs. 30-33 or 36-39,
+    :func:`~omni_gym.control.tracking_math.controller_contributions`) are computed for all
+    sub-envs at once; the residual is the lowest-priority fifth task. See
     :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
     """
 
