@@ -38,7 +38,6 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -96,15 +95,6 @@ class SafetyReport:
     correction_rad_s: float
     intervened: bool
     bounds: tuple[FloatArray, FloatArray] | None = None
-
-    def as_info(self) -> dict[str, Any]:
-        """The report as the ``info["safety"]`` dict of the environments."""
-        return {
-            "task_names": self.task_names,
-            "scales": self.scales,
-            "intervened": self.intervened,
-            "correction": self.correction_rad_s,
-        }
 
 
 @dataclass(frozen=True)

@@ -126,10 +126,6 @@ class ArenaWorld:
         """The robots whose chassis are in the space, in pymunk's body order."""
         return self._rows
 
-    def is_member(self, robot: int) -> bool:
-        """Whether robot ``robot``'s chassis is in the space."""
-        return bool(self._member[robot])
-
     def follow(self, walled: BoolArray, pos: FloatArray, vel: FloatArray) -> None:
         """Make the members the robots ``walled``, re-indexing once if that changes them.
 
