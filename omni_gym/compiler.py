@@ -92,10 +92,6 @@ if JIT_ENABLED:
     drop_stale_caches(Path(__file__).resolve().parent)
 
 
-def _identity(func: Callable[..., Any]) -> Callable[..., Any]:
-    return func
-
-
 def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Compile with numba without fast-math, cached on disk where numba finds a writable place.
 
@@ -125,6 +121,8 @@ jit = _compiler()
 #: (an atomic reference-count increment and decrement each), so a helper that a hot loop calls
 #: holds that loop itself (:func:`omni_gym.sim.traction.traction_substeps`). Helpers may live
 #: in other files than their callers: :func:`drop_stale_caches` keeps the callers' caches fresh.
+#: Python calls one as it calls any kernel (numba compiles and caches it on its own for them),
+#: so a helper needs no compiled wrapper of the same signature.
 jit_inline = _compiler(inline="always")
 
 

@@ -37,7 +37,7 @@ from omni_gym.control.saturation import (
 from omni_gym.control.tracking_math import (
     ControllerTerms,
     controller_operands,
-    controller_tasks,
+    controller_task_rows,
     controller_terms,
 )
 from omni_gym.control.trajectories import ReferenceSample
@@ -185,7 +185,7 @@ class TrackingController:
     ) -> tuple[FloatArray, FloatArray, float]:
         """The tasks' joint contributions in priority order, eqs. (30)-(33) or (36)-(39).
 
-        :func:`~omni_gym.control.tracking_math.controller_tasks` of the batched law on a batch
+        :func:`~omni_gym.control.tracking_math.controller_task_rows` of the batched law on a batch
         of one (the residual env's tasks, bit for bit).
 
         Returns:
@@ -193,7 +193,7 @@ class TrackingController:
         """
         terms = self._terms(pose, ref)
         out = np.empty((1, 4, self.robot.n_wheels))
-        controller_tasks(terms.q_pos, terms.q_head, self._position_first, out)
+        controller_task_rows(terms.q_pos, terms.q_head, self._position_first, out)
         return out[0], terms.e_r[0], float(terms.e_phi[0])
 
     def tasks(self, pose: Sequence[float], ref: ReferenceSample) -> list[Task]:

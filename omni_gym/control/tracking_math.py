@@ -37,11 +37,9 @@ __all__ = [
     "ControllerOperands",
     "ControllerTerms",
     "controller_contributions",
-    "controller_kernel",
     "controller_operands",
     "controller_rows",
     "controller_task_rows",
-    "controller_tasks",
     "controller_terms",
     "task_rows",
     "wrap_angle",
@@ -148,9 +146,7 @@ def controller_terms(
         np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2)),
         np.empty((b, 2, n)), np.empty((b, 2, n)),
     )  # fmt: skip
-    controller_kernel(
-        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, operands, *terms
-    )
+    controller_rows(pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, operands, *terms)
     return terms
 
 
@@ -168,7 +164,7 @@ def controller_contributions(
     """The tracking law's four tasks for a batch of robots, eqs. (30)-(33) or (36)-(39).
 
     :func:`controller_terms` (robot ``b`` at reference row ``b``), ordered by
-    :func:`controller_tasks`. :meth:`TrackingController.contributions
+    :func:`controller_task_rows`. :meth:`TrackingController.contributions
     <omni_gym.control.controller.TrackingController.contributions>` is this on a batch of one.
 
     Args:
@@ -195,7 +191,7 @@ def controller_contributions(
         controller_operands(robot, gains, position_first),
     )  # fmt: skip
     out = np.empty((b, 4, robot.n_wheels))
-    controller_tasks(terms.q_pos, terms.q_head, position_first, out)
+    controller_task_rows(terms.q_pos, terms.q_head, position_first, out)
     return out
 
 
@@ -249,34 +245,6 @@ def controller_rows(
             q_head[b, 1, i] = pw[i] * fb
 
 
-@jit
-def controller_kernel(
-    pose: FloatArray,
-    cos: FloatArray,
-    sin: FloatArray,
-    rows: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
-    operands: ControllerOperands,
-    e_r: FloatArray,
-    e_phi: FloatArray,
-    body: FloatArray,
-    heading: FloatArray,
-    q_pos: FloatArray,
-    q_head: FloatArray,
-) -> None:
-    """:func:`controller_rows` for Python callers.
-
-    The arguments of :func:`controller_terms`, then the fields of :class:`ControllerTerms`.
-    """
-    controller_rows(
-        pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, operands, e_r, e_phi,
-        body, heading, q_pos, q_head,
-    )  # fmt: skip
-
-
 @jit_inline
 def controller_task_rows(
     q_pos: FloatArray, q_head: FloatArray, position_first: bool, out: FloatArray
@@ -292,11 +260,3 @@ def controller_task_rows(
             out[b, pos + 1, i] = q_pos[b, 1, i]
             out[b, head, i] = q_head[b, 0, i]
             out[b, head + 1, i] = q_head[b, 1, i]
-
-
-@jit
-def controller_tasks(
-    q_pos: FloatArray, q_head: FloatArray, position_first: bool, out: FloatArray
-) -> None:
-    """:func:`controller_task_rows` for Python callers, ``out`` (B, 4, n)."""
-    controller_task_rows(q_pos, q_head, position_first, out)

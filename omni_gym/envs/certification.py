@@ -27,8 +27,8 @@ from omni_gym.control.saturation import Task
 from omni_gym.control.tracking_math import ControllerOperands
 from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.command_math import (
-    feedforward_twists,
-    residual_stacks,
+    feedforward_rows,
+    residual_stack_rows,
     residual_wheel_commands,
     safe_wheel_commands,
 )
@@ -202,7 +202,7 @@ class SafetyCommands:
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
         ff = np.empty((self.num_envs, 3))
-        feedforward_twists(
+        feedforward_rows(
             self._row_base, self._step_count, self._flat_vel, self._flat_rate, self._sensed, ff
         )
         return ff
@@ -210,7 +210,7 @@ class SafetyCommands:
     def _residual_stacks(self, parts: tuple[Any, ...]) -> FloatArray:
         """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
         q = np.empty((self.num_envs, 5, self._n))
-        residual_stacks(*parts, q)
+        residual_stack_rows(*parts, q)
         return q
 
     def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:

@@ -26,9 +26,7 @@ from omni_gym.types import FloatArray, IntArray
 
 __all__ = [
     "feedforward_rows",
-    "feedforward_twists",
     "residual_stack_rows",
-    "residual_stacks",
     "residual_wheel_commands",
     "safe_wheel_commands",
     "twist_wheel_commands",
@@ -79,19 +77,6 @@ def feedforward_rows(
         k = row_base[b] + steps[b]
         fx, fy = world_to_body(sensed[S_COS, b], sensed[S_SIN, b], ref_vel[k, 0], ref_vel[k, 1])
         out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref_rate[k]
-
-
-@jit
-def feedforward_twists(
-    row_base: IntArray,
-    steps: IntArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
-    sensed: FloatArray,
-    out: FloatArray,
-) -> None:
-    """:func:`feedforward_rows` for Python callers: the feed-forward twists (B, 3) into ``out``."""
-    feedforward_rows(row_base, steps, ref_vel, ref_rate, sensed, out)
 
 
 @jit
@@ -208,28 +193,6 @@ def residual_stack_rows(
 
 
 @jit
-def residual_stacks(
-    action: FloatArray,
-    residual_scale: FloatArray,
-    ik: FloatArray,
-    row_base: IntArray,
-    steps: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
-    sensed: FloatArray,
-    controller: Any,
-    out: FloatArray,
-) -> None:
-    """:func:`residual_stack_rows` for Python callers (the box and ``sns`` paths)."""
-    residual_stack_rows(
-        action, residual_scale, ik, row_base, steps, ref_pos, ref_vel, ref_heading, ref_rate,
-        sensed, controller, out,
-    )  # fmt: skip
-
-
-@jit
 def residual_wheel_commands(
     action: FloatArray,
     residual_scale: FloatArray,
@@ -273,7 +236,7 @@ def residual_wheel_commands(
 
     Returns:
         Whether every contribution was finite (if not, nothing was written; the caller names
-        the bad value with the layer's own check of :func:`residual_stacks`).
+        the bad value with the layer's own check of :func:`residual_stack_rows`).
     """
     limit, strategy, neumaier = layer[3], layer[4], layer[5]
     q = np.empty((action.shape[0], 5, ik.shape[0]))

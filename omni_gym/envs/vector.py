@@ -53,7 +53,7 @@ RESET_MASK = "reset_mask"
 
 @jit
 def clip_actions(a: FloatArray, ignored: BoolArray, clipped: BoolArray) -> int:
-    """Clip every stepped row of the actions ``a`` ``(N, 3)`` to ``[-1, 1]``, in one pass.
+    """Clip every stepped row of the actions ``a`` ``(N, d)`` to ``[-1, 1]``, in one pass.
 
     The rows of ``ignored`` (sub-envs being reset) become zeros, unchecked, with
     ``clipped`` ``False``; in the others a NaN or infinite component is an error.
@@ -68,12 +68,12 @@ def clip_actions(a: FloatArray, ignored: BoolArray, clipped: BoolArray) -> int:
     """
     for r in range(a.shape[0]):
         if not ignored[r]:
-            for j in range(3):
+            for j in range(a.shape[1]):
                 if not math.isfinite(a[r, j]):
                     return r
     for r in range(a.shape[0]):
         out = False
-        for j in range(3):
+        for j in range(a.shape[1]):
             if ignored[r]:
                 a[r, j] = 0.0
             elif a[r, j] > 1.0:

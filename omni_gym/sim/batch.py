@@ -39,9 +39,9 @@ from omni_gym.sim.periods import (
     STEP_BAD_COMMAND,
     STEP_DIVERGED,
     clear_rows,
-    contact_slip,
     free_periods,
     restore_backup,
+    slip_rows,
     walled_substep,
 )
 from omni_gym.sim.world import ArenaWorld
@@ -368,7 +368,8 @@ class BatchOmniPhysics:
         paper's robot ``ρ q̇_i − (d_i·ᴮv − b ω)``).
         """
         slip = np.empty_like(self._q)
-        contact_slip(self._kernel.wheels, self._pos, self._vel, self._q, slip)
+        no_trig = np.empty((0, self.num_envs))  # slip_rows computes cos φ, sin φ itself
+        slip_rows(self._kernel.wheels, self._pos, self._vel, self._q, no_trig, slip)
         return slip
 
     def slip_operands(self) -> tuple[FloatArray, FloatArray]:

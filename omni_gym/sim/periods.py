@@ -13,8 +13,8 @@ batch of robots ``(N, n)`` for
   contacts flagged, then the forces of the next, which pymunk integrates with the contacts;
 - :func:`restore_backup`: the state before a period that diverged; :func:`clear_rows`, the
   motor loops and flags of reset robots;
-- :func:`contact_slip`: every wheel's slip at its contact, for ``info["wheel_slip"]``
-  (:func:`slip_rows`, which the envs' post-step kernel inlines too).
+- :func:`slip_rows`: every wheel's slip at its contact, for ``info["wheel_slip"]`` (called
+  from Python by the physics' read-out and inlined by the envs' post-step kernel).
 
 Compiled like the substep (:mod:`omni_gym.compiler`); the same source runs interpreted with
 ``OMNI_GYM_JIT=0`` and gives the same bits.
@@ -54,7 +54,6 @@ __all__ = [
     "STEP_BAD_COMMAND",
     "STEP_DIVERGED",
     "clear_rows",
-    "contact_slip",
     "free_periods",
     "restore_backup",
     "slip_rows",
@@ -332,7 +331,7 @@ def slip_rows(
 
     The rim speed ahead of the contact point along the wheel's constrained direction; a rolling
     wheel's is zero up to roundoff, a sliding one's is its speed over the floor. Inlined by
-    :func:`contact_slip` and by the envs' post-step kernel.
+    the envs' post-step kernel; :attr:`BatchOmniPhysics.wheel_slip_m_s` calls it from Python.
 
     Args:
         wheels: The per-wheel rows of the robots' kernel constants (``KernelConstants.wheels``;
@@ -358,11 +357,3 @@ def slip_rows(
         for i in range(n):
             contact = wheels[W_GX, i] * bx + wheels[W_GY, i] * by + wheels[W_GW, i] * w
             out[r, i] = wheels[W_RIM, i] * q[r, i] - contact
-
-
-@jit
-def contact_slip(
-    wheels: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, out: FloatArray
-) -> None:
-    """:func:`slip_rows` for Python callers (:attr:`BatchOmniPhysics.wheel_slip_m_s`)."""
-    slip_rows(wheels, pos, vel, q, np.empty((0, pos.shape[0])), out)
