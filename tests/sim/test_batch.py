@@ -349,3 +349,22 @@ def test_the_state_records_view_follows_pymunk_as_members_come_and_go() -> None:
         assert batch.world.state_records.tobytes() == bytes(fresh.float_buf()), k
         sizes.add(len(batch.world.members))
     assert len(sizes) > 3
+
+
+def test_a_diverging_robot_leaves_every_robot_of_the_batch_unchanged() -> None:
+    """Robot 0 diverges: the robots after it in the loop are restored to this step's start too."""
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 3)
+    batch.reset(
+        [0, 1, 2],
+        [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (-1.0, 0.0, 0.0)],
+        twist_body=[(0.0, 0.0, 1e307), (0.3, 0.0, 0.0), (0.0, 0.3, 0.5)],  # robot 0: absurd
+    )
+    cmd = np.ones((3, ROBOT.n_wheels))
+    with pytest.raises(ValueError, match="the simulation of env 0 diverged"):
+        for _ in range(500):
+            before = (batch.poses, batch.velocity_world, batch.wheel_speeds)
+            batch.step(cmd)
+    after = (batch.poses, batch.velocity_world, batch.wheel_speeds)
+    for was, now in zip(before, after, strict=True):
+        assert np.array_equal(was, now)
+    assert not np.array_equal(before[0][1], (1.0, 0.0, 0.0))  # robot 1 had moved: a real check
