@@ -106,4 +106,5 @@ def test_beyond_the_box_the_limiting_effect_shows(name: str) -> None:
         one_period(robot, params, step * s).torque_saturated_share for s in sign_patterns(robot)
     ]
     assert max(shares) >= 0.9
+    assert all(0.0 <= share <= 1.0 for share in shares)  # a share of wheel-substeps
     assert one_period(robot, params, 0.1 * step).torque_saturated_share == 0.0

@@ -368,3 +368,26 @@ def test_a_diverging_robot_leaves_every_robot_of_the_batch_unchanged() -> None:
     for was, now in zip(before, after, strict=True):
         assert np.array_equal(was, now)
     assert not np.array_equal(before[0][1], (1.0, 0.0, 0.0))  # robot 1 had moved: a real check
+
+
+def test_a_reset_clears_the_motor_loops_flags_and_counts_of_its_robots_only() -> None:
+    batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 3)
+    batch.reset([0, 1, 2], [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (-1.0, 0.0, 0.0)])
+    batch.step(np.full((3, ROBOT.n_wheels), 2.0 * ROBOT.wheel_speed_limit_rad_s))  # clipped
+    batch.step(np.full((3, ROBOT.n_wheels), 2.0 * ROBOT.wheel_speed_limit_rad_s))
+    kept = (
+        batch.last_applied_cmd[1],
+        batch.integral_torques_nm[1],
+        batch.torque_saturated_share[1],
+    )
+    assert batch.last_clipped.all() and (batch.steps == 2).all()
+    assert (batch.last_applied_cmd != 0.0).all() and (batch.integral_torques_nm != 0.0).all()
+    assert (batch.torque_saturated_share > 0.0).all()
+    batch.reset([0, 2], [(0.5, 0.5, 0.0), (-0.5, 0.5, 0.0)])
+    for r in (0, 2):
+        assert not batch.last_applied_cmd[r].any() and not batch.integral_torques_nm[r].any()
+        assert not batch.last_clipped[r] and not batch.wall_contact[r]
+        assert batch.steps[r] == 0 and batch.torque_saturated_share[r] == 0.0
+    assert np.array_equal(batch.last_applied_cmd[1], kept[0])
+    assert np.array_equal(batch.integral_torques_nm[1], kept[1])
+    assert batch.torque_saturated_share[1] == kept[2] and batch.steps[1] == 2
