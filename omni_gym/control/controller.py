@@ -174,6 +174,7 @@ class TrackingController:
         self.task_names = task_order(priority)
         self.strategy: Strategy = strategy
         self._position_first = priority == "position"
+        self._operands = controller_operands(robot, self.gains, self._position_first)
 
     def errors(self, pose: Sequence[float], ref: ReferenceSample) -> tuple[FloatArray, float]:
         """Position error (world frame, eq. 16) and wrapped heading error (eq. 17)."""
@@ -192,9 +193,7 @@ class TrackingController:
             ``(contributions (4×n), e_r, e_phi)``.
         """
         terms = self._terms(pose, ref)
-        out = np.empty((1, 4, self.robot.n_wheels))
-        controller_task_rows(terms.q_pos, terms.q_head, self._position_first, out)
-        return out[0], terms.e_r[0], float(terms.e_phi[0])
+        return self._contributions_of(terms), terms.e_r[0], float(terms.e_phi[0])
 
     def tasks(self, pose: Sequence[float], ref: ReferenceSample) -> list[Task]:
         """The four tasks as :class:`~omni_gym.control.saturation.Task` objects, by priority.
@@ -202,7 +201,17 @@ class TrackingController:
         Task-space targets are body-frame: ``R(φ)ᵀ ṙ_d``, ``R(φ)ᵀ K_r e_r``, ``φ̇_d`` and
         ``K_φ e_φ`` (the batched law's, on a batch of one).
         """
-        terms = self._terms(pose, ref)
+        return self._tasks_of(self._terms(pose, ref))
+
+    def _contributions_of(self, terms: ControllerTerms) -> FloatArray:
+        """The one robot's four contributions (4×n) by priority."""
+        out = np.empty((1, 4, self.robot.n_wheels))
+        controller_task_rows(terms.q_pos, terms.q_head, self._position_first, out)
+        row: FloatArray = out[0]
+        return row
+
+    def _tasks_of(self, terms: ControllerTerms) -> list[Task]:
+        """The one robot's four tasks by priority, with their body-frame targets."""
         body, heading = terms.body[0], terms.heading[0]
         r = self.robot
         by_name = {
@@ -225,7 +234,7 @@ class TrackingController:
             np.asarray(ref.velocity, dtype=np.float64).reshape(1, 2),
             np.array([ref.heading], dtype=np.float64),
             np.array([ref.heading_rate], dtype=np.float64),
-            controller_operands(self.robot, self.gains, self._position_first),
+            self._operands,
         )
 
     def compute(
@@ -255,7 +264,12 @@ class TrackingController:
         Raises:
             ValueError: On a bad pose, or bad bounds or current speeds (naming the value).
         """
-        contributions, e_r, e_phi = self.contributions(pose, ref)
+        terms = self._terms(pose, ref)  # the law once, for the contributions and sns's tasks
+        contributions, e_r, e_phi = (
+            self._contributions_of(terms),
+            terms.e_r[0],
+            float(terms.e_phi[0]),
+        )
         limit = self.robot.wheel_speed_limit_rad_s
         n = self.robot.n_wheels
         if bounds is None and current is None:  # the paper's limits: nothing to validate
@@ -265,7 +279,7 @@ class TrackingController:
             box = checked_box(bounds, current, np.array([limit]), n)[0]  # validated first
         if self.strategy == "sns":
             result = saturate(
-                self.tasks(pose, ref),
+                self._tasks_of(terms),
                 limit,
                 "sns",
                 ik=self.robot.IK,
