@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.compiler import JIT_ENABLED
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
@@ -189,11 +188,8 @@ class SafetyCommands:
         n = self.num_envs
         qdot, scales = np.empty((n, self._n)), np.empty((n, len(names)))
         correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
-        if JIT_ENABLED:  # compiled kernels never warn (quiet_overflow is a null context)
+        with quiet_overflow():  # a reused null context when compiled
             ok = kernel(*operands, qdot, scales, correction, intervened)
-        else:
-            with quiet_overflow():
-                ok = kernel(*operands, qdot, scales, correction, intervened)
         if not ok:  # a non-finite contribution: the layer's own checks name it
             layer.certify_stacks(stacks())
             raise AssertionError("the compiled certificate refused finite contributions")

@@ -540,8 +540,8 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
     """``OmniTrackResidual-v0`` batched: the classical controller's tasks and the residual.
 
     The controller's four contributions (eqs. 30-33 or 36-39,
-    :func:`~omni_gym.control.tracking_math.controller_contributions`) are computed for all
-    sub-envs at once; the residual is the lowest-priority fifth task. See
+    :func:`~omni_gym.control.tracking_math.controller_rows`) are computed for all sub-envs at
+    once; the residual is the lowest-priority fifth task. See
     :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
     """
 
