@@ -4,25 +4,15 @@ from pathlib import Path
 
 import pytest
 import yaml
+from boards import classical, small_board
 
 from agents import leaderboard
 from agents.leaderboard_config import LeaderboardConfig
 from omni_gym.benchmark.scenarios import get_scenario
 
-SMALL = {
-    "scenarios": ["heading_error"],
-    "seeds": [5, 6],
-    "fig2": {"scenario": "heading_error", "entries": ["paper/position", "sns/heading"]},
-    "entries": [
-        {
-            "name": "paper/position",
-            "kind": "classical",
-            "strategy": "paper",
-            "priority": "position",
-        },
-        {"name": "sns/heading", "kind": "classical", "strategy": "sns", "priority": "heading"},
-    ],
-}
+SMALL = small_board(
+    classical("paper/position"), classical("sns/heading"), fig2=["paper/position", "sns/heading"]
+)
 
 
 COLUMNS = [

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from boards import classical, small_board
 
 pytest.importorskip("ray")
 
@@ -139,26 +140,12 @@ def test_resume_refuses_another_sweep(ray_local, repo_root: Path, local_sweep: P
 def test_leaderboard_ray_backend_writes_the_local_files_byte_for_byte(
     ray_local, tmp_path: Path
 ) -> None:  # type: ignore[no-untyped-def]
-    board = {
-        "scenarios": ["heading_error"],
-        "seeds": [5, 6],
-        "fig2": {"scenario": "heading_error", "entries": ["paper/position", "ppo_safe"]},
-        "entries": [
-            {
-                "name": "paper/position",
-                "kind": "classical",
-                "strategy": "paper",
-                "priority": "position",
-            },
-            {
-                "name": "margin/heading",
-                "kind": "classical",
-                "strategy": "margin",
-                "priority": "heading",
-            },
-            {"name": "ppo_safe", "kind": "model", "model": "models/ppo_safe"},
-        ],
-    }
+    board = small_board(
+        classical("paper/position"),
+        classical("margin/heading"),
+        {"name": "ppo_safe", "kind": "model", "model": "models/ppo_safe"},
+        fig2=["paper/position", "ppo_safe"],
+    )
     cfg = tmp_path / "board.yaml"
     cfg.write_text(yaml.safe_dump(board))
     common = ["--config", str(cfg), "--no-progress"]

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
 import numpy as np
-from hypothesis import settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -11,6 +14,20 @@ from omni_gym.control.saturation import Task
 from omni_gym.model.robot import OmniRobot
 
 PROPERTY = settings(max_examples=200, deadline=None)
+
+
+def property_of(*strategies: st.SearchStrategy[Any]) -> Callable[[Any], Any]:
+    """``@given(*strategies)`` under the :data:`PROPERTY` settings."""
+    return lambda test: PROPERTY(given(*strategies)(test))
+
+
+class Budget(NamedTuple):
+    """A limit ``qdot_max``, the caller's ``c1`` (None: the default) and the ``c1`` in force."""
+
+    qmax: float
+    c1: float | None
+    c: float
+
 
 # Nasty floats (1e300, subnormals, 0) mixed with moderate ones, so both extreme magnitudes and
 # partial saturation are common.
@@ -33,20 +50,17 @@ def stacks(draw: st.DrawFn, n_tasks: tuple[int, int] = (1, 5)) -> np.ndarray:
 
 
 @st.composite
-def budgets(draw: st.DrawFn) -> tuple[float, float | None]:
-    """(qdot_max, c1), c1 None (the default) or a fraction of qdot_max."""
+def budgets(draw: st.DrawFn) -> Budget:
+    """A :class:`Budget`: ``c1`` None (the default, then ``qdot_max`` is in force) or a fraction."""
     qmax = draw(limits)
     if draw(st.booleans()):
-        return qmax, None
-    return qmax, qmax * draw(st.floats(0.0, 1.0))
+        return Budget(qmax, None, qmax)
+    c1 = qmax * draw(st.floats(0.0, 1.0))
+    return Budget(qmax, c1, c1)
 
 
 def inf_norm(x: np.ndarray) -> float:
     return float(np.abs(x).max())
-
-
-def effective_c1(qmax: float, c1: float | None) -> float:
-    return qmax if c1 is None else c1
 
 
 @st.composite

@@ -6,16 +6,15 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from saturation_reference import margin, paper, reference
 from stack_strategies import (
-    PROPERTY,
+    Budget,
     budgets,
     controller_tasks,
-    effective_c1,
     inf_norm,
+    property_of,
     stacks,
     task_stacks,
     values,
@@ -59,20 +58,17 @@ def test_sigma_matches_eq3(x: float, c: float, expected: float) -> None:
     assert sigma(x, c) == expected
 
 
-@given(st.floats(allow_nan=False, allow_infinity=False))
-@PROPERTY
+@property_of(st.floats(allow_nan=False, allow_infinity=False))
 def test_sigma_zero_capacity_gives_zero_eq4(x: float) -> None:
     assert sigma(x, 0.0) == 0.0
 
 
-@given(st.floats(0.0, 1e300))
-@PROPERTY
+@property_of(st.floats(0.0, 1e300))
 def test_sigma_of_zero_is_zero(c: float) -> None:
     assert sigma(0.0, c) == 0.0
 
 
-@given(st.floats(-1e300, 1e300), st.floats(0.0, 1e300))
-@PROPERTY
+@property_of(st.floats(-1e300, 1e300), st.floats(0.0, 1e300))
 def test_sigma_clips_x_to_capacity(x: float, c: float) -> None:
     s = sigma(x, c)
     assert 0.0 <= s <= 1.0
@@ -95,13 +91,9 @@ def test_sigma_rejects_bad_arguments(x: float, c: float, match: str) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-@given(stacks(), budgets())
-@PROPERTY
-def test_every_strategy_obeys_eq8_and_stays_finite(
-    q: np.ndarray, budget: tuple[float, float | None]
-) -> None:
-    qmax, c1 = budget
-    c = effective_c1(qmax, c1)
+@property_of(stacks(), budgets())
+def test_every_strategy_obeys_eq8_and_stays_finite(q: np.ndarray, budget: Budget) -> None:
+    qmax, c1, c = budget
     for strategy in CONTRIBUTION_STRATEGIES:
         res = saturate_contributions(q, qmax, strategy, c1=c1)
         assert res.strategy == strategy
@@ -114,16 +106,13 @@ def test_every_strategy_obeys_eq8_and_stays_finite(
             assert np.isfinite(res.capacities).all()
 
 
-@given(stacks(), budgets())
-@PROPERTY
-def test_paper_capacities_never_increase_and_zero_propagates(
-    q: np.ndarray, budget: tuple[float, float | None]
-) -> None:
-    qmax, c1 = budget
+@property_of(stacks(), budgets())
+def test_paper_capacities_never_increase_and_zero_propagates(q: np.ndarray, budget: Budget) -> None:
+    qmax, c1, c = budget
     res = saturate_contributions(q, qmax, "paper", c1=c1)
     caps = res.capacities
     assert caps is not None
-    assert caps[0] == effective_c1(qmax, c1)
+    assert caps[0] == c
     assert (caps >= 0.0).all()
     assert (np.diff(caps) <= 0.0).all()
     zero = np.flatnonzero(caps == 0.0)
@@ -134,13 +123,12 @@ def test_paper_capacities_never_increase_and_zero_propagates(
         assert (res.scales[dropped] == 0.0).all()
 
 
-@given(stacks(), budgets())
-@PROPERTY
-def test_paper_is_the_cascade_of_eqs5_6(q: np.ndarray, budget: tuple[float, float | None]) -> None:
-    qmax, c1 = budget
+@property_of(stacks(), budgets())
+def test_paper_is_the_cascade_of_eqs5_6(q: np.ndarray, budget: Budget) -> None:
+    qmax, c1, c1_ = budget
     res = saturate_contributions(q, qmax, "paper", c1=c1)
     assert res.capacities is not None
-    c = effective_c1(qmax, c1)
+    c = c1_
     for j, qj in enumerate(q):
         norm = inf_norm(qj)
         assert res.capacities[j] == c
@@ -148,14 +136,13 @@ def test_paper_is_the_cascade_of_eqs5_6(q: np.ndarray, budget: tuple[float, floa
         assert res.scales[j] == (1.0 if norm == 0.0 else sigma(norm, c))
         c = c - min(norm, c)  # eq. (6), with an exact 0 after a scaled task
     if inf_norm(q) < 1e290:  # the weighted sum of eq. (5) can be formed without overflow
-        c1_ = effective_c1(qmax, c1)  # the implementation clamps roundoff to c1
+        # The implementation clamps roundoff to c1.
         expected = np.clip((res.scales[:, None] * q).sum(axis=0), -c1_, c1_)
         scale = float(np.abs(res.scales[:, None] * q).sum())
         assert np.allclose(res.qdot, expected, rtol=1e-12, atol=1e-12 * scale)
 
 
-@given(stacks(), st.floats(1.0, 2.0))
-@PROPERTY
+@property_of(stacks(), st.floats(1.0, 2.0))
 def test_without_saturation_every_strategy_returns_the_plain_sum_eq2(
     q: np.ndarray, slack: float
 ) -> None:
@@ -171,22 +158,18 @@ def test_without_saturation_every_strategy_returns_the_plain_sum_eq2(
         assert np.allclose(res.qdot, plain, rtol=1e-12, atol=1e-15 * qmax), strategy
 
 
-@given(stacks(), budgets(), st.floats(1.0, 10.0))
-@PROPERTY
+@property_of(stacks(), budgets(), st.floats(1.0, 10.0))
 def test_top_task_is_unscaled_whenever_it_fits_alone(
-    q: np.ndarray, budget: tuple[float, float | None], slack: float
+    q: np.ndarray, budget: Budget, slack: float
 ) -> None:
     qmax = max(budget[0], min(inf_norm(q[0]) * slack, 1e300))
     for strategy in ("paper", "margin"):
         assert saturate_contributions(q, qmax, strategy).scales[0] == 1.0
 
 
-@given(stacks(), budgets())
-@PROPERTY
-def test_margin_never_scales_a_task_more_than_paper(
-    q: np.ndarray, budget: tuple[float, float | None]
-) -> None:
-    qmax, c1 = budget
+@property_of(stacks(), budgets())
+def test_margin_never_scales_a_task_more_than_paper(q: np.ndarray, budget: Budget) -> None:
+    qmax, c1, _ = budget
     paper = saturate_contributions(q, qmax, "paper", c1=c1)
     margin = saturate_contributions(q, qmax, "margin", c1=c1)
     assert (margin.scales >= paper.scales).all()
@@ -194,13 +177,11 @@ def test_margin_never_scales_a_task_more_than_paper(
     assert (margin.capacities >= paper.capacities).all()
 
 
-@given(stacks(), budgets())
-@PROPERTY
+@property_of(stacks(), budgets())
 def test_margin_gives_each_task_the_largest_scale_its_wheel_margins_allow(
-    q: np.ndarray, budget: tuple[float, float | None]
+    q: np.ndarray, budget: Budget
 ) -> None:
-    qmax, c1 = budget
-    c = effective_c1(qmax, c1)
+    qmax, c1, c = budget
     if not (inf_norm(q) < 1e290 and c > 1e-290):
         return
     res = saturate_contributions(q, qmax, "margin", c1=c1)
@@ -214,12 +195,11 @@ def test_margin_gives_each_task_the_largest_scale_its_wheel_margins_allow(
             assert (pushed[q[j] != 0.0] >= c - slack).any()
 
 
-@given(stacks(), budgets())
-@PROPERTY
+@property_of(stacks(), budgets())
 def test_uniform_scales_every_task_alike_and_keeps_the_direction(
-    q: np.ndarray, budget: tuple[float, float | None]
+    q: np.ndarray, budget: Budget
 ) -> None:
-    qmax, c1 = budget
+    qmax, c1, _ = budget
     res = saturate_contributions(q, qmax, "uniform", c1=c1)
     assert (res.scales == res.scales[0]).all()
     if inf_norm(q) < 1e290:
@@ -228,13 +208,9 @@ def test_uniform_scales_every_task_alike_and_keeps_the_direction(
         assert np.allclose(res.qdot, res.scales[0] * plain, rtol=1e-12, atol=1e-12 * scale)
 
 
-@given(stacks(), budgets())
-@PROPERTY
-def test_clip_reports_unit_scales_and_clips_the_plain_sum(
-    q: np.ndarray, budget: tuple[float, float | None]
-) -> None:
-    qmax, c1 = budget
-    c = effective_c1(qmax, c1)
+@property_of(stacks(), budgets())
+def test_clip_reports_unit_scales_and_clips_the_plain_sum(q: np.ndarray, budget: Budget) -> None:
+    qmax, c1, c = budget
     res = saturate_contributions(q, qmax, "clip", c1=c1)
     assert (res.scales == 1.0).all() and res.capacities is None
     if inf_norm(q) < 1e290:
@@ -247,20 +223,17 @@ def batches(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]
     rows, tasks, n = draw(st.integers(1, 4)), draw(st.integers(1, 5)), draw(st.integers(3, 6))
     q = draw(hnp.arrays(np.float64, (rows, tasks, n), elements=values))
     drawn = [draw(budgets()) for _ in range(rows)]
-    qmax = np.array([b[0] for b in drawn])
+    qmax = np.array([b.qmax for b in drawn])
     if draw(st.booleans()):
         return q, qmax, None
-    return q, qmax, np.array([effective_c1(*b) for b in drawn])
+    return q, qmax, np.array([b.c for b in drawn])
 
 
-@given(stacks(), budgets())
-@PROPERTY
-def test_every_strategy_equals_the_readable_reference(
-    q: np.ndarray, budget: tuple[float, float | None]
-) -> None:
+@property_of(stacks(), budgets())
+def test_every_strategy_equals_the_readable_reference(q: np.ndarray, budget: Budget) -> None:
     """Command, scales and capacities as the reference computes them, value for value."""
-    qmax, c1 = budget
-    stack, c = q.tolist(), effective_c1(qmax, c1)
+    qmax, c1, c = budget
+    stack = q.tolist()
     for strategy in CONTRIBUTION_STRATEGIES:
         qdot, scales = reference(stack, c, strategy)
         res = saturate_contributions(q, qmax, strategy, c1=c1)
@@ -270,8 +243,7 @@ def test_every_strategy_equals_the_readable_reference(
         assert caps is not None and caps.tolist() == ref(stack, c)[2], strategy
 
 
-@given(batches(), st.booleans())
-@PROPERTY
+@property_of(batches(), st.booleans())
 def test_batch_rows_equal_the_readable_reference(
     batch_input: tuple[np.ndarray, np.ndarray, np.ndarray | None], scalar_limit: bool
 ) -> None:
@@ -403,12 +375,11 @@ def test_task_qdot_is_pinv_times_target(robot: OmniRobot) -> None:
     assert Task(robot.J_w, 0.5).target.shape == (1,)
 
 
-@given(task_stacks(), budgets())
-@PROPERTY
+@property_of(task_stacks(), budgets())
 def test_saturate_equals_saturate_contributions_of_task_qdots(
-    tasks: list[Task], budget: tuple[float, float | None]
+    tasks: list[Task], budget: Budget
 ) -> None:
-    qmax, c1 = budget
+    qmax, c1, _ = budget
     q = np.array([t.qdot for t in tasks])
     for strategy in CONTRIBUTION_STRATEGIES:
         a = saturate(tasks, qmax, strategy, c1=c1)

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
 from hypothesis import strategies as st
 from stack_strategies import (
-    PROPERTY,
+    Budget,
     budgets,
     controller_tasks,
-    effective_c1,
     inf_norm,
+    property_of,
     task_stacks,
 )
 
@@ -44,13 +43,11 @@ def y_velocity(r: OmniRobot, wheel_norm: float) -> np.ndarray:
     return v * wheel_norm / inf_norm(r.J_lv_pinv @ v)
 
 
-@given(task_stacks(), budgets())
-@PROPERTY
+@property_of(task_stacks(), budgets())
 def test_sns_obeys_the_limit_and_executes_the_top_task_at_least_as_fully_as_margin(
-    tasks: list[Task], budget: tuple[float, float | None]
+    tasks: list[Task], budget: Budget
 ) -> None:
-    qmax, c1 = budget
-    c = effective_c1(qmax, c1)
+    qmax, c1, c = budget
     sns = saturate(tasks, qmax, "sns", c1=c1)
     margin = saturate(tasks, qmax, "margin", c1=c1)
     assert sns.strategy == "sns" and sns.capacities is None
@@ -73,8 +70,7 @@ def test_sns_obeys_the_limit_and_executes_the_top_task_at_least_as_fully_as_marg
         assert np.allclose(jac @ sns.qdot, expected, rtol=1e-7, atol=tol)
 
 
-@given(task_stacks(), st.floats(1.0, 10.0))
-@PROPERTY
+@property_of(task_stacks(), st.floats(1.0, 10.0))
 def test_sns_top_task_is_unscaled_whenever_it_fits_alone(tasks: list[Task], slack: float) -> None:
     qmax = inf_norm(tasks[0].qdot) * slack
     if not 1e-300 < qmax < 1e300:  # a subnormal J⁺ẋ is too imprecise to tell what fits
@@ -83,8 +79,7 @@ def test_sns_top_task_is_unscaled_whenever_it_fits_alone(tasks: list[Task], slac
     assert res.scales[0] == 1.0
 
 
-@given(st.integers(0, 2**32 - 1), st.integers(3, 6), st.floats(1.0, 2.0))
-@PROPERTY
+@property_of(st.integers(0, 2**32 - 1), st.integers(3, 6), st.floats(1.0, 2.0))
 def test_sns_without_saturation_executes_every_decoupled_task(
     seed: int, n: int, slack: float
 ) -> None:

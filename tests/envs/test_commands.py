@@ -20,24 +20,30 @@ from omni_gym.envs.omni_track import OmniTrackResidualEnv, OmniTrackSafeEnv
 
 KWARGS = {"trajectory": "random_curve", "initial_position_offset_m": (0.1, 0.3)}
 STEPS = 12
+#: Every scaling strategy under both priorities.
+LAYERS = pytest.mark.parametrize(
+    "layer_kwargs",
+    [
+        {"strategy": strategy, "priority": priority}
+        for strategy in ("clip", "uniform", "paper", "margin")
+        for priority in ("position", "heading")
+    ],
+    ids=lambda kw: f"{kw['strategy']}-{kw['priority']}",
+)
 
 
 def actions(seed: int) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-1.0, 1.0, (STEPS, 3)).astype(np.float32)
 
 
-@pytest.mark.parametrize("strategy", ["clip", "uniform", "paper", "margin"])
-@pytest.mark.parametrize("priority", ["position", "heading"])
-def test_safe_env_commands_the_layers_certificate_of_the_scaled_twist(
-    strategy: str, priority: str
-) -> None:
-    env = OmniTrackSafeEnv(strategy=strategy, priority=priority, **KWARGS)
+@LAYERS
+def test_safe_env_commands_the_layers_certificate_of_the_scaled_twist(layer_kwargs: dict) -> None:
+    env = OmniTrackSafeEnv(**layer_kwargs, **KWARGS)
     env.reset(seed=7)
     cfg, layer, traj = env.config, env.safety_layer, env.trajectory
     assert layer is not None
-    scale = np.array(
-        [cfg.max_linear_speed_m_s, cfg.max_linear_speed_m_s, cfg.max_angular_speed_rad_s]
-    )
+    speed, rate = cfg.max_linear_speed_m_s, cfg.max_angular_speed_rad_s
+    scale = np.array([speed, speed, rate])
     for k, a in enumerate(actions(3)):
         phi = env.physics.pose[2]  # no sensor noise: the sensed heading
         ref = traj.sample(k * env.dt)
@@ -51,22 +57,16 @@ def test_safe_env_commands_the_layers_certificate_of_the_scaled_twist(
         assert not (terminated or truncated)
 
 
-@pytest.mark.parametrize("strategy", ["clip", "uniform", "paper", "margin"])
-@pytest.mark.parametrize("priority", ["position", "heading"])
+@LAYERS
 def test_residual_env_commands_the_layers_certificate_of_the_controller_and_the_residual(
-    strategy: str, priority: str
+    layer_kwargs: dict,
 ) -> None:
-    env = OmniTrackResidualEnv(strategy=strategy, priority=priority, **KWARGS)
+    env = OmniTrackResidualEnv(**layer_kwargs, **KWARGS)
     env.reset(seed=7)
     cfg, layer, traj, robot = env.config, env.safety_layer, env.trajectory, env.model_robot
     assert layer is not None
-    scale = np.array(
-        [
-            cfg.residual_linear_speed_m_s,
-            cfg.residual_linear_speed_m_s,
-            cfg.residual_angular_speed_rad_s,
-        ]
-    )
+    speed, rate = cfg.residual_linear_speed_m_s, cfg.residual_angular_speed_rad_s
+    scale = np.array([speed, speed, rate])
     for k, a in enumerate(actions(4)):
         ref = traj.sample(k * env.dt)
         tasks, _, _ = env.controller.contributions(env.physics.pose, ref)

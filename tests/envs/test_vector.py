@@ -129,54 +129,36 @@ def test_options_are_validated_like_the_single_env() -> None:
 # Equivalence with single envs (bit for bit, across resets)
 # ------------------------------------------------------------------------------------------
 
+ENV_OF_CASE = {
+    "direct": "OmniTrack-v0",
+    "safe": "OmniTrackSafe-v0",
+    "residual": "OmniTrackResidual-v0",
+}
+BOX = {"wheel_accel_limit_rad_s2": "auto"}
+HEADING = {"priority": "heading"}
+
+
+def case(name: str, **kwargs: Any) -> Any:
+    """A case named ``<env>-<what>``, its env one of :data:`ENV_OF_CASE`, its options ``SHORT``."""
+    return pytest.param(ENV_OF_CASE[name.split("-")[0]], {**SHORT, **kwargs}, id=name)
+
+
 EQUIVALENCE_CASES = [
-    pytest.param("OmniTrack-v0", {**SHORT, **NOISE}, id="direct-noise"),
-    pytest.param("OmniTrackSafe-v0", {**SHORT, **NOISE}, id="safe-paper-noise"),
-    pytest.param("OmniTrackResidual-v0", {**SHORT, **NOISE}, id="residual-paper-noise"),
-    pytest.param("OmniTrack-v0", {**SHORT, "trajectory": "random_curve"}, id="direct-random-curve"),
-    pytest.param(
-        "OmniTrackSafe-v0",
-        {**SHORT, "strategy": "margin", "priority": "heading", "trajectory": "circle_rotating"},
-        id="safe-margin-heading",
-    ),
-    pytest.param("OmniTrackSafe-v0", {**SHORT, "strategy": "uniform"}, id="safe-uniform"),
-    pytest.param("OmniTrackSafe-v0", {**SHORT, "strategy": "clip"}, id="safe-clip"),
-    pytest.param("OmniTrackSafe-v0", {**SHORT, **NOISE, "strategy": "sns"}, id="safe-sns-noise"),
-    pytest.param(
-        "OmniTrackResidual-v0",
-        {**SHORT, "strategy": "sns", "priority": "heading", "model_wheel_radius_scale": 1.1},
-        id="residual-sns-mismatch",
-    ),
-    pytest.param(
-        "OmniTrackResidual-v0",
-        {**SHORT, "strategy": "margin", "trajectory": "random_curve", "k_r": 2.0},
-        id="residual-margin-random-curve",
-    ),
-    pytest.param(
-        "OmniTrackResidual-v0",
-        {**SHORT, "strategy": "uniform", "trajectory": "figure_eight"},
-        id="residual-uniform-eight",
-    ),
-    pytest.param(
-        "OmniTrackSafe-v0",
-        {**SHORT, "strategy": "paper", "wheel_accel_limit_rad_s2": "auto"},
-        id="safe-paper-box",
-    ),
-    pytest.param(
-        "OmniTrackSafe-v0",
-        {**SHORT, "strategy": "sns", "robot": "omni4", "wheel_accel_limit_rad_s2": 30.0},
-        id="safe-sns-omni4-box",
-    ),
-    pytest.param(
-        "OmniTrackResidual-v0",
-        {**SHORT, "strategy": "margin", "robot": "mecanum4", "wheel_accel_limit_rad_s2": "auto"},
-        id="residual-margin-mecanum4-box",
-    ),
-    pytest.param(
-        "OmniTrackResidual-v0",
-        {**SHORT, "strategy": "sns", "priority": "heading", "wheel_accel_limit_rad_s2": "auto"},
-        id="residual-sns-box",
-    ),
+    case("direct-noise", **NOISE),
+    case("safe-paper-noise", **NOISE),
+    case("residual-paper-noise", **NOISE),
+    case("direct-random-curve", trajectory="random_curve"),
+    case("safe-margin-heading", strategy="margin", **HEADING, trajectory="circle_rotating"),
+    case("safe-uniform", strategy="uniform"),
+    case("safe-clip", strategy="clip"),
+    case("safe-sns-noise", **NOISE, strategy="sns"),
+    case("residual-sns-mismatch", strategy="sns", **HEADING, model_wheel_radius_scale=1.1),
+    case("residual-margin-random-curve", strategy="margin", trajectory="random_curve", k_r=2.0),
+    case("residual-uniform-eight", strategy="uniform", trajectory="figure_eight"),
+    case("safe-paper-box", strategy="paper", **BOX),
+    case("safe-sns-omni4-box", strategy="sns", robot="omni4", wheel_accel_limit_rad_s2=30.0),
+    case("residual-margin-mecanum4-box", strategy="margin", robot="mecanum4", **BOX),
+    case("residual-sns-box", strategy="sns", **HEADING, **BOX),
 ]
 
 

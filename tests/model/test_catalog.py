@@ -7,16 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from omni_gym.model.catalog import (
-    MECANUM4_HALF_LENGTH_M,
-    MECANUM4_HALF_TRACK_M,
-    ROBOT_NAMES,
-    robot_design,
-)
+from omni_gym.model.catalog import MECANUM4_HALF_LENGTH_M as HALF_LENGTH_M
+from omni_gym.model.catalog import MECANUM4_HALF_TRACK_M as HALF_TRACK_M
+from omni_gym.model.catalog import ROBOT_NAMES, robot_design
 from omni_gym.model.robot import OmniRobot
 from omni_gym.model.wheel import Wheel
-
-SQRT3 = math.sqrt(3.0)
 
 
 def test_the_named_robots() -> None:
@@ -28,8 +23,9 @@ def test_paper3_is_the_papers_robot_eqs_11_to_13() -> None:
     r = robot_design("paper3").robot
     rho, b = 0.05, 0.2
     np.testing.assert_allclose(r.J_w, -rho / (3 * b) * np.ones((1, 3)), atol=1e-15)
+    s3 = math.sqrt(3.0)
     np.testing.assert_allclose(
-        r.J_lv, rho / 3 * np.array([[0.0, SQRT3, -SQRT3], [-2.0, 1.0, 1.0]]), atol=1e-15
+        r.J_lv, rho / 3 * np.array([[0.0, s3, -s3], [-2.0, 1.0, 1.0]]), atol=1e-15
     )
     np.testing.assert_allclose(r.J_lv @ r.J_w.T, 0.0, atol=1e-15)  # eq. (13)
     assert r.wheel_speed_limit_rad_s == 8.7
@@ -39,7 +35,7 @@ def test_paper3_is_the_papers_robot_eqs_11_to_13() -> None:
 def test_mecanum4_follows_the_standard_mecanum_relation() -> None:
     """ω_i = (v_x ∓ v_y ∓ (l_x + l_y) ω) / ρ, wheels FL, FR, RL, RR (catalog docstring)."""
     r = robot_design("mecanum4").robot
-    k = MECANUM4_HALF_LENGTH_M + MECANUM4_HALF_TRACK_M
+    k = HALF_LENGTH_M + HALF_TRACK_M
     rho = 0.05
     rng = np.random.default_rng(0)
     for vx, vy, w in rng.uniform(-1, 1, (20, 3)):
