@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -64,6 +64,26 @@ def right_pinv(matrix: ArrayLike) -> FloatArray:
     return np.asarray(a.T @ np.linalg.inv(gram), dtype=np.float64)
 
 
+class PerWheel:
+    """One :class:`Wheel` attribute of every wheel of an :class:`OmniRobot`, as a new array.
+
+    A class attribute ``name = PerWheel("attr")`` reads ``np.array([w.attr for w in wheels])``
+    (float64, shape ``(n,)`` or ``(n, 2)``) at each access, so callers may write to it.
+    """
+
+    def __init__(self, attr: str) -> None:
+        self.attr = attr
+
+    @overload
+    def __get__(self, robot: None, owner: type | None = None) -> PerWheel: ...
+    @overload
+    def __get__(self, robot: OmniRobot, owner: type | None = None) -> FloatArray: ...
+    def __get__(self, robot: OmniRobot | None, owner: type | None = None) -> PerWheel | FloatArray:
+        if robot is None:  # read from the class: the descriptor itself, as for a property
+            return self
+        return np.array([getattr(w, self.attr) for w in robot.wheels], dtype=np.float64)
+
+
 def _readonly(a: FloatArray) -> FloatArray:
     a.setflags(write=False)
     return a
@@ -90,10 +110,18 @@ class OmniRobot:
 
     wheels: tuple[Wheel, ...]
     wheel_speed_limit_rad_s: float = PAPER_WHEEL_SPEED_LIMIT_RAD_S
-    _ik: FloatArray = field(init=False, repr=False, compare=False)
-    _j: FloatArray = field(init=False, repr=False, compare=False)
-    _j_lv_pinv: FloatArray = field(init=False, repr=False, compare=False)
-    _j_w_pinv: FloatArray = field(init=False, repr=False, compare=False)
+    #: Inverse-kinematics matrix (n×3): ``q̇ = IK @ (v_x, v_y, ω)`` in the body frame.
+    IK: FloatArray = field(init=False, repr=False, compare=False)
+    #: Full Jacobian (3×n), the pseudo-inverse of :attr:`IK`; rows ``[J_lv; J_w]``.
+    J: FloatArray = field(init=False, repr=False, compare=False)
+    #: Linear-velocity Jacobian (2×n), ``ᴮv_c = J_lv q̇``, eqs. (9) and (12).
+    J_lv: FloatArray = field(init=False, repr=False, compare=False)
+    #: Angular-velocity Jacobian (1×n), ``ω = J_w q̇``, eqs. (10) and (11).
+    J_w: FloatArray = field(init=False, repr=False, compare=False)
+    #: Right pseudo-inverse of :attr:`J_lv` (n×2), eq. (22).
+    J_lv_pinv: FloatArray = field(init=False, repr=False, compare=False)
+    #: Right pseudo-inverse of :attr:`J_w` (n×1), eq. (22).
+    J_w_pinv: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         wheels = tuple(self.wheels) if isinstance(self.wheels, list | tuple) else None
@@ -113,10 +141,13 @@ class OmniRobot:
                 f"kinematics: singular values {np.linalg.svd(ik, compute_uv=False).tolist()})"
             )
         j = np.asarray(np.linalg.pinv(ik), dtype=np.float64)
-        object.__setattr__(self, "_ik", _readonly(ik))
-        object.__setattr__(self, "_j", _readonly(j))
-        object.__setattr__(self, "_j_lv_pinv", _readonly(right_pinv(j[:2])))
-        object.__setattr__(self, "_j_w_pinv", _readonly(right_pinv(j[2:])))
+        j = _readonly(j)
+        object.__setattr__(self, "IK", _readonly(ik))
+        object.__setattr__(self, "J", j)
+        object.__setattr__(self, "J_lv", j[:2])
+        object.__setattr__(self, "J_w", j[2:])
+        object.__setattr__(self, "J_lv_pinv", _readonly(right_pinv(j[:2])))
+        object.__setattr__(self, "J_w_pinv", _readonly(right_pinv(j[2:])))
 
     @classmethod
     def circular(
@@ -166,75 +197,22 @@ class OmniRobot:
         """Number of wheels ``n``."""
         return len(self.wheels)
 
-    @property
-    def IK(self) -> FloatArray:
-        """Inverse-kinematics matrix (n×3): ``q̇ = IK @ (v_x, v_y, ω)`` in the body frame."""
-        return self._ik
-
-    @property
-    def J(self) -> FloatArray:
-        """Full Jacobian (3×n), the pseudo-inverse of :attr:`IK`; rows ``[J_lv; J_w]``."""
-        return self._j
-
-    @property
-    def J_lv(self) -> FloatArray:
-        """Linear-velocity Jacobian (2×n), ``ᴮv_c = J_lv q̇``, eqs. (9) and (12)."""
-        return self._j[:2]
-
-    @property
-    def J_w(self) -> FloatArray:
-        """Angular-velocity Jacobian (1×n), ``ω = J_w q̇``, eqs. (10) and (11)."""
-        return self._j[2:]
-
-    @property
-    def J_lv_pinv(self) -> FloatArray:
-        """Right pseudo-inverse of :attr:`J_lv` (n×2), eq. (22)."""
-        return self._j_lv_pinv
-
-    @property
-    def J_w_pinv(self) -> FloatArray:
-        """Right pseudo-inverse of :attr:`J_w` (n×1), eq. (22)."""
-        return self._j_w_pinv
-
-    @property
-    def wheel_directions(self) -> FloatArray:
-        """Drive direction ``d_i`` of each wheel (n×2, body frame)."""
-        return np.array([w.drive_direction for w in self.wheels], dtype=np.float64)
-
-    @property
-    def constrained_directions(self) -> FloatArray:
-        """Roller axis ``a_i`` of each wheel (n×2): traction acts along it."""
-        return np.array([w.constrained_direction for w in self.wheels], dtype=np.float64)
-
-    @property
-    def roller_directions(self) -> FloatArray:
-        """Free direction ``e_i`` of each wheel (n×2): its rollers turn for motion along it."""
-        return np.array([w.free_direction for w in self.wheels], dtype=np.float64)
-
-    @property
-    def wheel_positions(self) -> FloatArray:
-        """Contact point ``p_i`` of each wheel (n×2, body frame, metres)."""
-        return np.array([w.position_m for w in self.wheels], dtype=np.float64)
-
-    @property
-    def wheel_radii(self) -> FloatArray:
-        """Radius ``ρ_i`` of each wheel (n, metres)."""
-        return np.array([w.radius_m for w in self.wheels], dtype=np.float64)
-
-    @property
-    def rim_factors(self) -> FloatArray:
-        """``ρ_i |sin γ_i|`` of each wheel (n, m): contact speed along ``a_i`` per rad/s."""
-        return np.array([w.rim_factor_m for w in self.wheels], dtype=np.float64)
-
-    @property
-    def moment_arms(self) -> FloatArray:
-        """``p_i × a_i`` of each wheel (n, m); ``−b`` for the paper's robot."""
-        return np.array([w.moment_arm_m for w in self.wheels], dtype=np.float64)
-
-    @property
-    def free_moment_arms(self) -> FloatArray:
-        """``p_i × e_i`` of each wheel (n, m); 0 for omni wheels driving tangentially."""
-        return np.array([w.free_moment_arm_m for w in self.wheels], dtype=np.float64)
+    #: Drive direction ``d_i`` of each wheel (n×2, body frame).
+    wheel_directions = PerWheel("drive_direction")
+    #: Roller axis ``a_i`` of each wheel (n×2): traction acts along it.
+    constrained_directions = PerWheel("constrained_direction")
+    #: Free direction ``e_i`` of each wheel (n×2): its rollers turn for motion along it.
+    roller_directions = PerWheel("free_direction")
+    #: Contact point ``p_i`` of each wheel (n×2, body frame, metres).
+    wheel_positions = PerWheel("position_m")
+    #: Radius ``ρ_i`` of each wheel (n, metres).
+    wheel_radii = PerWheel("radius_m")
+    #: ``ρ_i |sin γ_i|`` of each wheel (n, m): contact speed along ``a_i`` per rad/s.
+    rim_factors = PerWheel("rim_factor_m")
+    #: ``p_i × a_i`` of each wheel (n, m); ``−b`` for the paper's robot.
+    moment_arms = PerWheel("moment_arm_m")
+    #: ``p_i × e_i`` of each wheel (n, m); 0 for omni wheels driving tangentially.
+    free_moment_arms = PerWheel("free_moment_arm_m")
 
     @property
     def reach_m(self) -> float:
@@ -254,7 +232,7 @@ class OmniRobot:
         t = np.asarray(twist, dtype=np.float64)
         if t.shape[-1:] != (3,):
             raise ValueError(f"twist must have shape (..., 3), got {t.shape}")
-        return np.asarray(t @ self._ik.T, dtype=np.float64)
+        return np.asarray(t @ self.IK.T, dtype=np.float64)
 
     def forward_kinematics(self, wheel_speeds: ArrayLike) -> FloatArray:
         """Body twist ``(v_x, v_y, ω)`` produced by wheel speeds, eqs. (9)-(10).
@@ -269,7 +247,7 @@ class OmniRobot:
         q = np.asarray(wheel_speeds, dtype=np.float64)
         if q.shape[-1:] != (self.n_wheels,):
             raise ValueError(f"wheel_speeds must have shape (..., {self.n_wheels}), got {q.shape}")
-        return np.asarray(q @ self._j.T, dtype=np.float64)
+        return np.asarray(q @ self.J.T, dtype=np.float64)
 
     def with_limit(self, wheel_speed_limit_rad_s: float) -> OmniRobot:
         """A copy of this robot with another wheel-speed limit."""
