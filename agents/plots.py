@@ -20,10 +20,6 @@ def _plt() -> Any:
     return plt
 
 
-def _wrap(a: np.ndarray[Any, Any]) -> np.ndarray[Any, Any]:
-    return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi)
-
-
 def fig2_plot(records: Mapping[str, EpisodeRecord], path: str | Path, title: str = "") -> Path:
     """The paper's Fig. 2 layout, one column per run.
 
