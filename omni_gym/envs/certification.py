@@ -9,11 +9,14 @@ layer with a scaling strategy, is one compiled call for the whole batch
 controller's products, :func:`~omni_gym.envs.command_math.residual_wheel_commands`); in boxes
 the stacks go through the layer's batched certificate
 (:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) and ``sns`` through the single
-layer per robot. It reads the core's arrays under their former names (``_measured``, ``_flat_*``).
+layer per robot. It reads the core's arrays under their former names (``_measured``,
+``_flat_ref``). The kernels' static operands (the layer's, the controller's, the scales) are two
+arrays made once per layer (:func:`~omni_gym.envs.command_math.command_operands`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -26,13 +29,23 @@ from omni_gym.control.saturation import Task
 from omni_gym.control.tracking_math import ControllerOperands
 from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.command_math import (
+    command_operands,
     feedforward_rows,
     residual_stack_rows,
     residual_wheel_commands,
     safe_wheel_commands,
 )
 from omni_gym.envs.spec import Mode
-from omni_gym.envs.step_math import S_PHI, S_X
+from omni_gym.envs.step_math import (
+    REF_HEADING,
+    REF_RATE,
+    REF_VX,
+    REF_VY,
+    REF_X,
+    REF_Y,
+    S_PHI,
+    S_X,
+)
 from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray, IntArray
@@ -66,14 +79,11 @@ class SafetyCommands:
     _wheels: FloatArray
     _step_count: IntArray
     _row_base: IntArray
-    _ref_pos: FloatArray
-    _ref_vel: FloatArray
-    _ref_heading: FloatArray
-    _ref_rate: FloatArray
-    _flat_pos: FloatArray
-    _flat_vel: FloatArray
-    _flat_heading: FloatArray
-    _flat_rate: FloatArray
+    _ref: FloatArray
+    _flat_ref: FloatArray
+    #: The layer the static operands were made for, and they (:meth:`_command_operands`).
+    _operands_layer: SafetyLayer | None = None
+    _operands: tuple[FloatArray, FloatArray]
 
     # The names the certification code reads (rows of the core's sensed array).
     @property
@@ -116,10 +126,9 @@ class SafetyCommands:
                     self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
                 )
             return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))  # sns
+        wheel_ops, ops = self._command_operands(layer)
         parts = (
-            a, self._residual_scale, self._ik_rows, self._row_base, self._step_count,
-            self._flat_pos, self._flat_vel, self._flat_heading, self._flat_rate, self._sensed,
-            self._controller_operands,
+            a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed,
         )  # fmt: skip
         names = self._residual_names
         if box is None and layer.strategy != "sns":
@@ -127,7 +136,7 @@ class SafetyCommands:
                 layer,
                 names,
                 residual_wheel_commands,
-                (*parts, layer.kernel_operands()),
+                parts,
                 lambda: self._residual_stacks(parts),
             )
         q = self._residual_stacks(parts)
@@ -153,9 +162,9 @@ class SafetyCommands:
         self, a: FloatArray, layer: SafetyLayer
     ) -> tuple[FloatArray, dict[str, Any]]:
         """The safe env's velocity-only certificate (scaling strategies), in one compiled call."""
+        wheel_ops, ops = self._command_operands(layer)
         operands = (
-            a, self._action_scale, self._row_base, self._step_count, self._flat_vel,
-            self._flat_rate, self._sensed, layer.kernel_operands(),
+            a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed,
         )  # fmt: skip
         return self._certify_compiled(
             layer,
@@ -198,10 +207,38 @@ class SafetyCommands:
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
         ff = np.empty((self.num_envs, 3))
+        ref = self._flat_ref
         feedforward_rows(
-            self._row_base, self._step_count, self._flat_vel, self._flat_rate, self._sensed, ff
-        )
+            self._row_base, self._step_count, ref[:, REF_VX : REF_VY + 1], ref[:, REF_RATE],
+            self._sensed, ff,
+        )  # fmt: skip
         return ff
+
+    def _command_operands(self, layer: SafetyLayer) -> tuple[FloatArray, FloatArray]:
+        """The kernels' static operands for ``layer`` in this mode (made once per layer).
+
+        The safe env splits twists with the layer's pseudo-inverses and priority, the residual
+        env with the controller's; both certify with the layer's limit, strategy and sum. A
+        layer is replaced (``install_safety_layer``, ``set_attr``), never changed in place, so
+        its identity keys the operands.
+        """
+        if layer is not self._operands_layer:
+            plv, pw, k_r, k_phi, position_first = self._controller_operands
+            if layer.strategy == "sns":  # no compiled certificate: only the stacks are made
+                limit, strategy, neumaier = layer.robot.wheel_speed_limit_rad_s, math.nan, False
+            else:
+                ops = layer.kernel_operands()
+                limit, strategy, neumaier = ops[3], float(ops[4]), ops[5]
+                if self.mode == "safe":
+                    plv, pw, position_first = ops[0], ops[1], ops[2]
+            scale = self._action_scale if self.mode == "safe" else self._residual_scale
+            self._operands = command_operands(
+                scale=scale, ik=self._ik_rows, plv=plv, pw=pw, k_r=k_r, k_phi=k_phi,
+                position_first=position_first, limit=limit, strategy=strategy,
+                neumaier=neumaier,
+            )  # fmt: skip
+            self._operands_layer = layer
+        return self._operands
 
     def _residual_stacks(self, parts: tuple[Any, ...]) -> FloatArray:
         """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
@@ -213,12 +250,13 @@ class SafetyCommands:
         """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
         k = int(self._step_count[i])
         m = self._measured[i]
+        point = self._ref[i, k]
         ref = ReferenceSample(
             0.0,
-            self._ref_pos[i, k],
-            self._ref_vel[i, k],
-            float(self._ref_heading[i, k]),
-            float(self._ref_rate[i, k]),
+            point[REF_X : REF_Y + 1],
+            point[REF_VX : REF_VY + 1],
+            float(point[REF_HEADING]),
+            float(point[REF_RATE]),
         )
         pose = (float(m[0]), float(m[1]), float(m[2]))
         tasks = list(self.controller.tasks(pose, ref))

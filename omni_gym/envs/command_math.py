@@ -21,10 +21,42 @@ import numpy as np
 from omni_gym.compiler import blas_dot3, jit, jit_inline
 from omni_gym.control.safety_kernels import certify_finite_compiled, certify_twists_compiled
 from omni_gym.control.tracking_math import controller_rows, controller_task_rows
-from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, world_to_body
+from omni_gym.envs.step_math import (
+    REF_HEADING,
+    REF_RATE,
+    REF_VX,
+    REF_VY,
+    REF_X,
+    REF_Y,
+    S_COS,
+    S_PHI,
+    S_SIN,
+    S_X,
+    world_to_body,
+)
 from omni_gym.types import FloatArray, IntArray
 
+#: Columns of the wheel operands of the safe and residual kernels (one row per wheel,
+#: :func:`command_operands`): the model robot's IK row, then the ``J_lv⁺`` row and the ``J_w⁺``
+#: entry of the twist split (the safety layer's in the safe env, the controller's in the
+#: residual env).
+W_IK_X, W_IK_Y, W_IK_W, W_PLV_X, W_PLV_Y, W_PW = range(6)
+#: Number of columns of the wheel operands.
+WHEEL_OPERANDS = 6
+#: Entries of the scalar operands (:func:`command_operands`): the action's scale
+#: ``(v_x, v_y, ω)``, the controller's ``K_r`` by rows and ``K_φ``, the twist split's priority
+#: (1.0: position first), and the layer's ``q̇_max``, strategy code and Neumaier flag.
+(
+    K_SCALE_X, K_SCALE_Y, K_SCALE_W, K_R_XX, K_R_XY, K_R_YX, K_R_YY, K_PHI, K_POSITION_FIRST,
+    K_LIMIT, K_STRATEGY, K_NEUMAIER,
+) = range(12)  # fmt: skip
+#: Number of scalar operands.
+SCALAR_OPERANDS = 12
+
 __all__ = [
+    "SCALAR_OPERANDS",
+    "WHEEL_OPERANDS",
+    "command_operands",
     "feedforward_rows",
     "residual_stack_rows",
     "residual_wheel_commands",
@@ -79,16 +111,65 @@ def feedforward_rows(
         out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref_rate[k]
 
 
+def command_operands(
+    *,
+    scale: FloatArray,
+    ik: FloatArray,
+    plv: FloatArray,
+    pw: FloatArray,
+    k_r: FloatArray,
+    k_phi: float,
+    position_first: bool,
+    limit: float,
+    strategy: float,
+    neumaier: bool,
+) -> tuple[FloatArray, FloatArray]:
+    """The static operands of :func:`safe_wheel_commands` and :func:`residual_wheel_commands`.
+
+    Two arrays instead of a dozen values, since a compiled call's dispatch grows with its
+    arguments (tuples cost most). Every value is stored as it is (booleans as 1.0 / 0.0, the
+    strategy code as a float), so the kernels compute with the same numbers.
+
+    Args:
+        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
+        ik: The model robot's inverse kinematics (n, 3).
+        plv: The twist split's ``J_lv⁺`` (n, 2).
+        pw: The twist split's ``J_w⁺`` as a vector (n,).
+        k_r: The controller's ``K_r`` (2, 2).
+        k_phi: The controller's ``K_φ``.
+        position_first: The twist split's priority.
+        limit: The layer's ``q̇_max``.
+        strategy: The layer's compiled strategy code (NaN for ``sns``, which has none).
+        neumaier: The layer's compensated sum.
+
+    Returns:
+        The wheel operands (n, WHEEL_OPERANDS), columns ``W_*``, and the scalar operands
+        (SCALAR_OPERANDS,), entries ``K_*``.
+    """
+    wheels = np.empty((ik.shape[0], WHEEL_OPERANDS))
+    wheels[:, W_IK_X : W_IK_W + 1] = ik
+    wheels[:, W_PLV_X : W_PLV_Y + 1] = plv
+    wheels[:, W_PW] = pw
+    scalars = np.empty(SCALAR_OPERANDS)
+    scalars[K_SCALE_X : K_SCALE_W + 1] = scale
+    scalars[K_R_XX : K_R_YY + 1] = np.asarray(k_r, dtype=np.float64).reshape(4)
+    scalars[K_PHI] = k_phi
+    scalars[K_POSITION_FIRST] = 1.0 if position_first else 0.0
+    scalars[K_LIMIT] = limit
+    scalars[K_STRATEGY] = strategy
+    scalars[K_NEUMAIER] = 1.0 if neumaier else 0.0
+    return wheels, scalars
+
+
 @jit
 def safe_wheel_commands(
     action: FloatArray,
-    scale: FloatArray,
+    wheel_ops: FloatArray,
+    ops: FloatArray,
     row_base: IntArray,
     steps: IntArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
+    ref: FloatArray,
     sensed: FloatArray,
-    layer: Any,
     qdot: FloatArray,
     scales: FloatArray,
     correction: FloatArray,
@@ -103,13 +184,13 @@ def safe_wheel_commands(
 
     Args:
         action: Actions in ``[-1, 1]`` (B, 3).
-        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
+        wheel_ops: :func:`command_operands`' wheel operands (the layer's ``J_lv⁺``, ``J_w⁺``).
+        ops: :func:`command_operands`' scalar operands (the action's scale, the layer's
+            priority, ``q̇_max``, strategy and sum).
         row_base: Row of each robot's first reference point in the flat references (B,).
         steps: Each robot's step count (B,).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_rate: Flat reference heading rates (R,).
+        ref: Flat references (R, REF_COLUMNS) (the velocity and rate columns are read).
         sensed: The last sensed rows (``S_COS``, ``S_SIN`` are read).
-        layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
         qdot: Out: the certified commands (B, n).
         scales: Out: per-task scales (B, 4).
         correction: Out: the corrections (B,).
@@ -119,7 +200,9 @@ def safe_wheel_commands(
         Whether every contribution was finite (if not, nothing was written; the caller names
         the bad value with the layer's own checks).
     """
-    plv, pw, position_first, limit, strategy, neumaier = layer
+    plv, pw = wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW]
+    position_first = ops[K_POSITION_FIRST] != 0.0
+    limit, strategy, neumaier = float(ops[K_LIMIT]), int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0
     # The intermediates live in the kernel (arguments cost more to pass than to allocate here).
     feedforward = np.empty((action.shape[0], 3))
     q = np.empty((action.shape[0], 4, plv.shape[0]))
@@ -127,8 +210,10 @@ def safe_wheel_commands(
     command = np.empty((action.shape[0], 3))
     for b in range(action.shape[0]):
         for j in range(3):
-            command[b, j] = action[b, j] * scale[j]
-    feedforward_rows(row_base, steps, ref_vel, ref_rate, sensed, feedforward)
+            command[b, j] = action[b, j] * ops[K_SCALE_X + j]
+    feedforward_rows(
+        row_base, steps, ref[:, REF_VX : REF_VY + 1], ref[:, REF_RATE], sensed, feedforward
+    )
     ok: bool = certify_twists_compiled(
         command, feedforward, plv, pw, position_first, limit, strategy, neumaier, q, qdot,
         scales, correction, intervened, raw,
@@ -139,16 +224,12 @@ def safe_wheel_commands(
 @jit_inline
 def residual_stack_rows(
     action: FloatArray,
-    residual_scale: FloatArray,
-    ik: FloatArray,
+    wheel_ops: FloatArray,
+    ops: FloatArray,
     row_base: IntArray,
     steps: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
+    ref: FloatArray,
     sensed: FloatArray,
-    controller: Any,
     out: FloatArray,
 ) -> None:
     """``OmniTrackResidual-v0``'s stacks (B, 5, n): the controller's four tasks, the residual.
@@ -161,51 +242,55 @@ def residual_stack_rows(
 
     Args:
         action: Actions in ``[-1, 1]`` (B, 3).
-        residual_scale: What an action of 1 adds to the twist, ``(v_x, v_y, ω)``.
-        ik: The model robot's inverse kinematics (n, 3), C-contiguous.
+        wheel_ops: :func:`command_operands`' wheel operands (the model robot's IK, the
+            controller's ``J_lv⁺``, ``J_w⁺``).
+        ops: :func:`command_operands`' scalar operands (the residual's scale, the controller's
+            gains and priority).
         row_base: Row of each robot's first reference point in the flat references (B,).
         steps: Each robot's step count (B,).
-        ref_pos: Flat reference positions (R, 2).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_heading: Flat reference headings (R,).
-        ref_rate: Flat reference heading rates (R,).
+        ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         sensed: The last sensed rows (the pose and its ``cos φ``, ``sin φ`` are read).
-        controller: :func:`~omni_gym.control.tracking_math.controller_operands`.
         out: Out: the stacks (B, 5, n).
     """
-    b, n = action.shape[0], ik.shape[0]
+    b, n = action.shape[0], wheel_ops.shape[0]
     rows = np.empty(b, dtype=np.int64)
     for j in range(b):
         rows[j] = row_base[j] + steps[j]
+    k_r = np.empty((2, 2))
+    k_r[0, 0], k_r[0, 1] = ops[K_R_XX], ops[K_R_XY]
+    k_r[1, 0], k_r[1, 1] = ops[K_R_YX], ops[K_R_YY]
+    position_first = ops[K_POSITION_FIRST] != 0.0
+    controller = (
+        wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW], k_r, float(ops[K_PHI]),
+        position_first,
+    )  # fmt: skip
     e_r, e_phi, body, heading = np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2))
     q_pos, q_head = np.empty((b, 2, n)), np.empty((b, 2, n))
     controller_rows(
-        sensed[S_X : S_PHI + 1].T, sensed[S_COS], sensed[S_SIN], rows, ref_pos, ref_vel,
-        ref_heading, ref_rate, controller, e_r, e_phi, body, heading, q_pos, q_head,
+        sensed[S_X : S_PHI + 1].T, sensed[S_COS], sensed[S_SIN], rows, ref[:, REF_X : REF_Y + 1],
+        ref[:, REF_VX : REF_VY + 1], ref[:, REF_HEADING], ref[:, REF_RATE], controller, e_r,
+        e_phi, body, heading, q_pos, q_head,
     )  # fmt: skip
-    controller_task_rows(q_pos, q_head, controller[4], out)
+    controller_task_rows(q_pos, q_head, position_first, out)
     for j in range(b):
-        r0 = action[j, 0] * residual_scale[0]
-        r1 = action[j, 1] * residual_scale[1]
-        r2 = action[j, 2] * residual_scale[2]
+        r0 = action[j, 0] * ops[K_SCALE_X]
+        r1 = action[j, 1] * ops[K_SCALE_Y]
+        r2 = action[j, 2] * ops[K_SCALE_W]
         for i in range(n):
-            out[j, 4, i] = blas_dot3(ik[i, 0], ik[i, 1], ik[i, 2], r0, r1, r2)
+            out[j, 4, i] = blas_dot3(
+                wheel_ops[i, W_IK_X], wheel_ops[i, W_IK_Y], wheel_ops[i, W_IK_W], r0, r1, r2
+            )
 
 
 @jit
 def residual_wheel_commands(
     action: FloatArray,
-    residual_scale: FloatArray,
-    ik: FloatArray,
+    wheel_ops: FloatArray,
+    ops: FloatArray,
     row_base: IntArray,
     steps: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
+    ref: FloatArray,
     sensed: FloatArray,
-    controller: Any,
-    layer: Any,
     qdot: FloatArray,
     scales: FloatArray,
     correction: FloatArray,
@@ -218,17 +303,13 @@ def residual_wheel_commands(
 
     Args:
         action: Actions in ``[-1, 1]`` (B, 3).
-        residual_scale: What an action of 1 adds to the twist.
-        ik: The model robot's inverse kinematics (n, 3), C-contiguous.
+        wheel_ops: :func:`command_operands`' wheel operands.
+        ops: :func:`command_operands`' scalar operands (with the layer's ``q̇_max``, strategy
+            and sum).
         row_base: Row of each robot's first reference point in the flat references (B,).
         steps: Each robot's step count (B,).
-        ref_pos: Flat reference positions (R, 2).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_heading: Flat reference headings (R,).
-        ref_rate: Flat reference heading rates (R,).
+        ref: Flat references (R, REF_COLUMNS).
         sensed: The last sensed rows.
-        controller: :func:`~omni_gym.control.tracking_math.controller_operands`.
-        layer: The layer's :meth:`~omni_gym.control.safety.SafetyLayer.kernel_operands`.
         qdot: Out: the certified commands (B, n).
         scales: Out: per-task scales (B, 5).
         correction: Out: the corrections (B,).
@@ -238,13 +319,10 @@ def residual_wheel_commands(
         Whether every contribution was finite (if not, nothing was written; the caller names
         the bad value with the layer's own check of :func:`residual_stack_rows`).
     """
-    limit, strategy, neumaier = layer[3], layer[4], layer[5]
-    q = np.empty((action.shape[0], 5, ik.shape[0]))
-    raw = np.empty((action.shape[0], ik.shape[0]))
-    residual_stack_rows(
-        action, residual_scale, ik, row_base, steps, ref_pos, ref_vel, ref_heading, ref_rate,
-        sensed, controller, q,
-    )  # fmt: skip
+    limit, strategy, neumaier = float(ops[K_LIMIT]), int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0
+    q = np.empty((action.shape[0], 5, wheel_ops.shape[0]))
+    raw = np.empty((action.shape[0], wheel_ops.shape[0]))
+    residual_stack_rows(action, wheel_ops, ops, row_base, steps, ref, sensed, q)
     ok: bool = certify_finite_compiled(
         q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
     )

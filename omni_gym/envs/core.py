@@ -57,6 +57,13 @@ from omni_gym.envs.spec import (
     physics_params,
 )
 from omni_gym.envs.step_math import (
+    REF_COLUMNS,
+    REF_HEADING,
+    REF_RATE,
+    REF_VX,
+    REF_VY,
+    REF_X,
+    REF_Y,
     S_COS,
     S_E_HEADING,
     S_E_POS,
@@ -164,10 +171,8 @@ class TrackingCore(SafetyCommands):
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.
         self.ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
-        self._ref_pos = np.zeros((n_envs, steps, 2))
-        self._ref_vel = np.zeros((n_envs, steps, 2))
-        self._ref_heading = np.zeros((n_envs, steps))
-        self._ref_rate = np.zeros((n_envs, steps))
+        # Each robot's reference points, columns step_math.REF_* (one array: one kernel operand).
+        self._ref = np.zeros((n_envs, steps, REF_COLUMNS))
         self._bind_flat_views()
         self._row_base = np.arange(n_envs, dtype=np.int64) * steps
         self._trajectories: list[Trajectory | None] = [None] * n_envs
@@ -249,10 +254,10 @@ class TrackingCore(SafetyCommands):
         for j, i in enumerate(idx.tolist()):
             ref, pose, bias = episodes[j]
             self._trajectories[i] = ref.trajectory
-            self._ref_pos[i] = ref.position
-            self._ref_vel[i] = ref.velocity
-            self._ref_heading[i] = ref.heading
-            self._ref_rate[i] = ref.rate
+            self._ref[i, :, REF_X : REF_Y + 1] = ref.position
+            self._ref[i, :, REF_VX : REF_VY + 1] = ref.velocity
+            self._ref[i, :, REF_HEADING] = ref.heading
+            self._ref[i, :, REF_RATE] = ref.rate
             poses[j] = pose
             self._bias[i] = bias
         self.physics.reset(idx, poses)
@@ -282,8 +287,8 @@ class TrackingCore(SafetyCommands):
         obs = np.empty((k, self._obs_dim), dtype=np.float32)
         observe_start(
             self._poses[idx], self._bias[idx], self._noise_draws(rngs), self._wheels[idx],
-            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_pos,
-            self._flat_heading, self._flat_vel, self._flat_rate, self._consts, sensed, obs,
+            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_ref,
+            self._consts, sensed, obs,
         )  # fmt: skip
         # A new array: the previous step's info holds the rows of the last one.
         self._sensed = self._sensed.copy()
@@ -365,8 +370,7 @@ class TrackingCore(SafetyCommands):
         post_step(
             self._poses, self._bias, self._noise_draws(rngs), wheels, np.ascontiguousarray(cmd),
             a, prev, self._prev_action, self._row_base, self._step_count, self._points_row,
-            self._flat_pos, self._flat_heading, self._flat_vel, self._flat_rate, self._consts,
-            wheel_rows, vel, sensed, terminated, obs, slip,
+            self._flat_ref, self._consts, wheel_rows, vel, sensed, terminated, obs, slip,
         )  # fmt: skip
         self._sensed = sensed
         self._e_pos, self._e_heading = sensed[S_E_POS], sensed[S_E_HEADING]
@@ -398,11 +402,11 @@ class TrackingCore(SafetyCommands):
         return {
             "pose": (float(pose[0]), float(pose[1]), float(pose[2])),
             "ref_pose": (
-                float(self._ref_pos[i, k, 0]),
-                float(self._ref_pos[i, k, 1]),
-                float(self._ref_heading[i, k]),
+                float(self._ref[i, k, REF_X]),
+                float(self._ref[i, k, REF_Y]),
+                float(self._ref[i, k, REF_HEADING]),
             ),
-            "ref_path": self._ref_pos[i, : self.config.episode_steps + 1].copy()
+            "ref_path": self._ref[i, : self.config.episode_steps + 1, REF_X : REF_Y + 1].copy()
             if started
             else np.zeros((0, 2)),
             "wheel_positions": self.true_robot.wheel_positions,
@@ -463,15 +467,11 @@ class TrackingCore(SafetyCommands):
 
     # -------------------------------------------------------------------- internals
     def _bind_flat_views(self) -> None:
-        """Flat views of the references: row ``k·steps + t`` is robot ``k`` at step ``t``.
+        """The flat view of the references: row ``k·steps + t`` is robot ``k`` at step ``t``.
 
-        Views of C-contiguous arrays, so that ``take`` gathers rows without a copy.
+        A view of a C-contiguous array, so that ``take`` gathers rows without a copy.
         """
-        rows = self.num_envs * self.ref_steps
-        self._flat_pos = self._ref_pos.reshape(rows, 2)
-        self._flat_vel = self._ref_vel.reshape(rows, 2)
-        self._flat_heading = self._ref_heading.reshape(rows)
-        self._flat_rate = self._ref_rate.reshape(rows)
+        self._flat_ref = self._ref.reshape(self.num_envs * self.ref_steps, REF_COLUMNS)
 
     def _compiled_constants(self) -> None:
         """The constants of the step kernels, derived from the config."""
@@ -500,10 +500,7 @@ class TrackingCore(SafetyCommands):
 
 #: The attributes of :meth:`TrackingCore.episode_state`.
 _EPISODE_STATE = (
-    "_ref_pos",
-    "_ref_vel",
-    "_ref_heading",
-    "_ref_rate",
+    "_ref",
     "_trajectories",
     "_step_count",
     "_prev_action",
@@ -517,9 +514,4 @@ _EPISODE_STATE = (
 )
 
 #: Views of the references (rebound after unpickling and loading).
-_REFERENCE_VIEWS = (
-    "_flat_pos",
-    "_flat_vel",
-    "_flat_heading",
-    "_flat_rate",
-)
+_REFERENCE_VIEWS = ("_flat_ref",)

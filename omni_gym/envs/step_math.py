@@ -49,8 +49,15 @@ from omni_gym.types import Float32Array, FloatArray, IntArray
 ) = range(12)  # fmt: skip
 #: Number of rows of ``sensed``.
 SENSED_ROWS = 12
+#: Columns of the references array (one row per reference point): position ``r_d``, velocity
+#: ``ṙ_d`` (world frame), heading ``φ_d`` and heading rate ``φ̇_d``. The batch kernels take the
+#: one array and hand its columns to the formulas (views, which cost nothing compiled).
+REF_X, REF_Y, REF_VX, REF_VY, REF_HEADING, REF_RATE = range(6)
+#: Number of columns of the references array.
+REF_COLUMNS = 6
 
 __all__ = [
+    "REF_COLUMNS",
     "SENSED_ROWS",
     "errors_rows",
     "measure_rows",
@@ -233,10 +240,7 @@ def observe_start(
     prev: FloatArray,
     flat: IntArray,
     points: IntArray,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
+    ref: FloatArray,
     consts: FloatArray,
     sensed: FloatArray,
     obs: Float32Array,
@@ -251,16 +255,15 @@ def observe_start(
         prev: Previous actions the observations show (B, 3).
         flat: Row of each robot's current reference point in the flat references (B,).
         points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
-        ref_pos: Flat reference positions (R, 2).
-        ref_heading: Flat reference headings (R,).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_rate: Flat reference heading rates (R,).
+        ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         consts: :func:`step_constants`.
         sensed: Out: rows ``S_X`` … ``S_E_HEADING`` (``(SENSED_ROWS, B)``; the reward rows
             are not written).
         obs: Out: observations, float32 (B, obs_dim).
     """
     row = np.empty(obs.shape[1])
+    ref_pos, ref_vel = ref[:, REF_X : REF_Y + 1], ref[:, REF_VX : REF_VY + 1]
+    ref_heading, ref_rate = ref[:, REF_HEADING], ref[:, REF_RATE]
     measure_rows(poses, bias, noise, consts, sensed)
     errors_rows(poses, flat, ref_pos, ref_heading, sensed)
     observe_rows(
@@ -282,10 +285,7 @@ def post_step(
     row_base: IntArray,
     steps: IntArray,
     points: IntArray,
-    ref_pos: FloatArray,
-    ref_heading: FloatArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
+    ref: FloatArray,
     consts: FloatArray,
     wheel_rows: FloatArray,
     vel: FloatArray,
@@ -314,10 +314,7 @@ def post_step(
         steps: Each robot's step count (B,): its current reference point is at row
             ``row_base + steps``.
         points: Offsets of the current and look-ahead points.
-        ref_pos: Flat reference positions (R, 2).
-        ref_heading: Flat reference headings (R,).
-        ref_vel: Flat reference velocities (R, 2).
-        ref_rate: Flat reference heading rates (R,).
+        ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         consts: :func:`step_constants`.
         wheel_rows: The physics' kernel constants' wheel rows
             (:meth:`~omni_gym.sim.batch.BatchOmniPhysics.slip_operands`).
@@ -329,6 +326,8 @@ def post_step(
     """
     row = np.empty(obs.shape[1])
     flat = row_base + steps
+    ref_pos, ref_vel = ref[:, REF_X : REF_Y + 1], ref[:, REF_VX : REF_VY + 1]
+    ref_heading, ref_rate = ref[:, REF_HEADING], ref[:, REF_RATE]
     max_err = consts[C_MAX_ERROR]
     errors_rows(poses, flat, ref_pos, ref_heading, sensed)
     measure_rows(poses, bias, noise, consts, sensed)
