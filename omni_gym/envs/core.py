@@ -90,11 +90,9 @@ class Sensed:
     ``terms`` holds the reward terms as rows ``(4, N)``, in the order of
     :data:`~omni_gym.envs.spec.REWARD_TERMS`; ``rows`` is the kernel's whole ``sensed`` array
     (rows ``step_math.S_*``), of which ``e_pos``, ``e_heading``, ``terms`` and ``reward`` are
-    views (``terms`` and ``reward`` taken when read: the single env reads ``rows`` only).
+    views, taken when read (the single env reads ``rows`` only).
     """
 
-    e_pos: FloatArray
-    e_heading: FloatArray
     terminated: BoolArray
     obs: ObsBatch
     applied: FloatArray
@@ -104,6 +102,18 @@ class Sensed:
     slip: FloatArray
     rows: FloatArray
     torque_saturated: FloatArray
+
+    @property
+    def e_pos(self) -> FloatArray:
+        """The true position errors ``(N,)`` (m)."""
+        view: FloatArray = self.rows[S_E_POS]
+        return view
+
+    @property
+    def e_heading(self) -> FloatArray:
+        """The true heading errors ``(N,)`` (rad)."""
+        view: FloatArray = self.rows[S_E_HEADING]
+        return view
 
     @property
     def terms(self) -> FloatArray:
@@ -184,8 +194,6 @@ class TrackingCore(SafetyCommands):
         self._sensed[S_COS] = 1.0
         self._poses = np.zeros((n_envs, 3))
         self._wheels = np.zeros((n_envs, n))
-        self._e_pos = np.zeros(n_envs)
-        self._e_heading = np.zeros(n_envs)
         self._no_noise = np.zeros((0, 3))
         self._last_cmd = np.zeros((n_envs, n))
         self._has_cmd = np.zeros(n_envs, dtype=bool)
@@ -215,13 +223,18 @@ class TrackingCore(SafetyCommands):
 
     @property
     def e_pos(self) -> FloatArray:
-        """Each robot's latest true position error (m); not changed by later calls."""
-        return self._e_pos
+        """Each robot's latest true position error (m); not changed by later calls.
+
+        A view of the latest sensed rows, which later calls replace, never write.
+        """
+        view: FloatArray = self._sensed[S_E_POS]
+        return view
 
     @property
     def e_heading(self) -> FloatArray:
         """Each robot's latest true heading error (rad); not changed by later calls."""
-        return self._e_heading
+        view: FloatArray = self._sensed[S_E_HEADING]
+        return view
 
     @property
     def trajectories(self) -> tuple[Trajectory | None, ...]:
@@ -293,7 +306,6 @@ class TrackingCore(SafetyCommands):
         # A new array: the previous step's info holds the rows of the last one.
         self._sensed = self._sensed.copy()
         self._sensed[: S_E_HEADING + 1, idx] = sensed[: S_E_HEADING + 1]
-        self._e_pos, self._e_heading = self._sensed[S_E_POS], self._sensed[S_E_HEADING]
         return obs
 
     # -------------------------------------------------------------------- a step
@@ -373,15 +385,12 @@ class TrackingCore(SafetyCommands):
             self._flat_ref, self._consts, wheel_rows, vel, sensed, terminated, obs, slip,
         )  # fmt: skip
         self._sensed = sensed
-        self._e_pos, self._e_heading = sensed[S_E_POS], sensed[S_E_HEADING]
         clipped = phys.last_clipped
         self._last_cmd = cmd
         self._last_clipped = clipped
         # Shared, never written in place (start_episodes replaces it).
         self._has_cmd = self._all_stepped if stepped is None else stepped.copy()
         return Sensed(
-            self._e_pos,
-            self._e_heading,
             terminated,
             obs,
             phys.last_applied_cmd,
@@ -420,8 +429,8 @@ class TrackingCore(SafetyCommands):
             "chassis_box_m": self.physics_params.chassis_box_m,
             "arena_half_size_m": self.physics_params.arena_half_size_m,
             "t": k * self.dt,
-            "e_pos": float(self._e_pos[i]),
-            "e_heading": float(self._e_heading[i]),
+            "e_pos": float(self._sensed[S_E_POS, i]),
+            "e_heading": float(self._sensed[S_E_HEADING, i]),
             "clipped": bool(self._last_clipped[i]) if self._has_cmd[i] else False,
             "mode": mode,
             "step": k,
@@ -451,7 +460,6 @@ class TrackingCore(SafetyCommands):
             setattr(self, name, copy.deepcopy(state[name]))
         self.physics = physics
         self._bind_flat_views()
-        self._e_pos, self._e_heading = self._sensed[S_E_POS], self._sensed[S_E_HEADING]
 
     def __getstate__(self) -> dict[str, Any]:
         # The views would unpickle as copies, detached from the references they view.

@@ -278,11 +278,11 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         col = out.rows[:, 0].tolist()  # the robot's sensed values as Python floats, at once
         k = core.steps_of(0)
         terminated = bool(out.terminated[0])
-        truncated = k >= self.config.episode_steps and not terminated
+        truncated = k >= core.config.episode_steps and not terminated
         self._done = terminated or truncated
         clipped, wall = bool(out.clipped[0]), bool(out.wall_contact[0])
         info: dict[str, Any] = {
-            "t": k * self.dt,
+            "t": k * core.dt,
             "e_pos": col[S_E_POS],
             "e_heading": col[S_E_HEADING],
             "wheel_cmd": cmd[0],
@@ -405,7 +405,9 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         clipped = abs(a0) > 1.0 or abs(a1) > 1.0 or abs(a2) > 1.0
         if clipped:
             values = [min(1.0, max(-1.0, v)) for v in values]
-        return np.array([values]), clipped
+        out = np.empty((1, 3))  # three item writes cost less than np.array of a nested list
+        out[0, 0], out[0, 1], out[0, 2] = values
+        return out, clipped
 
 
 class OmniTrackSafeEnv(OmniTrackEnv):
