@@ -102,6 +102,8 @@ class SafetyCommands:
         """What reaches the actuators behind the safety layer, and its report (batched)."""
         layer = self.safety_layer
         assert layer is not None
+        if self.accel_step is None and layer.strategy != "sns":
+            return self._certify_compiled(a, layer)
         box: FloatArray | None = None
         kw: list[dict[str, Any]] = []  # sns: each robot's certify keywords in its box
         full: BoolArray | None = None
@@ -113,8 +115,6 @@ class SafetyCommands:
         if self.mode == "safe":
             # The layer's own robot and priority, as the single env's layer.certify uses them
             # (a layer replaced with set_attr may differ from the config's).
-            if box is None and layer.strategy != "sns":
-                return self._certify_twists(a, layer)
             scaled = a * self._action_scale
             ff = self._feedforwards()
             if box is not None and not kw:
@@ -126,20 +126,8 @@ class SafetyCommands:
                     self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
                 )
             return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))  # sns
-        wheel_ops, ops = self._command_operands(layer)
-        parts = (
-            a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed,
-        )  # fmt: skip
         names = self._residual_names
-        if box is None and layer.strategy != "sns":
-            return self._certify_compiled(
-                layer,
-                names,
-                residual_wheel_commands,
-                parts,
-                lambda: self._residual_stacks(parts),
-            )
-        q = self._residual_stacks(parts)
+        q = self._residual_stacks(a, layer)
         if box is not None and not kw:
             return self._certify_in_boxes(names, q, box, full)
         if kw:
@@ -158,49 +146,37 @@ class SafetyCommands:
             lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
         )
 
-    def _certify_twists(
+    def _certify_compiled(
         self, a: FloatArray, layer: SafetyLayer
     ) -> tuple[FloatArray, dict[str, Any]]:
-        """The safe env's velocity-only certificate (scaling strategies), in one compiled call."""
-        wheel_ops, ops = self._command_operands(layer)
-        operands = (
-            a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed,
-        )  # fmt: skip
-        return self._certify_compiled(
-            layer,
-            layer.task_names,
-            safe_wheel_commands,
-            operands,
-            lambda: layer.twist_contributions_batch(a * self._action_scale, self._feedforwards()),
-        )
+        """A velocity-only certificate (scaling strategies) in one compiled call, and its report.
 
-    def _certify_compiled(
-        self,
-        layer: SafetyLayer,
-        names: tuple[str, ...],
-        kernel: Callable[..., bool],
-        operands: tuple[Any, ...],
-        stacks: Callable[[], FloatArray],
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """A velocity-only certificate in one compiled call, and its report.
-
-        Args:
-            layer: The safety layer.
-            names: The tasks' names, one per row of each stack.
-            kernel: The compiled command, called with ``operands`` and then the outputs
-                ``qdot`` (B, n), ``scales`` (B, T), ``correction`` (B,) and ``intervened``
-                (B,); returns whether every contribution was finite.
-            operands: The kernel's inputs.
-            stacks: The stacks (B, T, n) the kernel certified, for the layer's own checks to
-                name a non-finite contribution when the kernel refused one.
+        The safe env's kernel splits the twists by the layer
+        (:func:`~omni_gym.envs.command_math.safe_wheel_commands`), the residual env's stacks the
+        controller's tasks and the residual
+        (:func:`~omni_gym.envs.command_math.residual_wheel_commands`); both take the same
+        operands, then the outputs ``qdot`` (B, n), ``scales`` (B, T), ``correction`` (B,) and
+        ``intervened`` (B,), and return whether every contribution was finite. When one was
+        not, the layer's own checks of the stacks name it.
         """
+        wheel_ops, ops = self._command_operands(layer)
+        safe = self.mode == "safe"
+        names = layer.task_names if safe else self._residual_names
+        kernel = safe_wheel_commands if safe else residual_wheel_commands
         n = self.num_envs
         qdot, scales = np.empty((n, self._n)), np.empty((n, len(names)))
         correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
         with quiet_overflow():  # a reused null context when compiled
-            ok = kernel(*operands, qdot, scales, correction, intervened)
+            ok = kernel(
+                a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed,
+                qdot, scales, correction, intervened,
+            )  # fmt: skip
         if not ok:  # a non-finite contribution: the layer's own checks name it
-            layer.certify_stacks(stacks())
+            layer.certify_stacks(
+                layer.twist_contributions_batch(a * self._action_scale, self._feedforwards())
+                if safe
+                else self._residual_stacks(a, layer)
+            )
             raise AssertionError("the compiled certificate refused finite contributions")
         return qdot, self._safety_info(names, scales, correction, intervened)
 
@@ -240,10 +216,13 @@ class SafetyCommands:
             self._operands_layer = layer
         return self._operands
 
-    def _residual_stacks(self, parts: tuple[Any, ...]) -> FloatArray:
+    def _residual_stacks(self, a: FloatArray, layer: SafetyLayer) -> FloatArray:
         """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
+        wheel_ops, ops = self._command_operands(layer)
         q = np.empty((self.num_envs, 5, self._n))
-        residual_stack_rows(*parts, q)
+        residual_stack_rows(
+            a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed, q
+        )
         return q
 
     def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
