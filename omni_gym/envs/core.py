@@ -82,6 +82,8 @@ from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
 
 __all__ = ["Sensed", "TrackingCore"]
 
+_BOOL, _FLOAT32 = np.dtype(np.bool_), np.dtype(np.float32)
+
 
 @dataclasses.dataclass(slots=True)
 class Sensed:
@@ -373,15 +375,15 @@ class TrackingCore(SafetyCommands):
         # updates, so they are kept and handed out as they are.
         self._poses = phys.poses
         self._wheels = wheels = phys.wheel_speeds
-        n = self.num_envs
-        sensed = np.empty((SENSED_ROWS, n))
-        terminated = np.empty(n, dtype=bool)
-        obs = np.empty((n, self._obs_dim), dtype=np.float32)
-        slip = np.empty((n, self._n))
+        sensed_shape, obs_shape, wheels_shape = self._out_shapes
+        sensed = np.empty(sensed_shape)
+        terminated = np.empty(self.num_envs, dtype=_BOOL)
+        obs = np.empty(obs_shape, dtype=_FLOAT32)
+        slip = np.empty(wheels_shape)
         wheel_rows, vel = phys.slip_operands()
         post_step(
-            self._poses, self._bias, self._noise_draws(rngs), wheels, np.ascontiguousarray(cmd),
-            a, prev, self._prev_action, self._row_base, self._step_count, self._points_row,
+            self._poses, self._bias, self._noise_draws(rngs), wheels, cmd, a, prev,
+            self._prev_action, self._row_base, self._step_count, self._points_row,
             self._flat_ref, self._consts, wheel_rows, vel, sensed, terminated, obs, slip,
         )  # fmt: skip
         self._sensed = sensed
@@ -482,8 +484,10 @@ class TrackingCore(SafetyCommands):
         self._flat_ref = self._ref.reshape(self.num_envs * self.ref_steps, REF_COLUMNS)
 
     def _compiled_constants(self) -> None:
-        """The constants of the step kernels, derived from the config."""
+        """The constants of the step kernels, derived from the config, and their outputs' shapes."""
         cfg = self.config
+        n_envs = self.num_envs
+        self._out_shapes = ((SENSED_ROWS, n_envs), (n_envs, self._obs_dim), (n_envs, self._n))
         self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
         w = cfg.reward_weights
         self._consts = step_constants(

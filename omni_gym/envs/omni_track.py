@@ -275,12 +275,15 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         cmd, safety = core.wheel_command(a)
         prev = core.advance(cmd, a, None)
         out = core.sense(cmd, a, prev, (self.np_random,) if core.sensor_noise else ())
-        col = out.rows[:, 0].tolist()  # the robot's sensed values as Python floats, at once
+        # The batch of one: ravel is the robot's column of sensed values and item() an array's
+        # one value, as Python floats and bools (at once, cheaper than indexing each).
+        col = out.rows.ravel().tolist()
         k = core.steps_of(0)
-        terminated = bool(out.terminated[0])
+        terminated: bool = out.terminated.item()
         truncated = k >= core.config.episode_steps and not terminated
         self._done = terminated or truncated
-        clipped, wall = bool(out.clipped[0]), bool(out.wall_contact[0])
+        clipped: bool = out.clipped.item()
+        wall: bool = out.wall_contact.item()
         info: dict[str, Any] = {
             "t": k * core.dt,
             "e_pos": col[S_E_POS],
@@ -289,7 +292,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             "wheel_applied": out.applied[0],
             "wheel_measured": out.measured_wheels[0],
             "wheel_slip": out.slip[0],
-            "torque_saturated": float(out.torque_saturated[0]),
+            "torque_saturated": out.torque_saturated.item(),
             "clipped": clipped,
             "wall_contact": wall,
             "cost": 1.0 if (clipped or wall) else 0.0,
@@ -305,8 +308,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             info["safety"] = {
                 "task_names": safety["task_names"],
                 "scales": safety["scales"][0],
-                "intervened": bool(safety["intervened"][0]),
-                "correction": float(safety["correction"][0]),
+                "intervened": safety["intervened"].item(),
+                "correction": safety["correction"].item(),
             }
             if "bounds" in safety:  # (2, n): lo, hi = info["safety"]["bounds"]
                 info["safety"]["bounds"] = safety["bounds"][0]
