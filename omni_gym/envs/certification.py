@@ -52,6 +52,8 @@ from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["SafetyCommands"]
 
+_BOOL = np.dtype(np.bool_)
+
 
 class SafetyCommands:
     """The safe and residual modes' wheel commands of :class:`~omni_gym.envs.core.TrackingCore`.
@@ -81,6 +83,8 @@ class SafetyCommands:
     _row_base: IntArray
     _ref: FloatArray
     _flat_ref: FloatArray
+    #: The shapes of the sensed rows, the observations and the per-wheel arrays (N, n).
+    _out_shapes: tuple[tuple[int, int], tuple[int, int], tuple[int, int]]
     #: The layer the static operands were made for, and they (:meth:`_command_operands`).
     _operands_layer: SafetyLayer | None = None
     _operands: tuple[FloatArray, FloatArray]
@@ -164,8 +168,8 @@ class SafetyCommands:
         names = layer.task_names if safe else self._residual_names
         kernel = safe_wheel_commands if safe else residual_wheel_commands
         n = self.num_envs
-        qdot, scales = np.empty((n, self._n)), np.empty((n, len(names)))
-        correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
+        qdot, scales = np.empty(self._out_shapes[2]), np.empty((n, len(names)))
+        correction, intervened = np.empty(n), np.empty(n, dtype=_BOOL)
         with quiet_overflow():  # a reused null context when compiled
             ok = kernel(
                 a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed,

@@ -189,6 +189,7 @@ class TrackingCore(SafetyCommands):
         self._row_base = np.arange(n_envs, dtype=np.int64) * steps
         self._trajectories: list[Trajectory | None] = [None] * n_envs
         self._step_count = np.zeros(n_envs, dtype=np.int64)
+        self._one_step = np.ones(n_envs, dtype=np.int64)  # array + array: no scalar conversion
         self._prev_action = np.zeros((n_envs, 3))
         self._bias = np.zeros((n_envs, 2))
         # What the kernels last sensed, rows step_math.S_* (cos φ = 1 before any reset).
@@ -338,10 +339,11 @@ class TrackingCore(SafetyCommands):
             The previous actions (for the command-rate term); ``a`` becomes the previous one.
         """
         # New step-count arrays (never written in place here): numpy's in-place add costs
-        # several times a new array of a few robots.
+        # several times a new array of a few robots, and adding an array of ones costs about
+        # half of adding the Python int 1 (no scalar conversion).
         if resetting is None:
             self.physics.step(cmd)
-            self._step_count = self._step_count + 1
+            self._step_count = self._step_count + self._one_step
         else:
             if not resetting.all():
                 phys_cmd = cmd.copy()
