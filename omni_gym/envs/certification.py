@@ -9,11 +9,14 @@ layer with a scaling strategy, is one compiled call for the whole batch
 controller's products, :func:`~omni_gym.envs.command_math.residual_wheel_commands`); in boxes
 the stacks go through the layer's batched certificate
 (:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) and ``sns`` through the single
-layer per robot. It reads the core's arrays under their former names (``_measured``, ``_flat_*``).
+layer per robot. It reads the core's arrays under their former names (``_measured``,
+``_flat_ref``). The kernels' static operands (the layer's, the controller's, the scales) are two
+arrays made once per layer (:func:`~omni_gym.envs.command_math.command_operands`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -26,18 +29,30 @@ from omni_gym.control.saturation import Task
 from omni_gym.control.tracking_math import ControllerOperands
 from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.command_math import (
+    command_operands,
     feedforward_rows,
     residual_stack_rows,
     residual_wheel_commands,
     safe_wheel_commands,
 )
 from omni_gym.envs.spec import Mode
-from omni_gym.envs.step_math import S_PHI, S_X
+from omni_gym.envs.step_math import (
+    REF_HEADING,
+    REF_RATE,
+    REF_VX,
+    REF_VY,
+    REF_X,
+    REF_Y,
+    S_PHI,
+    S_X,
+)
 from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = ["SafetyCommands"]
+
+_BOOL = np.dtype(np.bool_)
 
 
 class SafetyCommands:
@@ -66,14 +81,13 @@ class SafetyCommands:
     _wheels: FloatArray
     _step_count: IntArray
     _row_base: IntArray
-    _ref_pos: FloatArray
-    _ref_vel: FloatArray
-    _ref_heading: FloatArray
-    _ref_rate: FloatArray
-    _flat_pos: FloatArray
-    _flat_vel: FloatArray
-    _flat_heading: FloatArray
-    _flat_rate: FloatArray
+    _ref: FloatArray
+    _flat_ref: FloatArray
+    #: The shapes of the sensed rows, the observations and the per-wheel arrays (N, n).
+    _out_shapes: tuple[tuple[int, int], tuple[int, int], tuple[int, int]]
+    #: The layer the static operands were made for, and they (:meth:`_command_operands`).
+    _operands_layer: SafetyLayer | None = None
+    _operands: tuple[FloatArray, FloatArray]
 
     # The names the certification code reads (rows of the core's sensed array).
     @property
@@ -92,6 +106,8 @@ class SafetyCommands:
         """What reaches the actuators behind the safety layer, and its report (batched)."""
         layer = self.safety_layer
         assert layer is not None
+        if self.accel_step is None and layer.strategy != "sns":
+            return self._certify_compiled(a, layer)
         box: FloatArray | None = None
         kw: list[dict[str, Any]] = []  # sns: each robot's certify keywords in its box
         full: BoolArray | None = None
@@ -103,8 +119,6 @@ class SafetyCommands:
         if self.mode == "safe":
             # The layer's own robot and priority, as the single env's layer.certify uses them
             # (a layer replaced with set_attr may differ from the config's).
-            if box is None and layer.strategy != "sns":
-                return self._certify_twists(a, layer)
             scaled = a * self._action_scale
             ff = self._feedforwards()
             if box is not None and not kw:
@@ -116,21 +130,8 @@ class SafetyCommands:
                     self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
                 )
             return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))  # sns
-        parts = (
-            a, self._residual_scale, self._ik_rows, self._row_base, self._step_count,
-            self._flat_pos, self._flat_vel, self._flat_heading, self._flat_rate, self._sensed,
-            self._controller_operands,
-        )  # fmt: skip
         names = self._residual_names
-        if box is None and layer.strategy != "sns":
-            return self._certify_compiled(
-                layer,
-                names,
-                residual_wheel_commands,
-                (*parts, layer.kernel_operands()),
-                lambda: self._residual_stacks(parts),
-            )
-        q = self._residual_stacks(parts)
+        q = self._residual_stacks(a, layer)
         if box is not None and not kw:
             return self._certify_in_boxes(names, q, box, full)
         if kw:
@@ -149,76 +150,96 @@ class SafetyCommands:
             lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
         )
 
-    def _certify_twists(
+    def _certify_compiled(
         self, a: FloatArray, layer: SafetyLayer
     ) -> tuple[FloatArray, dict[str, Any]]:
-        """The safe env's velocity-only certificate (scaling strategies), in one compiled call."""
-        operands = (
-            a, self._action_scale, self._row_base, self._step_count, self._flat_vel,
-            self._flat_rate, self._sensed, layer.kernel_operands(),
-        )  # fmt: skip
-        return self._certify_compiled(
-            layer,
-            layer.task_names,
-            safe_wheel_commands,
-            operands,
-            lambda: layer.twist_contributions_batch(a * self._action_scale, self._feedforwards()),
-        )
+        """A velocity-only certificate (scaling strategies) in one compiled call, and its report.
 
-    def _certify_compiled(
-        self,
-        layer: SafetyLayer,
-        names: tuple[str, ...],
-        kernel: Callable[..., bool],
-        operands: tuple[Any, ...],
-        stacks: Callable[[], FloatArray],
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """A velocity-only certificate in one compiled call, and its report.
-
-        Args:
-            layer: The safety layer.
-            names: The tasks' names, one per row of each stack.
-            kernel: The compiled command, called with ``operands`` and then the outputs
-                ``qdot`` (B, n), ``scales`` (B, T), ``correction`` (B,) and ``intervened``
-                (B,); returns whether every contribution was finite.
-            operands: The kernel's inputs.
-            stacks: The stacks (B, T, n) the kernel certified, for the layer's own checks to
-                name a non-finite contribution when the kernel refused one.
+        The safe env's kernel splits the twists by the layer
+        (:func:`~omni_gym.envs.command_math.safe_wheel_commands`), the residual env's stacks the
+        controller's tasks and the residual
+        (:func:`~omni_gym.envs.command_math.residual_wheel_commands`); both take the same
+        operands, then the outputs ``qdot`` (B, n), ``scales`` (B, T), ``correction`` (B,) and
+        ``intervened`` (B,), and return whether every contribution was finite. When one was
+        not, the layer's own checks of the stacks name it.
         """
+        wheel_ops, ops = self._command_operands(layer)
+        safe = self.mode == "safe"
+        names = layer.task_names if safe else self._residual_names
+        kernel = safe_wheel_commands if safe else residual_wheel_commands
         n = self.num_envs
-        qdot, scales = np.empty((n, self._n)), np.empty((n, len(names)))
-        correction, intervened = np.empty(n), np.empty(n, dtype=np.bool_)
+        qdot, scales = np.empty(self._out_shapes[2]), np.empty((n, len(names)))
+        correction, intervened = np.empty(n), np.empty(n, dtype=_BOOL)
         with quiet_overflow():  # a reused null context when compiled
-            ok = kernel(*operands, qdot, scales, correction, intervened)
+            ok = kernel(
+                a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed,
+                qdot, scales, correction, intervened,
+            )  # fmt: skip
         if not ok:  # a non-finite contribution: the layer's own checks name it
-            layer.certify_stacks(stacks())
+            layer.certify_stacks(
+                layer.twist_contributions_batch(a * self._action_scale, self._feedforwards())
+                if safe
+                else self._residual_stacks(a, layer)
+            )
             raise AssertionError("the compiled certificate refused finite contributions")
         return qdot, self._safety_info(names, scales, correction, intervened)
 
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
         ff = np.empty((self.num_envs, 3))
+        ref = self._flat_ref
         feedforward_rows(
-            self._row_base, self._step_count, self._flat_vel, self._flat_rate, self._sensed, ff
-        )
+            self._row_base, self._step_count, ref[:, REF_VX : REF_VY + 1], ref[:, REF_RATE],
+            self._sensed, ff,
+        )  # fmt: skip
         return ff
 
-    def _residual_stacks(self, parts: tuple[Any, ...]) -> FloatArray:
+    def _command_operands(self, layer: SafetyLayer) -> tuple[FloatArray, FloatArray]:
+        """The kernels' static operands for ``layer`` in this mode (made once per layer).
+
+        The safe env splits twists with the layer's pseudo-inverses and priority, the residual
+        env with the controller's; both certify with the layer's limit, strategy and sum. A
+        layer is replaced (``install_safety_layer``, ``set_attr``), never changed in place, so
+        its identity keys the operands.
+        """
+        if layer is not self._operands_layer:
+            plv, pw, k_r, k_phi, position_first = self._controller_operands
+            if layer.strategy == "sns":  # no compiled certificate: only the stacks are made
+                limit, strategy, neumaier = layer.robot.wheel_speed_limit_rad_s, math.nan, False
+            else:
+                ops = layer.kernel_operands()
+                limit, strategy, neumaier = ops[3], float(ops[4]), ops[5]
+                if self.mode == "safe":
+                    plv, pw, position_first = ops[0], ops[1], ops[2]
+            scale = self._action_scale if self.mode == "safe" else self._residual_scale
+            self._operands = command_operands(
+                scale=scale, ik=self._ik_rows, plv=plv, pw=pw, k_r=k_r, k_phi=k_phi,
+                position_first=position_first, limit=limit, strategy=strategy,
+                neumaier=neumaier,
+            )  # fmt: skip
+            self._operands_layer = layer
+        return self._operands
+
+    def _residual_stacks(self, a: FloatArray, layer: SafetyLayer) -> FloatArray:
         """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
+        wheel_ops, ops = self._command_operands(layer)
         q = np.empty((self.num_envs, 5, self._n))
-        residual_stack_rows(*parts, q)
+        residual_stack_rows(
+            a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed, q
+        )
         return q
 
     def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
         """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
         k = int(self._step_count[i])
         m = self._measured[i]
+        point = self._ref[i, k]
         ref = ReferenceSample(
             0.0,
-            self._ref_pos[i, k],
-            self._ref_vel[i, k],
-            float(self._ref_heading[i, k]),
-            float(self._ref_rate[i, k]),
+            point[REF_X : REF_Y + 1],
+            point[REF_VX : REF_VY + 1],
+            float(point[REF_HEADING]),
+            float(point[REF_RATE]),
         )
         pose = (float(m[0]), float(m[1]), float(m[2]))
         tasks = list(self.controller.tasks(pose, ref))

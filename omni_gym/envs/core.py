@@ -57,6 +57,13 @@ from omni_gym.envs.spec import (
     physics_params,
 )
 from omni_gym.envs.step_math import (
+    REF_COLUMNS,
+    REF_HEADING,
+    REF_RATE,
+    REF_VX,
+    REF_VY,
+    REF_X,
+    REF_Y,
     S_COS,
     S_E_HEADING,
     S_E_POS,
@@ -75,6 +82,8 @@ from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
 
 __all__ = ["Sensed", "TrackingCore"]
 
+_BOOL, _FLOAT32 = np.dtype(np.bool_), np.dtype(np.float32)
+
 
 @dataclasses.dataclass(slots=True)
 class Sensed:
@@ -83,11 +92,9 @@ class Sensed:
     ``terms`` holds the reward terms as rows ``(4, N)``, in the order of
     :data:`~omni_gym.envs.spec.REWARD_TERMS`; ``rows`` is the kernel's whole ``sensed`` array
     (rows ``step_math.S_*``), of which ``e_pos``, ``e_heading``, ``terms`` and ``reward`` are
-    views (``terms`` and ``reward`` taken when read: the single env reads ``rows`` only).
+    views, taken when read (the single env reads ``rows`` only).
     """
 
-    e_pos: FloatArray
-    e_heading: FloatArray
     terminated: BoolArray
     obs: ObsBatch
     applied: FloatArray
@@ -97,6 +104,18 @@ class Sensed:
     slip: FloatArray
     rows: FloatArray
     torque_saturated: FloatArray
+
+    @property
+    def e_pos(self) -> FloatArray:
+        """The true position errors ``(N,)`` (m)."""
+        view: FloatArray = self.rows[S_E_POS]
+        return view
+
+    @property
+    def e_heading(self) -> FloatArray:
+        """The true heading errors ``(N,)`` (rad)."""
+        view: FloatArray = self.rows[S_E_HEADING]
+        return view
 
     @property
     def terms(self) -> FloatArray:
@@ -164,14 +183,13 @@ class TrackingCore(SafetyCommands):
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.
         self.ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
-        self._ref_pos = np.zeros((n_envs, steps, 2))
-        self._ref_vel = np.zeros((n_envs, steps, 2))
-        self._ref_heading = np.zeros((n_envs, steps))
-        self._ref_rate = np.zeros((n_envs, steps))
+        # Each robot's reference points, columns step_math.REF_* (one array: one kernel operand).
+        self._ref = np.zeros((n_envs, steps, REF_COLUMNS))
         self._bind_flat_views()
         self._row_base = np.arange(n_envs, dtype=np.int64) * steps
         self._trajectories: list[Trajectory | None] = [None] * n_envs
         self._step_count = np.zeros(n_envs, dtype=np.int64)
+        self._one_step = np.ones(n_envs, dtype=np.int64)  # array + array: no scalar conversion
         self._prev_action = np.zeros((n_envs, 3))
         self._bias = np.zeros((n_envs, 2))
         # What the kernels last sensed, rows step_math.S_* (cos φ = 1 before any reset).
@@ -179,8 +197,6 @@ class TrackingCore(SafetyCommands):
         self._sensed[S_COS] = 1.0
         self._poses = np.zeros((n_envs, 3))
         self._wheels = np.zeros((n_envs, n))
-        self._e_pos = np.zeros(n_envs)
-        self._e_heading = np.zeros(n_envs)
         self._no_noise = np.zeros((0, 3))
         self._last_cmd = np.zeros((n_envs, n))
         self._has_cmd = np.zeros(n_envs, dtype=bool)
@@ -210,13 +226,18 @@ class TrackingCore(SafetyCommands):
 
     @property
     def e_pos(self) -> FloatArray:
-        """Each robot's latest true position error (m); not changed by later calls."""
-        return self._e_pos
+        """Each robot's latest true position error (m); not changed by later calls.
+
+        A view of the latest sensed rows, which later calls replace, never write.
+        """
+        view: FloatArray = self._sensed[S_E_POS]
+        return view
 
     @property
     def e_heading(self) -> FloatArray:
         """Each robot's latest true heading error (rad); not changed by later calls."""
-        return self._e_heading
+        view: FloatArray = self._sensed[S_E_HEADING]
+        return view
 
     @property
     def trajectories(self) -> tuple[Trajectory | None, ...]:
@@ -249,10 +270,10 @@ class TrackingCore(SafetyCommands):
         for j, i in enumerate(idx.tolist()):
             ref, pose, bias = episodes[j]
             self._trajectories[i] = ref.trajectory
-            self._ref_pos[i] = ref.position
-            self._ref_vel[i] = ref.velocity
-            self._ref_heading[i] = ref.heading
-            self._ref_rate[i] = ref.rate
+            self._ref[i, :, REF_X : REF_Y + 1] = ref.position
+            self._ref[i, :, REF_VX : REF_VY + 1] = ref.velocity
+            self._ref[i, :, REF_HEADING] = ref.heading
+            self._ref[i, :, REF_RATE] = ref.rate
             poses[j] = pose
             self._bias[i] = bias
         self.physics.reset(idx, poses)
@@ -282,13 +303,12 @@ class TrackingCore(SafetyCommands):
         obs = np.empty((k, self._obs_dim), dtype=np.float32)
         observe_start(
             self._poses[idx], self._bias[idx], self._noise_draws(rngs), self._wheels[idx],
-            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_pos,
-            self._flat_heading, self._flat_vel, self._flat_rate, self._consts, sensed, obs,
+            self._prev_action[idx], self._flat(idx), self._points_row, self._flat_ref,
+            self._consts, sensed, obs,
         )  # fmt: skip
         # A new array: the previous step's info holds the rows of the last one.
         self._sensed = self._sensed.copy()
         self._sensed[: S_E_HEADING + 1, idx] = sensed[: S_E_HEADING + 1]
-        self._e_pos, self._e_heading = self._sensed[S_E_POS], self._sensed[S_E_HEADING]
         return obs
 
     # -------------------------------------------------------------------- a step
@@ -319,10 +339,11 @@ class TrackingCore(SafetyCommands):
             The previous actions (for the command-rate term); ``a`` becomes the previous one.
         """
         # New step-count arrays (never written in place here): numpy's in-place add costs
-        # several times a new array of a few robots.
+        # several times a new array of a few robots, and adding an array of ones costs about
+        # half of adding the Python int 1 (no scalar conversion).
         if resetting is None:
             self.physics.step(cmd)
-            self._step_count = self._step_count + 1
+            self._step_count = self._step_count + self._one_step
         else:
             if not resetting.all():
                 phys_cmd = cmd.copy()
@@ -356,28 +377,24 @@ class TrackingCore(SafetyCommands):
         # updates, so they are kept and handed out as they are.
         self._poses = phys.poses
         self._wheels = wheels = phys.wheel_speeds
-        n = self.num_envs
-        sensed = np.empty((SENSED_ROWS, n))
-        terminated = np.empty(n, dtype=bool)
-        obs = np.empty((n, self._obs_dim), dtype=np.float32)
-        slip = np.empty((n, self._n))
+        sensed_shape, obs_shape, wheels_shape = self._out_shapes
+        sensed = np.empty(sensed_shape)
+        terminated = np.empty(self.num_envs, dtype=_BOOL)
+        obs = np.empty(obs_shape, dtype=_FLOAT32)
+        slip = np.empty(wheels_shape)
         wheel_rows, vel = phys.slip_operands()
         post_step(
-            self._poses, self._bias, self._noise_draws(rngs), wheels, np.ascontiguousarray(cmd),
-            a, prev, self._prev_action, self._row_base, self._step_count, self._points_row,
-            self._flat_pos, self._flat_heading, self._flat_vel, self._flat_rate, self._consts,
-            wheel_rows, vel, sensed, terminated, obs, slip,
+            self._poses, self._bias, self._noise_draws(rngs), wheels, cmd, a, prev,
+            self._prev_action, self._row_base, self._step_count, self._points_row,
+            self._flat_ref, self._consts, wheel_rows, vel, sensed, terminated, obs, slip,
         )  # fmt: skip
         self._sensed = sensed
-        self._e_pos, self._e_heading = sensed[S_E_POS], sensed[S_E_HEADING]
         clipped = phys.last_clipped
         self._last_cmd = cmd
         self._last_clipped = clipped
         # Shared, never written in place (start_episodes replaces it).
         self._has_cmd = self._all_stepped if stepped is None else stepped.copy()
         return Sensed(
-            self._e_pos,
-            self._e_heading,
             terminated,
             obs,
             phys.last_applied_cmd,
@@ -398,11 +415,11 @@ class TrackingCore(SafetyCommands):
         return {
             "pose": (float(pose[0]), float(pose[1]), float(pose[2])),
             "ref_pose": (
-                float(self._ref_pos[i, k, 0]),
-                float(self._ref_pos[i, k, 1]),
-                float(self._ref_heading[i, k]),
+                float(self._ref[i, k, REF_X]),
+                float(self._ref[i, k, REF_Y]),
+                float(self._ref[i, k, REF_HEADING]),
             ),
-            "ref_path": self._ref_pos[i, : self.config.episode_steps + 1].copy()
+            "ref_path": self._ref[i, : self.config.episode_steps + 1, REF_X : REF_Y + 1].copy()
             if started
             else np.zeros((0, 2)),
             "wheel_positions": self.true_robot.wheel_positions,
@@ -416,8 +433,8 @@ class TrackingCore(SafetyCommands):
             "chassis_box_m": self.physics_params.chassis_box_m,
             "arena_half_size_m": self.physics_params.arena_half_size_m,
             "t": k * self.dt,
-            "e_pos": float(self._e_pos[i]),
-            "e_heading": float(self._e_heading[i]),
+            "e_pos": float(self._sensed[S_E_POS, i]),
+            "e_heading": float(self._sensed[S_E_HEADING, i]),
             "clipped": bool(self._last_clipped[i]) if self._has_cmd[i] else False,
             "mode": mode,
             "step": k,
@@ -447,7 +464,6 @@ class TrackingCore(SafetyCommands):
             setattr(self, name, copy.deepcopy(state[name]))
         self.physics = physics
         self._bind_flat_views()
-        self._e_pos, self._e_heading = self._sensed[S_E_POS], self._sensed[S_E_HEADING]
 
     def __getstate__(self) -> dict[str, Any]:
         # The views would unpickle as copies, detached from the references they view.
@@ -463,19 +479,17 @@ class TrackingCore(SafetyCommands):
 
     # -------------------------------------------------------------------- internals
     def _bind_flat_views(self) -> None:
-        """Flat views of the references: row ``k·steps + t`` is robot ``k`` at step ``t``.
+        """The flat view of the references: row ``k·steps + t`` is robot ``k`` at step ``t``.
 
-        Views of C-contiguous arrays, so that ``take`` gathers rows without a copy.
+        A view of a C-contiguous array, so that ``take`` gathers rows without a copy.
         """
-        rows = self.num_envs * self.ref_steps
-        self._flat_pos = self._ref_pos.reshape(rows, 2)
-        self._flat_vel = self._ref_vel.reshape(rows, 2)
-        self._flat_heading = self._ref_heading.reshape(rows)
-        self._flat_rate = self._ref_rate.reshape(rows)
+        self._flat_ref = self._ref.reshape(self.num_envs * self.ref_steps, REF_COLUMNS)
 
     def _compiled_constants(self) -> None:
-        """The constants of the step kernels, derived from the config."""
+        """The constants of the step kernels, derived from the config, and their outputs' shapes."""
         cfg = self.config
+        n_envs = self.num_envs
+        self._out_shapes = ((SENSED_ROWS, n_envs), (n_envs, self._obs_dim), (n_envs, self._n))
         self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
         w = cfg.reward_weights
         self._consts = step_constants(
@@ -500,10 +514,7 @@ class TrackingCore(SafetyCommands):
 
 #: The attributes of :meth:`TrackingCore.episode_state`.
 _EPISODE_STATE = (
-    "_ref_pos",
-    "_ref_vel",
-    "_ref_heading",
-    "_ref_rate",
+    "_ref",
     "_trajectories",
     "_step_count",
     "_prev_action",
@@ -517,9 +528,4 @@ _EPISODE_STATE = (
 )
 
 #: Views of the references (rebound after unpickling and loading).
-_REFERENCE_VIEWS = (
-    "_flat_pos",
-    "_flat_vel",
-    "_flat_heading",
-    "_flat_rate",
-)
+_REFERENCE_VIEWS = ("_flat_ref",)
