@@ -5,8 +5,8 @@ the checked actions of ``OmniTrackSafe-v0`` and ``OmniTrackResidual-v0`` into ce
 commands and the layer's batched report (``task_names``, ``scales``, ``intervened``,
 ``correction``; with the acceleration box also ``bounds``). The common case, a velocity-only
 layer with a scaling strategy, is one compiled call for the whole batch
-(:func:`~omni_gym.envs.command_math.safe_wheel_commands`; the residual env's after the
-controller's products, :func:`~omni_gym.envs.command_math.residual_wheel_commands`); in boxes
+(:func:`~omni_gym.envs.command_math.wheel_commands`; the residual env's after the
+controller's products); in boxes
 the stacks go through the layer's batched certificate
 (:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) and ``sns`` through the single
 layer per robot. It reads the core's arrays under their former names (``_measured``,
@@ -27,25 +27,14 @@ from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
 from omni_gym.control.saturation import Task
 from omni_gym.control.tracking_math import ControllerOperands
-from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.envs.command_math import (
     command_operands,
     feedforward_rows,
     residual_stack_rows,
-    residual_wheel_commands,
-    safe_wheel_commands,
+    wheel_commands,
 )
 from omni_gym.envs.spec import Mode
-from omni_gym.envs.step_math import (
-    REF_HEADING,
-    REF_RATE,
-    REF_VX,
-    REF_VY,
-    REF_X,
-    REF_Y,
-    S_PHI,
-    S_X,
-)
+from omni_gym.envs.step_math import S_PHI, S_X, reference_point
 from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray, IntArray
@@ -155,25 +144,23 @@ class SafetyCommands:
     ) -> tuple[FloatArray, dict[str, Any]]:
         """A velocity-only certificate (scaling strategies) in one compiled call, and its report.
 
-        The safe env's kernel splits the twists by the layer
-        (:func:`~omni_gym.envs.command_math.safe_wheel_commands`), the residual env's stacks the
-        controller's tasks and the residual
-        (:func:`~omni_gym.envs.command_math.residual_wheel_commands`); both take the same
-        operands, then the outputs ``qdot`` (B, n), ``scales`` (B, T), ``correction`` (B,) and
-        ``intervened`` (B,), and return whether every contribution was finite. When one was
-        not, the layer's own checks of the stacks name it.
+        One kernel for both modes (:func:`~omni_gym.envs.command_math.wheel_commands`): the
+        safe env's splits the twists by the layer, the residual env's stacks the controller's
+        tasks and the residual. It takes the operands, then the outputs ``qdot`` (B, n),
+        ``scales`` (B, T), ``correction`` (B,) and ``intervened`` (B,), and returns whether
+        every contribution was finite. When one was not, the layer's own checks of the stacks
+        name it.
         """
         wheel_ops, ops = self._command_operands(layer)
         safe = self.mode == "safe"
         names = layer.task_names if safe else self._residual_names
-        kernel = safe_wheel_commands if safe else residual_wheel_commands
         n = self.num_envs
         qdot, scales = np.empty(self._out_shapes[2]), np.empty((n, len(names)))
         correction, intervened = np.empty(n), np.empty(n, dtype=_BOOL)
         with quiet_overflow():  # a reused null context when compiled
-            ok = kernel(
-                a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed,
-                qdot, scales, correction, intervened,
+            ok = wheel_commands(
+                not safe, a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref,
+                self._sensed, qdot, scales, correction, intervened,
             )  # fmt: skip
         if not ok:  # a non-finite contribution: the layer's own checks name it
             layer.certify_stacks(
@@ -189,8 +176,7 @@ class SafetyCommands:
         ff = np.empty((self.num_envs, 3))
         ref = self._flat_ref
         feedforward_rows(
-            self._row_base, self._step_count, ref[:, REF_VX : REF_VY + 1], ref[:, REF_RATE],
-            self._sensed, ff,
+            self._row_base, self._step_count, ref, self._sensed, ff,
         )  # fmt: skip
         return ff
 
@@ -233,14 +219,7 @@ class SafetyCommands:
         """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
         k = int(self._step_count[i])
         m = self._measured[i]
-        point = self._ref[i, k]
-        ref = ReferenceSample(
-            0.0,
-            point[REF_X : REF_Y + 1],
-            point[REF_VX : REF_VY + 1],
-            float(point[REF_HEADING]),
-            float(point[REF_RATE]),
-        )
+        ref = reference_point(self._ref[i, k])
         pose = (float(m[0]), float(m[1]), float(m[2]))
         tasks = list(self.controller.tasks(pose, ref))
         r = self.model_robot

@@ -4,10 +4,10 @@ The single env (a batch of one) and the vector env compute their wheel commands 
 through :class:`~omni_gym.envs.core.TrackingCore`: ``OmniTrack-v0``'s ``IK·twist``
 (:func:`twist_wheel_commands`), ``OmniTrackSafe-v0``'s feed-forward twists
 (:func:`feedforward_rows`) and, behind a velocity-only layer with a scaling strategy, the whole
-certified command in one call (:func:`safe_wheel_commands`), and ``OmniTrackResidual-v0``'s
-stack of the controller's four tasks and the residual (:func:`residual_stack_rows`, the
-tracking law and the residual's products included), certified in the same call
-(:func:`residual_wheel_commands`). A compiled call costs a dispatch that grows
+certified command in one call (:func:`wheel_commands`), and
+``OmniTrackResidual-v0``'s stack of the controller's four tasks and the residual
+(:func:`residual_stack_rows`, the tracking law and the residual's products included), certified
+in the same call. A compiled call costs a dispatch that grows
 with its arguments, more than the arithmetic of a few robots, so each env's command is one
 call where it can be. With ``OMNI_GYM_JIT=0`` the same source runs interpreted, same bits.
 """
@@ -59,9 +59,8 @@ __all__ = [
     "command_operands",
     "feedforward_rows",
     "residual_stack_rows",
-    "residual_wheel_commands",
-    "safe_wheel_commands",
     "twist_wheel_commands",
+    "wheel_commands",
 ]
 
 
@@ -94,8 +93,7 @@ def twist_wheel_commands(
 def feedforward_rows(
     row_base: IntArray,
     steps: IntArray,
-    ref_vel: FloatArray,
-    ref_rate: FloatArray,
+    ref: FloatArray,
     sensed: FloatArray,
     out: FloatArray,
 ) -> None:
@@ -107,8 +105,8 @@ def feedforward_rows(
     """
     for b in range(out.shape[0]):
         k = row_base[b] + steps[b]
-        fx, fy = world_to_body(sensed[S_COS, b], sensed[S_SIN, b], ref_vel[k, 0], ref_vel[k, 1])
-        out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref_rate[k]
+        fx, fy = world_to_body(sensed[S_COS, b], sensed[S_SIN, b], ref[k, REF_VX], ref[k, REF_VY])
+        out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref[k, REF_RATE]
 
 
 def command_operands(
@@ -124,7 +122,7 @@ def command_operands(
     strategy: float,
     neumaier: bool,
 ) -> tuple[FloatArray, FloatArray]:
-    """The static operands of :func:`safe_wheel_commands` and :func:`residual_wheel_commands`.
+    """The static operands of :func:`wheel_commands` (the safe and the residual env's).
 
     Two arrays instead of a dozen values, since a compiled call's dispatch grows with its
     arguments (tuples cost most). Every value is stored as it is (booleans as 1.0 / 0.0, the
@@ -159,66 +157,6 @@ def command_operands(
     scalars[K_STRATEGY] = strategy
     scalars[K_NEUMAIER] = 1.0 if neumaier else 0.0
     return wheels, scalars
-
-
-@jit
-def safe_wheel_commands(
-    action: FloatArray,
-    wheel_ops: FloatArray,
-    ops: FloatArray,
-    row_base: IntArray,
-    steps: IntArray,
-    ref: FloatArray,
-    sensed: FloatArray,
-    qdot: FloatArray,
-    scales: FloatArray,
-    correction: FloatArray,
-    intervened: Any,
-) -> bool:
-    """``OmniTrackSafe-v0``'s wheel commands behind a velocity-only layer, for ``B`` robots.
-
-    Each robot's commanded twist ``a ⊙ scale`` and feed-forward twist (its reference velocity
-    at the current point in the body frame of its sensed heading, :func:`world_to_body`, and
-    the reference heading rate), then the layer's twist split and certificate
-    (:func:`~omni_gym.control.safety_kernels.certify_twists_compiled`).
-
-    Args:
-        action: Actions in ``[-1, 1]`` (B, 3).
-        wheel_ops: :func:`command_operands`' wheel operands (the layer's ``J_lv⁺``, ``J_w⁺``).
-        ops: :func:`command_operands`' scalar operands (the action's scale, the layer's
-            priority, ``q̇_max``, strategy and sum).
-        row_base: Row of each robot's first reference point in the flat references (B,).
-        steps: Each robot's step count (B,).
-        ref: Flat references (R, REF_COLUMNS) (the velocity and rate columns are read).
-        sensed: The last sensed rows (``S_COS``, ``S_SIN`` are read).
-        qdot: Out: the certified commands (B, n).
-        scales: Out: per-task scales (B, 4).
-        correction: Out: the corrections (B,).
-        intervened: Out: whether the layer changed the command (B,), bool.
-
-    Returns:
-        Whether every contribution was finite (if not, nothing was written; the caller names
-        the bad value with the layer's own checks).
-    """
-    plv, pw = wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW]
-    position_first = ops[K_POSITION_FIRST] != 0.0
-    limit, strategy, neumaier = float(ops[K_LIMIT]), int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0
-    # The intermediates live in the kernel (arguments cost more to pass than to allocate here).
-    feedforward = np.empty((action.shape[0], 3))
-    q = np.empty((action.shape[0], 4, plv.shape[0]))
-    raw = np.empty((action.shape[0], plv.shape[0]))
-    command = np.empty((action.shape[0], 3))
-    for b in range(action.shape[0]):
-        for j in range(3):
-            command[b, j] = action[b, j] * ops[K_SCALE_X + j]
-    feedforward_rows(
-        row_base, steps, ref[:, REF_VX : REF_VY + 1], ref[:, REF_RATE], sensed, feedforward
-    )
-    ok: bool = certify_twists_compiled(
-        command, feedforward, plv, pw, position_first, limit, strategy, neumaier, q, qdot,
-        scales, correction, intervened, raw,
-    )  # fmt: skip
-    return ok
 
 
 @jit_inline
@@ -283,7 +221,8 @@ def residual_stack_rows(
 
 
 @jit
-def residual_wheel_commands(
+def wheel_commands(
+    residual: bool,
     action: FloatArray,
     wheel_ops: FloatArray,
     ops: FloatArray,
@@ -296,12 +235,17 @@ def residual_wheel_commands(
     correction: FloatArray,
     intervened: Any,
 ) -> bool:
-    """``OmniTrackResidual-v0``'s wheel commands behind a velocity-only layer, for ``B`` robots.
+    """The safe or residual env's wheel commands behind a velocity-only layer, for ``B`` robots.
 
-    :func:`residual_stack_rows`, then the layer's velocity-only certificate of the stacks
-    (:func:`~omni_gym.control.safety_kernels.certify_finite_compiled`), in one call.
+    ``OmniTrackSafe-v0``'s: each robot's commanded twist ``a ⊙ scale`` and feed-forward twist
+    (:func:`feedforward_rows`), then the layer's twist split and certificate
+    (:func:`~omni_gym.control.safety_kernels.certify_twists_compiled`), with the layer's
+    ``J_lv⁺``, ``J_w⁺`` and priority in the operands. ``OmniTrackResidual-v0``'s: the stacks
+    of :func:`residual_stack_rows`, then the layer's velocity-only certificate of them
+    (:func:`~omni_gym.control.safety_kernels.certify_finite_compiled`). One call either way.
 
     Args:
+        residual: The residual env's commands (else the safe env's).
         action: Actions in ``[-1, 1]`` (B, 3).
         wheel_ops: :func:`command_operands`' wheel operands.
         ops: :func:`command_operands`' scalar operands (with the layer's ``q̇_max``, strategy
@@ -311,19 +255,33 @@ def residual_wheel_commands(
         ref: Flat references (R, REF_COLUMNS).
         sensed: The last sensed rows.
         qdot: Out: the certified commands (B, n).
-        scales: Out: per-task scales (B, 5).
+        scales: Out: per-task scales (B, 4 or 5).
         correction: Out: the corrections (B,).
         intervened: Out: whether the layer changed the command (B,), bool.
 
     Returns:
         Whether every contribution was finite (if not, nothing was written; the caller names
-        the bad value with the layer's own check of :func:`residual_stack_rows`).
+        the bad value with the layer's own checks of the stacks).
     """
     limit, strategy, neumaier = float(ops[K_LIMIT]), int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0
-    q = np.empty((action.shape[0], 5, wheel_ops.shape[0]))
-    raw = np.empty((action.shape[0], wheel_ops.shape[0]))
-    residual_stack_rows(action, wheel_ops, ops, row_base, steps, ref, sensed, q)
-    ok: bool = certify_finite_compiled(
-        q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
-    )
+    b, n = action.shape[0], wheel_ops.shape[0]
+    raw = np.empty((b, n))  # the intermediates live here: arguments cost more to pass
+    if residual:
+        q = np.empty((b, 5, n))
+        residual_stack_rows(action, wheel_ops, ops, row_base, steps, ref, sensed, q)
+        return bool(
+            certify_finite_compiled(
+                q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
+            )
+        )
+    feedforward, command, q = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 4, n))
+    for j in range(b):
+        for i in range(3):
+            command[j, i] = action[j, i] * ops[K_SCALE_X + i]
+    feedforward_rows(row_base, steps, ref, sensed, feedforward)
+    ok: bool = certify_twists_compiled(
+        command, feedforward, wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW],
+        ops[K_POSITION_FIRST] != 0.0, limit, strategy, neumaier, q, qdot, scales, correction,
+        intervened, raw,
+    )  # fmt: skip
     return ok

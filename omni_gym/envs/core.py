@@ -58,12 +58,6 @@ from omni_gym.envs.spec import (
 )
 from omni_gym.envs.step_math import (
     REF_COLUMNS,
-    REF_HEADING,
-    REF_RATE,
-    REF_VX,
-    REF_VY,
-    REF_X,
-    REF_Y,
     S_COS,
     S_E_HEADING,
     S_E_POS,
@@ -73,6 +67,8 @@ from omni_gym.envs.step_math import (
     SENSED_ROWS,
     observe_start,
     post_step,
+    reference_point,
+    reference_positions,
     step_constants,
 )
 from omni_gym.envs.wheel_box import accel_step
@@ -270,10 +266,7 @@ class TrackingCore(SafetyCommands):
         for j, i in enumerate(idx.tolist()):
             ref, pose, bias = episodes[j]
             self._trajectories[i] = ref.trajectory
-            self._ref[i, :, REF_X : REF_Y + 1] = ref.position
-            self._ref[i, :, REF_VX : REF_VY + 1] = ref.velocity
-            self._ref[i, :, REF_HEADING] = ref.heading
-            self._ref[i, :, REF_RATE] = ref.rate
+            self._ref[i] = ref.rows
             poses[j] = pose
             self._bias[i] = bias
         self.physics.reset(idx, poses)
@@ -412,14 +405,11 @@ class TrackingCore(SafetyCommands):
         k = int(self._step_count[i])
         pose = self._poses[i]
         started = self._trajectories[i] is not None
+        point = reference_point(self._ref[i, k])
         return {
             "pose": (float(pose[0]), float(pose[1]), float(pose[2])),
-            "ref_pose": (
-                float(self._ref[i, k, REF_X]),
-                float(self._ref[i, k, REF_Y]),
-                float(self._ref[i, k, REF_HEADING]),
-            ),
-            "ref_path": self._ref[i, : self.config.episode_steps + 1, REF_X : REF_Y + 1].copy()
+            "ref_pose": (float(point.position[0]), float(point.position[1]), point.heading),
+            "ref_path": reference_positions(self._ref[i, : self.config.episode_steps + 1]).copy()
             if started
             else np.zeros((0, 2)),
             "wheel_positions": self.true_robot.wheel_positions,

@@ -17,6 +17,7 @@ import numpy as np
 
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig, check_keys
+from omni_gym.envs.step_math import reference_point, reference_rows
 from omni_gym.sim.physics import PhysicsParams
 from omni_gym.types import FloatArray
 
@@ -142,10 +143,8 @@ class Reference:
     """A reference sampled at every step of an episode (plus the look-ahead)."""
 
     trajectory: Trajectory
-    position: FloatArray
-    velocity: FloatArray
-    heading: FloatArray
-    rate: FloatArray
+    #: The samples as rows of the references array (steps, ``step_math.REF_COLUMNS``).
+    rows: FloatArray
 
 
 @dataclass
@@ -190,19 +189,20 @@ class ResetPlan:
         if ref is None:
             trajectory = self.trajectory_config.make_trajectory(seed=curve_seed)
             sample = trajectory.sample_many(np.arange(self.steps) * self.dt)
-            ref = Reference(
-                trajectory, sample.position, sample.velocity, sample.heading, sample.heading_rate
+            rows = reference_rows(
+                sample.position, sample.velocity, sample.heading, sample.heading_rate
             )
+            ref = Reference(trajectory, rows)
             if self.deterministic:
                 self._shared = ref
         if self.initial_pose is not None:
             pose = self.initial_pose
         else:
-            r0 = ref.position[0]
+            first = reference_point(ref.rows[0])
             pose = draw_start_pose(
                 rng,
-                (float(r0[0]), float(r0[1])),
-                float(ref.heading[0]),
+                (float(first.position[0]), float(first.position[1])),
+                first.heading,
                 self.offset_config,
                 self.inner_m,
             )

@@ -32,6 +32,7 @@ import numpy as np
 
 from omni_gym.compiler import jit, jit_inline
 from omni_gym.control.tracking_math import wrap_angle
+from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.sim.periods import slip_rows
 from omni_gym.types import Float32Array, FloatArray, IntArray
 
@@ -64,6 +65,9 @@ __all__ = [
     "observe_rows",
     "observe_start",
     "post_step",
+    "reference_point",
+    "reference_positions",
+    "reference_rows",
     "reward_rows",
     "step_constants",
 ]
@@ -72,6 +76,38 @@ __all__ = [
 # ------------------------------------------------------------------------------------------
 # The formulas, one row each
 # ------------------------------------------------------------------------------------------
+
+
+def reference_rows(
+    position: FloatArray, velocity: FloatArray, heading: FloatArray, rate: FloatArray
+) -> FloatArray:
+    """Sampled references as rows of the references array (R, REF_COLUMNS).
+
+    Args:
+        position: ``r_d`` (R, 2), world frame.
+        velocity: ``ṙ_d`` (R, 2), world frame.
+        heading: ``φ_d`` (R,).
+        rate: ``φ̇_d`` (R,).
+    """
+    rows = np.empty((len(heading), REF_COLUMNS))
+    rows[:, REF_X : REF_Y + 1] = position
+    rows[:, REF_VX : REF_VY + 1] = velocity
+    rows[:, REF_HEADING] = heading
+    rows[:, REF_RATE] = rate
+    return rows
+
+
+def reference_point(row: FloatArray, t: float = 0.0) -> ReferenceSample:
+    """The reference point in one row of the references array, as a sample at time ``t``."""
+    return ReferenceSample(
+        t, row[REF_X : REF_Y + 1], row[REF_VX : REF_VY + 1], float(row[REF_HEADING]),
+        float(row[REF_RATE]),
+    )  # fmt: skip
+
+
+def reference_positions(rows: FloatArray) -> FloatArray:
+    """The positions ``r_d`` (R, 2) of rows of the references array (a view)."""
+    return rows[:, REF_X : REF_Y + 1]
 
 
 @jit_inline
