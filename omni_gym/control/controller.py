@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_gym.control.bounds import checked_box, reference_changes, twist_task_carriers
+from omni_gym.control.references import reference_rows
 from omni_gym.control.saturation import (
     STRATEGIES,
     SaturationResult,
@@ -230,10 +231,12 @@ class TrackingController:
             np.array([math.cos(phi)]),
             np.array([math.sin(phi)]),
             np.zeros(1, dtype=np.intp),
-            np.asarray(ref.position, dtype=np.float64).reshape(1, 2),
-            np.asarray(ref.velocity, dtype=np.float64).reshape(1, 2),
-            np.array([ref.heading], dtype=np.float64),
-            np.array([ref.heading_rate], dtype=np.float64),
+            reference_rows(
+                np.asarray(ref.position, dtype=np.float64).reshape(1, 2),
+                np.asarray(ref.velocity, dtype=np.float64).reshape(1, 2),
+                np.array([ref.heading], dtype=np.float64),
+                np.array([ref.heading_rate], dtype=np.float64),
+            ),
             self._operands,
         )
 

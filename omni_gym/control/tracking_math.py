@@ -27,6 +27,15 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from omni_gym.compiler import blas_dot2, jit, jit_inline
+from omni_gym.control.references import (
+    REF_HEADING,
+    REF_RATE,
+    REF_VX,
+    REF_VY,
+    REF_X,
+    REF_Y,
+    reference_rows,
+)
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray, IntArray
 
@@ -122,10 +131,7 @@ def controller_terms(
     cos: FloatArray,
     sin: FloatArray,
     rows: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
+    ref: FloatArray,
     operands: ControllerOperands,
 ) -> ControllerTerms:
     """The tracking law's errors, task targets and contributions for a batch (one call).
@@ -134,11 +140,8 @@ def controller_terms(
         pose: Measured poses ``(x, y, φ)`` (B, 3).
         cos: ``cos φ`` (B,).
         sin: ``sin φ`` (B,).
-        rows: Each robot's row in the reference arrays (B,).
-        ref_pos: Reference positions ``r_d`` (R, 2), world frame.
-        ref_vel: Reference velocities ``ṙ_d`` (R, 2), world frame.
-        ref_heading: Reference headings ``φ_d`` (R,).
-        ref_rate: Reference heading rates ``φ̇_d`` (R,).
+        rows: Each robot's row in the references (B,).
+        ref: References (R, REF_COLUMNS) (:mod:`~omni_gym.control.references`).
         operands: :func:`controller_operands` of the robot and the gains.
     """
     b, n = pose.shape[0], operands[0].shape[0]
@@ -146,7 +149,7 @@ def controller_terms(
         np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2)),
         np.empty((b, 2, n)), np.empty((b, 2, n)),
     )  # fmt: skip
-    controller_rows(pose, cos, sin, rows, ref_pos, ref_vel, ref_heading, ref_rate, operands, *terms)
+    controller_rows(pose, cos, sin, rows, ref, operands, *terms)
     return terms
 
 
@@ -186,10 +189,9 @@ def controller_contributions(
     if cos_sin is None:
         phi = pose[:, 2].tolist()
         cos_sin = np.array([math.cos(p) for p in phi]), np.array([math.sin(p) for p in phi])
-    terms = controller_terms(
-        pose, *cos_sin, np.arange(b), ref_position, ref_velocity, ref_heading, ref_rate,
-        controller_operands(robot, gains, position_first),
-    )  # fmt: skip
+    ref = reference_rows(ref_position, ref_velocity, ref_heading, ref_rate)
+    operands = controller_operands(robot, gains, position_first)
+    terms = controller_terms(pose, *cos_sin, np.arange(b), ref, operands)
     out = np.empty((b, 4, robot.n_wheels))
     controller_task_rows(terms.q_pos, terms.q_head, position_first, out)
     return out
@@ -201,10 +203,7 @@ def controller_rows(
     cos: FloatArray,
     sin: FloatArray,
     rows: IntArray,
-    ref_pos: FloatArray,
-    ref_vel: FloatArray,
-    ref_heading: FloatArray,
-    ref_rate: FloatArray,
+    ref: FloatArray,
     operands: ControllerOperands,
     e_r: FloatArray,
     e_phi: FloatArray,
@@ -215,26 +214,27 @@ def controller_rows(
 ) -> None:
     """The tracking law of every robot of a batch (:func:`controller_terms`' outputs).
 
-    For robot ``b`` at reference row ``rows[b]``: the position error ``e_r = r_d − r`` (eq. 16),
-    ``K_r e_r``, the body-frame targets ``R(φ)ᵀ ṙ_d`` and ``R(φ)ᵀ K_r e_r`` (``R(φ)ᵀ`` has rows
-    ``(cos φ, sin φ)`` and ``(−sin φ, cos φ)``), their contributions through ``J_lv⁺``, the
-    heading error ``e_φ = wrap(φ_d − φ)`` (eq. 17), the heading targets ``φ̇_d``, ``K_φ e_φ`` and
-    their contributions through ``J_w⁺``. Each matrix-vector product is rounded as
-    ``np.matmul`` rounds it (:func:`~omni_gym.compiler.blas_dot2`), the numbers of the first
+    For robot ``b`` at row ``rows[b]`` of the references ``ref`` (R, REF_COLUMNS): the position
+    error ``e_r = r_d − r`` (eq. 16), ``K_r e_r``, the body-frame targets ``R(φ)ᵀ ṙ_d`` and
+    ``R(φ)ᵀ K_r e_r`` (``R(φ)ᵀ`` has rows ``(cos φ, sin φ)`` and ``(−sin φ, cos φ)``), their
+    contributions through ``J_lv⁺``, the heading error ``e_φ = wrap(φ_d − φ)`` (eq. 17), the
+    heading targets ``φ̇_d``, ``K_φ e_φ`` and their contributions through ``J_w⁺``. Each
+    matrix-vector product is rounded as ``np.matmul`` rounds it
+    (:func:`~omni_gym.compiler.blas_dot2`), the numbers of the first
     controller, whose products were numpy's.
     """
     plv, pw, k_r, k_phi = operands[0], operands[1], operands[2], operands[3]
     for b in range(pose.shape[0]):
         k = rows[b]
         c, s = cos[b], sin[b]
-        ex, ey = ref_pos[k, 0] - pose[b, 0], ref_pos[k, 1] - pose[b, 1]
-        vx, vy = ref_vel[k, 0], ref_vel[k, 1]
+        ex, ey = ref[k, REF_X] - pose[b, 0], ref[k, REF_Y] - pose[b, 1]
+        vx, vy = ref[k, REF_VX], ref[k, REF_VY]
         kx = blas_dot2(k_r[0, 0], k_r[0, 1], ex, ey)
         ky = blas_dot2(k_r[1, 0], k_r[1, 1], ex, ey)
         fx, fy = blas_dot2(c, s, vx, vy), blas_dot2(-s, c, vx, vy)
         gx, gy = blas_dot2(c, s, kx, ky), blas_dot2(-s, c, kx, ky)
-        e = wrap_angle(ref_heading[k] - pose[b, 2])
-        ff, fb = ref_rate[k], k_phi * e
+        e = wrap_angle(ref[k, REF_HEADING] - pose[b, 2])
+        ff, fb = ref[k, REF_RATE], k_phi * e
         e_r[b, 0], e_r[b, 1], e_phi[b] = ex, ey, e
         body[b, 0, 0], body[b, 0, 1], body[b, 1, 0], body[b, 1, 1] = fx, fy, gx, gy
         heading[b, 0], heading[b, 1] = ff, fb

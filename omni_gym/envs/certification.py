@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from omni_gym.control.controller import TrackingController
+from omni_gym.control.references import reference_point
 from omni_gym.control.safety import SafetyLayer, SafetyReport
 from omni_gym.control.safety_kernels import quiet_overflow
 from omni_gym.control.saturation import Task
@@ -34,7 +35,7 @@ from omni_gym.envs.command_math import (
     wheel_commands,
 )
 from omni_gym.envs.spec import Mode
-from omni_gym.envs.step_math import S_PHI, S_X, reference_point
+from omni_gym.envs.step_math import S_PHI, S_X
 from omni_gym.envs.wheel_box import box_kwargs, full_boxes, wheel_box, with_bounds
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray, IntArray

@@ -19,21 +19,10 @@ from typing import Any
 import numpy as np
 
 from omni_gym.compiler import blas_dot3, jit, jit_inline
+from omni_gym.control.references import REF_RATE, REF_VX, REF_VY
 from omni_gym.control.safety_kernels import certify_finite_compiled, certify_twists_compiled
 from omni_gym.control.tracking_math import controller_rows, controller_task_rows
-from omni_gym.envs.step_math import (
-    REF_HEADING,
-    REF_RATE,
-    REF_VX,
-    REF_VY,
-    REF_X,
-    REF_Y,
-    S_COS,
-    S_PHI,
-    S_SIN,
-    S_X,
-    world_to_body,
-)
+from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, world_to_body
 from omni_gym.types import FloatArray, IntArray
 
 #: Columns of the wheel operands of the safe and residual kernels (one row per wheel,
@@ -205,8 +194,7 @@ def residual_stack_rows(
     e_r, e_phi, body, heading = np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2))
     q_pos, q_head = np.empty((b, 2, n)), np.empty((b, 2, n))
     controller_rows(
-        sensed[S_X : S_PHI + 1].T, sensed[S_COS], sensed[S_SIN], rows, ref[:, REF_X : REF_Y + 1],
-        ref[:, REF_VX : REF_VY + 1], ref[:, REF_HEADING], ref[:, REF_RATE], controller, e_r,
+        sensed[S_X : S_PHI + 1].T, sensed[S_COS], sensed[S_SIN], rows, ref, controller, e_r,
         e_phi, body, heading, q_pos, q_head,
     )  # fmt: skip
     controller_task_rows(q_pos, q_head, position_first, out)

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from omni_gym.control.controller import TrackingController
+from omni_gym.control.references import REF_COLUMNS, reference_point, reference_positions
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.tracking_math import controller_operands
 from omni_gym.control.trajectories import Trajectory
@@ -57,7 +58,6 @@ from omni_gym.envs.spec import (
     physics_params,
 )
 from omni_gym.envs.step_math import (
-    REF_COLUMNS,
     S_COS,
     S_E_HEADING,
     S_E_POS,
@@ -67,8 +67,6 @@ from omni_gym.envs.step_math import (
     SENSED_ROWS,
     observe_start,
     post_step,
-    reference_point,
-    reference_positions,
     step_constants,
 )
 from omni_gym.envs.wheel_box import accel_step
@@ -179,7 +177,7 @@ class TrackingCore(SafetyCommands):
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.
         self.ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
-        # Each robot's reference points, columns step_math.REF_* (one array: one kernel operand).
+        # Each robot's reference points, columns references.REF_* (one array: one kernel operand).
         self._ref = np.zeros((n_envs, steps, REF_COLUMNS))
         self._bind_flat_views()
         self._row_base = np.arange(n_envs, dtype=np.int64) * steps

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from omni_gym.control.references import reference_point, reference_rows
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig, check_keys
-from omni_gym.envs.step_math import reference_point, reference_rows
 from omni_gym.sim.physics import PhysicsParams
 from omni_gym.types import FloatArray
 
@@ -143,7 +143,7 @@ class Reference:
     """A reference sampled at every step of an episode (plus the look-ahead)."""
 
     trajectory: Trajectory
-    #: The samples as rows of the references array (steps, ``step_math.REF_COLUMNS``).
+    #: The samples as rows of the references array (steps, ``references.REF_COLUMNS``).
     rows: FloatArray
 
 

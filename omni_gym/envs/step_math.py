@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from omni_gym.compiler import jit, jit_inline
+from omni_gym.control.references import reference_columns
 from omni_gym.control.tracking_math import wrap_angle
-from omni_gym.control.trajectories import ReferenceSample
 from omni_gym.sim.periods import slip_rows
 from omni_gym.types import Float32Array, FloatArray, IntArray
 
@@ -50,24 +50,14 @@ from omni_gym.types import Float32Array, FloatArray, IntArray
 ) = range(12)  # fmt: skip
 #: Number of rows of ``sensed``.
 SENSED_ROWS = 12
-#: Columns of the references array (one row per reference point): position ``r_d``, velocity
-#: ``ṙ_d`` (world frame), heading ``φ_d`` and heading rate ``φ̇_d``. The batch kernels take the
-#: one array and hand its columns to the formulas (views, which cost nothing compiled).
-REF_X, REF_Y, REF_VX, REF_VY, REF_HEADING, REF_RATE = range(6)
-#: Number of columns of the references array.
-REF_COLUMNS = 6
 
 __all__ = [
-    "REF_COLUMNS",
     "SENSED_ROWS",
     "errors_rows",
     "measure_rows",
     "observe_rows",
     "observe_start",
     "post_step",
-    "reference_point",
-    "reference_positions",
-    "reference_rows",
     "reward_rows",
     "step_constants",
 ]
@@ -76,38 +66,6 @@ __all__ = [
 # ------------------------------------------------------------------------------------------
 # The formulas, one row each
 # ------------------------------------------------------------------------------------------
-
-
-def reference_rows(
-    position: FloatArray, velocity: FloatArray, heading: FloatArray, rate: FloatArray
-) -> FloatArray:
-    """Sampled references as rows of the references array (R, REF_COLUMNS).
-
-    Args:
-        position: ``r_d`` (R, 2), world frame.
-        velocity: ``ṙ_d`` (R, 2), world frame.
-        heading: ``φ_d`` (R,).
-        rate: ``φ̇_d`` (R,).
-    """
-    rows = np.empty((len(heading), REF_COLUMNS))
-    rows[:, REF_X : REF_Y + 1] = position
-    rows[:, REF_VX : REF_VY + 1] = velocity
-    rows[:, REF_HEADING] = heading
-    rows[:, REF_RATE] = rate
-    return rows
-
-
-def reference_point(row: FloatArray, t: float = 0.0) -> ReferenceSample:
-    """The reference point in one row of the references array, as a sample at time ``t``."""
-    return ReferenceSample(
-        t, row[REF_X : REF_Y + 1], row[REF_VX : REF_VY + 1], float(row[REF_HEADING]),
-        float(row[REF_RATE]),
-    )  # fmt: skip
-
-
-def reference_positions(rows: FloatArray) -> FloatArray:
-    """The positions ``r_d`` (R, 2) of rows of the references array (a view)."""
-    return rows[:, REF_X : REF_Y + 1]
 
 
 @jit_inline
@@ -298,8 +256,7 @@ def observe_start(
         obs: Out: observations, float32 (B, obs_dim).
     """
     row = np.empty(obs.shape[1])
-    ref_pos, ref_vel = ref[:, REF_X : REF_Y + 1], ref[:, REF_VX : REF_VY + 1]
-    ref_heading, ref_rate = ref[:, REF_HEADING], ref[:, REF_RATE]
+    ref_pos, ref_vel, ref_heading, ref_rate = reference_columns(ref)
     measure_rows(poses, bias, noise, consts, sensed)
     errors_rows(poses, flat, ref_pos, ref_heading, sensed)
     observe_rows(
@@ -362,8 +319,7 @@ def post_step(
     """
     row = np.empty(obs.shape[1])
     flat = row_base + steps
-    ref_pos, ref_vel = ref[:, REF_X : REF_Y + 1], ref[:, REF_VX : REF_VY + 1]
-    ref_heading, ref_rate = ref[:, REF_HEADING], ref[:, REF_RATE]
+    ref_pos, ref_vel, ref_heading, ref_rate = reference_columns(ref)
     max_err = consts[C_MAX_ERROR]
     errors_rows(poses, flat, ref_pos, ref_heading, sensed)
     measure_rows(poses, bias, noise, consts, sensed)

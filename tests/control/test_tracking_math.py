@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from omni_gym.control.controller import Gains, TrackingController
+from omni_gym.control.references import reference_rows
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.safety_kernels import twist_tasks_compiled
 from omni_gym.control.tracking_math import (
@@ -130,9 +131,8 @@ def test_compiled_products_equal_numpys_stacked_matmul(robot_name: str) -> None:
         ref_vel[rng.random((b, 2)) < 0.01] = -0.0
         c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         ops = controller_operands(robot, gains, True)
-        t = controller_terms(
-            pose, c, s, np.arange(b), ref_pos, ref_vel, np.zeros(b), np.zeros(b), ops
-        )
+        ref = reference_rows(ref_pos, ref_vel, np.zeros(b), np.zeros(b))
+        t = controller_terms(pose, c, s, np.arange(b), ref, ops)
         rot_t = np.stack([np.stack([c, s], 1), np.stack([-s, c], 1)], 1)
         world = np.empty((2, b, 2, 1))
         world[0, :, :, 0] = ref_vel

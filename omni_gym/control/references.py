@@ -1,0 +1,87 @@
+"""The references array: every reference point of a batch's episodes as one row of floats.
+
+The envs sample each episode's reference at every step (:class:`~.trajectories.ReferenceArrays`)
+and keep the samples of all robots in one array, one row per point, columns ``REF_*``. The
+compiled kernels (the tracking law of :mod:`~omni_gym.control.tracking_math`, the envs' commands
+and observations) take that one array. The functions here are the layout's one owner on the
+Python side.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from omni_gym.compiler import jit_inline
+from omni_gym.control.trajectories import ReferenceSample
+from omni_gym.types import FloatArray
+
+__all__ = [
+    "REF_COLUMNS",
+    "REF_HEADING",
+    "REF_RATE",
+    "REF_VX",
+    "REF_VY",
+    "REF_X",
+    "REF_Y",
+    "reference_columns",
+    "reference_point",
+    "reference_positions",
+    "reference_rows",
+]
+
+#: Columns of the references array (one row per reference point): position ``r_d``, velocity
+#: ``ṙ_d`` (world frame), heading ``φ_d`` and heading rate ``φ̇_d``. The kernels take the one
+#: array (one operand instead of four) and read the columns they need.
+REF_X, REF_Y, REF_VX, REF_VY, REF_HEADING, REF_RATE = range(6)
+#: Number of columns of the references array.
+REF_COLUMNS = 6
+
+
+def reference_rows(
+    position: FloatArray, velocity: FloatArray, heading: FloatArray, rate: FloatArray
+) -> FloatArray:
+    """Sampled references as rows of the references array (R, REF_COLUMNS).
+
+    Args:
+        position: ``r_d`` (R, 2), world frame.
+        velocity: ``ṙ_d`` (R, 2), world frame.
+        heading: ``φ_d`` (R,).
+        rate: ``φ̇_d`` (R,).
+    """
+    rows = np.empty((len(heading), REF_COLUMNS))
+    rows[:, REF_X : REF_Y + 1] = position
+    rows[:, REF_VX : REF_VY + 1] = velocity
+    rows[:, REF_HEADING] = heading
+    rows[:, REF_RATE] = rate
+    return rows
+
+
+def reference_point(row: FloatArray, t: float = 0.0) -> ReferenceSample:
+    """The reference point in one row of the references array, as a sample at time ``t``."""
+    return ReferenceSample(
+        t, row[REF_X : REF_Y + 1], row[REF_VX : REF_VY + 1], float(row[REF_HEADING]),
+        float(row[REF_RATE]),
+    )  # fmt: skip
+
+
+def reference_positions(rows: FloatArray) -> FloatArray:
+    """The positions ``r_d`` (R, 2) of rows of the references array (a view)."""
+    return rows[:, REF_X : REF_Y + 1]
+
+
+@jit_inline
+def reference_columns(
+    ref: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Views of the columns of references (R, REF_COLUMNS), for the kernels' formulas.
+
+    Returns:
+        Positions ``r_d`` (R, 2), velocities ``ṙ_d`` (R, 2), headings ``φ_d`` (R,) and heading
+        rates ``φ̇_d`` (R,).
+    """
+    return (
+        ref[:, REF_X : REF_Y + 1],
+        ref[:, REF_VX : REF_VY + 1],
+        ref[:, REF_HEADING],
+        ref[:, REF_RATE],
+    )
