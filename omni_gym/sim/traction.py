@@ -105,6 +105,7 @@ from omni_gym.sim.constants import (
 from omni_gym.types import FloatArray, IntArray
 
 __all__ = [
+    "UNROLLED_WHEEL_COUNTS",
     "WORK_ROWS",
     "first_state",
     "gauss_seidel_solve",
@@ -116,6 +117,9 @@ __all__ = [
     WORK_M, WORK_T, WORK_CC, WORK_QN, WORK_LAM, WORK_R, WORK_LAM_TRY, WORK_QN_TRY, WORK_QP, WORK_QM,
 ) = range(10)  # fmt: skip
 WORK_ROWS = 10
+#: The wheel counts :func:`traction_substeps` compiles with a constant trip count (the
+#: catalog's three- and four-wheel robots); any other count runs the same code with a variable.
+UNROLLED_WHEEL_COUNTS = (3, 4)
 
 
 @jit_inline
@@ -240,6 +244,55 @@ def traction_substeps(
 ) -> bool:
     """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
 
+    The substeps themselves are :func:`_substeps_of`'s; this passes it the wheel count ``n``
+    as a constant for the robots of the catalog (:data:`UNROLLED_WHEEL_COUNTS`), so that the
+    compiler knows the trip count of every loop over the wheels and unrolls it (about a fifth
+    of a free period's time), and as the arrays' width otherwise. The same source runs in
+    every case, on the same operations in the same order: the bits do not depend on which.
+
+    Args and returns: as :func:`_substeps_of`'s, without ``n``.
+    """
+    n = q.shape[1]
+    if n == UNROLLED_WHEEL_COUNTS[0]:
+        finite = _substeps_of(
+            k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count,
+            integrate, UNROLLED_WHEEL_COUNTS[0],
+        )  # fmt: skip
+    elif n == UNROLLED_WHEEL_COUNTS[1]:
+        finite = _substeps_of(
+            k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count,
+            integrate, UNROLLED_WHEEL_COUNTS[1],
+        )  # fmt: skip
+    else:
+        finite = _substeps_of(
+            k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count,
+            integrate, n,
+        )  # fmt: skip
+    return bool(finite)  # the helper's result, typed for mypy
+
+
+@jit_inline
+def _substeps_of(
+    k: KernelConstants,
+    rows: IntArray,
+    slots: IntArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    q: FloatArray,
+    yi: FloatArray,
+    u: FloatArray,
+    st: IntArray,
+    lam: FloatArray,
+    sat: IntArray,
+    work: FloatArray,
+    saturated: FloatArray,
+    forces: FloatArray,
+    count: int,
+    integrate: bool,
+    n: int,
+) -> bool:
+    """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
+
     Between substeps the chassis is integrated as pymunk integrates a free body (``x += v h``,
     then ``v += (0 + F/m) h``). With ``integrate`` the robots cannot reach a wall: their whole
     period runs here and their pose and velocity are written back
@@ -287,6 +340,8 @@ def traction_substeps(
         count: Substeps to run (``≥ 1``).
         integrate: Write back the pose and velocity after the substeps (integrated as a free
             body), not the force.
+        n: Wheels per robot (the arrays' width), a constant where
+            :func:`traction_substeps` knows it.
 
     Returns:
         With ``integrate``, whether every robot's pose and velocity stayed finite (the robots
@@ -300,7 +355,6 @@ def traction_substeps(
     dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
     dq, mh, ih = s[DQ], s[MH], s[IH]
     kinv, ops, wmat = k.kinv, k.ops, k.wmat
-    n = q.shape[1]
     finite = True
     for j in range(rows.shape[0]):
         r = rows[j]
