@@ -272,7 +272,7 @@ class BatchOmniPhysics:
                 *k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
                 self._backup, self.contact_free_fast_path, saturated,
             )  # fmt: skip
-            if status > 0 or (status == 0 and len(world.members)):
+            if status > 0 or (status == 0 and world.occupied):
                 world.follow(walled, self._pos, self._vel)  # the walled robots, and only they
             if status > 0 and not self._walled_period(u, contact, saturated):
                 status = STEP_DIVERGED

@@ -124,10 +124,16 @@ class ArenaWorld:
     @property
     def members(self) -> IntArray:
         """The robots whose chassis are in the space, in pymunk's body order."""
+        self._fresh()
         return self._rows
 
+    @property
+    def occupied(self) -> bool:
+        """Whether any chassis is in the space (without re-indexing)."""
+        return self._count > 0
+
     def follow(self, walled: BoolArray, pos: FloatArray, vel: FloatArray) -> None:
-        """Make the members the robots ``walled``, re-indexing once if that changes them.
+        """Make the members the robots ``walled``, re-indexing once if they (or a release) changed.
 
         The members that are not ``walled`` leave first (with their contact history), then
         the chassis of the new ones join with their state from the arrays, each in robot order.
@@ -139,6 +145,7 @@ class ArenaWorld:
         """
         change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
         if not change.size:
+            self._fresh()  # after a release
             return
         member = self._member[change]
         self._remove(change[member].tolist())
@@ -169,10 +176,12 @@ class ArenaWorld:
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history).
 
-        Robots that are not members (or repeated) are skipped.
+        Robots that are not members (or repeated) are skipped. The index of the space's bodies
+        is made anew when it is next needed (a reset and the next step's :meth:`follow` then
+        re-index once, not twice).
         """
         if self._remove(robots[self._member[robots]].tolist()):
-            self._reindex()
+            self._stale = True
 
     def _remove(self, robots: list[int]) -> bool:
         """Take the chassis of the members ``robots`` out of the space; whether there were any."""
@@ -182,17 +191,20 @@ class ArenaWorld:
             if self._member[r] and body is not None:  # a repeated index is out already
                 self.space.remove(body, *body.shapes)
                 self._member[r] = False
+                self._count -= 1
                 changed = True
         return changed
 
     @property
     def slots(self) -> IntArray:
         """Each member's record in pymunk's body order (the order of :attr:`members`)."""
+        self._fresh()
         return self._slots
 
     @property
     def force_records(self) -> FloatArray:
         """The records :meth:`step` applies: ``(F_x, F_y, τ)`` of the body in each slot."""
+        self._fresh()
         return self._forces
 
     @property
@@ -207,10 +219,12 @@ class ArenaWorld:
         A view of pymunk's own array, made anew when the members change (the array then holds
         each later read of the same bodies in place); its fields start at :attr:`state_offsets`.
         """
+        self._fresh()
         return self._records
 
     def step(self, dt: float) -> None:
         """Apply :attr:`force_records`, step the space by ``dt``, read :attr:`state_records`."""
+        self._fresh()
         pmb.set_space_bodies(self.space, _FORCES, self._forces_in)
         self.space.step(dt)
         out = self._state_out
@@ -235,8 +249,15 @@ class ArenaWorld:
         self._stride, offsets = _state_layout()
         self._offsets = np.array(offsets, dtype=np.int64)
 
+    def _fresh(self) -> None:
+        """Re-index if a :meth:`release` changed the bodies since the last index."""
+        if self._stale:
+            self._reindex()
+
     def _reindex(self) -> None:
         """Map pymunk's body order (which adding and removing change) to robot indices."""
+        self._stale = False
+        self._count = int(np.count_nonzero(self._member))
         ids = self._ids_out
         ids.clear()
         pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
