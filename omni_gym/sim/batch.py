@@ -36,17 +36,22 @@ from omni_gym.sim.constants import (
 )
 from omni_gym.sim.params import PhysicsParams
 from omni_gym.sim.periods import (
+    PLACE_BAD_POSE,
+    PLACE_BAD_SPEEDS,
+    PLACE_BAD_TWIST,
+    PLACE_PROBLEMS,
+    PLACED,
     STEP_BAD_COMMAND,
     STEP_DIVERGED,
-    clear_rows,
     free_periods,
+    place_rows,
     restore_backup,
     slip_rows,
     walled_substep,
 )
 from omni_gym.sim.world import ArenaWorld
 from omni_gym.types import BoolArray, FloatArray, IntArray
-from omni_gym.validation import finite_vector, is_integer
+from omni_gym.validation import is_integer
 
 __all__ = ["BatchOmniPhysics", "check_num_envs"]
 
@@ -209,38 +214,35 @@ class BatchOmniPhysics:
         idx = _check_indices(indices, self.num_envs)
         k, n = len(idx), self.n_wheels
         p = _float_rows(poses, k, 3, "poses")
-        tw = None if twist_body is None else _float_rows(twist_body, k, 3, "twist_body")
-        qs = None if wheel_speeds is None else _float_rows(wheel_speeds, k, n, "wheel_speeds")
+        at_rest = twist_body is None
+        tw = np.zeros((k, 3)) if twist_body is None else _float_rows(twist_body, k, 3, "twist_body")
+        if wheel_speeds is not None:
+            qs = _float_rows(wheel_speeds, k, n, "wheel_speeds")
+        elif at_rest:
+            qs = np.empty((k, n))
+            qs[:] = self._rest_speeds
+        else:  # the rolling speeds, IK @ twist, row by row
+            qs = np.array([self.robot.IK @ np.asarray(row.tolist()) for row in tw]).reshape(k, n)
         lim = float(self._kernel.scalars[FREE_LIMIT])
-        new = []
-        for j, i in enumerate(idx.tolist()):
-            try:
-                x, y, a = finite_vector(p[j], 3, "pose")
-                twist = _AT_REST if tw is None else finite_vector(tw[j], 3, "twist_body")
-                if qs is not None:
-                    q = finite_vector(qs[j], n, "wheel_speeds")
-                elif tw is None:
-                    q = self._rest_speeds
-                else:
-                    q = (self.robot.IK @ np.asarray(twist)).tolist()
-                if abs(x) > lim or abs(y) > lim:
-                    raise ValueError(
-                        f"pose {(x, y)} puts the chassis (bounding radius "
-                        f"{self.params.chassis_bounding_radius_m} m) into a wall; |x| and |y| "
-                        f"must be at most {lim} m"
-                    )
-            except ValueError as exc:
-                raise ValueError(f"env {i}: {exc}") from exc
-            ca, sa = math.cos(a), math.sin(a)
-            vel = (ca * twist[0] - sa * twist[1], sa * twist[0] + ca * twist[1], twist[2])
-            new.append((i, (x, y, a), vel, q))
-        for i, pose, vel, q in new:
-            self._pos[i] = pose
-            self._vel[i] = vel
-            self._q[i] = q
-        clear_rows(
-            idx, self._yi, self._u, self._clipped, self._saturated, self._contact, self._steps
-        )
+        placed = place_rows(
+            idx, p, tw, qs, self._pos, self._vel, self._q, self._yi, self._u, self._clipped,
+            self._saturated, self._contact, self._steps, lim, wheel_speeds is not None,
+        )  # fmt: skip
+        if placed != PLACED:
+            j, problem = divmod(placed, PLACE_PROBLEMS)
+            x, y = p[j, :2].tolist()
+            names = {PLACE_BAD_POSE: "pose", PLACE_BAD_TWIST: "twist_body"}
+            rows = {PLACE_BAD_POSE: p, PLACE_BAD_TWIST: tw, PLACE_BAD_SPEEDS: qs}
+            if problem in rows:
+                name = names.get(problem, "wheel_speeds")
+                what = f"{name} must be finite (no NaN or inf), got {rows[problem][j].tolist()}"
+            else:
+                what = (
+                    f"pose {(x, y)} puts the chassis (bounding radius "
+                    f"{self.params.chassis_bounding_radius_m} m) into a wall; |x| and |y| "
+                    f"must be at most {lim} m"
+                )
+            raise ValueError(f"env {int(idx[j])}: {what}")
         self._world.release(idx)  # no contact history survives a reset
 
     def step(self, wheel_cmd: ArrayLike) -> None:

@@ -11,8 +11,8 @@ batch of robots ``(N, n)`` for
 - :func:`walled_substep`: a substep of the robots near a wall, between two of pymunk's
   (:mod:`omni_gym.sim.world`): the state records of pymunk's last substep copied back and the
   contacts flagged, then the forces of the next, which pymunk integrates with the contacts;
-- :func:`restore_backup`: the state before a period that diverged; :func:`clear_rows`, the
-  motor loops and flags of reset robots;
+- :func:`restore_backup`: the state before a period that diverged; :func:`place_rows`, the
+  state of reset robots, their motor loops and flags cleared;
 - :func:`slip_rows`: every wheel's slip at its contact, for ``info["wheel_slip"]`` (called
   from Python by the physics' read-out and inlined by the envs' post-step kernel).
 
@@ -51,10 +51,16 @@ from omni_gym.sim.traction import WORK_ROWS, traction_substeps
 from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
+    "PLACED",
+    "PLACE_BAD_POSE",
+    "PLACE_BAD_SPEEDS",
+    "PLACE_BAD_TWIST",
+    "PLACE_IN_WALL",
+    "PLACE_PROBLEMS",
     "STEP_BAD_COMMAND",
     "STEP_DIVERGED",
-    "clear_rows",
     "free_periods",
+    "place_rows",
     "restore_backup",
     "slip_rows",
     "walled_substep",
@@ -63,6 +69,12 @@ __all__ = [
 
 #: :func:`free_periods` status: some robot's state diverged (the caller restores the backup).
 STEP_DIVERGED = -1
+#: :func:`place_rows`: every robot placed.
+PLACED = -1
+#: :func:`place_rows`'s problems with a row ``j``, returned as ``PLACE_PROBLEMS * j + problem``:
+#: a non-finite pose, twist or wheel speed, a chassis in a wall.
+PLACE_BAD_POSE, PLACE_BAD_TWIST, PLACE_BAD_SPEEDS, PLACE_IN_WALL = range(4)
+PLACE_PROBLEMS = 4
 #: :func:`free_periods` status ``STEP_BAD_COMMAND - r``: robot ``r``'s command is not finite
 #: (nothing was changed).
 STEP_BAD_COMMAND = -2
@@ -194,35 +206,84 @@ def restore_backup(
 
 
 @jit
-def clear_rows(
+def place_rows(
     rows: IntArray,
+    poses: FloatArray,
+    twists: FloatArray,
+    speeds: FloatArray,
+    pos: FloatArray,
+    vel: FloatArray,
+    q: FloatArray,
     yi: FloatArray,
     u: FloatArray,
     clipped: BoolArray,
     saturated: FloatArray,
     contact: BoolArray,
     steps: IntArray,
-) -> None:
-    """Clear the motor loops, flags and step counts of robots ``rows`` (a reset), in one call.
+    limit: float,
+    check_speeds: bool,
+) -> int:
+    """Place robots ``rows`` (a reset), in one call, if every row is valid.
+
+    First every row is checked, in order, each for a finite pose, a finite twist, finite wheel
+    speeds (if ``check_speeds``) and a chassis clear of the walls (``|x|, |y| ≤ limit``); on
+    the first problem nothing changes. Then each robot ``rows[j]`` gets pose ``poses[j]``, the
+    world velocity of body twist ``twists[j]`` (``R(φ)`` of its heading, ``math.cos`` and
+    ``math.sin``) and wheel speeds ``speeds[j]``; its motor loops, flags and step count are
+    cleared. A repeated robot takes its last row.
 
     Args:
-        rows: The robots.
+        rows: The robots ``(k,)``.
+        poses: ``(k, 3)`` poses ``(x, y, φ)``.
+        twists: ``(k, 3)`` body twists ``(ᴮv_x, ᴮv_y, ω)``.
+        speeds: ``(k, n)`` wheel speeds.
+        pos: Poses ``(N, 3)``, written.
+        vel: World velocities ``(N, 3)``, written.
+        q: Wheel speeds ``(N, n)``, written.
         yi: PI integrator states ``(N, n)``, zeroed.
         u: Clipped commands ``(N, n)``, zeroed.
         clipped: ``(N,)``, cleared.
         saturated: ``(N,)``, zeroed.
         contact: ``(N,)``, cleared.
         steps: Control periods since the reset ``(N,)``, zeroed.
+        limit: The largest ``|x|`` and ``|y|`` of a chassis clear of the walls (m).
+        check_speeds: Whether ``speeds`` are the caller's (checked) or derived (not).
+
+    Returns:
+        :data:`PLACED`, or ``PLACE_PROBLEMS * j + p`` for the first row ``j`` with problem
+        ``p`` (:data:`PLACE_BAD_POSE`, :data:`PLACE_BAD_TWIST`, :data:`PLACE_BAD_SPEEDS`,
+        :data:`PLACE_IN_WALL`).
     """
+    n = q.shape[1]
+    for j in range(rows.shape[0]):
+        for m in range(3):
+            if not math.isfinite(poses[j, m]):
+                return PLACE_PROBLEMS * j + PLACE_BAD_POSE
+        for m in range(3):
+            if not math.isfinite(twists[j, m]):
+                return PLACE_PROBLEMS * j + PLACE_BAD_TWIST
+        if check_speeds:
+            for i in range(n):
+                if not math.isfinite(speeds[j, i]):
+                    return PLACE_PROBLEMS * j + PLACE_BAD_SPEEDS
+        if abs(poses[j, 0]) > limit or abs(poses[j, 1]) > limit:
+            return PLACE_PROBLEMS * j + PLACE_IN_WALL
     for j in range(rows.shape[0]):
         r = rows[j]
-        for i in range(yi.shape[1]):
+        a = poses[j, 2]
+        ca, sa = math.cos(a), math.sin(a)
+        tx, ty = twists[j, 0], twists[j, 1]
+        pos[r, 0], pos[r, 1], pos[r, 2] = poses[j, 0], poses[j, 1], a
+        vel[r, 0], vel[r, 1], vel[r, 2] = ca * tx - sa * ty, sa * tx + ca * ty, twists[j, 2]
+        for i in range(n):
+            q[r, i] = speeds[j, i]
             yi[r, i] = 0.0
             u[r, i] = 0.0
         clipped[r] = False
         saturated[r] = 0.0
         contact[r] = False
         steps[r] = 0
+    return PLACED
 
 
 @jit
