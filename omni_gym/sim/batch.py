@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import pickle
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,7 @@ from omni_gym.sim.constants import (
     kernel_constants,
     traction_constants,
 )
+from omni_gym.sim.dispatch import entry_point
 from omni_gym.sim.params import PhysicsParams
 from omni_gym.sim.periods import (
     PLACE_BAD_POSE,
@@ -178,6 +180,9 @@ class BatchOmniPhysics:
         self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
         # The wheel speeds a reset without twist or wheel speeds gives: IK @ (0, 0, 0).
         self._rest_speeds: list[float] = (self.robot.IK @ np.asarray(_AT_REST)).tolist()
+        # walled_substep's compiled entry, found at the first walled period (its argument
+        # types never change: the same arrays, or arrays made alike).
+        self._walled_substep: Callable[..., bool] | None = None
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -307,10 +312,17 @@ class BatchOmniPhysics:
         dt = float(k.scalars[DT])
         substeps = int(k.scalars[SUBSTEPS])
         pos, vel, q, yi, sat = self._pos, self._vel, self._q, self._yi, saturated
+        call = self._walled_substep
+        if call is None:
+            call = self._walled_substep = entry_point(
+                walled_substep,
+                (*k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
+                 contact, False, True),
+            )  # fmt: skip
         # Each call reads back the substep pymunk just took (none before the first) and drives
         # the next (none after the last).
         for s in range(substeps + 1):
-            if not walled_substep(
+            if not call(
                 *k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
                 contact, s > 0, s < substeps,
             ):  # fmt: skip
@@ -446,6 +458,7 @@ class BatchOmniPhysics:
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
         del state["_constants"], state["_kernel"], state["_wheel_substeps"], state["_rest_speeds"]
+        del state["_walled_substep"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
