@@ -312,23 +312,20 @@ class BatchOmniPhysics:
         dt = float(k.scalars[DT])
         substeps = int(k.scalars[SUBSTEPS])
         pos, vel, q, yi, sat = self._pos, self._vel, self._q, self._yi, saturated
+        args = (
+            *k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat, contact,
+        )  # fmt: skip
         call = self._walled_substep
         if call is None:
-            call = self._walled_substep = entry_point(
-                walled_substep,
-                (*k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
-                 contact, False, True),
-            )  # fmt: skip
+            call = self._walled_substep = entry_point(walled_substep, (*args, False, True))
+        step = world.step
         # Each call reads back the substep pymunk just took (none before the first) and drives
         # the next (none after the last).
         for s in range(substeps + 1):
-            if not call(
-                *k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
-                contact, s > 0, s < substeps,
-            ):  # fmt: skip
+            if not call(*args, s > 0, s < substeps):
                 return False
             if s < substeps:
-                world.step(dt)
+                step(dt)
         return True
 
     def _diverged(self, exc: BaseException | None) -> None:

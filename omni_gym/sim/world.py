@@ -116,7 +116,7 @@ class ArenaWorld:
         self.space = space
         self._params = (params.chassis_radius_m, params.chassis_box_m, mass_kg, moment_kg_m2)
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
-        self._ids = [0] * num_envs  # each chassis's pymunk id (0: none yet), read once
+        self._robot_of_id: dict[int, int] = {}  # each chassis's pymunk id, read once: its robot
         self._member = np.zeros(num_envs, dtype=bool)
         self._make_buffers()
         self._reindex()
@@ -162,7 +162,7 @@ class ArenaWorld:
                 chassis.friction = BUMPER_FRICTION
                 chassis.elasticity = 0.0
                 chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
-                self._ids[r] = body.id
+                self._robot_of_id[body.id] = r
             x, y, a = pos[r].tolist()
             vx, vy, w = vel[r].tolist()
             body.position = (x, y)
@@ -224,7 +224,8 @@ class ArenaWorld:
 
     def step(self, dt: float) -> None:
         """Apply :attr:`force_records`, step the space by ``dt``, read :attr:`state_records`."""
-        self._fresh()
+        if self._stale:  # after a release (written out: a call per substep costs)
+            self._reindex()
         pmb.set_space_bodies(self.space, _FORCES, self._forces_in)
         self.space.step(dt)
         out = self._state_out
@@ -236,7 +237,7 @@ class ArenaWorld:
         out: ArenaWorld = pickle.loads(pickle.dumps(self))
         out.release(np.array([r for r in out.members.tolist() if r != robot], dtype=np.int64))
         out._bodies = [out._bodies[robot]]
-        out._ids = [out._ids[robot]]
+        out._robot_of_id = {body.id: 0 for body in out._bodies if body is not None}
         out._member = out._member[robot : robot + 1].copy()
         out._reindex()
         return out
@@ -261,9 +262,13 @@ class ArenaWorld:
         ids = self._ids_out
         ids.clear()
         pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
-        order = list(memoryview(ids.int_buf()).cast("P"))
-        robot_of_id = {self._ids[r]: r for r in np.flatnonzero(self._member).tolist()}
-        pairs = [(slot, robot_of_id[i]) for slot, i in enumerate(order) if i in robot_of_id]
+        order = memoryview(ids.int_buf()).cast("P").tolist()
+        robot_of_id, member = self._robot_of_id, self._member
+        pairs = [
+            (slot, robot_of_id[i])
+            for slot, i in enumerate(order)
+            if i in robot_of_id and member[robot_of_id[i]]
+        ]
         self._slots = np.array([slot for slot, _ in pairs], dtype=np.int64)
         self._rows = np.array([r for _, r in pairs], dtype=np.int64)
         bodies = len(order)
@@ -288,7 +293,7 @@ class ArenaWorld:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.space = state["space"]
         self._bodies = state["bodies"]
-        self._ids = [0 if body is None else body.id for body in self._bodies]
+        self._robot_of_id = {body.id: r for r, body in enumerate(self._bodies) if body is not None}
         self._member = state["member"]
         self._params = state["params"]
         self._make_buffers()
