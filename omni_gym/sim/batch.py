@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import pickle
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -34,19 +35,25 @@ from omni_gym.sim.constants import (
     kernel_constants,
     traction_constants,
 )
+from omni_gym.sim.dispatch import entry_point
 from omni_gym.sim.params import PhysicsParams
 from omni_gym.sim.periods import (
+    PLACE_BAD_POSE,
+    PLACE_BAD_SPEEDS,
+    PLACE_BAD_TWIST,
+    PLACE_PROBLEMS,
+    PLACED,
     STEP_BAD_COMMAND,
     STEP_DIVERGED,
-    clear_rows,
     free_periods,
+    place_rows,
     restore_backup,
     slip_rows,
     walled_substep,
 )
 from omni_gym.sim.world import ArenaWorld
 from omni_gym.types import BoolArray, FloatArray, IntArray
-from omni_gym.validation import finite_vector, is_integer
+from omni_gym.validation import is_integer
 
 __all__ = ["BatchOmniPhysics", "check_num_envs"]
 
@@ -173,6 +180,9 @@ class BatchOmniPhysics:
         self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
         # The wheel speeds a reset without twist or wheel speeds gives: IK @ (0, 0, 0).
         self._rest_speeds: list[float] = (self.robot.IK @ np.asarray(_AT_REST)).tolist()
+        # walled_substep's compiled entry, found at the first walled period (its argument
+        # types never change: the same arrays, or arrays made alike).
+        self._walled_substep: Callable[..., bool] | None = None
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -209,38 +219,35 @@ class BatchOmniPhysics:
         idx = _check_indices(indices, self.num_envs)
         k, n = len(idx), self.n_wheels
         p = _float_rows(poses, k, 3, "poses")
-        tw = None if twist_body is None else _float_rows(twist_body, k, 3, "twist_body")
-        qs = None if wheel_speeds is None else _float_rows(wheel_speeds, k, n, "wheel_speeds")
+        at_rest = twist_body is None
+        tw = np.zeros((k, 3)) if twist_body is None else _float_rows(twist_body, k, 3, "twist_body")
+        if wheel_speeds is not None:
+            qs = _float_rows(wheel_speeds, k, n, "wheel_speeds")
+        elif at_rest:
+            qs = np.empty((k, n))
+            qs[:] = self._rest_speeds
+        else:  # the rolling speeds, IK @ twist, row by row
+            qs = np.array([self.robot.IK @ np.asarray(row.tolist()) for row in tw]).reshape(k, n)
         lim = float(self._kernel.scalars[FREE_LIMIT])
-        new = []
-        for j, i in enumerate(idx.tolist()):
-            try:
-                x, y, a = finite_vector(p[j], 3, "pose")
-                twist = _AT_REST if tw is None else finite_vector(tw[j], 3, "twist_body")
-                if qs is not None:
-                    q = finite_vector(qs[j], n, "wheel_speeds")
-                elif tw is None:
-                    q = self._rest_speeds
-                else:
-                    q = (self.robot.IK @ np.asarray(twist)).tolist()
-                if abs(x) > lim or abs(y) > lim:
-                    raise ValueError(
-                        f"pose {(x, y)} puts the chassis (bounding radius "
-                        f"{self.params.chassis_bounding_radius_m} m) into a wall; |x| and |y| "
-                        f"must be at most {lim} m"
-                    )
-            except ValueError as exc:
-                raise ValueError(f"env {i}: {exc}") from exc
-            ca, sa = math.cos(a), math.sin(a)
-            vel = (ca * twist[0] - sa * twist[1], sa * twist[0] + ca * twist[1], twist[2])
-            new.append((i, (x, y, a), vel, q))
-        for i, pose, vel, q in new:
-            self._pos[i] = pose
-            self._vel[i] = vel
-            self._q[i] = q
-        clear_rows(
-            idx, self._yi, self._u, self._clipped, self._saturated, self._contact, self._steps
-        )
+        placed = place_rows(
+            idx, p, tw, qs, self._pos, self._vel, self._q, self._yi, self._u, self._clipped,
+            self._saturated, self._contact, self._steps, lim, wheel_speeds is not None,
+        )  # fmt: skip
+        if placed != PLACED:
+            j, problem = divmod(placed, PLACE_PROBLEMS)
+            x, y = p[j, :2].tolist()
+            names = {PLACE_BAD_POSE: "pose", PLACE_BAD_TWIST: "twist_body"}
+            rows = {PLACE_BAD_POSE: p, PLACE_BAD_TWIST: tw, PLACE_BAD_SPEEDS: qs}
+            if problem in rows:
+                name = names.get(problem, "wheel_speeds")
+                what = f"{name} must be finite (no NaN or inf), got {rows[problem][j].tolist()}"
+            else:
+                what = (
+                    f"pose {(x, y)} puts the chassis (bounding radius "
+                    f"{self.params.chassis_bounding_radius_m} m) into a wall; |x| and |y| "
+                    f"must be at most {lim} m"
+                )
+            raise ValueError(f"env {int(idx[j])}: {what}")
         self._world.release(idx)  # no contact history survives a reset
 
     def step(self, wheel_cmd: ArrayLike) -> None:
@@ -272,7 +279,7 @@ class BatchOmniPhysics:
                 *k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
                 self._backup, self.contact_free_fast_path, saturated,
             )  # fmt: skip
-            if status > 0 or (status == 0 and len(world.members)):
+            if status > 0 or (status == 0 and world.occupied):
                 world.follow(walled, self._pos, self._vel)  # the walled robots, and only they
             if status > 0 and not self._walled_period(u, contact, saturated):
                 status = STEP_DIVERGED
@@ -305,16 +312,20 @@ class BatchOmniPhysics:
         dt = float(k.scalars[DT])
         substeps = int(k.scalars[SUBSTEPS])
         pos, vel, q, yi, sat = self._pos, self._vel, self._q, self._yi, saturated
+        args = (
+            *k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat, contact,
+        )  # fmt: skip
+        call = self._walled_substep
+        if call is None:
+            call = self._walled_substep = entry_point(walled_substep, (*args, False, True))
+        step = world.step
         # Each call reads back the substep pymunk just took (none before the first) and drives
         # the next (none after the last).
         for s in range(substeps + 1):
-            if not walled_substep(
-                *k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat,
-                contact, s > 0, s < substeps,
-            ):  # fmt: skip
+            if not call(*args, s > 0, s < substeps):
                 return False
             if s < substeps:
-                world.step(dt)
+                step(dt)
         return True
 
     def _diverged(self, exc: BaseException | None) -> None:
@@ -444,6 +455,7 @@ class BatchOmniPhysics:
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
         del state["_constants"], state["_kernel"], state["_wheel_substeps"], state["_rest_speeds"]
+        del state["_walled_substep"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

@@ -116,7 +116,7 @@ class ArenaWorld:
         self.space = space
         self._params = (params.chassis_radius_m, params.chassis_box_m, mass_kg, moment_kg_m2)
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
-        self._ids = [0] * num_envs  # each chassis's pymunk id (0: none yet), read once
+        self._robot_of_id: dict[int, int] = {}  # each chassis's pymunk id, read once: its robot
         self._member = np.zeros(num_envs, dtype=bool)
         self._make_buffers()
         self._reindex()
@@ -124,10 +124,16 @@ class ArenaWorld:
     @property
     def members(self) -> IntArray:
         """The robots whose chassis are in the space, in pymunk's body order."""
+        self._fresh()
         return self._rows
 
+    @property
+    def occupied(self) -> bool:
+        """Whether any chassis is in the space (without re-indexing)."""
+        return self._count > 0
+
     def follow(self, walled: BoolArray, pos: FloatArray, vel: FloatArray) -> None:
-        """Make the members the robots ``walled``, re-indexing once if that changes them.
+        """Make the members the robots ``walled``, re-indexing once if they (or a release) changed.
 
         The members that are not ``walled`` leave first (with their contact history), then
         the chassis of the new ones join with their state from the arrays, each in robot order.
@@ -139,6 +145,7 @@ class ArenaWorld:
         """
         change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
         if not change.size:
+            self._fresh()  # after a release
             return
         member = self._member[change]
         self._remove(change[member].tolist())
@@ -155,7 +162,7 @@ class ArenaWorld:
                 chassis.friction = BUMPER_FRICTION
                 chassis.elasticity = 0.0
                 chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
-                self._ids[r] = body.id
+                self._robot_of_id[body.id] = r
             x, y, a = pos[r].tolist()
             vx, vy, w = vel[r].tolist()
             body.position = (x, y)
@@ -169,10 +176,12 @@ class ArenaWorld:
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history).
 
-        Robots that are not members (or repeated) are skipped.
+        Robots that are not members (or repeated) are skipped. The index of the space's bodies
+        is made anew when it is next needed (a reset and the next step's :meth:`follow` then
+        re-index once, not twice).
         """
         if self._remove(robots[self._member[robots]].tolist()):
-            self._reindex()
+            self._stale = True
 
     def _remove(self, robots: list[int]) -> bool:
         """Take the chassis of the members ``robots`` out of the space; whether there were any."""
@@ -182,17 +191,20 @@ class ArenaWorld:
             if self._member[r] and body is not None:  # a repeated index is out already
                 self.space.remove(body, *body.shapes)
                 self._member[r] = False
+                self._count -= 1
                 changed = True
         return changed
 
     @property
     def slots(self) -> IntArray:
         """Each member's record in pymunk's body order (the order of :attr:`members`)."""
+        self._fresh()
         return self._slots
 
     @property
     def force_records(self) -> FloatArray:
         """The records :meth:`step` applies: ``(F_x, F_y, τ)`` of the body in each slot."""
+        self._fresh()
         return self._forces
 
     @property
@@ -207,10 +219,13 @@ class ArenaWorld:
         A view of pymunk's own array, made anew when the members change (the array then holds
         each later read of the same bodies in place); its fields start at :attr:`state_offsets`.
         """
+        self._fresh()
         return self._records
 
     def step(self, dt: float) -> None:
         """Apply :attr:`force_records`, step the space by ``dt``, read :attr:`state_records`."""
+        if self._stale:  # after a release (written out: a call per substep costs)
+            self._reindex()
         pmb.set_space_bodies(self.space, _FORCES, self._forces_in)
         self.space.step(dt)
         out = self._state_out
@@ -222,7 +237,7 @@ class ArenaWorld:
         out: ArenaWorld = pickle.loads(pickle.dumps(self))
         out.release(np.array([r for r in out.members.tolist() if r != robot], dtype=np.int64))
         out._bodies = [out._bodies[robot]]
-        out._ids = [out._ids[robot]]
+        out._robot_of_id = {body.id: 0 for body in out._bodies if body is not None}
         out._member = out._member[robot : robot + 1].copy()
         out._reindex()
         return out
@@ -235,14 +250,25 @@ class ArenaWorld:
         self._stride, offsets = _state_layout()
         self._offsets = np.array(offsets, dtype=np.int64)
 
+    def _fresh(self) -> None:
+        """Re-index if a :meth:`release` changed the bodies since the last index."""
+        if self._stale:
+            self._reindex()
+
     def _reindex(self) -> None:
         """Map pymunk's body order (which adding and removing change) to robot indices."""
+        self._stale = False
+        self._count = int(np.count_nonzero(self._member))
         ids = self._ids_out
         ids.clear()
         pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
-        order = list(memoryview(ids.int_buf()).cast("P"))
-        robot_of_id = {self._ids[r]: r for r in np.flatnonzero(self._member).tolist()}
-        pairs = [(slot, robot_of_id[i]) for slot, i in enumerate(order) if i in robot_of_id]
+        order = memoryview(ids.int_buf()).cast("P").tolist()
+        robot_of_id, member = self._robot_of_id, self._member
+        pairs = [
+            (slot, robot_of_id[i])
+            for slot, i in enumerate(order)
+            if i in robot_of_id and member[robot_of_id[i]]
+        ]
         self._slots = np.array([slot for slot, _ in pairs], dtype=np.int64)
         self._rows = np.array([r for _, r in pairs], dtype=np.int64)
         bodies = len(order)
@@ -267,7 +293,7 @@ class ArenaWorld:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.space = state["space"]
         self._bodies = state["bodies"]
-        self._ids = [0 if body is None else body.id for body in self._bodies]
+        self._robot_of_id = {body.id: r for r, body in enumerate(self._bodies) if body is not None}
         self._member = state["member"]
         self._params = state["params"]
         self._make_buffers()
