@@ -18,6 +18,14 @@ The one fused operation is explicit: :func:`fma` (``a·b + c`` rounded once), LL
 :func:`blas_dot2` and :func:`blas_dot3` round a short dot product as numpy's ``np.matmul``
 does through OpenBLAS (which fuses multiply-adds), so a kernel can take over such a product
 without changing its bits (a test compares them with ``np.matmul`` on millions of inputs).
+
+A call of a compiled kernel from Python first types every argument and looks the signature up
+(numba's dispatcher), then unboxes the arguments and runs the machine code. For a kernel of
+twenty arrays called ten times a control period with arguments of the same types every time
+(:meth:`omni_gym.sim.batch.BatchOmniPhysics.step`'s walled substeps), the typing is about two
+thirds of the call. :func:`entry_point` resolves it once. The caller must pass arguments of
+exactly those types to the entry point ever after (the same dtypes, dimensions, layouts and
+flags): it does not check them.
 """
 
 from __future__ import annotations
@@ -25,12 +33,21 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, cast
 
-__all__ = ["JIT_ENABLED", "blas_dot2", "blas_dot3", "drop_stale_caches", "fma", "jit", "jit_inline"]
+__all__ = [
+    "JIT_ENABLED",
+    "blas_dot2",
+    "blas_dot3",
+    "drop_stale_caches",
+    "entry_point",
+    "fma",
+    "jit",
+    "jit_inline",
+]
 
 #: The file beside the package's caches that records the sources they were compiled from.
 SOURCES_STAMP = "numba-sources.sha256"
@@ -197,3 +214,22 @@ def blas_dot3(a0: float, a1: float, a2: float, x0: float, x1: float, x2: float) 
     ``0 + fma(a2, x2, fma(a0, x0, a1·x1))``.
     """
     return 0.0 + fma(a2, x2, fma(a0, x0, a1 * x1))
+
+
+def entry_point(kernel: Callable[..., Any], args: Sequence[Any]) -> Callable[..., Any]:
+    """The compiled entry of ``kernel`` for the types of ``args`` (or ``kernel`` interpreted).
+
+    Args:
+        kernel: A kernel decorated with :data:`omni_gym.compiler.jit`.
+        args: Arguments of the types the entry will be called with.
+
+    Returns:
+        A callable taking such arguments and returning what ``kernel`` returns.
+    """
+    if not JIT_ENABLED:
+        return kernel
+    dispatcher: Any = kernel
+    types = tuple(dispatcher.typeof_pyval(a) for a in args)
+    if types not in dispatcher.overloads:
+        dispatcher.compile(types)
+    return cast(Callable[..., Any], dispatcher.overloads[types].entry_point)

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_gym.compiler import entry_point
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.constants import (
     DT,
@@ -35,7 +36,6 @@ from omni_gym.sim.constants import (
     kernel_constants,
     traction_constants,
 )
-from omni_gym.sim.dispatch import entry_point
 from omni_gym.sim.params import PhysicsParams
 from omni_gym.sim.periods import (
     PLACE_BAD_POSE,
