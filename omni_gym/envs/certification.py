@@ -175,10 +175,7 @@ class SafetyCommands:
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
         ff = np.empty((self.num_envs, 3))
-        ref = self._flat_ref
-        feedforward_rows(
-            self._row_base, self._step_count, ref, self._sensed, ff,
-        )  # fmt: skip
+        feedforward_rows(self._row_base, self._step_count, self._flat_ref, self._sensed, ff)
         return ff
 
     def _command_operands(self, layer: SafetyLayer) -> tuple[FloatArray, FloatArray]:

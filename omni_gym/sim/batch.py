@@ -235,13 +235,16 @@ class BatchOmniPhysics:
         )  # fmt: skip
         if placed != PLACED:
             j, problem = divmod(placed, PLACE_PROBLEMS)
-            x, y = p[j, :2].tolist()
-            names = {PLACE_BAD_POSE: "pose", PLACE_BAD_TWIST: "twist_body"}
-            rows = {PLACE_BAD_POSE: p, PLACE_BAD_TWIST: tw, PLACE_BAD_SPEEDS: qs}
-            if problem in rows:
-                name = names.get(problem, "wheel_speeds")
-                what = f"{name} must be finite (no NaN or inf), got {rows[problem][j].tolist()}"
+            bad = {
+                PLACE_BAD_POSE: ("pose", p),
+                PLACE_BAD_TWIST: ("twist_body", tw),
+                PLACE_BAD_SPEEDS: ("wheel_speeds", qs),
+            }
+            if problem in bad:
+                name, rows = bad[problem]
+                what = f"{name} must be finite (no NaN or inf), got {rows[j].tolist()}"
             else:
+                x, y = p[j, :2].tolist()
                 what = (
                     f"pose {(x, y)} puts the chassis (bounding radius "
                     f"{self.params.chassis_bounding_radius_m} m) into a wall; |x| and |y| "
