@@ -250,13 +250,15 @@ def test_bad_reset_names_the_env_and_changes_nothing() -> None:
     limit = PhysicsParams().arena_half_size_m - PhysicsParams().chassis_radius_m
     with pytest.raises(ValueError, match=r"env 2: .*into\s+a wall"):
         batch.reset([0, 2], [[0.0, 0.0, 0.0], [limit + 0.01, 0.0, 0.0]])
-    with pytest.raises(ValueError, match="env 1"):
+    with pytest.raises(ValueError, match=r"env 1: pose must be finite \(no NaN or inf\)"):
         batch.reset([1], [[0.0, math.nan, 0.0]])
+    with pytest.raises(ValueError, match=r"env 3: twist_body must be finite"):
+        batch.reset([1, 3], np.zeros((2, 3)), twist_body=[[0.0, 0.0, 0.0], [math.inf, 0.0, 0.0]])
     with pytest.raises(ValueError, match="env index 4"):
         batch.reset([4], [[0.0, 0.0, 0.0]])
     with pytest.raises(ValueError, match="shape"):
         batch.reset([0, 1], [[0.0, 0.0, 0.0]])
-    with pytest.raises(ValueError, match="env 0"):
+    with pytest.raises(ValueError, match=r"env 0: wheel_speeds must be finite"):
         batch.reset([0], [[0.0, 0.0, 0.0]], wheel_speeds=[[0.0, math.inf, 0.0]])
     assert snapshot(batch) == before
     with pytest.raises(ValueError, match="num_envs"):
