@@ -158,7 +158,8 @@ class SafetyLayer:
 
         ``(J_lv⁺ (n, 2), J_w⁺ as a vector (n,), position first, q̇_max, strategy code,
         Neumaier sum)``, the operands of
-        :func:`~omni_gym.control.safety_kernels.certify_twists_compiled`, whose result is
+        :func:`~omni_gym.control.safety_kernels.twist_tasks_compiled` and
+        :func:`~omni_gym.control.safety_kernels.certify_compiled`, whose result is
         :meth:`certify_stacks` of :meth:`twist_contributions_batch` bit for bit.
 
         Raises:

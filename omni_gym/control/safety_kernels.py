@@ -20,9 +20,8 @@ strategies of eqs. (2)-(8) had before boxes existed, so the same bits (a test co
 :func:`saturate_compiled` runs a strategy, :func:`report_compiled` adds the safety layer's
 report (the unfiltered sum as Python's ``sum`` adds it, the correction, whether it intervened),
 :func:`certify_box_compiled` does both in one pass (:func:`certify_compiled` in the box
-``±q̇_max``; :func:`certify_finite_compiled` after checking that the input is finite), and
-:func:`twist_tasks_compiled` splits twist commands into the safety layer's four tasks
-(:func:`certify_twists_compiled`: split, check and certificate in one call).
+``±q̇_max``, after checking that the input is finite), and :func:`twist_tasks_compiled` splits
+twist commands into the safety layer's four tasks.
 :mod:`omni_gym.control.saturation` and :class:`omni_gym.control.safety.SafetyLayer` call
 them with a batch of one, the envs (:mod:`omni_gym.envs.command_math`) with every robot. With
 ``OMNI_GYM_JIT=0`` the same source runs interpreted (same bits: numba compiles without
@@ -49,8 +48,6 @@ __all__ = [
     "COMPILED_STRATEGIES",
     "certify_box_compiled",
     "certify_compiled",
-    "certify_finite_compiled",
-    "certify_twists_compiled",
     "quiet_overflow",
     "reference_changes_compiled",
     "report_compiled",
@@ -488,16 +485,28 @@ def certify_compiled(
     correction: FloatArray,
     intervened: BoolArray,
     raw: FloatArray,
-) -> None:
+) -> bool:
     """:func:`certify_box_compiled` of the contributions ``q`` in the box ``±q̇_max`` around 0.
 
     The arguments are :func:`certify_box_compiled`'s (the budget ``c_1`` is ``limit``), in the
-    order the envs have always passed them.
+    order the envs have always passed them. The kernel checks that every contribution is
+    finite first (the envs' kernels compute them, :mod:`omni_gym.envs.command_math`), so that
+    a caller that did not check them itself learns of a bad one.
+
+    Returns:
+        Whether every contribution was finite; if not, nothing was written (the caller names
+        the bad value with the layer's own checks, :meth:`SafetyLayer.certify_stacks`).
     """
+    for b in range(q.shape[0]):
+        for j in range(q.shape[1]):
+            for i in range(q.shape[2]):
+                if not math.isfinite(q[b, j, i]):
+                    return False
     box = symmetric_box(np.full(q.shape[0], limit), q.shape[2])
     certify_box_compiled(
         q, q, box, limit, strategy, neumaier, qdot, scales, raw, correction, intervened
     )
+    return True
 
 
 @jit
@@ -565,84 +574,3 @@ def twist_tasks_compiled(
             out[b, pos + 1, i] = plv[i, 0] * cx + plv[i, 1] * cy
             out[b, head, i] = pw[i] * fw
             out[b, head + 1, i] = pw[i] * cw
-
-
-@jit
-def certify_twists_compiled(
-    command: FloatArray,
-    feedforward: FloatArray,
-    plv: FloatArray,
-    pw: FloatArray,
-    position_first: bool,
-    limit: float,
-    strategy: int,
-    neumaier: bool,
-    q: FloatArray,
-    qdot: FloatArray,
-    scales: FloatArray,
-    correction: FloatArray,
-    intervened: BoolArray,
-    raw: FloatArray,
-) -> bool:
-    """The safety layer's velocity-only certificate of twist commands, in one call.
-
-    :func:`twist_tasks_compiled` of the twists into ``q``, then, if every contribution is
-    finite, :func:`certify_compiled` of them (what :meth:`SafetyLayer.certify_stacks` runs):
-    one dispatch instead of the two kernels and a check in numpy between them, which cost more
-    than their arithmetic for a few robots.
-
-    Args:
-        command: Commanded body twists (B, 3), finite.
-        feedforward: Feed-forward body twists (B, 3).
-        plv: ``J_lv⁺`` (n, 2).
-        pw: ``J_w⁺`` as a vector (n,).
-        position_first: Position tasks first, else heading first.
-        limit: ``q̇_max``.
-        strategy: A :data:`COMPILED_STRATEGIES` code.
-        neumaier: Python ≥ 3.12's compensated ``sum``.
-        q: Out: the four tasks' contributions (B, 4, n).
-        qdot: Out: certified commands (B, n).
-        scales: Out: per-task scales (B, 4).
-        correction: Out: ``‖q̇ − Σ_j q̇_j‖∞`` (B,).
-        intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
-        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
-
-    Returns:
-        Whether every contribution was finite; if not, nothing but ``q`` was written (the
-        caller names the bad value with the layer's own checks).
-    """
-    twist_tasks_compiled(command, feedforward, plv, pw, position_first, q)
-    ok: bool = certify_finite_compiled(
-        q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
-    )
-    return ok
-
-
-@jit
-def certify_finite_compiled(
-    q: FloatArray,
-    limit: float,
-    strategy: int,
-    neumaier: bool,
-    qdot: FloatArray,
-    scales: FloatArray,
-    correction: FloatArray,
-    intervened: BoolArray,
-    raw: FloatArray,
-) -> bool:
-    """:func:`certify_compiled` of contributions ``q`` (B, T, n) if every one is finite.
-
-    The check :meth:`SafetyLayer.certify_stacks` makes in numpy before the kernel, in the
-    kernel. The arguments are :func:`certify_compiled`'s.
-
-    Returns:
-        Whether every contribution was finite; if not, nothing was written (the caller names
-        the bad value with the layer's own checks).
-    """
-    for b in range(q.shape[0]):
-        for j in range(q.shape[1]):
-            for i in range(q.shape[2]):
-                if not math.isfinite(q[b, j, i]):
-                    return False
-    certify_compiled(q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw)
-    return True

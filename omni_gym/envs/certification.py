@@ -30,6 +30,7 @@ from omni_gym.control.saturation import Task
 from omni_gym.control.tracking_math import ControllerOperands
 from omni_gym.envs.command_math import (
     command_operands,
+    current_rows,
     feedforward_rows,
     residual_stack_rows,
     wheel_commands,
@@ -175,8 +176,13 @@ class SafetyCommands:
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
         ff = np.empty((self.num_envs, 3))
-        feedforward_rows(self._row_base, self._step_count, self._flat_ref, self._sensed, ff)
+        feedforward_rows(self._current_rows(), self._flat_ref, self._sensed, ff)
         return ff
+
+    def _current_rows(self) -> IntArray:
+        """Each robot's current row of the flat references (B,)."""
+        rows: IntArray = current_rows(self._row_base, self._step_count)
+        return rows
 
     def _command_operands(self, layer: SafetyLayer) -> tuple[FloatArray, FloatArray]:
         """The kernels' static operands for ``layer`` in this mode (made once per layer).
@@ -209,7 +215,7 @@ class SafetyCommands:
         wheel_ops, ops = self._command_operands(layer)
         q = np.empty((self.num_envs, 5, self._n))
         residual_stack_rows(
-            a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref, self._sensed, q
+            a, wheel_ops, ops, self._current_rows(), self._flat_ref, self._sensed, q
         )
         return q
 

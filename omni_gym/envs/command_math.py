@@ -20,7 +20,7 @@ import numpy as np
 
 from omni_gym.compiler import blas_dot3, jit, jit_inline
 from omni_gym.control.references import REF_RATE, REF_VX, REF_VY
-from omni_gym.control.safety_kernels import certify_finite_compiled, certify_twists_compiled
+from omni_gym.control.safety_kernels import certify_compiled, twist_tasks_compiled
 from omni_gym.control.tracking_math import controller_rows, controller_task_rows
 from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, world_to_body
 from omni_gym.types import FloatArray, IntArray
@@ -46,6 +46,7 @@ __all__ = [
     "SCALAR_OPERANDS",
     "WHEEL_OPERANDS",
     "command_operands",
+    "current_rows",
     "feedforward_rows",
     "residual_stack_rows",
     "twist_wheel_commands",
@@ -79,21 +80,25 @@ def twist_wheel_commands(
 
 
 @jit_inline
-def feedforward_rows(
-    row_base: IntArray,
-    steps: IntArray,
-    ref: FloatArray,
-    sensed: FloatArray,
-    out: FloatArray,
-) -> None:
+def current_rows(row_base: IntArray, steps: IntArray) -> IntArray:
+    """Each robot's current row of the flat references: ``row_base[b] + steps[b]`` (B,)."""
+    rows = np.empty(row_base.shape[0], dtype=np.int64)
+    for b in range(row_base.shape[0]):
+        rows[b] = row_base[b] + steps[b]
+    return rows
+
+
+@jit_inline
+def feedforward_rows(rows: IntArray, ref: FloatArray, sensed: FloatArray, out: FloatArray) -> None:
     """Every robot's feed-forward twist, robot ``b``'s into ``out[b]``.
 
-    Its reference velocity at the current point (row ``row_base[b] + steps[b]`` of the flat
-    references) in the body frame of its sensed heading (:func:`world_to_body` with ``cos φ``,
-    ``sin φ`` of ``sensed``), and the reference heading rate there.
+    Its reference velocity at its current point (row ``rows[b]`` of the flat references
+    ``ref``, :func:`current_rows`) in the body frame of its sensed heading
+    (:func:`world_to_body` with ``cos φ``, ``sin φ`` of ``sensed``), and the reference heading
+    rate there.
     """
     for b in range(out.shape[0]):
-        k = row_base[b] + steps[b]
+        k = rows[b]
         fx, fy = world_to_body(sensed[S_COS, b], sensed[S_SIN, b], ref[k, REF_VX], ref[k, REF_VY])
         out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref[k, REF_RATE]
 
@@ -153,8 +158,7 @@ def residual_stack_rows(
     action: FloatArray,
     wheel_ops: FloatArray,
     ops: FloatArray,
-    row_base: IntArray,
-    steps: IntArray,
+    rows: IntArray,
     ref: FloatArray,
     sensed: FloatArray,
     out: FloatArray,
@@ -173,16 +177,12 @@ def residual_stack_rows(
             controller's ``J_lv⁺``, ``J_w⁺``).
         ops: :func:`command_operands`' scalar operands (the residual's scale, the controller's
             gains and priority).
-        row_base: Row of each robot's first reference point in the flat references (B,).
-        steps: Each robot's step count (B,).
+        rows: Each robot's current row of the flat references (B,), :func:`current_rows`.
         ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         sensed: The last sensed rows (the pose and its ``cos φ``, ``sin φ`` are read).
         out: Out: the stacks (B, 5, n).
     """
     b, n = action.shape[0], wheel_ops.shape[0]
-    rows = np.empty(b, dtype=np.int64)
-    for j in range(b):
-        rows[j] = row_base[j] + steps[j]
     k_r = np.empty((2, 2))
     k_r[0, 0], k_r[0, 1] = ops[K_R_XX], ops[K_R_XY]
     k_r[1, 0], k_r[1, 1] = ops[K_R_YX], ops[K_R_YY]
@@ -225,12 +225,12 @@ def wheel_commands(
 ) -> bool:
     """The safe or residual env's wheel commands behind a velocity-only layer, for ``B`` robots.
 
-    ``OmniTrackSafe-v0``'s: each robot's commanded twist ``a ⊙ scale`` and feed-forward twist
-    (:func:`feedforward_rows`), then the layer's twist split and certificate
-    (:func:`~omni_gym.control.safety_kernels.certify_twists_compiled`), with the layer's
-    ``J_lv⁺``, ``J_w⁺`` and priority in the operands. ``OmniTrackResidual-v0``'s: the stacks
-    of :func:`residual_stack_rows`, then the layer's velocity-only certificate of them
-    (:func:`~omni_gym.control.safety_kernels.certify_finite_compiled`). One call either way.
+    ``OmniTrackSafe-v0``'s stacks: each robot's commanded twist ``a ⊙ scale`` and feed-forward
+    twist (:func:`feedforward_rows`) split by the layer
+    (:func:`~omni_gym.control.safety_kernels.twist_tasks_compiled`, with the layer's ``J_lv⁺``,
+    ``J_w⁺`` and priority in the operands). ``OmniTrackResidual-v0``'s: the stacks of
+    :func:`residual_stack_rows`. Then, either way, the layer's velocity-only certificate of
+    them (:func:`~omni_gym.control.safety_kernels.certify_compiled`). One call.
 
     Args:
         residual: The residual env's commands (else the safe env's).
@@ -251,25 +251,24 @@ def wheel_commands(
         Whether every contribution was finite (if not, nothing was written; the caller names
         the bad value with the layer's own checks of the stacks).
     """
-    limit, strategy, neumaier = float(ops[K_LIMIT]), int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0
     b, n = action.shape[0], wheel_ops.shape[0]
-    raw = np.empty((b, n))  # the intermediates live here: arguments cost more to pass
+    rows = current_rows(row_base, steps)
     if residual:
         q = np.empty((b, 5, n))
-        residual_stack_rows(action, wheel_ops, ops, row_base, steps, ref, sensed, q)
-        return bool(
-            certify_finite_compiled(
-                q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
-            )
-        )
-    feedforward, command, q = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 4, n))
-    for j in range(b):
-        for i in range(3):
-            command[j, i] = action[j, i] * ops[K_SCALE_X + i]
-    feedforward_rows(row_base, steps, ref, sensed, feedforward)
-    ok: bool = certify_twists_compiled(
-        command, feedforward, wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW],
-        ops[K_POSITION_FIRST] != 0.0, limit, strategy, neumaier, q, qdot, scales, correction,
-        intervened, raw,
+        residual_stack_rows(action, wheel_ops, ops, rows, ref, sensed, q)
+    else:
+        feedforward, command, q = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 4, n))
+        for j in range(b):
+            for i in range(3):
+                command[j, i] = action[j, i] * ops[K_SCALE_X + i]
+        feedforward_rows(rows, ref, sensed, feedforward)
+        twist_tasks_compiled(
+            command, feedforward, wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW],
+            ops[K_POSITION_FIRST] != 0.0, q,
+        )  # fmt: skip
+    raw = np.empty((b, n))  # the intermediates live here: arguments cost more to pass
+    ok: bool = certify_compiled(
+        q, float(ops[K_LIMIT]), int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0, qdot, scales,
+        correction, intervened, raw,
     )  # fmt: skip
     return ok

@@ -523,7 +523,7 @@ def test_compiled_certificate_equals_the_single_safety_layer(strategy: str, prio
     limit = robot.wheel_speed_limit_rad_s
     neumaier = sys.version_info >= (3, 12)
     raw = np.empty((rows, 3))
-    certify_compiled(q, limit, code, neumaier, qdot, scales, correction, intervened, raw)
+    assert certify_compiled(q, limit, code, neumaier, qdot, scales, correction, intervened, raw)
     for b in range(rows):
         # The interpreted reference: Python-float task rows, the row kernels, Python's sum.
         tasks = layer.twist_contributions(cmd[b], ff[b])
