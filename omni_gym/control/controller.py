@@ -228,8 +228,7 @@ class TrackingController:
         x, y, phi = _check_pose(pose)
         return controller_terms(
             np.array([[x, y, phi]]),
-            np.array([math.cos(phi)]),
-            np.array([math.sin(phi)]),
+            (np.array([math.cos(phi)]), np.array([math.sin(phi)])),
             np.zeros(1, dtype=np.intp),
             reference_rows(
                 np.asarray(ref.position, dtype=np.float64).reshape(1, 2),

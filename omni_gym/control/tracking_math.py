@@ -128,8 +128,7 @@ def controller_operands(robot: OmniRobot, gains: Gains, position_first: bool) ->
 
 def controller_terms(
     pose: FloatArray,
-    cos: FloatArray,
-    sin: FloatArray,
+    cos_sin: tuple[FloatArray, FloatArray],
     rows: IntArray,
     ref: FloatArray,
     operands: ControllerOperands,
@@ -138,8 +137,7 @@ def controller_terms(
 
     Args:
         pose: Measured poses ``(x, y, φ)`` (B, 3).
-        cos: ``cos φ`` (B,).
-        sin: ``sin φ`` (B,).
+        cos_sin: ``cos φ`` and ``sin φ`` (B,) each.
         rows: Each robot's row in the references (B,).
         ref: References (R, REF_COLUMNS) (:mod:`~omni_gym.control.references`).
         operands: :func:`controller_operands` of the robot and the gains.
@@ -149,7 +147,7 @@ def controller_terms(
         np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2)),
         np.empty((b, 2, n)), np.empty((b, 2, n)),
     )  # fmt: skip
-    controller_rows(pose, cos, sin, rows, ref, operands, *terms)
+    controller_rows(pose, *cos_sin, rows, ref, operands, *terms)
     return terms
 
 
@@ -191,7 +189,7 @@ def controller_contributions(
         cos_sin = np.array([math.cos(p) for p in phi]), np.array([math.sin(p) for p in phi])
     ref = reference_rows(ref_position, ref_velocity, ref_heading, ref_rate)
     operands = controller_operands(robot, gains, position_first)
-    terms = controller_terms(pose, *cos_sin, np.arange(b), ref, operands)
+    terms = controller_terms(pose, cos_sin, np.arange(b), ref, operands)
     out = np.empty((b, 4, robot.n_wheels))
     controller_task_rows(terms.q_pos, terms.q_head, position_first, out)
     return out

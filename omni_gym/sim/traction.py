@@ -121,6 +121,12 @@ WORK_ROWS = 10
 #: catalog's three- and four-wheel robots); any other count runs the same code with a variable.
 UNROLLED_WHEEL_COUNTS = (3, 4)
 
+#: The operands of a call of :func:`traction_substeps`, as :func:`_substeps_of` takes them.
+SubstepArgs = tuple[
+    KernelConstants, IntArray, IntArray, FloatArray, FloatArray, FloatArray, FloatArray,
+    FloatArray, IntArray, FloatArray, IntArray, FloatArray, FloatArray, FloatArray, int, bool,
+]  # fmt: skip
+
 
 @jit_inline
 def _dot(a: FloatArray, i: int, b: FloatArray, j: int, n: int) -> float:
@@ -250,47 +256,21 @@ def traction_substeps(
     of a free period's time), and as the arrays' width otherwise. The same source runs in
     every case, on the same operations in the same order: the bits do not depend on which.
 
-    Args and returns: as :func:`_substeps_of`'s, without ``n``.
+    Args and returns: as :func:`_substeps_of`'s, which takes them as one tuple and ``n``.
     """
+    args = (
+        k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count, integrate
+    )  # fmt: skip
     n = q.shape[1]
     if n == UNROLLED_WHEEL_COUNTS[0]:
-        finite = _substeps_of(
-            k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count,
-            integrate, UNROLLED_WHEEL_COUNTS[0],
-        )  # fmt: skip
-    elif n == UNROLLED_WHEEL_COUNTS[1]:
-        finite = _substeps_of(
-            k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count,
-            integrate, UNROLLED_WHEEL_COUNTS[1],
-        )  # fmt: skip
-    else:
-        finite = _substeps_of(
-            k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count,
-            integrate, n,
-        )  # fmt: skip
-    return bool(finite)  # the helper's result, typed for mypy
+        return bool(_substeps_of(args, UNROLLED_WHEEL_COUNTS[0]))
+    if n == UNROLLED_WHEEL_COUNTS[1]:
+        return bool(_substeps_of(args, UNROLLED_WHEEL_COUNTS[1]))
+    return bool(_substeps_of(args, n))
 
 
 @jit_inline
-def _substeps_of(
-    k: KernelConstants,
-    rows: IntArray,
-    slots: IntArray,
-    pos: FloatArray,
-    vel: FloatArray,
-    q: FloatArray,
-    yi: FloatArray,
-    u: FloatArray,
-    st: IntArray,
-    lam: FloatArray,
-    sat: IntArray,
-    work: FloatArray,
-    saturated: FloatArray,
-    forces: FloatArray,
-    count: int,
-    integrate: bool,
-    n: int,
-) -> bool:
+def _substeps_of(args: SubstepArgs, n: int) -> bool:
     """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
 
     Between substeps the chassis is integrated as pymunk integrates a free body (``x += v h``,
@@ -320,6 +300,10 @@ def _substeps_of(
     same float: a sum of ones is exact).
 
     Args:
+        args: ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces,
+            count, integrate)``, one tuple so that the three calls of :func:`traction_substeps`
+            pass them in one line each:
+
         k: The robots' kernel constants.
         rows: The robots.
         slots: Their force records (read only without ``integrate``).
@@ -348,6 +332,9 @@ def _substeps_of(
         after the first that did not are left unchanged); without, whether every force is
         finite.
     """
+    k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count, integrate = (
+        args
+    )
     s = k.scalars
     wc = k.wheels
     dtj, ib = s[DTJ], s[IB]

@@ -132,7 +132,7 @@ def test_compiled_products_equal_numpys_stacked_matmul(robot_name: str) -> None:
         c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         ops = controller_operands(robot, gains, True)
         ref = reference_rows(ref_pos, ref_vel, np.zeros(b), np.zeros(b))
-        t = controller_terms(pose, c, s, np.arange(b), ref, ops)
+        t = controller_terms(pose, (c, s), np.arange(b), ref, ops)
         rot_t = np.stack([np.stack([c, s], 1), np.stack([-s, c], 1)], 1)
         world = np.empty((2, b, 2, 1))
         world[0, :, :, 0] = ref_vel
