@@ -17,6 +17,9 @@ _T = TypeVar("_T")
 class Delegated(Generic[_T]):
     """A read-only attribute: the attribute of the same name of ``getattr(obj, via)``.
 
+    Assigning it raises ``AttributeError`` (a data descriptor, so an instance attribute of the
+    same name cannot hide the other object's value either).
+
     Args:
         via: The name of the attribute that holds the other object.
         doc: The attribute's docstring.
@@ -29,6 +32,10 @@ class Delegated(Generic[_T]):
         ...     power_kw = Delegated[float]("engine", "The engine's power (kW).")
         >>> Car().power_kw
         90.0
+        >>> Car().power_kw = 1.0
+        Traceback (most recent call last):
+        ...
+        AttributeError: power_kw is read-only: it is engine.power_kw, set where that is made
     """
 
     def __init__(self, via: str, doc: str, convert: Callable[[Any], _T] | None = None) -> None:
@@ -49,3 +56,8 @@ class Delegated(Generic[_T]):
             return self
         value = getattr(getattr(obj, self._via), self._name)
         return value if self._convert is None else self._convert(value)
+
+    def __set__(self, obj: object, value: object) -> None:
+        raise AttributeError(
+            f"{self._name} is read-only: it is {self._via}.{self._name}, set where that is made"
+        )
