@@ -55,23 +55,32 @@ def episode_configs(cfg: EnvConfig, opts: dict[str, Any]) -> tuple[EnvConfig, En
         opts: The reset options (see :data:`RESET_OPTIONS`).
 
     Returns:
-        The config of the episode's reference (``trajectory`` and ``trajectory_kwargs``
-        replaced) and the one of its start (the offset ranges replaced).
+        The config of the episode's reference and the one of its start (the offset ranges
+        replaced). The reference's ``trajectory_kwargs`` update the configured ones while the
+        trajectory stays the configured one (``{"trajectory_kwargs": {"radius_m": 0.5}}``
+        changes only the radius); another ``trajectory`` starts from its own defaults.
 
     Raises:
         ValueError: On an unknown option (naming the valid ones) or an invalid value.
     """
     check_keys(opts, RESET_OPTIONS, "reset option")
     if "trajectory" in opts or "trajectory_kwargs" in opts:
-        cfg_t = cfg.replace(
-            trajectory=opts.get("trajectory", cfg.trajectory),
-            trajectory_kwargs=opts.get("trajectory_kwargs", {}),
-        )
+        name = opts.get("trajectory", cfg.trajectory)
+        given = opts.get("trajectory_kwargs", {})
+        if not isinstance(given, Mapping):
+            raise ValueError(f"trajectory_kwargs must be a mapping, got {given!r}")
+        kwargs = {**cfg.trajectory_kwargs, **given} if name == cfg.trajectory else given
+        cfg_t = cfg.replace(trajectory=name, trajectory_kwargs=kwargs)
     else:
         cfg_t = cfg
     offsets = ("initial_position_offset_m", "initial_heading_offset_rad")
     cfg_p = cfg.replace(**{k: opts[k] for k in offsets if k in opts})
     return cfg_t, cfg_p
+
+
+#: Largest ``|φ|`` of a given start pose (rad): float64 resolves 1e-10 rad there, enough for
+#: any step's rotation; at 1e17 rad a step's rotation is lost entirely.
+MAX_START_HEADING_RAD = 1e6
 
 
 def given_start_pose(value: Any, inner_m: float) -> Pose:
@@ -82,12 +91,18 @@ def given_start_pose(value: Any, inner_m: float) -> Pose:
         inner_m: Largest ``|x|`` and ``|y|`` of the chassis centre inside the arena (m).
 
     Raises:
-        ValueError: If it is not three finite numbers or puts the chassis into a wall.
+        ValueError: If it is not three finite numbers, has a heading beyond
+            :data:`MAX_START_HEADING_RAD`, or puts the chassis into a wall.
     """
     p = np.asarray(value, dtype=np.float64) if _is_numeric(value) else None
     if p is None or p.shape != (3,) or not np.all(np.isfinite(p)):
         raise ValueError(f"initial_pose must be three finite numbers, got {value!r}")
     pose = (float(p[0]), float(p[1]), float(p[2]))
+    if abs(pose[2]) > MAX_START_HEADING_RAD:
+        raise ValueError(
+            f"initial_pose heading must lie in ±{MAX_START_HEADING_RAD:g} rad (a float heading "
+            f"that large cannot resolve a step's rotation), got {pose[2]!r}"
+        )
     if abs(pose[0]) > inner_m or abs(pose[1]) > inner_m:
         raise ValueError(
             f"initial pose {pose} lies outside the arena (|x|, |y| <= {inner_m:.3f} m)"

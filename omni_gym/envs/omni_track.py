@@ -126,10 +126,10 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     Default weights ``(1.0, 0.5, 1.0, 0.05)``; staying on the reference earns up to 1.5 a step,
     which termination forfeits. Only the ``clip`` term is unbounded below (on ``OmniTrack-v0``,
-    full-scale actions cost up to about 5 a step; random actions about 4): a policy that clips
-    that hard could gain by terminating early, one that stops clipping cannot. Behind the safety
-    layer (``OmniTrackSafe-v0``, ``OmniTrackResidual-v0``) the ``clip`` term is always 0. The
-    leaderboard ranks by the metrics, not by the return.
+    full-scale actions cost 5.3 to 6.6 a step, uniformly random ones about 2.7 on average): a
+    policy that clips that hard could gain by terminating early, one that stops clipping cannot.
+    Behind the safety layer (``OmniTrackSafe-v0``, ``OmniTrackResidual-v0``) the ``clip`` term
+    is always 0. The leaderboard ranks by the metrics, not by the return.
 
     ## Starting State
 
@@ -231,9 +231,11 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
         Args:
             seed: Seeds the env's ``np_random`` (initial offset, sensor noise, random curves).
-            options: For this episode only: ``trajectory`` (a name) and ``trajectory_kwargs``,
-                ``initial_pose`` ``(x, y, φ)``, or the ranges ``initial_position_offset_m`` and
-                ``initial_heading_offset_rad``. Unknown keys raise ``ValueError``.
+            options: For this episode only: ``trajectory`` (a name) and ``trajectory_kwargs``
+                (which update the configured kwargs of the configured trajectory; another
+                trajectory starts from its defaults), ``initial_pose`` ``(x, y, φ)``, or the
+                ranges ``initial_position_offset_m`` and ``initial_heading_offset_rad``.
+                Unknown keys raise ``ValueError``.
         """
         core = self.core
         plan = core.plan(reset_options(options))

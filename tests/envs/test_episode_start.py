@@ -36,8 +36,19 @@ def test_no_start_that_fits_is_a_clear_error() -> None:
         draw_start_pose(np.random.default_rng(0), (1.0, 0.0), 0.0, cfg, INNER)
 
 
-@pytest.mark.parametrize("bad", [(0.0, 1.0), (0.0, float("nan"), 0.0), "abc", None, (3.0, 0, 0)])
-def test_given_start_pose_is_validated(bad) -> None:
-    with pytest.raises(ValueError, match=r"initial_pose|outside the arena"):
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [
+        ((0.0, 1.0), "initial_pose must be three finite numbers"),
+        ((0.0, float("nan"), 0.0), "initial_pose must be three finite numbers"),
+        ("abc", "initial_pose must be three finite numbers"),
+        (None, "initial_pose must be three finite numbers"),
+        ((3.0, 0, 0), "lies outside the arena"),
+        ((0.5, 0.5, 1e17), r"initial_pose heading must lie in ±1e\+06 rad"),
+    ],
+)
+def test_given_start_pose_is_validated(bad, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
         given_start_pose(bad, INNER)
     assert given_start_pose((0.5, -0.5, 3.0), INNER) == (0.5, -0.5, 3.0)
+    assert given_start_pose((0.5, -0.5, -1e6), INNER) == (0.5, -0.5, -1e6)

@@ -269,6 +269,21 @@ def test_reset_options_pick_trajectory_and_offset() -> None:
     assert env.observation_space == obs_space
 
 
+def test_reset_trajectory_kwargs_update_the_configured_trajectorys_kwargs() -> None:
+    """The configured trajectory keeps its configured kwargs unless an option names them."""
+    env = gym.make("OmniTrack-v0", trajectory_kwargs={"radius_m": 0.5}).unwrapped
+    env.reset(seed=0, options={"trajectory_kwargs": {"angular_speed_rad_s": 0.3}})
+    assert (env.trajectory.radius_m, env.trajectory.angular_speed_rad_s) == (0.5, 0.3)
+    env.reset(seed=0, options={"trajectory": "circle"})
+    assert (env.trajectory.radius_m, env.trajectory.angular_speed_rad_s) == (0.5, 0.15)
+    env.reset(seed=0, options={"trajectory": "figure_eight"})
+    assert env.trajectory.amplitude_m == 1.0  # another trajectory: its own defaults
+    env.reset(seed=0)
+    assert env.trajectory.radius_m == 0.5
+    with pytest.raises(ValueError, match="trajectory_kwargs must be a mapping, got 3"):
+        env.reset(options={"trajectory_kwargs": 3})
+
+
 def test_stepping_past_the_end_asks_for_a_reset() -> None:
     env = gym.make("OmniTrack-v0", episode_steps=3).unwrapped
     with pytest.raises(RuntimeError, match="reset"):
