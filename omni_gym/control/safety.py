@@ -129,6 +129,10 @@ class SafetyLayer:
         strategy: Saturation strategy (``paper`` by default; ``clip`` is the unsafe baseline
             that keeps the bound but not the priorities).
 
+    Raises:
+        ValueError: If ``robot`` is not an :class:`OmniRobot`, or on an unknown strategy or
+            priority.
+
     Example:
         >>> layer = SafetyLayer(OmniRobot.paper(), "position", "paper")
         >>> q, report = layer.certify([1.5, 0.0, 6.0])
@@ -139,6 +143,11 @@ class SafetyLayer:
     def __init__(
         self, robot: OmniRobot, priority: Priority = "position", strategy: Strategy = "paper"
     ) -> None:
+        if not isinstance(robot, OmniRobot):
+            raise ValueError(
+                f"robot must be an OmniRobot (e.g. OmniRobot.paper(), or an env's model_robot), "
+                f"got {type(robot).__name__}"
+            )
         if strategy not in STRATEGIES:
             raise ValueError(
                 f"unknown strategy {strategy!r}; valid strategies: {', '.join(STRATEGIES)}"
@@ -371,13 +380,16 @@ class SafetyLayer:
             ``(qdot (B, n), scales (B, T), raw (B, n), correction (B,), intervened (B,))``.
 
         Raises:
-            ValueError: For ``sns`` (it certifies row by row, :meth:`certify`), or on
+            ValueError: For ``sns`` (it certifies row by row, :meth:`certify`), on ``q`` that
+                is not a non-empty (B, T, n) array of real numbers, or on
                 contributions, or changes from the current speeds, that are not finite (naming
                 the flat task row ``b·T + t``); nothing changes.
         """
         if self.strategy == "sns":
             raise ValueError("certify_stacks is for the scaling strategies; sns certifies per row")
-        q = np.ascontiguousarray(q, dtype=np.float64)
+        q = np.ascontiguousarray(float_array(q, "q"))
+        if q.ndim != 3 or 0 in q.shape:
+            raise ValueError(f"q must be non-empty stacks (B, T, n), got shape {q.shape}")
         if box is None or full is None or not full.any():
             return self._certify_stacks(q, box, moving)
         if full.all():

@@ -58,6 +58,7 @@ from omni_gym.control.tasks import (
     float_array,
 )
 from omni_gym.types import FloatArray
+from omni_gym.validation import check_positive, is_real_number
 
 __all__ = [
     "SNS_LIMIT_RTOL",
@@ -306,23 +307,17 @@ def _check_strategy(strategy: str) -> None:
 
 
 def _check_qdot_max(qdot_max: float) -> float:
-    try:
-        limit = float(qdot_max)
-    except (TypeError, ValueError):
-        raise ValueError(f"qdot_max must be a finite positive number, got {qdot_max!r}") from None
-    if not (math.isfinite(limit) and limit > 0.0):
-        raise ValueError(f"qdot_max must be a finite positive number, got {limit}")
-    return limit
+    check_positive(qdot_max=qdot_max)  # a real number: not a string, not a bool
+    return float(qdot_max)
 
 
 def _check_c1(c1: float | None, limit: float) -> float:
     """Budget ``c_1`` of eq. (6): ``0 ≤ c_1 ≤ q̇_max``."""
     if c1 is None:
         return limit
-    try:
-        budget = float(c1)
-    except (TypeError, ValueError):
-        raise ValueError(f"c1 must be a finite number, got {c1!r}") from None
+    if not is_real_number(c1):
+        raise ValueError(f"c1 must be a finite number, got {c1!r}")
+    budget = float(c1)
     if not (math.isfinite(budget) and 0.0 <= budget <= limit):
         raise ValueError(
             f"c1 must satisfy 0 <= c1 <= qdot_max (eq. 6), got c1={budget} with qdot_max={limit}"

@@ -170,11 +170,20 @@ class BatchSaturationResult(_StrategyOutput):
 
 
 def float_array(value: ArrayLike | float | None, what: str) -> FloatArray:
-    """``value`` as a float64 array, or ``ValueError`` naming ``what``."""
-    try:
+    """``value`` as a float64 array, or ``ValueError`` naming ``what``.
+
+    Real numbers only: booleans, strings, complex numbers and objects are refused, not
+    converted (``"8.7"`` or ``True`` is a caller's mistake, not a number).
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind == "f":
         return np.asarray(value, dtype=np.float64)
+    try:
+        raw = np.asarray(value)
     except (TypeError, ValueError):
         raise ValueError(f"{what} must be a rectangular array of numbers") from None
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"{what} must be an array of real numbers, got dtype {raw.dtype}")
+    return raw.astype(np.float64, copy=False)
 
 
 def _all_finite(arr: FloatArray) -> bool:

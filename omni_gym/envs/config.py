@@ -42,6 +42,16 @@ MAX_EPISODE_STEPS = 1_000_000
 #: Accepted range of the controller's model scales (``model_wheel_radius_scale`` and
 #: ``model_wheel_distance_scale``).
 MODEL_SCALE_RANGE = (0.5, 2.0)
+#: Largest action scale accepted (m/s or rad/s): far beyond any wheeled robot, and small enough
+#: that a full-scale action's wheel commands and the safety layer's sums of them stay finite.
+MAX_ACTION_SCALE = 1e6
+#: The action scales, bounded by :data:`MAX_ACTION_SCALE`.
+ACTION_SCALES = (
+    "max_linear_speed_m_s",
+    "max_angular_speed_rad_s",
+    "residual_linear_speed_m_s",
+    "residual_angular_speed_rad_s",
+)
 
 
 def _finite(name: str, value: Any, *, positive: bool = False, non_negative: bool = False) -> float:
@@ -113,7 +123,8 @@ class EnvConfig:
         model_wheel_distance_scale: Wheel distance the controller assumes / the true one.
         wheel_speed_limit_rad_s: Actuator saturation ``q̇_max`` (rad/s); ``None`` (default) is the
             robot's own (8.7 for ``paper3``, Section V).
-        max_linear_speed_m_s: Action scale: ``a = ±1`` commands this body speed per axis.
+        max_linear_speed_m_s: Action scale: ``a = ±1`` commands this body speed per axis (each
+            action scale is at most :data:`MAX_ACTION_SCALE`).
         max_angular_speed_rad_s: Action scale of the rotation rate.
         residual_linear_speed_m_s: Action scale of the residual env's linear part.
         residual_angular_speed_rad_s: Action scale of the residual env's rotation.
@@ -179,13 +190,16 @@ class EnvConfig:
             "k_phi",
             "model_wheel_radius_scale",
             "model_wheel_distance_scale",
-            "max_linear_speed_m_s",
-            "max_angular_speed_rad_s",
-            "residual_linear_speed_m_s",
-            "residual_angular_speed_rad_s",
+            *ACTION_SCALES,
             "max_position_error_m",
         ):
             object.__setattr__(self, name, _finite(name, getattr(self, name), positive=True))
+        for name in ACTION_SCALES:
+            if getattr(self, name) > MAX_ACTION_SCALE:
+                raise ValueError(
+                    f"{name} must be at most {MAX_ACTION_SCALE:g} (an action scale, m/s or "
+                    f"rad/s), got {getattr(self, name)!r}"
+                )
         if self.wheel_speed_limit_rad_s is not None:
             limit = _finite("wheel_speed_limit_rad_s", self.wheel_speed_limit_rad_s, positive=True)
             object.__setattr__(self, "wheel_speed_limit_rad_s", limit)

@@ -122,8 +122,12 @@ def test_bad_commands_raise() -> None:
         layer.certify([np.nan, 0.0, 0.0])
     with pytest.raises(ValueError, match="shape"):
         layer.certify([0.0, 0.0])
+    with pytest.raises(ValueError, match="commands must be an array of real numbers, got dtype"):
+        layer.certify_batch([["1", "0", "0"]], np.zeros((1, 3)))
     with pytest.raises(ValueError, match="unknown strategy"):
         SafetyLayer(ROBOT, strategy="magic")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"robot must be an OmniRobot .* got str"):
+        SafetyLayer("paper3")  # type: ignore[arg-type]
 
 
 def test_wrapper_makes_the_plain_env_safe() -> None:
@@ -311,3 +315,9 @@ def test_certify_stacks_refuses_sns_and_names_a_bad_row() -> None:
     q[1, 2, 0] = np.inf
     with pytest.raises(ValueError, match=r"qdots\[6\] has an infinite value"):
         SafetyLayer(ROBOT, "position", "paper").certify_stacks(q)
+    with pytest.raises(
+        ValueError, match=r"q must be non-empty stacks \(B, T, n\), got shape \(4, 3\)"
+    ):
+        SafetyLayer(ROBOT, "position", "paper").certify_stacks(np.zeros((4, 3)))
+    with pytest.raises(ValueError, match=r"q must be an array of real numbers, got dtype bool"):
+        SafetyLayer(ROBOT, "position", "paper").certify_stacks(np.zeros((1, 4, 3), dtype=bool))

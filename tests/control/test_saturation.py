@@ -434,6 +434,15 @@ GOOD = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
         ({"qdots": [[1.0, math.nan, 0.0]]}, r"qdots\[0\] has NaN"),
         ({"qdots": [[1.0, 0.0, 0.0], [math.inf, 0, 0]]}, r"qdots\[1\] has an infinite value"),
         ({"qdots": [[1.0, 2.0], [3.0]]}, r"qdots must be a rectangular array"),
+        (
+            {"qdots": [[True, False, True]]},
+            r"qdots must be an array of real numbers, got dtype bool",
+        ),
+        ({"qdots": [["1", "2", "3"]]}, r"qdots must be an array of real numbers, got dtype <U1"),
+        ({"qdots": [[1j, 0.0, 0.0]]}, r"qdots must be an array of real numbers, got dtype complex"),
+        ({"qdot_max": "8.7"}, r"qdot_max must be a finite positive number, got '8.7'"),
+        ({"qdot_max": True}, r"qdot_max must be a finite positive number, got True"),
+        ({"c1": "0.5"}, r"c1 must be a finite number, got '0.5'"),
         ({"strategy": "sns"}, r"'sns' needs the task Jacobians.*saturate\(\) with Task"),
     ],
 )

@@ -37,6 +37,8 @@ def test_defaults_are_valid_and_round_trip() -> None:
         ({"trajectory": ["circle"]}, "unknown trajectory"),
         ({"model_wheel_radius_scale": 1e300}, r"model_wheel_radius_scale must lie in \[0.5, 2.0\]"),
         ({"model_wheel_distance_scale": 0.1}, "model_wheel_distance_scale must lie in"),
+        ({"max_linear_speed_m_s": 1e308}, r"max_linear_speed_m_s must be at most 1e\+06"),
+        ({"residual_angular_speed_rad_s": 2e6}, "residual_angular_speed_rad_s must be at most"),
         ({"robot": "mecanum"}, "unknown robot 'mecanum'; valid robots: paper3, omni4, mecanum4"),
         ({"robot": 4}, "robot must be a name or a mapping"),
         ({"robot": {"wheels": []}}, "robot 'wheels' must be a non-empty list"),

@@ -587,7 +587,21 @@ def test_a_replaced_layer_with_another_priority_acts_like_that_priority() -> Non
 
 
 def test_overflowing_contributions_raise_the_layers_error() -> None:
-    envs = make_batched("OmniTrackSafe-v0", 2, strategy="paper", max_linear_speed_m_s=1e308)
+    """A gain so large that the controller's tasks overflow: the compiled certificate refuses
+    them and the layer's own check names the row (action scales are bounded by the config)."""
+    envs = make_batched("OmniTrackResidual-v0", 2, strategy="paper", k_r=1e308)
     envs.reset(seed=0)
-    with pytest.raises(ValueError, match="qdots"):
+    with pytest.raises(ValueError, match=r"qdots\[1\] has an infinite value"):
         envs.step(np.ones((2, 3), dtype=np.float32))
+
+
+def test_the_compiled_certificate_refuses_a_non_finite_contribution_and_writes_nothing() -> None:
+    q = np.ones((2, 4, 3))
+    q[1, 3, 2] = np.nan
+    qdot, scales, raw = np.full((2, 3), 7.0), np.full((2, 4), 7.0), np.full((2, 3), 7.0)
+    correction, intervened = np.full(2, 7.0), np.zeros(2, dtype=bool)
+    ok = certify_compiled(q, 8.7, COMPILED_STRATEGIES["paper"], False, qdot, scales, correction,
+                          intervened, raw)  # fmt: skip
+    assert ok is False
+    assert (qdot == 7.0).all() and (scales == 7.0).all() and (raw == 7.0).all()
+    assert (correction == 7.0).all() and not intervened.any()
