@@ -373,6 +373,10 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     def restore(self, snapshot: dict[str, Any]) -> None:
         """Return to a state from :meth:`snapshot`; the continuation is bit-identical.
 
+        Call it on the unwrapped env. A fresh env from ``gym.make`` needs one ``reset()``
+        through its wrappers first: gymnasium's ``OrderEnforcing`` wrapper refuses a ``step``
+        before the first ``reset``, and a restore does not pass through it.
+
         Raises:
             ValueError: If the snapshot comes from an env with another configuration, mode or
                 safety layer (e.g. taken before a :class:`~omni_gym.envs.wrappers.SafetyWrapper` was
