@@ -239,6 +239,24 @@ class TrackingCore(SafetyCommands):
         return tuple(self._trajectories)
 
     # -------------------------------------------------------------------- episodes
+    def install_safety_layer(self, layer: SafetyLayer) -> None:
+        """Certify every later command by ``layer``; a direct core becomes a safe one.
+
+        Raises:
+            ValueError: If ``layer`` is not a :class:`SafetyLayer` (``None`` included: a layer
+                is replaced, never removed) or its robot has another number of wheels.
+        """
+        if not isinstance(layer, SafetyLayer):
+            raise ValueError(f"the safety layer must be a SafetyLayer, got {type(layer).__name__}")
+        if layer.robot.n_wheels != self._n:
+            raise ValueError(
+                f"the safety layer's robot has {layer.robot.n_wheels} wheels, the env's has "
+                f"{self._n}"
+            )
+        self.safety_layer = layer
+        if self.mode == "direct":
+            self.mode = "safe"
+
     def plan(self, opts: dict[str, Any]) -> ResetPlan:
         """The reset plan of ``reset`` options (validated; the default one for none)."""
         if not opts:

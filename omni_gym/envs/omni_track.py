@@ -200,12 +200,14 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     # ------------------------------------------------------------------ configuration hooks
     def install_safety_layer(self, layer: SafetyLayer) -> None:
-        """Certify every later action by ``layer`` (see :class:`.wrappers.SafetyWrapper`)."""
-        if layer.robot.n_wheels != self.core.true_robot.n_wheels:
-            raise ValueError("the safety layer's robot has a different number of wheels")
-        self.core.safety_layer = layer
-        if self.mode == "direct":
-            self.mode = self.core.mode = "safe"
+        """Certify every later action by ``layer`` (see :class:`.wrappers.SafetyWrapper`).
+
+        Raises:
+            ValueError: As :meth:`TrackingCore.install_safety_layer
+                <omni_gym.envs.core.TrackingCore.install_safety_layer>`.
+        """
+        self.core.install_safety_layer(layer)
+        self.mode = self.core.mode
 
     @property
     def safety_layer(self) -> SafetyLayer | None:

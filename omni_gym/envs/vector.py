@@ -189,8 +189,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         return self.core.safety_layer
 
     @safety_layer.setter
-    def safety_layer(self, layer: SafetyLayer | None) -> None:
-        self.core.safety_layer = layer
+    def safety_layer(self, layer: SafetyLayer) -> None:
+        self.core.install_safety_layer(layer)  # checks it; a direct batch becomes safe
+        self.mode = self.core.mode
 
     @property
     def np_randoms(self) -> tuple[np.random.Generator, ...]:
@@ -353,6 +354,12 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             self._renderer.close()
             self._renderer = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """The pickled state: everything but the renderer (a window or a surface)."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
     def scene(self, index: int = 0) -> dict[str, Any]:
         """What a renderer draws for sub-env ``index`` (the single env's ``scene()`` keys)."""
         i = int(index)
@@ -384,8 +391,13 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         """Set an attribute: ``np_random`` per sub-env (a sequence), any other for the batch.
 
         Raises:
-            ValueError: If a shared attribute gets different values per sub-env.
+            AttributeError: On a name the env does not have, or a read-only one (``dt``,
+                ``config``, the robots, ...).
+            ValueError: If a shared attribute gets different values per sub-env, or on a bad
+                ``safety_layer`` (:meth:`.core.TrackingCore.install_safety_layer`).
         """
+        if not hasattr(self, name):
+            raise AttributeError(f"{type(self).__name__} has no attribute {name!r} to set")
         if name == "np_random":
             gens = list(values) if isinstance(values, list | tuple) else [values] * self.num_envs
             if len(gens) != self.num_envs or not all(
@@ -448,9 +460,14 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         """
         n = self.num_envs
         try:
-            a = np.array(actions, dtype=np.float64, order="C")
+            raw = actions if isinstance(actions, np.ndarray) else np.asarray(actions)
         except (TypeError, ValueError):
             raise ValueError(self._shape_problem(actions)) from None
+        if raw.dtype.kind not in "iuf":  # bool, complex, strings, objects: not real numbers
+            if isinstance(actions, Sequence):  # rows of the user's: name the first bad one
+                raise ValueError(self._shape_problem(actions))
+            raise ValueError(f"actions must be real numbers, got dtype {raw.dtype}")
+        a = np.array(raw, dtype=np.float64, order="C")
         if a.shape != (n, 3):
             raise ValueError(
                 f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {a.shape}"
@@ -464,16 +481,18 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         return a, clipped
 
     def _shape_problem(self, actions: Any) -> str:
-        """Which sub-env's action is malformed in a ragged batch."""
+        """Which sub-env's action is malformed in a ragged batch or one of other values."""
         n = self.num_envs
         if isinstance(actions, Sequence) and len(actions) == n:
             for i, row in enumerate(actions):
                 try:
-                    shape = np.shape(np.asarray(row, dtype=np.float64))
+                    values = np.asarray(row)
                 except (TypeError, ValueError):
+                    values = np.asarray(None)
+                if values.dtype.kind not in "iuf":
                     return f"action of env {i} is not an array of numbers: {row!r}"
-                if shape != (3,):
-                    return f"action of env {i} must have shape (3,), got {shape}"
+                if values.shape != (3,):
+                    return f"action of env {i} must have shape (3,), got {values.shape}"
         count = len(actions) if isinstance(actions, Sequence) else "?"
         return f"actions must be ({n}, 3) numbers, one (v_x, v_y, omega) per env; got {count} rows"
 
@@ -499,7 +518,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         nothing else holds): then it is zeroed and handed out in place.
         """
         if mask is None:
-            info[key] = np.asarray(value)
+            info[key] = value if fresh else np.array(value)  # the caller owns what it gets
             info["_" + key] = self._all_true.copy()
             return
         arr = value if fresh else np.array(value)

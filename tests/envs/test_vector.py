@@ -605,3 +605,83 @@ def test_the_compiled_certificate_refuses_a_non_finite_contribution_and_writes_n
     assert ok is False
     assert (qdot == 7.0).all() and (scales == 7.0).all() and (raw == 7.0).all()
     assert (correction == 7.0).all() and not intervened.any()
+
+
+def test_set_attr_refuses_unknown_and_read_only_names_and_a_bad_layer() -> None:
+    envs = make_batched("OmniTrackSafe-v0", 2, **SHORT)
+    layer = envs.safety_layer
+    with pytest.raises(
+        AttributeError, match="OmniTrackSafeVectorEnv has no attribute 'no_such' to set"
+    ):
+        envs.set_attr("no_such", 1)
+    with pytest.raises(AttributeError, match="dt is read-only"):
+        envs.set_attr("dt", 0.5)
+    with pytest.raises(ValueError, match="the safety layer must be a SafetyLayer, got NoneType"):
+        envs.set_attr("safety_layer", None)
+    four = SafetyLayer(gym.make("OmniTrack-v0", robot="omni4").unwrapped.model_robot)
+    with pytest.raises(ValueError, match="the safety layer's robot has 4 wheels, the env's has 3"):
+        envs.set_attr("safety_layer", four)
+    assert envs.safety_layer is layer and envs.dt == 0.05
+
+
+def test_a_layer_set_on_the_plain_batch_makes_it_safe_like_the_single_env() -> None:
+    envs = make_batched("OmniTrack-v0", 2, **SHORT)
+    single = gym.make("OmniTrack-v0", **SHORT).unwrapped
+    layer = SafetyLayer(envs.model_robot, "position", "paper")
+    envs.set_attr("safety_layer", layer)
+    single.install_safety_layer(layer)
+    envs.reset(seed=3)
+    single.reset(seed=3)
+    a = np.full((2, 3), 0.9, dtype=np.float32)
+    _, _, _, _, info = envs.step(a)
+    _, _, _, _, want = single.step(a[0])
+    assert envs.mode == single.mode == "safe"
+    assert np.abs(info["wheel_cmd"]).max() <= envs.model_robot.wheel_speed_limit_rad_s
+    assert info["wheel_cmd"][0].tobytes() == want["wheel_cmd"].tobytes()
+    assert info["safety"]["scales"][0].tobytes() == want["safety"]["scales"].tobytes()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_the_caller_owns_the_info_arrays(env_id: str) -> None:
+    """Editing a step's info in place changes neither the env's state nor its later steps."""
+    kwargs: dict[str, Any] = {**SHORT, "wheel_accel_limit_rad_s2": "auto"}
+    if env_id == "OmniTrack-v0":
+        kwargs.pop("wheel_accel_limit_rad_s2")
+    edited, clean = make_batched(env_id, 2, **kwargs), make_batched(env_id, 2, **kwargs)
+    edited.reset(seed=5)
+    clean.reset(seed=5)
+    for a in actions_for(2, 6, seed=1):
+        got, want = edited.step(a), clean.step(a)
+        for x, y in zip(got[:4], want[:4], strict=True):
+            assert np.asarray(x).tobytes() == np.asarray(y).tobytes()
+        for value in got[4].values():
+            if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+                value[...] = 1e9
+    assert edited.scene(0)["wheel_cmd"].tobytes() == clean.scene(0)["wheel_cmd"].tobytes()
+
+
+@pytest.mark.parametrize("dtype", [bool, complex, "U3", object])
+def test_actions_that_are_not_real_numbers_are_refused(dtype: Any) -> None:
+    envs = make_batched("OmniTrack-v0", 2)
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match="actions must be real numbers, got dtype"):
+        envs.step(np.ones((2, 3)).astype(dtype))
+
+
+def test_a_batch_that_rendered_pickles_and_continues_bit_for_bit() -> None:
+    import pickle
+
+    pytest.importorskip("pygame")
+    envs = gym.make_vec(
+        "OmniTrack-v0", num_envs=2, vectorization_mode="vector_entry_point",
+        render_mode="rgb_array", **SHORT,
+    )  # fmt: skip
+    envs.reset(seed=2)
+    frames = envs.render()
+    assert frames is not None and frames[0].ndim == 3
+    twin = pickle.loads(pickle.dumps(envs))
+    for a in actions_for(2, 5, seed=3):
+        for x, y in zip(twin.step(a)[:4], envs.step(a)[:4], strict=True):
+            assert np.asarray(x).tobytes() == np.asarray(y).tobytes()
+    envs.close()
+    twin.close()
