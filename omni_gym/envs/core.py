@@ -268,14 +268,21 @@ class TrackingCore(SafetyCommands):
             poses[j] = pose
             self._bias[i] = bias
         self.physics.reset(idx, poses)
-        self._step_count[idx] = 0
-        self._prev_action[idx] = 0.0
-        self._has_cmd = self._has_cmd.copy()
-        self._has_cmd[idx] = False
+        steps, prev = self._step_count, self._prev_action
+        has_cmd = self._has_cmd = self._has_cmd.copy()
+        for i in idx.tolist():  # an autoreset's one or two robots: cheaper than three masks
+            steps[i] = 0
+            prev[i] = 0.0
+            has_cmd[i] = False
 
     def restart(self, idx: IntArray, rngs: dict[int, np.random.Generator]) -> None:
-        """New default episodes for robots ``idx`` (an autoreset; measured by :meth:`sense`)."""
-        self.start_episodes(idx, self.draw_episodes(idx, self.default_plan, rngs))
+        """New default episodes for robots ``idx`` (an autoreset; measured by :meth:`sense`).
+
+        The default plan's draws are not rewound on an error, as :meth:`draw_episodes`'s are
+        for a reset: the step of an autoreset has moved the physics already.
+        """
+        plan = self.default_plan
+        self.start_episodes(idx, [plan.draw(rngs[i]) for i in idx.tolist()])
 
     def observe_started(self, idx: IntArray, rngs: Sequence[np.random.Generator]) -> ObsBatch:
         """Sense robots ``idx`` just placed: their errors, measurement and observations.

@@ -82,14 +82,21 @@ def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArra
 
 
 def _check_indices(indices: ArrayLike, num_envs: int) -> IntArray:
+    """``indices`` as a C-contiguous int64 ``(k,)`` array in ``[0, num_envs)``, or ``ValueError``.
+
+    An int64 vector is used as it is (the callers only read it).
+    """
     idx = np.asarray(indices)
     # The dtype's kind first: issubdtype costs more than the rest of a reset of one robot.
     if idx.size and idx.dtype.kind not in "iu" and not np.issubdtype(idx.dtype, np.integer):
         raise ValueError(f"indices must be integers, got dtype {idx.dtype}")
-    idx = idx.astype(np.int64).reshape(-1)
-    out = (idx < 0) | (idx >= num_envs)
-    if np.count_nonzero(out):
-        raise ValueError(f"env index {int(idx[np.argmax(out)])} is out of range [0, {num_envs})")
+    if idx.dtype != np.int64 or idx.ndim != 1 or not idx.flags.c_contiguous:
+        idx = np.ascontiguousarray(idx, dtype=np.int64).reshape(-1)
+    # Python's min and max of the few indices of an autoreset cost less than numpy's masks.
+    rows = idx.tolist()
+    if rows and (min(rows) < 0 or max(rows) >= num_envs):
+        bad = next(i for i in rows if not 0 <= i < num_envs)
+        raise ValueError(f"env index {bad} is out of range [0, {num_envs})")
     return idx
 
 
@@ -180,9 +187,12 @@ class BatchOmniPhysics:
         self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
         # The wheel speeds a reset without twist or wheel speeds gives: IK @ (0, 0, 0).
         self._rest_speeds: list[float] = (self.robot.IK @ np.asarray(_AT_REST)).tolist()
-        # walled_substep's compiled entry, found at the first walled period (its argument
-        # types never change: the same arrays, or arrays made alike).
+        # The largest |x| and |y| of a chassis clear of the walls, a reset's check.
+        self._free_limit = float(self._kernel.scalars[FREE_LIMIT])
+        # walled_substep's and place_rows' compiled entries, found at their first call (their
+        # argument types never change: the same arrays, or arrays made alike).
         self._walled_substep: Callable[..., bool] | None = None
+        self._place_rows: Callable[..., int] | None = None
 
     # --- public API ---------------------------------------------------------------------------
 
@@ -228,11 +238,15 @@ class BatchOmniPhysics:
             qs[:] = self._rest_speeds
         else:  # the rolling speeds, IK @ twist, row by row
             qs = np.array([self.robot.IK @ np.asarray(row.tolist()) for row in tw]).reshape(k, n)
-        lim = float(self._kernel.scalars[FREE_LIMIT])
-        placed = place_rows(
+        lim = self._free_limit
+        args = (
             idx, p, tw, qs, self._pos, self._vel, self._q, self._yi, self._u, self._clipped,
             self._saturated, self._contact, self._steps, lim, wheel_speeds is not None,
         )  # fmt: skip
+        place = self._place_rows
+        if place is None:  # every operand is a C-contiguous array of a fixed dtype and rank
+            place = self._place_rows = entry_point(place_rows, args)
+        placed = place(*args)
         if placed != PLACED:
             j, problem = divmod(placed, PLACE_PROBLEMS)
             bad = {
@@ -458,7 +472,7 @@ class BatchOmniPhysics:
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
         del state["_constants"], state["_kernel"], state["_wheel_substeps"], state["_rest_speeds"]
-        del state["_walled_substep"]
+        del state["_walled_substep"], state["_place_rows"], state["_free_limit"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

@@ -118,6 +118,7 @@ class ArenaWorld:
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
         self._robot_of_id: dict[int, int] = {}  # each chassis's pymunk id, read once: its robot
         self._member = np.zeros(num_envs, dtype=bool)
+        self._count = 0  # of members
         self._make_buffers()
         self._reindex()
 
@@ -180,7 +181,7 @@ class ArenaWorld:
         is made anew when it is next needed (a reset and the next step's :meth:`follow` then
         re-index once, not twice).
         """
-        if self._remove(robots[self._member[robots]].tolist()):
+        if self._count and self._remove(robots.tolist()):  # (no members: nothing to take out)
             self._stale = True
 
     def _remove(self, robots: list[int]) -> bool:
