@@ -335,15 +335,7 @@ class BatchOmniPhysics:
         call = self._walled_substep
         if call is None:
             call = self._walled_substep = entry_point(walled_substep, (*args, False, True))
-        step = world.step
-        # Each call reads back the substep pymunk just took (none before the first) and drives
-        # the next (none after the last).
-        for s in range(substeps + 1):
-            if not call(*args, s > 0, s < substeps):
-                return False
-            if s < substeps:
-                step(dt)
-        return True
+        return world.run_period(dt, substeps, call, args)
 
     def _diverged(self, exc: BaseException | None) -> None:
         """Restore the state from before the period and raise (a diverging simulation)."""

@@ -313,9 +313,9 @@ def walled_substep(
     """One substep of the robots ``rows`` near a wall: pymunk's last read back, the next driven.
 
     The walled period is ``S`` substeps through pymunk (:mod:`omni_gym.sim.world`), each one
-    :meth:`~omni_gym.sim.world.ArenaWorld.step` between two calls of this kernel: the first call
-    of a period only drives (``read=False``), the last only reads (``drive=False``), so a
-    substep costs one compiled call, not one to read and one to drive.
+    step of :meth:`~omni_gym.sim.world.ArenaWorld.run_period` between two calls of this kernel:
+    the first call of a period only drives (``read=False``), the last only reads
+    (``drive=False``), so a substep costs one compiled call, not one to read and one to drive.
 
     Reading (``read``): copy pymunk's state records into the arrays and flag the chassis within
     the contact tolerance of a wall. Driving (``drive``): steps 1-8 and the force of step 9 of

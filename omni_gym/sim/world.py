@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import pickle
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -95,7 +96,7 @@ class ArenaWorld:
     """The shared pymunk space of ``N`` robots in one walled square arena.
 
     The arrays of the batch physics hold the authoritative state; a robot's chassis joins the
-    space when it may reach a wall, takes part in every :meth:`step` while it is a member (the
+    space when it may reach a wall, takes part in every :meth:`run_period` while it is a member (the
     space's state and the arrays' then stay equal, bit for bit), and leaves it when it is free
     again (both :meth:`follow`) or is reset (:meth:`release`).
 
@@ -204,7 +205,7 @@ class ArenaWorld:
 
     @property
     def force_records(self) -> FloatArray:
-        """The records :meth:`step` applies: ``(F_x, F_y, τ)`` of the body in each slot."""
+        """The records :meth:`run_period` applies: ``(F_x, F_y, τ)`` of the body in each slot."""
         self._fresh()
         return self._forces
 
@@ -215,7 +216,7 @@ class ArenaWorld:
 
     @property
     def state_records(self) -> FloatArray:
-        """The state records :meth:`step` reads: one per body, in the order of :attr:`slots`.
+        """The state records :meth:`run_period` reads: one per body, in the order of :attr:`slots`.
 
         A view of pymunk's own array, made anew when the members change (the array then holds
         each later read of the same bodies in place); its fields start at :attr:`state_offsets`.
@@ -223,15 +224,35 @@ class ArenaWorld:
         self._fresh()
         return self._records
 
-    def step(self, dt: float) -> None:
-        """Apply :attr:`force_records`, step the space by ``dt``, read :attr:`state_records`."""
-        if self._stale:  # after a release (written out: a call per substep costs)
-            self._reindex()
-        pmb.set_space_bodies(self.space, _FORCES, self._forces_in)
-        self.space.step(dt)
-        out = self._state_out
-        out.clear()  # keeps pymunk's array, already as long as the records need (_reindex)
-        pmb.get_space_bodies(self.space, _STATE, out)
+    def run_period(
+        self, dt: float, substeps: int, substep: Callable[..., bool], args: tuple[Any, ...]
+    ) -> bool:
+        """``substeps`` steps of the space by ``dt``, each between two calls of ``substep``.
+
+        ``substep(*args, read, drive)`` first only drives (``read=False``): it writes
+        :attr:`force_records` (``args`` hold the current members' records). Each step applies
+        them, steps the space and reads :attr:`state_records`; the next call reads them back
+        and drives the next step, the last only reads (``drive=False``). The loop is written
+        out here, with pymunk's functions looked up once: a call or an attribute per substep
+        costs.
+
+        Returns:
+            ``False`` as soon as a call of ``substep`` returns it (a non-finite force), else
+            ``True``.
+        """
+        if not substep(*args, False, True):
+            return False
+        space, forces, out = self.space, self._forces_in, self._state_out
+        set_bodies, get_bodies, space_step = pmb.set_space_bodies, pmb.get_space_bodies, space.step
+        drive, last = (*args, True, True), (*args, True, False)
+        for s in range(substeps, 0, -1):
+            set_bodies(space, _FORCES, forces)
+            space_step(dt)
+            out.clear()  # keeps pymunk's array, already as long as the records need (_reindex)
+            get_bodies(space, _STATE, out)
+            if not substep(*(drive if s > 1 else last)):
+                return False
+        return True
 
     def extract(self, robot: int) -> ArenaWorld:
         """A world of one robot: a copy of robot ``robot``'s chassis with its contact history."""
