@@ -282,19 +282,20 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         skip = resetting if n_reset else None
         cmd, safety = core.wheel_command(a, skip)
         prev = core.advance(cmd, a, skip)
+        reset_rows: list[int] = []  # an autoreset's few rows, indexed one by one below
         if n_reset:
             idx = np.flatnonzero(resetting).astype(np.int64)
-            core.restart(idx, {i: self._rng(i) for i in idx.tolist()})
+            reset_rows = idx.tolist()
+            core.restart(idx, {i: self._rng(i) for i in reset_rows})
             self._renderer_reset(idx)
         rngs = self.np_randoms if core.sensor_noise else ()
         out = core.sense(cmd, a, prev, rngs, active if n_reset else None)
         reward, terminated = out.reward, out.terminated
         steps = core.step_count  # a copy
         truncated = (steps >= self.config.episode_steps) & ~terminated
-        if n_reset:
-            reward[resetting] = 0.0
-            terminated &= active
-            truncated &= active
+        for i in reset_rows:
+            reward[i] = 0.0
+            terminated[i] = truncated[i] = False
         obs = out.obs
         self._obs = obs.copy()
         self._autoreset = terminated | truncated
@@ -306,7 +307,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         self._put(info, "e_heading", out.e_heading, mask_all)
         if n_reset < self.num_envs:
             mask = active if n_reset else None
-            rows_out = idx if n_reset else None
+            rows_out = reset_rows if n_reset else None
             cost = np.where(out.clipped | out.wall_contact, 1.0, 0.0)
             # fresh: made for this step and held by nothing else, so zeroed in place; the
             # commands, measured wheel speeds and clip flags are also the core's (copied).
@@ -326,7 +327,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                 terms = dict(zip(REWARD_TERMS, out.terms, strict=True))
             else:  # one copy of the four rows, zeroed at once
                 block = np.array(out.terms)
-                block[:, rows_out] = 0.0
+                for i in rows_out:
+                    block[:, i] = 0.0
                 terms = dict(zip(REWARD_TERMS, block, strict=True))
             self._put_dict(info, "reward_terms", terms, mask, None, rows_out is not None)
             if safety is not None:
@@ -488,23 +490,26 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         key: str,
         value: Any,
         mask: BoolArray | None,
-        rows_out: IntArray | None = None,
+        rows_out: list[int] | None = None,
         fresh: bool = False,
     ) -> None:
         """Add a batched value and its ``_key`` mask; masked-out rows are zero (or None).
 
-        ``rows_out`` are the masked-out rows, ``np.flatnonzero(~mask)``, which the caller finds
-        once for all the keys of a step; ``None``: ``value`` is already zero there. Behind a
-        mask the value is copied first, unless it is ``fresh`` (an array of this step that
-        nothing else holds): then it is zeroed and handed out in place.
+        ``rows_out`` are the masked-out rows, ``np.flatnonzero(~mask)`` as a list, which the
+        caller finds once for all the keys of a step (an autoreset's few rows, each zeroed by
+        an index, cheaper than an index array); ``None``: ``value`` is already zero there.
+        Behind a mask the value is copied first, unless it is ``fresh`` (an array of this step
+        that nothing else holds): then it is zeroed and handed out in place.
         """
         if mask is None:
             info[key] = np.asarray(value)
             info["_" + key] = self._all_true.copy()
             return
         arr = value if fresh else np.array(value)
-        if rows_out is not None and rows_out.size:
-            arr[rows_out] = None if arr.dtype == object else 0
+        if rows_out:
+            fill = None if arr.dtype == object else 0
+            for i in rows_out:
+                arr[i] = fill
         info[key] = arr
         info["_" + key] = mask.copy()
 
@@ -514,7 +519,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         key: str,
         values: dict[str, Any],
         mask: BoolArray | None,
-        rows_out: IntArray | None,
+        rows_out: list[int] | None,
         fresh: bool = False,
     ) -> None:
         sub: dict[str, Any] = {}

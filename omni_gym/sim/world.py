@@ -116,8 +116,10 @@ class ArenaWorld:
         add_arena_walls(space, params.arena_half_size_m)
         self.space = space
         self._params = (params.chassis_radius_m, params.chassis_box_m, mass_kg, moment_kg_m2)
+        # The chassis of each member (None for the others), and of none, out of the space.
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
-        self._robot_of_id: dict[int, int] = {}  # each chassis's pymunk id, read once: its robot
+        self._spare: list[pymunk.Body] = []
+        self._robot_of_id: dict[int, int] = {}  # each member's pymunk body id: its robot
         self._member = np.zeros(num_envs, dtype=bool)
         self._count = 0  # of members
         self._make_buffers()
@@ -145,26 +147,16 @@ class ArenaWorld:
             pos: Poses ``(N, 3)``.
             vel: World velocities ``(N, 3)``.
         """
-        change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
-        if not change.size:
+        if walled.tobytes() == self._member.tobytes():  # costs less than an array comparison
             self._fresh()  # after a release
             return
+        change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
         member = self._member[change]
         self._remove(change[member].tolist())
-        radius, box, mass, moment = self._params
         for r in change[~member].tolist():
-            body = self._bodies[r]
-            if body is None:
-                body = self._bodies[r] = pymunk.Body(mass, moment)
-                chassis: pymunk.Shape
-                if box is None:
-                    chassis = pymunk.Circle(body, radius)
-                else:
-                    chassis = pymunk.Poly.create_box(body, (2.0 * box[0], 2.0 * box[1]))
-                chassis.friction = BUMPER_FRICTION
-                chassis.elasticity = 0.0
-                chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
-                self._robot_of_id[body.id] = r
+            body = self._spare.pop() if self._spare else self._new_body()
+            self._bodies[r] = body
+            self._robot_of_id[body.id] = r
             x, y, a = pos[r].tolist()
             vx, vy, w = vel[r].tolist()
             body.position = (x, y)
@@ -174,6 +166,20 @@ class ArenaWorld:
             self.space.add(body, *body.shapes)
             self._member[r] = True
         self._reindex()
+
+    def _new_body(self) -> pymunk.Body:
+        """A chassis, out of the space: a body and its bumper shape."""
+        radius, box, mass, moment = self._params
+        body = pymunk.Body(mass, moment)
+        chassis: pymunk.Shape
+        if box is None:
+            chassis = pymunk.Circle(body, radius)
+        else:
+            chassis = pymunk.Poly.create_box(body, (2.0 * box[0], 2.0 * box[1]))
+        chassis.friction = BUMPER_FRICTION
+        chassis.elasticity = 0.0
+        chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
+        return body
 
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history).
@@ -186,12 +192,21 @@ class ArenaWorld:
             self._stale = True
 
     def _remove(self, robots: list[int]) -> bool:
-        """Take the chassis of the members ``robots`` out of the space; whether there were any."""
+        """Take the chassis of the members ``robots`` out of the space; whether there were any.
+
+        Each chassis becomes a spare, for the next robot that joins: out of the space, a body
+        keeps nothing that the join does not set (pymunk clears the forces after each step, and
+        the contact history leaves with the shape), so any spare serves any robot.
+        """
         changed = False
+        bodies = self._bodies
         for r in robots:
-            body = self._bodies[r]
-            if self._member[r] and body is not None:  # a repeated index is out already
+            body = bodies[r]
+            if body is not None:  # a repeated index is out already
                 self.space.remove(body, *body.shapes)
+                del self._robot_of_id[body.id]
+                self._spare.append(body)
+                bodies[r] = None
                 self._member[r] = False
                 self._count -= 1
                 changed = True
@@ -259,6 +274,7 @@ class ArenaWorld:
         out: ArenaWorld = pickle.loads(pickle.dumps(self))
         out.release(np.array([r for r in out.members.tolist() if r != robot], dtype=np.int64))
         out._bodies = [out._bodies[robot]]
+        out._spare = []
         out._robot_of_id = {body.id: 0 for body in out._bodies if body is not None}
         out._member = out._member[robot : robot + 1].copy()
         out._reindex()
@@ -269,6 +285,7 @@ class ArenaWorld:
         self._ids_out = pmb.Buffer()
         self._forces_in = pmb.Buffer()
         self._state_out = pmb.Buffer()
+        self._force_buffer = np.zeros((0, 3))  # grown by _reindex, then the forces' records
         self._stride, offsets = _state_layout()
         self._offsets = np.array(offsets, dtype=np.int64)
 
@@ -280,22 +297,22 @@ class ArenaWorld:
     def _reindex(self) -> None:
         """Map pymunk's body order (which adding and removing change) to robot indices."""
         self._stale = False
-        self._count = int(np.count_nonzero(self._member))
+        robot_of_id = self._robot_of_id  # the members' bodies only
+        self._count = len(robot_of_id)
         ids = self._ids_out
         ids.clear()
         pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
         order = memoryview(ids.int_buf()).cast("P").tolist()
-        robot_of_id, member = self._robot_of_id, self._member
-        pairs = [
-            (slot, robot_of_id[i])
-            for slot, i in enumerate(order)
-            if i in robot_of_id and member[robot_of_id[i]]
-        ]
-        self._slots = np.array([slot for slot, _ in pairs], dtype=np.int64)
-        self._rows = np.array([r for _, r in pairs], dtype=np.int64)
+        slots = [slot for slot, i in enumerate(order) if i in robot_of_id]
+        self._slots = np.array(slots, dtype=np.int64)
+        self._rows = np.array([robot_of_id[order[slot]] for slot in slots], dtype=np.int64)
+        # One record per body; the buffer only grows (pymunk reads as many as there are bodies).
         bodies = len(order)
-        self._forces = np.zeros((bodies, 3))
-        self._forces_in.set_float_buf(self._forces)
+        if bodies > len(self._force_buffer):
+            self._force_buffer = np.zeros((2 * bodies, 3))
+            self._forces_in.set_float_buf(self._force_buffer)
+        self._forces = self._force_buffer[:bodies]
+        self._forces.fill(0.0)
         # Not an array of ours: get_space_bodies may reallocate the array it appends to. It
         # grows only while it is too short, so after this first read of the members' records it
         # holds every later read of the same bodies in place, and one view of it serves them.
@@ -314,9 +331,12 @@ class ArenaWorld:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.space = state["space"]
-        self._bodies = state["bodies"]
-        self._robot_of_id = {body.id: r for r, body in enumerate(self._bodies) if body is not None}
         self._member = state["member"]
+        self._bodies = [
+            body if m else None for body, m in zip(state["bodies"], self._member, strict=True)
+        ]
+        self._spare = []
+        self._robot_of_id = {body.id: r for r, body in enumerate(self._bodies) if body is not None}
         self._params = state["params"]
         self._make_buffers()
         self._reindex()  # body ids are addresses: new after unpickling
