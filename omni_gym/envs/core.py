@@ -46,7 +46,7 @@ from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.certification import SafetyCommands
 from omni_gym.envs.command_math import twist_wheel_commands
 from omni_gym.envs.config import EnvConfig
-from omni_gym.envs.episode_start import Episode, ResetPlan
+from omni_gym.envs.episode_start import Episode, Reference, ResetPlan
 from omni_gym.envs.spec import (
     HEADING_REWARD_SCALE_RAD,
     OBS_BOUND,
@@ -264,7 +264,9 @@ class TrackingCore(SafetyCommands):
         for j, i in enumerate(idx.tolist()):
             ref, pose, bias = episodes[j]
             self._trajectories[i] = ref.trajectory
-            self._ref[i] = ref.rows
+            if self._installed[i] is not ref:  # a plan's shared reference may be in place
+                self._ref[i] = ref.rows
+                self._installed[i] = ref
             poses[j] = pose
             self._bias[i] = bias
         self.physics.reset(idx, poses)
@@ -476,9 +478,13 @@ class TrackingCore(SafetyCommands):
     def _bind_flat_views(self) -> None:
         """The flat view of the references: row ``k·steps + t`` is robot ``k`` at step ``t``.
 
-        A view of a C-contiguous array, so that ``take`` gathers rows without a copy.
+        A view of a C-contiguous array, so that ``take`` gathers rows without a copy. Each
+        robot's rows are new to it: none is known to hold a reference yet (``_installed``,
+        which :meth:`start_episodes` then keeps, so that it copies a reference it shares
+        with the last episode only once).
         """
         self._flat_ref = self._ref.reshape(self.num_envs * self.ref_steps, REF_COLUMNS)
+        self._installed: list[Reference | None] = [None] * self.num_envs
 
     def _compiled_constants(self) -> None:
         """The constants of the step kernels, derived from the config, and their outputs' shapes."""
@@ -522,5 +528,6 @@ _EPISODE_STATE = (
     "_last_clipped",
 )
 
-#: Views of the references (rebound after unpickling and loading).
-_REFERENCE_VIEWS = ("_flat_ref",)
+#: Views of the references and what their rows were copied from (rebound after unpickling and
+#: loading).
+_REFERENCE_VIEWS = ("_flat_ref", "_installed")
