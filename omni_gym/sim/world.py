@@ -52,6 +52,8 @@ _STATE = (
     | pmb.BodyFields.ANGULAR_VELOCITY
 )
 _FORCES = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
+#: The re-index's read: each body's id (the integer records) and its state records.
+_INDEX = _STATE | pmb.BodyFields.BODY_ID
 
 
 @functools.cache
@@ -59,18 +61,24 @@ def _state_layout() -> tuple[int, tuple[int, int, int, int]]:
     """pymunk.batch's state record: its stride and where its four fields start.
 
     The fields are position, angle, velocity and angular velocity. Checked once: the force
-    records must be ``(F_x, F_y, τ)``.
+    records must be ``(F_x, F_y, τ)``, and the re-index's read (:data:`_INDEX`) must give the
+    state records alike, with the body id as the one integer of a record.
     """
     flayout = pmb.get_body_layout(_FORCES)
     if (flayout[pmb.BodyFields.FORCE], flayout[pmb.BodyFields.TORQUE]) != ((0, 2), (2, 1)):
         raise RuntimeError("pymunk.batch's force layout is not (F_x, F_y, torque)")
-    slayout = pmb.get_body_layout(_STATE)
+    slayout, ilayout = pmb.get_body_layout(_STATE), pmb.get_body_layout(_INDEX)
     fields = (
         pmb.BodyFields.POSITION,
         pmb.BodyFields.ANGLE,
         pmb.BodyFields.VELOCITY,
         pmb.BodyFields.ANGULAR_VELOCITY,
     )
+    if [ilayout[f] for f in fields] != [slayout[f] for f in fields] or (
+        ilayout.float_stride,
+        ilayout.int_stride,
+    ) != (slayout.float_stride, 1):
+        raise RuntimeError("pymunk.batch's records with body ids differ from those without")
     p, a, v, w = (slayout[f][0] for f in fields)
     return slayout.float_stride, (p, a, v, w)
 
@@ -282,7 +290,6 @@ class ArenaWorld:
 
     def _make_buffers(self) -> None:
         """The world's ``pymunk.batch`` buffers, made once: pymunk never frees one's arrays."""
-        self._ids_out = pmb.Buffer()
         self._forces_in = pmb.Buffer()
         self._state_out = pmb.Buffer()
         self._force_buffer = np.zeros((0, 3))  # grown by _reindex, then the forces' records
@@ -299,10 +306,15 @@ class ArenaWorld:
         self._stale = False
         robot_of_id = self._robot_of_id  # the members' bodies only
         self._count = len(robot_of_id)
-        ids = self._ids_out
-        ids.clear()
-        pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
-        order = memoryview(ids.int_buf()).cast("P").tolist()
+        # Not arrays of ours: get_space_bodies may reallocate the arrays it appends to. They
+        # grow only while they are too short, so after this read of the ids and the state
+        # records (in one pass), the float array holds every later read of the same bodies'
+        # records in place, and one view of it serves them.
+        out = self._state_out
+        out.clear()
+        pmb.get_space_bodies(self.space, _INDEX, out)
+        self._records = np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
+        order = memoryview(out.int_buf()).cast("P").tolist()
         slots = [slot for slot, i in enumerate(order) if i in robot_of_id]
         self._slots = np.array(slots, dtype=np.int64)
         self._rows = np.array([robot_of_id[order[slot]] for slot in slots], dtype=np.int64)
@@ -313,13 +325,6 @@ class ArenaWorld:
             self._forces_in.set_float_buf(self._force_buffer)
         self._forces = self._force_buffer[:bodies]
         self._forces.fill(0.0)
-        # Not an array of ours: get_space_bodies may reallocate the array it appends to. It
-        # grows only while it is too short, so after this first read of the members' records it
-        # holds every later read of the same bodies in place, and one view of it serves them.
-        out = self._state_out
-        out.clear()
-        pmb.get_space_bodies(self.space, _STATE, out)
-        self._records = np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
 
     def __getstate__(self) -> dict[str, Any]:
         return {
