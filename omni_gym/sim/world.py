@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import pickle
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -51,6 +52,8 @@ _STATE = (
     | pmb.BodyFields.ANGULAR_VELOCITY
 )
 _FORCES = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
+#: The re-index's read: each body's id (the integer records) and its state records.
+_INDEX = _STATE | pmb.BodyFields.BODY_ID
 
 
 @functools.cache
@@ -58,18 +61,24 @@ def _state_layout() -> tuple[int, tuple[int, int, int, int]]:
     """pymunk.batch's state record: its stride and where its four fields start.
 
     The fields are position, angle, velocity and angular velocity. Checked once: the force
-    records must be ``(F_x, F_y, τ)``.
+    records must be ``(F_x, F_y, τ)``, and the re-index's read (:data:`_INDEX`) must give the
+    state records alike, with the body id as the one integer of a record.
     """
     flayout = pmb.get_body_layout(_FORCES)
     if (flayout[pmb.BodyFields.FORCE], flayout[pmb.BodyFields.TORQUE]) != ((0, 2), (2, 1)):
         raise RuntimeError("pymunk.batch's force layout is not (F_x, F_y, torque)")
-    slayout = pmb.get_body_layout(_STATE)
+    slayout, ilayout = pmb.get_body_layout(_STATE), pmb.get_body_layout(_INDEX)
     fields = (
         pmb.BodyFields.POSITION,
         pmb.BodyFields.ANGLE,
         pmb.BodyFields.VELOCITY,
         pmb.BodyFields.ANGULAR_VELOCITY,
     )
+    if [ilayout[f] for f in fields] != [slayout[f] for f in fields] or (
+        ilayout.float_stride,
+        ilayout.int_stride,
+    ) != (slayout.float_stride, 1):
+        raise RuntimeError("pymunk.batch's records with body ids differ from those without")
     p, a, v, w = (slayout[f][0] for f in fields)
     return slayout.float_stride, (p, a, v, w)
 
@@ -95,7 +104,7 @@ class ArenaWorld:
     """The shared pymunk space of ``N`` robots in one walled square arena.
 
     The arrays of the batch physics hold the authoritative state; a robot's chassis joins the
-    space when it may reach a wall, takes part in every :meth:`step` while it is a member (the
+    space when it may reach a wall, takes part in every :meth:`run_period` while it is a member (the
     space's state and the arrays' then stay equal, bit for bit), and leaves it when it is free
     again (both :meth:`follow`) or is reset (:meth:`release`).
 
@@ -115,9 +124,12 @@ class ArenaWorld:
         add_arena_walls(space, params.arena_half_size_m)
         self.space = space
         self._params = (params.chassis_radius_m, params.chassis_box_m, mass_kg, moment_kg_m2)
+        # The chassis of each member (None for the others), and of none, out of the space.
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
-        self._robot_of_id: dict[int, int] = {}  # each chassis's pymunk id, read once: its robot
+        self._spare: list[pymunk.Body] = []
+        self._robot_of_id: dict[int, int] = {}  # each member's pymunk body id: its robot
         self._member = np.zeros(num_envs, dtype=bool)
+        self._count = 0  # of members
         self._make_buffers()
         self._reindex()
 
@@ -143,26 +155,16 @@ class ArenaWorld:
             pos: Poses ``(N, 3)``.
             vel: World velocities ``(N, 3)``.
         """
-        change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
-        if not change.size:
+        if walled.tobytes() == self._member.tobytes():  # costs less than an array comparison
             self._fresh()  # after a release
             return
+        change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
         member = self._member[change]
         self._remove(change[member].tolist())
-        radius, box, mass, moment = self._params
         for r in change[~member].tolist():
-            body = self._bodies[r]
-            if body is None:
-                body = self._bodies[r] = pymunk.Body(mass, moment)
-                chassis: pymunk.Shape
-                if box is None:
-                    chassis = pymunk.Circle(body, radius)
-                else:
-                    chassis = pymunk.Poly.create_box(body, (2.0 * box[0], 2.0 * box[1]))
-                chassis.friction = BUMPER_FRICTION
-                chassis.elasticity = 0.0
-                chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
-                self._robot_of_id[body.id] = r
+            body = self._spare.pop() if self._spare else self._new_body()
+            self._bodies[r] = body
+            self._robot_of_id[body.id] = r
             x, y, a = pos[r].tolist()
             vx, vy, w = vel[r].tolist()
             body.position = (x, y)
@@ -173,6 +175,20 @@ class ArenaWorld:
             self._member[r] = True
         self._reindex()
 
+    def _new_body(self) -> pymunk.Body:
+        """A chassis, out of the space: a body and its bumper shape."""
+        radius, box, mass, moment = self._params
+        body = pymunk.Body(mass, moment)
+        chassis: pymunk.Shape
+        if box is None:
+            chassis = pymunk.Circle(body, radius)
+        else:
+            chassis = pymunk.Poly.create_box(body, (2.0 * box[0], 2.0 * box[1]))
+        chassis.friction = BUMPER_FRICTION
+        chassis.elasticity = 0.0
+        chassis.filter = pymunk.ShapeFilter(group=_CHASSIS_GROUP)
+        return body
+
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history).
 
@@ -180,16 +196,25 @@ class ArenaWorld:
         is made anew when it is next needed (a reset and the next step's :meth:`follow` then
         re-index once, not twice).
         """
-        if self._remove(robots[self._member[robots]].tolist()):
+        if self._count and self._remove(robots.tolist()):  # (no members: nothing to take out)
             self._stale = True
 
     def _remove(self, robots: list[int]) -> bool:
-        """Take the chassis of the members ``robots`` out of the space; whether there were any."""
+        """Take the chassis of the members ``robots`` out of the space; whether there were any.
+
+        Each chassis becomes a spare, for the next robot that joins: out of the space, a body
+        keeps nothing that the join does not set (pymunk clears the forces after each step, and
+        the contact history leaves with the shape), so any spare serves any robot.
+        """
         changed = False
+        bodies = self._bodies
         for r in robots:
-            body = self._bodies[r]
-            if self._member[r] and body is not None:  # a repeated index is out already
+            body = bodies[r]
+            if body is not None:  # a repeated index is out already
                 self.space.remove(body, *body.shapes)
+                del self._robot_of_id[body.id]
+                self._spare.append(body)
+                bodies[r] = None
                 self._member[r] = False
                 self._count -= 1
                 changed = True
@@ -203,7 +228,7 @@ class ArenaWorld:
 
     @property
     def force_records(self) -> FloatArray:
-        """The records :meth:`step` applies: ``(F_x, F_y, τ)`` of the body in each slot."""
+        """The records :meth:`run_period` applies: ``(F_x, F_y, τ)`` of the body in each slot."""
         self._fresh()
         return self._forces
 
@@ -214,7 +239,7 @@ class ArenaWorld:
 
     @property
     def state_records(self) -> FloatArray:
-        """The state records :meth:`step` reads: one per body, in the order of :attr:`slots`.
+        """The state records :meth:`run_period` reads: one per body, in the order of :attr:`slots`.
 
         A view of pymunk's own array, made anew when the members change (the array then holds
         each later read of the same bodies in place); its fields start at :attr:`state_offsets`.
@@ -222,21 +247,42 @@ class ArenaWorld:
         self._fresh()
         return self._records
 
-    def step(self, dt: float) -> None:
-        """Apply :attr:`force_records`, step the space by ``dt``, read :attr:`state_records`."""
-        if self._stale:  # after a release (written out: a call per substep costs)
-            self._reindex()
-        pmb.set_space_bodies(self.space, _FORCES, self._forces_in)
-        self.space.step(dt)
-        out = self._state_out
-        out.clear()  # keeps pymunk's array, already as long as the records need (_reindex)
-        pmb.get_space_bodies(self.space, _STATE, out)
+    def run_period(
+        self, dt: float, substeps: int, substep: Callable[..., bool], args: tuple[Any, ...]
+    ) -> bool:
+        """``substeps`` steps of the space by ``dt``, each between two calls of ``substep``.
+
+        ``substep(*args, read, drive)`` first only drives (``read=False``): it writes
+        :attr:`force_records` (``args`` hold the current members' records). Each step applies
+        them, steps the space and reads :attr:`state_records`; the next call reads them back
+        and drives the next step, the last only reads (``drive=False``). The loop is written
+        out here, with pymunk's functions looked up once: a call or an attribute per substep
+        costs.
+
+        Returns:
+            ``False`` as soon as a call of ``substep`` returns it (a non-finite force), else
+            ``True``.
+        """
+        if not substep(*args, False, True):
+            return False
+        space, forces, out = self.space, self._forces_in, self._state_out
+        set_bodies, get_bodies, space_step = pmb.set_space_bodies, pmb.get_space_bodies, space.step
+        drive, last = (*args, True, True), (*args, True, False)
+        for s in range(substeps, 0, -1):
+            set_bodies(space, _FORCES, forces)
+            space_step(dt)
+            out.clear()  # keeps pymunk's array, already as long as the records need (_reindex)
+            get_bodies(space, _STATE, out)
+            if not substep(*(drive if s > 1 else last)):
+                return False
+        return True
 
     def extract(self, robot: int) -> ArenaWorld:
         """A world of one robot: a copy of robot ``robot``'s chassis with its contact history."""
         out: ArenaWorld = pickle.loads(pickle.dumps(self))
         out.release(np.array([r for r in out.members.tolist() if r != robot], dtype=np.int64))
         out._bodies = [out._bodies[robot]]
+        out._spare = []
         out._robot_of_id = {body.id: 0 for body in out._bodies if body is not None}
         out._member = out._member[robot : robot + 1].copy()
         out._reindex()
@@ -244,9 +290,9 @@ class ArenaWorld:
 
     def _make_buffers(self) -> None:
         """The world's ``pymunk.batch`` buffers, made once: pymunk never frees one's arrays."""
-        self._ids_out = pmb.Buffer()
         self._forces_in = pmb.Buffer()
         self._state_out = pmb.Buffer()
+        self._force_buffer = np.zeros((0, 3))  # grown by _reindex, then the forces' records
         self._stride, offsets = _state_layout()
         self._offsets = np.array(offsets, dtype=np.int64)
 
@@ -258,29 +304,27 @@ class ArenaWorld:
     def _reindex(self) -> None:
         """Map pymunk's body order (which adding and removing change) to robot indices."""
         self._stale = False
-        self._count = int(np.count_nonzero(self._member))
-        ids = self._ids_out
-        ids.clear()
-        pmb.get_space_bodies(self.space, pmb.BodyFields.BODY_ID, ids)
-        order = memoryview(ids.int_buf()).cast("P").tolist()
-        robot_of_id, member = self._robot_of_id, self._member
-        pairs = [
-            (slot, robot_of_id[i])
-            for slot, i in enumerate(order)
-            if i in robot_of_id and member[robot_of_id[i]]
-        ]
-        self._slots = np.array([slot for slot, _ in pairs], dtype=np.int64)
-        self._rows = np.array([r for _, r in pairs], dtype=np.int64)
-        bodies = len(order)
-        self._forces = np.zeros((bodies, 3))
-        self._forces_in.set_float_buf(self._forces)
-        # Not an array of ours: get_space_bodies may reallocate the array it appends to. It
-        # grows only while it is too short, so after this first read of the members' records it
-        # holds every later read of the same bodies in place, and one view of it serves them.
+        robot_of_id = self._robot_of_id  # the members' bodies only
+        self._count = len(robot_of_id)
+        # Not arrays of ours: get_space_bodies may reallocate the arrays it appends to. They
+        # grow only while they are too short, so after this read of the ids and the state
+        # records (in one pass), the float array holds every later read of the same bodies'
+        # records in place, and one view of it serves them.
         out = self._state_out
         out.clear()
-        pmb.get_space_bodies(self.space, _STATE, out)
+        pmb.get_space_bodies(self.space, _INDEX, out)
         self._records = np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
+        order = memoryview(out.int_buf()).cast("P").tolist()
+        slots = [slot for slot, i in enumerate(order) if i in robot_of_id]
+        self._slots = np.array(slots, dtype=np.int64)
+        self._rows = np.array([robot_of_id[order[slot]] for slot in slots], dtype=np.int64)
+        # One record per body; the buffer only grows (pymunk reads as many as there are bodies).
+        bodies = len(order)
+        if bodies > len(self._force_buffer):
+            self._force_buffer = np.zeros((2 * bodies, 3))
+            self._forces_in.set_float_buf(self._force_buffer)
+        self._forces = self._force_buffer[:bodies]
+        self._forces.fill(0.0)
 
     def __getstate__(self) -> dict[str, Any]:
         return {
@@ -292,9 +336,12 @@ class ArenaWorld:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.space = state["space"]
-        self._bodies = state["bodies"]
-        self._robot_of_id = {body.id: r for r, body in enumerate(self._bodies) if body is not None}
         self._member = state["member"]
+        self._bodies = [
+            body if m else None for body, m in zip(state["bodies"], self._member, strict=True)
+        ]
+        self._spare = []
+        self._robot_of_id = {body.id: r for r, body in enumerate(self._bodies) if body is not None}
         self._params = state["params"]
         self._make_buffers()
         self._reindex()  # body ids are addresses: new after unpickling
