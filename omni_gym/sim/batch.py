@@ -70,12 +70,23 @@ _FLOAT64 = np.dtype(np.float64)
 _AT_REST = (0.0, 0.0, 0.0)
 
 
+#: How far the fastest point of a starting chassis may move in one substep, in units of its
+#: bounding radius (:meth:`BatchOmniPhysics.reset`).
+MAX_START_TRAVEL = 0.2
+
+
 def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArray:
-    """``value`` as a float64 ``(rows, width)`` array, or ``ValueError`` naming ``name``."""
+    """``value`` as a float64 ``(rows, width)`` array, or ``ValueError`` naming ``name``.
+
+    Real numbers only: booleans, strings, complex numbers and objects are refused.
+    """
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be ({rows}, {width}) numbers: {exc}") from exc
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be real numbers, got dtype {raw.dtype}")
+    arr = raw.astype(np.float64, copy=False)
     if arr.shape != (rows, width):
         raise ValueError(f"{name} must have shape ({rows}, {width}), got {arr.shape}")
     return np.ascontiguousarray(arr)
@@ -220,11 +231,15 @@ class BatchOmniPhysics:
                 its last row).
             poses: ``(k, 3)`` poses ``(x, y, φ)``; every chassis must lie inside the arena.
             twist_body: ``(k, 3)`` initial body twists ``(ᴮv_x, ᴮv_y, ω)``; default at rest.
+                The chassis' outline may move at most :data:`MAX_START_TRAVEL` of its bounding
+                radius per substep (10 m/s for the paper's robot; pymunk stops an 8 m/s impact
+                within one substep's travel of the wall).
             wheel_speeds: ``(k, n)`` initial wheel speeds; default the rolling (no-slip) speeds
                 of the twists, ``IK @ twist``.
 
         Raises:
-            ValueError: On bad indices, shapes or values, naming the env; nothing is reset then.
+            ValueError: On bad indices, shapes or values (not real numbers, not finite, a
+                chassis in a wall or too fast), naming the env; nothing is reset then.
         """
         idx = _check_indices(indices, self.num_envs)
         k, n = len(idx), self.n_wheels
@@ -236,8 +251,12 @@ class BatchOmniPhysics:
         elif at_rest:
             qs = np.empty((k, n))
             qs[:] = self._rest_speeds
-        else:  # the rolling speeds, IK @ twist, row by row
-            qs = np.array([self.robot.IK @ np.asarray(row.tolist()) for row in tw]).reshape(k, n)
+        else:  # the rolling speeds, IK @ twist, row by row (a non-finite twist is named below)
+            with np.errstate(all="ignore"):
+                qs = np.array([self.robot.IK @ np.asarray(row.tolist()) for row in tw])
+            qs = qs.reshape(k, n)
+        if not at_rest:
+            self._check_start_speeds(idx, tw)
         lim = self._free_limit
         args = (
             idx, p, tw, qs, self._pos, self._vel, self._q, self._yi, self._u, self._clipped,
@@ -266,6 +285,29 @@ class BatchOmniPhysics:
                 )
             raise ValueError(f"env {int(idx[j])}: {what}")
         self._world.release(idx)  # no contact history survives a reset
+
+    def _check_start_speeds(self, idx: IntArray, tw: FloatArray) -> None:
+        """``ValueError`` naming the first finite twist whose substep travel is too long.
+
+        The chassis' outline may travel at most a fifth of the bounding radius ``r_b`` in a
+        substep: pymunk moves the pose before it resolves a contact, so a faster chassis would
+        end a substep deep in a wall, or beyond it. The outline moves at ``‖ᴮv‖`` for a round
+        chassis (a spin does not move a circle's outline) and at up to ``‖ᴮv‖ + |ω| r_b`` for
+        a box. The wheels never drive the chassis that fast; only a start can.
+        """
+        rb = self.params.chassis_bounding_radius_m
+        most = MAX_START_TRAVEL * rb / self.params.substep_s
+        spin = 0.0 if self.params.chassis_box_m is None else rb
+        with np.errstate(all="ignore"):
+            speed = np.hypot(tw[:, 0], tw[:, 1]) + np.abs(tw[:, 2]) * spin
+            fast = np.flatnonzero(np.isfinite(tw).all(axis=1) & (speed > most))
+        if fast.size:
+            j = int(fast[0])
+            raise ValueError(
+                f"env {int(idx[j])}: twist_body {tw[j].tolist()} moves the chassis' outline at "
+                f"{float(speed[j]):g} m/s; a start may move it at most {most:g} m/s "
+                f"({MAX_START_TRAVEL:g} of its bounding radius per substep)"
+            )
 
     def step(self, wheel_cmd: ArrayLike) -> None:
         """Advance every robot one control period.

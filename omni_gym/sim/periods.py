@@ -183,8 +183,8 @@ def free_periods(
     sat = np.zeros(n, dtype=np.int64)
     work = np.zeros((WORK_ROWS, n))
     if not traction_substeps(
-        k, free[:n_free], free[:0], pos, vel, q, yi, u, st, lam, sat, work, saturated,
-        backup[:0], substeps, True,
+        (k, free[:n_free], free[:0], pos, vel, q, yi, u, st, lam, sat, work, saturated,
+         backup[:0], substeps, True)
     ):  # fmt: skip
         return STEP_DIVERGED
     return n_walled
@@ -374,7 +374,7 @@ def walled_substep(
     sat = np.zeros(n, dtype=np.int64)
     work = np.zeros((WORK_ROWS, n))
     finite: bool = traction_substeps(
-        k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, 1, False
+        (k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, 1, False)
     )
     return finite
 

@@ -230,24 +230,7 @@ def gauss_seidel_solve(
 
 
 @jit_inline
-def traction_substeps(
-    k: KernelConstants,
-    rows: IntArray,
-    slots: IntArray,
-    pos: FloatArray,
-    vel: FloatArray,
-    q: FloatArray,
-    yi: FloatArray,
-    u: FloatArray,
-    st: IntArray,
-    lam: FloatArray,
-    sat: IntArray,
-    work: FloatArray,
-    saturated: FloatArray,
-    forces: FloatArray,
-    count: int,
-    integrate: bool,
-) -> bool:
+def traction_substeps(args: SubstepArgs) -> bool:
     """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
 
     The substeps themselves are :func:`_substeps_of`'s; this passes it the wheel count ``n``
@@ -256,12 +239,15 @@ def traction_substeps(
     of a free period's time), and as the arrays' width otherwise. The same source runs in
     every case, on the same operations in the same order: the bits do not depend on which.
 
-    Args and returns: as :func:`_substeps_of`'s, which takes them as one tuple and ``n``.
+    Args:
+        args: The operands ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work,
+            saturated, forces, count, integrate)`` as one tuple (:data:`SubstepArgs`),
+            described at :func:`_substeps_of`.
+
+    Returns:
+        As :func:`_substeps_of`.
     """
-    args = (
-        k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count, integrate
-    )  # fmt: skip
-    n = q.shape[1]
+    n = args[5].shape[1]  # the wheel speeds' width
     if n == UNROLLED_WHEEL_COUNTS[0]:
         return bool(_substeps_of(args, UNROLLED_WHEEL_COUNTS[0]))
     if n == UNROLLED_WHEEL_COUNTS[1]:
@@ -301,8 +287,7 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
 
     Args:
         args: ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces,
-            count, integrate)``, one tuple so that the three calls of :func:`traction_substeps`
-            pass them in one line each:
+            count, integrate)``, one tuple (the callers' operands, passed on as they are):
 
         k: The robots' kernel constants.
         rows: The robots.

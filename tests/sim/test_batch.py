@@ -7,6 +7,7 @@ comparison shows that sharing the space couples nothing.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -239,6 +240,8 @@ def test_non_finite_command_names_the_env_and_leaves_the_state(bad: float) -> No
             batch.step(np.ones(shape))
     with pytest.raises(ValueError, match="numbers"):
         batch.step([["a", "b", "c"]] * 5)
+    with pytest.raises(ValueError, match="wheel_cmd must be real numbers, got dtype bool"):
+        batch.step(np.ones((5, 3), dtype=bool))
     assert snapshot(batch) == before
 
 
@@ -252,8 +255,20 @@ def test_bad_reset_names_the_env_and_changes_nothing() -> None:
         batch.reset([0, 2], [[0.0, 0.0, 0.0], [limit + 0.01, 0.0, 0.0]])
     with pytest.raises(ValueError, match=r"env 1: pose must be finite \(no NaN or inf\)"):
         batch.reset([1], [[0.0, math.nan, 0.0]])
-    with pytest.raises(ValueError, match=r"env 3: twist_body must be finite"):
-        batch.reset([1, 3], np.zeros((2, 3)), twist_body=[[0.0, 0.0, 0.0], [math.inf, 0.0, 0.0]])
+    with warnings.catch_warnings():  # the message only: no RuntimeWarning of the IK product
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError, match=r"env 3: twist_body must be finite"):
+            batch.reset([1, 3], np.zeros((2, 3)), twist_body=[[0.0] * 3, [math.inf, 0.0, 0.0]])
+    with pytest.raises(
+        ValueError,
+        match=r"env 3: twist_body \[6.0, 9.0, 9.0\] moves the chassis' outline at 10.8167 "
+        r"m/s; a start may move it at most 10 m/s",
+    ):
+        batch.reset([1, 3], np.zeros((2, 3)), twist_body=[[9.9, 0.0, 0.0], [6.0, 9.0, 9.0]])
+    with pytest.raises(ValueError, match="twist_body must be real numbers, got dtype complex128"):
+        batch.reset([1], np.zeros((1, 3)), twist_body=np.ones((1, 3), dtype=complex))
+    with pytest.raises(ValueError, match="poses must be real numbers, got dtype bool"):
+        batch.reset([1], np.zeros((1, 3), dtype=bool))
     with pytest.raises(ValueError, match="env index 4"):
         batch.reset([4], [[0.0, 0.0, 0.0]])
     with pytest.raises(ValueError, match="shape"):
@@ -263,6 +278,19 @@ def test_bad_reset_names_the_env_and_changes_nothing() -> None:
     assert snapshot(batch) == before
     with pytest.raises(ValueError, match="num_envs"):
         BatchOmniPhysics(ROBOT, PhysicsParams(), 0)
+
+
+def test_a_box_chassis_start_counts_its_spin_a_round_one_does_not() -> None:
+    """A box's corners move at ‖v‖ + |ω| r_b; a spinning circle's outline does not move."""
+    round_batch = BatchOmniPhysics(ROBOT, PhysicsParams(), 1)
+    round_batch.reset([0], np.zeros((1, 3)), twist_body=[[0.0, 0.0, 1e3]])  # accepted
+    params = PhysicsParams(chassis_box_m=(0.3, 0.25))
+    box = BatchOmniPhysics(ROBOT, params, 1)
+    fastest = 0.2 * params.chassis_bounding_radius_m / params.substep_s
+    omega = fastest / params.chassis_bounding_radius_m
+    box.reset([0], np.zeros((1, 3)), twist_body=[[0.0, 0.0, 0.99 * omega]])
+    with pytest.raises(ValueError, match=r"env 0: twist_body .* moves the chassis' outline"):
+        box.reset([0], np.zeros((1, 3)), twist_body=[[0.0, 0.0, 1.01 * omega]])
 
 
 def test_bare_physics_rate_is_a_positive_rate() -> None:

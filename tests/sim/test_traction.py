@@ -70,8 +70,8 @@ def exact_solve(
     q_after, yi_after = q[None].copy(), yi[None].copy()
     row = np.zeros(1, dtype=np.int64)
     traction_substeps(
-        k, row, row, np.zeros((1, 3)), twist[None].copy(), q_after, yi_after, u[None], st,
-        np.zeros((1, n)), sat, work, np.zeros(1), np.zeros((1, 3)), 1, False,
+        (k, row, row, np.zeros((1, 3)), twist[None].copy(), q_after, yi_after, u[None], st,
+         np.zeros((1, n)), sat, work, np.zeros(1), np.zeros((1, 3)), 1, False)
     )  # fmt: skip
     return work[WORK_LAM].copy(), q_after[0], st[0], sat, work
 
