@@ -8,6 +8,8 @@ from typing import Any, TypeGuard
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_gym.types import FloatArray
+
 
 def is_integer(value: object) -> TypeGuard[int | np.integer[Any]]:
     """A Python or numpy integer, not a bool."""
@@ -31,6 +33,23 @@ def check_positive(**values: Any) -> None:
     for name, value in values.items():
         if not is_real_number(value) or not math.isfinite(value) or value <= 0.0:
             raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+
+
+def float_array(value: ArrayLike | float | None, what: str) -> FloatArray:
+    """``value`` as a float64 array, or ``ValueError`` naming ``what``.
+
+    Real numbers only: booleans, strings, complex numbers and objects are refused, not
+    converted (``"8.7"`` or ``True`` is a caller's mistake, not a number).
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+        return np.asarray(value, dtype=np.float64)
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a rectangular array of numbers") from None
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"{what} must be an array of real numbers, got dtype {raw.dtype}")
+    return raw.astype(np.float64, copy=False)
 
 
 def finite_vector(value: ArrayLike, size: int, name: str) -> list[float]:

@@ -84,9 +84,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_gym.control.safety_kernels import reference_changes_compiled, symmetric_box
-from omni_gym.control.tasks import Task, float_array, shared_jacobian_groups
+from omni_gym.control.tasks import Task, shared_jacobian_groups
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
+from omni_gym.validation import float_array
 
 __all__ = ["checked_box", "group_carriers", "reference_changes", "twist_task_carriers"]
 

@@ -57,11 +57,10 @@ from omni_gym.control.tasks import (
     check_finite,
     check_finite_rows,
     checked_contributions,
-    float_array,
 )
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import BoolArray, FloatArray
-from omni_gym.validation import finite_vector
+from omni_gym.validation import finite_vector, float_array
 
 #: Python ≥ 3.12's ``sum`` compensates its rounding; the report's raw sum adds as it does.
 _NEUMAIER_SUM = sys.version_info >= (3, 12)

@@ -55,10 +55,9 @@ from omni_gym.control.tasks import (
     Task,
     check_finite,
     checked_contributions,
-    float_array,
 )
 from omni_gym.types import FloatArray
-from omni_gym.validation import check_positive, is_real_number
+from omni_gym.validation import check_positive, float_array, is_real_number
 
 __all__ = [
     "SNS_LIMIT_RTOL",

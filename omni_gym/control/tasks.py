@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_gym.types import BoolArray, FloatArray
+from omni_gym.validation import float_array
 
 __all__ = [
     "STRATEGIES",
@@ -26,7 +27,6 @@ __all__ = [
     "check_finite",
     "check_finite_rows",
     "checked_contributions",
-    "float_array",
     "pinv_rank",
     "shared_jacobian_groups",
 ]
@@ -167,23 +167,6 @@ class BatchSaturationResult(_StrategyOutput):
     def saturated(self) -> BoolArray:
         """Per row, whether any task was scaled below 1 (B,)."""
         return np.asarray(np.any(self.scales < 1.0, axis=1))
-
-
-def float_array(value: ArrayLike | float | None, what: str) -> FloatArray:
-    """``value`` as a float64 array, or ``ValueError`` naming ``what``.
-
-    Real numbers only: booleans, strings, complex numbers and objects are refused, not
-    converted (``"8.7"`` or ``True`` is a caller's mistake, not a number).
-    """
-    if isinstance(value, np.ndarray) and value.dtype.kind == "f":
-        return np.asarray(value, dtype=np.float64)
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a rectangular array of numbers") from None
-    if raw.dtype.kind not in "iuf":
-        raise ValueError(f"{what} must be an array of real numbers, got dtype {raw.dtype}")
-    return raw.astype(np.float64, copy=False)
 
 
 def _all_finite(arr: FloatArray) -> bool:

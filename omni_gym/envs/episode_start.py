@@ -67,9 +67,8 @@ def episode_configs(cfg: EnvConfig, opts: dict[str, Any]) -> tuple[EnvConfig, En
     if "trajectory" in opts or "trajectory_kwargs" in opts:
         name = opts.get("trajectory", cfg.trajectory)
         given = opts.get("trajectory_kwargs", {})
-        if not isinstance(given, Mapping):
-            raise ValueError(f"trajectory_kwargs must be a mapping, got {given!r}")
-        kwargs = {**cfg.trajectory_kwargs, **given} if name == cfg.trajectory else given
+        update = name == cfg.trajectory and isinstance(given, Mapping)  # the config checks it
+        kwargs = {**cfg.trajectory_kwargs, **given} if update else given
         cfg_t = cfg.replace(trajectory=name, trajectory_kwargs=kwargs)
     else:
         cfg_t = cfg

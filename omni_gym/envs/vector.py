@@ -40,7 +40,7 @@ from omni_gym.envs.spec import REWARD_TERMS, Mode
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
-from omni_gym.validation import is_integer
+from omni_gym.validation import float_array, is_integer
 
 #: What :meth:`OmniTrackVectorEnv.step` returns.
 StepResult = tuple[ObsBatch, FloatArray, BoolArray, BoolArray, dict[str, Any]]
@@ -462,14 +462,13 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         """
         n = self.num_envs
         try:
-            raw = actions if isinstance(actions, np.ndarray) else np.asarray(actions)
-        except (TypeError, ValueError):
-            raise ValueError(self._shape_problem(actions)) from None
-        if raw.dtype.kind not in "iuf":  # bool, complex, strings, objects: not real numbers
+            raw = float_array(actions, "actions")  # real numbers only
+        except ValueError:
             if isinstance(actions, Sequence):  # rows of the user's: name the first bad one
-                raise ValueError(self._shape_problem(actions))
-            raise ValueError(f"actions must be real numbers, got dtype {raw.dtype}")
-        a = np.array(raw, dtype=np.float64, order="C")
+                raise ValueError(self._shape_problem(actions)) from None
+            raise
+        # A copy the clip may write into, unless the conversion made one already.
+        a = np.array(raw, order="C") if raw is actions else np.ascontiguousarray(raw)
         if a.shape != (n, 3):
             raise ValueError(
                 f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {a.shape}"
@@ -520,11 +519,11 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         Behind a mask the value is copied first, unless it is ``fresh`` (an array of this step
         that nothing else holds): then it is zeroed and handed out in place.
         """
+        arr = value if fresh else np.array(value)  # the caller owns what it gets
         if mask is None:
-            info[key] = value if fresh else np.array(value)  # the caller owns what it gets
+            info[key] = arr
             info["_" + key] = self._all_true.copy()
             return
-        arr = value if fresh else np.array(value)
         if rows_out:
             fill = None if arr.dtype == object else 0
             for i in rows_out:

@@ -53,7 +53,7 @@ from omni_gym.sim.periods import (
 )
 from omni_gym.sim.world import ArenaWorld
 from omni_gym.types import BoolArray, FloatArray, IntArray
-from omni_gym.validation import is_integer
+from omni_gym.validation import float_array, is_integer
 
 __all__ = ["BatchOmniPhysics", "check_num_envs"]
 
@@ -70,7 +70,7 @@ _FLOAT64 = np.dtype(np.float64)
 _AT_REST = (0.0, 0.0, 0.0)
 
 
-#: How far the fastest point of a starting chassis may move in one substep, in units of its
+#: How far the outline of a starting chassis may move in one substep, in units of its
 #: bounding radius (:meth:`BatchOmniPhysics.reset`).
 MAX_START_TRAVEL = 0.2
 
@@ -78,15 +78,9 @@ MAX_START_TRAVEL = 0.2
 def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArray:
     """``value`` as a float64 ``(rows, width)`` array, or ``ValueError`` naming ``name``.
 
-    Real numbers only: booleans, strings, complex numbers and objects are refused.
+    Real numbers only (:func:`~omni_gym.validation.float_array`), then the shape.
     """
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be ({rows}, {width}) numbers: {exc}") from exc
-    if raw.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must be real numbers, got dtype {raw.dtype}")
-    arr = raw.astype(np.float64, copy=False)
+    arr = float_array(value, name)
     if arr.shape != (rows, width):
         raise ValueError(f"{name} must have shape ({rows}, {width}), got {arr.shape}")
     return np.ascontiguousarray(arr)

@@ -664,7 +664,7 @@ def test_the_caller_owns_the_info_arrays(env_id: str) -> None:
 def test_actions_that_are_not_real_numbers_are_refused(dtype: Any) -> None:
     envs = make_batched("OmniTrack-v0", 2)
     envs.reset(seed=0)
-    with pytest.raises(ValueError, match="actions must be real numbers, got dtype"):
+    with pytest.raises(ValueError, match="actions must be an array of real numbers, got dtype"):
         envs.step(np.ones((2, 3)).astype(dtype))
 
 

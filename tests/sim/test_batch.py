@@ -240,7 +240,9 @@ def test_non_finite_command_names_the_env_and_leaves_the_state(bad: float) -> No
             batch.step(np.ones(shape))
     with pytest.raises(ValueError, match="numbers"):
         batch.step([["a", "b", "c"]] * 5)
-    with pytest.raises(ValueError, match="wheel_cmd must be real numbers, got dtype bool"):
+    with pytest.raises(
+        ValueError, match="wheel_cmd must be an array of real numbers, got dtype bool"
+    ):
         batch.step(np.ones((5, 3), dtype=bool))
     assert snapshot(batch) == before
 
@@ -265,9 +267,11 @@ def test_bad_reset_names_the_env_and_changes_nothing() -> None:
         r"m/s; a start may move it at most 10 m/s",
     ):
         batch.reset([1, 3], np.zeros((2, 3)), twist_body=[[9.9, 0.0, 0.0], [6.0, 9.0, 9.0]])
-    with pytest.raises(ValueError, match="twist_body must be real numbers, got dtype complex128"):
+    with pytest.raises(
+        ValueError, match="twist_body must be an array of real numbers, got dtype complex128"
+    ):
         batch.reset([1], np.zeros((1, 3)), twist_body=np.ones((1, 3), dtype=complex))
-    with pytest.raises(ValueError, match="poses must be real numbers, got dtype bool"):
+    with pytest.raises(ValueError, match="poses must be an array of real numbers, got dtype bool"):
         batch.reset([1], np.zeros((1, 3), dtype=bool))
     with pytest.raises(ValueError, match="env index 4"):
         batch.reset([4], [[0.0, 0.0, 0.0]])
