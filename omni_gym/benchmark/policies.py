@@ -18,10 +18,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from omni_gym.control.controller import Gains, Priority, task_order
-from omni_gym.control.saturation import STRATEGIES, Strategy, Task, saturate, saturate_contributions
+from omni_gym.control.controller import Gains, Priority, TrackingController, task_order
+from omni_gym.control.references import reference_rows
+from omni_gym.control.saturation import STRATEGIES, Strategy
+from omni_gym.control.tracking_math import controller_operands, controller_terms
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
+
+# The body frame's pose, heading and reference row for the law on a batch of one.
+_ORIGIN = np.zeros((1, 3))
+_HEADING_ZERO = (np.ones(1), np.zeros(1))
+_ROW_ZERO = np.zeros(1, dtype=np.intp)
 
 
 class ClassicalPolicy:
@@ -75,7 +82,10 @@ class ClassicalPolicy:
         self._action_scale = np.array([self._v_scale, self._v_scale, self._w_scale])
         # Actions are float32 (relative rounding ~6e-8): on the plain env, aim a hair below the
         # limit so that the rounded twist still maps to wheel speeds within it.
-        self._limit_factor = 1.0 - 1e-6 if self.mode == "direct" else 1.0
+        factor = 1.0 - 1e-6 if self.mode == "direct" else 1.0
+        law_robot = self.robot.with_limit(self.robot.wheel_speed_limit_rad_s * factor)
+        self._controller = TrackingController(law_robot, self.gains, self.priority, self.strategy)
+        self._operands = controller_operands(law_robot, self.gains, self.priority == "position")
 
     def predict(
         self,
@@ -103,28 +113,26 @@ class ClassicalPolicy:
         return (actions[0] if single else actions), state
 
     def wheel_speeds(self, observation: NDArray[Any]) -> FloatArray:
-        """The saturated wheel speeds the controller wants for one observation."""
+        """The saturated wheel speeds the controller wants for one observation.
+
+        The observation holds the errors and the reference's rates in the body frame, so the
+        law of :mod:`~omni_gym.control.tracking_math` runs at heading 0 (the body frame) with
+        ``K_r`` seen from it, ``R(φ)ᵀ K_r R(φ)``, and :meth:`TrackingController.saturated
+        <omni_gym.control.controller.TrackingController.saturated>` saturates its tasks.
+        """
         obs = np.asarray(observation, dtype=np.float64)
-        e_body = obs[0:2] * self._pos_scale
-        e_phi = obs[2] * math.pi
-        ff_body = obs[3:5] * self._v_scale
-        phi_rate = obs[5] * self._w_scale
         c, s = obs[-2], obs[-1]
         rot = np.array([[c, -s], [s, c]])
-        k_r_body = rot.T @ self.gains.K_r_matrix @ rot  # R(φ)ᵀ K_r R(φ): K_r in the body frame
-        r = self.robot
-        by_name = {
-            "position_ff": (r.J_lv, ff_body, r.J_lv_pinv),
-            "position_fb": (r.J_lv, k_r_body @ e_body, r.J_lv_pinv),
-            "heading_ff": (r.J_w, np.array([phi_rate]), r.J_w_pinv),
-            "heading_fb": (r.J_w, np.array([self.gains.K_phi * e_phi]), r.J_w_pinv),
-        }
-        lim = r.wheel_speed_limit_rad_s * self._limit_factor
-        if self.strategy == "sns":
-            tasks = [Task(*by_name[n][:2], n, by_name[n][2]) for n in self.task_names]
-            return saturate(tasks, lim, strategy="sns", ik=r.IK).qdot
-        q = np.stack([by_name[n][2] @ by_name[n][1] for n in self.task_names])
-        return saturate_contributions(q, lim, strategy=self.strategy).qdot
+        plv, pw, k_r, k_phi, first = self._operands
+        ref = reference_rows(
+            (obs[0:2] * self._pos_scale)[None],
+            (obs[3:5] * self._v_scale)[None],
+            np.array([obs[2] * math.pi]),
+            np.array([obs[5] * self._w_scale]),
+        )
+        body_frame = (plv, pw, rot.T @ k_r @ rot, k_phi, first)
+        terms = controller_terms(_ORIGIN, _HEADING_ZERO, _ROW_ZERO, ref, body_frame)
+        return self._controller.saturated(terms).wheel_speeds
 
     def _act(self, obs: FloatArray) -> FloatArray:
         if self.mode == "residual":

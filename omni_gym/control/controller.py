@@ -266,7 +266,24 @@ class TrackingController:
         Raises:
             ValueError: On a bad pose, or bad bounds or current speeds (naming the value).
         """
-        terms = self._terms(pose, ref)  # the law once, for the contributions and sns's tasks
+        return self.saturated(self._terms(pose, ref), bounds=bounds, current=current)
+
+    def saturated(
+        self,
+        terms: ControllerTerms,
+        *,
+        bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        current: ArrayLike | None = None,
+    ) -> ControlOutput:
+        """:meth:`compute` from the law's terms of one robot, computed once for both uses.
+
+        Args:
+            terms: :func:`~omni_gym.control.tracking_math.controller_terms` of a batch of one,
+                with this controller's operands (or its ``K_r`` seen from another frame, as
+                :class:`~omni_gym.benchmark.policies.ClassicalPolicy` gives it).
+            bounds: As in :meth:`compute`.
+            current: As in :meth:`compute`.
+        """
         contributions, e_r, e_phi = (
             self._contributions_of(terms),
             terms.e_r[0],
