@@ -414,16 +414,17 @@ class SafetyLayer:
     ) -> CertifiedStacks:
         """:meth:`certify_stacks` of one kernel: velocity-only (``box`` None) or in the boxes."""
         rows, tasks, n = q.shape
-        check_finite_rows(q.reshape(rows * tasks, n), "qdots")  # the kernels need finite input
         qdot, scales, raw = np.empty((rows, n)), np.empty((rows, tasks)), np.empty((rows, n))
         correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
         code = COMPILED_STRATEGIES[self.strategy]
         with quiet_overflow():
             if box is None:
-                certify_compiled(
+                if not certify_compiled(
                     q, self._limit, code, _NEUMAIER_SUM, qdot, scales, correction, intervened, raw
-                )
+                ):  # it checked that q is finite: name the first bad row
+                    check_finite_rows(q.reshape(rows * tasks, n), "qdots")
             else:
+                check_finite_rows(q.reshape(rows * tasks, n), "qdots")  # the kernel needs it
                 changes = q
                 if moving:
                     changes = reference_changes(q, box[:, 0], self.carriers())
