@@ -34,6 +34,7 @@ import copy
 import dataclasses
 import pickle
 from collections.abc import Mapping, Sequence
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -43,6 +44,7 @@ from omni_gym.control.references import REF_COLUMNS, reference_point, reference_
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.tracking_math import controller_operands
 from omni_gym.control.trajectories import Trajectory
+from omni_gym.delegation import ReadOut
 from omni_gym.envs.certification import SafetyCommands
 from omni_gym.envs.command_math import twist_wheel_commands
 from omni_gym.envs.config import EnvConfig
@@ -99,29 +101,18 @@ class Sensed:
     rows: FloatArray
     torque_saturated: FloatArray
 
-    @property
-    def e_pos(self) -> FloatArray:
-        """The true position errors ``(N,)`` (m)."""
-        view: FloatArray = self.rows[S_E_POS]
-        return view
-
-    @property
-    def e_heading(self) -> FloatArray:
-        """The true heading errors ``(N,)`` (rad)."""
-        view: FloatArray = self.rows[S_E_HEADING]
-        return view
-
-    @property
-    def terms(self) -> FloatArray:
-        """The reward terms, rows ``(4, N)``."""
-        view: FloatArray = self.rows[S_POSITION : S_RATE + 1]
-        return view
-
-    @property
-    def reward(self) -> FloatArray:
-        """The rewards ``(N,)``, the sums of the terms."""
-        view: FloatArray = self.rows[S_REWARD]
-        return view
+    e_pos = ReadOut[FloatArray](
+        "rows", "The true position errors ``(N,)`` (m).", itemgetter(S_E_POS)
+    )
+    e_heading = ReadOut[FloatArray](
+        "rows", "The true heading errors ``(N,)`` (rad).", itemgetter(S_E_HEADING)
+    )
+    terms = ReadOut[FloatArray](
+        "rows", "The reward terms, rows ``(4, N)``.", itemgetter(slice(S_POSITION, S_RATE + 1))
+    )
+    reward = ReadOut[FloatArray](
+        "rows", "The rewards ``(N,)``, the sums of the terms.", itemgetter(S_REWARD)
+    )
 
 
 class TrackingCore(SafetyCommands):
@@ -209,29 +200,23 @@ class TrackingCore(SafetyCommands):
         """Whether the sensor draws white noise (then :meth:`sense` needs the generators)."""
         return self._noise
 
-    @property
-    def step_count(self) -> IntArray:
-        """Steps of each robot's current episode (a copy)."""
-        return self._step_count.copy()
+    step_count = ReadOut[IntArray]("_step_count", "Steps of each robot's current episode (a copy).")
 
     def steps_of(self, i: int) -> int:
         """Steps of robot ``i``'s current episode."""
         return int(self._step_count[i])
 
-    @property
-    def e_pos(self) -> FloatArray:
-        """Each robot's latest true position error (m); not changed by later calls.
-
-        A view of the latest sensed rows, which later calls replace, never write.
-        """
-        view: FloatArray = self._sensed[S_E_POS]
-        return view
-
-    @property
-    def e_heading(self) -> FloatArray:
-        """Each robot's latest true heading error (rad); not changed by later calls."""
-        view: FloatArray = self._sensed[S_E_HEADING]
-        return view
+    # Views of the latest sensed rows, which later calls replace, never write.
+    e_pos = ReadOut[FloatArray](
+        "_sensed",
+        "Each robot's latest true position error (m); not changed by later calls.",
+        itemgetter(S_E_POS),
+    )
+    e_heading = ReadOut[FloatArray](
+        "_sensed",
+        "Each robot's latest true heading error (rad); not changed by later calls.",
+        itemgetter(S_E_HEADING),
+    )
 
     @property
     def trajectories(self) -> tuple[Trajectory | None, ...]:

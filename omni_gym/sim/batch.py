@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_gym.compiler import entry_point
+from omni_gym.delegation import ReadOut
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.constants import (
     DT,
@@ -357,8 +358,7 @@ class BatchOmniPhysics:
             Whether every force stayed finite.
         """
         world, k = self._world, self._kernel
-        rows, slots, offsets = world.members, world.slots, world.state_offsets
-        records, forces = world.state_records, world.force_records
+        rows, slots, offsets, records, forces = world.index()
         n = self.n_wheels
         st = np.zeros((self.num_envs, n), dtype=np.int64)
         lam = np.zeros((self.num_envs, n))
@@ -378,7 +378,7 @@ class BatchOmniPhysics:
         bad = [i for i in range(self.num_envs) if not np.isfinite(self._pos[i]).all()]
         first = bad[0] if bad else 0
         restore_backup(self._backup, self._pos, self._vel, self._q, self._yi)
-        self._world.release(self._world.members)
+        self._world.release(self._world.index().robots)
         raise ValueError(
             f"the simulation of env {first} diverged (non-finite state) from the state "
             f"pose {tuple(self._pos[first].tolist())}, velocity "
@@ -387,20 +387,18 @@ class BatchOmniPhysics:
 
     # --- read-outs (fresh copies, never views of the state) -----------------------------------
 
-    @property
-    def poses(self) -> FloatArray:
-        """``(x, y, φ)`` of every robot, (N, 3); φ unwrapped (not folded to ±π)."""
-        return self._pos.copy()
+    poses = ReadOut[FloatArray](
+        "_pos", "``(x, y, φ)`` of every robot, (N, 3); φ unwrapped (not folded to ±π)."
+    )
 
-    @property
-    def velocity_world(self) -> FloatArray:
-        """World-frame linear velocities ``(v_x, v_y)``, (N, 2)."""
-        return self._vel[:, :2].copy()
-
-    @property
-    def angular_velocity(self) -> FloatArray:
-        """Angular velocities ``ω`` (rad/s, counter-clockwise positive), (N,)."""
-        return self._vel[:, 2].copy()
+    velocity_world = ReadOut[FloatArray](
+        "_vel", "World-frame linear velocities ``(v_x, v_y)``, (N, 2).", lambda v: v[:, :2].copy()
+    )
+    angular_velocity = ReadOut[FloatArray](
+        "_vel",
+        "Angular velocities ``ω`` (rad/s, counter-clockwise positive), (N,).",
+        lambda v: v[:, 2].copy(),
+    )
 
     @property
     def twist_body(self) -> FloatArray:
@@ -411,10 +409,9 @@ class BatchOmniPhysics:
             out[i] = (ca * vx + sa * vy, ca * vy - sa * vx, w)
         return out
 
-    @property
-    def wheel_speeds(self) -> FloatArray:
-        """Measured (encoder) wheel speeds ``q̇`` (rad/s), (N, n)."""
-        return self._q.copy()
+    wheel_speeds = ReadOut[FloatArray](
+        "_q", "Measured (encoder) wheel speeds ``q̇`` (rad/s), (N, n)."
+    )
 
     @property
     def wheel_slip_m_s(self) -> FloatArray:
@@ -437,20 +434,15 @@ class BatchOmniPhysics:
         """
         return self._kernel.wheels, self._vel
 
-    @property
-    def integral_torques_nm(self) -> FloatArray:
-        """PI integrator states ``y`` (N·m), (N, n)."""
-        return self._yi.copy()
+    integral_torques_nm = ReadOut[FloatArray]("_yi", "PI integrator states ``y`` (N·m), (N, n).")
 
-    @property
-    def last_applied_cmd(self) -> FloatArray:
-        """Last commands after the actuator clip to ``±q̇_max`` (rad/s), (N, n)."""
-        return self._u.copy()
+    last_applied_cmd = ReadOut[FloatArray](
+        "_u", "Last commands after the actuator clip to ``±q̇_max`` (rad/s), (N, n)."
+    )
 
-    @property
-    def last_clipped(self) -> BoolArray:
-        """Whether each robot's actuator clipped a wheel in the last step, (N,)."""
-        return self._clipped.copy()
+    last_clipped = ReadOut[BoolArray](
+        "_clipped", "Whether each robot's actuator clipped a wheel in the last step, (N,)."
+    )
 
     @property
     def torque_saturated_share(self) -> FloatArray:
@@ -461,15 +453,11 @@ class BatchOmniPhysics:
         """
         return self._saturated / self._wheel_substeps
 
-    @property
-    def wall_contact(self) -> BoolArray:
-        """Whether each chassis touched a wall (within 1 mm) in the last step, (N,)."""
-        return self._contact.copy()
+    wall_contact = ReadOut[BoolArray](
+        "_contact", "Whether each chassis touched a wall (within 1 mm) in the last step, (N,)."
+    )
 
-    @property
-    def steps(self) -> IntArray:
-        """Control periods since each robot's reset, (N,)."""
-        return self._steps.copy()
+    steps = ReadOut[IntArray]("_steps", "Control periods since each robot's reset, (N,).")
 
     @property
     def world(self) -> ArenaWorld:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import functools
 import pickle
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pymunk
@@ -100,6 +100,27 @@ def add_arena_walls(
         space.add(wall)
 
 
+class MemberIndex(NamedTuple):
+    """The members of an :class:`ArenaWorld` and their ``pymunk.batch`` records.
+
+    Attributes:
+        robots: The robots whose chassis are in the space, in pymunk's body order.
+        slots: Each one's record in that order.
+        offsets: Where position, angle, velocity and angular velocity start in a state record.
+        states: The state records :meth:`ArenaWorld.run_period` reads, one per body: a view of
+            pymunk's own array, made anew when the members change (the array then holds each
+            later read of the same bodies in place).
+        forces: The records :meth:`ArenaWorld.run_period` applies: ``(F_x, F_y, τ)`` of the body
+            in each slot.
+    """
+
+    robots: IntArray
+    slots: IntArray
+    offsets: IntArray
+    states: FloatArray
+    forces: FloatArray
+
+
 class ArenaWorld:
     """The shared pymunk space of ``N`` robots in one walled square arena.
 
@@ -133,11 +154,10 @@ class ArenaWorld:
         self._make_buffers()
         self._reindex()
 
-    @property
-    def members(self) -> IntArray:
-        """The robots whose chassis are in the space, in pymunk's body order."""
+    def index(self) -> MemberIndex:
+        """The members and their records, re-indexed first if a release changed the bodies."""
         self._fresh()
-        return self._rows
+        return self._index
 
     @property
     def occupied(self) -> bool:
@@ -220,41 +240,14 @@ class ArenaWorld:
                 changed = True
         return changed
 
-    @property
-    def slots(self) -> IntArray:
-        """Each member's record in pymunk's body order (the order of :attr:`members`)."""
-        self._fresh()
-        return self._slots
-
-    @property
-    def force_records(self) -> FloatArray:
-        """The records :meth:`run_period` applies: ``(F_x, F_y, τ)`` of the body in each slot."""
-        self._fresh()
-        return self._forces
-
-    @property
-    def state_offsets(self) -> IntArray:
-        """Where position, angle, velocity and angular velocity start in a state record."""
-        return self._offsets
-
-    @property
-    def state_records(self) -> FloatArray:
-        """The state records :meth:`run_period` reads: one per body, in the order of :attr:`slots`.
-
-        A view of pymunk's own array, made anew when the members change (the array then holds
-        each later read of the same bodies in place); its fields start at :attr:`state_offsets`.
-        """
-        self._fresh()
-        return self._records
-
     def run_period(
         self, dt: float, substeps: int, substep: Callable[..., bool], args: tuple[Any, ...]
     ) -> bool:
         """``substeps`` steps of the space by ``dt``, each between two calls of ``substep``.
 
         ``substep(*args, read, drive)`` first only drives (``read=False``): it writes
-        :attr:`force_records` (``args`` hold the current members' records). Each step applies
-        them, steps the space and reads :attr:`state_records`; the next call reads them back
+        :attr:`MemberIndex.forces` (``args`` hold the current :meth:`index`). Each step applies
+        them, steps the space and reads :attr:`MemberIndex.states`; the next call reads them back
         and drives the next step, the last only reads (``drive=False``). The loop is written
         out here, with pymunk's functions looked up once: a call or an attribute per substep
         costs.
@@ -280,7 +273,9 @@ class ArenaWorld:
     def extract(self, robot: int) -> ArenaWorld:
         """A world of one robot: a copy of robot ``robot``'s chassis with its contact history."""
         out: ArenaWorld = pickle.loads(pickle.dumps(self))
-        out.release(np.array([r for r in out.members.tolist() if r != robot], dtype=np.int64))
+        out.release(
+            np.array([r for r in out.index().robots.tolist() if r != robot], dtype=np.int64)
+        )
         out._bodies = [out._bodies[robot]]
         out._spare = []
         out._robot_of_id = {body.id: 0 for body in out._bodies if body is not None}
@@ -313,18 +308,24 @@ class ArenaWorld:
         out = self._state_out
         out.clear()
         pmb.get_space_bodies(self.space, _INDEX, out)
-        self._records = np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
+        records = np.frombuffer(out.float_buf(), dtype=np.float64).reshape(-1, self._stride)
         order = memoryview(out.int_buf()).cast("P").tolist()
         slots = [slot for slot, i in enumerate(order) if i in robot_of_id]
-        self._slots = np.array(slots, dtype=np.int64)
-        self._rows = np.array([robot_of_id[order[slot]] for slot in slots], dtype=np.int64)
+        robots = [robot_of_id[order[slot]] for slot in slots]
         # One record per body; the buffer only grows (pymunk reads as many as there are bodies).
         bodies = len(order)
         if bodies > len(self._force_buffer):
             self._force_buffer = np.zeros((2 * bodies, 3))
             self._forces_in.set_float_buf(self._force_buffer)
-        self._forces = self._force_buffer[:bodies]
-        self._forces.fill(0.0)
+        forces = self._force_buffer[:bodies]
+        forces.fill(0.0)
+        self._index = MemberIndex(
+            np.array(robots, dtype=np.int64),
+            np.array(slots, dtype=np.int64),
+            self._offsets,
+            records,
+            forces,
+        )
 
     def __getstate__(self) -> dict[str, Any]:
         return {

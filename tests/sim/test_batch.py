@@ -339,7 +339,7 @@ def test_a_robot_does_not_depend_on_which_others_share_the_space() -> None:
         contacts += int(crowd.wall_contact.sum())
         assert alone.poses[0].tobytes() == crowd.poses[0].tobytes(), k
         assert alone.wheel_speeds[0].tobytes() == crowd.wheel_speeds[0].tobytes(), k
-    assert contacts > 100 and len(crowd.world.members) > 1
+    assert contacts > 100 and len(crowd.world.index().robots) > 1
 
 
 def test_contact_free_periods_equal_pymunk_integration_bit_for_bit() -> None:
@@ -355,11 +355,11 @@ def test_contact_free_periods_equal_pymunk_integration_bit_for_bit() -> None:
         fast.step(cmd)
         slow.step(cmd)
         assert snapshot(fast) == snapshot(slow)
-    assert len(slow.world.members) == 6 and len(fast.world.members) == 0
+    assert len(slow.world.index().robots) == 6 and len(fast.world.index().robots) == 0
 
 
 def test_the_state_records_view_follows_pymunk_as_members_come_and_go() -> None:
-    """``world.state_records`` (one view per change of the members) is pymunk's latest read."""
+    """``world.index().states`` (one view per change of the members) is pymunk's latest read."""
     import pymunk.batch as pmb
 
     fields = (
@@ -380,8 +380,8 @@ def test_the_state_records_view_follows_pymunk_as_members_come_and_go() -> None:
         batch.step(cmd)
         fresh = pmb.Buffer()
         pmb.get_space_bodies(batch.world.space, fields, fresh)
-        assert batch.world.state_records.tobytes() == bytes(fresh.float_buf()), k
-        sizes.add(len(batch.world.members))
+        assert batch.world.index().states.tobytes() == bytes(fresh.float_buf()), k
+        sizes.add(len(batch.world.index().robots))
     assert len(sizes) > 3
 
 
