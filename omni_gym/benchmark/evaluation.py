@@ -30,6 +30,7 @@ import numpy as np
 from omni_gym.benchmark.metrics import EpisodeMetrics, MeanStd, aggregate, episode_metrics
 from omni_gym.benchmark.scenarios import Scenario, get_scenario
 from omni_gym.types import FloatArray
+from omni_gym.validation import is_integer
 
 
 class Predictor(Protocol):
@@ -124,6 +125,22 @@ def _predictor(policy: PolicyLike, env: Any) -> Predictor:
     raise TypeError(f"a policy needs a predict method, got {type(policy).__name__}")
 
 
+def _check_seeds(seeds: Sequence[Any]) -> tuple[int, ...]:
+    """``seeds`` as Python ints, each a non-negative integer as ``env.reset`` takes it.
+
+    A float such as ``1.7`` or ``1.0``, a bool, a string or NaN is refused, not rounded:
+    ``int(1.7)`` would run seed 1 without a word.
+
+    Raises:
+        ValueError: Naming the first seed that is not a non-negative integer (a Python or numpy
+            integer).
+    """
+    for s in seeds:
+        if not is_integer(s) or s < 0:
+            raise ValueError(f"evaluate's seeds must be non-negative integers, got {s!r}")
+    return tuple(int(s) for s in seeds)
+
+
 def run_episode(
     env: Any,
     predictor: Predictor,
@@ -213,10 +230,11 @@ def evaluate(
         callback: Called as ``callback(seed, metrics)`` after each episode (progress bars).
 
     Raises:
-        ValueError: On an unknown scenario or env option.
+        ValueError: On an unknown scenario or env option, or a seed that is not a non-negative
+            integer (``1.7`` is refused, not run as seed 1).
     """
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
-    run_seeds = tuple(int(s) for s in (seeds if seeds is not None else sc.eval_seeds))
+    run_seeds = _check_seeds(tuple(seeds if seeds is not None else sc.eval_seeds))
     if not run_seeds:
         raise ValueError("evaluate needs at least one seed")
     env = sc.make_env(env_id, **dict(env_kwargs or {}))

@@ -63,3 +63,18 @@ def test_evaluate_accepts_a_predictor_and_refuses_non_policies() -> None:
         evaluate(42, SHORT, "OmniTrack-v0", seeds=[3])  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="unknown scenario"):
         evaluate(Zero(), "nope", "OmniTrack-v0")
+
+
+@pytest.mark.parametrize(
+    ("seed", "shown"),
+    [(1.7, "1.7"), (1.0, "1.0"), (True, "True"), ("3", "'3'"), (float("nan"), "nan"), (-1, "-1")],
+)
+def test_evaluate_names_a_seed_that_is_not_a_non_negative_integer(seed: object, shown: str) -> None:
+    with pytest.raises(ValueError, match=rf"seeds must be non-negative integers, got {shown}$"):
+        evaluate(ClassicalPolicy, SHORT, "OmniTrack-v0", seeds=[3, seed])
+
+
+def test_evaluate_takes_numpy_integer_seeds_as_ints() -> None:
+    res = evaluate(ClassicalPolicy, SHORT, "OmniTrack-v0", seeds=np.array([4], dtype=np.int32))
+    assert res.seeds == (4,) and type(res.seeds[0]) is int
+    assert res.episodes == evaluate(ClassicalPolicy, SHORT, "OmniTrack-v0", seeds=[4]).episodes
