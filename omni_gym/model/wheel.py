@@ -22,7 +22,9 @@ wheel has ``γ = ±45°``. Rollers parallel to the axle (``γ = 0``) transmit no
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from omni_gym.validation import finite_vector, is_real_number
 
@@ -40,6 +42,24 @@ _TRIG_ZERO = 1e-15
 _ARM_ZERO_M = 1e-12
 #: A drive direction's length may differ from 1 by this much (it is normalised otherwise exactly).
 _UNIT_RTOL = 1e-9
+
+
+def _scalar(value: Any, name: str) -> float:
+    """A numeric field as a float, or ``ValueError`` naming it (strings and bools refused)."""
+    if not is_real_number(value) or not math.isfinite(value):
+        raise ValueError(f"wheel {name} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _vector(value: Any, name: str) -> list[float]:
+    """A 2-vector field as floats, or ``ValueError`` naming it.
+
+    :func:`~omni_gym.validation.finite_vector` checks the array; a boolean among numbers is
+    checked here too, as ``np.asarray((True, 0.0))`` is a float array.
+    """
+    if isinstance(value, Sequence) and not all(is_real_number(v) for v in value):
+        raise ValueError(f"wheel {name} must be 2 real numbers, got {value!r}")
+    return finite_vector(value, 2, f"wheel {name}")
 
 
 @dataclass(frozen=True)
@@ -65,8 +85,8 @@ class Wheel:
     roller_angle_rad: float = OMNI_ROLLER_ANGLE_RAD
 
     def __post_init__(self) -> None:
-        px, py = finite_vector(self.position_m, 2, "wheel position_m")
-        dx, dy = finite_vector(self.drive_direction, 2, "wheel drive_direction")
+        px, py = _vector(self.position_m, "position_m")
+        dx, dy = _vector(self.drive_direction, "drive_direction")
         norm = math.hypot(dx, dy)
         if abs(norm - 1.0) > _UNIT_RTOL:
             raise ValueError(
@@ -75,9 +95,7 @@ class Wheel:
         if norm != 1.0:
             dx, dy = dx / norm, dy / norm
         for name in ("radius_m", "roller_angle_rad"):
-            value = getattr(self, name)
-            if not is_real_number(value) or not math.isfinite(value):
-                raise ValueError(f"wheel {name} must be a finite number, got {value!r}")
+            _scalar(getattr(self, name), name)
         if self.radius_m <= 0.0:
             raise ValueError(f"wheel radius_m must be positive, got {self.radius_m!r}")
         if abs(math.sin(self.roller_angle_rad)) < MIN_ROLLER_SIN:
@@ -89,6 +107,31 @@ class Wheel:
         object.__setattr__(self, "drive_direction", (dx, dy))
         object.__setattr__(self, "radius_m", float(self.radius_m))
         object.__setattr__(self, "roller_angle_rad", float(self.roller_angle_rad))
+
+    @classmethod
+    def from_degrees(
+        cls,
+        position_m: Any,
+        drive_direction: Any,
+        radius_m: Any,
+        roller_angle_deg: Any = 90.0,
+    ) -> Wheel:
+        """The wheel of a layout mapping, whose roller angle is in degrees (``90``: omni).
+
+        Args:
+            position_m: Contact point ``p_i`` in the body frame (m).
+            drive_direction: Unit drive direction ``d_i``.
+            radius_m: Wheel radius (m).
+            roller_angle_deg: Roller angle ``γ_i`` in degrees (``math.radians(90)`` is
+                :data:`OMNI_ROLLER_ANGLE_RAD` to the bit).
+
+        Raises:
+            ValueError: As the constructor, and on a roller angle that is not a finite real
+                number (the string ``"45"`` or ``True`` is refused, not converted), naming
+                ``roller_angle_deg``.
+        """
+        deg = _scalar(roller_angle_deg, "roller_angle_deg")
+        return cls(position_m, drive_direction, radius_m, math.radians(deg))
 
     def _roller_trig(self) -> tuple[float, float]:
         """``(cos γ, |sin γ|)`` with roundoff-level values set to zero, and the sign of sin γ."""
