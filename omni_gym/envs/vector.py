@@ -44,8 +44,9 @@ from omni_gym.validation import float_array, is_integer
 
 #: What :meth:`OmniTrackVectorEnv.step` returns.
 StepResult = tuple[ObsBatch, FloatArray, BoolArray, BoolArray, dict[str, Any]]
-#: Seeds accepted by :meth:`OmniTrackVectorEnv.reset`.
-Seeds = int | Sequence[int | None] | None
+#: Seeds accepted by :meth:`OmniTrackVectorEnv.reset`: an integer (numpy's too), one per sub-env
+#: (a sequence, or a 1-D integer array), or ``None``.
+Seeds = int | np.integer[Any] | Sequence[int | None] | NDArray[np.integer[Any]] | None
 
 #: ``reset`` option that picks the sub-environments to reset (as in ``SyncVectorEnv``).
 RESET_MASK = "reset_mask"
@@ -215,8 +216,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         """Reset all sub-envs, or those of ``options["reset_mask"]``.
 
         Args:
-            seed: ``s`` seeds sub-env ``k`` with ``s + k``; a list gives each its seed (``None``
-                entries keep the generator); ``None`` keeps every generator.
+            seed: ``s`` seeds sub-env ``k`` with ``s + k``; a list (or a 1-D integer array) gives
+                each its seed (``None`` entries keep the generator); ``None`` keeps every
+                generator.
             options: The single env's reset options (applied to every reset sub-env) and
                 ``reset_mask``, a bool array of shape ``(num_envs,)``.
 
@@ -427,6 +429,13 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         n = self.num_envs
         if seed is None:
             return [None] * n
+        if isinstance(seed, np.ndarray):  # a 1-D one is a list of Python ints, a 0-d one an int
+            if seed.dtype.kind not in "iu" or seed.ndim > 1:
+                raise ValueError(
+                    f"a seed array must be integers of shape ({n},), got dtype {seed.dtype} "
+                    f"and shape {seed.shape}"
+                )
+            seed = seed.tolist()
         if is_integer(seed):
             if seed < 0:
                 raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
@@ -442,7 +451,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                         f"seed of sub-env {k} must be a non-negative integer or None, got {s!r}"
                     )
             return [None if s is None else int(s) for s in seeds]
-        raise ValueError(f"seed must be an int, a list of num_envs ints or None, got {seed!r}")
+        raise ValueError(
+            f"seed must be an int, a list or integer array of num_envs ints, or None, got {seed!r}"
+        )
 
     def _check_mask(self, mask: Any) -> BoolArray:
         m = np.asarray(mask)

@@ -1,0 +1,66 @@
+"""The batched env's inputs: numpy seeds, ``call`` and the size of its references."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import omni_gym  # noqa: F401  (registers the ids)
+from omni_gym.envs.vector import OmniTrackVectorEnv
+
+NOISE = {"pose_noise_std_m": 0.01, "heading_noise_std_rad": 0.01}
+
+
+def make_batched(n: int, **kwargs: Any) -> OmniTrackVectorEnv:
+    envs = gym.make_vec(
+        "OmniTrack-v0", num_envs=n, vectorization_mode="vector_entry_point", **kwargs
+    )
+    assert isinstance(envs, OmniTrackVectorEnv)
+    return envs
+
+
+def assert_same_state(a: OmniTrackVectorEnv, b: OmniTrackVectorEnv) -> None:
+    for ga, gb in zip(a.np_randoms, b.np_randoms, strict=True):
+        assert ga.bit_generator.state == gb.bit_generator.state
+
+
+@pytest.mark.parametrize(
+    ("seed", "same_as"),
+    [
+        (np.arange(5, 8), [5, 6, 7]),
+        (np.array([9, 2, 4], dtype=np.uint16), [9, 2, 4]),
+        (np.int64(5), 5),
+        (np.array(5, dtype=np.int32), 5),  # a 0-d array: one seed, as its int
+    ],
+)
+def test_numpy_seeds_reset_as_the_equal_python_seeds(seed: Any, same_as: Any) -> None:
+    envs, twin = make_batched(3, **NOISE), make_batched(3, **NOISE)
+    obs, info = envs.reset(seed=seed)
+    want, want_info = twin.reset(seed=same_as)
+    np.testing.assert_array_equal(obs, want)
+    np.testing.assert_array_equal(info["e_pos"], want_info["e_pos"])
+    assert_same_state(envs, twin)
+    action = np.full((3, 3), 0.3, dtype=np.float32)
+    np.testing.assert_array_equal(envs.step(action)[0], twin.step(action)[0])
+
+
+@pytest.mark.parametrize(
+    ("seed", "message"),
+    [
+        (
+            np.array([1.0, 2.0, 3.0]),
+            r"seed array must be integers of shape \(3,\), got dtype float64",
+        ),
+        (np.array([True, False, True]), "seed array must be integers of shape .* got dtype bool"),
+        (np.arange(6).reshape(3, 2), r"seed array .* and shape \(3, 2\)"),
+        (np.arange(2), "seed list must have num_envs=3 entries, got 2"),
+        (np.array([4, -1, 2]), "seed of sub-env 1 must be a non-negative integer or None, got -1"),
+    ],
+)
+def test_bad_seed_arrays_are_refused(seed: Any, message: str) -> None:
+    envs = make_batched(3)
+    with pytest.raises(ValueError, match=message):
+        envs.reset(seed=seed)
