@@ -391,6 +391,25 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             return (self.single_action_space,) * self.num_envs
         return (getattr(self, name),) * self.num_envs
 
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Each sub-env's ``name`` called with the arguments, or its value if not callable.
+
+        As ``SyncVectorEnv.call``: one entry per sub-env. The values are :meth:`get_attr`'s,
+        ``scene`` is each sub-env's :meth:`scene`; a value shared by the batch (a method of the
+        batch acts on every sub-env) is called once and its result is every entry.
+
+        Raises:
+            AttributeError: If neither the single env nor this batch has the attribute.
+        """
+        if name == "scene":
+            return tuple(self.scene(i, *args, **kwargs) for i in range(self.num_envs))
+        values = self.get_attr(name)  # held: the ids below stay theirs
+        done: dict[int, Any] = {}  # id of a value -> its result, so a shared one runs once
+        for value in values:
+            if id(value) not in done:
+                done[id(value)] = value(*args, **kwargs) if callable(value) else value
+        return tuple(done[id(value)] for value in values)
+
     def set_attr(self, name: str, values: Any) -> None:
         """Set an attribute: ``np_random`` per sub-env (a sequence), any other for the batch.
 

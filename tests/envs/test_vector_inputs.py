@@ -64,3 +64,19 @@ def test_bad_seed_arrays_are_refused(seed: Any, message: str) -> None:
     envs = make_batched(3)
     with pytest.raises(ValueError, match=message):
         envs.reset(seed=seed)
+
+
+def test_call_gives_one_entry_per_sub_env_as_sync_vector_env() -> None:
+    envs = make_batched(3)
+    envs.reset(seed=2)
+    assert envs.call("config") == (envs.config,) * 3  # a value: returned, not called
+    assert envs.call("np_random") == envs.np_randoms
+    scenes = envs.call("scene")  # each sub-env's own
+    for k in range(3):
+        np.testing.assert_array_equal(scenes[k]["ref_pose"], envs.scene(k)["ref_pose"])
+    zero = np.zeros((3, 3), dtype=np.float32)
+    stepped = envs.call("step", actions=zero)  # a method of the batch: called once
+    assert len(stepped) == 3 and stepped[0] is stepped[2]
+    assert envs.elapsed_steps.tolist() == [1, 1, 1]
+    with pytest.raises(AttributeError, match="no attribute 'no_such_method'"):
+        envs.call("no_such_method", 1)
