@@ -31,6 +31,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from omni_gym.compiler import jit
+from omni_gym.control.references import REF_COLUMNS
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
@@ -38,17 +39,36 @@ from omni_gym.envs.core import TrackingCore
 from omni_gym.envs.episode_start import reset_options
 from omni_gym.envs.spec import REWARD_TERMS, Mode
 from omni_gym.envs.views import CoreAttributes
-from omni_gym.sim.batch import BatchOmniPhysics
+from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
 from omni_gym.validation import float_array, is_integer
 
 #: What :meth:`OmniTrackVectorEnv.step` returns.
 StepResult = tuple[ObsBatch, FloatArray, BoolArray, BoolArray, dict[str, Any]]
-#: Seeds accepted by :meth:`OmniTrackVectorEnv.reset`.
-Seeds = int | Sequence[int | None] | None
+#: Seeds accepted by :meth:`OmniTrackVectorEnv.reset`: an integer (numpy's too), one per sub-env
+#: (a sequence, or a 1-D integer array), or ``None``.
+Seeds = int | np.integer[Any] | Sequence[int | None] | NDArray[np.integer[Any]] | None
 
 #: ``reset`` option that picks the sub-environments to reset (as in ``SyncVectorEnv``).
 RESET_MASK = "reset_mask"
+
+#: Largest reference table a batch may precompute (bytes), 4 GiB. The core allocates every
+#: robot's reference for a whole episode at construction (:func:`reference_bytes`: 48 bytes per
+#: robot and step), and after a reset of random curves each robot also keeps the reference it
+#: drew (about twice the table in all, measured), so ``episode_steps=1_000_000`` with
+#: ``num_envs=1024`` (49 GB) would exhaust a workstation's memory instead of failing at once.
+#: The single env (one robot, at most 96 MB) stays far below it.
+MAX_REFERENCE_BYTES = 4 * 2**30
+
+
+def reference_bytes(config: EnvConfig, num_envs: int) -> int:
+    """Bytes of the references a batch of ``num_envs`` robots precomputes.
+
+    The core's table (:class:`~omni_gym.envs.core.TrackingCore`): per robot, one row of
+    ``REF_COLUMNS`` float64 per step of an episode, the longest lookahead and one more.
+    """
+    rows = config.episode_steps + max(config.lookahead_steps) + 1
+    return num_envs * rows * REF_COLUMNS * np.dtype(np.float64).itemsize
 
 
 @jit
@@ -133,7 +153,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     :class:`~omni_gym.envs.config.EnvConfig`, validated the same way). ``reset`` takes the single
     env's options for all reset sub-envs, plus ``reset_mask`` (a bool array of shape ``(N,)``)
     to reset only some. ``render_mode="rgb_array"`` renders sub-env 0 (:meth:`render` returns a
-    one-frame tuple); ``"human"`` is not supported.
+    one-frame tuple); ``"human"`` is not supported. A batch whose references would take more
+    than :data:`MAX_REFERENCE_BYTES` (``episode_steps`` times ``num_envs`` too large) is refused
+    with a ``ValueError``.
 
     Example:
         >>> import gymnasium as gym
@@ -159,6 +181,13 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         if render_mode is not None and render_mode not in render_modes:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {render_modes}")
         config = EnvConfig.from_kwargs(**options)
+        need = reference_bytes(config, check_num_envs(num_envs))
+        if need > MAX_REFERENCE_BYTES:
+            raise ValueError(
+                f"episode_steps={config.episode_steps} with num_envs={num_envs} would need "
+                f"{need:,} bytes of precomputed references, more than MAX_REFERENCE_BYTES="
+                f"{MAX_REFERENCE_BYTES:,} (4 GiB); use shorter episodes or fewer envs"
+            )
         self.core = core = TrackingCore(config, self.mode, num_envs)
         self.metadata = dict(type(self).metadata)
         self.render_mode = render_mode
@@ -215,8 +244,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         """Reset all sub-envs, or those of ``options["reset_mask"]``.
 
         Args:
-            seed: ``s`` seeds sub-env ``k`` with ``s + k``; a list gives each its seed (``None``
-                entries keep the generator); ``None`` keeps every generator.
+            seed: ``s`` seeds sub-env ``k`` with ``s + k``; a list (or a 1-D integer array) gives
+                each its seed (``None`` entries keep the generator); ``None`` keeps every
+                generator.
             options: The single env's reset options (applied to every reset sub-env) and
                 ``reset_mask``, a bool array of shape ``(num_envs,)``.
 
@@ -389,6 +419,25 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             return (self.single_action_space,) * self.num_envs
         return (getattr(self, name),) * self.num_envs
 
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Each sub-env's ``name`` called with the arguments, or its value if not callable.
+
+        As ``SyncVectorEnv.call``: one entry per sub-env. The values are :meth:`get_attr`'s,
+        ``scene`` is each sub-env's :meth:`scene`; a value shared by the batch (a method of the
+        batch acts on every sub-env) is called once and its result is every entry.
+
+        Raises:
+            AttributeError: If neither the single env nor this batch has the attribute.
+        """
+        if name == "scene":
+            return tuple(self.scene(i, *args, **kwargs) for i in range(self.num_envs))
+        values = self.get_attr(name)  # held: the ids below stay theirs
+        done: dict[int, Any] = {}  # id of a value -> its result, so a shared one runs once
+        for value in values:
+            if id(value) not in done:
+                done[id(value)] = value(*args, **kwargs) if callable(value) else value
+        return tuple(done[id(value)] for value in values)
+
     def set_attr(self, name: str, values: Any) -> None:
         """Set an attribute: ``np_random`` per sub-env (a sequence), any other for the batch.
 
@@ -427,6 +476,13 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         n = self.num_envs
         if seed is None:
             return [None] * n
+        if isinstance(seed, np.ndarray):  # a 1-D one is a list of Python ints, a 0-d one an int
+            if seed.dtype.kind not in "iu" or seed.ndim > 1:
+                raise ValueError(
+                    f"a seed array must be integers of shape ({n},), got dtype {seed.dtype} "
+                    f"and shape {seed.shape}"
+                )
+            seed = seed.tolist()
         if is_integer(seed):
             if seed < 0:
                 raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
@@ -442,7 +498,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                         f"seed of sub-env {k} must be a non-negative integer or None, got {s!r}"
                     )
             return [None if s is None else int(s) for s in seeds]
-        raise ValueError(f"seed must be an int, a list of num_envs ints or None, got {seed!r}")
+        raise ValueError(
+            f"seed must be an int, a list or integer array of num_envs ints, or None, got {seed!r}"
+        )
 
     def _check_mask(self, mask: Any) -> BoolArray:
         m = np.asarray(mask)
@@ -572,7 +630,9 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
 
 
 __all__ = [
+    "MAX_REFERENCE_BYTES",
     "OmniTrackResidualVectorEnv",
     "OmniTrackSafeVectorEnv",
     "OmniTrackVectorEnv",
+    "reference_bytes",
 ]
