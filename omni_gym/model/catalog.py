@@ -47,7 +47,7 @@ from omni_gym.model.robot import (
     PAPER_WHEEL_SPEED_LIMIT_RAD_S,
     OmniRobot,
 )
-from omni_gym.model.wheel import OMNI_ROLLER_ANGLE_RAD, Wheel
+from omni_gym.model.wheel import Wheel
 
 __all__ = ["ROBOT_NAMES", "RobotDesign", "robot_design"]
 
@@ -131,8 +131,9 @@ def _wheel(index: int, spec: Any) -> Wheel:
         raise ValueError(f"robot wheel {index} lacks {', '.join(missing)}")
     deg = spec.get("roller_angle_deg", 90.0)
     try:
-        gamma = OMNI_ROLLER_ANGLE_RAD if deg == 90 else math.radians(float(deg))
-        return Wheel(spec["position_m"], spec["drive_direction"], spec["radius_m"], gamma)
+        return Wheel.from_degrees(
+            spec["position_m"], spec["drive_direction"], spec["radius_m"], deg
+        )
     except (TypeError, ValueError) as exc:
         raise ValueError(f"robot wheel {index}: {exc}") from exc
 

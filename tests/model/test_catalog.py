@@ -148,3 +148,17 @@ def test_a_robot_needs_wheels() -> None:
         OmniRobot((1, 2, 3))  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="at least 3 wheels"):
         OmniRobot((Wheel((0.1, 0.0), (0.0, 1.0), 0.05),) * 2)
+
+
+def test_a_layout_refuses_a_string_roller_angle() -> None:
+    wheels = [
+        {
+            "position_m": [0.2 * math.cos(a), 0.2 * math.sin(a)],
+            "drive_direction": [-math.sin(a), math.cos(a)],
+            "radius_m": 0.05,
+            "roller_angle_deg": "45",
+        }
+        for a in (0.0, 2.1, 4.2)
+    ]
+    with pytest.raises(ValueError, match="roller_angle_deg must be a finite number, got '45'"):
+        robot_design({"wheels": wheels})

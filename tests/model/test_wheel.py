@@ -8,7 +8,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-from omni_gym.model.catalog import robot_design
 from omni_gym.model.wheel import OMNI_ROLLER_ANGLE_RAD, Wheel
 
 POSITION, DRIVE, RADIUS = (0.2, 0.0), (0.0, 1.0), 0.05
@@ -42,22 +41,3 @@ def test_wheel_refuses_non_real_fields_by_name(field: str, value: Any, match: st
     kwargs: dict[str, Any] = {"position_m": POSITION, "drive_direction": DRIVE, "radius_m": RADIUS}
     with pytest.raises(ValueError, match=match):
         Wheel(**{**kwargs, field: value})
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="omni_gym/model/catalog.py (_wheel) still converts roller_angle_deg with float(); "
-    "it should build its wheels with Wheel.from_degrees",
-)
-def test_a_layout_refuses_a_string_roller_angle() -> None:
-    wheels = [
-        {
-            "position_m": [0.2 * math.cos(a), 0.2 * math.sin(a)],
-            "drive_direction": [-math.sin(a), math.cos(a)],
-            "radius_m": 0.05,
-            "roller_angle_deg": "45",
-        }
-        for a in (0.0, 2.1, 4.2)
-    ]
-    with pytest.raises(ValueError, match="roller_angle_deg must be a finite number, got '45'"):
-        robot_design({"wheels": wheels})
