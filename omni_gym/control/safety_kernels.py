@@ -59,6 +59,9 @@ __all__ = [
 CLIP, UNIFORM, PAPER, MARGIN = 0, 1, 2, 3
 #: Strategy codes of the kernels (every strategy but ``sns``).
 COMPILED_STRATEGIES = {"clip": CLIP, "uniform": UNIFORM, "paper": PAPER, "margin": MARGIN}
+#: One stack's outputs, written by the strategy kernels: the command ``q̇`` (n,), and per task
+#: the scale ``s_j`` (T,) and the capacity (T,).
+StackOut = tuple[FloatArray, FloatArray, FloatArray]
 
 
 #: Compiled kernels need no context; one reusable null context costs less than a new one per call.
@@ -228,16 +231,10 @@ def _uniform(
 
 @jit_inline
 def _paper(
-    q: FloatArray,
-    unit: float,
-    ones: bool,
-    box: FloatArray,
-    qdot: FloatArray,
-    scales: FloatArray,
-    caps: FloatArray,
-    work: FloatArray,
+    q: FloatArray, unit: float, ones: bool, box: FloatArray, out: StackOut, work: FloatArray
 ) -> None:
     """``paper``: the capacity cascade of eqs. (5)-(6) in the box gauge; eq. (8) in the box."""
+    qdot, scales, caps = out
     n = q.shape[1]
     for i in range(n):
         work[ACC, i] = box[R, i]
@@ -262,14 +259,7 @@ def _paper(
 
 
 @jit_inline
-def _margin(
-    q: FloatArray,
-    box: FloatArray,
-    qdot: FloatArray,
-    scales: FloatArray,
-    caps: FloatArray,
-    work: FloatArray,
-) -> None:
+def _margin(q: FloatArray, box: FloatArray, out: StackOut, work: FloatArray) -> None:
     """``margin``: prioritized scaling against every wheel's remaining room in the box.
 
     The upper and lower margins (``work[UP]``, ``work[DN]``, the rooms ``U``, ``L`` at first)
@@ -277,6 +267,7 @@ def _margin(
     the paper's capacity update, so the scales are at least the paper's in floating point too
     (for the box ``±c_1``), not only in exact arithmetic.
     """
+    qdot, scales, caps = out
     n = q.shape[1]
     for i in range(n):
         qdot[i] = box[R, i]  # the accumulated command a
@@ -306,19 +297,14 @@ def _margin(
 
 @jit_inline
 def _saturate_stack(
-    q: FloatArray,
-    box: FloatArray,
-    strategy: int,
-    qdot: FloatArray,
-    scales: FloatArray,
-    caps: FloatArray,
-    work: FloatArray,
+    q: FloatArray, box: FloatArray, strategy: int, out: StackOut, work: FloatArray
 ) -> None:
     """One stack of changes ``q`` (T, n) in ``box`` (3, n) by ``strategy``; ``work`` (5, n)."""
     if strategy == MARGIN:
         _rooms(box, work)
-        _margin(q, box, qdot, scales, caps, work)
+        _margin(q, box, out, work)
         return
+    qdot, scales, caps = out
     if strategy == CLIP:
         _plain_sum(q, 0, work)
         for i in range(q.shape[1]):
@@ -329,7 +315,7 @@ def _saturate_stack(
         unit = _rooms(box, work)
         ones = _weights(unit, work)
         if strategy == PAPER:
-            _paper(q, unit, ones, box, qdot, scales, caps, work)
+            _paper(q, unit, ones, box, out, work)
             return
         s = _uniform(q, unit, ones, box, qdot, work)
     for j in range(q.shape[0]):
@@ -396,7 +382,7 @@ def saturate_compiled(
     """
     work = np.empty((5, q.shape[2]))
     for b in range(q.shape[0]):
-        _saturate_stack(q[b], box[b], strategy, qdot[b], scales[b], caps[b], work)
+        _saturate_stack(q[b], box[b], strategy, (qdot[b], scales[b], caps[b]), work)
 
 
 @jit

@@ -46,6 +46,7 @@ from omni_gym.sim.periods import (
     PLACED,
     STEP_BAD_COMMAND,
     STEP_DIVERGED,
+    RobotState,
     free_periods,
     place_rows,
     restore_backup,
@@ -195,8 +196,10 @@ class BatchOmniPhysics:
         self._rest_speeds: list[float] = (self.robot.IK @ np.asarray(_AT_REST)).tolist()
         # The largest |x| and |y| of a chassis clear of the walls, a reset's check.
         self._free_limit = float(self._kernel.scalars[FREE_LIMIT])
-        # walled_substep's and place_rows' compiled entries, found at their first call (their
-        # argument types never change: the same arrays, or arrays made alike).
+        # The compiled entries of free_periods, walled_substep and place_rows, found at their
+        # first call (their argument types never change: the same arrays, or arrays made alike;
+        # the step's command is made a C-contiguous float64 array first).
+        self._free_periods: Callable[..., int] | None = None
         self._walled_substep: Callable[..., bool] | None = None
         self._place_rows: Callable[..., int] | None = None
 
@@ -254,8 +257,8 @@ class BatchOmniPhysics:
             self._check_start_speeds(idx, tw)
         lim = self._free_limit
         args = (
-            idx, p, tw, qs, self._pos, self._vel, self._q, self._yi, self._u, self._clipped,
-            self._saturated, self._contact, self._steps, lim, wheel_speeds is not None,
+            idx, p, tw, qs, self._state(), self._u, self._clipped, self._saturated,
+            self._contact, self._steps, lim, wheel_speeds is not None,
         )  # fmt: skip
         place = self._place_rows
         if place is None:  # every operand is a C-contiguous array of a fixed dtype and rank
@@ -324,15 +327,19 @@ class BatchOmniPhysics:
             and cmd.flags.c_contiguous
         ):  # the envs' commands are such arrays already
             cmd = _float_rows(wheel_cmd, self.num_envs, self.n_wheels, "wheel_cmd")
-        k, world = self._kernel, self._world
+        world = self._world
         u, clipped, contact = self._u_next, self._clipped_next, self._contact_next
         saturated = self._saturated_next
         walled = self._walled
+        args = (
+            self._kernel, cmd, self._state(), u, clipped, walled, contact, self._backup,
+            self.contact_free_fast_path, saturated,
+        )  # fmt: skip
+        free = self._free_periods
+        if free is None:
+            free = self._free_periods = entry_point(free_periods, args)
         try:
-            status = free_periods(
-                *k, cmd, self._pos, self._vel, self._q, self._yi, u, clipped, walled, contact,
-                self._backup, self.contact_free_fast_path, saturated,
-            )  # fmt: skip
+            status = free(*args)
             if status > 0 or (status == 0 and world.occupied):
                 world.follow(walled, self._pos, self._vel)  # the walled robots, and only they
             if status > 0 and not self._walled_period(u, contact, saturated):
@@ -364,10 +371,20 @@ class BatchOmniPhysics:
         lam = np.zeros((self.num_envs, n))
         dt = float(k.scalars[DT])
         substeps = int(k.scalars[SUBSTEPS])
-        pos, vel, q, yi, sat = self._pos, self._vel, self._q, self._yi, saturated
         args = (
-            *k, rows, slots, records, offsets, pos, vel, q, yi, u, st, lam, forces, sat, contact,
-        )  # fmt: skip
+            k,
+            rows,
+            slots,
+            records,
+            offsets,
+            self._state(),
+            u,
+            st,
+            lam,
+            forces,
+            saturated,
+            contact,
+        )
         call = self._walled_substep
         if call is None:
             call = self._walled_substep = entry_point(walled_substep, (*args, False, True))
@@ -377,13 +394,17 @@ class BatchOmniPhysics:
         """Restore the state from before the period and raise (a diverging simulation)."""
         bad = [i for i in range(self.num_envs) if not np.isfinite(self._pos[i]).all()]
         first = bad[0] if bad else 0
-        restore_backup(self._backup, self._pos, self._vel, self._q, self._yi)
+        restore_backup(self._backup, self._state())
         self._world.release(self._world.index().robots)
         raise ValueError(
             f"the simulation of env {first} diverged (non-finite state) from the state "
             f"pose {tuple(self._pos[first].tolist())}, velocity "
             f"{tuple(self._vel[first].tolist())}; it is unchanged"
         ) from exc
+
+    def _state(self) -> RobotState:
+        """The state arrays, as the kernels take them."""
+        return self._pos, self._vel, self._q, self._yi
 
     # --- read-outs (fresh copies, never views of the state) -----------------------------------
 
@@ -488,7 +509,8 @@ class BatchOmniPhysics:
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
         del state["_constants"], state["_kernel"], state["_wheel_substeps"], state["_rest_speeds"]
-        del state["_walled_substep"], state["_place_rows"], state["_free_limit"]
+        del state["_free_periods"], state["_walled_substep"], state["_place_rows"]
+        del state["_free_limit"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

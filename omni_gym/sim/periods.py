@@ -59,6 +59,7 @@ __all__ = [
     "PLACE_PROBLEMS",
     "STEP_BAD_COMMAND",
     "STEP_DIVERGED",
+    "RobotState",
     "free_periods",
     "place_rows",
     "restore_backup",
@@ -66,6 +67,10 @@ __all__ = [
     "walled_substep",
 ]
 
+
+#: The batch's state: poses ``(N, 3)``, world velocities ``(v_x, v_y, ω)`` ``(N, 3)``, wheel
+#: speeds ``(N, n)`` and PI integrator states ``(N, n)``.
+RobotState = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 
 #: :func:`free_periods` status: some robot's state diverged (the caller restores the backup).
 STEP_DIVERGED = -1
@@ -82,16 +87,9 @@ STEP_BAD_COMMAND = -2
 
 @jit
 def free_periods(
-    scalars: FloatArray,
-    wheels: FloatArray,
-    kinv: FloatArray,
-    wmat: FloatArray,
-    ops: FloatArray,
+    k: KernelConstants,
     cmd: FloatArray,
-    pos: FloatArray,
-    vel: FloatArray,
-    q: FloatArray,
-    yi: FloatArray,
+    state: RobotState,
     u: FloatArray,
     clipped: BoolArray,
     walled: BoolArray,
@@ -107,18 +105,11 @@ def free_periods(
     (``x += v h``, then ``v += (0 + F/m) h``).
 
     Args:
-        scalars: The robots' kernel constants (:class:`KernelConstants`), field by field (the
-            caller passes ``*k``): numba types a record of arrays in Python on every call, which
-            costs more than typing its five arrays.
-        wheels: ``KernelConstants.wheels``.
-        kinv: ``KernelConstants.kinv``.
-        wmat: ``KernelConstants.wmat``.
-        ops: ``KernelConstants.ops``.
+        k: The robots' kernel constants (called through
+            :func:`~omni_gym.compiler.entry_point`: numba's dispatcher would type the record in
+            Python on every call).
         cmd: Commanded wheel speeds ``(N, n)`` (rad/s).
-        pos: Poses ``(N, 3)``, updated for the free robots (as are the next three).
-        vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``.
-        q: Wheel speeds ``(N, n)``.
-        yi: PI integrator states ``(N, n)``.
+        state: The robots' state (:data:`RobotState`), updated for the free robots.
         u: Out: the clipped commands ``(N, n)``.
         clipped: Out: whether the actuator clipped a wheel ``(N,)``.
         walled: Out: whether the robot may reach a wall (it is left for pymunk) ``(N,)``.
@@ -135,8 +126,8 @@ def free_periods(
         robot's state became non-finite; ``STEP_BAD_COMMAND - r`` if robot ``r``'s command is
         NaN or infinite (checked before anything changes).
     """
-    k = KernelConstants(scalars, wheels, kinv, wmat, ops)
-    s = scalars
+    s = k.scalars
+    pos, vel, q, yi = state
     n = q.shape[1]
     for r in range(cmd.shape[0]):
         for i in range(n):
@@ -191,10 +182,9 @@ def free_periods(
 
 
 @jit
-def restore_backup(
-    backup: FloatArray, pos: FloatArray, vel: FloatArray, q: FloatArray, yi: FloatArray
-) -> None:
+def restore_backup(backup: FloatArray, state: RobotState) -> None:
     """Put back the state :func:`free_periods` saved in ``backup``."""
+    pos, vel, q, yi = state
     n = q.shape[1]
     for r in range(pos.shape[0]):
         for j in range(3):
@@ -211,10 +201,7 @@ def place_rows(
     poses: FloatArray,
     twists: FloatArray,
     speeds: FloatArray,
-    pos: FloatArray,
-    vel: FloatArray,
-    q: FloatArray,
-    yi: FloatArray,
+    state: RobotState,
     u: FloatArray,
     clipped: BoolArray,
     saturated: FloatArray,
@@ -237,10 +224,8 @@ def place_rows(
         poses: ``(k, 3)`` poses ``(x, y, φ)``.
         twists: ``(k, 3)`` body twists ``(ᴮv_x, ᴮv_y, ω)``.
         speeds: ``(k, n)`` wheel speeds.
-        pos: Poses ``(N, 3)``, written.
-        vel: World velocities ``(N, 3)``, written.
-        q: Wheel speeds ``(N, n)``, written.
-        yi: PI integrator states ``(N, n)``, zeroed.
+        state: The robots' state (:data:`RobotState`): poses, velocities and wheel speeds
+            written, integrators zeroed.
         u: Clipped commands ``(N, n)``, zeroed.
         clipped: ``(N,)``, cleared.
         saturated: ``(N,)``, zeroed.
@@ -254,6 +239,7 @@ def place_rows(
         ``p`` (:data:`PLACE_BAD_POSE`, :data:`PLACE_BAD_TWIST`, :data:`PLACE_BAD_SPEEDS`,
         :data:`PLACE_IN_WALL`).
     """
+    pos, vel, q, yi = state
     n = q.shape[1]
     for j in range(rows.shape[0]):
         for m in range(3):
@@ -288,19 +274,12 @@ def place_rows(
 
 @jit
 def walled_substep(
-    scalars: FloatArray,
-    wheels: FloatArray,
-    kinv: FloatArray,
-    wmat: FloatArray,
-    ops: FloatArray,
+    k: KernelConstants,
     rows: IntArray,
     slots: IntArray,
     records: FloatArray,
     offsets: IntArray,
-    pos: FloatArray,
-    vel: FloatArray,
-    q: FloatArray,
-    yi: FloatArray,
+    state: RobotState,
     u: FloatArray,
     st: IntArray,
     lam: FloatArray,
@@ -322,20 +301,13 @@ def walled_substep(
     one substep, which pymunk then integrates with the contacts.
 
     Args:
-        scalars: The robots' kernel constants (:class:`KernelConstants`), field by field, as
-            :func:`free_periods` takes them.
-        wheels: ``KernelConstants.wheels``.
-        kinv: ``KernelConstants.kinv``.
-        wmat: ``KernelConstants.wmat``.
-        ops: ``KernelConstants.ops``.
+        k: The robots' kernel constants, as :func:`free_periods` takes them.
         rows: The robots.
         slots: Their records in pymunk's body order.
         records: The state records of ``pymunk.batch``, one row per body.
         offsets: Where position, angle, velocity and angular velocity start in a record.
-        pos: Poses ``(N, 3)``, overwritten for ``rows`` by a read.
-        vel: World velocities ``(N, 3)``, likewise.
-        q: Wheel speeds ``(N, n)``, updated in place.
-        yi: PI integrators ``(N, n)``, updated in place.
+        state: The robots' state (:data:`RobotState`): a read overwrites the poses and
+            velocities of ``rows``, a drive updates their wheel speeds and integrators.
         u: Clipped commands ``(N, n)``.
         st: Wheel states ``(N, n)`` carried between the substeps of a period, updated.
         lam: Last impulses ``(N, n)`` (the Gauss-Seidel warm start), updated.
@@ -349,8 +321,8 @@ def walled_substep(
     Returns:
         Whether every force is finite (``True`` without ``drive``).
     """
-    k = KernelConstants(scalars, wheels, kinv, wmat, ops)
-    s = scalars
+    s = k.scalars
+    pos, vel, q, yi = state
     if read:
         climit, box = s[CONTACT_LIMIT], s[CHASSIS_BOX] != 0.0
         p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
