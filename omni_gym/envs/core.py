@@ -76,7 +76,14 @@ from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
 
-__all__ = ["Sensed", "TrackingCore"]
+__all__ = ["MAX_REFERENCE_BYTES", "Sensed", "TrackingCore"]
+
+#: Largest reference table a core may precompute (bytes), 4 GiB. It holds every robot's reference
+#: for a whole episode (``REF_COLUMNS`` float64 per robot and step, 48 bytes), and after a reset
+#: of random curves each robot also keeps the reference it drew (about twice the table in all,
+#: measured), so ``episode_steps=1_000_000`` with ``num_envs=1024`` (49 GB) would exhaust a
+#: workstation's memory instead of failing at once. One robot needs at most 48 MB.
+MAX_REFERENCE_BYTES = 4 * 2**30
 
 _BOOL, _FLOAT32 = np.dtype(np.bool_), np.dtype(np.float32)
 
@@ -134,6 +141,14 @@ class TrackingCore(SafetyCommands):
         num_envs: int,
     ) -> None:
         n_envs = check_num_envs(num_envs)
+        steps = config.episode_steps + max(config.lookahead_steps) + 1
+        need = n_envs * steps * REF_COLUMNS * np.dtype(np.float64).itemsize
+        if need > MAX_REFERENCE_BYTES:
+            raise ValueError(
+                f"episode_steps={config.episode_steps} with num_envs={n_envs} would need "
+                f"{need:,} bytes of precomputed references, more than MAX_REFERENCE_BYTES="
+                f"{MAX_REFERENCE_BYTES:,} (4 GiB); use shorter episodes or fewer envs"
+            )
         self.num_envs = n_envs
         self.mode: Mode = mode
         self.config = cfg = config
@@ -167,7 +182,7 @@ class TrackingCore(SafetyCommands):
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
         self._compiled_constants()
         # Per-robot state, with a leading batch axis.
-        self.ref_steps = steps = cfg.episode_steps + int(self._look.max()) + 1
+        self.ref_steps = steps
         # Each robot's reference points, columns references.REF_* (one array: one kernel operand).
         self._ref = np.zeros((n_envs, steps, REF_COLUMNS))
         self._bind_flat_views()

@@ -31,7 +31,6 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from omni_gym.compiler import jit
-from omni_gym.control.references import REF_COLUMNS
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig
@@ -39,7 +38,7 @@ from omni_gym.envs.core import TrackingCore
 from omni_gym.envs.episode_start import reset_options
 from omni_gym.envs.spec import REWARD_TERMS, Mode
 from omni_gym.envs.views import CoreAttributes
-from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
+from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
 from omni_gym.validation import float_array, is_integer
 
@@ -51,24 +50,6 @@ Seeds = int | np.integer[Any] | Sequence[int | None] | NDArray[np.integer[Any]] 
 
 #: ``reset`` option that picks the sub-environments to reset (as in ``SyncVectorEnv``).
 RESET_MASK = "reset_mask"
-
-#: Largest reference table a batch may precompute (bytes), 4 GiB. The core allocates every
-#: robot's reference for a whole episode at construction (:func:`reference_bytes`: 48 bytes per
-#: robot and step), and after a reset of random curves each robot also keeps the reference it
-#: drew (about twice the table in all, measured), so ``episode_steps=1_000_000`` with
-#: ``num_envs=1024`` (49 GB) would exhaust a workstation's memory instead of failing at once.
-#: The single env (one robot, at most 96 MB) stays far below it.
-MAX_REFERENCE_BYTES = 4 * 2**30
-
-
-def reference_bytes(config: EnvConfig, num_envs: int) -> int:
-    """Bytes of the references a batch of ``num_envs`` robots precomputes.
-
-    The core's table (:class:`~omni_gym.envs.core.TrackingCore`): per robot, one row of
-    ``REF_COLUMNS`` float64 per step of an episode, the longest lookahead and one more.
-    """
-    rows = config.episode_steps + max(config.lookahead_steps) + 1
-    return num_envs * rows * REF_COLUMNS * np.dtype(np.float64).itemsize
 
 
 @jit
@@ -154,8 +135,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     env's options for all reset sub-envs, plus ``reset_mask`` (a bool array of shape ``(N,)``)
     to reset only some. ``render_mode="rgb_array"`` renders sub-env 0 (:meth:`render` returns a
     one-frame tuple); ``"human"`` is not supported. A batch whose references would take more
-    than :data:`MAX_REFERENCE_BYTES` (``episode_steps`` times ``num_envs`` too large) is refused
-    with a ``ValueError``.
+    than :data:`~omni_gym.envs.core.MAX_REFERENCE_BYTES` (``episode_steps`` times ``num_envs``
+    too large) is refused with a ``ValueError``.
 
     Example:
         >>> import gymnasium as gym
@@ -181,13 +162,6 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         if render_mode is not None and render_mode not in render_modes:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {render_modes}")
         config = EnvConfig.from_kwargs(**options)
-        need = reference_bytes(config, check_num_envs(num_envs))
-        if need > MAX_REFERENCE_BYTES:
-            raise ValueError(
-                f"episode_steps={config.episode_steps} with num_envs={num_envs} would need "
-                f"{need:,} bytes of precomputed references, more than MAX_REFERENCE_BYTES="
-                f"{MAX_REFERENCE_BYTES:,} (4 GiB); use shorter episodes or fewer envs"
-            )
         self.core = core = TrackingCore(config, self.mode, num_envs)
         self.metadata = dict(type(self).metadata)
         self.render_mode = render_mode
@@ -630,9 +604,7 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
 
 
 __all__ = [
-    "MAX_REFERENCE_BYTES",
     "OmniTrackResidualVectorEnv",
     "OmniTrackSafeVectorEnv",
     "OmniTrackVectorEnv",
-    "reference_bytes",
 ]

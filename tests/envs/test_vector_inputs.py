@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import omni_gym  # noqa: F401  (registers the ids)
-from omni_gym.envs import vector
+from omni_gym.envs import core
 from omni_gym.envs.vector import OmniTrackVectorEnv
 
 NOISE = {"pose_noise_std_m": 0.01, "heading_noise_std_rad": 0.01}
@@ -83,11 +83,6 @@ def test_call_gives_one_entry_per_sub_env_as_sync_vector_env() -> None:
         envs.call("no_such_method", 1)
 
 
-def test_reference_bytes_is_the_size_of_the_cores_table() -> None:
-    envs = make_batched(3, episode_steps=50, lookahead_steps=(2, 7))
-    assert vector.reference_bytes(envs.config, 3) == envs.core._ref.nbytes == 3 * 58 * 6 * 8
-
-
 def test_a_batch_whose_references_exceed_the_limit_is_refused_at_construction() -> None:
     need = 1024 * (1_000_000 + 20 + 1) * 6 * 8
     with pytest.raises(
@@ -99,8 +94,11 @@ def test_a_batch_whose_references_exceed_the_limit_is_refused_at_construction() 
 
 
 def test_the_reference_limit_is_inclusive(monkeypatch: pytest.MonkeyPatch) -> None:
-    cfg = make_batched(2, episode_steps=30).config
-    monkeypatch.setattr(vector, "MAX_REFERENCE_BYTES", vector.reference_bytes(cfg, 2))
-    assert make_batched(2, episode_steps=30).num_envs == 2
-    with pytest.raises(ValueError, match="episode_steps=30 with num_envs=3 would need"):
-        make_batched(3, episode_steps=30)
+    table = make_batched(2, episode_steps=30, lookahead_steps=(2, 7)).core.ref_steps
+    assert table == 30 + 7 + 1  # an episode's steps, the longest lookahead and one more
+    monkeypatch.setattr(core, "MAX_REFERENCE_BYTES", 2 * table * 6 * 8)
+    assert make_batched(2, episode_steps=30, lookahead_steps=(2, 7)).num_envs == 2
+    with pytest.raises(ValueError, match="episode_steps=30 with num_envs=3 would need 5,472"):
+        make_batched(3, episode_steps=30, lookahead_steps=(2, 7))
+    with pytest.raises(ValueError, match="episode_steps=30 with num_envs=1 would need 6,288"):
+        gym.make("OmniTrack-v0", episode_steps=30, lookahead_steps=(2, 100))
