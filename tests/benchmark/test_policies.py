@@ -6,6 +6,7 @@ import pytest
 
 import omni_gym  # noqa: F401
 from omni_gym.benchmark.policies import ClassicalPolicy
+from omni_gym.control.controller import Gains, TrackingController
 from omni_gym.envs.registration import ENV_IDS
 
 
@@ -59,3 +60,26 @@ def test_policy_rejects_bad_observations() -> None:
         policy.predict(np.full(23, np.nan))
     with pytest.raises(TypeError, match="OmniTrack"):
         ClassicalPolicy(gym.make("Pendulum-v1"))
+
+
+@pytest.mark.parametrize(("strategy", "priority"), [("paper", "heading"), ("sns", "position")])
+def test_policy_from_the_observation_is_the_controller_at_the_true_state(
+    strategy: str, priority: str
+) -> None:
+    """The policy's body-frame law equals the controller's at the env's pose and reference.
+
+    An anisotropic ``K_r`` makes its rotation into the body frame, ``R(φ)ᵀ K_r R(φ)``, matter;
+    the observation is float32, so the two agree to about 1e-6 rad/s (1e-5 for sns).
+    """
+    env = gym.make("OmniTrack-v0")
+    base = env.unwrapped
+    gains = Gains(K_r=np.array([[2.0, 0.6], [0.6, 0.8]]), K_phi=1.5)
+    policy = ClassicalPolicy(env, strategy=strategy, priority=priority, gains=gains)
+    controller = TrackingController(base.model_robot, gains, priority, strategy)
+    obs, info = env.reset(seed=4)
+    for _ in range(40):
+        pose = base.core.physics.poses[0]
+        ref = base.core.trajectories[0].sample(info["t"])
+        wanted = controller.compute(pose, ref).wheel_speeds
+        np.testing.assert_allclose(policy.wheel_speeds(obs), wanted, rtol=0, atol=1e-4)
+        obs, _, _, _, info = env.step(policy.predict(obs)[0])
