@@ -68,7 +68,10 @@ def finite_vector(value: ArrayLike, size: int, name: str) -> list[float]:
         arr = value  # float32 or float64: tolist gives the floats of astype(float64)
     else:
         raw = np.asarray(value)
-        if raw.dtype.kind not in "iuf":  # bool, complex, strings, objects: not real numbers
+        # bool, complex, strings, objects: not real numbers (nor a bool among numbers, which
+        # numpy makes a float: np.asarray((True, 0.0)))
+        mixed = isinstance(value, list | tuple) and not all(is_real_number(v) for v in value)
+        if raw.dtype.kind not in "iuf" or mixed:
             raise ValueError(f"{name} must be {size} real numbers, got {value!r}")
         arr = raw.astype(np.float64, copy=False)
     if arr.shape != (size,):

@@ -1,11 +1,12 @@
 """The shared input checks of :mod:`omni_gym.validation`."""
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
-from omni_gym.validation import check_positive
+from omni_gym.validation import check_positive, finite_vector
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, True, "2", None])
@@ -16,3 +17,14 @@ def test_check_positive_names_the_first_bad_value(bad: object) -> None:
 
 def test_check_positive_accepts_python_and_numpy_reals() -> None:
     check_positive(a=1, b=0.5, c=np.float32(2.0), d=np.int64(3))
+
+
+@pytest.mark.parametrize("value", [(True, 0.0), [0.5, np.bool_(False)], ("0.2", 0.1), (1j, 0.0)])
+def test_finite_vector_refuses_a_value_that_is_not_a_real_number_among_numbers(value: Any) -> None:
+    with pytest.raises(ValueError, match="offset must be 2 real numbers"):
+        finite_vector(value, 2, "offset")
+
+
+def test_finite_vector_takes_python_and_numpy_reals() -> None:
+    assert finite_vector((1, np.float32(0.5)), 2, "offset") == [1.0, 0.5]
+    assert finite_vector(np.array([2, 3]), 2, "offset") == [2.0, 3.0]

@@ -22,7 +22,6 @@ wheel has ``γ = ±45°``. Rollers parallel to the axle (``γ = 0``) transmit no
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -51,17 +50,6 @@ def _scalar(value: Any, name: str) -> float:
     return float(value)
 
 
-def _vector(value: Any, name: str) -> list[float]:
-    """A 2-vector field as floats, or ``ValueError`` naming it.
-
-    :func:`~omni_gym.validation.finite_vector` checks the array; a boolean among numbers is
-    checked here too, as ``np.asarray((True, 0.0))`` is a float array.
-    """
-    if isinstance(value, Sequence) and not all(is_real_number(v) for v in value):
-        raise ValueError(f"wheel {name} must be 2 real numbers, got {value!r}")
-    return finite_vector(value, 2, f"wheel {name}")
-
-
 @dataclass(frozen=True)
 class Wheel:
     """A Swedish wheel of a robot (module docstring for the frames and the kinematics).
@@ -85,8 +73,8 @@ class Wheel:
     roller_angle_rad: float = OMNI_ROLLER_ANGLE_RAD
 
     def __post_init__(self) -> None:
-        px, py = _vector(self.position_m, "position_m")
-        dx, dy = _vector(self.drive_direction, "drive_direction")
+        px, py = finite_vector(self.position_m, 2, "wheel position_m")
+        dx, dy = finite_vector(self.drive_direction, 2, "wheel drive_direction")
         norm = math.hypot(dx, dy)
         if abs(norm - 1.0) > _UNIT_RTOL:
             raise ValueError(
