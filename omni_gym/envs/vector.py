@@ -158,6 +158,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     mode: Mode = "direct"
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **options: Any) -> None:
+        # First: gymnasium's __del__ closes an env whose construction raised.
+        self._renderer: Any = None
         render_modes = type(self).metadata["render_modes"]
         if render_mode is not None and render_mode not in render_modes:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {render_modes}")
@@ -176,7 +178,6 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         self._all_true = np.ones(n_envs, dtype=bool)  # copied for every info mask
         self._was_reset = np.zeros(n_envs, dtype=bool)
         self._all_were_reset = False  # whether every sub-env has been reset once
-        self._renderer: Any = None
 
     # -------------------------------------------------------------------- properties
     @property

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+import sys
 from typing import Any
 
 import gymnasium as gym
@@ -102,3 +104,16 @@ def test_the_reference_limit_is_inclusive(monkeypatch: pytest.MonkeyPatch) -> No
         make_batched(3, episode_steps=30, lookahead_steps=(2, 7))
     with pytest.raises(ValueError, match="episode_steps=30 with num_envs=1 would need 6,288"):
         gym.make("OmniTrack-v0", episode_steps=30, lookahead_steps=(2, 100))
+
+
+def test_a_refused_construction_leaves_nothing_for_the_garbage_collector() -> None:
+    """gymnasium's ``VectorEnv.__del__`` closes a batch whose constructor raised; that is quiet."""
+    unraisable: list[Any] = []
+    hook, sys.unraisablehook = sys.unraisablehook, unraisable.append
+    try:
+        with pytest.raises(ValueError, match=r"episode_steps must be an integer in \[1, 1000000\]"):
+            OmniTrackVectorEnv(2, episode_steps=-1)
+        gc.collect()
+    finally:
+        sys.unraisablehook = hook
+    assert unraisable == []
