@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import omni_gym  # noqa: F401  (registers the ids)
-from omni_gym.delegation import Delegated
+from omni_gym.delegation import Delegated, ReadOut
 
 
 class _Engine:
@@ -46,3 +47,21 @@ def test_an_envs_delegated_attributes_cannot_be_overwritten(name: str) -> None:
         setattr(env.unwrapped, name, 0.5)
     assert getattr(env.unwrapped, name) is before
     env.close()
+
+
+class _Robot:
+    pose = ReadOut[np.ndarray]("_pose", "The pose (a copy).")
+    heading = ReadOut[float]("_pose", "The heading.", lambda pose: float(pose[2]))
+
+    def __init__(self) -> None:
+        self._pose = np.array([1.0, 2.0, 0.5])
+
+
+def test_a_read_out_is_a_copy_the_caller_owns_or_the_function_of_the_attribute() -> None:
+    robot = _Robot()
+    pose = robot.pose
+    pose[0] = 9.0
+    assert robot.pose.tolist() == [1.0, 2.0, 0.5] and robot.heading == 0.5
+    assert _Robot.pose.__doc__ == "The pose (a copy)."
+    with pytest.raises(AttributeError, match=r"^pose is read-only$"):
+        robot.pose = np.zeros(3)  # type: ignore[misc]

@@ -425,3 +425,16 @@ def test_a_reset_clears_the_motor_loops_flags_and_counts_of_its_robots_only() ->
     assert np.array_equal(batch.last_applied_cmd[1], kept[0])
     assert np.array_equal(batch.integral_torques_nm[1], kept[1])
     assert batch.torque_saturated_share[1] == kept[2] and batch.steps[1] == 2
+
+
+def test_the_state_read_outs_are_copies_the_caller_owns() -> None:
+    batch = BatchOmniPhysics(OmniRobot.paper(), PhysicsParams(), 2)
+    batch.reset(np.arange(2), np.array([[0.1, 0.2, 0.3], [-0.4, 0.5, 1.0]]))
+    batch.step(np.full((2, 3), 20.0))  # clips: every read-out has something in it
+    for name in (
+        "poses", "velocity_world", "angular_velocity", "wheel_speeds", "integral_torques_nm",
+        "last_applied_cmd", "last_clipped", "wall_contact", "steps",
+    ):  # fmt: skip
+        before = getattr(batch, name)
+        getattr(batch, name)[...] = 7
+        np.testing.assert_array_equal(getattr(batch, name), before, err_msg=name)
