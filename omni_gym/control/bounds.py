@@ -86,10 +86,16 @@ from numpy.typing import ArrayLike
 from omni_gym.control.safety_kernels import reference_changes_compiled, symmetric_box
 from omni_gym.control.tasks import Task, shared_jacobian_groups
 from omni_gym.model.robot import OmniRobot
-from omni_gym.types import FloatArray
+from omni_gym.types import FloatArray, IntArray
 from omni_gym.validation import float_array
 
-__all__ = ["checked_box", "group_carriers", "reference_changes", "twist_task_carriers"]
+__all__ = [
+    "carrier_arrays",
+    "checked_box",
+    "group_carriers",
+    "reference_changes",
+    "twist_task_carriers",
+]
 
 
 def _rows_of(value: ArrayLike, what: str, rows: int, n: int) -> FloatArray:
@@ -181,8 +187,7 @@ def reference_changes(
         row: a stack's changes do not depend on the batch it comes in.
     """
     rows, _, n = q.shape
-    index = np.array([k for k, _ in carriers], dtype=np.int64)
-    proj = np.array([p for _, p in carriers], dtype=np.float64).reshape(len(carriers), n, n)
+    index, proj = carrier_arrays(carriers, n)
     delta = np.empty((rows, q.shape[1], n))
     reference_changes_compiled(
         np.ascontiguousarray(q, dtype=np.float64),
@@ -195,6 +200,15 @@ def reference_changes(
         delta,
     )
     return delta
+
+
+def carrier_arrays(
+    carriers: Sequence[tuple[int, FloatArray]], n: int
+) -> tuple[IntArray, FloatArray]:
+    """The carriers as the kernels take them: task indices (K,) and projectors (K, n, n)."""
+    index = np.array([k for k, _ in carriers], dtype=np.int64)
+    proj = np.array([p for _, p in carriers], dtype=np.float64).reshape(len(carriers), n, n)
+    return index, proj
 
 
 def group_carriers(tasks: Sequence[Task]) -> list[tuple[int, FloatArray]]:

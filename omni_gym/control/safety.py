@@ -42,12 +42,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_gym.control.bounds import checked_box, reference_changes, twist_task_carriers
+from omni_gym.control.bounds import (
+    carrier_arrays,
+    checked_box,
+    reference_changes,
+    twist_task_carriers,
+)
 from omni_gym.control.controller import Priority, task_order
 from omni_gym.control.safety_kernels import (
     COMPILED_STRATEGIES,
-    certify_box_compiled,
     certify_compiled,
+    certify_stacks_compiled,
     quiet_overflow,
     report_compiled,
     twist_tasks_compiled,
@@ -59,7 +64,7 @@ from omni_gym.control.tasks import (
     checked_contributions,
 )
 from omni_gym.model.robot import OmniRobot
-from omni_gym.types import BoolArray, FloatArray
+from omni_gym.types import BoolArray, FloatArray, IntArray
 from omni_gym.validation import finite_vector, float_array
 
 #: Python ≥ 3.12's ``sum`` compensates its rounding; the report's raw sum adds as it does.
@@ -160,6 +165,7 @@ class SafetyLayer:
         # The pseudo-inverses as the compiled twist split wants them (contiguous, J_w⁺ a vector).
         self._plv_rows = np.ascontiguousarray(robot.J_lv_pinv, dtype=np.float64)
         self._pw_row = np.ascontiguousarray(robot.J_w_pinv[:, 0], dtype=np.float64)
+        self._carrier_operands = carrier_arrays(self.carriers(), robot.n_wheels)
 
     def kernel_operands(self) -> TwistKernelOperands:
         """What a compiled caller passes for this layer's twist split and velocity-only certificate.
@@ -389,52 +395,33 @@ class SafetyLayer:
         q = np.ascontiguousarray(float_array(q, "q"))
         if q.ndim != 3 or 0 in q.shape:
             raise ValueError(f"q must be non-empty stacks (B, T, n), got shape {q.shape}")
-        if box is None or full is None or not full.any():
-            return self._certify_stacks(q, box, moving)
-        if full.all():
-            return self._certify_stacks(q, None, moving)
-        rows, tasks, n = q.shape
-        out: CertifiedStacks = (
-            np.empty((rows, n)),
-            np.empty((rows, tasks)),
-            np.empty((rows, n)),
-            np.empty(rows),
-            np.empty(rows, dtype=np.bool_),
-        )
-        for pick, part in (
-            (np.flatnonzero(full), self._certify_stacks(q[full], None, moving)),
-            (np.flatnonzero(~full), self._certify_stacks(q[~full], box[~full], moving)),
-        ):
-            for whole, values in zip(out, part, strict=True):
-                whole[pick] = values
-        return out
-
-    def _certify_stacks(
-        self, q: FloatArray, box: FloatArray | None, moving: bool
-    ) -> CertifiedStacks:
-        """:meth:`certify_stacks` of one kernel: velocity-only (``box`` None) or in the boxes."""
         rows, tasks, n = q.shape
         qdot, scales, raw = np.empty((rows, n)), np.empty((rows, tasks)), np.empty((rows, n))
         correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
         code = COMPILED_STRATEGIES[self.strategy]
         with quiet_overflow():
             if box is None:
-                if not certify_compiled(
+                bad = 0 if certify_compiled(
                     q, self._limit, code, _NEUMAIER_SUM, qdot, scales, correction, intervened, raw
-                ):  # it checked that q is finite: name the first bad row
-                    check_finite_rows(q.reshape(rows * tasks, n), "qdots")
+                ) else 1  # fmt: skip
             else:
-                check_finite_rows(q.reshape(rows * tasks, n), "qdots")  # the kernel needs it
-                changes = q
-                if moving:
-                    changes = reference_changes(q, box[:, 0], self.carriers())
-                    check_finite_rows(
-                        changes.reshape(rows * tasks, n), "the tasks' changes from current"
-                    )
-                certify_box_compiled(
-                    q, changes, np.ascontiguousarray(box), self._limit, code, _NEUMAIER_SUM,
-                    qdot, scales, raw, correction, intervened,
+                full = np.zeros(rows, dtype=np.bool_) if full is None else full
+                index, proj = self.carrier_operands()
+                bad = certify_stacks_compiled(
+                    q, np.ascontiguousarray(box), full, moving, index, proj, self._limit, code,
+                    _NEUMAIER_SUM, qdot, scales, raw, correction, intervened,
                 )  # fmt: skip
+        if bad:  # the kernel found a non-finite value: name its flat task row
+            what, rows_q = "qdots", q
+            if bad == 2:
+                assert box is not None and full is not None
+                what, rows_q = (
+                    "the tasks' changes from current",
+                    reference_changes(q, box[:, 0], self.carriers()),
+                )
+                rows_q[full] = q[full]
+            check_finite_rows(rows_q.reshape(rows * tasks, n), what)
+            raise AssertionError("the compiled certificate refused finite stacks")
         return qdot, scales, raw, correction, intervened
 
     def _box(
@@ -455,6 +442,10 @@ class SafetyLayer:
         ``J_w⁺J_w r`` position-first or ``J_lv⁺J_lv r`` heading-first; task 0 the rest.
         """
         return twist_task_carriers(self.robot, self._position_first)
+
+    def carrier_operands(self) -> tuple[IntArray, FloatArray]:
+        """:meth:`carriers` as the kernels take them: task indices (K,), projectors (K, n, n)."""
+        return self._carrier_operands
 
     def _certify(
         self,

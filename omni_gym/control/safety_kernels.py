@@ -48,6 +48,7 @@ __all__ = [
     "COMPILED_STRATEGIES",
     "certify_box_compiled",
     "certify_compiled",
+    "certify_stacks_compiled",
     "quiet_overflow",
     "reference_changes_compiled",
     "report_compiled",
@@ -493,6 +494,76 @@ def certify_compiled(
         q, q, box, limit, strategy, neumaier, qdot, scales, raw, correction, intervened
     )
     return True
+
+
+@jit
+def certify_stacks_compiled(
+    q: FloatArray,
+    box: FloatArray,
+    full: BoolArray,
+    moving: bool,
+    index: IntArray,
+    proj: FloatArray,
+    limit: float,
+    strategy: int,
+    neumaier: bool,
+    qdot: FloatArray,
+    scales: FloatArray,
+    raw: FloatArray,
+    correction: FloatArray,
+    intervened: BoolArray,
+) -> int:
+    """The safety layer's certificate of stacks in per-wheel boxes, the full boxes velocity-only.
+
+    Row ``b`` with ``full[b]`` is certified in the box ``±limit`` around 0 (eq. 8, as
+    :func:`certify_compiled`); any other row in ``box[b]``: the changes of its contributions
+    from ``r = box[b, 0]`` (with ``moving``, :func:`reference_changes_compiled` with the
+    carriers ``index``, ``proj``; else the contributions themselves) saturated into
+    ``[lo, hi]`` (:func:`certify_box_compiled`). Row by row, so a row's bits do not depend on
+    the batch it comes in.
+
+    Args:
+        q: Contributions (B, T, n), highest priority first.
+        box: ``r``, ``lo``, ``hi`` per stack (B, 3, n), ``lo ≤ r ≤ hi``.
+        full: The rows (B,) certified velocity-only.
+        moving: Whether the tasks carry ``r`` (their changes from it are scaled).
+        index: The carrying tasks below the top one (K,).
+        proj: Their projectors ``J_g⁺J_g`` (K, n, n).
+        limit: ``q̇_max``.
+        strategy: A :data:`COMPILED_STRATEGIES` code.
+        neumaier: Python ≥ 3.12's compensated ``sum``.
+        qdot: Out: certified commands (B, n).
+        scales: Out: per-task scales (B, T).
+        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
+        correction: Out: ``‖q̇ − Σ_j q̇_j‖∞`` (B,).
+        intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
+
+    Returns:
+        0 when certified; 1 if a contribution was not finite, 2 if a change from the current
+        speeds of a row not ``full`` was not (then nothing was certified; the caller names it).
+    """
+    rows, tasks, n = q.shape
+    for b in range(rows):
+        for j in range(tasks):
+            for i in range(n):
+                if not math.isfinite(q[b, j, i]):
+                    return 1
+    changes, work = q.copy(), box.copy()
+    if moving:
+        reference_changes_compiled(q, np.ascontiguousarray(box[:, 0]), index, proj, changes)
+    for b in range(rows):
+        if full[b]:
+            changes[b] = q[b]
+            work[b, 0], work[b, 1], work[b, 2] = 0.0, -limit, limit
+            continue
+        for j in range(tasks):
+            for i in range(n):
+                if not math.isfinite(changes[b, j, i]):
+                    return 2
+    certify_box_compiled(
+        q, changes, work, limit, strategy, neumaier, qdot, scales, raw, correction, intervened
+    )
+    return 0
 
 
 @jit

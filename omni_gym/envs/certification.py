@@ -3,13 +3,10 @@
 :class:`SafetyCommands` is the part of :class:`~omni_gym.envs.core.TrackingCore` that turns
 the checked actions of ``OmniTrackSafe-v0`` and ``OmniTrackResidual-v0`` into certified wheel
 commands and the layer's batched report (``task_names``, ``scales``, ``intervened``,
-``correction``; with the acceleration box also ``bounds``). The common case, a velocity-only
-layer with a scaling strategy, is one compiled call for the whole batch
-(:func:`~omni_gym.envs.command_math.wheel_commands`; the residual env's after the
-controller's products); in boxes
-the stacks go through the layer's batched certificate
-(:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`) and ``sns`` through the single
-layer per robot. It reads the core's arrays under their former names (``_measured``,
+``correction``; with the acceleration box also ``bounds``). Every scaling strategy, with or
+without the acceleration box, is one compiled call for the whole batch
+(:func:`~omni_gym.envs.command_math.wheel_commands`); ``sns`` goes through the single layer
+per robot. It reads the core's arrays under their former names (``_measured``,
 ``_flat_ref``). The kernels' static operands (the layer's, the controller's, the scales) are two
 arrays made once per layer (:func:`~omni_gym.envs.command_math.command_operands`).
 """
@@ -44,6 +41,8 @@ from omni_gym.types import BoolArray, FloatArray, IntArray
 __all__ = ["SafetyCommands"]
 
 _BOOL = np.dtype(np.bool_)
+#: The speed step of a velocity-only layer (no box).
+_NO_STEP = np.empty(0)
 
 
 class SafetyCommands:
@@ -97,81 +96,67 @@ class SafetyCommands:
         """What reaches the actuators behind the safety layer, and its report (batched)."""
         layer = self.safety_layer
         assert layer is not None
-        if self.accel_step is None and layer.strategy != "sns":
+        if layer.strategy != "sns":
             return self._certify_compiled(a, layer)
+        # sns: the single layer per robot, in the robot's box of the period if there is one.
+        kw: list[dict[str, Any]] = [{}] * self.num_envs
         box: FloatArray | None = None
-        kw: list[dict[str, Any]] = []  # sns: each robot's certify keywords in its box
-        full: BoolArray | None = None
         if self.accel_step is not None:
             limit = layer.robot.wheel_speed_limit_rad_s
             box = wheel_box(self._wheels, self.accel_step, limit)
-            full = full_boxes(box, limit)
-            kw = box_kwargs(box, full) if layer.strategy == "sns" else []
+            kw = box_kwargs(box, full_boxes(box, limit))
         if self.mode == "safe":
             # The layer's own robot and priority, as the single env's layer.certify uses them
             # (a layer replaced with set_attr may differ from the config's).
             scaled = a * self._action_scale
             ff = self._feedforwards()
-            if box is not None and not kw:
-                q = layer.twist_contributions_batch(scaled, ff)
-                return self._certify_in_boxes(layer.task_names, q, box, full)
-            if kw:
-                return with_bounds(
-                    box,
-                    self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i])),
-                )
-            return self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i]))  # sns
-        names = self._residual_names
-        q = self._residual_stacks(a, layer)
-        if box is not None and not kw:
-            return self._certify_in_boxes(names, q, box, full)
-        if kw:
-            sns = layer.strategy == "sns"
-            return with_bounds(
-                box,
-                self._certify_each(
-                    skip,
-                    lambda i: layer.certify_contributions(
-                        names, q[i], self._residual_tasks(i, a[i]) if sns else None, **kw[i]
-                    ),
+            certified = self._certify_each(skip, lambda i: layer.certify(scaled[i], ff[i], **kw[i]))
+        else:
+            names = self._residual_names
+            q = self._residual_stacks(a, layer)
+            certified = self._certify_each(
+                skip,
+                lambda i: layer.certify_contributions(
+                    names, q[i], self._residual_tasks(i, a[i]), **kw[i]
                 ),
             )
-        return self._certify_each(  # sns
-            skip,
-            lambda i: layer.certify_contributions(names, q[i], self._residual_tasks(i, a[i])),
-        )
+        return certified if box is None else with_bounds(box, certified)
 
     def _certify_compiled(
         self, a: FloatArray, layer: SafetyLayer
     ) -> tuple[FloatArray, dict[str, Any]]:
-        """A velocity-only certificate (scaling strategies) in one compiled call, and its report.
+        """The certificate of a scaling strategy in one compiled call, and its report.
 
-        One kernel for both modes (:func:`~omni_gym.envs.command_math.wheel_commands`): the
-        safe env's splits the twists by the layer, the residual env's stacks the controller's
-        tasks and the residual. It takes the operands, then the outputs ``qdot`` (B, n),
-        ``scales`` (B, T), ``correction`` (B,) and ``intervened`` (B,), and returns whether
-        every contribution was finite. When one was not, the layer's own checks of the stacks
-        name it.
+        One kernel for both modes, with or without the acceleration box
+        (:func:`~omni_gym.envs.command_math.wheel_commands`): the safe env's splits the twists
+        by the layer, the residual env's stacks the controller's tasks and the residual. When a
+        contribution (or its change from the current speeds) was not finite, the layer's own
+        checks of the stacks name it.
         """
         wheel_ops, ops = self._command_operands(layer)
         safe = self.mode == "safe"
         names = layer.task_names if safe else self._residual_names
-        n = self.num_envs
+        n, step = self.num_envs, self.accel_step
         qdot, scales = np.empty(self._out_shapes[2]), np.empty((n, len(names)))
         correction, intervened = np.empty(n), np.empty(n, dtype=_BOOL)
+        box = np.empty((n, 3, 0 if step is None else self._n))
         with quiet_overflow():  # a reused null context when compiled
-            ok = wheel_commands(
-                not safe, a, wheel_ops, ops, self._row_base, self._step_count, self._flat_ref,
-                self._sensed, qdot, scales, correction, intervened,
+            bad = wheel_commands(
+                not safe, a, wheel_ops, ops, *layer.carrier_operands(), self._row_base,
+                self._step_count, self._flat_ref, self._sensed, self._wheels,
+                _NO_STEP if step is None else step, box, qdot, scales, correction, intervened,
             )  # fmt: skip
-        if not ok:  # a non-finite contribution: the layer's own checks name it
+        if bad:  # a non-finite contribution: the layer's own checks name it
             layer.certify_stacks(
                 layer.twist_contributions_batch(a * self._action_scale, self._feedforwards())
                 if safe
-                else self._residual_stacks(a, layer)
+                else self._residual_stacks(a, layer),
+                None if step is None else box,
+                full=None if step is None else full_boxes(box, layer.robot.wheel_speed_limit_rad_s),
             )
             raise AssertionError("the compiled certificate refused finite contributions")
-        return qdot, self._safety_info(names, scales, correction, intervened)
+        certified = qdot, self._safety_info(names, scales, correction, intervened)
+        return certified if step is None else with_bounds(box, certified)
 
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
@@ -230,18 +215,6 @@ class SafetyCommands:
         residual = np.asarray(action) * self._residual_scale
         tasks.append(Task(r.J, residual, "residual", r.IK))
         return tasks
-
-    def _certify_in_boxes(
-        self, names: tuple[str, ...], q: FloatArray, box: FloatArray | None, full: BoolArray | None
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """The layer's certificate of the stacks ``q`` in their boxes, and its report.
-
-        Robots whose box is ``full`` (the whole ``±q̇_max``) are certified velocity-only.
-        """
-        assert self.safety_layer is not None
-        layer = self.safety_layer
-        qdot, scales, _, correction, intervened = layer.certify_stacks(q, box, full=full)
-        return with_bounds(box, (qdot, self._safety_info(names, scales, correction, intervened)))
 
     def _certify_each(
         self, skip: BoolArray | None, certify: Callable[[int], tuple[FloatArray, SafetyReport]]

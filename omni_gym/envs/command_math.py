@@ -20,9 +20,14 @@ import numpy as np
 
 from omni_gym.compiler import blas_dot3, jit, jit_inline
 from omni_gym.control.references import REF_RATE, REF_VX, REF_VY
-from omni_gym.control.safety_kernels import certify_compiled, twist_tasks_compiled
+from omni_gym.control.safety_kernels import (
+    certify_compiled,
+    certify_stacks_compiled,
+    twist_tasks_compiled,
+)
 from omni_gym.control.tracking_math import controller_rows, controller_task_rows
 from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, world_to_body
+from omni_gym.envs.wheel_box import full_boxes, wheel_box
 from omni_gym.types import FloatArray, IntArray
 
 #: Columns of the wheel operands of the safe and residual kernels (one row per wheel,
@@ -46,6 +51,7 @@ __all__ = [
     "SCALAR_OPERANDS",
     "WHEEL_OPERANDS",
     "command_operands",
+    "command_stacks",
     "current_rows",
     "feedforward_rows",
     "residual_stack_rows",
@@ -208,29 +214,68 @@ def residual_stack_rows(
             )
 
 
+@jit_inline
+def command_stacks(
+    residual: bool,
+    action: FloatArray,
+    wheel_ops: FloatArray,
+    ops: FloatArray,
+    rows: IntArray,
+    ref: FloatArray,
+    sensed: FloatArray,
+) -> FloatArray:
+    """The safe or residual env's stacks of contributions, highest priority first.
+
+    ``OmniTrackSafe-v0``'s (B, 4, n): each robot's commanded twist ``a ⊙ scale`` and
+    feed-forward twist (:func:`feedforward_rows`) split by the layer
+    (:func:`~omni_gym.control.safety_kernels.twist_tasks_compiled`, with the layer's ``J_lv⁺``,
+    ``J_w⁺`` and priority in the operands). ``OmniTrackResidual-v0``'s (B, 5, n): the stacks of
+    :func:`residual_stack_rows`. The arguments are :func:`residual_stack_rows`'.
+    """
+    b, n = action.shape[0], wheel_ops.shape[0]
+    if residual:
+        q = np.empty((b, 5, n))
+        residual_stack_rows(action, wheel_ops, ops, rows, ref, sensed, q)
+        return q
+    feedforward, command, q = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 4, n))
+    for j in range(b):
+        for i in range(3):
+            command[j, i] = action[j, i] * ops[K_SCALE_X + i]
+    feedforward_rows(rows, ref, sensed, feedforward)
+    twist_tasks_compiled(
+        command, feedforward, wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW],
+        ops[K_POSITION_FIRST] != 0.0, q,
+    )  # fmt: skip
+    return q
+
+
 @jit
 def wheel_commands(
     residual: bool,
     action: FloatArray,
     wheel_ops: FloatArray,
     ops: FloatArray,
+    carriers: IntArray,
+    projectors: FloatArray,
     row_base: IntArray,
     steps: IntArray,
     ref: FloatArray,
     sensed: FloatArray,
+    speeds: FloatArray,
+    speed_step: FloatArray,
+    box: FloatArray,
     qdot: FloatArray,
     scales: FloatArray,
     correction: FloatArray,
     intervened: Any,
-) -> bool:
-    """The safe or residual env's wheel commands behind a velocity-only layer, for ``B`` robots.
+) -> int:
+    """The safe or residual env's certified wheel commands, for ``B`` robots in one call.
 
-    ``OmniTrackSafe-v0``'s stacks: each robot's commanded twist ``a ⊙ scale`` and feed-forward
-    twist (:func:`feedforward_rows`) split by the layer
-    (:func:`~omni_gym.control.safety_kernels.twist_tasks_compiled`, with the layer's ``J_lv⁺``,
-    ``J_w⁺`` and priority in the operands). ``OmniTrackResidual-v0``'s: the stacks of
-    :func:`residual_stack_rows`. Then, either way, the layer's velocity-only certificate of
-    them (:func:`~omni_gym.control.safety_kernels.certify_compiled`). One call.
+    The stacks of :func:`command_stacks`, then the layer's certificate of them: velocity-only
+    (:func:`~omni_gym.control.safety_kernels.certify_compiled`) when ``speed_step`` is empty;
+    else in each robot's box of the period around its measured wheel speeds
+    (:func:`~omni_gym.envs.wheel_box.wheel_box`), the robots whose box is the whole ``±q̇_max``
+    velocity-only (:func:`~omni_gym.control.safety_kernels.certify_stacks_compiled`).
 
     Args:
         residual: The residual env's commands (else the safe env's).
@@ -238,37 +283,38 @@ def wheel_commands(
         wheel_ops: :func:`command_operands`' wheel operands.
         ops: :func:`command_operands`' scalar operands (with the layer's ``q̇_max``, strategy
             and sum).
+        carriers: The layer's carrying tasks (K,), and ``projectors`` theirs (K, n, n)
+            (:meth:`~omni_gym.control.safety.SafetyLayer.carrier_operands`).
+        projectors: See ``carriers``.
         row_base: Row of each robot's first reference point in the flat references (B,).
         steps: Each robot's step count (B,).
         ref: Flat references (R, REF_COLUMNS).
         sensed: The last sensed rows.
+        speeds: The measured wheel speeds (B, n).
+        speed_step: Each wheel's speed change per period ``a_i T`` (n,), or (0,) for none.
+        box: Out: the boxes ``(r, lo, hi)`` (B, 3, n); not written without ``speed_step``.
         qdot: Out: the certified commands (B, n).
         scales: Out: per-task scales (B, 4 or 5).
         correction: Out: the corrections (B,).
         intervened: Out: whether the layer changed the command (B,), bool.
 
     Returns:
-        Whether every contribution was finite (if not, nothing was written; the caller names
-        the bad value with the layer's own checks of the stacks).
+        0 when certified; otherwise a non-finite value stopped the certificate (1: a
+        contribution, 2: a change from the current speeds), and the caller names it with the
+        layer's own checks of the stacks.
     """
     b, n = action.shape[0], wheel_ops.shape[0]
-    rows = current_rows(row_base, steps)
-    if residual:
-        q = np.empty((b, 5, n))
-        residual_stack_rows(action, wheel_ops, ops, rows, ref, sensed, q)
-    else:
-        feedforward, command, q = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 4, n))
-        for j in range(b):
-            for i in range(3):
-                command[j, i] = action[j, i] * ops[K_SCALE_X + i]
-        feedforward_rows(rows, ref, sensed, feedforward)
-        twist_tasks_compiled(
-            command, feedforward, wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW],
-            ops[K_POSITION_FIRST] != 0.0, q,
-        )  # fmt: skip
+    q = command_stacks(residual, action, wheel_ops, ops, current_rows(row_base, steps), ref, sensed)
+    limit, strategy, neumaier = ops[K_LIMIT], int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0
     raw = np.empty((b, n))  # the intermediates live here: arguments cost more to pass
-    ok: bool = certify_compiled(
-        q, float(ops[K_LIMIT]), int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0, qdot, scales,
-        correction, intervened, raw,
+    if speed_step.shape[0] == 0:
+        ok = certify_compiled(
+            q, limit, strategy, neumaier, qdot, scales, correction, intervened, raw
+        )
+        return 0 if ok else 1
+    box[:] = wheel_box(speeds, speed_step, limit)
+    bad: int = certify_stacks_compiled(
+        q, box, full_boxes(box, limit), True, carriers, projectors, limit, strategy, neumaier,
+        qdot, scales, raw, correction, intervened,
     )  # fmt: skip
-    return ok
+    return bad

@@ -8,8 +8,8 @@ the speed loop's overshoot) is clipped to the limit first, so that ``lo ≤ r �
 ``±q̇_max`` on every wheel (``a_i T`` large against its speeds, :func:`full_boxes`) is certified
 velocity-only, the paper, so a huge acceleration limit gives the velocity-only results bit for
 bit. The layer's (the model robot's) ``q̇_max`` is the one used, as
-:meth:`~omni_gym.control.safety.SafetyLayer.certify` uses it; the env certifies its stacks with
-:meth:`~omni_gym.control.safety.SafetyLayer.certify_stacks`.
+:meth:`~omni_gym.control.safety.SafetyLayer.certify` uses it; the env's compiled command builds
+the boxes and certifies in them in one call (:func:`~omni_gym.envs.command_math.wheel_commands`).
 """
 
 from __future__ import annotations

@@ -111,3 +111,39 @@ def test_a_huge_acceleration_gives_the_velocity_only_results_bit_for_bit(
         assert info_p["safety"]["scales"].tobytes() == info_b["safety"]["scales"].tobytes()
         lo, hi = info_b["safety"]["bounds"]
         assert np.all(lo == -8.7) and np.all(hi == 8.7)
+
+
+@pytest.mark.parametrize("robot", ["paper3", "mecanum4"])
+def test_uniform_scales_the_change_from_the_measured_speeds_into_the_box(robot: str) -> None:
+    """``uniform`` in the box, by hand for every robot of a batch (:mod:`omni_gym.control.bounds`).
+
+    ``r`` the measured speeds clipped to ``±q̇_max``, ``Δ = J_lv⁺ v + J_w⁺ ω − r`` the change to
+    the commanded twist ``a ⊙ scale``, and the command ``r + s Δ`` with the largest ``s ≤ 1``
+    that keeps every wheel in ``[lo, hi]``.
+    """
+    v, w = 1.5, 6.0
+    envs = gym.make_vec(
+        "OmniTrackSafe-v0", num_envs=5, vectorization_mode="vector_entry_point", robot=robot,
+        strategy="uniform", max_linear_speed_m_s=v, max_angular_speed_rad_s=w, **{OPTION: "auto"},
+    )  # fmt: skip
+    model = robot_design(robot).robot
+    split = np.hstack([model.J_lv_pinv, model.J_w_pinv])
+    limit = model.wheel_speed_limit_rad_s
+    envs.reset(seed=6)
+    rng = np.random.default_rng(6)
+    scaled_steps = 0
+    for _ in range(40):
+        a = rng.uniform(-1, 1, (5, 3)).astype(np.float32)
+        r = np.clip(envs.core.physics.wheel_speeds, -limit, limit)  # type: ignore[attr-defined]
+        _, _, _, _, info = envs.step(a)
+        lo, hi = info["safety"]["bounds"][:, 0], info["safety"]["bounds"][:, 1]
+        for b in range(5):
+            change = split @ (a[b] * np.array([v, v, w])) - r[b]
+            room = np.where(change > 0, hi[b] - r[b], r[b] - lo[b])
+            moving = change != 0
+            s = min(1.0, float(np.min(room[moving] / np.abs(change[moving]), initial=np.inf)))
+            scaled_steps += s < 1.0
+            np.testing.assert_allclose(
+                info["wheel_cmd"][b], r[b] + s * change, rtol=0, atol=1e-12 * limit
+            )
+    assert scaled_steps > 20  # the box scaled most commands
