@@ -313,8 +313,8 @@ class SafetyLayer:
             correction = np.array([r.correction_rad_s for r in reports])
             intervened = np.array([r.intervened for r in reports], dtype=bool)
         else:
-            qdot, scales, raw, correction, intervened = self.certify_stacks(
-                q, box, moving=current is not None
+            qdot, scales, raw, correction, intervened = self._stacks(
+                q, box, current is not None, None
             )
         report = BatchSafetyReport(
             self.task_names, scales, raw, qdot, correction, intervened,
@@ -339,21 +339,26 @@ class SafetyLayer:
         :meth:`certify` (:meth:`carriers`); further rows are pure changes.
 
         Raises:
-            ValueError: On contributions that are not a finite non-empty (N, n) array, ``sns``
-                without ``tasks``, fewer than four rows with ``current``, or bad bounds.
+            ValueError: On contributions that are not a finite non-empty (N, n) array with one
+                row per name and one column per wheel, ``sns`` without ``tasks``, fewer than
+                four rows with ``current``, or bad bounds.
         """
         if self.strategy == "sns" and tasks is None:
             raise ValueError("the sns strategy needs the tasks with their Jacobians")
         q = checked_contributions(contributions)
+        names = tuple(names)
+        if q.shape[1] != self.robot.n_wheels or len(names) != q.shape[0]:
+            raise ValueError(
+                f"contributions must have one row per name and one column per wheel, "
+                f"({len(names)}, {self.robot.n_wheels}), got {q.shape}"
+            )
         if current is not None and q.shape[0] < 4:
             raise ValueError(
                 f"with current wheel speeds the first four contributions must be the layer's "
                 f"four tasks {self.task_names}, got {q.shape[0]} rows"
             )
         box = self._box(bounds, current)
-        return self._certify(
-            tuple(names), np.ascontiguousarray(q[None]), tasks, box, current is not None
-        )
+        return self._certify(names, np.ascontiguousarray(q[None]), tasks, box, current is not None)
 
     def certify_stacks(
         self,
@@ -373,9 +378,8 @@ class SafetyLayer:
         Args:
             q: The stacks (B, T, n), highest priority first; with ``moving`` the first four rows
                 of each are this layer's tasks (:meth:`carriers`).
-            box: The boxes ``(r, lo, hi)`` (B, 3, n), validated
-                (:func:`~omni_gym.control.bounds.checked_box`); None for ``±q̇_max`` on every
-                row (velocity only, eq. 8).
+            box: The boxes ``(r, lo, hi)`` (B, 3, n), ``−q̇_max ≤ lo ≤ r ≤ hi ≤ q̇_max``; None
+                for ``±q̇_max`` on every row (velocity only, eq. 8).
             moving: Whether the tasks carry the current speeds ``r`` (each task's change from
                 them is scaled); otherwise the changes are from zero.
             full: Rows (B,) certified velocity-only although they have a box: an env gives a
@@ -385,16 +389,43 @@ class SafetyLayer:
             ``(qdot (B, n), scales (B, T), raw (B, n), correction (B,), intervened (B,))``.
 
         Raises:
-            ValueError: For ``sns`` (it certifies row by row, :meth:`certify`), on ``q`` that
-                is not a non-empty (B, T, n) array of real numbers, or on
+            ValueError: For ``sns`` (it certifies row by row, :meth:`certify`); on ``q`` that
+                is not a non-empty (B, T, n) array of real numbers for this robot's ``n``
+                wheels, a box that is not (B, 3, n) or not a valid box
+                (:func:`~omni_gym.control.bounds.checked_box`: naming the row and wheel), moving
+                stacks of fewer than four tasks, ``full`` that is not a (B,) bool array; or on
                 contributions, or changes from the current speeds, that are not finite (naming
-                the flat task row ``b·T + t``); nothing changes.
+                the flat task row ``b·T + t``). Nothing changes.
         """
         if self.strategy == "sns":
             raise ValueError("certify_stacks is for the scaling strategies; sns certifies per row")
         q = np.ascontiguousarray(float_array(q, "q"))
-        if q.ndim != 3 or 0 in q.shape:
-            raise ValueError(f"q must be non-empty stacks (B, T, n), got shape {q.shape}")
+        n = self.robot.n_wheels
+        if q.ndim != 3 or 0 in q.shape or q.shape[2] != n:
+            raise ValueError(f"q must be non-empty stacks (B, T, {n}), got shape {q.shape}")
+        rows = q.shape[0]
+        if box is not None:
+            box = float_array(box, "box")
+            if box.shape != (rows, 3, n):
+                raise ValueError(f"box must have shape ({rows}, 3, {n}), got {box.shape}")
+            box = checked_box((box[:, 1], box[:, 2]), box[:, 0], np.full(rows, self._limit), n)
+            if moving and q.shape[1] < 4:
+                raise ValueError(
+                    f"moving stacks must begin with the layer's four tasks {self.task_names}, "
+                    f"got {q.shape[1]} rows"
+                )
+        if full is not None:
+            full = np.asarray(full)
+            if full.dtype != np.bool_ or full.shape != (rows,):
+                raise ValueError(
+                    f"full must be a bool array of shape ({rows},), got {full.dtype} {full.shape}"
+                )
+        return self._stacks(q, box, moving, full)
+
+    def _stacks(
+        self, q: FloatArray, box: FloatArray | None, moving: bool, full: BoolArray | None
+    ) -> CertifiedStacks:
+        """:meth:`certify_stacks` of validated arguments (C-contiguous ``q``)."""
         rows, tasks, n = q.shape
         qdot, scales, raw = np.empty((rows, n)), np.empty((rows, tasks)), np.empty((rows, n))
         correction, intervened = np.empty(rows), np.empty(rows, dtype=np.bool_)
@@ -463,8 +494,8 @@ class SafetyLayer:
         """
         _, n_tasks, n = q.shape
         if self.strategy != "sns":
-            qdot, scales, raw, correction, intervened = self.certify_stacks(
-                q, None if box is None else box[None], moving=moving
+            qdot, scales, raw, correction, intervened = self._stacks(
+                q, None if box is None else box[None], moving, None
             )
         else:
             assert tasks is not None  # certify builds them, certify_contributions demands them

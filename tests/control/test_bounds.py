@@ -283,6 +283,24 @@ def test_the_changes_add_up_to_the_plain_sum() -> None:
         assert np.allclose(r + delta.sum(axis=0), q.sum(axis=0), rtol=0.0, atol=1e-12)
 
 
+@pytest.mark.parametrize("first", [True, False])
+def test_the_second_quantitys_first_task_carries_its_current_value(first: bool) -> None:
+    """Task 2 carries the second quantity's current value, task 0 the rest of ``r``.
+
+    Position first: ``δ_2 = q̇_2 − J_w⁺J_w r`` and ``δ_0 = q̇_0 − J_lv⁺J_lv r`` on the paper's
+    robot (whose two projectors add up to the identity); heading first the other way round.
+    """
+    rng = np.random.default_rng(13)
+    q, r = rng.normal(size=(1, 4, 3)), rng.normal(0.0, 3.0, (1, 3))
+    heading = PAPER3.J_w_pinv @ PAPER3.J_w @ r[0]
+    position = PAPER3.J_lv_pinv @ PAPER3.J_lv @ r[0]
+    second, rest = (heading, position) if first else (position, heading)
+    delta = reference_changes(q, r, twist_task_carriers(PAPER3, first))[0]
+    np.testing.assert_allclose(delta[2], q[0, 2] - second, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(delta[0], q[0, 0] - rest, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(delta[[1, 3]], q[0, [1, 3]])
+
+
 def test_batch_rows_equal_single_stacks_with_their_own_bounds() -> None:
     rng = np.random.default_rng(12)
     q = rng.normal(0.0, 5.0, (64, 4, 3))

@@ -316,8 +316,63 @@ def test_certify_stacks_refuses_sns_and_names_a_bad_row() -> None:
     with pytest.raises(ValueError, match=r"qdots\[6\] has an infinite value"):
         SafetyLayer(ROBOT, "position", "paper").certify_stacks(q)
     with pytest.raises(
-        ValueError, match=r"q must be non-empty stacks \(B, T, n\), got shape \(4, 3\)"
+        ValueError, match=r"q must be non-empty stacks \(B, T, 3\), got shape \(4, 3\)"
     ):
         SafetyLayer(ROBOT, "position", "paper").certify_stacks(np.zeros((4, 3)))
     with pytest.raises(ValueError, match=r"q must be an array of real numbers, got dtype bool"):
         SafetyLayer(ROBOT, "position", "paper").certify_stacks(np.zeros((1, 4, 3), dtype=bool))
+
+
+BOX = np.array([[[0.0, 0.0, 0.0], [-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]]])  # r, lo, hi
+
+
+@pytest.mark.parametrize(
+    ("q", "box", "kwargs", "match"),
+    [
+        (
+            np.ones((1, 4, 5)),
+            None,
+            {},
+            r"q must be non-empty stacks \(B, T, 3\), got shape \(1, 4, 5\)",
+        ),
+        (np.ones((3, 4, 3)), BOX, {}, r"box must have shape \(3, 3, 3\), got \(1, 3, 3\)"),
+        (np.ones((1, 4, 3)), BOX[:, [0, 2, 1]], {}, r"lo > hi: lo=1\.0, hi=-1\.0"),
+        (np.ones((1, 4, 3)), BOX * 20.0, {}, r"got lo < -qdot_max: lo=-20\.0"),
+        (np.ones((1, 1, 3)), BOX, {}, r"moving stacks must begin with the layer's four tasks"),
+        (
+            np.ones((1, 4, 3)),
+            BOX,
+            {"full": [1]},
+            r"full must be a bool array of shape \(1,\), got int64",
+        ),
+        (np.ones((1, 4, 3)), BOX, {"full": np.ones(2, bool)}, r"shape \(1,\), got bool \(2,\)"),
+    ],
+)
+def test_certify_stacks_refuses_stacks_and_boxes_of_the_wrong_form(
+    q: np.ndarray, box: np.ndarray | None, kwargs: dict, match: str
+) -> None:
+    """The compiled kernels do not check bounds: the layer checks every shape and box first."""
+    with pytest.raises(ValueError, match=match):
+        SafetyLayer(ROBOT, "position", "paper").certify_stacks(q, box, **kwargs)
+
+
+def test_certify_contributions_refuses_rows_and_wheels_that_do_not_match() -> None:
+    layer = SafetyLayer(ROBOT, "position", "paper")
+    with pytest.raises(ValueError, match=r"one column per wheel, \(1, 3\), got \(4, 5\)"):
+        layer.certify_contributions(["a"], np.ones((4, 5)))
+    with pytest.raises(
+        ValueError, match=r"one row per name and one column per wheel, \(2, 3\), got \(4, 3\)"
+    ):
+        layer.certify_contributions(["a", "b"], np.ones((4, 3)))
+
+
+def test_a_change_from_the_current_speeds_that_overflows_is_named() -> None:
+    """Finite contributions whose change from ``r`` overflows float64 (a limit of 1e308)."""
+    layer = SafetyLayer(ROBOT.with_limit(1e308), "position", "paper")
+    q = np.zeros((4, 3))
+    q[0] = 1.5e308  # task 0 carries r's translation, -1e308 at wheel 0: 1.5e308 + 1e308 = inf
+    with pytest.raises(ValueError, match=r"the tasks' changes from current\[0\] has an infinite"):
+        layer.certify_contributions(
+            [*layer.task_names], q, bounds=(np.full(3, -1e308), np.full(3, 1e308)),
+            current=np.array([-1e308, 1e308, 0.0]),
+        )  # fmt: skip
