@@ -52,6 +52,25 @@ PRIORITIES: tuple[Priority, ...] = get_args(Priority)
 POSITION_FIRST = ("position_ff", "position_fb", "heading_ff", "heading_fb")
 #: Task names in the order of eqs. (36)-(39) (heading first).
 HEADING_FIRST = ("heading_ff", "heading_fb", "position_ff", "position_fb")
+#: Largest gain accepted (1/s), for ``K_φ`` and the largest eigenvalue of ``K_r``: a gain is the
+#: inverse of its error's time constant, and 1e6 1/s (a microsecond) is far faster than any
+#: control period of a wheeled robot, while an error of a few metres or radians times it keeps
+#: the tasks' wheel speeds and the saturation's sums of them finite (``K_r = 1e308`` overflows).
+MAX_GAIN_PER_S = 1e6
+
+
+def check_gain(name: str, gain: float) -> None:
+    """Refuse a gain above :data:`MAX_GAIN_PER_S` (the one bound of the law's gains).
+
+    Args:
+        name: What the gain is, for the message (an option name such as ``k_r``, or ``K_phi``).
+        gain: The gain (1/s), already checked finite and positive.
+
+    Raises:
+        ValueError: If ``gain`` exceeds :data:`MAX_GAIN_PER_S`, naming ``name`` and the value.
+    """
+    if gain > MAX_GAIN_PER_S:
+        raise ValueError(f"{name} must be at most {MAX_GAIN_PER_S:g} 1/s (a gain), got {gain!r}")
 
 
 def task_order(priority: Priority) -> tuple[str, ...]:
@@ -77,7 +96,8 @@ class Gains:
         K_phi: Heading gain ``K_φ > 0`` (1/s).
 
     Raises:
-        ValueError: If ``K_r`` is not symmetric positive definite or ``K_phi`` is not positive.
+        ValueError: If ``K_r`` is not symmetric positive definite or ``K_phi`` is not positive,
+            or either exceeds :data:`MAX_GAIN_PER_S` (``K_r``: its largest eigenvalue).
     """
 
     K_r: FloatArray | float = 1.0
@@ -95,11 +115,18 @@ class Gains:
             raise ValueError(f"K_r must be symmetric, got {k.tolist()}")
         if np.min(np.linalg.eigvalsh(k)) <= 0.0:
             raise ValueError(f"K_r must be positive definite, got {k.tolist()}")
-        k.setflags(write=False)
-        object.__setattr__(self, "K_r", k)
+        if np.ndim(self.K_r) == 0:
+            check_gain("K_r", float(k[0, 0]))
+        else:
+            check_gain(
+                f"the largest eigenvalue of K_r {k.tolist()}", float(np.linalg.eigvalsh(k)[-1])
+            )
         kphi = float(self.K_phi)
         if not math.isfinite(kphi) or kphi <= 0.0:
             raise ValueError(f"K_phi must be a finite positive number, got {self.K_phi}")
+        check_gain("K_phi", kphi)
+        k.setflags(write=False)
+        object.__setattr__(self, "K_r", k)
         object.__setattr__(self, "K_phi", kphi)
 
     @property

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.control.controller import PRIORITIES, Gains, Priority
+from omni_gym.control.controller import PRIORITIES, Gains, Priority, check_gain
 from omni_gym.control.saturation import STRATEGIES, Strategy
 from omni_gym.control.trajectories import TRAJECTORIES, Trajectory, make_trajectory
 from omni_gym.model.catalog import RobotDesign, robot_design
@@ -107,8 +107,9 @@ class EnvConfig:
             a ``seed`` the curve is drawn anew from the env's ``np_random`` at every reset.
         priority: ``position`` (eqs. 30-33) or ``heading`` (eqs. 36-39) first.
         strategy: Saturation strategy of the safety layer / residual controller.
-        k_r: Position gain ``K_r`` (1/s, scalar: ``k·I``), eq. (24).
-        k_phi: Heading gain ``K_φ`` (1/s), eq. (25).
+        k_r: Position gain ``K_r`` (1/s, scalar: ``k·I``), eq. (24); at most
+            :data:`omni_gym.control.controller.MAX_GAIN_PER_S`.
+        k_phi: Heading gain ``K_φ`` (1/s), eq. (25); at most the same bound.
         episode_steps: Steps until truncation (one step = ``control_period_s``).
         initial_position_offset_m: Range of the start's distance from the reference (m); the
             direction is uniform.
@@ -194,6 +195,8 @@ class EnvConfig:
             "max_position_error_m",
         ):
             object.__setattr__(self, name, _finite(name, getattr(self, name), positive=True))
+        for name in ("k_r", "k_phi"):
+            check_gain(name, getattr(self, name))
         for name in ACTION_SCALES:
             if getattr(self, name) > MAX_ACTION_SCALE:
                 raise ValueError(

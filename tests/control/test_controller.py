@@ -5,6 +5,7 @@ import pytest
 
 from omni_gym.control.controller import (
     HEADING_FIRST,
+    MAX_GAIN_PER_S,
     POSITION_FIRST,
     Gains,
     TrackingController,
@@ -96,11 +97,27 @@ def test_heading_error_is_wrapped() -> None:
         ({"K_r": np.ones(3)}, "2x2"),
         ({"K_r": float("nan")}, "NaN"),
         ({"K_phi": 0.0}, "K_phi"),
+        ({"K_r": 1e308}, r"K_r must be at most 1e\+06 1/s \(a gain\), got 1e\+308"),
+        (
+            {"K_r": np.array([[2e6, 0.0], [0.0, 1.0]])},
+            r"the largest eigenvalue of K_r \[\[2000000.0, 0.0\], \[0.0, 1.0\]\] must be at most",
+        ),
+        ({"K_phi": 1.5e6}, r"K_phi must be at most 1e\+06 1/s \(a gain\), got 1500000.0"),
     ],
 )
 def test_bad_gains_raise(kwargs: dict[str, object], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         Gains(**kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("K_r", [MAX_GAIN_PER_S, np.array([[MAX_GAIN_PER_S, 0.0], [0.0, 1.0]])])
+def test_the_largest_gains_allowed_give_finite_commands(K_r: float | np.ndarray) -> None:
+    """Gains at :data:`MAX_GAIN_PER_S` construct, and the saturated command is finite."""
+    gains = Gains(K_r, MAX_GAIN_PER_S)
+    for strategy in STRATEGIES:
+        out = TrackingController(ROBOT, gains, strategy=strategy).compute((0.0, 0.0, 0.0), ref())
+        assert np.all(np.isfinite(out.wheel_speeds))
+        assert np.all(np.isfinite(out.contributions))
 
 
 def test_bad_configuration_and_pose_raise() -> None:

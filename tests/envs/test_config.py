@@ -1,6 +1,9 @@
+import gymnasium as gym
 import numpy as np
 import pytest
 
+import omni_gym  # noqa: F401  (registers the ids)
+from omni_gym.control.controller import MAX_GAIN_PER_S
 from omni_gym.envs.config import EnvConfig, RewardWeights
 
 
@@ -39,6 +42,8 @@ def test_defaults_are_valid_and_round_trip() -> None:
         ({"model_wheel_distance_scale": 0.1}, "model_wheel_distance_scale must lie in"),
         ({"max_linear_speed_m_s": 1e308}, r"max_linear_speed_m_s must be at most 1e\+06"),
         ({"residual_angular_speed_rad_s": 2e6}, "residual_angular_speed_rad_s must be at most"),
+        ({"k_r": 1e308}, r"k_r must be at most 1e\+06 1/s \(a gain\), got 1e\+308"),
+        ({"k_phi": 2e6}, r"k_phi must be at most 1e\+06 1/s \(a gain\), got 2000000.0"),
         ({"robot": "mecanum"}, "unknown robot 'mecanum'; valid robots: paper3, omni4, mecanum4"),
         ({"robot": 4}, "robot must be a name or a mapping"),
         ({"robot": {"wheels": []}}, "robot 'wheels' must be a non-empty list"),
@@ -70,6 +75,27 @@ def test_defaults_are_valid_and_round_trip() -> None:
 def test_bad_options_are_refused_with_a_message_naming_them(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):
         EnvConfig.from_kwargs(**kwargs)
+
+
+def test_the_residual_env_refuses_a_gain_above_the_bound_at_construction() -> None:
+    """``k_r = 1e308`` used to construct and reset, then fail in every step."""
+    with pytest.raises(ValueError, match=r"k_r must be at most 1e\+06 1/s \(a gain\)"):
+        gym.make("OmniTrackResidual-v0", k_r=1e308)
+
+
+def test_the_largest_gains_allowed_construct_and_step_finitely() -> None:
+    """``k_r = k_phi = MAX_GAIN_PER_S`` is accepted by the residual env (whose controller uses
+    the gains), and full-scale actions step to finite observations, rewards and commands."""
+    env = gym.make("OmniTrackResidual-v0", k_r=MAX_GAIN_PER_S, k_phi=MAX_GAIN_PER_S)
+    try:
+        env.reset(seed=0)
+        for action in (np.ones(3), -np.ones(3), np.zeros(3)):
+            obs, reward, _, _, info = env.step(action.astype(np.float32))
+            assert np.all(np.isfinite(obs))
+            assert np.isfinite(reward)
+            assert np.all(np.isfinite(info["wheel_cmd"]))
+    finally:
+        env.close()
 
 
 def test_mismatch_changes_only_the_model_robot() -> None:
