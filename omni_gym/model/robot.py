@@ -33,6 +33,17 @@ PAPER_WHEEL_SPEED_LIMIT_RAD_S = 8.7
 PAPER_WHEEL_DISTANCE_M = 0.2
 #: Wheel placement of the paper, Section III: three wheels 120° apart, the first at 0°.
 PAPER_WHEEL_ANGLES_RAD = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
+#: Largest condition number ``σ_max / σ_min`` of a layout's ``IK`` accepted (the catalog's robots
+#: have 2.6 to 3.6). It is scale-free: a layout with three drive directions parallel to within
+#: ``ε`` rad has about ``1/ε``. :func:`right_pinv` inverts ``J Jᵀ``, whose condition number is
+#: the square, so beyond about 5e7 that inverse is singular in float64; at 1e6 it still keeps
+#: about four significant digits.
+MAX_LAYOUT_CONDITION = 1e6
+#: Range of the singular values of ``IK`` accepted (wheel speed per unit of body twist): far
+#: beyond any robot (the catalog's lie in 6.9 to 40), and narrow enough that the squares of
+#: those of ``J = IK⁺``, which :func:`right_pinv` forms, stay normal float64 numbers (a layout
+#: whose radii are all 1e-300 m is well conditioned, but its ``J Jᵀ`` underflows to zero).
+LAYOUT_SINGULAR_VALUE_RANGE = (1e-100, 1e100)
 
 
 def right_pinv(matrix: ArrayLike) -> FloatArray:
@@ -62,6 +73,34 @@ def right_pinv(matrix: ArrayLike) -> FloatArray:
             f"right_pinv needs a full-row-rank matrix; shape {a.shape} is rank deficient"
         )
     return np.asarray(a.T @ np.linalg.inv(gram), dtype=np.float64)
+
+
+def _check_conditioning(ik: FloatArray) -> None:
+    """Refuse a wheel layout whose kinematics ``IK`` (n×3, full rank) is nearly singular.
+
+    The test is on the singular values ``σ`` of ``IK``: their ratio (scale-free) against
+    :data:`MAX_LAYOUT_CONDITION`, and their magnitude against
+    :data:`LAYOUT_SINGULAR_VALUE_RANGE`, so that the Jacobians and their pseudo-inverses that
+    :class:`OmniRobot` derives from ``IK`` are computable.
+
+    Raises:
+        ValueError: ``the wheel layout is (nearly) singular ...`` with the singular values and
+            the condition number.
+    """
+    sv = np.linalg.svd(ik, compute_uv=False)
+    condition = float(sv[0] / sv[-1])
+    lo, hi = LAYOUT_SINGULAR_VALUE_RANGE
+    if condition > MAX_LAYOUT_CONDITION:
+        reason = f"exceeds {MAX_LAYOUT_CONDITION:g}"
+    elif not (lo <= sv[-1] and sv[0] <= hi):
+        reason = f"singular values outside [{lo:g}, {hi:g}]: the Jacobians' squares leave float64"
+    else:
+        return
+    raise ValueError(
+        f"the wheel layout is (nearly) singular: its kinematics IK has singular values "
+        f"{sv.tolist()}, condition number {condition:.6g} ({reason}); check the wheels' "
+        "drive directions (parallel?), positions and radii"
+    )
 
 
 class PerWheel:
@@ -99,7 +138,8 @@ class OmniRobot:
 
     Raises:
         ValueError: On fewer than three wheels, something that is not a :class:`Wheel`, a
-            non-finite or non-positive limit, or a layout that cannot produce every body twist.
+            non-finite or non-positive limit, or a layout that cannot produce every body twist
+            (rank-deficient or nearly singular kinematics, :data:`MAX_LAYOUT_CONDITION`).
 
     Example:
         >>> robot = OmniRobot.paper()
@@ -132,14 +172,23 @@ class OmniRobot:
             raise ValueError(f"an omni robot needs at least 3 wheels, got {len(wheels)}")
         check_positive(wheel_speed_limit_rad_s=self.wheel_speed_limit_rad_s)
         object.__setattr__(self, "wheel_speed_limit_rad_s", float(self.wheel_speed_limit_rad_s))
-        ik = np.array(
-            [(*w.constrained_direction, w.moment_arm_m) for w in wheels], dtype=np.float64
-        ) / np.array([[w.rim_factor_m] for w in wheels])
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # refused below
+            ik = np.array(
+                [(*w.constrained_direction, w.moment_arm_m) for w in wheels], dtype=np.float64
+            ) / np.array([[w.rim_factor_m] for w in wheels])
+        infinite = [i for i in range(len(wheels)) if not np.all(np.isfinite(ik[i]))]
+        if infinite:
+            raise ValueError(
+                f"the wheel layout is (nearly) singular: the kinematics rows of wheel(s) "
+                f"{infinite} are not finite (radius_m "
+                f"{[wheels[i].radius_m for i in infinite]} too small), IK = {ik.tolist()}"
+            )
         if np.linalg.matrix_rank(ik) < 3:
             raise ValueError(
                 "this wheel layout cannot produce every body twist (rank-deficient "
                 f"kinematics: singular values {np.linalg.svd(ik, compute_uv=False).tolist()})"
             )
+        _check_conditioning(ik)
         j = np.asarray(np.linalg.pinv(ik), dtype=np.float64)
         j = _readonly(j)
         object.__setattr__(self, "IK", _readonly(ik))

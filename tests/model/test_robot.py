@@ -5,12 +5,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from omni_gym.model.catalog import ROBOT_NAMES, robot_design
 from omni_gym.model.robot import (
+    MAX_LAYOUT_CONDITION,
     PAPER_WHEEL_DISTANCE_M,
     PAPER_WHEEL_RADIUS_M,
     OmniRobot,
     right_pinv,
 )
+from omni_gym.model.wheel import Wheel
 
 SQRT3 = math.sqrt(3.0)
 
@@ -106,6 +109,68 @@ def test_row_formula_matches_drive_directions() -> None:
 def test_bad_parameters_raise_value_error(kwargs: dict[str, object], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         OmniRobot.circular(**kwargs)  # type: ignore[arg-type]
+
+
+def paper_layout(radius_m: float) -> dict[str, object]:
+    """The paper's three wheels as a layout mapping, every wheel of radius ``radius_m``."""
+    return {
+        "wheels": [
+            {
+                "position_m": [0.2 * math.cos(a), 0.2 * math.sin(a)],
+                "drive_direction": [math.sin(a), -math.cos(a)],
+                "radius_m": radius_m,
+            }
+            for a in (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
+        ]
+    }
+
+
+def test_nearly_parallel_drive_directions_are_refused_as_a_nearly_singular_layout() -> None:
+    """Three drive directions parallel to within 1e-9 rad passed the rank test and then failed
+    in ``right_pinv``; the conditioning test refuses them first, with the condition number."""
+    wheels = [
+        Wheel((x, y), (math.cos(t), math.sin(t)), 0.05)
+        for (x, y), t in (((0.0, 0.2), 0.0), ((0.0, 0.0), 1e-9), ((0.0, -0.2), -1e-9))
+    ]
+    with pytest.raises(
+        ValueError,
+        match=r"the wheel layout is \(nearly\) singular: .*condition number 1\.41421e\+09 "
+        r"\(exceeds 1e\+06\)",
+    ):
+        OmniRobot(tuple(wheels))
+
+
+def test_a_layout_of_1e_300_m_wheels_is_refused_as_nearly_singular() -> None:
+    """Radii of 1e-300 m give a well-conditioned ``IK`` whose ``J Jᵀ`` underflows to zero; the
+    layout mapping is refused by the range of its singular values, naming them."""
+    with pytest.raises(
+        ValueError,
+        match=r"the wheel layout is \(nearly\) singular: its kinematics IK has singular values "
+        r"\[1\.22\d*e\+300, .*outside \[1e-100, 1e\+100\]",
+    ):
+        robot_design(paper_layout(1e-300))
+
+
+def test_a_wheel_whose_kinematics_row_overflows_is_refused_by_index() -> None:
+    """A radius of 1e-320 m makes wheel 0's row infinite; the message names the wheel."""
+    wheels = list(OmniRobot.paper().wheels)
+    wheels[0] = Wheel(wheels[0].position_m, wheels[0].drive_direction, 1e-320)
+    with pytest.raises(
+        ValueError,
+        match=r"the wheel layout is \(nearly\) singular: the kinematics rows of wheel\(s\) "
+        r"\[0\] are not finite \(radius_m \[1e-320\] too small\)",
+    ):
+        OmniRobot(tuple(wheels))
+
+
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_every_catalog_robot_is_far_inside_the_conditioning_bound(name: str) -> None:
+    """The catalog's robots construct, and their ``IK`` is well conditioned (below 10), also
+    with the calibration scales at the ends of their range."""
+    robot = robot_design(name).robot
+    for r in (robot, robot.scaled(0.5, 2.0), robot.scaled(2.0, 0.5)):
+        sv = np.linalg.svd(r.IK, compute_uv=False)
+        assert sv[0] / sv[-1] < 10.0 < MAX_LAYOUT_CONDITION
 
 
 def test_bad_kinematics_input_shapes_raise() -> None:
