@@ -113,14 +113,14 @@ class Gains:
             raise ValueError("K_r has NaN or infinite entries")
         if not np.allclose(k, k.T):
             raise ValueError(f"K_r must be symmetric, got {k.tolist()}")
-        if np.min(np.linalg.eigvalsh(k)) <= 0.0:
+        eigenvalues = np.linalg.eigvalsh(k)
+        if eigenvalues[0] <= 0.0:
             raise ValueError(f"K_r must be positive definite, got {k.tolist()}")
-        if np.ndim(self.K_r) == 0:
-            check_gain("K_r", float(k[0, 0]))
-        else:
-            check_gain(
-                f"the largest eigenvalue of K_r {k.tolist()}", float(np.linalg.eigvalsh(k)[-1])
-            )
+        scalar = np.ndim(self.K_r) == 0
+        check_gain(
+            "K_r" if scalar else f"the largest eigenvalue of K_r {k.tolist()}",
+            float(k[0, 0] if scalar else eigenvalues[-1]),
+        )
         kphi = float(self.K_phi)
         if not math.isfinite(kphi) or kphi <= 0.0:
             raise ValueError(f"K_phi must be a finite positive number, got {self.K_phi}")
