@@ -441,9 +441,12 @@ class OmniTrackResidualEnv(OmniTrackEnv):
     lowest-priority fifth task, so a zero action reproduces the classical controller and no
     residual can corrupt it. See :class:`OmniTrackEnv` for spaces, reward and info.
 
-    With ``strategy="sns"`` the residual never acts on a three-wheel robot: the position and
-    heading tasks together have rank 3, so SNS leaves the fifth task no null space and reports
-    its scale as 0. The scaling strategies (``paper``, ``margin``, ``uniform``) give it what
+    With ``strategy="sns"`` on a three-wheel robot the position and heading tasks together have
+    rank 3, so while both are executed SNS leaves the fifth task no freedom and drops it (scale
+    0). When a higher level is dropped (it cannot hold even its scale 0), the residual is solved
+    in the least-squares sense in the freedom left, and its scale is the one that solution gives
+    its target (:mod:`omni_gym.control.sns`): it can be positive although the command hardly
+    differs from a zero residual's. The scaling strategies (``paper``, ``margin``, ``uniform``) give it what
     wheel capacity the higher tasks leave.
     """
 
