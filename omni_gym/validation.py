@@ -23,6 +23,19 @@ def is_real_number(value: object) -> bool:
     )
 
 
+def all_real(value: object) -> bool:
+    """Whether ``value`` is a real number or real array, or nested lists and tuples of them.
+
+    numpy converts a bool, or a string of digits, among numbers without a word
+    (``np.asarray((True, 0.0))`` is a float array); this looks at every element.
+    """
+    if isinstance(value, list | tuple):
+        return all(all_real(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "iuf"
+    return is_real_number(value)
+
+
 def check_positive(**values: Any) -> None:
     """Check that each keyword's value is a finite positive real number.
 
@@ -49,6 +62,8 @@ def float_array(value: ArrayLike | float | None, what: str) -> FloatArray:
         raise ValueError(f"{what} must be a rectangular array of numbers") from None
     if raw.dtype.kind not in "iuf":
         raise ValueError(f"{what} must be an array of real numbers, got dtype {raw.dtype}")
+    if isinstance(value, list | tuple) and not all_real(value):
+        raise ValueError(f"{what} must hold real numbers only (no bools), got {value!r}")
     return raw.astype(np.float64, copy=False)
 
 
@@ -68,10 +83,8 @@ def finite_vector(value: ArrayLike, size: int, name: str) -> list[float]:
         arr = value  # float32 or float64: tolist gives the floats of astype(float64)
     else:
         raw = np.asarray(value)
-        # bool, complex, strings, objects: not real numbers (nor a bool among numbers, which
-        # numpy makes a float: np.asarray((True, 0.0)))
-        mixed = isinstance(value, list | tuple) and not all(is_real_number(v) for v in value)
-        if raw.dtype.kind not in "iuf" or mixed:
+        # bool, complex, strings, objects: not real numbers (nor a bool among numbers)
+        if raw.dtype.kind not in "iuf" or not all_real(value):
             raise ValueError(f"{name} must be {size} real numbers, got {value!r}")
         arr = raw.astype(np.float64, copy=False)
     if arr.shape != (size,):

@@ -446,8 +446,8 @@ class OmniTrackResidualEnv(OmniTrackEnv):
     0). When a higher level is dropped (it cannot hold even its scale 0), the residual is solved
     in the least-squares sense in the freedom left, and its scale is the one that solution gives
     its target (:mod:`omni_gym.control.sns`): it can be positive although the command hardly
-    differs from a zero residual's. The scaling strategies (``paper``, ``margin``, ``uniform``) give it what
-    wheel capacity the higher tasks leave.
+    differs from a zero residual's. The scaling strategies (``paper``, ``margin``, ``uniform``)
+    give it what wheel capacity the higher tasks leave.
     """
 
     mode: Mode = "residual"
