@@ -586,13 +586,19 @@ def test_a_replaced_layer_with_another_priority_acts_like_that_priority() -> Non
         assert got[4]["safety"]["scales"].tobytes() == want[4]["safety"]["scales"].tobytes()
 
 
-def test_overflowing_contributions_raise_the_layers_error() -> None:
-    """A gain so large that the controller's tasks overflow: the compiled certificate refuses
-    them and the layer's own check names the row (action scales are bounded by the config)."""
-    envs = make_batched("OmniTrackResidual-v0", 2, strategy="paper", k_r=1e308)
+@pytest.mark.parametrize("accel", [None, "auto"])
+def test_overflowing_contributions_raise_the_layers_error(accel: str | None) -> None:
+    """Contributions that overflow: the compiled certificate refuses them and the layer's own
+    check names the flat task row (robot 1's residual, row 5 + 4), with and without the box.
+
+    The config bounds the gains and the action scales, and the env refuses actions beyond
+    ``[-1, 1]``, so the core is handed an action of 1e308 directly."""
+    envs = make_batched("OmniTrackResidual-v0", 2, strategy="paper", wheel_accel_limit_rad_s2=accel)
     envs.reset(seed=0)
-    with pytest.raises(ValueError, match=r"qdots\[1\] has an infinite value"):
-        envs.step(np.ones((2, 3), dtype=np.float32))
+    a = np.zeros((2, 3))
+    a[1, 0] = 1e308
+    with pytest.raises(ValueError, match=r"qdots\[9\] has an infinite value"):
+        envs.core.wheel_command(a)
 
 
 def test_the_compiled_certificate_refuses_a_non_finite_contribution_and_writes_nothing() -> None:
