@@ -500,8 +500,13 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             if isinstance(actions, Sequence):  # rows of the user's: name the first bad one
                 raise ValueError(self._shape_problem(actions)) from None
             raise
-        # A copy the clip may write into, unless the conversion made one already.
-        a = np.array(raw, order="C") if raw is actions else np.ascontiguousarray(raw)
+        # The clip writes into ``a``: the caller's memory is never it. ``raw`` is the caller's
+        # array itself, or a view of its memory (an ndarray subclass's, a tensor's), unless the
+        # conversion made a new array (from a list, or another dtype): then no copy is needed.
+        fresh = isinstance(actions, list | tuple) or not (
+            raw is actions or np.may_share_memory(raw, actions)
+        )
+        a = np.ascontiguousarray(raw) if fresh else np.array(raw, order="C")
         if a.shape != (n, 3):
             raise ValueError(
                 f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {a.shape}"

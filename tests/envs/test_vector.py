@@ -401,6 +401,44 @@ def test_out_of_range_actions_are_clipped_and_flagged() -> None:
     np.testing.assert_array_equal(info["wheel_cmd"], twin_info["wheel_cmd"])
 
 
+class _Tagged(np.ndarray):
+    """An ndarray subclass: ``np.asarray`` of it is a view of its memory, not the array."""
+
+
+#: Out-of-range actions of two sub-envs (the clip changes four components).
+WILD = [[3.0, -2.0, 0.5], [0.1, 0.2, -1.5]]
+
+
+def _callers_actions(kind: str) -> Any:
+    """``WILD`` as an array-like whose memory ``np.asarray`` shares: the caller's buffer."""
+    if kind == "subclass":
+        return np.array(WILD).view(_Tagged)
+    if kind == "matrix":
+        return np.asmatrix(WILD)
+    torch = pytest.importorskip("torch")
+    return torch.tensor(WILD, dtype=torch.float64)
+
+
+@pytest.mark.filterwarnings("ignore:the matrix subclass:PendingDeprecationWarning")
+@pytest.mark.parametrize("kind", ["subclass", "matrix", "torch"])
+def test_a_step_never_writes_into_the_callers_actions(kind: str) -> None:
+    """Neither the clip nor an autoreset's zeroed rows write the caller's buffer, and each step
+    equals the step of the same values as a plain array."""
+    envs, plain = make_batched("OmniTrack-v0", 2, **SHORT), make_batched("OmniTrack-v0", 2, **SHORT)
+    envs.reset(seed=0)
+    plain.reset(seed=0)
+    autoresets = 0
+    for _ in range(SHORT["episode_steps"] + 1):  # the last step autoresets at least one env
+        autoresets += int(envs._autoreset.sum())
+        given = _callers_actions(kind)
+        got, want = envs.step(given), plain.step(np.array(WILD))
+        assert given.tolist() == WILD
+        for x, y in zip(got[:4], want[:4], strict=True):
+            assert x.dtype == y.dtype and x.tobytes() == y.tobytes()
+        assert_info_equal(got[4], want[4])
+    assert autoresets > 0
+
+
 # ------------------------------------------------------------------------------------------
 # Attributes, rendering
 # ------------------------------------------------------------------------------------------
