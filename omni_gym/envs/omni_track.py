@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -181,7 +181,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}  # noqa: RUF012
-    mode: Mode = "direct"
+    #: The mode a new env is built in (read it as :attr:`mode`, which its core holds).
+    _MODE: ClassVar[Mode] = "direct"
 
     def __init__(self, render_mode: str | None = None, **options: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -190,7 +191,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             )
         self.render_mode = render_mode
         config = EnvConfig.from_kwargs(**options)
-        self.core = core = TrackingCore(config, self.mode, 1)
+        self.core = core = TrackingCore(config, self._MODE, 1)
         self.observation_space, self.action_space = core.observation_space, core.action_space
         self._configured_trajectory = config.make_trajectory()
         self._renderer: Any = None
@@ -207,7 +208,6 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 <omni_gym.envs.core.TrackingCore.install_safety_layer>`.
         """
         self.core.install_safety_layer(layer)
-        self.mode = self.core.mode
 
     @property
     def safety_layer(self) -> SafetyLayer | None:
@@ -430,7 +430,7 @@ class OmniTrackSafeEnv(OmniTrackEnv):
     from a higher one. See :class:`OmniTrackEnv` for spaces, reward and info.
     """
 
-    mode: Mode = "safe"
+    _MODE: ClassVar[Mode] = "safe"
 
 
 class OmniTrackResidualEnv(OmniTrackEnv):
@@ -447,7 +447,7 @@ class OmniTrackResidualEnv(OmniTrackEnv):
     wheel capacity the higher tasks leave.
     """
 
-    mode: Mode = "residual"
+    _MODE: ClassVar[Mode] = "residual"
 
 
 def _layer_key(layer: SafetyLayer | None) -> tuple[Any, ...] | None:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, cast
+from typing import Any, ClassVar, cast
 
 import gymnasium as gym
 import numpy as np
@@ -155,7 +155,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         "render_fps": 20,
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
-    mode: Mode = "direct"
+    #: The mode a new env is built in (read it as :attr:`mode`, which its core holds).
+    _MODE: ClassVar[Mode] = "direct"
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **options: Any) -> None:
         # First: gymnasium's __del__ closes an env whose construction raised.
@@ -164,7 +165,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         if render_mode is not None and render_mode not in render_modes:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {render_modes}")
         config = EnvConfig.from_kwargs(**options)
-        self.core = core = TrackingCore(config, self.mode, num_envs)
+        self.core = core = TrackingCore(config, self._MODE, num_envs)
         self.metadata = dict(type(self).metadata)
         self.render_mode = render_mode
         self.num_envs = n_envs = core.num_envs
@@ -195,7 +196,6 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     @safety_layer.setter
     def safety_layer(self, layer: SafetyLayer) -> None:
         self.core.install_safety_layer(layer)  # checks it; a direct batch becomes safe
-        self.mode = self.core.mode
 
     @property
     def np_randoms(self) -> tuple[np.random.Generator, ...]:
@@ -418,7 +418,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
 
         Raises:
             AttributeError: On a name the env does not have, or a read-only one (``dt``,
-                ``config``, the robots, ...).
+                ``config``, ``mode``, the robots, ...).
             ValueError: If a shared attribute gets different values per sub-env, or on a bad
                 ``safety_layer`` (:meth:`.core.TrackingCore.install_safety_layer`).
         """
@@ -594,7 +594,7 @@ class OmniTrackSafeVectorEnv(OmniTrackVectorEnv):
     :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
     """
 
-    mode: Mode = "safe"
+    _MODE: ClassVar[Mode] = "safe"
 
 
 class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
@@ -606,7 +606,7 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
     :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
     """
 
-    mode: Mode = "residual"
+    _MODE: ClassVar[Mode] = "residual"
 
 
 __all__ = [

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 from omni_gym.control.controller import TrackingController
 from omni_gym.delegation import Delegated
 from omni_gym.envs.config import EnvConfig
+from omni_gym.envs.spec import Mode
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.physics import PhysicsParams
 
@@ -27,6 +28,11 @@ class CoreAttributes:
     core: TrackingCore
 
     config = Delegated[EnvConfig]("core", "The validated configuration.")
+    mode = Delegated[Mode](
+        "core",
+        "What reaches the wheels: ``direct``, ``safe`` or ``residual`` (a direct env with a "
+        "safety layer installed is ``safe``).",
+    )
     true_robot = Delegated[OmniRobot]("core", "The simulated robot.")
     model_robot = Delegated[OmniRobot](
         "core", "The robot model the controller and the safety layer assume."

@@ -390,6 +390,15 @@ def test_large_offsets_redraw_starts_that_would_hit_a_wall() -> None:
         impossible.reset(seed=0)
 
 
+def test_mode_is_read_only_and_follows_an_installed_layer() -> None:
+    env = gym.make("OmniTrack-v0").unwrapped
+    with pytest.raises(AttributeError, match="mode is read-only"):
+        env.mode = "safe"
+    assert env.mode == "direct"
+    env.install_safety_layer(gym.make("OmniTrackSafe-v0").unwrapped.safety_layer)
+    assert env.mode == "safe"
+
+
 def test_restore_refuses_a_snapshot_from_another_mode_or_config() -> None:
     from omni_gym.envs.wrappers import SafetyWrapper
 

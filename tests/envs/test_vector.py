@@ -662,6 +662,20 @@ def test_set_attr_refuses_unknown_and_read_only_names_and_a_bad_layer() -> None:
     assert envs.safety_layer is layer and envs.dt == 0.05
 
 
+@pytest.mark.parametrize("value", ["direct", "bogus"])
+def test_set_attr_refuses_mode_as_it_refuses_config_and_steps_stay_certified(value: str) -> None:
+    envs = make_batched("OmniTrackSafe-v0", 2, **SHORT)
+    envs.reset(seed=0)
+    with pytest.raises(AttributeError, match="config is read-only"):
+        envs.set_attr("config", envs.config)
+    with pytest.raises(AttributeError, match="mode is read-only"):
+        envs.set_attr("mode", value)
+    assert envs.get_attr("mode") == ("safe", "safe")
+    _, _, _, _, info = envs.step(np.full((2, 3), 1.0))
+    assert info["_safety"].all()
+    assert np.abs(info["wheel_cmd"]).max() <= envs.model_robot.wheel_speed_limit_rad_s
+
+
 def test_a_layer_set_on_the_plain_batch_makes_it_safe_like_the_single_env() -> None:
     envs = make_batched("OmniTrack-v0", 2, **SHORT)
     single = gym.make("OmniTrack-v0", **SHORT).unwrapped
