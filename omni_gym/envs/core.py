@@ -469,14 +469,31 @@ class TrackingCore(SafetyCommands):
         """Return to an :meth:`episode_state` (copied, so it can be loaded again).
 
         Raises:
-            ValueError: If ``state`` lacks an entry; nothing is changed then.
+            ValueError: If ``state`` lacks an entry or has one that is not this core's kind
+                (the physics' pickle of another physics, an array of another shape or dtype),
+                naming it; nothing is changed then.
         """
         missing = [name for name in ("physics", *_EPISODE_STATE) if name not in state]
         if missing:
             raise ValueError(f"episode state lacks {missing}")
-        physics = pickle.loads(state["physics"])
-        for name in _EPISODE_STATE:
-            setattr(self, name, copy.deepcopy(state[name]))
+        # Everything is built and checked before the first assignment.
+        physics_type = type(self.physics)
+        try:
+            physics = pickle.loads(state["physics"])
+        except Exception as err:  # whatever unpickling bad bytes raises
+            raise ValueError(
+                f"episode state entry 'physics' is not a pickled physics: {err!r}"
+            ) from None
+        if type(physics) is not physics_type:
+            raise ValueError(
+                f"episode state entry 'physics' must be a pickled {physics_type.__name__}, "
+                f"got a {type(physics).__name__}"
+            )
+        values = {name: copy.deepcopy(state[name]) for name in _EPISODE_STATE}
+        for name, value in values.items():
+            _check_like(name, value, getattr(self, name))
+        for name, value in values.items():
+            setattr(self, name, value)
         self.physics = physics
         self._bind_flat_views()
 
@@ -529,6 +546,38 @@ class TrackingCore(SafetyCommands):
         if not self._noise:
             return self._no_noise
         return np.array([rng.normal(size=3) for rng in rngs]).reshape(-1, 3)
+
+
+def _check_like(name: str, value: Any, current: Any) -> None:
+    """Check that an episode state's entry ``name`` is of the kind of the core's ``current``.
+
+    Raises:
+        ValueError: Naming ``name``, if an array's shape or dtype, a list's length or the
+            type differs.
+    """
+    if isinstance(current, np.ndarray):
+        if not (
+            type(value) is np.ndarray
+            and value.shape == current.shape
+            and value.dtype == current.dtype
+        ):
+            got = (
+                f"{value.dtype} array of shape {value.shape}"
+                if isinstance(value, np.ndarray)
+                else repr(value)
+            )
+            raise ValueError(
+                f"episode state entry {name!r} must be a {current.dtype} array of shape "
+                f"{current.shape}, got {got}"
+            )
+    elif type(value) is not type(current) or (
+        isinstance(current, list) and len(value) != len(current)
+    ):
+        raise ValueError(
+            f"episode state entry {name!r} must be a {type(current).__name__}"
+            + (f" of {len(current)} entries" if isinstance(current, list) else "")
+            + f", got {value!r}"
+        )
 
 
 #: The attributes of :meth:`TrackingCore.episode_state`.

@@ -382,7 +382,9 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         Raises:
             ValueError: If the snapshot comes from an env with another configuration, mode or
                 safety layer (e.g. taken before a :class:`~omni_gym.envs.wrappers.SafetyWrapper` was
-                installed); nothing is changed then.
+                installed), or has an entry that no snapshot of this env has (naming it); every
+                entry is checked, and the generator's state tried on a scratch generator,
+                before anything changes, so nothing is changed then.
         """
         keys = ("physics", "config", "mode", "safety", "started", "done", "last_info", "rng")
         if not isinstance(snapshot, Mapping) or any(key not in snapshot for key in keys):
@@ -397,11 +399,28 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 f"{_layer_key(snapshot['safety'])}, this env is in mode {self.mode!r} with "
                 f"{_layer_key(self.safety_layer)}"
             )
-        self.core.load_episode_state(dict(snapshot))
+        for key in ("started", "done"):
+            if not isinstance(snapshot[key], bool):
+                raise ValueError(f"snapshot entry {key!r} must be a bool, got {snapshot[key]!r}")
+        if not isinstance(snapshot["last_info"], dict):
+            raise ValueError(
+                f"snapshot entry 'last_info' must be a dict, got {snapshot['last_info']!r}"
+            )
+        last_info = copy.deepcopy(snapshot["last_info"])
+        generator = self.np_random.bit_generator
+        scratch = copy.deepcopy(generator)
+        try:
+            scratch.state = copy.deepcopy(snapshot["rng"])
+        except (TypeError, ValueError, KeyError, OverflowError) as err:
+            raise ValueError(
+                f"snapshot entry 'rng' is not a state of a {type(generator).__name__} "
+                f"generator ({err!s}), got {snapshot['rng']!r}"
+            ) from None
+        self.core.load_episode_state(dict(snapshot))  # checks all its entries first
         self._started = snapshot["started"]
         self._done = snapshot["done"]
-        self._last_info = copy.deepcopy(snapshot["last_info"])
-        self.np_random.bit_generator.state = copy.deepcopy(snapshot["rng"])
+        self._last_info = last_info
+        generator.state = scratch.state
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

@@ -1,3 +1,4 @@
+import copy
 import math
 import pickle
 import warnings
@@ -388,6 +389,43 @@ def test_large_offsets_redraw_starts_that_would_hit_a_wall() -> None:
     impossible = gym.make("OmniTrack-v0", initial_position_offset_m=(5.0, 6.0)).unwrapped
     with pytest.raises(ValueError, match="no start inside the arena"):
         impossible.reset(seed=0)
+
+
+@pytest.mark.parametrize(
+    ("entry", "bad", "message"),
+    [
+        ("rng", "bad", r"snapshot entry 'rng' is not a state of a PCG64 generator .*'bad'"),
+        ("rng", {}, r"snapshot entry 'rng' is not a state of a PCG64 generator .*\{\}"),
+        ("rng", {"bit_generator": "PCG64"}, "snapshot entry 'rng' is not a state of a PCG64"),
+        ("started", 1, "snapshot entry 'started' must be a bool, got 1"),
+        ("last_info", None, "snapshot entry 'last_info' must be a dict, got None"),
+        ("physics", b"junk", "episode state entry 'physics' is not a pickled physics"),
+        ("physics", pickle.dumps(3), "entry 'physics' must be a pickled BatchOmniPhysics"),
+        ("_step_count", np.zeros(2, dtype=np.int64), "entry '_step_count' must be a int64 array"),
+        ("_poses", [[0.0, 0.0, 0.0]], r"entry '_poses' must be a float64 array of shape \(1, 3\)"),
+        ("_trajectories", [], "entry '_trajectories' must be a list of 1 entries"),
+    ],
+)
+def test_a_refused_restore_leaves_the_env_continuing_as_an_untouched_copy(
+    entry: str, bad: object, message: str
+) -> None:
+    env = gym.make("OmniTrack-v0", pose_noise_std_m=0.01).unwrapped  # noise draws from the rng
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        env.step(rng.uniform(-1, 1, 3))
+    snap = env.snapshot()
+    for _ in range(5):
+        env.step(rng.uniform(-1, 1, 3))
+    untouched = copy.deepcopy(env)
+    snap[entry] = bad
+    with pytest.raises(ValueError, match=message):
+        env.restore(snap)
+    assert env.core.steps_of(0) == untouched.core.steps_of(0) == 10
+    for a in rng.uniform(-1, 1, (20, 3)):
+        got, want = env.step(a), untouched.step(a)
+        assert got[0].tobytes() == want[0].tobytes() and got[1:4] == want[1:4]
+        assert got[4]["wheel_cmd"].tobytes() == want[4]["wheel_cmd"].tobytes()
 
 
 def test_mode_is_read_only_and_follows_an_installed_layer() -> None:
