@@ -67,7 +67,10 @@ def finite_vector(value: ArrayLike, size: int, name: str) -> list[float]:
     if isinstance(value, np.ndarray) and value.dtype.char in "fd":
         arr = value  # float32 or float64: tolist gives the floats of astype(float64)
     else:
-        raw = np.asarray(value)
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError):  # ragged rows
+            raise ValueError(f"{name} must be {size} real numbers, got {value!r}") from None
         # bool, complex, strings, objects: not real numbers (nor a bool among numbers, which
         # numpy makes a float: np.asarray((True, 0.0)))
         mixed = isinstance(value, list | tuple) and not all(is_real_number(v) for v in value)

@@ -20,6 +20,7 @@ from omni_gym.control.trajectories import Trajectory
 from omni_gym.envs.config import EnvConfig, check_keys
 from omni_gym.sim.physics import PhysicsParams
 from omni_gym.types import FloatArray
+from omni_gym.validation import finite_vector
 
 #: The options ``reset`` accepts (single and batched envs; the batch adds ``reset_mask``).
 RESET_OPTIONS = (
@@ -90,13 +91,12 @@ def given_start_pose(value: Any, inner_m: float) -> Pose:
         inner_m: Largest ``|x|`` and ``|y|`` of the chassis centre inside the arena (m).
 
     Raises:
-        ValueError: If it is not three finite numbers, has a heading beyond
+        ValueError: If it is not three finite real numbers (a bool among them is refused, not
+            read as 1.0: :func:`~omni_gym.validation.finite_vector`), has a heading beyond
             :data:`MAX_START_HEADING_RAD`, or puts the chassis into a wall.
     """
-    p = np.asarray(value, dtype=np.float64) if _is_numeric(value) else None
-    if p is None or p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise ValueError(f"initial_pose must be three finite numbers, got {value!r}")
-    pose = (float(p[0]), float(p[1]), float(p[2]))
+    x, y, phi = finite_vector(value, 3, "initial_pose")  # no bool, string or complex
+    pose = (x, y, phi)
     if abs(pose[2]) > MAX_START_HEADING_RAD:
         raise ValueError(
             f"initial_pose heading must lie in ±{MAX_START_HEADING_RAD:g} rad (a float heading "
@@ -227,13 +227,6 @@ class ResetPlan:
 
 #: A drawn episode: its reference, the start pose and the sensor bias.
 Episode = tuple[Reference, Pose, tuple[float, float]]
-
-
-def _is_numeric(value: Any) -> bool:
-    try:
-        return np.asarray(value).dtype.kind in "iuf"
-    except (TypeError, ValueError):
-        return False
 
 
 __all__ = [

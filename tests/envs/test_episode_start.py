@@ -39,10 +39,14 @@ def test_no_start_that_fits_is_a_clear_error() -> None:
 @pytest.mark.parametrize(
     ("bad", "match"),
     [
-        ((0.0, 1.0), "initial_pose must be three finite numbers"),
-        ((0.0, float("nan"), 0.0), "initial_pose must be three finite numbers"),
-        ("abc", "initial_pose must be three finite numbers"),
-        (None, "initial_pose must be three finite numbers"),
+        ((0.0, 1.0), r"initial_pose must have shape \(3,\), got shape \(2,\)"),
+        ((0.0, float("nan"), 0.0), r"initial_pose must be finite \(no NaN or inf\)"),
+        ("abc", "initial_pose must be 3 real numbers, got 'abc'"),
+        (None, "initial_pose must be 3 real numbers, got None"),
+        ([True, 0, 0], r"initial_pose must be 3 real numbers, got \[True, 0, 0\]"),
+        ((0.0, 1j, 0.0), "initial_pose must be 3 real numbers"),
+        (np.array([True, False, False]), "initial_pose must be 3 real numbers"),
+        ([0.0, [1.0, 2.0], 0.0], "initial_pose must be 3 real numbers"),
         ((3.0, 0, 0), "lies outside the arena"),
         ((0.5, 0.5, 1e17), r"initial_pose heading must lie in ±1e\+06 rad"),
     ],

@@ -349,7 +349,8 @@ def _rollout(env, steps: int = 20) -> list[np.ndarray]:
     ("options", "message"),
     [
         ({"initial_pose": (100.0, 0.0, 0.0)}, "lies outside the arena"),
-        ({"initial_pose": (0.0, float("nan"), 0.0)}, "initial_pose must be three finite numbers"),
+        ({"initial_pose": (0.0, float("nan"), 0.0)}, r"initial_pose must be finite \(no NaN"),
+        ({"initial_pose": [True, 0, 0]}, r"initial_pose must be 3 real numbers, got \[True, 0"),
         ({"trajectory": "figure_eight", "initial_pose": (100.0, 0.0, 0.0)}, "outside the arena"),
         ({"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
         ({"trajectory": "spiral"}, "unknown trajectory 'spiral'"),

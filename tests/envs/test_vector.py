@@ -516,6 +516,7 @@ def test_starts_near_walls_are_redrawn_as_in_the_single_env() -> None:
     [
         ([5, 6, -1], None, "seed of sub-env 2 must be a non-negative integer or None, got -1"),
         (0, {"initial_pose": (100.0, 0.0, 0.0)}, "lies outside the arena"),
+        (0, {"initial_pose": [True, 0, 0]}, r"initial_pose must be 3 real numbers, got \[True, 0"),
         (0, {"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
         # draws from the running generators
         (None, {"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
