@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -181,7 +181,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}  # noqa: RUF012
-    mode: Mode = "direct"
+    #: The mode a new env is built in (read it as :attr:`mode`, which its core holds).
+    _MODE: ClassVar[Mode] = "direct"
 
     def __init__(self, render_mode: str | None = None, **options: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -190,7 +191,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             )
         self.render_mode = render_mode
         config = EnvConfig.from_kwargs(**options)
-        self.core = core = TrackingCore(config, self.mode, 1)
+        self.core = core = TrackingCore(config, self._MODE, 1)
         self.observation_space, self.action_space = core.observation_space, core.action_space
         self._configured_trajectory = config.make_trajectory()
         self._renderer: Any = None
@@ -207,7 +208,6 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 <omni_gym.envs.core.TrackingCore.install_safety_layer>`.
         """
         self.core.install_safety_layer(layer)
-        self.mode = self.core.mode
 
     @property
     def safety_layer(self) -> SafetyLayer | None:
@@ -382,7 +382,9 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         Raises:
             ValueError: If the snapshot comes from an env with another configuration, mode or
                 safety layer (e.g. taken before a :class:`~omni_gym.envs.wrappers.SafetyWrapper` was
-                installed); nothing is changed then.
+                installed), or has an entry that no snapshot of this env has (naming it); every
+                entry is checked, and the generator's state tried on a scratch generator,
+                before anything changes, so nothing is changed then.
         """
         keys = ("physics", "config", "mode", "safety", "started", "done", "last_info", "rng")
         if not isinstance(snapshot, Mapping) or any(key not in snapshot for key in keys):
@@ -397,11 +399,28 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 f"{_layer_key(snapshot['safety'])}, this env is in mode {self.mode!r} with "
                 f"{_layer_key(self.safety_layer)}"
             )
-        self.core.load_episode_state(dict(snapshot))
+        for key in ("started", "done"):
+            if not isinstance(snapshot[key], bool):
+                raise ValueError(f"snapshot entry {key!r} must be a bool, got {snapshot[key]!r}")
+        if not isinstance(snapshot["last_info"], dict):
+            raise ValueError(
+                f"snapshot entry 'last_info' must be a dict, got {snapshot['last_info']!r}"
+            )
+        last_info = copy.deepcopy(snapshot["last_info"])
+        generator = self.np_random.bit_generator
+        scratch = copy.deepcopy(generator)
+        try:
+            scratch.state = copy.deepcopy(snapshot["rng"])
+        except (TypeError, ValueError, KeyError, OverflowError) as err:
+            raise ValueError(
+                f"snapshot entry 'rng' is not a state of a {type(generator).__name__} "
+                f"generator ({err!s}), got {snapshot['rng']!r}"
+            ) from None
+        self.core.load_episode_state(dict(snapshot))  # checks all its entries first
         self._started = snapshot["started"]
         self._done = snapshot["done"]
-        self._last_info = copy.deepcopy(snapshot["last_info"])
-        self.np_random.bit_generator.state = copy.deepcopy(snapshot["rng"])
+        self._last_info = last_info
+        generator.state = scratch.state
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -430,7 +449,7 @@ class OmniTrackSafeEnv(OmniTrackEnv):
     from a higher one. See :class:`OmniTrackEnv` for spaces, reward and info.
     """
 
-    mode: Mode = "safe"
+    _MODE: ClassVar[Mode] = "safe"
 
 
 class OmniTrackResidualEnv(OmniTrackEnv):
@@ -450,7 +469,7 @@ class OmniTrackResidualEnv(OmniTrackEnv):
     give it what wheel capacity the higher tasks leave.
     """
 
-    mode: Mode = "residual"
+    _MODE: ClassVar[Mode] = "residual"
 
 
 def _layer_key(layer: SafetyLayer | None) -> tuple[Any, ...] | None:

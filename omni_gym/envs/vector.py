@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, cast
+from typing import Any, ClassVar, cast
 
 import gymnasium as gym
 import numpy as np
@@ -155,7 +155,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         "render_fps": 20,
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
-    mode: Mode = "direct"
+    #: The mode a new env is built in (read it as :attr:`mode`, which its core holds).
+    _MODE: ClassVar[Mode] = "direct"
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **options: Any) -> None:
         # First: gymnasium's __del__ closes an env whose construction raised.
@@ -164,7 +165,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         if render_mode is not None and render_mode not in render_modes:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {render_modes}")
         config = EnvConfig.from_kwargs(**options)
-        self.core = core = TrackingCore(config, self.mode, num_envs)
+        self.core = core = TrackingCore(config, self._MODE, num_envs)
         self.metadata = dict(type(self).metadata)
         self.render_mode = render_mode
         self.num_envs = n_envs = core.num_envs
@@ -195,7 +196,6 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     @safety_layer.setter
     def safety_layer(self, layer: SafetyLayer) -> None:
         self.core.install_safety_layer(layer)  # checks it; a direct batch becomes safe
-        self.mode = self.core.mode
 
     @property
     def np_randoms(self) -> tuple[np.random.Generator, ...]:
@@ -418,7 +418,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
 
         Raises:
             AttributeError: On a name the env does not have, or a read-only one (``dt``,
-                ``config``, the robots, ...).
+                ``config``, ``mode``, the robots, ...).
             ValueError: If a shared attribute gets different values per sub-env, or on a bad
                 ``safety_layer`` (:meth:`.core.TrackingCore.install_safety_layer`).
         """
@@ -500,8 +500,13 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             if isinstance(actions, Sequence):  # rows of the user's: name the first bad one
                 raise ValueError(self._shape_problem(actions)) from None
             raise
-        # A copy the clip may write into, unless the conversion made one already.
-        a = np.array(raw, order="C") if raw is actions else np.ascontiguousarray(raw)
+        # The clip writes into ``a``: the caller's memory is never it. ``raw`` is the caller's
+        # array itself, or a view of its memory (an ndarray subclass's, a tensor's), unless the
+        # conversion made a new array (from a list, or another dtype): then no copy is needed.
+        fresh = isinstance(actions, list | tuple) or not (
+            raw is actions or np.may_share_memory(raw, actions)
+        )
+        a = np.ascontiguousarray(raw) if fresh else np.array(raw, order="C")
         if a.shape != (n, 3):
             raise ValueError(
                 f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {a.shape}"
@@ -589,7 +594,7 @@ class OmniTrackSafeVectorEnv(OmniTrackVectorEnv):
     :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
     """
 
-    mode: Mode = "safe"
+    _MODE: ClassVar[Mode] = "safe"
 
 
 class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
@@ -601,7 +606,7 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
     :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
     """
 
-    mode: Mode = "residual"
+    _MODE: ClassVar[Mode] = "residual"
 
 
 __all__ = [

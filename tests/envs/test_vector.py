@@ -401,6 +401,44 @@ def test_out_of_range_actions_are_clipped_and_flagged() -> None:
     np.testing.assert_array_equal(info["wheel_cmd"], twin_info["wheel_cmd"])
 
 
+class _Tagged(np.ndarray):
+    """An ndarray subclass: ``np.asarray`` of it is a view of its memory, not the array."""
+
+
+#: Out-of-range actions of two sub-envs (the clip changes four components).
+WILD = [[3.0, -2.0, 0.5], [0.1, 0.2, -1.5]]
+
+
+def _callers_actions(kind: str) -> Any:
+    """``WILD`` as an array-like whose memory ``np.asarray`` shares: the caller's buffer."""
+    if kind == "subclass":
+        return np.array(WILD).view(_Tagged)
+    if kind == "matrix":
+        return np.asmatrix(WILD)
+    torch = pytest.importorskip("torch")
+    return torch.tensor(WILD, dtype=torch.float64)
+
+
+@pytest.mark.filterwarnings("ignore:the matrix subclass:PendingDeprecationWarning")
+@pytest.mark.parametrize("kind", ["subclass", "matrix", "torch"])
+def test_a_step_never_writes_into_the_callers_actions(kind: str) -> None:
+    """Neither the clip nor an autoreset's zeroed rows write the caller's buffer, and each step
+    equals the step of the same values as a plain array."""
+    envs, plain = make_batched("OmniTrack-v0", 2, **SHORT), make_batched("OmniTrack-v0", 2, **SHORT)
+    envs.reset(seed=0)
+    plain.reset(seed=0)
+    autoresets = 0
+    for _ in range(SHORT["episode_steps"] + 1):  # the last step autoresets at least one env
+        autoresets += int(envs._autoreset.sum())
+        given = _callers_actions(kind)
+        got, want = envs.step(given), plain.step(np.array(WILD))
+        assert given.tolist() == WILD
+        for x, y in zip(got[:4], want[:4], strict=True):
+            assert x.dtype == y.dtype and x.tobytes() == y.tobytes()
+        assert_info_equal(got[4], want[4])
+    assert autoresets > 0
+
+
 # ------------------------------------------------------------------------------------------
 # Attributes, rendering
 # ------------------------------------------------------------------------------------------
@@ -478,6 +516,7 @@ def test_starts_near_walls_are_redrawn_as_in_the_single_env() -> None:
     [
         ([5, 6, -1], None, "seed of sub-env 2 must be a non-negative integer or None, got -1"),
         (0, {"initial_pose": (100.0, 0.0, 0.0)}, "lies outside the arena"),
+        (0, {"initial_pose": [True, 0, 0]}, r"initial_pose must be 3 real numbers, got \[True, 0"),
         (0, {"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
         # draws from the running generators
         (None, {"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
@@ -628,6 +667,20 @@ def test_set_attr_refuses_unknown_and_read_only_names_and_a_bad_layer() -> None:
     with pytest.raises(ValueError, match="the safety layer's robot has 4 wheels, the env's has 3"):
         envs.set_attr("safety_layer", four)
     assert envs.safety_layer is layer and envs.dt == 0.05
+
+
+@pytest.mark.parametrize("value", ["direct", "bogus"])
+def test_set_attr_refuses_mode_as_it_refuses_config_and_steps_stay_certified(value: str) -> None:
+    envs = make_batched("OmniTrackSafe-v0", 2, **SHORT)
+    envs.reset(seed=0)
+    with pytest.raises(AttributeError, match="config is read-only"):
+        envs.set_attr("config", envs.config)
+    with pytest.raises(AttributeError, match="mode is read-only"):
+        envs.set_attr("mode", value)
+    assert envs.get_attr("mode") == ("safe", "safe")
+    _, _, _, _, info = envs.step(np.full((2, 3), 1.0))
+    assert info["_safety"].all()
+    assert np.abs(info["wheel_cmd"]).max() <= envs.model_robot.wheel_speed_limit_rad_s
 
 
 def test_a_layer_set_on_the_plain_batch_makes_it_safe_like_the_single_env() -> None:
