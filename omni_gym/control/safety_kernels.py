@@ -19,9 +19,9 @@ strategies of eqs. (2)-(8) had before boxes existed, so the same bits (a test co
 
 :func:`saturate_compiled` runs a strategy, :func:`report_compiled` adds the safety layer's
 report (the unfiltered sum as Python's ``sum`` adds it, the correction, whether it intervened),
-:func:`certify_box_compiled` does both in one pass (:func:`certify_compiled` in the box
-``±q̇_max``, after checking that the input is finite), and :func:`twist_tasks_compiled` splits
-twist commands into the safety layer's four tasks.
+:func:`certify_stacks_compiled` does both in one pass, each row in its box or in ``±q̇_max``
+(:func:`certify_compiled` for every row), after checking that the input is finite, and
+:func:`twist_tasks_compiled` splits twist commands into the safety layer's four tasks.
 :mod:`omni_gym.control.saturation` and :class:`omni_gym.control.safety.SafetyLayer` call
 them with a batch of one, the envs (:mod:`omni_gym.envs.command_math`) with every robot. With
 ``OMNI_GYM_JIT=0`` the same source runs interpreted (same bits: numba compiles without
@@ -46,7 +46,6 @@ from omni_gym.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "COMPILED_STRATEGIES",
-    "certify_box_compiled",
     "certify_compiled",
     "certify_stacks_compiled",
     "quiet_overflow",
@@ -425,43 +424,6 @@ def report_compiled(
 
 
 @jit
-def certify_box_compiled(
-    q: FloatArray,
-    changes: FloatArray,
-    box: FloatArray,
-    limit: float,
-    strategy: int,
-    neumaier: bool,
-    qdot: FloatArray,
-    scales: FloatArray,
-    raw: FloatArray,
-    correction: FloatArray,
-    intervened: BoolArray,
-) -> None:
-    """The safety layer's certificate of a batch of stacks in per-wheel boxes.
-
-    :func:`saturate_compiled` of the ``changes`` in ``box``, then :func:`report_compiled` of the
-    contributions ``q`` (the raw command is their plain sum, whatever the box).
-
-    Args:
-        q: Contributions (B, T, n), highest priority first; finite.
-        changes: Their changes from the reference ``r`` (B, T, n); ``q`` itself for ``r = 0``.
-        box: ``r``, ``lo``, ``hi`` per stack (B, 3, n).
-        limit: ``q̇_max`` (the report's intervention threshold is ``1e-12 q̇_max``).
-        strategy: A :data:`COMPILED_STRATEGIES` code.
-        neumaier: Python ≥ 3.12's compensated ``sum``.
-        qdot: Out: certified commands (B, n).
-        scales: Out: per-task scales (B, T).
-        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
-        correction: Out: ``‖q̇ − Σ_j q̇_j‖∞`` (B,).
-        intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
-    """
-    caps = np.empty(scales.shape)
-    saturate_compiled(changes, box, strategy, qdot, scales, caps)
-    report_compiled(q, qdot, limit, neumaier, raw, correction, intervened)
-
-
-@jit
 def certify_compiled(
     q: FloatArray,
     limit: float,
@@ -473,27 +435,24 @@ def certify_compiled(
     intervened: BoolArray,
     raw: FloatArray,
 ) -> bool:
-    """:func:`certify_box_compiled` of the contributions ``q`` in the box ``±q̇_max`` around 0.
+    """:func:`certify_stacks_compiled` of the contributions ``q`` in the box ``±q̇_max`` around 0.
 
-    The arguments are :func:`certify_box_compiled`'s (the budget ``c_1`` is ``limit``), in the
-    order the envs have always passed them. The kernel checks that every contribution is
-    finite first (the envs' kernels compute them, :mod:`omni_gym.envs.command_math`), so that
-    a caller that did not check them itself learns of a bad one.
+    The velocity-only certificate (eq. 8; the budget ``c_1`` is ``limit``), with the arguments
+    in the order the envs have always passed them. Like :func:`certify_stacks_compiled` it
+    checks that every contribution is finite first (the envs' kernels compute them,
+    :mod:`omni_gym.envs.command_math`), so that a caller that did not check them itself learns
+    of a bad one.
 
     Returns:
         Whether every contribution was finite; if not, nothing was written (the caller names
         the bad value with the layer's own checks, :meth:`SafetyLayer.certify_stacks`).
     """
-    for b in range(q.shape[0]):
-        for j in range(q.shape[1]):
-            for i in range(q.shape[2]):
-                if not math.isfinite(q[b, j, i]):
-                    return False
-    box = symmetric_box(np.full(q.shape[0], limit), q.shape[2])
-    certify_box_compiled(
-        q, q, box, limit, strategy, neumaier, qdot, scales, raw, correction, intervened
-    )
-    return True
+    rows, n = q.shape[0], q.shape[2]
+    bad = certify_stacks_compiled(
+        q, np.empty((rows, 3, n)), np.ones(rows, dtype=np.bool_), False, np.empty(0, np.int64),
+        np.empty((0, n, n)), limit, strategy, neumaier, qdot, scales, raw, correction, intervened,
+    )  # fmt: skip
+    return bool(bad == 0)
 
 
 @jit
@@ -519,8 +478,9 @@ def certify_stacks_compiled(
     :func:`certify_compiled`); any other row in ``box[b]``: the changes of its contributions
     from ``r = box[b, 0]`` (with ``moving``, :func:`reference_changes_compiled` with the
     carriers ``index``, ``proj``; else the contributions themselves) saturated into
-    ``[lo, hi]`` (:func:`certify_box_compiled`). Row by row, so a row's bits do not depend on
-    the batch it comes in.
+    ``[lo, hi]`` (:func:`saturate_compiled`); then :func:`report_compiled` of the contributions
+    (the raw command is their plain sum, whatever the box). Row by row, so a row's bits do not
+    depend on the batch it comes in.
 
     Args:
         q: Contributions (B, T, n), highest priority first.
@@ -560,9 +520,8 @@ def certify_stacks_compiled(
             for i in range(n):
                 if not math.isfinite(changes[b, j, i]):
                     return 2
-    certify_box_compiled(
-        q, changes, work, limit, strategy, neumaier, qdot, scales, raw, correction, intervened
-    )
+    saturate_compiled(changes, work, strategy, qdot, scales, np.empty(scales.shape))
+    report_compiled(q, qdot, limit, neumaier, raw, correction, intervened)
     return 0
 
 
