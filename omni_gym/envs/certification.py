@@ -27,9 +27,9 @@ from omni_gym.control.saturation import Task
 from omni_gym.control.tracking_math import ControllerOperands
 from omni_gym.envs.command_math import (
     command_operands,
+    command_stacks,
     current_rows,
     feedforward_rows,
-    residual_stack_rows,
     wheel_commands,
 )
 from omni_gym.envs.spec import Mode
@@ -198,9 +198,8 @@ class SafetyCommands:
     def _residual_stacks(self, a: FloatArray, layer: SafetyLayer) -> FloatArray:
         """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
         wheel_ops, ops = self._command_operands(layer)
-        q = np.empty((self.num_envs, 5, self._n))
-        residual_stack_rows(
-            a, wheel_ops, ops, self._current_rows(), self._flat_ref, self._sensed, q
+        q: FloatArray = command_stacks(
+            True, a, wheel_ops, ops, self._current_rows(), self._flat_ref, self._sensed
         )
         return q
 

@@ -2,14 +2,12 @@
 
 The single env (a batch of one) and the vector env compute their wheel commands with these
 through :class:`~omni_gym.envs.core.TrackingCore`: ``OmniTrack-v0``'s ``IK·twist``
-(:func:`twist_wheel_commands`), ``OmniTrackSafe-v0``'s feed-forward twists
-(:func:`feedforward_rows`) and, behind a velocity-only layer with a scaling strategy, the whole
-certified command in one call (:func:`wheel_commands`), and
-``OmniTrackResidual-v0``'s stack of the controller's four tasks and the residual
-(:func:`residual_stack_rows`, the tracking law and the residual's products included), certified
-in the same call. A compiled call costs a dispatch that grows
-with its arguments, more than the arithmetic of a few robots, so each env's command is one
-call where it can be. With ``OMNI_GYM_JIT=0`` the same source runs interpreted, same bits.
+(:func:`twist_wheel_commands`), and the safe and residual envs' stacks of contributions
+(:func:`command_stacks`: the layer's split of the twists, or the tracking law's four tasks and
+the residual) certified by the layer in the same call (:func:`wheel_commands`). A compiled
+call costs a dispatch that grows with its arguments, more than the arithmetic of a few robots,
+so each env's command is one call where it can be. With ``OMNI_GYM_JIT=0`` the same source
+runs interpreted, same bits.
 """
 
 from __future__ import annotations
@@ -54,7 +52,6 @@ __all__ = [
     "command_stacks",
     "current_rows",
     "feedforward_rows",
-    "residual_stack_rows",
     "twist_wheel_commands",
     "wheel_commands",
 ]
@@ -160,61 +157,6 @@ def command_operands(
 
 
 @jit_inline
-def residual_stack_rows(
-    action: FloatArray,
-    wheel_ops: FloatArray,
-    ops: FloatArray,
-    rows: IntArray,
-    ref: FloatArray,
-    sensed: FloatArray,
-    out: FloatArray,
-) -> None:
-    """``OmniTrackResidual-v0``'s stacks (B, 5, n): the controller's four tasks, the residual.
-
-    The tracking law at each robot's sensed pose and current reference point
-    (:func:`~omni_gym.control.tracking_math.controller_rows`), its tasks by priority
-    (:func:`~omni_gym.control.tracking_math.controller_task_rows`), then the residual's
-    contribution ``IK (a ⊙ scale)`` at the lowest priority, rounded as ``np.matmul`` rounds it
-    (:func:`~omni_gym.compiler.blas_dot3`).
-
-    Args:
-        action: Actions in ``[-1, 1]`` (B, 3).
-        wheel_ops: :func:`command_operands`' wheel operands (the model robot's IK, the
-            controller's ``J_lv⁺``, ``J_w⁺``).
-        ops: :func:`command_operands`' scalar operands (the residual's scale, the controller's
-            gains and priority).
-        rows: Each robot's current row of the flat references (B,), :func:`current_rows`.
-        ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
-        sensed: The last sensed rows (the pose and its ``cos φ``, ``sin φ`` are read).
-        out: Out: the stacks (B, 5, n).
-    """
-    b, n = action.shape[0], wheel_ops.shape[0]
-    k_r = np.empty((2, 2))
-    k_r[0, 0], k_r[0, 1] = ops[K_R_XX], ops[K_R_XY]
-    k_r[1, 0], k_r[1, 1] = ops[K_R_YX], ops[K_R_YY]
-    position_first = ops[K_POSITION_FIRST] != 0.0
-    controller = (
-        wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW], k_r, float(ops[K_PHI]),
-        position_first,
-    )  # fmt: skip
-    e_r, e_phi, body, heading = np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2))
-    q_pos, q_head = np.empty((b, 2, n)), np.empty((b, 2, n))
-    controller_rows(
-        sensed[S_X : S_PHI + 1].T, sensed[S_COS], sensed[S_SIN], rows, ref, controller, e_r,
-        e_phi, body, heading, q_pos, q_head,
-    )  # fmt: skip
-    controller_task_rows(q_pos, q_head, position_first, out)
-    for j in range(b):
-        r0 = action[j, 0] * ops[K_SCALE_X]
-        r1 = action[j, 1] * ops[K_SCALE_Y]
-        r2 = action[j, 2] * ops[K_SCALE_W]
-        for i in range(n):
-            out[j, 4, i] = blas_dot3(
-                wheel_ops[i, W_IK_X], wheel_ops[i, W_IK_Y], wheel_ops[i, W_IK_W], r0, r1, r2
-            )
-
-
-@jit_inline
 def command_stacks(
     residual: bool,
     action: FloatArray,
@@ -229,23 +171,55 @@ def command_stacks(
     ``OmniTrackSafe-v0``'s (B, 4, n): each robot's commanded twist ``a ⊙ scale`` and
     feed-forward twist (:func:`feedforward_rows`) split by the layer
     (:func:`~omni_gym.control.safety_kernels.twist_tasks_compiled`, with the layer's ``J_lv⁺``,
-    ``J_w⁺`` and priority in the operands). ``OmniTrackResidual-v0``'s (B, 5, n): the stacks of
-    :func:`residual_stack_rows`. The arguments are :func:`residual_stack_rows`'.
+    ``J_w⁺`` and priority in the operands).
+
+    ``OmniTrackResidual-v0``'s (B, 5, n): the tracking law at each robot's sensed pose and
+    current reference point (:func:`~omni_gym.control.tracking_math.controller_rows`), its
+    tasks by priority (:func:`~omni_gym.control.tracking_math.controller_task_rows`), then the
+    residual's contribution ``IK (a ⊙ scale)`` at the lowest priority, rounded as ``np.matmul``
+    rounds it (:func:`~omni_gym.compiler.blas_dot3`).
+
+    Args:
+        residual: The residual env's stacks (else the safe env's).
+        action: Actions in ``[-1, 1]`` (B, 3).
+        wheel_ops: :func:`command_operands`' wheel operands (the model robot's IK, and the
+            twist split's or the controller's ``J_lv⁺``, ``J_w⁺``).
+        ops: :func:`command_operands`' scalar operands (the action's scale, the controller's
+            gains, the priority).
+        rows: Each robot's current row of the flat references (B,), :func:`current_rows`.
+        ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
+        sensed: The last sensed rows (the pose and its ``cos φ``, ``sin φ`` are read).
     """
     b, n = action.shape[0], wheel_ops.shape[0]
-    if residual:
-        q = np.empty((b, 5, n))
-        residual_stack_rows(action, wheel_ops, ops, rows, ref, sensed, q)
+    position_first = ops[K_POSITION_FIRST] != 0.0
+    plv, pw = wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW]
+    if not residual:
+        feedforward, command, q = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 4, n))
+        for j in range(b):
+            for i in range(3):
+                command[j, i] = action[j, i] * ops[K_SCALE_X + i]
+        feedforward_rows(rows, ref, sensed, feedforward)
+        twist_tasks_compiled(command, feedforward, plv, pw, position_first, q)
         return q
-    feedforward, command, q = np.empty((b, 3)), np.empty((b, 3)), np.empty((b, 4, n))
-    for j in range(b):
-        for i in range(3):
-            command[j, i] = action[j, i] * ops[K_SCALE_X + i]
-    feedforward_rows(rows, ref, sensed, feedforward)
-    twist_tasks_compiled(
-        command, feedforward, wheel_ops[:, W_PLV_X : W_PLV_Y + 1], wheel_ops[:, W_PW],
-        ops[K_POSITION_FIRST] != 0.0, q,
+    k_r = np.empty((2, 2))
+    k_r[0, 0], k_r[0, 1] = ops[K_R_XX], ops[K_R_XY]
+    k_r[1, 0], k_r[1, 1] = ops[K_R_YX], ops[K_R_YY]
+    controller = (plv, pw, k_r, float(ops[K_PHI]), position_first)
+    e_r, e_phi, body, heading = np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2))
+    q_pos, q_head, q = np.empty((b, 2, n)), np.empty((b, 2, n)), np.empty((b, 5, n))
+    controller_rows(
+        sensed[S_X : S_PHI + 1].T, sensed[S_COS], sensed[S_SIN], rows, ref, controller, e_r,
+        e_phi, body, heading, q_pos, q_head,
     )  # fmt: skip
+    controller_task_rows(q_pos, q_head, position_first, q)
+    for j in range(b):
+        r0 = action[j, 0] * ops[K_SCALE_X]
+        r1 = action[j, 1] * ops[K_SCALE_Y]
+        r2 = action[j, 2] * ops[K_SCALE_W]
+        for i in range(n):
+            q[j, 4, i] = blas_dot3(
+                wheel_ops[i, W_IK_X], wheel_ops[i, W_IK_Y], wheel_ops[i, W_IK_W], r0, r1, r2
+            )
     return q
 
 
