@@ -358,8 +358,8 @@ def test_certify_stacks_refuses_stacks_and_boxes_of_the_wrong_form(
 
 def test_certify_contributions_refuses_rows_and_wheels_that_do_not_match() -> None:
     layer = SafetyLayer(ROBOT, "position", "paper")
-    with pytest.raises(ValueError, match=r"one column per wheel, \(1, 3\), got \(4, 5\)"):
-        layer.certify_contributions(["a"], np.ones((4, 5)))
+    with pytest.raises(ValueError, match=r"one column per wheel, \(4, 3\), got \(4, 5\)"):
+        layer.certify_contributions(["a", "b", "c", "d"], np.ones((4, 5)))
     with pytest.raises(
         ValueError, match=r"one row per name and one column per wheel, \(2, 3\), got \(4, 3\)"
     ):
