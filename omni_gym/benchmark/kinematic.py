@@ -24,7 +24,7 @@ from omni_gym.control.saturation import STRATEGIES, Strategy
 from omni_gym.control.trajectories import Circle, Trajectory
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
-from omni_gym.validation import check_positive
+from omni_gym.validation import check_positive, finite_vector
 
 
 @dataclass(frozen=True)
@@ -125,12 +125,10 @@ def simulate_kinematic(
 
     Raises:
         ValueError: On a non-positive duration or step, or a pose that is not three finite
-            numbers.
+            real numbers (booleans and strings are refused).
     """
     check_positive(duration_s=duration_s, dt_s=dt_s)
-    pose = np.asarray(initial_pose, dtype=np.float64)
-    if pose.shape != (3,) or not np.all(np.isfinite(pose)):
-        raise ValueError(f"initial_pose must be three finite numbers, got {initial_pose!r}")
+    pose = np.array(finite_vector(initial_pose, 3, "initial_pose"))  # no bool or string
     robot = plant if plant is not None else controller.robot
     if robot.n_wheels != controller.robot.n_wheels:
         raise ValueError("plant and controller robot must have the same number of wheels")

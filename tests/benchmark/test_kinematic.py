@@ -138,8 +138,13 @@ def test_bad_simulation_arguments_raise() -> None:
         simulate_kinematic(ctrl, Circle(), (0, 0, 0), -1.0)
     with pytest.raises(ValueError, match="dt_s"):
         simulate_kinematic(ctrl, Circle(), (0, 0, 0), 1.0, float("nan"))
-    with pytest.raises(ValueError, match="initial_pose"):
+    with pytest.raises(ValueError, match=r"initial_pose must have shape \(3,\), got shape \(2,\)"):
         simulate_kinematic(ctrl, Circle(), (0, 0), 1.0)
+    for pose in ((True, 0.0, 0.0), ("1.0", 0.0, 0.0)):  # numpy read them as 1.0
+        with pytest.raises(ValueError, match=r"initial_pose must be 3 real numbers, got"):
+            simulate_kinematic(ctrl, Circle(), pose, 1.0)
+    with pytest.raises(ValueError, match=r"initial_pose must be finite \(no NaN or inf\)"):
+        simulate_kinematic(ctrl, Circle(), (0.0, math.inf, 0.0), 1.0)
 
 
 def test_comparison_table_and_main(capsys: pytest.CaptureFixture[str]) -> None:
