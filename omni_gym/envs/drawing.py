@@ -1,11 +1,7 @@
 """What a frame shows, in numbers: colours, the world → pixel map, the layout, the geometry.
 
-The geometry :class:`omni_gym.envs.render.Renderer` draws is computed here without pygame:
-the world → pixel map (:class:`ArenaView`, the only place the pixel scale lives), the frame's
-:class:`Layout`, the wheel bars along their drive directions ``d_i = (sin α_i, −cos α_i)``
-rotated by ``φ``, the reference pose's arrow and the plots' pixel rows. The scene itself is
-checked by :mod:`omni_gym.envs.scene`; :mod:`omni_gym.envs.painting` turns all of it into
-pygame calls.
+Pure numpy, no pygame; :mod:`omni_gym.envs.painting` turns it into pygame calls (the big
+picture: :mod:`omni_gym.envs.render`).
 """
 
 from __future__ import annotations
@@ -56,23 +52,12 @@ WHEEL_TRACE: Final[tuple[Colour, ...]] = (
 
 def mix(a: Colour, b: Colour, f: float) -> Colour:
     """The colour a fraction ``f`` of the way from ``a`` to ``b``."""
-    return (
-        round(a[0] + (b[0] - a[0]) * f),
-        round(a[1] + (b[1] - a[1]) * f),
-        round(a[2] + (b[2] - a[2]) * f),
-    )
+    red, green, blue = (round(x + (y - x) * f) for x, y in zip(a, b, strict=True))
+    return red, green, blue
 
 
 def speed_colour(ratio: float) -> Colour:
-    """Colour of a wheel at ``ratio = |q̇| / q̇_max``: green → yellow (0.5) → red (≥ 1).
-
-    Args:
-        ratio: Speed as a fraction of the limit; values outside [0, 1] and NaN saturate to red
-            (NaN) or the nearest end.
-
-    Returns:
-        An RGB triple.
-    """
+    """Colour of a wheel at ``ratio = |q̇| / q̇_max``: green → yellow (0.5) → red (≥ 1, NaN)."""
     r = 1.0 if not math.isfinite(ratio) else min(max(ratio, 0.0), 1.0)
     lo, hi, f = (GREEN, YELLOW, r / 0.5) if r <= 0.5 else (YELLOW, RED, (r - 0.5) / 0.5)
     return mix(lo, hi, f)
@@ -123,19 +108,12 @@ class ArenaView:
         return (self.side - 2 * self.margin) / (2.0 * self.half_size_m)
 
     def to_pixel(self, xy: ArrayLike) -> FloatArray:
-        """Map world points (``(..., 2)``, metres, y up) to pixel coordinates (y down).
+        """Float pixels ``(column, row)`` (y down) of world points ``(..., 2)`` (metres, y up).
 
-        Non-finite inputs stay NaN (callers skip them); huge ones are clipped to ±100 000 px.
-
-        Args:
-            xy: World coordinates, last axis ``(x, y)``.
-
-        Returns:
-            Float pixel coordinates ``(column, row)`` with the same leading shape.
+        Non-finite inputs become NaN (callers skip them); huge ones are clipped to ±FAR_PX.
         """
         p = np.asarray(xy, dtype=np.float64)
-        s = self.px_per_m
-        h = self.half_size_m
+        s, h = self.px_per_m, self.half_size_m
         out = np.empty(p.shape, dtype=np.float64)
         out[..., 0] = self.left + self.margin + (p[..., 0] + h) * s
         out[..., 1] = self.top + self.margin + (h - p[..., 1]) * s
@@ -178,18 +156,10 @@ class Rect:
 
 @dataclass(frozen=True)
 class Layout:
-    """Where everything sits in a frame: the arena on the left, the telemetry panel right.
+    """Where everything sits in a frame: the square arena on the left, the telemetry panel right.
 
-    Attributes:
-        arena: The square arena view.
-        arena_margin: Pixels between the view's edge and the walls.
-        panel: The telemetry panel.
-        flag: The ``CLIPPED`` flag.
-        text_origin: Top-left of the status text.
-        plot_epos: The position-error plot.
-        plot_ehead: The heading-error plot.
-        plot_wheels: The wheel-speed traces.
-        plot_bars: The wheel-speed bars.
+    ``arena_margin`` is the pixels between the view's edge and the walls, ``flag`` the
+    ``CLIPPED`` flag, ``text_origin`` the status text's top-left, then the four plots.
     """
 
     arena: Rect
@@ -229,15 +199,12 @@ class Layout:
             plots.append(Rect(px + left_gap, y, max(10, pw - left_gap), h))
             y += h + pad
         return cls(
-            arena=Rect(0, (height - side) // 2, side, side),
-            arena_margin=max(6, side // 40),
-            panel=Rect(side, 0, width - side, height),
-            flag=Rect(px + pw - min(90, pw // 3), pad, min(90, pw // 3), max(12, title_h)),
-            text_origin=(px, pad),
-            plot_epos=plots[0],
-            plot_ehead=plots[1],
-            plot_wheels=plots[2],
-            plot_bars=plots[3],
+            Rect(0, (height - side) // 2, side, side),
+            max(6, side // 40),
+            Rect(side, 0, width - side, height),
+            Rect(px + pw - min(90, pw // 3), pad, min(90, pw // 3), max(12, title_h)),
+            (px, pad),
+            *plots,
         )
 
     def arena_view(self, arena_half_size_m: float) -> ArenaView:
@@ -251,8 +218,7 @@ def finite_runs(points: FloatArray) -> list[FloatArray]:
     ok = np.isfinite(points).all(axis=1)
     if ok.all():
         return [points] if len(points) >= 2 else []
-    edges = np.flatnonzero(np.diff(np.concatenate(([False], ok, [False])).astype(np.int8)))
-    return [points[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+    return [points[a:b] for a, b in true_runs(ok) if b - a >= 2]
 
 
 def true_runs(mask: Any) -> list[tuple[int, int]]:
@@ -311,10 +277,9 @@ def wheel_outlines(
 
     The rectangle is centred on the contact point ``p_i``, with the radius ``ρ_i`` as its
     half-length along the drive direction ``d_i``. The roller lines run along the free direction
-    ``e_i``, the direction the contact point slides along as the rollers turn, which is what one
-    sees from above: across the tyre for an omni wheel (the seams between its rollers, whose axes
-    run along the tyre), and for a 45° mecanum wheel the axes of the top rollers (the mirror
-    image of the ground rollers' axes ``a_i``, so that the standard layout shows an X).
+    ``e_i``, which is what one sees from above: across the tyre for an omni wheel (the seams
+    between its rollers), and for a 45° mecanum wheel the axes of the top rollers (the mirror
+    image of the ground rollers' axes, so that the standard layout shows an X).
 
     Args:
         pose: ``(x, y, φ)`` of the robot (finite).
@@ -323,9 +288,6 @@ def wheel_outlines(
         roller_directions: ``e_i`` (n×2, body frame, unit).
         wheel_radii: ``ρ_i`` (n, m).
         px_per_m: The view's scale, for the smallest drawn size.
-
-    Returns:
-        One :class:`WheelOutline` per wheel.
     """
     rot = rotation(float(pose[2]))
     centres = pose[:2] + wheel_positions @ rot.T
@@ -344,12 +306,11 @@ def wheel_outlines(
             ]
         )
         e = e_world[i]
-        along, across = float(e @ d), float(e @ n)
+        lo_v, hi_v = _slab(0.0, float(e @ n), half_w)
         rollers = []
         for station in ROLLER_STATIONS:
             # the line station·L·d + s·e, clipped to the rectangle |u| ≤ L, |v| ≤ W
-            lo_u, hi_u = _slab(station * half_len, along, half_len)
-            lo_v, hi_v = _slab(0.0, across, half_w)
+            lo_u, hi_u = _slab(station * half_len, float(e @ d), half_len)
             lo, hi = max(lo_u, lo_v), min(hi_u, hi_v)
             base = centres[i] + station * half_len * d
             rollers.append([base + lo * e, base + hi * e])
@@ -373,12 +334,8 @@ def heading_arrow(
     length = 2.2 * r_px / px_per_m
     tip = np.array([x + length * math.cos(phi), y + length * math.sin(phi)])
     back = 0.6 * r_px / px_per_m
-    head = [
-        tip,
-        tip + back * np.array([-math.cos(phi - 0.5), -math.sin(phi - 0.5)]),
-        tip + back * np.array([-math.cos(phi + 0.5), -math.sin(phi + 0.5)]),
-    ]
-    return tip, np.array(head)
+    barbs = [tip + back * np.array([-math.cos(phi + b), -math.sin(phi + b)]) for b in (-0.5, 0.5)]
+    return tip, np.array([tip, *barbs])
 
 
 __all__ = [

@@ -1,10 +1,8 @@
 """The pygame calls that paint a scene onto a surface: the arena, the robot, the telemetry.
 
 The functions take the pygame module (``pg``) and a surface from
-:class:`omni_gym.envs.render.Renderer`, which owns both; what they paint is computed by
-:mod:`omni_gym.envs.drawing` (geometry, colours) and :mod:`omni_gym.envs.scene` (the checked
-scene, the history). Text is optional: :class:`Fonts` drops a font that fails, so a frame is
-drawn without text rather than not at all.
+:class:`omni_gym.envs.render.Renderer`, which owns both. Text is optional: :class:`Fonts` drops
+a font that fails, so a frame is drawn without text rather than not at all.
 """
 
 from __future__ import annotations
@@ -97,12 +95,7 @@ def _pixels(points: FloatArray) -> list[list[int]]:
 
 
 def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history: History) -> None:
-    """The trail, the error vector, the reference marker, the chassis and its wheels.
-
-    The chassis is its circle or its box (rotated with the heading) with a heading line; each
-    wheel is a rectangle along its drive direction coloured by its measured speed, with lines
-    along its rollers' free direction (:func:`omni_gym.envs.drawing.wheel_outlines`).
-    """
+    """The trail, the error vector, the reference marker, the chassis and its wheels."""
     s = view.px_per_m
     pose, ref_pose, size = frame.pose, frame.ref_pose, frame.size_m
     for run in finite_runs(view.to_pixel(history.trail[: history.trail_count])):
@@ -169,14 +162,14 @@ def paint_panel(
             fonts.text(surf, fonts.main, "CLIPPED", centre, (255, 255, 255), centred=True)
 
     n = history.count
-    _plot_series(pg, surf, fonts, layout.plot_epos, history.e_pos[:n], history.xs, TEXT)
-    _plot_series(pg, surf, fonts, layout.plot_ehead, history.e_heading[:n], history.xs, TEXT)
+    _plot_series(pg, surf, fonts, layout.plot_epos, history.e_pos[:n], history.xs)
+    _plot_series(pg, surf, fonts, layout.plot_ehead, history.e_heading[:n], history.xs)
     _plot_wheel_traces(pg, surf, fonts, layout.plot_wheels, history, frame.limit)
     _plot_wheel_bars(pg, surf, layout.plot_bars, frame.measured, frame.commanded, frame.limit)
 
 
 def _plot_series(
-    pg: Any, surf: Any, fonts: Fonts, r: Rect, values: FloatArray, xs: FloatArray, colour: Colour
+    pg: Any, surf: Any, fonts: Fonts, r: Rect, values: FloatArray, xs: FloatArray
 ) -> None:
     finite = values[np.isfinite(values)]
     top = nice_ceil(max(float(finite.max()) if finite.size else 0.0, 1e-3))
@@ -188,7 +181,7 @@ def _plot_series(
     px = r.x + xs[: values.size] * (r.w - 1)
     ys = r.y + r.h - 1 - np.clip(values / top, 0.0, 1.0) * (r.h - 2)
     for run in finite_runs(np.stack([px, ys], axis=1)):
-        pg.draw.lines(surf, colour, False, _pixels(run), 1)
+        pg.draw.lines(surf, TEXT, False, _pixels(run), 1)
 
 
 def _plot_wheel_traces(
@@ -205,8 +198,7 @@ def _plot_wheel_traces(
     xs = r.x + history.xs[:m] * (r.w - 1)
     # clipping events as a red strip along the bottom edge
     for a, b in true_runs(history.clipped[:m]):
-        x0 = round(xs[a])
-        x1 = round(xs[b - 1])
+        x0, x1 = round(xs[a]), round(xs[b - 1])
         pg.draw.rect(surf, RED, (x0, r.y + r.h - 5, max(2, x1 - x0 + 1), 4))
     if m < 2:
         return

@@ -1,32 +1,16 @@
 """The pygame surface and window that show the arena, the robot and its telemetry.
 
-The environments hand a *scene* (a dict in SI units, world frame: x right, y up, angles
-counter-clockwise; see :meth:`omni_gym.envs.omni_track.OmniTrackEnv.scene`) to a
-:class:`Renderer`, which turns it into a frame:
+A :class:`Renderer` turns the env's scene dict (SI units, world frame; see
+:meth:`omni_gym.envs.omni_track.OmniTrackEnv.scene`) into a frame: on the left a top-down view
+of the arena ``[-h, h]²`` (walls, grid, reference path and pose, trail, error vector, chassis,
+wheels coloured by measured ``|q̇_i| / q̇_max``), on the right a telemetry panel (status text,
+error and wheel-speed histories against ``±q̇_max``, per-wheel bars). :mod:`~omni_gym.envs.drawing`
+computes the geometry, :mod:`~omni_gym.envs.scene` checks the scene and keeps the history,
+:mod:`~omni_gym.envs.painting` paints; this module owns the surface, the window and the cached
+static layer (floor, grid, walls, reference path, plot frames).
 
-- **left**, a square top-down view of the arena ``[-h, h]²``: walls, a metric grid, the
-  reference path (polyline), the reference pose (ring with a heading arrow), the robot's trail,
-  the error vector, the chassis (its circle, or its box rotated with the heading) with a
-  heading line, and each wheel as a rectangle along its drive direction ``d_i`` rotated by
-  ``φ``, with its radius ``ρ_i`` as half-length, crossed by lines along its rollers' free
-  direction ``e_i`` (across the tyre for omni wheels, at 45° for mecanum wheels) and coloured by
-  the *measured* ``|q̇_i| / q̇_max`` (green at rest, yellow at half the limit, red at the
-  limit);
-- **right**, a telemetry panel: text (t, step, errors, mode, limit, a ``CLIPPED`` flag), the
-  history since :meth:`Renderer.reset` of ``e_pos`` and ``|e_heading|``, per-wheel traces of the
-  measured (solid) and commanded (thin) wheel speeds against thick ``±q̇_max`` lines with red
-  marks where the actuator clipped, and per-wheel bars (measured) with the command as a tick.
-
-By job: :mod:`omni_gym.envs.drawing` computes the geometry and colours (the world → pixel map,
-the layout, the chassis and wheel outlines), :mod:`omni_gym.envs.scene` checks the scene and
-keeps the history, :mod:`omni_gym.envs.painting` makes the pygame calls; this module owns the
-pygame surface and window, the cached static layer (floor, grid, walls, reference path, plot
-frames) and the frame handed back.
-
-pygame is imported only when a :class:`Renderer` is built, so ``import omni_gym`` works without
-it. ``"rgb_array"`` draws on an off-screen ``pygame.Surface`` and never initialises a display, so
-it runs headless; ``"human"`` opens a window and ticks a clock at ``fps``. Text needs
-``pygame.font``; when fonts are unavailable the frame is drawn without text.
+pygame is imported only when a :class:`Renderer` is built. ``"rgb_array"`` draws off-screen and
+runs headless; ``"human"`` opens a window ticked at ``fps``. Without fonts, frames have no text.
 """
 
 from __future__ import annotations
@@ -134,8 +118,7 @@ class Renderer:
         self.render_mode = render_mode
         self.fps = fps
         self.size = (width, height)
-        self._pg = import_pygame()
-        pg = self._pg
+        pg = self._pg = import_pygame()
         self._window: Any | None = None
         self._clock: Any | None = None
         if render_mode == "human":
@@ -158,7 +141,6 @@ class Renderer:
         line_h = main.get_linesize() if main is not None else None
         self._layout = Layout.fit(width, height, line_h, self._fonts.small is not None)
 
-    # ------------------------------------------------------------------ public API
     @property
     def history_length(self) -> int:
         """Samples currently in the time-series history."""
@@ -206,12 +188,10 @@ class Renderer:
         frame = SceneFrame.parse(scene)
         view = self.arena_view(frame.arena_half_size_m)
         self._history.record(frame)
-        surf = self._surface
+        pg, surf = self._pg, self._surface
         surf.blit(self._static_layer(view, frame.ref_path, frame.n_wheels), (0, 0))
-        paint_arena(self._pg, surf, view, frame, self._history)
-        paint_panel(self._pg, surf, self._layout, self._fonts, frame, self._history)
-
-        pg = self._pg
+        paint_arena(pg, surf, view, frame, self._history)
+        paint_panel(pg, surf, self._layout, self._fonts, frame, self._history)
         if self.render_mode == "human":
             assert self._window is not None and self._clock is not None
             self._window.blit(surf, (0, 0))
@@ -233,25 +213,22 @@ class Renderer:
         self._surface = None
         self._static = None
 
-    # ------------------------------------------------------------------ static layer
     def _static_layer(self, view: ArenaView, ref_path: FloatArray, n: int) -> Any:
+        """The floor, grid, walls, reference path and plot frames, redrawn when they change."""
         key = (view.half_size_m, n, ref_path.shape, hash(ref_path.tobytes()))
         if self._static is not None and key == self._static_key:
             return self._static
-        pg = self._pg
-        lay = self._layout
+        pg, lay, fonts = self._pg, self._layout, self._fonts
         surf = pg.Surface(self.size, 0, 24, _RGB24_MASKS)
         surf.fill(PANEL)
         pg.draw.rect(surf, FLOOR, lay.arena.tuple())
         h = view.half_size_m
         step, k = view.grid()
-        for i in range(-k, k + 1):
-            g = i * step
+        for g in (i * step for i in range(-k, k + 1)):
             pg.draw.line(surf, GRID, view.point(g, -h), view.point(g, h), 1)
             pg.draw.line(surf, GRID, view.point(-h, g), view.point(h, g), 1)
         lo, hi = view.point(-h, h), view.point(h, -h)
         pg.draw.rect(surf, WALL, (lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1]), 3)
-        fonts = self._fonts
         if fonts.small is not None:
             pos = (lo[0] + 6, hi[1] - 6 - fonts.small.get_linesize())
             fonts.text(surf, fonts.small, f"grid {step:g} m", pos, AXIS)
@@ -280,8 +257,7 @@ class Renderer:
             for i in range(n):
                 cx = round(lay.plot_bars.x + (i + 0.5) * slot)
                 fonts.text(surf, fonts.small, f"{i}", (cx - 3, lay.plot_bars.y + 2), AXIS)
-        self._static = surf
-        self._static_key = key
+        self._static, self._static_key = surf, key
         return surf
 
 

@@ -1,9 +1,7 @@
-"""The scene a renderer draws, checked, and the history of what it plots.
+"""The scene a renderer draws, checked (:class:`SceneFrame`), and the history of what it plots.
 
-:class:`SceneFrame` is the env's scene dict checked and converted; :class:`History` keeps the
-plotted signals since the last reset. A scene is a dict in SI units, world frame (x right,
-y up, angles counter-clockwise; see :meth:`omni_gym.envs.omni_track.OmniTrackEnv.scene`).
-Pure numpy, no pygame.
+A scene is a dict in SI units, world frame (x right, y up, angles counter-clockwise; see
+:meth:`omni_gym.envs.omni_track.OmniTrackEnv.scene`). Pure numpy, no pygame.
 """
 
 from __future__ import annotations
@@ -192,7 +190,6 @@ class History:
     def __init__(self, capacity: int, trail_capacity: int) -> None:
         self.capacity = capacity
         self.trail_capacity = trail_capacity
-        self.n_wheels = 0
         self.last_step: int | None = None
         #: Abscissae in [0, 1] of the time-series samples.
         self.xs = np.linspace(0.0, 1.0, capacity)
@@ -215,60 +212,35 @@ class History:
         self.clear(self.n_wheels)
         self.last_step = None
 
-    def drop_last(self) -> None:
-        """Forget the newest sample (it is about to be replaced)."""
-        self.count = max(self.count - 1, 0)
-        self.trail_count = max(self.trail_count - 1, 0)
-
-    def append(
-        self,
-        e_pos: float,
-        e_heading: float,
-        clipped: bool,
-        measured: FloatArray,
-        commanded: FloatArray,
-        xy: tuple[float, float],
-    ) -> None:
-        """Add a sample, dropping the oldest when full."""
-        if self.count == self.capacity:
-            for buf in (self.e_pos, self.e_heading, self.clipped, self.measured, self.commanded):
-                buf[:-1] = buf[1:]
-            self.count -= 1
-        i = self.count
-        self.e_pos[i] = e_pos
-        self.e_heading[i] = e_heading
-        self.clipped[i] = clipped
-        self.measured[i] = measured
-        self.commanded[i] = commanded
-        self.count += 1
-        if self.trail_count == self.trail_capacity:
-            self.trail[:-1] = self.trail[1:]
-            self.trail_count -= 1
-        self.trail[self.trail_count] = xy
-        self.trail_count += 1
-
     def record(self, frame: SceneFrame) -> None:
         """Add a scene: the same ``step`` again replaces it, a lower one starts anew."""
-        n = frame.n_wheels
+        n, step, last = frame.n_wheels, frame.step, self.last_step
         if self.n_wheels != n:
             self.clear(n)
-            self.last_step = None
-        if frame.step is not None:
-            s = frame.step
-            if self.last_step is not None and s < self.last_step:
+            last = self.last_step = None
+        if step is not None:
+            if last is not None and step < last:
                 self.clear(n)
-            elif self.last_step is not None and s == self.last_step:
-                self.drop_last()
-            self.last_step = s
-        pose = frame.pose
-        self.append(
-            frame.e_pos,
-            abs(frame.e_heading),
-            frame.clipped,
-            frame.measured,
-            frame.commanded,
-            (float(pose[0]), float(pose[1])),
-        )
+            elif last is not None and step == last:  # drop the sample it replaces
+                self.count = max(self.count - 1, 0)
+                self.trail_count = max(self.trail_count - 1, 0)
+            self.last_step = step
+        series = (self.e_pos, self.e_heading, self.clipped, self.measured, self.commanded)
+        sample = (frame.e_pos, abs(frame.e_heading), frame.clipped, frame.measured, frame.commanded)
+        self.count = _push(series, sample, self.count, self.capacity)
+        xy = (float(frame.pose[0]), float(frame.pose[1]))
+        self.trail_count = _push((self.trail,), (xy,), self.trail_count, self.trail_capacity)
+
+
+def _push(buffers: tuple[Any, ...], values: tuple[Any, ...], count: int, capacity: int) -> int:
+    """Write ``values`` at row ``count`` of ``buffers`` (the oldest row dropped when full)."""
+    if count == capacity:
+        for buf in buffers:
+            buf[:-1] = buf[1:]
+        count -= 1
+    for buf, value in zip(buffers, values, strict=True):
+        buf[count] = value
+    return count + 1
 
 
 __all__ = ["REQUIRED_SCENE_KEYS", "History", "SceneFrame"]
