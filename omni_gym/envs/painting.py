@@ -108,7 +108,12 @@ def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history:
             surf, AXIS, view.point(pose[0], pose[1]), view.point(ref_pose[0], ref_pose[1]), 1
         )
     if ref_ok:
-        _paint_ref_marker(pg, surf, view, ref_pose, max(5, round(0.4 * size * s)))
+        r_px = max(5, round(0.4 * size * s))
+        ref_centre = view.point(float(ref_pose[0]), float(ref_pose[1]))
+        pg.draw.circle(surf, REF, ref_centre, r_px, 2)
+        tip, head = heading_arrow(ref_pose, r_px, s)
+        pg.draw.line(surf, REF, ref_centre, view.point(*tip), 2)
+        pg.draw.polygon(surf, REF, _pixels(view.to_pixel(head)))
     if not pose_ok:
         return
     x, y, phi = (float(v) for v in pose)
@@ -137,14 +142,6 @@ def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history:
         for a, b in wheel.rollers:
             pg.draw.line(surf, OUTLINE, view.point(*a), view.point(*b), 1)
         pg.draw.polygon(surf, OUTLINE, px, 1)
-
-
-def _paint_ref_marker(pg: Any, surf: Any, view: ArenaView, ref: FloatArray, r_px: int) -> None:
-    centre = view.point(float(ref[0]), float(ref[1]))
-    pg.draw.circle(surf, REF, centre, r_px, 2)
-    tip, head = heading_arrow(ref, r_px, view.px_per_m)
-    pg.draw.line(surf, REF, centre, view.point(*tip), 2)
-    pg.draw.polygon(surf, REF, _pixels(view.to_pixel(head)))
 
 
 def paint_panel(
@@ -222,6 +219,7 @@ def _plot_wheel_bars(
         return
     slot = r.w / n
     bar_w = max(3, round(slot * 0.45))
+    tick_w = round(bar_w * 1.6)
     y0 = r.wheel_y(0.0)
     meas_rows = r.wheel_rows(measured, limit)
     cmd_rows = r.wheel_rows(commanded, limit)
@@ -234,10 +232,8 @@ def _plot_wheel_bars(
             pg.draw.rect(surf, colour, (x0, min(ym, y0), bar_w, abs(ym - y0) + 1))
         if math.isfinite(cmd_rows[i]):
             yc = round(float(cmd_rows[i]))
-            tick_w = round(bar_w * 1.6)
-            pg.draw.line(
-                surf, OUTLINE, (round(cx - tick_w / 2), yc), (round(cx + tick_w / 2), yc), 3
-            )
+            x_lo, x_hi = round(cx - tick_w / 2), round(cx + tick_w / 2)
+            pg.draw.line(surf, OUTLINE, (x_lo, yc), (x_hi, yc), 3)
 
 
 __all__ = ["Fonts", "load_font", "paint_arena", "paint_panel"]

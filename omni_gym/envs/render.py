@@ -81,19 +81,12 @@ class Renderer:
         RuntimeError: In ``human`` mode, if no display is available.
 
     Example:
-        >>> import numpy as np
+        >>> import gymnasium as gym
+        >>> import omni_gym  # noqa: F401
+        >>> env = gym.make("OmniTrack-v0")
+        >>> _ = env.reset(seed=0)
         >>> r = Renderer("rgb_array", size=(400, 300))
-        >>> scene = {
-        ...     "pose": (0.0, 0.0, 0.0), "ref_pose": (0.5, 0.0, 0.0),
-        ...     "ref_path": np.array([[0.5, 0.0], [0.0, 0.5]]),
-        ...     "wheel_positions": np.array([[0.2, 0.0], [-0.1, 0.17], [-0.1, -0.17]]),
-        ...     "wheel_directions": np.array([[0.0, -1.0], [0.87, 0.5], [-0.87, 0.5]]),
-        ...     "roller_directions": np.array([[1.0, 0.0], [-0.5, 0.87], [-0.5, -0.87]]),
-        ...     "wheel_radii": np.full(3, 0.05),
-        ...     "wheel_measured": np.zeros(3), "wheel_limit": 8.7,
-        ...     "chassis_radius_m": 0.25, "arena_half_size_m": 3.0,
-        ... }
-        >>> r.draw(scene).shape
+        >>> r.draw(env.unwrapped.scene()).shape
         (300, 400, 3)
         >>> r.close()
     """
