@@ -1,14 +1,10 @@
 """Evaluate any policy with an SB3-style ``predict`` on a benchmark scenario.
 
 :func:`evaluate` runs one episode per evaluation seed of a
-:class:`~omni_gym.benchmark.scenarios.Scenario` and returns the per-episode
-:class:`~omni_gym.benchmark.metrics.EpisodeMetrics`, their mean and standard deviation, and, on
-request, the recorded trajectories (for plots like the paper's Fig. 2).
-
-A policy is anything with ``predict(observation, state, episode_start, deterministic) ->
-(action, state)`` (a stable-baselines3 model,
-:class:`omni_gym.benchmark.policies.ClassicalPolicy`), or a callable that builds one from the env
-(``lambda env: ClassicalPolicy(env)``), for policies that need the env's configuration.
+:class:`~omni_gym.benchmark.scenarios.Scenario` and returns the per-episode metrics, their mean
+and standard deviation, and, on request, the trajectories (for plots like the paper's Fig. 2).
+A policy is a :class:`Predictor` (a stable-baselines3 model,
+:class:`~omni_gym.benchmark.policies.ClassicalPolicy`) or a callable that builds one from the env.
 
 Example:
     >>> from omni_gym.benchmark.policies import ClassicalPolicy
@@ -83,10 +79,7 @@ class EpisodeRecord:
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (lists), JSON-ready."""
-        out: dict[str, Any] = {}
-        for key, value in self.__dict__.items():
-            out[key] = value.tolist() if isinstance(value, np.ndarray) else value
-        return out
+        return {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in self.__dict__.items()}
 
 
 @dataclass(frozen=True)
@@ -126,14 +119,9 @@ def _predictor(policy: PolicyLike, env: Any) -> Predictor:
 
 
 def _check_seeds(seeds: Sequence[Any]) -> tuple[int, ...]:
-    """``seeds`` as Python ints, each a non-negative integer as ``env.reset`` takes it.
+    """``seeds`` as Python ints; a float (``1.7`` or ``1.0``), bool, string or NaN is refused.
 
-    A float such as ``1.7`` or ``1.0``, a bool, a string or NaN is refused, not rounded:
-    ``int(1.7)`` would run seed 1 without a word.
-
-    Raises:
-        ValueError: Naming the first seed that is not a non-negative integer (a Python or numpy
-            integer).
+    Not rounded: ``int(1.7)`` would run seed 1 without a word.
     """
     for s in seeds:
         if not is_integer(s) or s < 0:

@@ -197,12 +197,14 @@ def compare_strategies(
         high-priority Lyapunov function and the peak commanded ``‖q̇‖∞ / q̇_max``.
     """
     robot = OmniRobot.paper()
+    limit = robot.wheel_speed_limit_rad_s
     rows: list[dict[str, float | str]] = []
     for priority in priorities:
         for strategy in strategies:
             ctrl = TrackingController(robot, Gains(), priority, strategy)
             roll = simulate_kinematic(ctrl, Circle(), PAPER_INITIAL_POSE, duration_s, dt_s)
             v_high = roll.V1 if priority == "position" else roll.V2
+            fb_error = roll.position_feedback_direction_error(ctrl.gains.K_r_matrix)
             rows.append(
                 {
                     "strategy": strategy,
@@ -212,14 +214,8 @@ def compare_strategies(
                     "rms_heading_rad": float(np.sqrt(np.mean(roll.e_phi**2))),
                     "final_heading_rad": float(abs(roll.e_phi[-1])),
                     "max_rise_high_priority_V": float(max(0.0, np.max(np.diff(v_high)))),
-                    "max_pos_fb_direction_error_deg": float(
-                        np.degrees(
-                            np.max(roll.position_feedback_direction_error(ctrl.gains.K_r_matrix))
-                        )
-                    ),
-                    "peak_cmd_ratio": float(
-                        np.max(np.abs(roll.wheel_cmd)) / robot.wheel_speed_limit_rad_s
-                    ),
+                    "max_pos_fb_direction_error_deg": float(np.degrees(np.max(fb_error))),
+                    "peak_cmd_ratio": float(np.max(np.abs(roll.wheel_cmd)) / limit),
                 }
             )
     return rows

@@ -198,15 +198,12 @@ def episode_metrics(
     peaks = np.array([float(np.max(np.abs(np.asarray(i["wheel_cmd"])))) for i in infos])
     clipped = np.array([bool(i["clipped"]) for i in infos])
     intervened = np.array([bool(i.get("safety", {}).get("intervened", False)) for i in infos])
+    slip_frac = torque_sat_frac = math.nan
     if "wheel_slip" in infos[0]:
         slip = [float(np.max(np.abs(np.asarray(i["wheel_slip"])))) for i in infos]
         slip_frac = float(np.mean(np.array(slip) > SLIP_THRESHOLD_M_S))
-    else:
-        slip_frac = math.nan
     if "torque_saturated" in infos[0]:
         torque_sat_frac = float(np.mean([float(i["torque_saturated"]) for i in infos]))
-    else:
-        torque_sat_frac = math.nan
     ts_pos, settled_pos = settling_time(t, e_pos, position_threshold_m)
     ts_head, settled_head = settling_time(t, e_head, heading_threshold_rad)
     high_pos = priority == "position"
@@ -260,11 +257,8 @@ def aggregate(episodes: Sequence[EpisodeMetrics]) -> dict[str, MeanStd]:
     """
     if not episodes:
         raise ValueError("aggregate needs at least one episode")
-    out: dict[str, MeanStd] = {}
-    for name in METRIC_NAMES:
-        values = np.array([float(getattr(m, name)) for m in episodes])
-        out[name] = MeanStd(float(np.mean(values)), float(np.std(values)))
-    return out
+    columns = {name: np.array([float(getattr(m, name)) for m in episodes]) for name in METRIC_NAMES}
+    return {name: MeanStd(float(np.mean(v)), float(np.std(v))) for name, v in columns.items()}
 
 
 __all__ = [

@@ -193,21 +193,19 @@ def scenario_table(names: tuple[str, ...] | list[str] | None = None) -> str:
     Args:
         names: Scenario names in row order (default: all).
     """
-    rows = [get_scenario(n) for n in (names if names is not None else list(SCENARIOS))]
-    lines = [
-        "| scenario | steps | seeds | what it tests | env options |",
-        "|---|---|---|---|---|",
-    ]
-    for s in rows:
+    lines = ["| scenario | steps | seeds | what it tests | env options |", "|---|---|---|---|---|"]
+    for s in (get_scenario(n) for n in (names if names is not None else list(SCENARIOS))):
         options = ", ".join(f"`{k}={_fmt(v)}`" for k, v in s.env_kwargs.items())
-        seeds = f"{s.eval_seeds[0]}-{s.eval_seeds[-1]}" if _consecutive(s.eval_seeds) else ""
-        seeds = seeds or ", ".join(map(str, s.eval_seeds))
+        seeds = _seeds_text(s.eval_seeds)
         lines.append(f"| `{s.key}` | {s.episode_steps} | {seeds} | {s.description} | {options} |")
     return "\n".join(lines)
 
 
-def _consecutive(seeds: tuple[int, ...]) -> bool:
-    return len(seeds) > 1 and list(seeds) == list(range(seeds[0], seeds[0] + len(seeds)))
+def _seeds_text(seeds: tuple[int, ...]) -> str:
+    """``"1000-1004"`` for consecutive seeds, else the list."""
+    if len(seeds) > 1 and list(seeds) == list(range(seeds[0], seeds[0] + len(seeds))):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ", ".join(map(str, seeds))
 
 
 def _fmt(value: Any) -> str:
