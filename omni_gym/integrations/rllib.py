@@ -4,19 +4,13 @@
 ``OmniTrackSafe-v0``, ``OmniTrackResidual-v0``, under the same names). With
 ``gym_env_vectorize_mode="vector_entry_point"`` an env runner asks the creator for
 ``num_envs_per_env_runner`` robots at once and gets one
-:class:`~omni_gym.envs.vector.OmniTrackVectorEnv` (all robots in one compiled batch) wrapped in
-:class:`EpisodeMetricsVectorEnv`; without it (RLlib's ``sync`` mode) it gets single envs.
+:class:`~omni_gym.envs.vector.OmniTrackVectorEnv` wrapped in :class:`EpisodeMetricsVectorEnv`;
+without it (RLlib's ``sync`` mode) it gets single envs.
 
-:class:`EpisodeMetricsVectorEnv` is what makes the native path lean. RLlib turns the batched
-``info`` into one dict per robot per step (``DictInfoToList``) and stores every one in its
-episodes: with the full info (about twenty arrays and masks) that Python work costs more than
-the step itself. The wrapper keeps the step info in its batched form, and when a robot's episode
-ends it computes the benchmark's metrics of that episode
-(:func:`omni_gym.benchmark.metrics.episode_metrics`, the definitions the leaderboard uses) and
-reports them in that step's info under :data:`METRICS_KEY`; every other step's info is empty
-(``info_mode="metrics"``, the default). ``info_mode="full"`` passes the env's info through as
-well. :class:`EpisodeMetricsCallback` logs the metrics (means over the episodes of an
-iteration) to ``result["env_runners"]["omni_gym"]``.
+Why the wrapper: RLlib turns the batched ``info`` into one dict per robot per step and stores
+each, which with the full info costs more than the step itself. The wrapper reports only each
+finished episode's benchmark metrics (:func:`omni_gym.benchmark.metrics.episode_metrics`), which
+:class:`EpisodeMetricsCallback` logs to ``result["env_runners"]["omni_gym"]``.
 
 Example (RLlib's new API stack):
     >>> from ray.rllib.algorithms.ppo import PPOConfig
@@ -54,8 +48,7 @@ InfoMode = Literal["metrics", "full"]
 INFO_MODES: tuple[InfoMode, ...] = ("metrics", "full")
 #: Env-config key of the wrapper's info mode (the other keys are the env's options).
 INFO_MODE_KEY = "info_mode"
-#: The step-info entries :func:`episode_metrics` reads (``safety`` only behind the layer; the
-#: last three, where the env reports them, for the slip, torque and direction metrics).
+#: The step-info entries :func:`episode_metrics` reads (besides ``safety``, behind the layer).
 _METRIC_INFO_KEYS = (
     "t",
     "e_pos",
@@ -93,13 +86,12 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
             raise ValueError(f"unknown info_mode {info_mode!r}; valid: {', '.join(INFO_MODES)}")
         super().__init__(env)
         self.info_mode: InfoMode = info_mode
-        config = base.config
-        self._priority: str = config.priority
-        self._limit = config.wheel_limit
+        self._priority: str = base.config.priority
+        self._limit = base.config.wheel_limit
         self._safe = base.safety_layer is not None
         n = base.num_envs
-        # The step infos (batched, as the env gives them) since the oldest ongoing episode
-        # began; record j is step number ``self._first + j``.
+        # The batched step infos since the oldest ongoing episode began; record j is step
+        # number ``self._first + j``.
         self._records: list[dict[str, Any]] = []
         self._rewards: list[FloatArray] = []
         self._first = 0
@@ -147,11 +139,10 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
         self, ended: BoolArray, terminated: Any, now: int
     ) -> tuple[dict[str, FloatArray], BoolArray]:
         """The metrics of the episodes that ended at step ``now``, one row per robot."""
-        n = self.num_envs
-        values = {name: np.zeros(n) for name in METRIC_NAMES}
+        values = {name: np.zeros(self.num_envs) for name in METRIC_NAMES}
+        hi = now - self._first + 1
         for k in np.flatnonzero(ended).tolist():
             lo = int(self._start[k]) - self._first
-            hi = now - self._first + 1
             infos = [self._row_info(rec, k) for rec in self._records[lo:hi]]
             rewards = [float(r[k]) for r in self._rewards[lo:hi]]
             m = episode_metrics(

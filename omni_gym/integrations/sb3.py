@@ -59,7 +59,6 @@ class OmniTrackSB3VecEnv(VecEnv):
         self._actions: NDArray[Any] | None = None
         super().__init__(base.num_envs, base.single_observation_space, base.single_action_space)
 
-    # ------------------------------------------------------------------ VecEnv API
     def reset(self) -> NDArray[np.float32]:
         """Reset every sub-env with the pending seeds and options (then forget them)."""
         seeds = list(self._seeds)
@@ -93,17 +92,15 @@ class OmniTrackSB3VecEnv(VecEnv):
         obs, rewards, terminated, truncated, info = self.venv.step(actions)
         dones = terminated | truncated
         infos = _split_info(info, self.num_envs)
-        time_limit = (truncated & ~terminated).tolist()
-        for i, d in enumerate(infos):
-            d["TimeLimit.truncated"] = time_limit[i]
+        for d, time_limit in zip(infos, (truncated & ~terminated).tolist(), strict=True):
+            d["TimeLimit.truncated"] = time_limit
         if dones.any():
-            ended = np.flatnonzero(dones)
-            for i in ended.tolist():
+            ended = np.flatnonzero(dones).tolist()
+            for i in ended:
                 infos[i]["terminal_observation"] = obs[i].copy()
             reset_obs, reset_info = self.venv.reset(options={"reset_mask": dones})
             obs[dones] = reset_obs[dones]
-            reset_split = _split_info(reset_info, self.num_envs, ended)
-            for i, d in zip(ended.tolist(), reset_split, strict=True):
+            for i, d in zip(ended, _split_info(reset_info, self.num_envs, ended), strict=True):
                 self.reset_infos[i] = d
         return obs, rewards.astype(np.float32), dones, infos
 
@@ -122,7 +119,6 @@ class OmniTrackSB3VecEnv(VecEnv):
         frames = self.venv.render()
         return [None] if frames is None else list(frames)
 
-    # ------------------------------------------------------------------ attributes, methods
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """The single env's attribute ``attr_name`` of each sub-env in ``indices``."""
         if attr_name == "render_mode":
@@ -187,7 +183,6 @@ class OmniTrackSB3VecEnv(VecEnv):
         """False for every sub-env: the batch has no per-env Gymnasium wrappers."""
         return [False for _ in self._indices(indices)]
 
-    # ------------------------------------------------------------------ internals
     def _indices(self, indices: VecEnvIndices) -> list[int]:
         idx = [int(i) for i in self._get_indices(indices)]
         for i in idx:
