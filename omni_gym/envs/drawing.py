@@ -236,21 +236,6 @@ ROLLER_STATIONS: Final = (-0.75, -0.25, 0.25, 0.75)
 MIN_WHEEL_HALF_PX: Final = (5.0, 2.5)
 
 
-@dataclass(frozen=True)
-class WheelOutline:
-    """One wheel as drawn, in world coordinates (metres).
-
-    Attributes:
-        corners: The tyre's rectangle ``(4, 2)``: ``±ρ`` along the drive direction, ``±0.4 ρ``
-            across it (at least :data:`MIN_WHEEL_HALF_PX`).
-        rollers: The roller lines ``(k, 2, 2)``, each a segment (two end points) inside the
-            rectangle along the free direction ``e_i``.
-    """
-
-    corners: FloatArray
-    rollers: FloatArray
-
-
 def rotation(phi: float) -> FloatArray:
     """The 2×2 rotation ``R(φ)`` from the body frame to the world frame."""
     c, s = math.cos(phi), math.sin(phi)
@@ -272,7 +257,7 @@ def wheel_outlines(
     roller_directions: FloatArray,
     wheel_radii: FloatArray,
     px_per_m: float,
-) -> list[WheelOutline]:
+) -> list[tuple[FloatArray, FloatArray]]:
     """Each wheel's rectangle and roller lines in the world frame.
 
     The rectangle is centred on the contact point ``p_i``, with the radius ``ρ_i`` as its
@@ -288,6 +273,11 @@ def wheel_outlines(
         roller_directions: ``e_i`` (n×2, body frame, unit).
         wheel_radii: ``ρ_i`` (n, m).
         px_per_m: The view's scale, for the smallest drawn size.
+
+    Returns:
+        Per wheel, in world coordinates (m): the tyre's corners ``(4, 2)``, ``±ρ`` along the
+        drive direction and ``±0.4 ρ`` across it (at least :data:`MIN_WHEEL_HALF_PX`), and the
+        roller lines ``(k, 2, 2)``, segments inside it along ``e_i``.
     """
     rot = rotation(float(pose[2]))
     centres = pose[:2] + wheel_positions @ rot.T
@@ -314,7 +304,7 @@ def wheel_outlines(
             lo, hi = max(lo_u, lo_v), min(hi_u, hi_v)
             base = centres[i] + station * half_len * d
             rollers.append([base + lo * e, base + hi * e])
-        out.append(WheelOutline(corners, np.array(rollers)))
+        out.append((corners, np.array(rollers)))
     return out
 
 
@@ -366,7 +356,6 @@ __all__ = [
     "Colour",
     "Layout",
     "Rect",
-    "WheelOutline",
     "chassis_corners",
     "checked_half_size",
     "finite_runs",

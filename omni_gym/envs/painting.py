@@ -136,10 +136,10 @@ def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history:
         frame.wheel_radii,
         s,
     )
-    for wheel, speed in zip(wheels, frame.measured, strict=True):
-        px = _pixels(view.to_pixel(wheel.corners))
+    for (corners, rollers), speed in zip(wheels, frame.measured, strict=True):
+        px = _pixels(view.to_pixel(corners))
         pg.draw.polygon(surf, speed_colour(abs(float(speed)) / frame.limit), px)
-        for a, b in wheel.rollers:
+        for a, b in rollers:
             pg.draw.line(surf, OUTLINE, view.point(*a), view.point(*b), 1)
         pg.draw.polygon(surf, OUTLINE, px, 1)
 

@@ -32,9 +32,9 @@ REQUIRED_SCENE_KEYS: Final = (
 )
 
 
-def _vector(scene: Mapping[str, Any], key: str, length: int | None = None) -> FloatArray:
+def _vector(scene: Mapping[str, Any], key: str, length: int) -> FloatArray:
     value = np.asarray(scene[key], dtype=np.float64).reshape(-1)
-    if length is not None and value.shape != (length,):
+    if value.shape != (length,):
         raise ValueError(f"scene[{key!r}] must have {length} entries, got shape {value.shape}")
     return value
 
