@@ -41,10 +41,7 @@ class OmniTrackSB3VecEnv(VecEnv):
             vectorization_mode="vector_entry_point")``.
 
     ``get_attr`` / ``set_attr`` reach the single env's attributes (``np_random`` and
-    ``trajectory`` per sub-env, the rest shared by the batch; a shared attribute can only be set
-    for all sub-envs). ``env_method`` calls :data:`PER_ENV_METHODS` per sub-env.
-    ``env_is_wrapped`` is False for every wrapper (the batch has no per-env wrappers).
-    ``render()`` shows sub-env 0.
+    ``trajectory`` per sub-env, the rest shared by the batch). ``render()`` shows sub-env 0.
 
     Raises:
         TypeError: If ``env`` is not an ``OmniTrackVectorEnv``.
