@@ -28,13 +28,13 @@ from numpy.typing import ArrayLike
 from omni_gym.control.bounds import checked_box, reference_changes, twist_task_carriers
 from omni_gym.control.references import reference_rows
 from omni_gym.control.saturation import (
-    STRATEGIES,
     SaturationResult,
     Strategy,
     Task,
     saturate,
     saturate_contributions,
 )
+from omni_gym.control.tasks import check_strategy
 from omni_gym.control.tracking_math import (
     ControllerTerms,
     controller_operands,
@@ -192,10 +192,7 @@ class TrackingController:
         priority: Priority = "position",
         strategy: Strategy = "paper",
     ) -> None:
-        if strategy not in STRATEGIES:
-            raise ValueError(
-                f"unknown strategy {strategy!r}; valid strategies: {', '.join(STRATEGIES)}"
-            )
+        check_strategy(strategy)
         self.robot = robot
         self.gains = gains if gains is not None else Gains()
         self.priority: Priority = priority

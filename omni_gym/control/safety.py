@@ -8,29 +8,18 @@ the command beyond it (the policy's "correction")::
     heading_ff   = J_w⁺ φ̇_d            heading_cmd  = J_w⁺ (ω_cmd − φ̇_d)
 
 ordered position-first or heading-first, and saturated by a strategy of
-:mod:`omni_gym.control.saturation` (default ``paper``, eqs. 5-6). Whatever the command, the
-result obeys ``‖q̇‖∞ ≤ q̇_max`` (eq. 8) and a lower-priority task never takes capacity from a
-higher one. When a command passes unchanged (eq. 2) depends on the strategy: ``clip``, ``uniform``
-and ``sns`` pass every command whose wheel speeds fit; ``paper`` passes a command whose tasks fit
-one after the other by their ∞-norms (eq. 6 spends capacity ``‖q̇_j‖∞`` per task), and
-``margin`` one whose tasks fit one after the other wheel by wheel. So ``paper`` and ``margin``
-can scale a command that fits only because its tasks partly cancel on a wheel (e.g. position
-``(0.289, 0.205)`` m/s with rotation ``0.719`` rad/s and no feed-forward: the wheels need
-6.97 rad/s < 8.7, yet ``paper`` scales the rotation to 0.57). Extra lower-priority tasks (the
-residual of ``OmniTrackResidual-v0``) can be appended.
+:mod:`omni_gym.control.saturation` (default ``paper``, eqs. 5-6): the result obeys
+``‖q̇‖∞ ≤ q̇_max`` (eq. 8) and a lower-priority task never takes capacity from a higher one.
+``clip``, ``uniform`` and ``sns`` pass unchanged (eq. 2) every command whose wheel speeds fit;
+``paper`` one whose tasks fit one after the other by their ∞-norms (eq. 6), ``margin`` wheel by
+wheel. So ``paper`` and ``margin`` can scale a command that fits only because its tasks partly
+cancel on a wheel (e.g. position ``(0.289, 0.205)`` m/s with rotation ``0.719`` rad/s and no
+feed-forward: the wheels need 6.97 rad/s < 8.7, yet ``paper`` scales the rotation to 0.57).
 
-Beyond velocity limits (issue 11), :meth:`SafetyLayer.certify` and :meth:`SafetyLayer.certify_batch`
-take the wheels' reachable box ``bounds=(lo, hi)`` of this period and the ``current`` wheel
-speeds inside it; each task's change from the current speeds is then scaled
-(:mod:`omni_gym.control.bounds` derives every strategy), the command lies in the box, and the
-report carries the box it was certified against. Without bounds the box is ``±q̇_max``, the
-paper's, and the results are bit for bit those of the velocity-only layer. On a robot with more
-than three wheels every strategy but ``clip`` keeps the wheel speeds consistent (in the range
-of ``IK``): the tasks' contributions are, and ``sns`` works on the body twist.
-
-:class:`SafetyLayer` is the pure component (``certify(command) -> (wheel speeds, report)``, as in
-safe-control-gym's ``certify_action``); :class:`~omni_gym.envs.wrappers.SafetyWrapper`
-installs it in any ``OmniTrack`` environment.
+With ``bounds=(lo, hi)`` (the wheels' reachable box this period, issue 11) and the ``current``
+speeds, each task's change from the current speeds is scaled (:mod:`omni_gym.control.bounds`);
+without, the box is ``±q̇_max`` and the results are bit for bit the velocity-only layer's.
+:class:`~omni_gym.envs.wrappers.SafetyWrapper` installs the layer in any ``OmniTrack`` env.
 """
 
 from __future__ import annotations
@@ -57,10 +46,11 @@ from omni_gym.control.safety_kernels import (
     report_compiled,
     twist_tasks_compiled,
 )
-from omni_gym.control.saturation import STRATEGIES, Strategy, Task, saturate
+from omni_gym.control.saturation import Strategy, Task, saturate
 from omni_gym.control.tasks import (
     check_finite,
     check_finite_rows,
+    check_strategy,
     checked_contributions,
 )
 from omni_gym.model.robot import OmniRobot
@@ -152,17 +142,13 @@ class SafetyLayer:
                 f"robot must be an OmniRobot (e.g. OmniRobot.paper(), or an env's model_robot), "
                 f"got {type(robot).__name__}"
             )
-        if strategy not in STRATEGIES:
-            raise ValueError(
-                f"unknown strategy {strategy!r}; valid strategies: {', '.join(STRATEGIES)}"
-            )
+        check_strategy(strategy)
         self.robot = robot
         self.priority: Priority = priority
         self.strategy: Strategy = strategy
-        self.task_names = _twist_task_names(task_order(priority))
+        self.task_names = tuple(name.replace("_fb", "_cmd") for name in task_order(priority))
         self._position_first = priority == "position"
         self._limit = robot.wheel_speed_limit_rad_s
-        # The pseudo-inverses as the compiled twist split wants them (contiguous, J_w⁺ a vector).
         self._plv_rows = np.ascontiguousarray(robot.J_lv_pinv, dtype=np.float64)
         self._pw_row = np.ascontiguousarray(robot.J_w_pinv[:, 0], dtype=np.float64)
         self._carrier_operands = carrier_arrays(self.carriers(), robot.n_wheels)
@@ -171,10 +157,7 @@ class SafetyLayer:
         """What a compiled caller passes for this layer's twist split and velocity-only certificate.
 
         ``(J_lv⁺ (n, 2), J_w⁺ as a vector (n,), position first, q̇_max, strategy code,
-        Neumaier sum)``, the operands of
-        :func:`~omni_gym.control.safety_kernels.twist_tasks_compiled` and
-        :func:`~omni_gym.control.safety_kernels.certify_compiled`, whose result is
-        :meth:`certify_stacks` of :meth:`twist_contributions_batch` bit for bit.
+        Neumaier sum)``, the operands of ``twist_tasks_compiled`` and ``certify_compiled``.
 
         Raises:
             ValueError: For ``sns``, which the kernels do not implement.
@@ -229,10 +212,9 @@ class SafetyLayer:
     ) -> tuple[FloatArray, SafetyReport]:
         """Certify a body-twist command.
 
-        With ``bounds`` (the wheels' reachable box this period, :mod:`omni_gym.control.bounds`)
-        and the ``current`` wheel speeds inside it, each task's *change* from the current speeds
-        is scaled: the first position and the first heading task carry their quantity's current
-        value (the top one also any inconsistent rest), the extra tasks are pure changes.
+        With ``bounds`` and ``current``, the first position and the first heading task carry
+        their quantity's current value (the top one also any inconsistent rest), the extra tasks
+        are pure changes.
 
         Args:
             command: Commanded body twist ``(v_x, v_y, ω)`` (m/s, m/s, rad/s).
@@ -301,10 +283,9 @@ class SafetyLayer:
         box = checked_box(bounds, current, np.full(rows, self._limit), n)
         if self.strategy == "sns":
             cmd, ff = np.asarray(commands, np.float64), np.asarray(feedforwards, np.float64)
-            moving = current is not None
             reports = [
                 self.certify(cmd[b], ff[b], bounds=(box[b, 1], box[b, 2]),
-                             current=box[b, 0] if moving else None)[1]
+                             current=None if current is None else box[b, 0])[1]
                 for b in range(rows)
             ]  # fmt: skip
             qdot = np.array([r.wheel_cmd for r in reports]).reshape(rows, n)
@@ -370,10 +351,9 @@ class SafetyLayer:
     ) -> CertifiedStacks:
         """The certificate of stacks of contributions, batched, for the scaling strategies.
 
-        What :meth:`certify`, :meth:`certify_batch` and :meth:`certify_contributions` run for
-        every strategy but ``sns``, and what the batched envs call with their stacks: one
-        compiled call per kernel for the whole batch. The kernels run row by row, so a row's
-        bits do not depend on the batch it comes in.
+        What the other ``certify`` methods run for every strategy but ``sns``, and what the
+        batched envs call: one compiled call for the whole batch, row by row (a row's bits do
+        not depend on its batch).
 
         Args:
             q: The stacks (B, T, n), highest priority first; with ``moving`` the first four rows
@@ -389,13 +369,11 @@ class SafetyLayer:
             ``(qdot (B, n), scales (B, T), raw (B, n), correction (B,), intervened (B,))``.
 
         Raises:
-            ValueError: For ``sns`` (it certifies row by row, :meth:`certify`); on ``q`` that
-                is not a non-empty (B, T, n) array of real numbers for this robot's ``n``
-                wheels, a box that is not (B, 3, n) or not a valid box
-                (:func:`~omni_gym.control.bounds.checked_box`: naming the row and wheel), moving
-                stacks of fewer than four tasks, ``full`` that is not a (B,) bool array; or on
-                contributions, or changes from the current speeds, that are not finite (naming
-                the flat task row ``b·T + t``). Nothing changes.
+            ValueError: For ``sns``; on ``q`` that is not a non-empty (B, T, n) array of real
+                numbers, a box that is not a valid (B, 3, n) box (naming the row and wheel),
+                moving stacks of fewer than four tasks, ``full`` that is not a (B,) bool array,
+                or non-finite contributions or changes from the current speeds (naming the flat
+                task row ``b·T + t``). Nothing changes.
         """
         if self.strategy == "sns":
             raise ValueError("certify_stacks is for the scaling strategies; sns certifies per row")
@@ -486,11 +464,10 @@ class SafetyLayer:
         box: FloatArray | None,
         moving: bool,
     ) -> tuple[FloatArray, SafetyReport]:
-        """Saturation and report of one stack ``q`` (1, T, n), on the compiled kernels.
+        """Saturation and report of one stack ``q`` (1, T, n) in ``box`` (None: ``±q̇_max``).
 
-        ``sns`` saturates the ``tasks`` (numpy), the other strategies the contributions (their
-        changes from the current speeds if ``moving``) in ``box`` (None: ``±q̇_max``); the
-        report (raw sum, correction, intervention) is the same kernel for every strategy.
+        ``sns`` saturates the ``tasks`` (numpy), the other strategies the contributions; the
+        report is the same kernel for every strategy.
         """
         _, n_tasks, n = q.shape
         if self.strategy != "sns":
@@ -534,10 +511,6 @@ class SafetyLayer:
             "heading_cmd": Task(r.J_w, np.array([cmd[2] - ff[2]]), "heading_cmd", r.J_w_pinv),
         }
         return [by_name[name] for name in self.task_names]
-
-
-def _twist_task_names(controller_order: tuple[str, ...]) -> tuple[str, ...]:
-    return tuple(name.replace("_fb", "_cmd") for name in controller_order)
 
 
 def _require_task(name: str, task: Task | None) -> Task:

@@ -3,8 +3,7 @@
 Each strategy but ``sns`` (:mod:`omni_gym.control.sns`) is written here once, for any number of
 tasks ``T`` and wheels ``n``, over a batch of stacks of changes ``δ`` (B, T, n), highest priority
 first, each in a per-wheel box ``lo ≤ q̇ ≤ hi`` around a reference ``r`` (the current wheel
-speeds; the derivations are in :mod:`omni_gym.control.bounds`). The command is
-``r + Σ_j s_j δ_j``:
+speeds; derivations in :mod:`omni_gym.control.bounds`). The command is ``r + Σ_j s_j δ_j``:
 
 - ``clip``: ``r`` plus the plain sum of eq. (2), each wheel clipped into ``[lo_i, hi_i]``;
 - ``uniform``: one scale ``s = min(1, u/‖Σ δ_j‖_B)`` (Section I) in the box gauge ``‖·‖_B``;
@@ -13,23 +12,12 @@ speeds; the derivations are in :mod:`omni_gym.control.bounds`). The command is
 - ``margin``: task ``j`` gets the largest ``s_j ≤ 1`` with ``lo_i ≤ a_i + s_j δ_{j,i} ≤ hi_i`` on
   every wheel (``a`` = the accumulated command, from ``r``).
 
-For the velocity-only limits, ``r = 0`` and the box ``±c_1`` (:func:`symmetric_box`), every
-weight of the gauge is exactly 1, ``‖·‖_B = ‖·‖∞`` and ``u = c_1``: the same IEEE operations as the
-strategies of eqs. (2)-(8) had before boxes existed, so the same bits (a test compares digests).
-
-:func:`saturate_compiled` runs a strategy, :func:`report_compiled` adds the safety layer's
-report (the unfiltered sum as Python's ``sum`` adds it, the correction, whether it intervened),
-:func:`certify_stacks_compiled` does both in one pass, each row in its box or in ``±q̇_max``
-(:func:`certify_compiled` for every row), after checking that the input is finite, and
-:func:`twist_tasks_compiled` splits twist commands into the safety layer's four tasks.
-:mod:`omni_gym.control.saturation` and :class:`omni_gym.control.safety.SafetyLayer` call
-them with a batch of one, the envs (:mod:`omni_gym.envs.command_math`) with every robot. With
-``OMNI_GYM_JIT=0`` the same source runs interpreted (same bits: numba compiles without
-fast-math, so it keeps every IEEE operation and its order).
-
-The kernels do not validate (numba does not check bounds): callers pass C-contiguous float64
-arrays of the documented shapes with at least one task and one wheel, finite changes and boxes
-``lo ≤ r ≤ hi`` (:func:`omni_gym.control.bounds.checked_box`).
+For the box ``±c_1`` around ``r = 0`` every weight of the gauge is exactly 1 and ``u = c_1``:
+the same IEEE operations as the velocity-only strategies of eqs. (2)-(8), so the same bits.
+With ``OMNI_GYM_JIT=0`` the same source runs interpreted (same bits: numba compiles without
+fast-math). The kernels do not validate (numba does not check bounds): callers pass C-contiguous
+float64 arrays of the documented shapes with at least one task and one wheel, finite changes and
+boxes ``lo ≤ r ≤ hi`` (:func:`omni_gym.control.bounds.checked_box`).
 """
 
 from __future__ import annotations
@@ -59,8 +47,7 @@ __all__ = [
 CLIP, UNIFORM, PAPER, MARGIN = 0, 1, 2, 3
 #: Strategy codes of the kernels (every strategy but ``sns``).
 COMPILED_STRATEGIES = {"clip": CLIP, "uniform": UNIFORM, "paper": PAPER, "margin": MARGIN}
-#: One stack's outputs, written by the strategy kernels: the command ``q̇`` (n,), and per task
-#: the scale ``s_j`` (T,) and the capacity (T,).
+#: One stack's outputs: the command ``q̇`` (n,), per task the scale ``s_j`` and capacity (T,).
 StackOut = tuple[FloatArray, FloatArray, FloatArray]
 
 
@@ -71,8 +58,8 @@ _COMPILED_QUIET = nullcontext()
 def quiet_overflow() -> AbstractContextManager[Any]:
     """A context for calling the kernels: interpreted, it silences numpy's overflow warnings.
 
-    Interpreted (``OMNI_GYM_JIT=0``), the kernels compute on numpy scalars, which warn where a
-    margin ratio or a plain sum overflows to inf, as the kernels intend; compiled ones never warn.
+    Interpreted, the kernels compute on numpy scalars, which warn where a margin ratio or a plain
+    sum overflows to inf, as the kernels intend; compiled ones never warn.
     """
     return _COMPILED_QUIET if JIT_ENABLED else np.errstate(over="ignore")
 
@@ -121,11 +108,7 @@ UP, DN, W_UP, W_DN, ACC = 0, 1, 2, 3, 4
 
 @jit_inline
 def _rooms(box: FloatArray, work: FloatArray) -> float:
-    """Each wheel's room ``U_i = hi_i − r_i`` up and ``L_i = r_i − lo_i`` down; returns the unit.
-
-    The unit ``u = max_i max(U_i, L_i)`` is the capacity ``c_1`` of the box cascade (``c_1``
-    itself for the box ``±c_1`` around ``r = 0``).
-    """
+    """Each wheel's rooms ``U_i = hi_i − r_i``, ``L_i = r_i − lo_i``; returns ``u = max(U, L)``."""
     u = 0.0
     for i in range(box.shape[1]):
         up = box[HI, i] - box[R, i]
@@ -143,8 +126,7 @@ def _rooms(box: FloatArray, work: FloatArray) -> float:
 def _weights(unit: float, work: FloatArray) -> bool:
     """``w_i = u/room_i`` (≥ 1; inf for a wheel without room); returns whether all are 1.
 
-    A weight is ``1`` exactly where the room is ``u``; where every room is (the box ``±c``
-    around 0) the weights are not stored, :func:`_gauge` is told so instead.
+    Where all are (the box ``±c`` around 0) the weights are not stored; :func:`_gauge` is told.
     """
     ones = True
     for i in range(work.shape[1]):
@@ -163,10 +145,8 @@ def _weights(unit: float, work: FloatArray) -> bool:
 def _gauge(x: FloatArray, j: int, work: FloatArray, ones: bool) -> float:
     """``‖x_j‖_B = max_i (x_ji w⁺_i if x_ji > 0, −x_ji w⁻_i if x_ji < 0)``, in units of ``u``.
 
-    The Minkowski gauge of the box of changes ``[−L, U]``, times ``u``, of row ``j`` of ``x``:
-    a change fits the box iff its gauge is ``≤ u``. A gauge is convex and positively homogeneous,
-    so ``‖Σ x_j‖_B ≤ Σ ‖x_j‖_B``. ``ones``: every weight is 1 (every room equals ``u``, as in the
-    box ``±c``), so the products ``v·1 = v`` are skipped; the gauge is then ``‖x_j‖∞``, bit for bit.
+    The Minkowski gauge of the box of changes ``[−L, U]``, times ``u``: a change fits the box iff
+    its gauge is ``≤ u``. With ``ones`` the products ``v·1`` are skipped: ``‖x_j‖∞``, bit for bit.
     """
     g = 0.0
     for i in range(x.shape[1]):
@@ -196,10 +176,7 @@ def _plain_sum(q: FloatArray, e: int, work: FloatArray) -> None:
 def _uniform(
     q: FloatArray, unit: float, ones: bool, box: FloatArray, qdot: FloatArray, work: FloatArray
 ) -> float:
-    """``uniform``: ``r + s Σ δ_j``, ``s ≤ 1`` the largest that stays in the box; returns ``s``.
-
-    ``s = min(1, u/‖Σ δ_j‖_B)``: for the box ``±c_1`` around 0, ``min(1, c_1/‖Σ q̇_j‖∞)``.
-    """
+    """``uniform``: ``r + s Σ δ_j``, ``s = min(1, u/‖Σ δ_j‖_B)``; returns ``s``."""
     n = q.shape[1]
     _plain_sum(q, 0, work)
     g = _gauge(work, ACC, work, ones)
@@ -262,10 +239,9 @@ def _paper(
 def _margin(q: FloatArray, box: FloatArray, out: StackOut, work: FloatArray) -> None:
     """``margin``: prioritized scaling against every wheel's remaining room in the box.
 
-    The upper and lower margins (``work[UP]``, ``work[DN]``, the rooms ``U``, ``L`` at first)
-    are updated in place rather than recomputed from ``a``: each update then rounds no lower than
-    the paper's capacity update, so the scales are at least the paper's in floating point too
-    (for the box ``±c_1``), not only in exact arithmetic.
+    The margins (``work[UP]``, ``work[DN]``) are updated in place rather than recomputed from
+    ``a``: each update then rounds no lower than the paper's capacity update, so the scales are
+    at least the paper's in floating point too (for the box ``±c_1``).
     """
     qdot, scales, caps = out
     n = q.shape[1]
@@ -325,11 +301,7 @@ def _saturate_stack(
 
 @jit_inline
 def _python_sum(q: FloatArray, i: int, neumaier: bool) -> float:
-    """``sum(q[:, i])`` exactly as Python's built-in ``sum`` adds floats.
-
-    It starts from the integer 0 and, from Python 3.12 on (``neumaier``), compensates the
-    rounding (Neumaier), adding the compensation only if it is finite and non-zero.
-    """
+    """``sum(q[:, i])`` as Python's ``sum`` adds floats (``neumaier``: 3.12's compensation)."""
     total: float = 0.0 + q[0, i]
     comp = 0.0
     for j in range(1, q.shape[0]):
@@ -364,11 +336,7 @@ def saturate_compiled(
     scales: FloatArray,
     caps: FloatArray,
 ) -> None:
-    """Saturate each stack of changes ``q[b]`` from ``r = box[b, 0]`` into ``[lo, hi]``.
-
-    The command is ``r + Σ_j s_j δ_j`` (``clip``: the plain sum clipped into the box), inside
-    ``[lo, hi]`` (eq. 8 in the box); :mod:`omni_gym.control.bounds` derives each strategy. With
-    ``r = 0`` and ``[lo, hi] = [−c_1, c_1]`` it is the velocity-only strategy bit for bit.
+    """Saturate each stack of changes ``q[b]`` from ``r = box[b, 0]`` into ``[lo, hi]`` (eq. 8).
 
     Args:
         q: Changes ``δ_j`` (B, T, n), highest priority first; finite.
@@ -437,11 +405,8 @@ def certify_compiled(
 ) -> bool:
     """:func:`certify_stacks_compiled` of the contributions ``q`` in the box ``±q̇_max`` around 0.
 
-    The velocity-only certificate (eq. 8; the budget ``c_1`` is ``limit``), with the arguments
-    in the order the envs have always passed them. Like :func:`certify_stacks_compiled` it
-    checks that every contribution is finite first (the envs' kernels compute them,
-    :mod:`omni_gym.envs.command_math`), so that a caller that did not check them itself learns
-    of a bad one.
+    The velocity-only certificate (eq. 8), in the envs' argument order; it checks that every
+    contribution is finite first, so that a caller that did not check them learns of a bad one.
 
     Returns:
         Whether every contribution was finite; if not, nothing was written (the caller names
@@ -474,13 +439,10 @@ def certify_stacks_compiled(
 ) -> int:
     """The safety layer's certificate of stacks in per-wheel boxes, the full boxes velocity-only.
 
-    Row ``b`` with ``full[b]`` is certified in the box ``±limit`` around 0 (eq. 8, as
-    :func:`certify_compiled`); any other row in ``box[b]``: the changes of its contributions
-    from ``r = box[b, 0]`` (with ``moving``, :func:`reference_changes_compiled` with the
-    carriers ``index``, ``proj``; else the contributions themselves) saturated into
-    ``[lo, hi]`` (:func:`saturate_compiled`); then :func:`report_compiled` of the contributions
-    (the raw command is their plain sum, whatever the box). Row by row, so a row's bits do not
-    depend on the batch it comes in.
+    Row ``b`` with ``full[b]`` is certified in ``±limit`` around 0 (eq. 8); any other row in
+    ``box[b]``: the changes of its contributions from ``r = box[b, 0]`` (with ``moving``; else
+    the contributions themselves) saturated into ``[lo, hi]``; then :func:`report_compiled` of
+    the contributions. Row by row, so a row's bits do not depend on the batch it comes in.
 
     Args:
         q: Contributions (B, T, n), highest priority first.
@@ -529,9 +491,7 @@ def certify_stacks_compiled(
 def reference_changes_compiled(
     q: FloatArray, current: FloatArray, index: IntArray, proj: FloatArray, out: FloatArray
 ) -> None:
-    """The tasks' changes from the current speeds (see ``bounds.reference_changes``).
-
-    Row by row in a fixed order, so a stack gives the same bits alone or in any batch.
+    """The tasks' changes from the current speeds (``bounds.reference_changes``), row by row.
 
     Args:
         q: Contributions (B, T, n).
@@ -566,12 +526,9 @@ def twist_tasks_compiled(
     position_first: bool,
     out: FloatArray,
 ) -> None:
-    """The safety layer's four twist tasks into ``out`` (B, 4, n), by priority.
+    """The safety layer's four twist tasks (:mod:`omni_gym.control.safety`) into ``out``.
 
-    The rows are the tracking law's (:func:`~omni_gym.control.tracking_math.task_rows`).
-
-    ``position_ff = J_lv⁺ ᴮṙ_d``, ``position_cmd = J_lv⁺ (v_cmd − ᴮṙ_d)``, ``heading_ff = J_w⁺ φ̇_d``
-    and ``heading_cmd = J_w⁺ (ω_cmd − φ̇_d)`` (see :mod:`omni_gym.control.safety`).
+    In the rows of the tracking law (:func:`~omni_gym.control.tracking_math.task_rows`).
 
     Args:
         command: Commanded body twists ``(v_x, v_y, ω)`` (B, 3).

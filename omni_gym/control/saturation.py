@@ -12,24 +12,14 @@ and reports, per task, the scale it actually applied (1 = fully executed):
 - ``margin``: prioritized scaling against each wheel's *remaining* margin instead of an ∞-norm
   capacity; it keeps the headroom ``paper`` throws away, and its scales are never below the paper's.
 - ``sns``: Saturation in the Null Space (Flacco, De Luca, Khatib 2012/2015), multi-task, with task
-  scaling; it needs task Jacobians, see :func:`saturate` and :mod:`omni_gym.control.sns`.
+  scaling; it needs task Jacobians (:mod:`omni_gym.control.sns`).
 
-``c_1`` (argument ``c1``, default ``q̇_max``) is the velocity budget of eq. (6); every strategy uses
-it as its wheel limit. All strategies are positively homogeneous, ``f(λq̇, λc_1) = λ f(q̇, c_1)``,
-which the implementation exploits (with exact power-of-two factors) to stay finite for every finite
-input, from 1e-300 to 1e308.
-
-Every strategy also takes per-wheel box bounds ``lo ≤ q̇ ≤ hi`` around the current wheel speeds
-(``bounds=``, ``current=``; zero need not lie in the box): it then scales each task's change from
-the current speeds, see :mod:`omni_gym.control.bounds` for the derivations. The default box is
-``±c_1`` around 0, the same kernel, bit for bit.
-
-This module validates and dispatches. The arithmetic of ``clip``, ``uniform``, ``paper`` and
-``margin`` is written once, as the compiled kernel
-:func:`omni_gym.control.safety_kernels.saturate_compiled` over a batch of stacks:
-:func:`saturate_batch` runs it on the whole batch, :func:`saturate_contributions` and
-:func:`saturate` on a batch of one. SNS is :func:`omni_gym.control.sns.saturate_sns`. No pymunk,
-no gymnasium.
+``c_1`` (argument ``c1``, default ``q̇_max``) is the velocity budget of eq. (6). All strategies
+are positively homogeneous, ``f(λq̇, λc_1) = λ f(q̇, c_1)``, which the implementation exploits
+(with exact power-of-two factors) to stay finite for every finite input. Every strategy also
+takes per-wheel box bounds around the current wheel speeds (``bounds=``, ``current=``,
+:mod:`omni_gym.control.bounds`). This module validates and dispatches; the arithmetic is
+:mod:`omni_gym.control.safety_kernels` and :mod:`omni_gym.control.sns`.
 """
 
 from __future__ import annotations
@@ -54,6 +44,7 @@ from omni_gym.control.tasks import (
     Strategy,
     Task,
     check_finite,
+    check_strategy,
     checked_contributions,
 )
 from omni_gym.types import FloatArray
@@ -108,11 +99,6 @@ def sigma(x: float, c: float) -> float:
     return c / ax
 
 
-# --------------------------------------------------------------------------------------------
-# Public entry points
-# --------------------------------------------------------------------------------------------
-
-
 def saturate(
     tasks: Sequence[Task],
     qdot_max: float,
@@ -126,16 +112,10 @@ def saturate(
     """Saturate a stack of tasks, ordered by decreasing priority.
 
     For every strategy but ``sns`` this is :func:`saturate_contributions` applied to the
-    contributions ``q̇_j = J_j⁺ ẋ_j`` (no decomposition when the tasks carry ``jacobian_pinv``).
-
-    ``sns`` is the multi-task Saturation in the Null Space of Flacco, De Luca and Khatib (IEEE
-    T-RO 31(3), 2015; velocity level, with task scaling), :func:`omni_gym.control.sns.saturate_sns`
-    (which says how it merges consecutive tasks that share a Jacobian, and what its scales mean).
-    For a robot with more wheels than three, pass its inverse kinematics ``ik``: SNS then moves
-    only within the consistent wheel speeds ``range(IK)`` (SNS on the body twist), never in the
-    wheels' null space, which would make them fight. The other strategies scale the
-    contributions, so they return consistent speeds whenever the contributions are (the robot's
-    tasks are: ``J_j⁺`` of rows of ``IK⁺`` has its columns in ``range(IK)``).
+    contributions ``q̇_j = J_j⁺ ẋ_j``; ``sns`` is :func:`omni_gym.control.sns.saturate_sns`. For a
+    robot with more wheels than three, pass its inverse kinematics ``ik``: SNS then moves only
+    within the consistent wheel speeds ``range(IK)``, never in the wheels' null space. The other
+    strategies return consistent speeds whenever the contributions are (the robot's tasks are).
 
     Args:
         tasks: The tasks, highest priority first; all with the same number of joints.
@@ -160,7 +140,7 @@ def saturate(
         ValueError: On an empty stack, tasks of different sizes, a bad limit, budget, strategy
             or ``ik``.
     """
-    _check_strategy(strategy)
+    check_strategy(strategy)
     limit = _check_qdot_max(qdot_max)
     budget = _check_c1(c1, limit)
     _check_tasks(tasks)
@@ -168,7 +148,8 @@ def saturate(
     box = _single_box(budget, c1, bounds, current, n)
     if strategy == "sns":
         consistent = None if ik is None else consistent_projector(_check_ik(ik, n))
-        return saturate_sns(tasks, budget, consistent, box if _boxed(bounds, current) else None)
+        boxed = bounds is not None or current is not None
+        return saturate_sns(tasks, budget, consistent, box if boxed else None)
     with np.errstate(over="ignore"):  # handled below
         q = np.array([task.qdot for task in tasks], dtype=np.float64)
     if not np.isfinite(q).all():
@@ -193,14 +174,8 @@ def saturate_contributions(
     ``paper`` follows eqs. (5)-(6): ``s_j = σ(‖q̇_j‖∞, c_j)``, ``c_{j+1} = c_j − min(‖q̇_j‖∞, c_j)``
     (equal to eq. (6), and exactly 0 after a scaled task). A task with an all-zero contribution is
     reported with scale 1 (nothing to execute), although eq. (3) gives ``σ(0, c) = 0``; the command
-    is the same either way. ``margin`` keeps the accumulated command ``a`` and gives task ``j`` the
-    largest ``s_j ≤ 1`` with ``|a_i + s_j q̇_{j,i}| ≤ c_1`` on every wheel; its scales are never
-    below the paper's.
-
-    With per-wheel ``bounds`` the rows are changes ``δ_j`` from the ``current`` wheel speeds
-    ``r``, and the command is ``r + Σ_j s_j δ_j`` in ``[lo, hi]`` (:mod:`omni_gym.control.bounds`
-    derives each strategy; :func:`omni_gym.control.bounds.reference_changes` turns contributions
-    into changes).
+    is the same either way. With per-wheel ``bounds`` the rows are changes ``δ_j`` from the
+    ``current`` wheel speeds ``r``, and the command is ``r + Σ_j s_j δ_j`` in ``[lo, hi]``.
 
     Args:
         qdots: Contributions (N, n), highest priority first (changes from ``current``).
@@ -229,7 +204,7 @@ def saturate_contributions(
         >>> r.scales.tolist()
         [0.5, 1.0]
     """
-    _check_strategy(strategy)
+    check_strategy(strategy)
     if strategy == "sns":
         raise ValueError(_SNS_NEEDS_JACOBIANS)
     limit = _check_qdot_max(qdot_max)
@@ -267,7 +242,7 @@ def saturate_batch(
     Raises:
         ValueError: As :func:`saturate_contributions`, per row.
     """
-    _check_strategy(strategy)
+    check_strategy(strategy)
     if strategy == "sns":
         raise ValueError(_SNS_NEEDS_JACOBIANS)
     q = float_array(qdots, "qdots")
@@ -288,21 +263,10 @@ def saturate_batch(
     return _saturate_kernel(q, checked_box(bounds, current, budget, q.shape[2]), strategy)
 
 
-# --------------------------------------------------------------------------------------------
-# Validation
-# --------------------------------------------------------------------------------------------
-
 _SNS_NEEDS_JACOBIANS = (
     "strategy 'sns' needs the task Jacobians to move saturated joints into the null space; "
     "use saturate() with Task objects"
 )
-
-
-def _check_strategy(strategy: str) -> None:
-    if strategy not in STRATEGIES:
-        raise ValueError(
-            f"unknown strategy {strategy!r}; valid strategies: {', '.join(STRATEGIES)}"
-        )
 
 
 def _check_qdot_max(qdot_max: float) -> float:
@@ -327,10 +291,6 @@ def _check_c1(c1: float | None, limit: float) -> float:
 def _check_c1_or_bounds(c1: object, bounds: object) -> None:
     if c1 is not None and bounds is not None:
         raise ValueError("pass either c1 (the symmetric budget) or bounds, not both")
-
-
-def _boxed(bounds: object, current: object) -> bool:
-    return bounds is not None or current is not None
 
 
 def _single_box(
@@ -390,11 +350,6 @@ def _check_tasks(tasks: Sequence[Task]) -> None:
             )
 
 
-# --------------------------------------------------------------------------------------------
-# The compiled kernel, on a batch (of one for a single stack)
-# --------------------------------------------------------------------------------------------
-
-
 def _saturate_kernel(q: FloatArray, box: FloatArray, strategy: Strategy) -> BatchSaturationResult:
     """:func:`~omni_gym.control.safety_kernels.saturate_compiled` of finite stacks ``q``."""
     rows, tasks, n = q.shape
@@ -417,11 +372,7 @@ def _saturate_stack(q: FloatArray, box: FloatArray, strategy: Strategy) -> Satur
 def _saturate_overflowing_tasks(
     tasks: Sequence[Task], box: FloatArray, strategy: Strategy
 ) -> SaturationResult:
-    """Tasks whose ``J⁺ẋ`` overflows float64 (their changes from a current ``r`` alike).
-
-    The strategies are positively homogeneous, so solve at an exact power-of-two scale and scale
-    back.
-    """
+    """Tasks whose ``J⁺ẋ`` overflows float64: solved at an exact power-of-two scale, scaled back."""
     e = math.frexp(max(float(np.abs(t.target).max()) for t in tasks))[1]
     q = np.array([t.pinv @ np.ldexp(t.target, -e) for t in tasks], dtype=np.float64)
     if not np.isfinite(q).all():

@@ -2,45 +2,24 @@
 
 The multi-task velocity-level algorithm of Flacco, De Luca and Khatib, "Control of redundant
 robots under hard joint constraints: Saturation in the null space", IEEE T-RO 31(3), 2015
-(single-task version: ICRA 2012), with the symmetric bounds ``±c_1`` as the only joint limits.
-Level ``k`` (Jacobian ``J_k``, projector ``P_{k−1}`` onto the motions the higher levels leave
-free) iterates: compute its command with the saturated joints removed from the projector and held
-at their limits by motion the higher levels leave free; stop if no joint exceeds its limit; else
-record the task scale factor this saturation set allows (keeping the best one), saturate the most
-critical joint, and stop with the best scale once the rank of ``J_k P̄_k`` drops. The next level
-uses the augmented projector ``P_k``. Consecutive tasks with an identical Jacobian are merged
-into one level (see :func:`saturate_sns`). A level whose ``J_k P_{k−1}`` is rank deficient (more
-task rows than free joints) is executed in the least-squares sense; its scale refers to the
-commanded target.
+(single-task version: ICRA 2012). Level ``k`` (Jacobian ``J_k``, projector ``P_{k−1}`` onto the
+motions the higher levels leave free) iterates: compute its command with the saturated joints
+removed from the projector and held at their limits by motion the higher levels leave free;
+stop if no joint exceeds its limit; else record the task scale factor this saturation set
+allows (keeping the best), saturate the most critical joint, and stop with the best scale once
+the rank of ``J_k P̄_k`` drops. The next level uses the augmented projector ``P_k``. A level
+whose ``J_k P_{k−1}`` is rank deficient is executed in the least-squares sense.
 
-**Wheels are not joints.** For a manipulator, the null space of the whole task stack is free
-self-motion, and SNS uses it to hold saturated joints at their limits. A wheeled robot has only
-three degrees of freedom, its body twist ``t = (v_x, v_y, ω)``; the wheel speeds it can roll
-with are ``q̇ = IK t`` (``IK`` the n×3 inverse kinematics), the *consistent* ones. With ``n > 3``
-wheels the rest of wheel space, ``ker IKᵀ``, moves no task and no body: it is wheels fighting
-each other (slip). So SNS for wheels is SNS on the twist:
-
-- variable ``t ∈ R³``; task ``k`` reads ``A_k t = ẋ_k`` with ``A_k = J_k IK`` (for the robot's
-  tasks, rows of ``J = IK⁺``, ``A_k`` selects twist components, since ``IK⁺ IK = I``);
-- the wheel limits are the ``n`` linear constraints ``−c_1 ≤ IK_i t ≤ c_1``, i.e.
-  ``‖IK t‖∞ ≤ c_1``; "wheel ``i`` saturated" fixes the constraint ``IK_i t = ±c_1``;
-- the algorithm above unchanged, its least-norm solutions taken in the metric of the wheel
-  speeds, ``‖t‖²_M = tᵀ IKᵀIK t = ‖q̇‖²`` (a weighted pseudo-inverse, as SNS allows).
-
-The map ``t ↦ IK t`` is an isometry from ``(R³, M)`` onto ``range(IK)``, so this is exactly
-wheel-space SNS started from ``P_0 = Π = IK IK⁺``, the orthogonal projector onto the consistent
-wheel speeds, instead of ``P_0 = I``: every pseudo-inverse ``(J_k P̄)⁺`` then has its columns in
-``range(P̄) ⊂ range(Π)``; holding a saturated wheel ``i`` at its limit by consistent motion is
-the constraint ``(Π e_i)ᵀ δ = e_iᵀ δ`` on ``δ ∈ range(Π)``, which the projector
-``P̄ = P − (P_S)⁺ P_S`` (rows ``S`` of ``P``) already expresses; and the augmented projectors
-``P_k`` stay inside ``range(Π)``. So the command is consistent by construction (up to roundoff),
-the tasks and the limits are the twist formulation's, and at most three wheels can be saturated
-independently (then the rank test stops the level). That is how it is implemented (one SNS):
-:func:`saturate_sns` takes ``Π`` (from :attr:`~omni_gym.model.robot.OmniRobot.IK`). For three
-wheels ``IK`` is square and invertible, ``range(IK) = R³`` and ``Π = I`` *exactly*, so the
-formula is the same as before, and the code takes ``P_0 = I`` itself (not the rounded product
-``IK IK⁺``): the results are bit for bit today's. Without ``IK`` (``None``) every joint velocity
-counts as consistent: the manipulator case.
+**Wheels are not joints.** A wheeled robot has three degrees of freedom, its body twist ``t``;
+the wheel speeds it can roll with are the *consistent* ones, ``q̇ = IK t``. With ``n > 3`` wheels
+the rest of wheel space, ``ker IKᵀ``, moves no task and no body: it is wheels fighting each other
+(slip). So SNS for wheels is SNS on the twist, with least-norm solutions in the metric of the
+wheel speeds (``‖t‖²_M = ‖IK t‖²``). ``t ↦ IK t`` is an isometry onto ``range(IK)``, so this is
+exactly wheel-space SNS started from ``P_0 = Π = IK IK⁺`` instead of ``P_0 = I``: every
+``(J_k P̄)⁺`` has its columns in ``range(Π)``, and the command is consistent by construction
+(up to roundoff). That is how it is implemented (:func:`consistent_projector`). For three
+wheels ``Π = I`` exactly, and the code takes ``P_0 = I`` itself (not the rounded ``IK IK⁺``).
+Without ``IK`` every joint velocity counts as consistent: the manipulator case.
 
 Pure numpy (SVDs of small matrices); :func:`omni_gym.control.saturation.saturate` validates the
 stack and calls :func:`saturate_sns`.
@@ -119,13 +98,11 @@ def saturate_sns(
     Consecutive tasks with an identical Jacobian (feedforward and feedback of one quantity) cannot
     be stacked, since the second one has no null space left to act in; they are merged into one
     level whose target is their sum, keeping their priority inside the level: the lowest sub-task
-    is scaled first (the largest scale with the higher ones in full), and a higher one only when
-    even dropping the lower ones is infeasible. Scales are reported per original task. A task
-    with a zero target counts as fully executed unless its level had to be dropped. A scale
-    ``s_k`` means ``J_k q̇ = s_k ẋ_k``; a level that cannot hold even ``s = 0`` given the higher
-    levels is dropped (scale 0, its Jacobian does not constrain the lower levels), and so is one
-    left without any freedom by them (``J_k P_{k−1} = 0``, e.g. a full-twist residual below the
-    position and heading tasks of a three-wheel robot).
+    is scaled first, and a higher one only when even dropping the lower ones is infeasible.
+    Scales are reported per original task; a zero target counts as fully executed unless its
+    level was dropped. A scale ``s_k`` means ``J_k q̇ = s_k ẋ_k``; a level that cannot hold even
+    ``s = 0`` given the higher levels is dropped (scale 0, it does not constrain the lower
+    levels), and so is one left without any freedom by them (``J_k P_{k−1} = 0``).
 
     Args:
         tasks: A validated stack, highest priority first, all with the same number of joints.
@@ -180,11 +157,9 @@ def saturate_sns(
         scales[group] = group_scales
         projector = _augmented_projector(level)
         top = False
+    lo, hi = (-budget, budget) if box is None else (box[1], box[2])
     with np.errstate(over="ignore"):
-        if box is None:
-            out = np.clip(np.ldexp(qdot, e), -budget, budget)
-        else:
-            out = np.clip(np.ldexp(qdot, e), box[1], box[2])
+        out = np.clip(np.ldexp(qdot, e), lo, hi)
     return SaturationResult(out, scales, None, "sns")
 
 
@@ -265,14 +240,9 @@ def _sns_level(
 ) -> tuple[FloatArray, float] | None:
     """SNS iteration of one priority level k, T-RO 2015 (multi-task algorithm, velocity level).
 
-    Target ``x_fixed + s·x_scaled``, ``s ∈ [0, 1]`` as large as possible. Starting with no joint
-    saturated, repeat: compute the level's command ``q̇_k`` with the saturated joints removed from
-    the projector ``P̄_k`` and held at their limits (``q̇_N``) by motion in the null space of the
-    higher levels; stop if it fits; else record the task scale factor this saturation set allows
-    (keeping the best, ``s*``), saturate the most critical joint, and stop when the rank of
-    ``J_k P̄_k`` drops (then ``s*`` is the answer). The rank is compared with that of the
-    unsaturated ``J_k P_{k−1}`` (``m_k`` in the paper when the level is full rank). The joint
-    limits are the box ``[lo_i, hi_i]`` (the acceleration-level SNS's box; ``±c`` without one).
+    Target ``x_fixed + s·x_scaled``, ``s ∈ [0, 1]`` as large as possible (the iteration of the
+    module docstring). The rank is compared with that of the unsaturated ``J_k P_{k−1}`` (``m_k``
+    in the paper when the level is full rank). The joint limits are the box ``[lo_i, hi_i]``.
 
     Returns:
         The command and the scale, or None if no saturation set admits an ``s ∈ [0, 1]``.

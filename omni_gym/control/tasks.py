@@ -26,6 +26,7 @@ __all__ = [
     "Task",
     "check_finite",
     "check_finite_rows",
+    "check_strategy",
     "checked_contributions",
     "pinv_rank",
     "shared_jacobian_groups",
@@ -34,6 +35,14 @@ __all__ = [
 Strategy = Literal["clip", "uniform", "paper", "margin", "sns"]
 #: Every strategy name, in the order of :mod:`omni_gym.control.saturation`'s list.
 STRATEGIES: tuple[Strategy, ...] = ("clip", "uniform", "paper", "margin", "sns")
+
+
+def check_strategy(strategy: str) -> None:
+    """``ValueError`` naming the valid strategies unless ``strategy`` is one of them."""
+    if strategy not in STRATEGIES:
+        raise ValueError(
+            f"unknown strategy {strategy!r}; valid strategies: {', '.join(STRATEGIES)}"
+        )
 
 
 @dataclass(frozen=True, eq=False)
