@@ -80,10 +80,7 @@ def _where(rows: int, b: int, i: int) -> str:
 
 
 def checked_box(
-    bounds: tuple[ArrayLike, ArrayLike] | None,
-    current: ArrayLike | None,
-    limit: FloatArray,
-    n: int,
+    bounds: tuple[ArrayLike, ArrayLike] | None, current: ArrayLike | None, limit: FloatArray, n: int
 ) -> FloatArray:
     """The kernels' box ``(r, lo, hi)`` per row (B, 3, n), or ``ValueError`` naming the value.
 

@@ -10,9 +10,8 @@ maps wheel speeds to the velocity in the body frame ⟨B⟩ (eq. 9), so the robo
 vector rotated into its own frame: ``q̇_lv = J_lv⁺ R(φ)ᵀ (ṙ_d + K_r e_r)``. Then eq. (34) still
 holds with ``e_r`` in the world frame, because ``R(φ)`` is orthogonal.
 
-The tasks are saturated by any strategy of :mod:`omni_gym.control.saturation`. The law itself
-is written once for a batch of robots, :mod:`omni_gym.control.tracking_math`; the controller
-runs it on a batch of one.
+The tasks are saturated by any strategy of :mod:`omni_gym.control.saturation`; the law is
+:mod:`omni_gym.control.tracking_math` on a batch of one.
 """
 
 from __future__ import annotations
@@ -60,11 +59,7 @@ MAX_GAIN_PER_S = 1e6
 
 
 def check_gain(name: str, gain: float) -> None:
-    """Refuse a gain above :data:`MAX_GAIN_PER_S` (the one bound of the law's gains).
-
-    Args:
-        name: What the gain is, for the message (an option name such as ``k_r``, or ``K_phi``).
-        gain: The gain (1/s), already checked finite and positive.
+    """Refuse a gain (1/s, already finite and positive) above :data:`MAX_GAIN_PER_S`.
 
     Raises:
         ValueError: If ``gain`` exceeds :data:`MAX_GAIN_PER_S`, naming ``name`` and the value.
@@ -211,9 +206,6 @@ class TrackingController:
     ) -> tuple[FloatArray, FloatArray, float]:
         """The tasks' joint contributions in priority order, eqs. (30)-(33) or (36)-(39).
 
-        :func:`~omni_gym.control.tracking_math.controller_task_rows` of the batched law on a batch
-        of one (the residual env's tasks, bit for bit).
-
         Returns:
             ``(contributions (4×n), e_r, e_phi)``.
         """
@@ -223,8 +215,7 @@ class TrackingController:
     def tasks(self, pose: Sequence[float], ref: ReferenceSample) -> list[Task]:
         """The four tasks as :class:`~omni_gym.control.saturation.Task` objects, by priority.
 
-        Task-space targets are body-frame: ``R(φ)ᵀ ṙ_d``, ``R(φ)ᵀ K_r e_r``, ``φ̇_d`` and
-        ``K_φ e_φ`` (the batched law's, on a batch of one).
+        Task-space targets are body-frame: ``R(φ)ᵀ ṙ_d``, ``R(φ)ᵀ K_r e_r``, ``φ̇_d``, ``K_φ e_φ``.
         """
         return self._tasks_of(self._terms(pose, ref))
 
@@ -308,11 +299,8 @@ class TrackingController:
             bounds: As in :meth:`compute`.
             current: As in :meth:`compute`.
         """
-        contributions, e_r, e_phi = (
-            self._contributions_of(terms),
-            terms.e_r[0],
-            float(terms.e_phi[0]),
-        )
+        contributions = self._contributions_of(terms)
+        e_r, e_phi = terms.e_r[0], float(terms.e_phi[0])
         limit = self.robot.wheel_speed_limit_rad_s
         n = self.robot.n_wheels
         if bounds is None and current is None:  # the paper's limits: nothing to validate
@@ -321,14 +309,8 @@ class TrackingController:
         else:
             box = checked_box(bounds, current, np.array([limit]), n)[0]  # validated first
         if self.strategy == "sns":
-            result = saturate(
-                self._tasks_of(terms),
-                limit,
-                "sns",
-                ik=self.robot.IK,
-                bounds=bounds,
-                current=current,
-            )
+            tasks = self._tasks_of(terms)
+            result = saturate(tasks, limit, "sns", ik=self.robot.IK, bounds=bounds, current=current)
         elif current is None:
             result = saturate_contributions(contributions, limit, self.strategy, bounds=bounds)
         else:

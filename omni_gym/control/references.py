@@ -1,10 +1,7 @@
 """The references array: every reference point of a batch's episodes as one row of floats.
 
-The envs sample each episode's reference at every step (:class:`~.trajectories.ReferenceArrays`)
-and keep the samples of all robots in one array, one row per point, columns ``REF_*``. The
-compiled kernels (the tracking law of :mod:`~omni_gym.control.tracking_math`, the envs' commands
-and observations) take that one array. The functions here are the layout's one owner on the
-Python side.
+The envs keep the sampled references of all robots in one array, one row per point, columns
+``REF_*``, which the compiled kernels take as one operand; this module owns the layout.
 """
 
 from __future__ import annotations
@@ -29,9 +26,8 @@ __all__ = [
     "reference_rows",
 ]
 
-#: Columns of the references array (one row per reference point): position ``r_d``, velocity
-#: ``ṙ_d`` (world frame), heading ``φ_d`` and heading rate ``φ̇_d``. The kernels take the one
-#: array (one operand instead of four) and read the columns they need.
+#: Columns of the references array: position ``r_d``, velocity ``ṙ_d`` (world frame), heading
+#: ``φ_d`` and heading rate ``φ̇_d``.
 REF_X, REF_Y, REF_VX, REF_VY, REF_HEADING, REF_RATE = range(6)
 #: Number of columns of the references array.
 REF_COLUMNS = 6
@@ -60,7 +56,7 @@ def reference_point(row: FloatArray, t: float = 0.0) -> ReferenceSample:
     """The reference point in one row of the references array, as a sample at time ``t``."""
     return ReferenceSample(
         t, row[REF_X : REF_Y + 1], row[REF_VX : REF_VY + 1], float(row[REF_HEADING]),
-        float(row[REF_RATE]),
+        float(row[REF_RATE])
     )  # fmt: skip
 
 
@@ -70,9 +66,7 @@ def reference_positions(rows: FloatArray) -> FloatArray:
 
 
 @jit_inline
-def reference_columns(
-    ref: FloatArray,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+def reference_columns(ref: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Views of the columns of references (R, REF_COLUMNS), for the kernels' formulas.
 
     Returns:

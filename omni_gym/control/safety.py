@@ -95,14 +95,8 @@ class SafetyReport:
 class BatchSafetyReport:
     """What the safety layer did to a batch of commands; row ``b`` is one :class:`SafetyReport`.
 
-    Attributes:
-        task_names: The tasks by decreasing priority (one stack layout for every row).
-        scales: Per-task scales (B, T).
-        raw_wheel_cmd: The unfiltered commands ``Σ q̇_j`` (B, n), rad/s.
-        wheel_cmd: The certified commands (B, n), rad/s, each inside its box.
-        correction_rad_s: ``‖wheel_cmd − raw_wheel_cmd‖∞`` per row (B,).
-        intervened: Per row, whether the layer changed the command (B,).
-        bounds: The boxes ``(lo, hi)`` certified against, (B, n) each (``±q̇_max`` without).
+    One ``task_names`` for every row; ``scales`` (B, T); ``raw_wheel_cmd``, ``wheel_cmd`` and
+    each of ``bounds`` (B, n); ``correction_rad_s`` and ``intervened`` (B,).
     """
 
     task_names: tuple[str, ...]
@@ -166,7 +160,7 @@ class SafetyLayer:
             raise ValueError("the compiled certificate is for the scaling strategies, not sns")
         return (
             self._plv_rows, self._pw_row, self._position_first, self._limit,
-            COMPILED_STRATEGIES[self.strategy], _NEUMAIER_SUM,
+            COMPILED_STRATEGIES[self.strategy], _NEUMAIER_SUM
         )  # fmt: skip
 
     def twist_contributions(
@@ -231,9 +225,8 @@ class SafetyLayer:
 
         Raises:
             ValueError: On a command or feed-forward that is not 3 finite numbers, extra
-                contributions of the wrong size, a missing SNS task, task contributions that
-                overflow float64, or bad bounds (``lo > hi``, NaN, a wrong shape, the current
-                speeds outside); the layer keeps no state, so nothing changes.
+                contributions of the wrong size, a missing SNS task, contributions that overflow
+                float64, or bad bounds; the layer keeps no state, so nothing changes.
         """
         cmd = _check_twist("command", command)
         ff = _check_twist("feedforward", feedforward)
@@ -264,11 +257,8 @@ class SafetyLayer:
     ) -> tuple[FloatArray, BatchSafetyReport]:
         """:meth:`certify` of a batch of twists (B, 3), one compiled call (``sns``: row by row).
 
-        Args:
-            commands: Commanded body twists (B, 3).
-            feedforwards: Feed-forward twists (B, 3).
-            bounds: Per-wheel ``(lo, hi)``, each (n,) or (B, n); None for ``±q̇_max``.
-            current: The current wheel speeds, (n,) or (B, n), inside the bounds; None for zero.
+        ``commands`` and ``feedforwards`` are (B, 3); ``bounds`` (each) and ``current`` (n,) or
+        (B, n).
 
         Returns:
             The certified wheel speeds (B, n) and the report; row ``b`` equals
@@ -299,7 +289,7 @@ class SafetyLayer:
             )
         report = BatchSafetyReport(
             self.task_names, scales, raw, qdot, correction, intervened,
-            (box[:, 1].copy(), box[:, 2].copy()),
+            (box[:, 1].copy(), box[:, 2].copy())
         )  # fmt: skip
         return qdot, report
 
@@ -418,7 +408,7 @@ class SafetyLayer:
                 index, proj = self.carrier_operands()
                 bad = certify_stacks_compiled(
                     q, np.ascontiguousarray(box), full, moving, index, proj, self._limit, code,
-                    _NEUMAIER_SUM, qdot, scales, raw, correction, intervened,
+                    _NEUMAIER_SUM, qdot, scales, raw, correction, intervened
                 )  # fmt: skip
         if bad:  # the kernel found a non-finite value: name its flat task row
             what, rows_q = "qdots", q

@@ -415,7 +415,7 @@ def certify_compiled(
     rows, n = q.shape[0], q.shape[2]
     bad = certify_stacks_compiled(
         q, np.empty((rows, 3, n)), np.ones(rows, dtype=np.bool_), False, np.empty(0, np.int64),
-        np.empty((0, n, n)), limit, strategy, neumaier, qdot, scales, raw, correction, intervened,
+        np.empty((0, n, n)), limit, strategy, neumaier, qdot, scales, raw, correction, intervened
     )  # fmt: skip
     return bool(bad == 0)
 

@@ -31,11 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_gym.control.bounds import checked_box, group_carriers, reference_changes
-from omni_gym.control.safety_kernels import (
-    COMPILED_STRATEGIES,
-    quiet_overflow,
-    saturate_compiled,
-)
+from omni_gym.control.safety_kernels import COMPILED_STRATEGIES, quiet_overflow, saturate_compiled
 from omni_gym.control.sns import SNS_LIMIT_RTOL, consistent_projector, saturate_sns
 from omni_gym.control.tasks import (
     STRATEGIES,
@@ -183,10 +179,8 @@ def saturate_contributions(
         strategy: Any of :data:`STRATEGIES` but ``sns`` (which needs Jacobians, use
             :func:`saturate`).
         c1: Velocity budget ``c_1`` of eq. (6), ``0 ≤ c1 ≤ qdot_max``; default ``qdot_max``.
-        bounds: Per-wheel bounds ``(lo, hi)``, each (n,), ``−qdot_max ≤ lo ≤ hi ≤ qdot_max``;
-            None (the default) for ``±c1``. Not with ``c1``.
-        current: The wheel speeds ``r`` (n,) the changes start from, inside the bounds; None
-            for zero.
+        bounds: ``(lo, hi)`` as in :func:`saturate`.
+        current: The wheel speeds ``r`` (n,) the changes start from; None for zero.
 
     Returns:
         The command, ``‖qdot‖∞ ≤ c1 ≤ qdot_max`` for every strategy (eq. 8; in ``[lo, hi]``
@@ -227,14 +221,8 @@ def saturate_batch(
     Row ``b`` equals ``saturate_contributions(qdots[b], qdot_max[b], strategy, c1=c1[b])`` (or
     with ``bounds=(lo[b], hi[b]), current=current[b]``): both run the one compiled kernel.
 
-    Args:
-        qdots: Contributions (B, N, n), highest priority first along axis 1.
-        qdot_max: Wheel-speed limit, a scalar or one per row (B,).
-        strategy: ``clip``, ``uniform``, ``paper`` or ``margin``.
-        c1: Budget ``c_1`` of eq. (6), a scalar or (B,), ``0 ≤ c1 ≤ qdot_max``; default
-            ``qdot_max``.
-        bounds: Per-wheel bounds ``(lo, hi)``, each (n,) or (B, n); not with ``c1``.
-        current: The wheel speeds the changes start from, (n,) or (B, n); None for zero.
+    ``qdots`` is (B, N, n); ``qdot_max`` and ``c1`` are scalars or (B,); ``bounds`` (each) and
+    ``current`` (n,) or (B, n).
 
     Returns:
         Commands (B, n), scales (B, N), and for ``paper``/``margin`` capacities (B, N).

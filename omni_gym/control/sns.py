@@ -304,11 +304,7 @@ def _sns_projection(
 
 
 def _task_scaling_factor(
-    a: FloatArray,
-    b: FloatArray,
-    q_full: FloatArray,
-    saturated: BoolArray,
-    lim: _Limits,
+    a: FloatArray, b: FloatArray, q_full: FloatArray, saturated: BoolArray, lim: _Limits
 ) -> tuple[float, bool, int]:
     """Largest ``s ∈ [0, 1]`` with ``lo_i ≤ a_i s + b_i ≤ hi_i`` on every joint; the critical one.
 

@@ -165,11 +165,7 @@ class SaturationResult(_StrategyOutput):
 class BatchSaturationResult(_StrategyOutput):
     """Saturated commands of a batch of task stacks; row ``b`` is one :class:`SaturationResult`.
 
-    Attributes:
-        qdot: Commanded joint speeds (B, n).
-        scales: Per-task scales (B, N).
-        capacities: (B, N) for ``paper`` and ``margin`` (see :class:`SaturationResult`), else None.
-        strategy: The strategy that produced this result.
+    ``qdot`` is (B, n), ``scales`` and ``capacities`` (``paper`` and ``margin``; else None) (B, N).
     """
 
     @property

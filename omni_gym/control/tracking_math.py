@@ -8,15 +8,10 @@ joint contributions
 
 (the body-frame rotation of :mod:`omni_gym.control.controller`'s docstring), ordered
 position-first (eqs. 30-33) or heading-first (eqs. 36-39) by :func:`task_rows`, the one
-priority rule the safety layer's twist tasks share
-(:func:`~omni_gym.control.safety_kernels.twist_tasks_compiled`).
-
-:class:`~omni_gym.control.controller.TrackingController` is these functions on a batch of one,
-the residual env (:mod:`omni_gym.envs.command_math`) inlines :func:`controller_rows` into its
-one compiled call for every robot. The matrix-vector products are rounded as ``np.matmul``
-rounds them through OpenBLAS, which fuses multiply-adds (:func:`~omni_gym.compiler.blas_dot2`):
-the first controller's products were numpy's, and the leaderboard records its numbers. With
-``OMNI_GYM_JIT=0`` the same source runs interpreted, with the same IEEE operations.
+priority rule the safety layer's twist tasks share. The matrix-vector products are rounded as
+``np.matmul`` rounds them through OpenBLAS, which fuses multiply-adds
+(:func:`~omni_gym.compiler.blas_dot2`): the first controller's products were numpy's, and the
+leaderboard records its numbers.
 """
 
 from __future__ import annotations
@@ -81,9 +76,8 @@ def wrap_angles(angle: FloatArray) -> FloatArray:
 def task_rows(position_first: bool) -> tuple[int, int]:
     """The rows of a stack of four tasks that the position and the heading pair start at.
 
-    Position first (eqs. 30-33): the position pair at rows 0, 1 and the heading pair at 2, 3;
-    heading first (eqs. 36-39): the other way round. Each pair is its feed-forward, then the
-    rest (the feedback, or the safety layer's command beyond the feed-forward).
+    Position first (eqs. 30-33): rows 0, 1 and 2, 3; heading first (eqs. 36-39): the other way
+    round. Each pair is its feed-forward, then the rest (feedback, or the command beyond it).
     """
     return (0, 2) if position_first else (2, 0)
 
@@ -145,7 +139,7 @@ def controller_terms(
     b, n = pose.shape[0], operands[0].shape[0]
     terms = ControllerTerms(
         np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2)),
-        np.empty((b, 2, n)), np.empty((b, 2, n)),
+        np.empty((b, 2, n)), np.empty((b, 2, n))
     )  # fmt: skip
     controller_rows(pose, *cos_sin, rows, ref, operands, *terms)
     return terms
@@ -164,9 +158,7 @@ def controller_contributions(
 ) -> FloatArray:
     """The tracking law's four tasks for a batch of robots, eqs. (30)-(33) or (36)-(39).
 
-    :func:`controller_terms` (robot ``b`` at reference row ``b``), ordered by
-    :func:`controller_task_rows`. :meth:`TrackingController.contributions
-    <omni_gym.control.controller.TrackingController.contributions>` is this on a batch of one.
+    :func:`controller_terms` (robot ``b`` at reference row ``b``) by :func:`controller_task_rows`.
 
     Args:
         pose: Measured poses ``(x, y, φ)``, (B, 3).
@@ -212,14 +204,8 @@ def controller_rows(
 ) -> None:
     """The tracking law of every robot of a batch (:func:`controller_terms`' outputs).
 
-    For robot ``b`` at row ``rows[b]`` of the references ``ref`` (R, REF_COLUMNS): the position
-    error ``e_r = r_d − r`` (eq. 16), ``K_r e_r``, the body-frame targets ``R(φ)ᵀ ṙ_d`` and
-    ``R(φ)ᵀ K_r e_r`` (``R(φ)ᵀ`` has rows ``(cos φ, sin φ)`` and ``(−sin φ, cos φ)``), their
-    contributions through ``J_lv⁺``, the heading error ``e_φ = wrap(φ_d − φ)`` (eq. 17), the
-    heading targets ``φ̇_d``, ``K_φ e_φ`` and their contributions through ``J_w⁺``. Each
-    matrix-vector product is rounded as ``np.matmul`` rounds it
-    (:func:`~omni_gym.compiler.blas_dot2`), the numbers of the first
-    controller, whose products were numpy's.
+    Robot ``b`` reads row ``rows[b]`` of the references ``ref`` (R, REF_COLUMNS); ``R(φ)ᵀ`` has
+    rows ``(cos φ, sin φ)`` and ``(−sin φ, cos φ)``.
     """
     plv, pw, k_r, k_phi = operands[0], operands[1], operands[2], operands[3]
     for b in range(pose.shape[0]):

@@ -172,7 +172,7 @@ class Trajectory(ABC):
         v_body = np.stack(
             [c * ref.velocity[:, 0] + s * ref.velocity[:, 1],
              -s * ref.velocity[:, 0] + c * ref.velocity[:, 1]],
-            axis=1,
+            axis=1
         )  # fmt: skip
         q_pos = v_body @ robot.J_lv_pinv.T
         q_head = ref.heading_rate[:, None] * robot.J_w_pinv.T
