@@ -468,16 +468,11 @@ class SafetyLayer:
             assert tasks is not None  # certify builds them, certify_contributions demands them
             qdot, scales, raw = np.empty((1, n)), np.empty((1, n_tasks)), np.empty((1, n))
             correction, intervened = np.empty(1), np.empty(1, dtype=np.bool_)
-            bounds = None if box is None else (box[1], box[2])
-            current = box[0] if moving and box is not None else None
+            lo_hi = None if box is None else (box[1], box[2])
+            r = box[0] if moving and box is not None else None
             with quiet_overflow():
                 result = saturate(
-                    list(tasks),
-                    self._limit,
-                    "sns",
-                    ik=self.robot.IK,
-                    bounds=bounds,
-                    current=current,
+                    list(tasks), self._limit, "sns", ik=self.robot.IK, bounds=lo_hi, current=r
                 )
                 qdot[0], scales[0] = result.qdot, result.scales
                 report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)

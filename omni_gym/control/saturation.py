@@ -198,9 +198,7 @@ def saturate_contributions(
         >>> r.scales.tolist()
         [0.5, 1.0]
     """
-    check_strategy(strategy)
-    if strategy == "sns":
-        raise ValueError(_SNS_NEEDS_JACOBIANS)
+    _check_scaling_strategy(strategy)
     limit = _check_qdot_max(qdot_max)
     budget = _check_c1(c1, limit)
     q = checked_contributions(qdots)
@@ -230,9 +228,7 @@ def saturate_batch(
     Raises:
         ValueError: As :func:`saturate_contributions`, per row.
     """
-    check_strategy(strategy)
-    if strategy == "sns":
-        raise ValueError(_SNS_NEEDS_JACOBIANS)
+    _check_scaling_strategy(strategy)
     q = float_array(qdots, "qdots")
     if q.ndim != 3 or 0 in q.shape[1:]:
         raise ValueError(
@@ -251,10 +247,13 @@ def saturate_batch(
     return _saturate_kernel(q, checked_box(bounds, current, budget, q.shape[2]), strategy)
 
 
-_SNS_NEEDS_JACOBIANS = (
-    "strategy 'sns' needs the task Jacobians to move saturated joints into the null space; "
-    "use saturate() with Task objects"
-)
+def _check_scaling_strategy(strategy: str) -> None:
+    check_strategy(strategy)
+    if strategy == "sns":
+        raise ValueError(
+            "strategy 'sns' needs the task Jacobians to move saturated joints into the null "
+            "space; use saturate() with Task objects"
+        )
 
 
 def _check_qdot_max(qdot_max: float) -> float:

@@ -198,19 +198,11 @@ def _sns_group(
     q_prev: FloatArray,
     lim: _Limits,
 ) -> tuple[FloatArray, list[float]] | None:
-    """One SNS level made of sub-tasks sharing its Jacobian, scaled lowest sub-task first.
+    """One SNS level of sub-tasks sharing its Jacobian, scaled lowest sub-task first.
 
-    Args:
-        level: The level's Jacobian and projector.
-        targets: Per sub-task, by priority, the target (its change, with a box) and its extra
-            exponent (:func:`_sns_target`).
-        offset: The level's current value ``J_k r`` (with a box), added to the fixed target.
-        q_prev: The command of the higher levels.
-        lim: The joint bounds.
-
-    Returns:
-        The command after this level and one scale per sub-task, or None if the level is
-        infeasible even with every sub-task dropped.
+    ``targets`` are :func:`_sns_target`'s, by priority; ``offset`` is the level's current value
+    ``J_k r`` (with a box). Returns the command after the level and one scale per sub-task, or
+    None if the level is infeasible even with every sub-task dropped.
     """
     zero = np.zeros_like(targets[0][0])
     start = zero if offset is None else offset
