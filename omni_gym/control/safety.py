@@ -414,10 +414,8 @@ class SafetyLayer:
             what, rows_q = "qdots", q
             if bad == 2:
                 assert box is not None and full is not None
-                what, rows_q = (
-                    "the tasks' changes from current",
-                    reference_changes(q, box[:, 0], self.carriers()),
-                )
+                what = "the tasks' changes from current"
+                rows_q = reference_changes(q, box[:, 0], self.carriers())
                 rows_q[full] = q[full]
             check_finite_rows(rows_q.reshape(rows * tasks, n), what)
             raise AssertionError("the compiled certificate refused finite stacks")

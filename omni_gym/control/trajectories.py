@@ -339,10 +339,8 @@ class RandomCurve(Trajectory):
         # Scale the amplitudes so the scanned peaks equal the requested ones.
         scan = np.linspace(0.0, _check_positive("extent_horizon_s", extent_horizon_s), 12001)
         d = self._derivatives(amp, scan)
-        speed = float(np.max(np.hypot(d[0], d[1])))
-        amp[:2] *= self.peak_speed_m_s / speed
-        hr = float(np.max(np.abs(d[2])))
-        amp[2] *= self.peak_heading_rate_rad_s / hr
+        amp[:2] *= self.peak_speed_m_s / float(np.max(np.hypot(d[0], d[1])))
+        amp[2] *= self.peak_heading_rate_rad_s / float(np.max(np.abs(d[2])))
         self._amp = amp
         extent = _check_positive("max_extent_m", max_extent_m)
         peak = float(np.max(np.abs(self._evaluate(scan)[0] - np.asarray(self.center))))
