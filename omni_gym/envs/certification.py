@@ -1,14 +1,10 @@
 """What reaches the wheels behind the safety layer, for the core's batch of robots.
 
-:class:`SafetyCommands` is the part of :class:`~omni_gym.envs.core.TrackingCore` that turns
-the checked actions of ``OmniTrackSafe-v0`` and ``OmniTrackResidual-v0`` into certified wheel
-commands and the layer's batched report (``task_names``, ``scales``, ``intervened``,
-``correction``; with the acceleration box also ``bounds``). Every scaling strategy, with or
-without the acceleration box, is one compiled call for the whole batch
-(:func:`~omni_gym.envs.command_math.wheel_commands`); ``sns`` goes through the single layer
-per robot. It reads the core's arrays under their former names (``_measured``,
-``_flat_ref``). The kernels' static operands (the layer's, the controller's, the scales) are two
-arrays made once per layer (:func:`~omni_gym.envs.command_math.command_operands`).
+:class:`SafetyCommands`, a base of :class:`~omni_gym.envs.core.TrackingCore`, turns the checked
+actions of ``OmniTrackSafe-v0`` and ``OmniTrackResidual-v0`` into certified wheel commands and
+the layer's batched report. Every scaling strategy is one compiled call for the whole batch
+(:func:`~omni_gym.envs.command_math.wheel_commands`); ``sns`` goes through the single layer per
+robot.
 """
 
 from __future__ import annotations
@@ -28,7 +24,6 @@ from omni_gym.control.tracking_math import ControllerOperands
 from omni_gym.envs.command_math import (
     command_operands,
     command_stacks,
-    current_rows,
     feedforward_rows,
     wheel_commands,
 )
@@ -60,11 +55,8 @@ class SafetyCommands:
     _n: int
     _action_scale: FloatArray
     _residual_scale: FloatArray
-    _ik_model: FloatArray
     _ik_rows: FloatArray
-    _position_first: bool
-    #: The residual env's controller operands (the model robot's, the controller's gains, the
-    #: configured priority) and task names, fixed at construction.
+    #: The residual env's controller operands and task names, fixed at construction.
     _controller_operands: ControllerOperands
     _residual_names: tuple[str, ...]
     _sensed: FloatArray
@@ -79,13 +71,8 @@ class SafetyCommands:
     _operands_layer: SafetyLayer | None = None
     _operands: tuple[FloatArray, FloatArray]
 
-    # The names the certification code reads (rows of the core's sensed array).
-    @property
-    def _measured(self) -> FloatArray:
-        rows: FloatArray = self._sensed[S_X : S_PHI + 1].T
-        return rows
-
-    def _flat(self, idx: IntArray | None) -> IntArray:
+    def _flat(self, idx: IntArray | None = None) -> IntArray:
+        """Each robot's current row of the flat references (all, or those of ``idx``)."""
         if idx is None:
             return self._row_base + self._step_count
         return self._row_base[idx] + self._step_count[idx]
@@ -125,14 +112,7 @@ class SafetyCommands:
     def _certify_compiled(
         self, a: FloatArray, layer: SafetyLayer
     ) -> tuple[FloatArray, dict[str, Any]]:
-        """The certificate of a scaling strategy in one compiled call, and its report.
-
-        One kernel for both modes, with or without the acceleration box
-        (:func:`~omni_gym.envs.command_math.wheel_commands`): the safe env's splits the twists
-        by the layer, the residual env's stacks the controller's tasks and the residual. When a
-        contribution (or its change from the current speeds) was not finite, the layer's own
-        checks of the stacks name it.
-        """
+        """The certificate of a scaling strategy in one compiled call, and its report."""
         wheel_ops, ops = self._command_operands(layer)
         safe = self.mode == "safe"
         names = layer.task_names if safe else self._residual_names
@@ -161,13 +141,8 @@ class SafetyCommands:
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
         ff = np.empty((self.num_envs, 3))
-        feedforward_rows(self._current_rows(), self._flat_ref, self._sensed, ff)
+        feedforward_rows(self._flat(), self._flat_ref, self._sensed, ff)
         return ff
-
-    def _current_rows(self) -> IntArray:
-        """Each robot's current row of the flat references (B,)."""
-        rows: IntArray = current_rows(self._row_base, self._step_count)
-        return rows
 
     def _command_operands(self, layer: SafetyLayer) -> tuple[FloatArray, FloatArray]:
         """The kernels' static operands for ``layer`` in this mode (made once per layer).
@@ -199,38 +174,31 @@ class SafetyCommands:
         """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
         wheel_ops, ops = self._command_operands(layer)
         q: FloatArray = command_stacks(
-            True, a, wheel_ops, ops, self._current_rows(), self._flat_ref, self._sensed
+            True, a, wheel_ops, ops, self._flat(), self._flat_ref, self._sensed
         )
         return q
 
     def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
         """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
-        k = int(self._step_count[i])
-        m = self._measured[i]
-        ref = reference_point(self._ref[i, k])
-        pose = (float(m[0]), float(m[1]), float(m[2]))
-        tasks = list(self.controller.tasks(pose, ref))
+        x, y, phi = self._sensed[S_X : S_PHI + 1, i].tolist()
+        ref = reference_point(self._ref[i, int(self._step_count[i])])
         r = self.model_robot
-        residual = np.asarray(action) * self._residual_scale
-        tasks.append(Task(r.J, residual, "residual", r.IK))
-        return tasks
+        residual = Task(r.J, np.asarray(action) * self._residual_scale, "residual", r.IK)
+        return [*self.controller.tasks((x, y, phi), ref), residual]
 
     def _certify_each(
         self, skip: BoolArray | None, certify: Callable[[int], tuple[FloatArray, SafetyReport]]
     ) -> tuple[FloatArray, dict[str, Any]]:
         """``sns``: the single layer per sub-env (no batched SNS exists)."""
         n = self.num_envs
-        qdot = np.zeros((n, self._n))
+        qdot, correction, intervened = np.zeros((n, self._n)), np.zeros(n), np.zeros(n, dtype=bool)
         names: tuple[str, ...] = ()
         scales: list[FloatArray] = []
-        correction = np.zeros(n)
-        intervened = np.zeros(n, dtype=bool)
         for i in range(n):
             if skip is not None and skip[i]:
                 scales.append(np.zeros(0))
                 continue
-            q_i, report = certify(i)
-            qdot[i] = q_i
+            qdot[i], report = certify(i)
             names = report.task_names
             scales.append(report.scales)
             correction[i] = report.correction_rad_s
@@ -241,17 +209,9 @@ class SafetyCommands:
             scale_arr[i, : len(s)] = s
         return qdot, self._safety_info(names, scale_arr, correction, intervened)
 
+    @staticmethod
     def _safety_info(
-        self,
-        names: tuple[str, ...],
-        scales: FloatArray,
-        correction: FloatArray,
-        intervened: BoolArray,
+        names: tuple[str, ...], scales: FloatArray, correction: FloatArray, intervened: BoolArray
     ) -> dict[str, Any]:
         """The batched report; ``task_names`` is the one tuple every robot's tasks have."""
-        return {
-            "task_names": names,
-            "scales": scales,
-            "intervened": intervened,
-            "correction": correction,
-        }
+        return dict(task_names=names, scales=scales, intervened=intervened, correction=correction)

@@ -1,13 +1,10 @@
 """What reaches the wheels, written once as compiled kernels over a batch of robots.
 
-The single env (a batch of one) and the vector env compute their wheel commands with these
-through :class:`~omni_gym.envs.core.TrackingCore`: ``OmniTrack-v0``'s ``IK·twist``
-(:func:`twist_wheel_commands`), and the safe and residual envs' stacks of contributions
-(:func:`command_stacks`: the layer's split of the twists, or the tracking law's four tasks and
-the residual) certified by the layer in the same call (:func:`wheel_commands`). A compiled
-call costs a dispatch that grows with its arguments, more than the arithmetic of a few robots,
-so each env's command is one call where it can be. With ``OMNI_GYM_JIT=0`` the same source
-runs interpreted, same bits.
+``OmniTrack-v0``'s ``IK·twist`` (:func:`twist_wheel_commands`), and the safe and residual envs'
+stacks of contributions (:func:`command_stacks`) certified by the layer in the same call
+(:func:`wheel_commands`). A compiled call's dispatch grows with its arguments and costs more than
+the arithmetic of a few robots, so each env's command is one call where it can be. With
+``OMNI_GYM_JIT=0`` the same source runs interpreted, same bits.
 """
 
 from __future__ import annotations
@@ -50,7 +47,6 @@ __all__ = [
     "WHEEL_OPERANDS",
     "command_operands",
     "command_stacks",
-    "current_rows",
     "feedforward_rows",
     "twist_wheel_commands",
     "wheel_commands",
@@ -63,8 +59,7 @@ def twist_wheel_commands(
 ) -> None:
     """``OmniTrack-v0``'s wheel commands: ``IK · (a ⊙ scale)`` per robot, into ``out`` (B, n).
 
-    Each wheel's speed is the dot product of its IK row with the scaled twist, summed left to
-    right (the actuators clip it later).
+    Each wheel's dot product is summed left to right (the actuators clip it later).
 
     Args:
         action: Actions in ``[-1, 1]`` (B, 3).
@@ -73,22 +68,9 @@ def twist_wheel_commands(
         out: Destination (B, n).
     """
     for b in range(action.shape[0]):
-        vx, vy, w = (
-            action[b, 0] * scale[0],
-            action[b, 1] * scale[1],
-            action[b, 2] * scale[2],
-        )
+        vx, vy, w = action[b, 0] * scale[0], action[b, 1] * scale[1], action[b, 2] * scale[2]
         for i in range(ik.shape[0]):
             out[b, i] = ik[i, 0] * vx + ik[i, 1] * vy + ik[i, 2] * w
-
-
-@jit_inline
-def current_rows(row_base: IntArray, steps: IntArray) -> IntArray:
-    """Each robot's current row of the flat references: ``row_base[b] + steps[b]`` (B,)."""
-    rows = np.empty(row_base.shape[0], dtype=np.int64)
-    for b in range(row_base.shape[0]):
-        rows[b] = row_base[b] + steps[b]
-    return rows
 
 
 @jit_inline
@@ -96,9 +78,7 @@ def feedforward_rows(rows: IntArray, ref: FloatArray, sensed: FloatArray, out: F
     """Every robot's feed-forward twist, robot ``b``'s into ``out[b]``.
 
     Its reference velocity at its current point (row ``rows[b]`` of the flat references
-    ``ref``, :func:`current_rows`) in the body frame of its sensed heading
-    (:func:`world_to_body` with ``cos φ``, ``sin φ`` of ``sensed``), and the reference heading
-    rate there.
+    ``ref``) in the body frame of its sensed heading, and the reference heading rate there.
     """
     for b in range(out.shape[0]):
         k = rows[b]
@@ -121,9 +101,8 @@ def command_operands(
 ) -> tuple[FloatArray, FloatArray]:
     """The static operands of :func:`wheel_commands` (the safe and the residual env's).
 
-    Two arrays instead of a dozen values, since a compiled call's dispatch grows with its
-    arguments (tuples cost most). Every value is stored as it is (booleans as 1.0 / 0.0, the
-    strategy code as a float), so the kernels compute with the same numbers.
+    Two arrays instead of a dozen values (a compiled call's dispatch grows with its arguments).
+    Every value is stored as it is (booleans as 1.0 / 0.0, the strategy code as a float).
 
     Args:
         scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
@@ -186,7 +165,7 @@ def command_stacks(
             twist split's or the controller's ``J_lv⁺``, ``J_w⁺``).
         ops: :func:`command_operands`' scalar operands (the action's scale, the controller's
             gains, the priority).
-        rows: Each robot's current row of the flat references (B,), :func:`current_rows`.
+        rows: Each robot's current row of the flat references (B,).
         ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         sensed: The last sensed rows (the pose and its ``cos φ``, ``sin φ`` are read).
     """
@@ -278,7 +257,7 @@ def wheel_commands(
         layer's own checks of the stacks.
     """
     b, n = action.shape[0], wheel_ops.shape[0]
-    q = command_stacks(residual, action, wheel_ops, ops, current_rows(row_base, steps), ref, sensed)
+    q = command_stacks(residual, action, wheel_ops, ops, row_base + steps, ref, sensed)
     limit, strategy, neumaier = ops[K_LIMIT], int(ops[K_STRATEGY]), ops[K_NEUMAIER] != 0.0
     raw = np.empty((b, n))  # the intermediates live here: arguments cost more to pass
     if speed_step.shape[0] == 0:

@@ -1,31 +1,14 @@
 """The tracking task of ``N`` robots: the one core behind the single and the vector envs.
 
-Design. :class:`TrackingCore` holds everything an ``OmniTrack`` episode is made of, for ``N``
-robots with a leading batch axis: the robot models, the physics
-(:class:`~omni_gym.sim.batch.BatchOmniPhysics`; the single env's is a batch of one), each
-robot's sampled reference, the safety
-layer and the classical controller, and the per-step state (step counts, previous actions,
-sensor biases, sensed poses, errors, observations). Its step is four calls the envs make in
-order:
-
-1. :meth:`TrackingCore.wheel_command`: what reaches the actuators (direct ``IK·twist``, the
-   safety layer's certificate, or the controller's tasks plus the residual);
-2. :meth:`TrackingCore.advance`: the physics, the previous action and the step counts;
-3. (the vector env's autoreset, :meth:`TrackingCore.restart`, for robots that ended);
-4. :meth:`TrackingCore.sense`: measurement, true errors, reward terms, termination and the
-   observation, in one compiled kernel over the batch (:func:`~omni_gym.envs.step_math.post_step`).
-
-The two env classes are thin adapters of the Gymnasium APIs:
-:class:`~omni_gym.envs.omni_track.OmniTrackEnv` is a core of one robot (no autoreset, a
-scalar ``info``, snapshots) and :class:`~omni_gym.envs.vector.OmniTrackVectorEnv` a core of
-``num_envs`` robots (next-step autoreset, batched ``info`` with masks, seeds per sub-env). Since
-both run the same code on the same arrays, robot ``k`` of a batch and a single env seeded alike
-agree bit for bit by construction. Random draws stay with the envs, which own the generators
-(the single env's ``np_random``, the vector env's one per sub-env): the core takes them as
-arguments (``rngs``), one per robot concerned, and draws in the single env's order.
-
-The safety layer's batched certification (``_wheel_command`` for the safe and residual modes)
-is the core's base :class:`~omni_gym.envs.certification.SafetyCommands`.
+:class:`TrackingCore` holds the robots, their physics (a batch; the single env's is a batch of
+one), references, safety layer, controller and per-step state. A step is four calls the envs
+make in order: :meth:`~TrackingCore.wheel_command` (``IK·twist``, or the safe and residual
+modes of the base :class:`~omni_gym.envs.certification.SafetyCommands`),
+:meth:`~TrackingCore.advance` (physics, step counts), the vector env's autoreset
+(:meth:`~TrackingCore.restart`) and :meth:`~TrackingCore.sense` (one compiled kernel,
+:func:`~omni_gym.envs.step_math.post_step`). Both envs run the same code on the same arrays, so
+robot ``k`` of a batch and a single env seeded alike agree bit for bit. The envs own the
+generators and pass them in (``rngs``), one per robot concerned, drawn in the single env's order.
 """
 
 from __future__ import annotations
@@ -49,16 +32,7 @@ from omni_gym.envs.certification import SafetyCommands
 from omni_gym.envs.command_math import twist_wheel_commands
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import Episode, Reference, ResetPlan
-from omni_gym.envs.spec import (
-    HEADING_REWARD_SCALE_RAD,
-    OBS_BOUND,
-    POSITION_REWARD_SCALE_M,
-    POSITION_SCALE_M,
-    Mode,
-    action_scales,
-    env_spaces,
-    physics_params,
-)
+from omni_gym.envs.spec import Mode, action_scales, env_spaces, physics_params
 from omni_gym.envs.step_math import (
     S_COS,
     S_E_HEADING,
@@ -78,11 +52,9 @@ from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
 
 __all__ = ["MAX_REFERENCE_BYTES", "Sensed", "TrackingCore"]
 
-#: Largest reference table a core may precompute (bytes), 4 GiB. It holds every robot's reference
-#: for a whole episode (``REF_COLUMNS`` float64 per robot and step, 48 bytes), and after a reset
-#: of random curves each robot also keeps the reference it drew (about twice the table in all,
-#: measured), so ``episode_steps=1_000_000`` with ``num_envs=1024`` (49 GB) would exhaust a
-#: workstation's memory instead of failing at once. One robot needs at most 48 MB.
+#: Largest reference table a core may precompute (bytes), 4 GiB: 48 bytes per robot and step,
+#: about twice that after a reset of random curves (measured), so ``episode_steps=1_000_000``
+#: with ``num_envs=1024`` (49 GB) fails at once instead of exhausting the memory.
 MAX_REFERENCE_BYTES = 4 * 2**30
 
 _BOOL, _FLOAT32 = np.dtype(np.bool_), np.dtype(np.float32)
@@ -92,10 +64,9 @@ _BOOL, _FLOAT32 = np.dtype(np.bool_), np.dtype(np.float32)
 class Sensed:
     """What :meth:`TrackingCore.sense` reports of a step, every array with the batch axis.
 
-    ``terms`` holds the reward terms as rows ``(4, N)``, in the order of
-    :data:`~omni_gym.envs.spec.REWARD_TERMS`; ``rows`` is the kernel's whole ``sensed`` array
-    (rows ``step_math.S_*``), of which ``e_pos``, ``e_heading``, ``terms`` and ``reward`` are
-    views, taken when read (the single env reads ``rows`` only).
+    ``rows`` is the kernel's ``sensed`` array (rows ``step_math.S_*``); ``e_pos``,
+    ``e_heading``, ``terms`` (in the order of :data:`~omni_gym.envs.spec.REWARD_TERMS`) and
+    ``reward`` are views of it, taken when read.
     """
 
     terminated: BoolArray
@@ -134,12 +105,7 @@ class TrackingCore(SafetyCommands):
         ValueError: On a bad ``num_envs`` or physics parameter.
     """
 
-    def __init__(
-        self,
-        config: EnvConfig,
-        mode: Mode,
-        num_envs: int,
-    ) -> None:
+    def __init__(self, config: EnvConfig, mode: Mode, num_envs: int) -> None:
         n_envs = check_num_envs(num_envs)
         steps = config.episode_steps + max(config.lookahead_steps) + 1
         need = n_envs * steps * REF_COLUMNS * np.dtype(np.float64).itemsize
@@ -157,33 +123,29 @@ class TrackingCore(SafetyCommands):
         self.physics_params = physics_params(cfg)
         self.physics = BatchOmniPhysics(self.true_robot, self.physics_params, n_envs)
         self.dt = self.physics_params.control_period_s
-        n = self.true_robot.n_wheels
-        self._n = n
+        self._n = n = self.true_robot.n_wheels
         self._limit = self.true_robot.wheel_speed_limit_rad_s
         self._look = np.asarray(cfg.lookahead_steps, dtype=np.int64)
         self.observation_space, self.action_space = env_spaces(cfg, n)
         self._obs_dim = self.observation_space.shape[0]
         self._action_scale, self._residual_scale = action_scales(cfg)
-        self._ik_model = self.model_robot.IK
-        self._ik_rows = np.ascontiguousarray(self._ik_model)  # the direct kernel's operand
+        self._ik_rows = np.ascontiguousarray(self.model_robot.IK)  # the kernels' operand
         self.controller = TrackingController(
             self.model_robot, cfg.gains(), cfg.priority, cfg.strategy
         )
         self.safety_layer: SafetyLayer | None = None
         if mode != "direct":
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
-        self._position_first = cfg.priority == "position"
         self._controller_operands = controller_operands(
-            self.model_robot, self.controller.gains, self._position_first
+            self.model_robot, self.controller.gains, cfg.priority == "position"
         )
         self._residual_names = (*self.controller.task_names, "residual")
         # a_i T per wheel with the option wheel_accel_limit_rad_s2, else None (velocity only).
         self.accel_step = accel_step(cfg, self.true_robot, self.physics_params, mode)
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
         self._compiled_constants()
-        # Per-robot state, with a leading batch axis.
+        # Per-robot state, with a leading batch axis. The references: columns references.REF_*.
         self.ref_steps = steps
-        # Each robot's reference points, columns references.REF_* (one array: one kernel operand).
         self._ref = np.zeros((n_envs, steps, REF_COLUMNS))
         self._bind_flat_views()
         self._row_base = np.arange(n_envs, dtype=np.int64) * steps
@@ -356,9 +318,8 @@ class TrackingCore(SafetyCommands):
         Returns:
             The previous actions (for the command-rate term); ``a`` becomes the previous one.
         """
-        # New step-count arrays (never written in place here): numpy's in-place add costs
-        # several times a new array of a few robots, and adding an array of ones costs about
-        # half of adding the Python int 1 (no scalar conversion).
+        # New step-count arrays: cheaper than an in-place add for a few robots, and adding an
+        # array of ones costs half of adding the Python int 1 (no scalar conversion).
         if resetting is None:
             self.physics.step(cmd)
             self._step_count = self._step_count + self._one_step
@@ -391,8 +352,7 @@ class TrackingCore(SafetyCommands):
             stepped: The robots that were stepped (the others were just reset); ``None``: all.
         """
         phys = self.physics
-        # The read-outs are fresh float64 / bool copies, never views of the state the physics
-        # updates, so they are kept and handed out as they are.
+        # The read-outs are fresh copies, kept and handed out as they are.
         self._poses = phys.poses
         self._wheels = wheels = phys.wheel_speeds
         sensed_shape, obs_shape, wheels_shape = self._out_shapes
@@ -406,22 +366,13 @@ class TrackingCore(SafetyCommands):
             self._prev_action, self._row_base, self._step_count, self._points_row,
             self._flat_ref, self._consts, wheel_rows, vel, sensed, terminated, obs, slip,
         )  # fmt: skip
-        self._sensed = sensed
-        clipped = phys.last_clipped
-        self._last_cmd = cmd
-        self._last_clipped = clipped
+        self._sensed, self._last_cmd = sensed, cmd
+        self._last_clipped = clipped = phys.last_clipped
         # Shared, never written in place (start_episodes replaces it).
         self._has_cmd = self._all_stepped if stepped is None else stepped.copy()
+        applied, torque = phys.last_applied_cmd, phys.torque_saturated_share
         return Sensed(
-            terminated,
-            obs,
-            phys.last_applied_cmd,
-            wheels,
-            clipped,
-            phys.wall_contact,
-            slip,
-            sensed,
-            phys.torque_saturated_share,
+            terminated, obs, applied, wheels, clipped, phys.wall_contact, slip, sensed, torque
         )
 
     # -------------------------------------------------------------------- state
@@ -513,33 +464,18 @@ class TrackingCore(SafetyCommands):
     def _bind_flat_views(self) -> None:
         """The flat view of the references: row ``k·steps + t`` is robot ``k`` at step ``t``.
 
-        A view of a C-contiguous array, so that ``take`` gathers rows without a copy. Each
-        robot's rows are new to it: none is known to hold a reference yet (``_installed``,
-        which :meth:`start_episodes` then keeps, so that it copies a reference it shares
-        with the last episode only once).
+        No robot's rows are known to hold a reference yet (``_installed``, kept by
+        :meth:`start_episodes` so that a reference shared with the last episode is copied once).
         """
         self._flat_ref = self._ref.reshape(self.num_envs * self.ref_steps, REF_COLUMNS)
         self._installed: list[Reference | None] = [None] * self.num_envs
 
     def _compiled_constants(self) -> None:
         """The constants of the step kernels, derived from the config, and their outputs' shapes."""
-        cfg = self.config
         n_envs = self.num_envs
         self._out_shapes = ((SENSED_ROWS, n_envs), (n_envs, self._obs_dim), (n_envs, self._n))
         self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
-        w = cfg.reward_weights
-        self._consts = step_constants(
-            position_scale_m=POSITION_SCALE_M,
-            max_speed_m_s=cfg.max_linear_speed_m_s,
-            max_rate_rad_s=cfg.max_angular_speed_rad_s,
-            limit_rad_s=self._limit,
-            bound=OBS_BOUND,
-            weights=(w.position, w.heading, w.clip, w.command_rate),
-            position_reward_scale_m=POSITION_REWARD_SCALE_M,
-            heading_reward_scale_rad=HEADING_REWARD_SCALE_RAD,
-            max_error_m=cfg.max_position_error_m,
-            noise_std=(cfg.pose_noise_std_m, cfg.heading_noise_std_rad),
-        )
+        self._consts = step_constants(self.config, self._limit)
 
     def _noise_draws(self, rngs: Sequence[np.random.Generator]) -> FloatArray:
         """One standard-normal sensor draw ``(3,)`` per generator, or ``(0, 3)`` for none."""
@@ -555,29 +491,19 @@ def _check_like(name: str, value: Any, current: Any) -> None:
         ValueError: Naming ``name``, if an array's shape or dtype, a list's length or the
             type differs.
     """
-    if isinstance(current, np.ndarray):
-        if not (
-            type(value) is np.ndarray
-            and value.shape == current.shape
-            and value.dtype == current.dtype
-        ):
-            got = (
-                f"{value.dtype} array of shape {value.shape}"
-                if isinstance(value, np.ndarray)
-                else repr(value)
-            )
-            raise ValueError(
-                f"episode state entry {name!r} must be a {current.dtype} array of shape "
-                f"{current.shape}, got {got}"
-            )
-    elif type(value) is not type(current) or (
-        isinstance(current, list) and len(value) != len(current)
-    ):
-        raise ValueError(
-            f"episode state entry {name!r} must be a {type(current).__name__}"
-            + (f" of {len(current)} entries" if isinstance(current, list) else "")
-            + f", got {value!r}"
-        )
+    arrays = isinstance(current, np.ndarray)
+    if arrays:
+        want = f"{current.dtype} array of shape {current.shape}"
+        ok = type(value) is np.ndarray and value.shape == current.shape
+        ok = ok and value.dtype == current.dtype
+    else:
+        is_list = isinstance(current, list)
+        want = type(current).__name__ + (f" of {len(current)} entries" if is_list else "")
+        ok = type(value) is type(current) and not (is_list and len(value) != len(current))
+    if not ok:
+        shown = arrays and isinstance(value, np.ndarray)
+        got = f"{value.dtype} array of shape {value.shape}" if shown else repr(value)
+        raise ValueError(f"episode state entry {name!r} must be a {want}, got {got}")
 
 
 #: The attributes of :meth:`TrackingCore.episode_state`.

@@ -1,26 +1,15 @@
 """The env's per-step math, written once as compiled kernels over a batch of robots.
 
-Every env, the single :class:`~omni_gym.envs.omni_track.OmniTrackEnv` (a batch of one) and the
-:class:`~omni_gym.envs.vector.OmniTrackVectorEnv` alike, computes what follows the physics with
-these kernels through :class:`~omni_gym.envs.core.TrackingCore`: the sensed pose
-(:func:`measure_rows`), the true errors (:func:`errors_rows`), the named reward terms
-(:func:`reward_rows`) and the observation (:func:`observe_rows`), with the tracking law's angle
-wrap (:func:`~omni_gym.control.tracking_math.wrap_angle`). Each formula is one function over
-the batch's robots; the batch kernels :func:`post_step` and :func:`observe_start` call them in
-turn. With numba they are inlined into those kernels (:func:`omni_gym.compiler.jit_inline`),
-each holding its loop over the robots so that its arrays are bound once per call, not once per
-robot; with ``OMNI_GYM_JIT=0`` the same source runs interpreted, with the same IEEE operations
-in the same order (numba compiles without fast-math), so results do not depend on the switch
-nor on the batch size.
+Both envs compute what follows the physics with these kernels through
+:class:`~omni_gym.envs.core.TrackingCore`: sensed pose, true errors, reward terms, observation.
+Each formula is one inlined function (:func:`omni_gym.compiler.jit_inline`) holding its loop
+over the robots; :func:`post_step` and :func:`observe_start` call them in turn. With
+``OMNI_GYM_JIT=0`` the same source runs interpreted with the same IEEE operations in the same
+order (no fast-math), so results depend neither on the switch nor on the batch size.
 
 ``math.hypot`` and ``**`` (C's ``pow``) are avoided: ``‖e_r‖`` is ``sqrt(ex·ex + ey·ey)`` and
 ``‖Δa‖²`` a sum of products, the operations of the first single env, whose numbers the
 leaderboard records.
-
-The classical controller's task split (the residual env's first four tasks) is the tracking
-law's own, :mod:`omni_gym.control.tracking_math`. What reaches the wheels (the direct env's
-``IK·twist``, the safe env's certificate, the residual env's stack) is
-:mod:`omni_gym.envs.command_math`.
 """
 
 from __future__ import annotations
@@ -33,6 +22,13 @@ import numpy as np
 from omni_gym.compiler import jit, jit_inline
 from omni_gym.control.references import reference_columns
 from omni_gym.control.tracking_math import wrap_angle
+from omni_gym.envs.config import EnvConfig
+from omni_gym.envs.spec import (
+    HEADING_REWARD_SCALE_RAD,
+    OBS_BOUND,
+    POSITION_REWARD_SCALE_M,
+    POSITION_SCALE_M,
+)
 from omni_gym.sim.periods import slip_rows
 from omni_gym.types import Float32Array, FloatArray, IntArray
 
@@ -61,11 +57,6 @@ __all__ = [
     "reward_rows",
     "step_constants",
 ]
-
-
-# ------------------------------------------------------------------------------------------
-# The formulas, one row each
-# ------------------------------------------------------------------------------------------
 
 
 @jit_inline
@@ -141,11 +132,9 @@ def reward_rows(
     for b in range(cmd.shape[0]):
         peak = abs(cmd[b, 0])
         for i in range(1, cmd.shape[1]):
-            v = abs(cmd[b, i])
-            peak = max(peak, v)
+            peak = max(peak, abs(cmd[b, i]))
         limit = consts[C_LIMIT]
-        over = peak - limit
-        excess = max(0.0, over) / limit
+        excess = max(0.0, peak - limit) / limit
         d0 = action[b, 0] - prev[b, 0]
         d1 = action[b, 1] - prev[b, 1]
         d2 = action[b, 2] - prev[b, 2]
@@ -177,22 +166,17 @@ def observe_rows(
 ) -> None:
     """Every robot's observation, robot ``b``'s into ``out[b]`` (the env docstring's table).
 
-    From the sensed pose in column ``b`` of ``sensed``, in the body frame: the position error
-    and the wrapped heading error at the current reference point (row ``flat[b]`` of the flat
-    reference arrays), the
-    feed-forward velocities, the same errors at each look-ahead point ``flat[b] + points[j]``, the
-    wheel speeds, the previous action and ``(cos φ, sin φ)``; each scaled, cast to float32 and
-    clipped to ``±consts[C_BOUND]``. ``row`` is float64 scratch of the observation's length.
+    From the sensed pose in column ``b`` of ``sensed``, in the body frame: the errors at the
+    current reference point (row ``flat[b]``), the feed-forward velocities, the errors at each
+    look-ahead point ``flat[b] + points[j]``, the wheel speeds, the previous action and
+    ``(cos φ, sin φ)``; each scaled, cast to float32 and clipped to ``±consts[C_BOUND]``.
+    ``row`` is float64 scratch of the observation's length.
     """
     for b in range(flat.shape[0]):
         k = flat[b]
         x, y, phi = sensed[S_X, b], sensed[S_Y, b], sensed[S_PHI, b]
         cb, sb = sensed[S_COS, b], sensed[S_SIN, b]
-        inv_p, inv_pi, inv_v = (
-            consts[C_INV_POSITION],
-            consts[C_INV_PI],
-            consts[C_INV_SPEED],
-        )
+        inv_p, inv_pi, inv_v = consts[C_INV_POSITION], consts[C_INV_PI], consts[C_INV_SPEED]
         bound = np.float32(consts[C_BOUND])
         n_pts = points.shape[0]
         nw = wheels.shape[1]
@@ -220,11 +204,6 @@ def observe_rows(
             out[b, i] = max(min(v, bound), -bound)
 
 
-# ------------------------------------------------------------------------------------------
-# The batch kernels
-# ------------------------------------------------------------------------------------------
-
-
 @jit
 def observe_start(
     poses: FloatArray,
@@ -241,19 +220,9 @@ def observe_start(
 ) -> None:
     """What a reset reports of ``B`` robots: sensed pose, true errors, observation.
 
-    Args:
-        poses: True poses (B, 3).
-        bias: Sensor biases (B, 2).
-        noise: Standard-normal sensor draws (B, 3), or (0, 3) for none.
-        wheels: Measured wheel speeds (B, n).
-        prev: Previous actions the observations show (B, 3).
-        flat: Row of each robot's current reference point in the flat references (B,).
-        points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
-        ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
-        consts: :func:`step_constants`.
-        sensed: Out: rows ``S_X`` … ``S_E_HEADING`` (``(SENSED_ROWS, B)``; the reward rows
-            are not written).
-        obs: Out: observations, float32 (B, obs_dim).
+    The arguments are :func:`post_step`'s; ``prev`` are the actions the observations show,
+    ``flat`` each robot's current row of the flat references (B,), and of ``sensed`` only the
+    rows ``S_X`` … ``S_E_HEADING`` are written.
     """
     row = np.empty(obs.shape[1])
     ref_pos, ref_vel, ref_heading, ref_rate = reference_columns(ref)
@@ -306,7 +275,7 @@ def post_step(
         row_base: Row of each robot's first reference point in the flat references (B,).
         steps: Each robot's step count (B,): its current reference point is at row
             ``row_base + steps``.
-        points: Offsets of the current and look-ahead points.
+        points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
         ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         consts: :func:`step_constants`.
         wheel_rows: The physics' kernel constants' wheel rows
@@ -335,47 +304,28 @@ def post_step(
     )  # fmt: skip
 
 
-def step_constants(
-    *,
-    position_scale_m: float,
-    max_speed_m_s: float,
-    max_rate_rad_s: float,
-    limit_rad_s: float,
-    bound: float,
-    weights: tuple[float, float, float, float],
-    position_reward_scale_m: float,
-    heading_reward_scale_rad: float,
-    max_error_m: float,
-    noise_std: tuple[float, float],
-) -> FloatArray:
-    """The ``consts`` of the kernels (entries ``C_*``).
+def step_constants(cfg: EnvConfig, limit_rad_s: float) -> FloatArray:
+    """The ``consts`` of the kernels (entries ``C_*``) for ``cfg`` and the limit ``q̇_max``.
 
     The observation's reciprocals are formed as the first single env formed them
     (``1 / scale``, then products), so its numbers stay those of the leaderboard.
-
-    Args:
-        position_scale_m: Normalisation of observed positions.
-        max_speed_m_s: Normalisation of observed velocities.
-        max_rate_rad_s: Normalisation of the observed heading rate.
-        limit_rad_s: The wheel-speed limit ``q̇_max``.
-        bound: Bound of the observation's components.
-        weights: Reward weights ``(w_p, w_h, w_c, w_r)``.
-        position_reward_scale_m: Length scale of the position term.
-        heading_reward_scale_rad: Angle scale of the heading term.
-        max_error_m: Position error that terminates the episode.
-        noise_std: Standard deviations of the position and heading noise.
     """
+    w = cfg.reward_weights
     consts = np.empty(16)
-    consts[C_INV_POSITION] = 1.0 / position_scale_m
+    consts[C_INV_POSITION] = 1.0 / POSITION_SCALE_M
     consts[C_INV_PI] = 1.0 / math.pi
-    consts[C_INV_SPEED] = 1.0 / max_speed_m_s
-    consts[C_MAX_RATE] = max_rate_rad_s
+    consts[C_INV_SPEED] = 1.0 / cfg.max_linear_speed_m_s
+    consts[C_MAX_RATE] = cfg.max_angular_speed_rad_s
     consts[C_INV_LIMIT] = 1.0 / limit_rad_s
-    consts[C_BOUND] = bound
-    consts[C_W_POSITION], consts[C_W_HEADING], consts[C_W_CLIP], consts[C_W_RATE] = weights
-    consts[C_POSITION_SCALE] = position_reward_scale_m
-    consts[C_HEADING_SCALE] = heading_reward_scale_rad
+    consts[C_BOUND] = OBS_BOUND
+    consts[C_W_POSITION], consts[C_W_HEADING] = w.position, w.heading
+    consts[C_W_CLIP], consts[C_W_RATE] = w.clip, w.command_rate
+    consts[C_POSITION_SCALE] = POSITION_REWARD_SCALE_M
+    consts[C_HEADING_SCALE] = HEADING_REWARD_SCALE_RAD
     consts[C_LIMIT] = limit_rad_s
-    consts[C_MAX_ERROR] = max_error_m
-    consts[C_NOISE_POSITION], consts[C_NOISE_HEADING] = noise_std
+    consts[C_MAX_ERROR] = cfg.max_position_error_m
+    consts[C_NOISE_POSITION], consts[C_NOISE_HEADING] = (
+        cfg.pose_noise_std_m,
+        cfg.heading_noise_std_rad,
+    )
     return consts
