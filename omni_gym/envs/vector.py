@@ -2,19 +2,10 @@
 
 :class:`OmniTrackVectorEnv` (and its ``Safe`` / ``Residual`` variants) is a native
 :class:`gymnasium.vector.VectorEnv` over a :class:`~omni_gym.envs.core.TrackingCore` of
-``num_envs`` robots: all robots live in one :class:`~omni_gym.sim.batch.BatchOmniPhysics`, and
-the motors' command, the safety layer, the classical controller, the observations, rewards and
-terminations are computed for every robot at once by the core's compiled kernels
-(:mod:`omni_gym.envs.step_math`). It serves
-``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` for the three ids.
-
-This module is the Gymnasium adapter: seeds and generators per sub-env, ``reset_mask``,
-next-step autoreset, the batched ``info`` with its masks, attribute access. The single
-:class:`~omni_gym.envs.omni_track.OmniTrackEnv` is a core of one robot running the same code,
-so robot ``k`` follows, bit for bit, a single env reset with seed ``s + k``
-(``tests/envs/test_vector.py`` checks it across resets for every id). The only per-robot work
-of a step is the sensor-noise draws (each robot has its own generator) and the ``sns``
-strategy (which has no batched implementation).
+``num_envs`` robots, serving ``gym.make_vec(id, num_envs=N, vectorization_mode=
+"vector_entry_point")``. This module is the Gymnasium adapter: seeds and generators per sub-env,
+``reset_mask``, next-step autoreset, the batched ``info`` with its masks, attribute access. Robot
+``k`` follows, bit for bit, a single env reset with seed ``s + k`` (``tests/envs/test_vector.py``).
 """
 
 from __future__ import annotations
@@ -87,23 +78,14 @@ def clip_actions(a: FloatArray, ignored: BoolArray, clipped: BoolArray) -> int:
     return -1
 
 
-# ------------------------------------------------------------------------------------------
-# The vector env
-# ------------------------------------------------------------------------------------------
-
-
 class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
     """``num_envs`` copies of ``OmniTrack-v0`` simulated and computed as one batch.
 
     Each sub-environment ``k`` is the single :class:`~omni_gym.envs.omni_track.OmniTrackEnv`
     (same spaces, reward, info, options; see its docstring), and with the same seed and
-    actions it follows the same trajectory to the last bit.
-
-    ## Spaces
-
-    ``single_observation_space`` / ``single_action_space`` are the single env's float32 Boxes;
-    ``observation_space`` is ``Box(-10, 10, (N, 23), float32)`` and ``action_space``
-    ``Box(-1, 1, (N, 3), float32)``.
+    actions it follows the same trajectory to the last bit. ``single_observation_space`` /
+    ``single_action_space`` are the single env's Boxes, ``observation_space`` and
+    ``action_space`` those with a leading axis ``N``.
 
     ## Autoreset (``AutoresetMode.NEXT_STEP``)
 
@@ -131,9 +113,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     ## Arguments
 
     ``num_envs`` and every keyword of the single env (the fields of
-    :class:`~omni_gym.envs.config.EnvConfig`, validated the same way). ``reset`` takes the single
-    env's options for all reset sub-envs, plus ``reset_mask`` (a bool array of shape ``(N,)``)
-    to reset only some. ``render_mode="rgb_array"`` renders sub-env 0 (:meth:`render` returns a
+    :class:`~omni_gym.envs.config.EnvConfig`, validated the same way; :meth:`reset` adds
+    ``reset_mask``). ``render_mode="rgb_array"`` renders sub-env 0 (:meth:`render` returns a
     one-frame tuple); ``"human"`` is not supported. A batch whose references would take more
     than :data:`~omni_gym.envs.core.MAX_REFERENCE_BYTES` (``episode_steps`` times ``num_envs``
     too large) is refused with a ``ValueError``.
@@ -259,10 +240,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         mask_out = np.zeros(self.num_envs, dtype=bool)
         mask_out[idx] = True
         info: dict[str, Any] = {}
-        zeros = np.zeros(self.num_envs)
-        self._put(info, "t", zeros, mask_out)
-        self._put(info, "e_pos", np.where(mask_out, core.e_pos, 0.0), mask_out)
-        self._put(info, "e_heading", np.where(mask_out, core.e_heading, 0.0), mask_out)
+        for key, value in (("t", 0.0), ("e_pos", core.e_pos), ("e_heading", core.e_heading)):
+            self._put(info, key, np.where(mask_out, value, 0.0), mask_out)
         return self._obs.copy(), info
 
     def step(self, actions: Any) -> StepResult:
@@ -384,14 +363,10 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         Raises:
             AttributeError: If neither the single env nor this batch has the attribute.
         """
-        if name == "np_random":
-            return self.np_randoms
-        if name == "trajectory":
-            return self.trajectories
-        if name == "observation_space":
-            return (self.single_observation_space,) * self.num_envs
-        if name == "action_space":
-            return (self.single_action_space,) * self.num_envs
+        if name in ("np_random", "trajectory"):
+            return self.np_randoms if name == "np_random" else self.trajectories
+        if name in ("observation_space", "action_space"):
+            name = "single_" + name
         return (getattr(self, name),) * self.num_envs
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
@@ -467,8 +442,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             if len(seeds) != n:
                 raise ValueError(f"seed list must have num_envs={n} entries, got {len(seeds)}")
             for k, s in enumerate(seeds):
-                ok = s is None or is_integer(s)
-                if not ok or (s is not None and s < 0):
+                if s is not None and not (is_integer(s) and s >= 0):
                     raise ValueError(
                         f"seed of sub-env {k} must be a non-negative integer or None, got {s!r}"
                     )
@@ -500,9 +474,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             if isinstance(actions, Sequence):  # rows of the user's: name the first bad one
                 raise ValueError(self._shape_problem(actions)) from None
             raise
-        # The clip writes into ``a``: the caller's memory is never it. ``raw`` is the caller's
-        # array itself, or a view of its memory (an ndarray subclass's, a tensor's), unless the
-        # conversion made a new array (from a list, or another dtype): then no copy is needed.
+        # The clip writes into ``a``: copy ``raw`` unless the conversion made a new array.
         fresh = isinstance(actions, list | tuple) or not (
             raw is actions or np.may_share_memory(raw, actions)
         )
@@ -549,25 +521,19 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         rows_out: list[int] | None = None,
         fresh: bool = False,
     ) -> None:
-        """Add a batched value and its ``_key`` mask; masked-out rows are zero (or None).
+        """Add a batched value and its ``_key`` mask (``None``: all) to ``info``.
 
-        ``rows_out`` are the masked-out rows, ``np.flatnonzero(~mask)`` as a list, which the
-        caller finds once for all the keys of a step (an autoreset's few rows, each zeroed by
-        an index, cheaper than an index array); ``None``: ``value`` is already zero there.
-        Behind a mask the value is copied first, unless it is ``fresh`` (an array of this step
-        that nothing else holds): then it is zeroed and handed out in place.
+        ``rows_out`` are the masked-out rows as a list (an autoreset's few, each zeroed, or set
+        to None, by an index), ``None`` if ``value`` is zero there already. The value is copied
+        first unless it is ``fresh`` (of this step, held by nothing else).
         """
         arr = value if fresh else np.array(value)  # the caller owns what it gets
-        if mask is None:
-            info[key] = arr
-            info["_" + key] = self._all_true.copy()
-            return
         if rows_out:
             fill = None if arr.dtype == object else 0
             for i in rows_out:
                 arr[i] = fill
         info[key] = arr
-        info["_" + key] = mask.copy()
+        info["_" + key] = (self._all_true if mask is None else mask).copy()
 
     def _put_dict(
         self,
@@ -578,6 +544,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         rows_out: list[int] | None,
         fresh: bool = False,
     ) -> None:
+        """Add the dict ``values`` as :meth:`_put` adds each of its entries, with its mask."""
         sub: dict[str, Any] = {}
         for name, value in values.items():
             self._put(sub, name, value, mask, rows_out, fresh)
