@@ -1,11 +1,9 @@
 """The ``OmniTrack`` family of Gymnasium environments (single robot): a batch of one.
 
 :class:`OmniTrackEnv` is the Gymnasium ``Env`` adapter of a
-:class:`~omni_gym.envs.core.TrackingCore` of one robot: it owns the generator
-(``np_random``), checks the action, ends episodes (no autoreset) and reports a scalar
-``info``, while the core computes the step with the same compiled kernels, on the same
-arrays, as the vector env's core of ``N`` robots. That a single env and robot ``k`` of a batch
-agree bit for bit therefore holds by construction.
+:class:`~omni_gym.envs.core.TrackingCore` of one robot: it owns the generator (``np_random``),
+checks the action, ends episodes (no autoreset) and reports a scalar ``info``; the core computes
+the step as the vector env's does.
 """
 
 from __future__ import annotations
@@ -99,8 +97,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     ``Box(-10, 10, (11 + 3L + n,), float32)`` with ``L = len(lookahead_steps)`` (default 3) and
     ``n`` wheels (3 for the default robot), 23 by default. Everything is computed from the
-    *measured* pose (sensor noise
-    included) and expressed in the body frame:
+    *measured* pose (sensor noise included) and expressed in the body frame:
 
     | index | meaning | unit / normalisation |
     |---|---|---|
@@ -163,8 +160,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     Every field of :class:`omni_gym.envs.config.EnvConfig` is a keyword argument (robot,
     trajectory, priority, strategy, gains, episode length, initial offset, sensor noise, model
-    mismatch,
-    physics parameters, ...); an unknown one raises ``ValueError`` listing the valid ones.
+    mismatch, physics parameters, ...); an unknown one raises ``ValueError`` listing the valid
+    ones.
     ``render_mode`` is ``None``, ``"rgb_array"`` or ``"human"``.
 
     ## Version History
@@ -279,8 +276,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         cmd, safety = core.wheel_command(a)
         prev = core.advance(cmd, a, None)
         out = core.sense(cmd, a, prev, (self.np_random,) if core.sensor_noise else ())
-        # The batch of one: ravel is the robot's column of sensed values and item() an array's
-        # one value, as Python floats and bools (at once, cheaper than indexing each).
+        # The robot's column of sensed values and item()s as Python floats and bools, at once.
         col = out.rows.ravel().tolist()
         k = core.steps_of(0)
         terminated: bool = out.terminated.item()
@@ -399,13 +395,11 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 f"{_layer_key(snapshot['safety'])}, this env is in mode {self.mode!r} with "
                 f"{_layer_key(self.safety_layer)}"
             )
-        for key in ("started", "done"):
-            if not isinstance(snapshot[key], bool):
-                raise ValueError(f"snapshot entry {key!r} must be a bool, got {snapshot[key]!r}")
-        if not isinstance(snapshot["last_info"], dict):
-            raise ValueError(
-                f"snapshot entry 'last_info' must be a dict, got {snapshot['last_info']!r}"
-            )
+        for key, kind in (("started", bool), ("done", bool), ("last_info", dict)):
+            if not isinstance(snapshot[key], kind):
+                raise ValueError(
+                    f"snapshot entry {key!r} must be a {kind.__name__}, got {snapshot[key]!r}"
+                )
         last_info = copy.deepcopy(snapshot["last_info"])
         generator = self.np_random.bit_generator
         scratch = copy.deepcopy(generator)
@@ -461,12 +455,10 @@ class OmniTrackResidualEnv(OmniTrackEnv):
     residual can corrupt it. See :class:`OmniTrackEnv` for spaces, reward and info.
 
     With ``strategy="sns"`` on a three-wheel robot the position and heading tasks together have
-    rank 3, so while both are executed SNS leaves the fifth task no freedom and drops it (scale
-    0). When a higher level is dropped (it cannot hold even its scale 0), the residual is solved
-    in the least-squares sense in the freedom left, and its scale is the one that solution gives
-    its target (:mod:`omni_gym.control.sns`): it can be positive although the command hardly
-    differs from a zero residual's. The scaling strategies (``paper``, ``margin``, ``uniform``)
-    give it what wheel capacity the higher tasks leave.
+    rank 3, so while both are executed SNS drops the fifth task (scale 0); when a higher level
+    is dropped, the residual is solved in the least-squares sense in the freedom left
+    (:mod:`omni_gym.control.sns`). The scaling strategies give it what wheel capacity the higher
+    tasks leave.
     """
 
     _MODE: ClassVar[Mode] = "residual"
