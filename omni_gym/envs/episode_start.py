@@ -1,9 +1,7 @@
 """Where an episode starts: the draw shared by the single and the batched environments.
 
-Both :class:`~omni_gym.envs.omni_track.OmniTrackEnv` and
-:class:`~omni_gym.envs.vector.OmniTrackVectorEnv` draw their episodes through :class:`ResetPlan`
-with the same generator state, so robot ``k`` of a batch starts exactly where a single env
-seeded alike starts.
+Both envs draw their episodes through :class:`ResetPlan` with the same generator state, so
+robot ``k`` of a batch starts exactly where a single env seeded alike starts.
 """
 
 from __future__ import annotations
@@ -96,17 +94,16 @@ def given_start_pose(value: Any, inner_m: float) -> Pose:
             :data:`MAX_START_HEADING_RAD`, or puts the chassis into a wall.
     """
     x, y, phi = finite_vector(value, 3, "initial_pose")  # no bool, string or complex
-    pose = (x, y, phi)
-    if abs(pose[2]) > MAX_START_HEADING_RAD:
+    if abs(phi) > MAX_START_HEADING_RAD:
         raise ValueError(
             f"initial_pose heading must lie in ±{MAX_START_HEADING_RAD:g} rad (a float heading "
-            f"that large cannot resolve a step's rotation), got {pose[2]!r}"
+            f"that large cannot resolve a step's rotation), got {phi!r}"
         )
-    if abs(pose[0]) > inner_m or abs(pose[1]) > inner_m:
+    if abs(x) > inner_m or abs(y) > inner_m:
         raise ValueError(
-            f"initial pose {pose} lies outside the arena (|x|, |y| <= {inner_m:.3f} m)"
+            f"initial pose {(x, y, phi)} lies outside the arena (|x|, |y| <= {inner_m:.3f} m)"
         )
-    return pose
+    return x, y, phi
 
 
 def draw_start_pose(
@@ -172,7 +169,7 @@ class ResetPlan:
 
     trajectory_config: EnvConfig
     offset_config: EnvConfig
-    initial_pose: tuple[float, float, float] | None
+    initial_pose: Pose | None
     steps: int
     dt: float
     inner_m: float
@@ -185,16 +182,8 @@ class ResetPlan:
         """The plan of reset options ``opts`` (validated) for references of ``steps`` samples."""
         cfg_t, cfg_p = episode_configs(cfg, opts)
         inner = params.arena_half_size_m - params.chassis_radius_m
-        pose: tuple[float, float, float] | None = None
-        if "initial_pose" in opts:
-            pose = given_start_pose(opts["initial_pose"], inner)
+        pose = given_start_pose(opts["initial_pose"], inner) if "initial_pose" in opts else None
         return cls(cfg_t, cfg_p, pose, steps, params.control_period_s, inner)
-
-    @property
-    def deterministic(self) -> bool:
-        """Whether the reference ignores the drawn curve seed."""
-        cfg = self.trajectory_config
-        return cfg.trajectory != "random_curve" or "seed" in cfg.trajectory_kwargs
 
     def draw(self, rng: np.random.Generator) -> Episode:
         """The reference, initial pose and sensor bias of a new episode."""
@@ -207,8 +196,9 @@ class ResetPlan:
                 sample.position, sample.velocity, sample.heading, sample.heading_rate
             )
             ref = Reference(trajectory, rows)
-            if self.deterministic:
-                self._shared = ref
+            cfg = self.trajectory_config
+            if cfg.trajectory != "random_curve" or "seed" in cfg.trajectory_kwargs:
+                self._shared = ref  # the reference ignores the drawn curve seed
         if self.initial_pose is not None:
             pose = self.initial_pose
         else:

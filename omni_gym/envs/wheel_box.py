@@ -2,14 +2,10 @@
 
 With the option ``wheel_accel_limit_rad_s2`` (issue 11) each wheel reaches in one period ``T``
 only ``[lo_i, hi_i] = [max(−q̇_max, r_i − a_i T), min(q̇_max, r_i + a_i T)]`` around its
-measured speed ``r_i``. A measured speed beyond ``±q̇_max`` (a wheel spun up while sliding, or
-the speed loop's overshoot) is clipped to the limit first, so that ``lo ≤ r ≤ hi`` always holds
-(the command then brings such a wheel back towards the limit). A robot whose box is the whole
-``±q̇_max`` on every wheel (``a_i T`` large against its speeds, :func:`full_boxes`) is certified
+measured speed ``r_i``, clipped to ``±q̇_max`` first so that ``lo ≤ r ≤ hi`` always holds. A robot
+whose box is the whole ``±q̇_max`` on every wheel (:func:`full_boxes`) is certified
 velocity-only, the paper, so a huge acceleration limit gives the velocity-only results bit for
-bit. The layer's (the model robot's) ``q̇_max`` is the one used, as
-:meth:`~omni_gym.control.safety.SafetyLayer.certify` uses it; the env's compiled command builds
-the boxes and certifies in them in one call (:func:`~omni_gym.envs.command_math.wheel_commands`).
+bit. The layer's (the model robot's) ``q̇_max`` is the one used.
 """
 
 from __future__ import annotations
@@ -92,14 +88,10 @@ def full_boxes(box: FloatArray, limit: float) -> BoolArray:
 
 
 def box_kwargs(box: FloatArray, full: BoolArray) -> list[dict[str, Any]]:
-    """Per robot, the certify keywords: none for a full box (velocity-only), else its box.
+    """Per robot, the certify keywords: ``{}`` for a full box (velocity-only), else its box.
 
-    Args:
-        box: The boxes (N, 3, n) of :func:`wheel_box`.
-        full: :func:`full_boxes`.
-
-    Returns:
-        ``{}`` or ``{"bounds": (lo, hi), "current": r}`` per robot.
+    ``{"bounds": (lo, hi), "current": r}`` from the boxes of :func:`wheel_box`; ``full`` is
+    :func:`full_boxes`.
     """
     return [
         {} if full[b] else {"bounds": (box[b, 1], box[b, 2]), "current": box[b, 0]}
@@ -108,9 +100,8 @@ def box_kwargs(box: FloatArray, full: BoolArray) -> list[dict[str, Any]]:
 
 
 def with_bounds(
-    box: FloatArray | None, certified: tuple[FloatArray, dict[str, Any]]
+    box: FloatArray, certified: tuple[FloatArray, dict[str, Any]]
 ) -> tuple[FloatArray, dict[str, Any]]:
     """The env's certificate with the boxes ``(lo, hi)`` (N, 2, n) in its report."""
-    assert box is not None
     certified[1]["bounds"] = box[:, 1:]
     return certified
