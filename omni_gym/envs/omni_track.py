@@ -238,17 +238,14 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         """
         core = self.core
         plan = core.plan(reset_options(options))
-        # Nothing changes until every draw and check has passed: a failed reset leaves the env
-        # (generator included) as it was.
+        # A failed reset leaves the env as it was: draw_episodes rewinds the generator it drew
+        # from, and a seed's new generator is dropped here.
         saved_rng, saved_seed = self._np_random, self._np_random_seed
-        saved_state = saved_rng.bit_generator.state if saved_rng is not None else None
         try:
             super().reset(seed=seed)
             episodes = core.draw_episodes(_ONLY, plan, {0: self.np_random})
         except Exception:
             self._np_random, self._np_random_seed = saved_rng, saved_seed
-            if saved_rng is not None and saved_state is not None:
-                saved_rng.bit_generator.state = saved_state
             raise
         core.start_episodes(_ONLY, episodes)
         obs = core.observe_started(_ONLY, (self.np_random,))[0]

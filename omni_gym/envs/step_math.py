@@ -220,9 +220,19 @@ def observe_start(
 ) -> None:
     """What a reset reports of ``B`` robots: sensed pose, true errors, observation.
 
-    The arguments are :func:`post_step`'s; ``prev`` are the actions the observations show,
-    ``flat`` each robot's current row of the flat references (B,), and of ``sensed`` only the
-    rows ``S_X`` … ``S_E_HEADING`` are written.
+    Args:
+        poses: True poses (B, 3).
+        bias: Sensor biases (B, 2).
+        noise: Standard-normal sensor draws (B, 3), or (0, 3) for none.
+        wheels: Measured wheel speeds (B, n).
+        prev: Previous actions the observations show (B, 3).
+        flat: Row of each robot's current reference point in the flat references (B,).
+        points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
+        ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
+        consts: :func:`step_constants`.
+        sensed: Out: rows ``S_X`` … ``S_E_HEADING`` (``(SENSED_ROWS, B)``; the reward rows
+            are not written).
+        obs: Out: observations, float32 (B, obs_dim).
     """
     row = np.empty(obs.shape[1])
     ref_pos, ref_vel, ref_heading, ref_rate = reference_columns(ref)
@@ -275,7 +285,7 @@ def post_step(
         row_base: Row of each robot's first reference point in the flat references (B,).
         steps: Each robot's step count (B,): its current reference point is at row
             ``row_base + steps``.
-        points: Offsets ``0, l_1, …, l_L`` of the current and look-ahead points.
+        points: Offsets of the current and look-ahead points.
         ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         consts: :func:`step_constants`.
         wheel_rows: The physics' kernel constants' wheel rows
@@ -305,10 +315,14 @@ def post_step(
 
 
 def step_constants(cfg: EnvConfig, limit_rad_s: float) -> FloatArray:
-    """The ``consts`` of the kernels (entries ``C_*``) for ``cfg`` and the limit ``q̇_max``.
+    """The ``consts`` of the kernels (entries ``C_*``).
 
     The observation's reciprocals are formed as the first single env formed them
     (``1 / scale``, then products), so its numbers stay those of the leaderboard.
+
+    Args:
+        cfg: The configuration: action scales, reward weights, termination error, noise.
+        limit_rad_s: The wheel-speed limit ``q̇_max``.
     """
     w = cfg.reward_weights
     consts = np.empty(16)

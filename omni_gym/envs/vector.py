@@ -165,9 +165,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     @property
     def physics(self) -> BatchOmniPhysics:
         """The batched physics of every sub-env's robot."""
-        physics = self.core.physics
-        assert isinstance(physics, BatchOmniPhysics)  # the core's default backend
-        return physics
+        return self.core.physics
 
     @property
     def safety_layer(self) -> SafetyLayer | None:
@@ -553,24 +551,20 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
 
 
 class OmniTrackSafeVectorEnv(OmniTrackVectorEnv):
-    """``OmniTrackSafe-v0`` batched: the safety layer, batched, between actions and wheels.
+    """``OmniTrackSafe-v0`` batched (:class:`~omni_gym.envs.omni_track.OmniTrackSafeEnv`).
 
-    The twist-task split of :class:`~omni_gym.control.safety.SafetyLayer` and the saturation
-    (:func:`~omni_gym.control.saturation.saturate_batch` for ``clip``/``uniform``/``paper``/
-    ``margin``; ``sns`` runs the single layer per sub-env) act on all sub-envs at once. See
-    :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
+    Every strategy but ``sns`` (the single layer per sub-env) certifies all sub-envs at once.
     """
 
     _MODE: ClassVar[Mode] = "safe"
 
 
 class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
-    """``OmniTrackResidual-v0`` batched: the classical controller's tasks and the residual.
+    """``OmniTrackResidual-v0`` batched (:class:`~omni_gym.envs.omni_track.OmniTrackResidualEnv`).
 
-    The controller's four contributions (eqs. 30-33 or 36-39,
+    The controller's four tasks (eqs. 30-33 or 36-39,
     :func:`~omni_gym.control.tracking_math.controller_rows`) are computed for all sub-envs at
-    once; the residual is the lowest-priority fifth task. See
-    :class:`OmniTrackVectorEnv` for autoreset, seeding and info.
+    once; the residual is the lowest-priority fifth task.
     """
 
     _MODE: ClassVar[Mode] = "residual"

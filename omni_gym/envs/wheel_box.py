@@ -88,10 +88,14 @@ def full_boxes(box: FloatArray, limit: float) -> BoolArray:
 
 
 def box_kwargs(box: FloatArray, full: BoolArray) -> list[dict[str, Any]]:
-    """Per robot, the certify keywords: ``{}`` for a full box (velocity-only), else its box.
+    """Per robot, the certify keywords: none for a full box (velocity-only), else its box.
 
-    ``{"bounds": (lo, hi), "current": r}`` from the boxes of :func:`wheel_box`; ``full`` is
-    :func:`full_boxes`.
+    Args:
+        box: The boxes (N, 3, n) of :func:`wheel_box`.
+        full: :func:`full_boxes`.
+
+    Returns:
+        ``{}`` or ``{"bounds": (lo, hi), "current": r}`` per robot.
     """
     return [
         {} if full[b] else {"bounds": (box[b, 1], box[b, 2]), "current": box[b, 0]}
