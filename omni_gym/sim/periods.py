@@ -1,23 +1,8 @@
 """The batch drivers of the substep: whole free periods, the walled substeps, pymunk's read-back.
 
-:mod:`omni_gym.sim.traction` holds one robot's substeps (steps 1-8 and the force of step 9 of
-its docstring, with pymunk's free-body integration between them); this module runs them over a
-batch of robots ``(N, n)`` for
-:class:`~omni_gym.sim.batch.BatchOmniPhysics`:
-
-- :func:`free_periods`: the actuator clip and the contact-free test of every robot, and the
-  whole period of each robot that provably cannot reach a wall, integrated with pymunk's
-  float operations for a free body;
-- :func:`walled_substep`: a substep of the robots near a wall, between two of pymunk's
-  (:mod:`omni_gym.sim.world`): the state records of pymunk's last substep copied back and the
-  contacts flagged, then the forces of the next, which pymunk integrates with the contacts;
-- :func:`restore_backup`: the state before a period that diverged; :func:`place_rows`, the
-  state of reset robots, their motor loops and flags cleared;
-- :func:`slip_rows`: every wheel's slip at its contact, for ``info["wheel_slip"]`` (called
-  from Python by the physics' read-out and inlined by the envs' post-step kernel).
-
-Compiled like the substep (:mod:`omni_gym.compiler`); the same source runs interpreted with
-``OMNI_GYM_JIT=0`` and gives the same bits.
+:mod:`omni_gym.sim.traction` holds one robot's substeps; this module runs them over a batch of
+robots ``(N, n)`` for :class:`~omni_gym.sim.batch.BatchOmniPhysics`, and places, restores and
+reads (the wheel slip) its state. Compiled like the substep (:mod:`omni_gym.compiler`).
 """
 
 from __future__ import annotations
@@ -101,25 +86,20 @@ def free_periods(
     """The start of one control period of every robot, and the whole period of the free ones.
 
     For every robot: the actuator clip (into ``u``), the contact-free test, and for a robot that
-    cannot reach a wall the whole period (``S`` substeps) with pymunk's free-body integration
-    (``x += v h``, then ``v += (0 + F/m) h``).
+    cannot reach a wall the whole period (``S`` substeps) with pymunk's free-body integration.
 
     Args:
-        k: The robots' kernel constants (called through
-            :func:`~omni_gym.compiler.entry_point`: numba's dispatcher would type the record in
-            Python on every call).
+        k: The robots' kernel constants (called through :func:`~omni_gym.compiler.entry_point`).
         cmd: Commanded wheel speeds ``(N, n)`` (rad/s).
         state: The robots' state (:data:`RobotState`), updated for the free robots.
         u: Out: the clipped commands ``(N, n)``.
         clipped: Out: whether the actuator clipped a wheel ``(N,)``.
         walled: Out: whether the robot may reach a wall (it is left for pymunk) ``(N,)``.
         contact: Out: cleared (the walled period sets it) ``(N,)``.
-        backup: Out ``(N, 6 + 2n)``: the state before the period (pose, velocity, wheel
-            speeds, integrators), for the caller to restore if the period diverges.
+        backup: Out ``(N, 6 + 2n)``: the state before the period, for :func:`restore_backup`.
         contact_free_fast_path: ``False`` leaves every robot for pymunk.
-        saturated: Out ``(N,)``: the wheel-substeps of the period with the motor at
-            ``±τ_max`` (cleared for every robot; the walled period adds its own,
-            :func:`walled_substep`).
+        saturated: Out ``(N,)``: the free period's wheel-substeps with the motor at ``±τ_max``
+            (cleared for every robot; :func:`walled_substep` adds the walled ones').
 
     Returns:
         The number of robots left for pymunk (``≥ 0``); :data:`STEP_DIVERGED` if some free
@@ -212,11 +192,10 @@ def place_rows(
 ) -> int:
     """Place robots ``rows`` (a reset), in one call, if every row is valid.
 
-    First every row is checked, in order, each for a finite pose, a finite twist, finite wheel
+    First every row is checked, in order, for a finite pose, a finite twist, finite wheel
     speeds (if ``check_speeds``) and a chassis clear of the walls (``|x|, |y| ≤ limit``); on
-    the first problem nothing changes. Then each robot ``rows[j]`` gets pose ``poses[j]``, the
-    world velocity of body twist ``twists[j]`` (``R(φ)`` of its heading, ``math.cos`` and
-    ``math.sin``) and wheel speeds ``speeds[j]``; its motor loops, flags and step count are
+    the first problem nothing changes. Then each robot ``rows[j]`` gets its pose, the world
+    velocity of its body twist and its wheel speeds; its motor loops, flags and step count are
     cleared. A repeated robot takes its last row.
 
     Args:
@@ -224,8 +203,7 @@ def place_rows(
         poses: ``(k, 3)`` poses ``(x, y, φ)``.
         twists: ``(k, 3)`` body twists ``(ᴮv_x, ᴮv_y, ω)``.
         speeds: ``(k, n)`` wheel speeds.
-        state: The robots' state (:data:`RobotState`): poses, velocities and wheel speeds
-            written, integrators zeroed.
+        state: The robots' state (:data:`RobotState`), written (integrators zeroed).
         u: Clipped commands ``(N, n)``, zeroed.
         clipped: ``(N,)``, cleared.
         saturated: ``(N,)``, zeroed.
@@ -291,14 +269,11 @@ def walled_substep(
 ) -> bool:
     """One substep of the robots ``rows`` near a wall: pymunk's last read back, the next driven.
 
-    The walled period is ``S`` substeps through pymunk (:mod:`omni_gym.sim.world`), each one
-    step of :meth:`~omni_gym.sim.world.ArenaWorld.run_period` between two calls of this kernel:
-    the first call of a period only drives (``read=False``), the last only reads
-    (``drive=False``), so a substep costs one compiled call, not one to read and one to drive.
-
-    Reading (``read``): copy pymunk's state records into the arrays and flag the chassis within
-    the contact tolerance of a wall. Driving (``drive``): steps 1-8 and the force of step 9 of
-    one substep, which pymunk then integrates with the contacts.
+    Each step of :meth:`~omni_gym.sim.world.ArenaWorld.run_period` lies between two calls: the
+    first call of a period only drives (``read=False``), the last only reads (``drive=False``),
+    so a substep costs one compiled call. Reading copies pymunk's state records into the arrays
+    and flags the chassis within the contact tolerance of a wall; driving computes steps 1-8
+    and the force of step 9, which pymunk then integrates with the contacts.
 
     Args:
         k: The robots' kernel constants, as :func:`free_periods` takes them.
@@ -362,14 +337,12 @@ def slip_rows(
 ) -> None:
     """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
 
-    The rim speed ahead of the contact point along the wheel's constrained direction; a rolling
-    wheel's is zero up to roundoff, a sliding one's is its speed over the floor. Inlined by
-    the envs' post-step kernel; :attr:`BatchOmniPhysics.wheel_slip_m_s` calls it from Python.
+    A rolling wheel's is zero up to roundoff, a sliding one's is its speed over the floor.
+    Inlined by the envs' post-step kernel; :attr:`BatchOmniPhysics.wheel_slip_m_s` calls it.
 
     Args:
-        wheels: The per-wheel rows of the robots' kernel constants (``KernelConstants.wheels``;
-            the array alone: numba types a record of arrays in Python on every call, which
-            costs more than this kernel's arithmetic for a few robots).
+        wheels: ``KernelConstants.wheels`` (the array alone: numba types a record in Python on
+            every call, which costs more than this kernel's arithmetic).
         pos: Poses ``(N, 3)``.
         vel: World velocities ``(N, 3)``.
         q: Wheel speeds ``(N, n)``.

@@ -30,9 +30,12 @@ substeps of ``h = T/S``, each the following sequence (every constant comes from
    a. Active sets (in :func:`traction_substeps`). Each wheel rolls with its motor linear, rolls with
       its motor at ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal ``ρ_i'²/J_w``), or
       slides with ``λ_i = ±λ_max``. For a given pattern the impulses are one linear solve with a
-      precomputed inverse (3ⁿ patterns); the pattern is corrected wheel by wheel until it agrees
-      with its own solution, which is then exact. The first guess is the previous substep's
-      pattern, so one solve is the usual cost.
+      precomputed inverse ``A_P⁻¹`` (3ⁿ patterns); the pattern is corrected wheel by wheel (a
+      motor past its limit saturates, a saturated one whose linear torque is back inside is
+      released, a rolling wheel needing more than ``λ_max`` slides, a sliding wheel whose rim no
+      longer runs ahead in the impulse's direction rolls again) until it agrees with its own
+      solution, which is then exact. The first guess is the previous substep's pattern, so one
+      solve is the usual cost.
    b. If the pattern does not settle within ``2n + 2`` solves, or the robot has more than
       :data:`~omni_gym.sim.constants.MAX_ACTIVE_SET_WHEELS` wheels: projected Gauss-Seidel
       (:func:`gauss_seidel_solve`, :data:`~omni_gym.sim.constants.PGS_SWEEPS` sweeps), each wheel
@@ -49,14 +52,13 @@ substeps of ``h = T/S``, each the following sequence (every constant comes from
    and resolves the contacts (:mod:`omni_gym.sim.world`); a period in which the chassis provably
    cannot reach a wall (travel ``≤ (|v_x| + |v_y| + μ g T) T``: the traction bounds the
    acceleration by ``μ g``, and an isotropic damping that does not couple only brakes; for other
-   dampings the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) runs its
-   substeps in one call of :func:`traction_substeps` (from
-   :func:`omni_gym.sim.periods.free_periods`), integrated between them with the float operations
-   of pymunk's integrator for a free body (``x += v h``, then ``v += (0 + F/m) h``), bit for bit.
+   dampings the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) runs in one
+   call (:func:`omni_gym.sim.periods.free_periods`), integrated between its substeps with the
+   float operations of pymunk's integrator for a free body (``x += v h``, then
+   ``v += (0 + F/m) h``), bit for bit.
 
-Every function here is compiled by numba (:mod:`omni_gym.compiler`) without fast-math, so the
-IEEE operations keep their order; with ``OMNI_GYM_JIT=0`` the same source runs interpreted and
-gives the same bits. Dot products run left to right (``a₀r₀ + a₁r₁ + …``), never through BLAS.
+Compiled by numba (:mod:`omni_gym.compiler`), same bits interpreted; dot products run left to
+right (``a₀r₀ + a₁r₁ + …``), never through BLAS.
 """
 
 from __future__ import annotations
@@ -177,18 +179,16 @@ def gauss_seidel_solve(
         bx: Body-frame chassis velocity x after damping, before traction (m/s).
         by: The same, y (m/s).
         w: Angular velocity before traction (rad/s).
-        q: Wheel speeds ``(N, n)`` at the start of the substep (rad/s); row ``r`` is used.
-        r: The robot's row.
+        q: Wheel speeds ``(N, n)`` at the start of the substep (rad/s).
+        r: The robot's row of ``q``.
         sat: Out: each motor's saturation sign.
         work: The substep's work array: the warm start in the impulse row (projected onto the
             Coulomb bounds first), the result in the impulse and wheel-speed rows.
         n: Wheels per robot.
     """
-    s = k.scalars
-    wc = k.wheels
+    s, wc, wmat = k.scalars, k.wheels, k.wmat
     dtj, ib = s[DTJ], s[IB]
     kp, lmax, tmax = s[KP], s[LMAX], s[TMAX]
-    wmat = k.wmat
     for i in range(n):
         work[WORK_T, i] = (q[r, i] + dtj * work[WORK_M, i]) * ib
         work[WORK_LAM, i] = max(-lmax, min(lmax, work[WORK_LAM, i]))
@@ -233,16 +233,13 @@ def gauss_seidel_solve(
 def traction_substeps(args: SubstepArgs) -> bool:
     """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
 
-    The substeps themselves are :func:`_substeps_of`'s; this passes it the wheel count ``n``
-    as a constant for the robots of the catalog (:data:`UNROLLED_WHEEL_COUNTS`), so that the
-    compiler knows the trip count of every loop over the wheels and unrolls it (about a fifth
-    of a free period's time), and as the arrays' width otherwise. The same source runs in
-    every case, on the same operations in the same order: the bits do not depend on which.
+    :func:`_substeps_of` with the wheel count ``n`` as a constant for the catalog's robots
+    (:data:`UNROLLED_WHEEL_COUNTS`), so that the compiler unrolls every loop over the wheels
+    (about a fifth of a free period's time); the bits do not depend on it.
 
     Args:
-        args: The operands ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work,
-            saturated, forces, count, integrate)`` as one tuple (:data:`SubstepArgs`),
-            described at :func:`_substeps_of`.
+        args: The operands as one tuple (:data:`SubstepArgs`), described at
+            :func:`_substeps_of`.
 
     Returns:
         As :func:`_substeps_of`.
@@ -259,56 +256,33 @@ def traction_substeps(args: SubstepArgs) -> bool:
 def _substeps_of(args: SubstepArgs, n: int) -> bool:
     """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
 
-    Between substeps the chassis is integrated as pymunk integrates a free body (``x += v h``,
-    then ``v += (0 + F/m) h``). With ``integrate`` the robots cannot reach a wall: their whole
-    period runs here and their pose and velocity are written back
-    (:func:`omni_gym.sim.periods.free_periods`). Without, the robots are near a wall and take
-    one substep (``count = 1``) whose force goes to ``forces``; pymunk integrates it with the
-    contacts (:func:`omni_gym.sim.periods.walled_substep`).
+    With ``integrate`` the robots cannot reach a wall: their whole period runs here, integrated
+    between substeps as pymunk integrates a free body, and their pose and velocity are written
+    back (:func:`omni_gym.sim.periods.free_periods`). Without, they are near a wall and take one
+    substep whose force goes to ``forces`` (:func:`omni_gym.sim.periods.walled_substep`).
 
-    Step 6a's active sets are solved in here: each wheel is in one of five states, ``0``
-    rolling with its motor linear, ``±1`` rolling with its motor at ``±τ_max``, ``±2`` sliding
-    with ``λ_i = ±λ_max``. For a given pattern the impulses are one linear solve with the
-    precomputed inverse ``A_P⁻¹``; the pattern is then corrected wheel by wheel (a motor past
-    its limit saturates, a saturated one whose linear torque is back inside is released, a
-    rolling wheel needing more than ``λ_max`` slides, a sliding wheel whose rim no longer runs
-    ahead in the impulse's direction rolls again, with its motor in the mode it has at that
-    impulse) until it is consistent: the exact solution. If it does not settle within
-    ``2n + 2`` solves, or the robot has no active-set tables, :func:`gauss_seidel_solve`.
+    Step 6a's wheel states: ``0`` rolling with its motor linear, ``±1`` rolling with its motor
+    at ``±τ_max``, ``±2`` sliding with ``λ_i = ±λ_max`` (a sliding wheel that rolls again takes
+    the motor mode it has at that impulse).
 
     The loops over the robots and the substeps, the active sets and the dot products are in
-    here, not in the callers nor in helpers, because compiled callers inline their helpers
-    (:data:`omni_gym.compiler.jit_inline`), and each inlined call binds its array arguments
-    anew, an atomic reference-count increment and decrement apiece. Paid per substep, they
-    cost half the substep's time under saturating commands (the active sets run in most
-    substeps then); here they are paid once per call. For the same reason a robot's count of
-    saturated wheel-substeps is kept in a local integer and added to ``saturated`` once (the
-    same float: a sum of ones is exact).
+    here, not in helpers: each inlined call binds its arrays anew (``docs/architecture.md``,
+    "Hot loops inside the helper"), which per substep would cost half its time under
+    saturating commands. For the same reason the count of saturated wheel-substeps is a local
+    integer, added to ``saturated`` once (the same float: a sum of ones is exact).
 
     Args:
         args: ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces,
-            count, integrate)``, one tuple (the callers' operands, passed on as they are):
-
-        k: The robots' kernel constants.
-        rows: The robots.
-        slots: Their force records (read only without ``integrate``).
-        pos: Poses ``(N, 3)``; written back for ``rows`` with ``integrate``.
-        vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``; likewise.
-        q: Wheel speeds ``(N, n)`` (rad/s); the rows of ``rows`` are updated in place.
-        yi: PI integrator states ``(N, n)`` (N·m); likewise.
-        u: The clipped commands ``ū`` ``(N, n)`` (rad/s).
-        st: Wheel states of step 6 ``(N, n)``, carried from substep to substep (zero at a
-            period's start), updated.
-        lam: Last impulses ``(N, n)``, the Gauss-Seidel warm start (zero at a period's start),
-            updated.
-        sat: Scratch ``(n,)``: each motor's saturation sign (the last substep's, after).
-        work: Scratch ``(WORK_ROWS, n)``; after the call it holds the last robot's last substep.
-        saturated: ``(N,)``; entry ``r`` adds the wheel-substeps with the motor at ``±τ_max``.
-        forces: Out without ``integrate``: the last substep's force ``(F_x, F_y)`` (N, world
-            frame) and torque (N·m) of step 9 of robot ``rows[j]`` in record ``slots[j]``.
-        count: Substeps to run (``≥ 1``).
-        integrate: Write back the pose and velocity after the substeps (integrated as a free
-            body), not the force.
+            count, integrate)``: the kernel constants; the robots and their force records;
+            poses and world velocities ``(N, 3)`` (written back with ``integrate``); wheel
+            speeds and PI integrator states ``(N, n)`` (updated); the clipped commands
+            ``(N, n)``; step 6's wheel states and the last impulses (the Gauss-Seidel warm
+            start) ``(N, n)``, zero at a period's start, carried between substeps; scratch
+            ``(n,)`` for the motors' saturation signs and ``(WORK_ROWS, n)`` (after the call
+            the last robot's last substep); ``(N,)`` adding each robot's wheel-substeps at
+            ``±τ_max``; without ``integrate`` the out records ``(F_x, F_y, τ)`` of the last
+            substep's force of robot ``rows[j]`` in record ``slots[j]``; the substeps to run
+            (``≥ 1``); whether to write back the pose and velocity instead of the force.
         n: Wheels per robot (the arrays' width), a constant where
             :func:`traction_substeps` knows it.
 
@@ -320,8 +294,7 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
     k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, count, integrate = (
         args
     )
-    s = k.scalars
-    wc = k.wheels
+    s, wc = k.scalars, k.wheels
     dtj, ib = s[DTJ], s[IB]
     kp, kidt, lmax, tmax = s[KP], s[KIDT], s[LMAX], s[TMAX]
     dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
@@ -337,11 +310,8 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
         fx = fy = tq = 0.0
         n_sat = 0  # wheel-substeps at ±τ_max, added to saturated[r] once (exact: integers)
         for _ in range(count):
-            ca = math.cos(a)
-            sa = math.sin(a)
-            bx = ca * vx + sa * vy
-            by = ca * vy - sa * vx
-            bw = w
+            ca, sa = math.cos(a), math.sin(a)
+            bx, by, bw = ca * vx + sa * vy, ca * vy - sa * vx, w
             if s[DAMP_COUPLED] == 0.0:
                 bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
             else:
@@ -387,19 +357,15 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
                     work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
                     work[WORK_QM, i] = q[r, i] - dq
                 for _ in range(2 * n + 2):
-                    code = 0
-                    pow3 = 1
+                    code, pow3 = 0, 1
                     for i in range(n):
                         code += abs(st[r, i]) * pow3
                         pow3 *= 3
                     for i in range(n):
-                        si, rho = st[r, i], wc[W_RIM, i]
-                        if si == 0:
-                            work[WORK_R, i] = rho * work[WORK_T, i] - work[WORK_CC, i]
-                        elif si == 1:
-                            work[WORK_R, i] = rho * work[WORK_QP, i] - work[WORK_CC, i]
-                        elif si == -1:
-                            work[WORK_R, i] = rho * work[WORK_QM, i] - work[WORK_CC, i]
+                        si = st[r, i]
+                        if -1 <= si <= 1:  # the predictor of the wheel's motor mode
+                            row = WORK_T if si == 0 else (WORK_QP if si > 0 else WORK_QM)
+                            work[WORK_R, i] = wc[W_RIM, i] * work[row, i] - work[WORK_CC, i]
                         else:
                             work[WORK_R, i] = lmax if si > 0 else -lmax
                     for i in range(n):
@@ -419,7 +385,7 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
                             new = 1 if tau > tmax else (-1 if tau < -tmax else 0)
                         elif si == 1 or si == -1:
                             gi = si
-                            ni = (work[WORK_QP, i] if si > 0 else work[WORK_QM, i]) - cs * li
+                            ni = work[WORK_QP if si > 0 else WORK_QM, i] - cs * li
                             tau = mi - kp * (ti - cw * li)
                             new = si if (tau > tmax if si > 0 else tau < -tmax) else 0
                         else:
@@ -427,7 +393,7 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
                             tau = mi - kp * ni
                             gi = 1 if tau > tmax else (-1 if tau < -tmax else 0)
                             if gi != 0:
-                                ni = (work[WORK_QP, i] if gi > 0 else work[WORK_QM, i]) - cs * li
+                                ni = work[WORK_QP if gi > 0 else WORK_QM, i] - cs * li
                             ci = wmat[i, 0] * work[WORK_LAM_TRY, 0]
                             for m in range(1, n):
                                 ci += wmat[i, m] * work[WORK_LAM_TRY, m]
@@ -497,14 +463,9 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
         if integrate:
             pos[r, 0], pos[r, 1], pos[r, 2] = px, py, a
             vel[r, 0], vel[r, 1], vel[r, 2] = vx, vy, w
-            if not (
-                math.isfinite(px)
-                and math.isfinite(py)
-                and math.isfinite(a)
-                and math.isfinite(vx)
-                and math.isfinite(vy)
-                and math.isfinite(w)
-            ):
+            if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(a)):
+                return False
+            if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(w)):
                 return False
         else:
             slot = slots[j]
