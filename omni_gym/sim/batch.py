@@ -1,19 +1,9 @@
 """``N`` omni robots in one walled arena: the physics of every env, single or batched.
 
-:class:`BatchOmniPhysics` holds the state of ``N`` robots in arrays with the robots on the first
-axis and advances them one control period at a time (the substep of :mod:`omni_gym.sim.traction`):
-
-1. One compiled call clips every command at the actuator (``±q̇_max``) and tests, per robot,
-   whether its chassis may reach a wall within the period.
-2. One compiled call runs the whole period of every robot that cannot, integrating it with
-   pymunk's float operations for a free body.
-3. The robots that may reach a wall share one pymunk space (:mod:`omni_gym.sim.world`): each
-   substep, one compiled call copies back their state from pymunk's last substep (in bulk) and
-   computes their traction forces, and one ``space.step`` integrates them and resolves the
-   contacts.
-
-The single env and :class:`~omni_gym.sim.physics.OmniPhysics` are a batch of one, so a single
-robot and robot ``k`` of a batch run the same code on the same numbers.
+:class:`BatchOmniPhysics` holds the state of ``N`` robots in arrays (robots on the first axis)
+and advances them one control period at a time; the steps of a period are in
+``docs/architecture.md``. The single env and :class:`~omni_gym.sim.physics.OmniPhysics` are a
+batch of one, so a single robot and robot ``k`` of a batch run the same code on the same numbers.
 """
 
 from __future__ import annotations
@@ -39,9 +29,7 @@ from omni_gym.sim.constants import (
 )
 from omni_gym.sim.params import PhysicsParams
 from omni_gym.sim.periods import (
-    PLACE_BAD_POSE,
-    PLACE_BAD_SPEEDS,
-    PLACE_BAD_TWIST,
+    PLACE_IN_WALL,
     PLACE_PROBLEMS,
     PLACED,
     STEP_BAD_COMMAND,
@@ -70,18 +58,13 @@ def check_num_envs(num_envs: int) -> int:
 _FLOAT64 = np.dtype(np.float64)
 #: The body twist of a robot at rest, a reset's default.
 _AT_REST = (0.0, 0.0, 0.0)
-
-
 #: How far the outline of a starting chassis may move in one substep, in units of its
 #: bounding radius (:meth:`BatchOmniPhysics.reset`).
 MAX_START_TRAVEL = 0.2
 
 
 def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArray:
-    """``value`` as a float64 ``(rows, width)`` array, or ``ValueError`` naming ``name``.
-
-    Real numbers only (:func:`~omni_gym.validation.float_array`), then the shape.
-    """
+    """``value`` as a real float64 ``(rows, width)`` array, or ``ValueError`` naming ``name``."""
     arr = float_array(value, name)
     if arr.shape != (rows, width):
         raise ValueError(f"{name} must have shape ({rows}, {width}), got {arr.shape}")
@@ -89,10 +72,7 @@ def _float_rows(value: ArrayLike, rows: int, width: int, name: str) -> FloatArra
 
 
 def _check_indices(indices: ArrayLike, num_envs: int) -> IntArray:
-    """``indices`` as a C-contiguous int64 ``(k,)`` array in ``[0, num_envs)``, or ``ValueError``.
-
-    An int64 vector is used as it is (the callers only read it).
-    """
+    """``indices`` as a C-contiguous int64 vector in ``[0, num_envs)``, or ``ValueError``."""
     idx = np.asarray(indices)
     # The dtype's kind first: issubdtype costs more than the rest of a reset of one robot.
     if idx.size and idx.dtype.kind not in "iu" and not np.issubdtype(idx.dtype, np.integer):
@@ -190,15 +170,11 @@ class BatchOmniPhysics:
         """The constants, recomputed (by the same code, so to the same bits) after unpickling."""
         self._constants = traction_constants(self.robot, self.params)
         self._kernel = kernel_constants(self.robot, self.params)
-        # The wheel-substeps of a period, the denominator of the torque-saturated share.
+        # The denominator of the torque-saturated share.
         self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
-        # The wheel speeds a reset without twist or wheel speeds gives: IK @ (0, 0, 0).
         self._rest_speeds: list[float] = (self.robot.IK @ np.asarray(_AT_REST)).tolist()
-        # The largest |x| and |y| of a chassis clear of the walls, a reset's check.
         self._free_limit = float(self._kernel.scalars[FREE_LIMIT])
-        # The compiled entries of free_periods, walled_substep and place_rows, found at their
-        # first call (their argument types never change: the same arrays, or arrays made alike;
-        # the step's command is made a C-contiguous float64 array first).
+        # The compiled entries, found at their first call (their argument types never change).
         self._free_periods: Callable[..., int] | None = None
         self._walled_substep: Callable[..., bool] | None = None
         self._place_rows: Callable[..., int] | None = None
@@ -266,13 +242,8 @@ class BatchOmniPhysics:
         placed = place(*args)
         if placed != PLACED:
             j, problem = divmod(placed, PLACE_PROBLEMS)
-            bad = {
-                PLACE_BAD_POSE: ("pose", p),
-                PLACE_BAD_TWIST: ("twist_body", tw),
-                PLACE_BAD_SPEEDS: ("wheel_speeds", qs),
-            }
-            if problem in bad:
-                name, rows = bad[problem]
+            if problem != PLACE_IN_WALL:  # PLACE_BAD_POSE, PLACE_BAD_TWIST, PLACE_BAD_SPEEDS
+                name, rows = (("pose", p), ("twist_body", tw), ("wheel_speeds", qs))[problem]
                 what = f"{name} must be finite (no NaN or inf), got {rows[j].tolist()}"
             else:
                 x, y = p[j, :2].tolist()
@@ -329,8 +300,7 @@ class BatchOmniPhysics:
             cmd = _float_rows(wheel_cmd, self.num_envs, self.n_wheels, "wheel_cmd")
         world = self._world
         u, clipped, contact = self._u_next, self._clipped_next, self._contact_next
-        saturated = self._saturated_next
-        walled = self._walled
+        saturated, walled = self._saturated_next, self._walled
         args = (
             self._kernel, cmd, self._state(), u, clipped, walled, contact, self._backup,
             self.contact_free_fast_path, saturated,
@@ -366,29 +336,14 @@ class BatchOmniPhysics:
         """
         world, k = self._world, self._kernel
         rows, slots, offsets, records, forces = world.index()
-        n = self.n_wheels
-        st = np.zeros((self.num_envs, n), dtype=np.int64)
-        lam = np.zeros((self.num_envs, n))
-        dt = float(k.scalars[DT])
-        substeps = int(k.scalars[SUBSTEPS])
-        args = (
-            k,
-            rows,
-            slots,
-            records,
-            offsets,
-            self._state(),
-            u,
-            st,
-            lam,
-            forces,
-            saturated,
-            contact,
-        )
+        st = np.zeros(self._q.shape, dtype=np.int64)
+        lam = np.zeros(self._q.shape)
+        state = self._state()
+        args = (k, rows, slots, records, offsets, state, u, st, lam, forces, saturated, contact)
         call = self._walled_substep
         if call is None:
             call = self._walled_substep = entry_point(walled_substep, (*args, False, True))
-        return world.run_period(dt, substeps, call, args)
+        return world.run_period(float(k.scalars[DT]), int(k.scalars[SUBSTEPS]), call, args)
 
     def _diverged(self, exc: BaseException | None) -> None:
         """Restore the state from before the period and raise (a diverging simulation)."""
@@ -530,11 +485,8 @@ class BatchOmniPhysics:
         other = pickle.loads(blob)
         if not isinstance(other, BatchOmniPhysics):
             raise ValueError(f"state must come from a BatchOmniPhysics, got {type(other).__name__}")
-        if (other.robot, other.params, other.num_envs) != (
-            self.robot,
-            self.params,
-            self.num_envs,
-        ):
+        mine = (self.robot, self.params, self.num_envs)
+        if (other.robot, other.params, other.num_envs) != mine:
             raise ValueError(
                 "state belongs to a simulation with another robot, parameters or batch size"
             )

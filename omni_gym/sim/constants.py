@@ -127,11 +127,8 @@ def _frozen(a: ArrayLike) -> FloatArray:
 def _damping(robot: OmniRobot, params: PhysicsParams, moment: float) -> tuple[FloatArray, bool]:
     """The roller damping ``D`` of step 2, and whether it couples translation and rotation.
 
-    ``D = (I₃ + h M⁻¹ c_r Σ_i E_iᵀ E_i)⁻¹`` with ``E_i = (e_i, p_i × e_i)``.
-
-    The roller damping resists the contact points' motion along ``e_i``; for omni wheels that
-    drive tangentially ``p_i × e_i = 0``, ``D`` is block-diagonal with ``D_ωω = 1``, and its
-    linear block is computed as the 2×2 inverse ``(I₂ + (h c_r/m) Σ e_i e_iᵀ)⁻¹`` alone.
+    Without free moment arms (``p_i × e_i = 0``) ``D`` is block-diagonal with ``D_ωω = 1``, and
+    its linear block is the 2×2 inverse ``(I₂ + (h c_r/m) Σ e_i e_iᵀ)⁻¹`` alone.
     """
     h, m, cr = params.substep_s, params.mass_kg, params.roller_damping_n_s_m
     e = np.array(robot.roller_directions, dtype=np.float64)
@@ -155,9 +152,7 @@ def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConst
     Returns:
         The constants; see :class:`TractionConstants`.
     """
-    n = robot.n_wheels
-    h = params.substep_s
-    m = params.mass_kg
+    n, h, m = robot.n_wheels, params.substep_s, params.mass_kg
     moment = params.chassis_moment_kg_m2
     jw, kp = params.wheel_inertia_kg_m2, params.speed_loop_kp
     a = np.array(robot.constrained_directions, dtype=np.float64)
@@ -228,7 +223,7 @@ N_WHEEL_ROWS = 11
 
 
 class KernelConstants(NamedTuple):
-    """What the compiled substep reads, as a record of arrays (numba passes it by reference).
+    """What the compiled kernels read, as a record of arrays (numba passes it by reference).
 
     Attributes:
         scalars: The scalars, by the names above: substeps ``S``, substep ``h`` (``DT``), the
@@ -238,12 +233,11 @@ class KernelConstants(NamedTuple):
             ``m/h`` (``MH``), ``I/h`` (``IH``), ``1/m``, ``1/I``, ``q̇_max``, the period ``T``,
             the acceleration bound ``μ g``, for a damping that couples or is anisotropic ``I/m``
             (``SPIN_WEIGHT``, else 0) and the bound on the growth of ``√(|v|² + (I/m) ω²)``
-            (``SPIN_ACCEL_BOUND``), the
-            contact margin, the free limit (``arena half size − chassis bounding radius``), the
-            contact limit of a circular chassis (that minus the contact tolerance), whether the
-            chassis is a box (``CHASSIS_BOX``) with half-extents ``BOX_A``, ``BOX_C`` and the
-            limit of its extremes (``WALL_LIMIT``, arena half size minus the contact
-            tolerance), and whether active-set tables exist (``ACTIVE_SET``, 1.0 or 0.0).
+            (``SPIN_ACCEL_BOUND``), the contact margin, the free limit (``arena half size −
+            chassis bounding radius``), the contact limit of a circular chassis (that minus the
+            contact tolerance), whether the chassis is a box (``CHASSIS_BOX``) with half-extents
+            ``BOX_A``, ``BOX_C`` and the limit of its extremes (``WALL_LIMIT``, arena half size
+            minus the contact tolerance), and whether active-set tables exist (``ACTIVE_SET``).
         wheels: Per-wheel rows ``(11, n)``: the rows of ``G`` (``W_GX``, ``W_GY``, ``W_GW``:
             ``a_i`` and ``p_i × a_i``), the rim factor ``ρ_i'`` (``W_RIM``), the compliances
             ``ρ_i'/(J_w β)`` (``W_CW``) and ``ρ_i'/J_w`` (``W_CS``), the twist response ``M⁻¹ Gᵀ``
@@ -278,9 +272,7 @@ def kernel_constants(robot: OmniRobot, params: PhysicsParams) -> KernelConstants
     dm = c.damping_matrix
     s[SUBSTEPS] = params.substeps
     s[DT] = c.substep_s
-    s[D00], s[D01], s[D02] = dm[0]
-    s[D10], s[D11], s[D12] = dm[1]
-    s[D20], s[D21], s[D22] = dm[2]
+    s[D00 : D22 + 1] = dm.ravel()  # D00 ... D22 in row-major order
     s[DAMP_COUPLED] = 1.0 if c.damping_couples else 0.0
     s[DTJ], s[IB] = c.drive_gain_rad_s_per_nm, 1.0 / c.beta
     s[DQ] = c.drive_gain_rad_s_per_nm * c.torque_limit_nm
@@ -291,15 +283,14 @@ def kernel_constants(robot: OmniRobot, params: PhysicsParams) -> KernelConstants
     s[QDOT_MAX] = c.wheel_speed_limit_rad_s
     s[PERIOD] = params.control_period_s
     s[ACCEL_BOUND] = params.friction_coefficient * params.gravity_m_s2
-    # A symmetric layout (mecanum4) damps its rotation but cancels the coupling Σ f_i e_i and
-    # damps every linear direction alike; roundoff-level entries count as zero here.
+    # A symmetric layout (mecanum4) cancels the coupling Σ f_i e_i and damps every linear
+    # direction alike; roundoff-level entries count as zero here.
     tol = _DAMPING_ROUNDOFF
     isotropic = abs(dm[0, 1]) <= tol and abs(dm[1, 0]) <= tol and abs(dm[0, 0] - dm[1, 1]) <= tol
     spin = max(abs(dm[0, 2]), abs(dm[1, 2]), abs(dm[2, 0]), abs(dm[2, 1]))
     if spin > tol or not isotropic:
         # Such a damping may turn the velocity or trade spin for speed, so the free-period test
-        # bounds the speed by energy instead of |v_x| + |v_y|. The damping never raises the
-        # energy ½m|v|² + ½Iω², so it never raises
+        # bounds the speed by energy: the damping never raises ½m|v|² + ½Iω², so never
         # S = √(|v|² + (I/m) ω²); the traction raises |v| by at most μ g per second and ω by at
         # most μ m g r / I (r the wheels' reach), so S by at most μ g (1 + r √(m/I)).
         s[SPIN_WEIGHT] = c.moment_kg_m2 / c.mass_kg

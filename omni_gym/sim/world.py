@@ -1,22 +1,17 @@
 """The pymunk world of a batch: one space, the arena's walls, the chassis of robots near a wall.
 
-pymunk is the rigid-body engine and contact solver (DESIGN.md, "Physics"). Every robot of a batch
-that may touch a wall in a control period has its chassis in one shared ``Space``: the same static
-walls, the chassis filtered from each other (one shape-filter group, so robots never collide), one
-``space.step`` per substep for all of them, and their state written and read in bulk through
-``pymunk.batch``. A robot that provably cannot reach a wall in a period is not in the space: the
-compiled kernel integrates it with pymunk's float operations for a free body
-(:mod:`omni_gym.sim.traction`), and it leaves the space (with its contact history) until it next
-comes near a wall.
+pymunk is the rigid-body engine and contact solver (DESIGN.md, "Physics"). Every robot that may
+touch a wall in a control period has its chassis in one shared ``Space`` (the chassis filtered
+from each other, so robots never collide), stepped once per substep for all of them, their
+state moved in bulk through ``pymunk.batch``; a robot that provably cannot reach a wall leaves
+the space (with its contact history) and the compiled kernel integrates it
+(:mod:`omni_gym.sim.traction`). A chassis touches only the static walls, of infinite mass, so
+a robot's motion does not depend on which other robots share the space (tested).
 
-Each chassis touches only the static walls, whose mass is infinite, so the contact impulses of
-one robot never reach another, and a robot's motion does not depend on which other robots share
-the space (tested).
-
-pymunk's positional correction is switched off (:data:`COLLISION_BIAS`): it keeps a per-body bias
-velocity that pickling loses, and it is not needed, since the traction acts as a force, which
-pymunk applies after moving the pose and before solving the contacts, so the wheels never push the
-chassis into a wall; an overlap only arises at impact and is at most one substep's travel.
+pymunk's positional correction is off (:data:`COLLISION_BIAS`): its per-body bias velocity is
+lost by pickling, and it is not needed, since the traction is a force, which pymunk applies
+after moving the pose and before solving the contacts; an overlap only arises at impact and is
+at most one substep's travel.
 """
 
 from __future__ import annotations
@@ -45,12 +40,14 @@ COLLISION_BIAS = 1.0
 #: The shape-filter group of every chassis: shapes of one group never collide with each other.
 _CHASSIS_GROUP = 1
 
-_STATE = (
-    pmb.BodyFields.POSITION
-    | pmb.BodyFields.ANGLE
-    | pmb.BodyFields.VELOCITY
-    | pmb.BodyFields.ANGULAR_VELOCITY
+#: The fields of a state record: position, angle, velocity and angular velocity.
+_FIELDS = (
+    pmb.BodyFields.POSITION,
+    pmb.BodyFields.ANGLE,
+    pmb.BodyFields.VELOCITY,
+    pmb.BodyFields.ANGULAR_VELOCITY,
 )
+_STATE = _FIELDS[0] | _FIELDS[1] | _FIELDS[2] | _FIELDS[3]
 _FORCES = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
 #: The re-index's read: each body's id (the integer records) and its state records.
 _INDEX = _STATE | pmb.BodyFields.BODY_ID
@@ -58,28 +55,19 @@ _INDEX = _STATE | pmb.BodyFields.BODY_ID
 
 @functools.cache
 def _state_layout() -> tuple[int, tuple[int, int, int, int]]:
-    """pymunk.batch's state record: its stride and where its four fields start.
+    """pymunk.batch's state record: its stride and where its four fields (:data:`_FIELDS`) start.
 
-    The fields are position, angle, velocity and angular velocity. Checked once: the force
-    records must be ``(F_x, F_y, τ)``, and the re-index's read (:data:`_INDEX`) must give the
-    state records alike, with the body id as the one integer of a record.
+    Checked once: the force records must be ``(F_x, F_y, τ)``, and the re-index's read
+    (:data:`_INDEX`) must give the state records alike, with the body id as its one integer.
     """
     flayout = pmb.get_body_layout(_FORCES)
     if (flayout[pmb.BodyFields.FORCE], flayout[pmb.BodyFields.TORQUE]) != ((0, 2), (2, 1)):
         raise RuntimeError("pymunk.batch's force layout is not (F_x, F_y, torque)")
     slayout, ilayout = pmb.get_body_layout(_STATE), pmb.get_body_layout(_INDEX)
-    fields = (
-        pmb.BodyFields.POSITION,
-        pmb.BodyFields.ANGLE,
-        pmb.BodyFields.VELOCITY,
-        pmb.BodyFields.ANGULAR_VELOCITY,
-    )
-    if [ilayout[f] for f in fields] != [slayout[f] for f in fields] or (
-        ilayout.float_stride,
-        ilayout.int_stride,
-    ) != (slayout.float_stride, 1):
+    alike = [ilayout[f] for f in _FIELDS] == [slayout[f] for f in _FIELDS]
+    if not alike or (ilayout.float_stride, ilayout.int_stride) != (slayout.float_stride, 1):
         raise RuntimeError("pymunk.batch's records with body ids differ from those without")
-    p, a, v, w = (slayout[f][0] for f in fields)
+    p, a, v, w = (slayout[f][0] for f in _FIELDS)
     return slayout.float_stride, (p, a, v, w)
 
 
@@ -124,10 +112,9 @@ class MemberIndex(NamedTuple):
 class ArenaWorld:
     """The shared pymunk space of ``N`` robots in one walled square arena.
 
-    The arrays of the batch physics hold the authoritative state; a robot's chassis joins the
-    space when it may reach a wall, takes part in every :meth:`run_period` while it is a member (the
-    space's state and the arrays' then stay equal, bit for bit), and leaves it when it is free
-    again (both :meth:`follow`) or is reset (:meth:`release`).
+    The batch physics' arrays hold the authoritative state; a robot's chassis joins the space
+    when it may reach a wall and leaves it when it is free again (both :meth:`follow`) or is
+    reset (:meth:`release`); while a member, its state in the space equals the arrays' bit for bit.
 
     Args:
         params: The arena size and the chassis shape (a circle, or a box: a pymunk ``Poly``).
@@ -187,10 +174,8 @@ class ArenaWorld:
             self._robot_of_id[body.id] = r
             x, y, a = pos[r].tolist()
             vx, vy, w = vel[r].tolist()
-            body.position = (x, y)
-            body.angle = a
-            body.velocity = (vx, vy)
-            body.angular_velocity = w
+            body.position, body.angle = (x, y), a
+            body.velocity, body.angular_velocity = (vx, vy), w
             self.space.add(body, *body.shapes)
             self._member[r] = True
         self._reindex()
@@ -212,9 +197,8 @@ class ArenaWorld:
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history).
 
-        Robots that are not members (or repeated) are skipped. The index of the space's bodies
-        is made anew when it is next needed (a reset and the next step's :meth:`follow` then
-        re-index once, not twice).
+        Robots that are not members (or repeated) are skipped. The space is re-indexed when it
+        is next needed (so a reset and the next step's :meth:`follow` re-index once).
         """
         if self._count and self._remove(robots.tolist()):  # (no members: nothing to take out)
             self._stale = True
@@ -248,9 +232,7 @@ class ArenaWorld:
         ``substep(*args, read, drive)`` first only drives (``read=False``): it writes
         :attr:`MemberIndex.forces` (``args`` hold the current :meth:`index`). Each step applies
         them, steps the space and reads :attr:`MemberIndex.states`; the next call reads them back
-        and drives the next step, the last only reads (``drive=False``). The loop is written
-        out here, with pymunk's functions looked up once: a call or an attribute per substep
-        costs.
+        and drives the next step, the last only reads (``drive=False``).
 
         Returns:
             ``False`` as soon as a call of ``substep`` returns it (a non-finite force), else
@@ -301,9 +283,8 @@ class ArenaWorld:
         self._stale = False
         robot_of_id = self._robot_of_id  # the members' bodies only
         self._count = len(robot_of_id)
-        # Not arrays of ours: get_space_bodies may reallocate the arrays it appends to. They
-        # grow only while they are too short, so after this read of the ids and the state
-        # records (in one pass), the float array holds every later read of the same bodies'
+        # pymunk's own arrays, which get_space_bodies may reallocate: they grow only while too
+        # short, so after this read the float array holds every later read of the same bodies'
         # records in place, and one view of it serves them.
         out = self._state_out
         out.clear()
@@ -312,7 +293,7 @@ class ArenaWorld:
         order = memoryview(out.int_buf()).cast("P").tolist()
         slots = [slot for slot, i in enumerate(order) if i in robot_of_id]
         robots = [robot_of_id[order[slot]] for slot in slots]
-        # One record per body; the buffer only grows (pymunk reads as many as there are bodies).
+        # One record per body; the buffer only grows.
         bodies = len(order)
         if bodies > len(self._force_buffer):
             self._force_buffer = np.zeros((2 * bodies, 3))
