@@ -1,39 +1,26 @@
 """The wheels' available acceleration ``a_i`` from the motors, the inertias and the traction.
 
 In one control period ``T`` wheel ``i`` reaches the speeds
-``[max(−q̇_max, q̇_i − a_i T), min(q̇_max, q̇_i + a_i T)]`` (issue 11). This module derives
-``a_i`` from :class:`~omni_gym.sim.params.PhysicsParams` and the wheel geometry, for wheels that
-roll (the traction substep of :mod:`omni_gym.sim.traction`, in continuous time).
+``[max(−q̇_max, q̇_i − a_i T), min(q̇_max, q̇_i + a_i T)]`` (issue 11), for wheels that roll (the
+traction substep of :mod:`omni_gym.sim.traction`, in continuous time).
 
-**Dynamics.** Let ``ξ = (ᴮv, ω)`` be the body twist, ``G`` the ``n×3`` matrix with rows
-``g_i = (a_i, p_i × a_i)`` (the wheel's constrained direction and its moment arm,
-``OmniRobot.constrained_directions`` and ``moment_arms``), ``P = diag(ρ_i')`` the rim factors
-(``OmniRobot.rim_factors``), ``M = diag(m, m, I)`` the chassis and ``F`` the wheel-ground forces
-along ``a_i``. Each wheel obeys ``J_w q̈_i = τ_i − ρ_i' F_i`` and the chassis ``M ξ̇ = Gᵀ F``.
-Rolling (no slip) is ``P q̇ = G ξ``. With ``K = G M⁻¹ Gᵀ`` the forces that give a rolling
-acceleration are ``F = C P q̈``, ``C = K⁺`` (the chassis inertia seen at the contacts; for
-three wheels ``C = G⁻ᵀ M G⁻¹``, for more the least-squares force split of a consistent motion),
-so the motor torques are
+**Dynamics.** With ``ξ = (ᴮv, ω)``, ``G`` (n×3, rows ``g_i = (a_i, p_i × a_i)``), the rim
+factors ``P = diag(ρ_i')``, ``M = diag(m, m, I)`` and the wheel-ground forces ``F`` along
+``a_i``: ``J_w q̈_i = τ_i − ρ_i' F_i``, ``M ξ̇ = Gᵀ F`` and rolling is ``P q̇ = G ξ``. With
+``K = G M⁻¹ Gᵀ`` the forces of a rolling acceleration are ``F = C P q̈``, ``C = K⁺`` (for more
+than three wheels the least-squares force split), so the motor torques are
 
     τ = A q̈,   A = J_w I + P C P   (the wheel inertia plus the reflected chassis inertia).
 
-**The box inside the reachable set.** The motors reach ``|τ_i| ≤ τ_max`` and the floor carries
-``|F_i| ≤ μ N_i``, ``N_i = m g / n`` (the kernel's Coulomb bound). The largest uniform box
-``|q̈_i| ≤ a`` whose every point (every sign and size of the wheels' changes at once) stays
-within both is
+**The box inside the reachable set.** With ``|τ_i| ≤ τ_max`` and ``|F_i| ≤ μ N_i``,
+``N_i = m g / n`` (the kernel's Coulomb bound), the largest uniform box ``|q̈_i| ≤ a`` every
+point of which stays within both is
 
     a = min( τ_max / max_i Σ_j |A_ij| ,  min_i μ N_i / Σ_j |C_ij| ρ_j' ),
 
-the torque limit against the inertia and the traction limit ``μ N_i / ρ_i'`` against the
-reflected chassis inertia (per unit of rim factor), each in its worst wheel and direction: any
-change in the box ``T·[−a, a]ⁿ`` can be driven with admissible torques and without slip, so
-the box is honest for every command a strategy may choose. It is a lower bound: a change in a
-favourable direction (e.g. pure rotation, whose wheels help each other) can be faster.
-:func:`wheel_accel_limit` returns ``a`` per wheel.
-
-What it leaves out: the speed loop's lag (the motors reach ``τ_max`` only when the speed error
-asks for it, ``k_p`` per rad/s, :attr:`~omni_gym.sim.params.PhysicsParams.speed_loop_kp`), the
-roller damping, and the walls. Pure numpy.
+so every change in ``T·[−a, a]ⁿ`` can be driven with admissible torques and without slip. It
+is a lower bound (a favourable direction, e.g. pure rotation, can be faster), and it leaves out
+the speed loop's lag, the roller damping and the walls. Pure numpy.
 """
 
 from __future__ import annotations

@@ -48,9 +48,8 @@ ASSUMED_ROTOR_INERTIA_KG_M2 = 6.5e-6
 #: Assumed mass of one 5 cm plastic omni wheel with its rollers (kg).
 ASSUMED_WHEEL_MASS_KG = 0.25
 
-#: Longest substep accepted (s). A substep's travel is how far the chassis can overlap a wall
-#: at impact (pymunk resolves contacts after moving the pose): 10 ms at 1 m/s is 1 cm, 4 % of
-#: the chassis radius. The default is 5 ms.
+#: Longest substep accepted (s): a substep's travel is how far the chassis can overlap a wall at
+#: impact (pymunk resolves contacts after moving the pose); 10 ms at 1 m/s is 1 cm.
 MAX_SUBSTEP_S = 0.01
 
 
@@ -65,11 +64,9 @@ def motor_torque_limit_from_rating(
 ) -> float:
     """Continuous torque limit at the wheel (N·m) from a DC motor's rating.
 
-    ``ω_nominal = k_n · V · f`` (motor side, converted from rpm to rad/s), the nominal motor
-    torque is ``P / ω_nominal`` and the gear multiplies it by ``gear_ratio · efficiency``. With the
-    paper's 90 W, 24 V, 1:5.6 motors and the module's assumed ``k_n = 290`` rpm/V, ``f = 0.9``
-    and 90 % gear efficiency this gives about 0.69 N·m per wheel (13.8 N of traction at
-    ρ = 5 cm).
+    ``τ = P / ω_nominal · gear_ratio · efficiency`` with ``ω_nominal = k_n · V · f`` (motor side,
+    in rad/s). The paper's 90 W, 24 V, 1:5.6 motors with the assumed ``k_n = 290`` rpm/V,
+    ``f = 0.9`` and 90 % gear efficiency give about 0.69 N·m per wheel (13.8 N at ρ = 5 cm).
 
     Args:
         power_w: Rated motor power (W), paper: 90 W.
@@ -112,9 +109,8 @@ def wheel_inertia_from_parts(
 ) -> float:
     """Inertia of one wheel about its axle including the reflected motor rotor (kg·m²).
 
-    ``J_w = ½ m_w ρ² + J_rotor · gear²`` (the wheel as a uniform disk). Defaults: an assumed 0.25 kg
-    wheel of the paper's 5 cm radius and an assumed 6.5e-6 kg·m² rotor behind the paper's 1:5.6
-    gear, which gives ``3.1e-4 + 2.0e-4 ≈ 5.2e-4`` kg·m².
+    ``J_w = ½ m_w ρ² + J_rotor · gear²`` (the wheel as a uniform disk); the defaults (module
+    constants) give ``3.1e-4 + 2.0e-4 ≈ 5.2e-4`` kg·m².
 
     Args:
         wheel_mass_kg: Mass of the wheel with rollers (kg).
@@ -145,17 +141,7 @@ PAPER_MOTOR_TORQUE_LIMIT_NM = motor_torque_limit_from_rating(
 DEFAULT_WHEEL_INERTIA_KG_M2 = wheel_inertia_from_parts()
 
 
-_POSITIVE_FIELDS = (
-    "mass_kg",
-    "chassis_radius_m",
-    "wheel_inertia_kg_m2",
-    "motor_torque_limit_nm",
-    "speed_loop_kp",
-    "friction_coefficient",
-    "gravity_m_s2",
-    "arena_half_size_m",
-    "control_period_s",
-)
+#: The fields that may be zero; every other number must be positive.
 _NON_NEGATIVE_FIELDS = ("speed_loop_ki", "roller_damping_n_s_m")
 
 
@@ -171,12 +157,10 @@ class PhysicsParams:
         chassis_box_m: Half-length and half-width ``(a, c)`` of a rectangular chassis (m,
             along the body x and y axes), a pymunk ``Poly``, moment ``I = m (a² + c²)/3``;
             ``None`` (the default) for the circle.
-        wheel_inertia_kg_m2: Wheel plus reflected rotor inertia ``J_w`` (kg·m²); default from
-            :func:`wheel_inertia_from_parts` (assumed 0.25 kg wheel, 6.5e-6 kg·m² rotor, paper's
-            gear 1:5.6), about 5.2e-4.
-        motor_torque_limit_nm: Torque limit ``τ_max`` at the wheel (N·m); default from
-            :func:`motor_torque_limit_from_rating` with the paper's 90 W / 24 V / 1:5.6 and the
-            stated assumptions, about 0.69.
+        wheel_inertia_kg_m2: Wheel plus reflected rotor inertia ``J_w`` (kg·m²); default
+            :func:`wheel_inertia_from_parts`, about 5.2e-4.
+        motor_torque_limit_nm: Torque limit ``τ_max`` at the wheel (N·m); default
+            :func:`motor_torque_limit_from_rating` of the paper's motors, about 0.69.
         speed_loop_kp: Proportional gain ``k_p`` of the wheel-speed loop (N·m per rad/s), our
             choice for the paper's TMC200 PID board (its gains are not published): with the
             chassis reflected to one wheel (0.006-0.014 kg·m²) the loop's time constant is
@@ -220,10 +204,9 @@ class PhysicsParams:
             if not is_real_number(value) or not math.isfinite(value):
                 raise ValueError(f"{f.name} must be a finite number, got {value!r}")
             value = float(value)
-            if f.name in _POSITIVE_FIELDS and value <= 0.0:
-                raise ValueError(f"{f.name} must be positive, got {value!r}")
-            if f.name in _NON_NEGATIVE_FIELDS and value < 0.0:
-                raise ValueError(f"{f.name} must be non-negative, got {value!r}")
+            sign = "non-negative" if f.name in _NON_NEGATIVE_FIELDS else "positive"
+            if value < 0.0 or (value == 0.0 and sign == "positive"):
+                raise ValueError(f"{f.name} must be {sign}, got {value!r}")
             object.__setattr__(self, f.name, value)
         substeps = self.substeps
         if not is_integer(substeps):

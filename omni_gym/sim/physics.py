@@ -1,11 +1,7 @@
 """One omni robot in a walled arena: a batch of one of :mod:`omni_gym.sim.batch`.
 
-Top-down pymunk ``Space`` with zero gravity (``DESIGN.md``, "Physics"); SI units; frames and
-signs as in :mod:`omni_gym.model.robot`: wheel ``i`` at angle ``α_i`` and distance ``b``, radius
-``ρ``, drive direction ``d_i = (sin α_i, −cos α_i)``, so that a rolling wheel satisfies
-``ρ·q̇_i = d_i·ᴮv − b·ω``. The motor, traction and damping equations are in
-:mod:`omni_gym.sim.traction`; the walls and contacts in :mod:`omni_gym.sim.world`.
-
+SI units; frames and signs as in :mod:`omni_gym.model.robot`; the motor, traction and damping
+equations in :mod:`omni_gym.sim.traction`, the walls and contacts in :mod:`omni_gym.sim.world`.
 State: chassis pose ``(x, y, φ)`` and world velocity ``(v_x, v_y, ω)``; wheel speeds ``q̇_i``
 (what the encoders measure); the PI integral torques ``y_i = k_i ∫ e_i dt`` of the speed loops.
 """
@@ -120,20 +116,11 @@ class OmniPhysics:
         out._batch = batch
         return out
 
-    @property
-    def robot(self) -> OmniRobot:
-        """The robot's kinematics."""
-        return self._batch.robot
-
-    @property
-    def params(self) -> PhysicsParams:
-        """The physical parameters."""
-        return self._batch.params
-
-    @property
-    def constants(self) -> TractionConstants:
-        """The precomputed constants of the substep equations."""
-        return self._batch.constants
+    robot = Delegated[OmniRobot]("_batch", "The robot's kinematics.")
+    params = Delegated[PhysicsParams]("_batch", "The physical parameters.")
+    constants = Delegated[TractionConstants](
+        "_batch", "The precomputed constants of the substep equations."
+    )
 
     @property
     def batch(self) -> BatchOmniPhysics:
