@@ -1,31 +1,21 @@
 """numba, where installed: the switch and the decorator the compiled kernels share.
 
-The compiled kernels (:mod:`omni_gym.sim.traction` and the others) perform the same IEEE
-operations in the same order as the interpreted code they replace: numba compiles without
-fast-math, so LLVM may neither reorder nor fuse them (no FMA contraction), and ``math`` functions
-call the same C library as CPython's. They are tested bit for bit against that code.
-
-numba is optional: without it, or with the environment variable ``OMNI_GYM_JIT=0`` set before
+The compiled kernels perform the same IEEE operations in the same order as the interpreted code:
+numba compiles without fast-math, so LLVM may neither reorder nor fuse them, and ``math``
+functions call the same C library as CPython's (tested bit for bit; the rules are in
+``docs/architecture.md``). numba is optional: without it, or with ``OMNI_GYM_JIT=0`` set before
 ``omni_gym`` is imported, everything runs interpreted (same numbers, slower). Compiled code is
-cached next to the source (numba's ``cache=True``), so only the first process compiles (a few
-seconds). numba checks a cached function against its own source file only, so a kernel that
-inlines or calls a helper of another file would keep stale machine code after an edit of that
-file; the caches of the whole package are therefore dropped whenever any of its sources changed
+cached next to the source; numba checks a cached function against its own file only, so the
+caches of the whole package are dropped whenever any of its sources changed
 (:func:`drop_stale_caches`).
 
-The one fused operation is explicit: :func:`fma` (``a·b + c`` rounded once), LLVM's
-``llvm.fma.f64`` when compiled, exact rational arithmetic when interpreted. With it
-:func:`blas_dot2` and :func:`blas_dot3` round a short dot product as numpy's ``np.matmul``
-does through OpenBLAS (which fuses multiply-adds), so a kernel can take over such a product
-without changing its bits (a test compares them with ``np.matmul`` on millions of inputs).
+The one fused operation is explicit: :func:`fma`, with which :func:`blas_dot2` and
+:func:`blas_dot3` round a short dot product as ``np.matmul`` does through OpenBLAS.
 
-A call of a compiled kernel from Python first types every argument and looks the signature up
-(numba's dispatcher), then unboxes the arguments and runs the machine code. For a kernel of
-twenty arrays called ten times a control period with arguments of the same types every time
-(:meth:`omni_gym.sim.batch.BatchOmniPhysics.step`'s walled substeps), the typing is about two
-thirds of the call. :func:`entry_point` resolves it once. The caller must pass arguments of
-exactly those types to the entry point ever after (the same dtypes, dimensions, layouts and
-flags): it does not check them.
+A call of a compiled kernel from Python first types every argument (numba's dispatcher), about
+two thirds of a walled substep's call (:meth:`omni_gym.sim.batch.BatchOmniPhysics.step`);
+:func:`entry_point` resolves it once. The caller must pass arguments of exactly those types to
+the entry point ever after (dtypes, dimensions, layouts and flags): it does not check them.
 """
 
 from __future__ import annotations
@@ -134,12 +124,8 @@ def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., An
 jit = _compiler()
 #: :data:`jit` for helpers that compiled callers inline (numba's ``inline="always"``): a call
 #: between compiled functions passes every array as a reference-counted struct, which costs
-#: more than a short helper's arithmetic. An inlined call still binds its array arguments anew
-#: (an atomic reference-count increment and decrement each), so a helper that a hot loop calls
-#: holds that loop itself (:func:`omni_gym.sim.traction.traction_substeps`). Helpers may live
-#: in other files than their callers: :func:`drop_stale_caches` keeps the callers' caches fresh.
-#: Python calls one as it calls any kernel (numba compiles and caches it on its own for them),
-#: so a helper needs no compiled wrapper of the same signature.
+#: more than a short helper's arithmetic (``docs/architecture.md``, "Hot loops inside the
+#: helper"). Python calls one as it calls any kernel.
 jit_inline = _compiler(inline="always")
 
 

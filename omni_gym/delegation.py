@@ -1,10 +1,8 @@
 """Read-only attributes that an object reads from its own state or from another it holds.
 
-The batch physics hands out copies of its state arrays and the env core views of its sensed
-rows (:class:`ReadOut`); the envs read their configuration and models from their core, and the
-single robot reads its state from its batch of one (:class:`Delegated`). Each such attribute is
-one line, and assigning it raises ``AttributeError``: both are data descriptors, so an instance
-attribute of the same name cannot hide the value either.
+:class:`ReadOut` and :class:`Delegated` are one line each (``docs/architecture.md`` says who uses
+them); as data descriptors, assigning one raises ``AttributeError`` and an instance attribute of
+the same name cannot hide the value.
 """
 
 from __future__ import annotations

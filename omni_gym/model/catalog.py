@@ -75,12 +75,8 @@ MECANUM4_HALF_TRACK_M = 0.15
 
 
 def _paper3() -> RobotDesign:
-    return RobotDesign(
-        "paper3",
-        OmniRobot.paper(),
-        {},
-        "the paper's Volksbot: 3 omni wheels, 120° apart",
-    )
+    description = "the paper's Volksbot: 3 omni wheels, 120° apart"
+    return RobotDesign("paper3", OmniRobot.paper(), {}, description)
 
 
 def _omni4() -> RobotDesign:
@@ -146,12 +142,9 @@ def _layout(spec: Mapping[str, Any]) -> RobotDesign:
     wheels = tuple(_wheel(i, w) for i, w in enumerate(raw))
     limit = spec.get("wheel_speed_limit_rad_s", PAPER_WHEEL_SPEED_LIMIT_RAD_S)
     robot = OmniRobot(wheels, limit)
-    physics: dict[str, Any] = {}
-    if "chassis_radius_m" in spec and "chassis_box_m" in spec:
+    physics = {key: spec[key] for key in ("chassis_radius_m", "chassis_box_m") if key in spec}
+    if len(physics) == 2:
         raise ValueError("a robot has either chassis_radius_m (a circle) or chassis_box_m (a box)")
-    for key in ("chassis_radius_m", "chassis_box_m"):
-        if key in spec:
-            physics[key] = spec[key]
     name = spec.get("name", "custom")
     if not isinstance(name, str):
         raise ValueError(f"robot name must be a string, got {name!r}")

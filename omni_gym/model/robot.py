@@ -34,15 +34,13 @@ PAPER_WHEEL_DISTANCE_M = 0.2
 #: Wheel placement of the paper, Section III: three wheels 120° apart, the first at 0°.
 PAPER_WHEEL_ANGLES_RAD = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
 #: Largest condition number ``σ_max / σ_min`` of a layout's ``IK`` accepted (the catalog's robots
-#: have 2.6 to 3.6). It is scale-free: a layout with three drive directions parallel to within
-#: ``ε`` rad has about ``1/ε``. :func:`right_pinv` inverts ``J Jᵀ``, whose condition number is
-#: the square, so beyond about 5e7 that inverse is singular in float64; at 1e6 it still keeps
-#: about four significant digits.
+#: have 2.6 to 3.6; three drive directions parallel to within ``ε`` rad give about ``1/ε``).
+#: :func:`right_pinv` inverts ``J Jᵀ``, whose condition number is the square: singular in float64
+#: beyond about 5e7, about four significant digits left at 1e6.
 MAX_LAYOUT_CONDITION = 1e6
-#: Range of the singular values of ``IK`` accepted (wheel speed per unit of body twist): far
-#: beyond any robot (the catalog's lie in 6.9 to 40), and narrow enough that the squares of
-#: those of ``J = IK⁺``, which :func:`right_pinv` forms, stay normal float64 numbers (a layout
-#: whose radii are all 1e-300 m is well conditioned, but its ``J Jᵀ`` underflows to zero).
+#: Range of the singular values of ``IK`` accepted (the catalog's lie in 6.9 to 40): narrow
+#: enough that the squares of those of ``J = IK⁺``, which :func:`right_pinv` forms, stay normal
+#: float64 numbers (radii of 1e-300 m are well conditioned, but ``J Jᵀ`` underflows to zero).
 LAYOUT_SINGULAR_VALUE_RANGE = (1e-100, 1e100)
 
 
@@ -76,17 +74,7 @@ def right_pinv(matrix: ArrayLike) -> FloatArray:
 
 
 def _check_conditioning(ik: FloatArray) -> None:
-    """Refuse a wheel layout whose kinematics ``IK`` (n×3, full rank) is nearly singular.
-
-    The test is on the singular values ``σ`` of ``IK``: their ratio (scale-free) against
-    :data:`MAX_LAYOUT_CONDITION`, and their magnitude against
-    :data:`LAYOUT_SINGULAR_VALUE_RANGE`, so that the Jacobians and their pseudo-inverses that
-    :class:`OmniRobot` derives from ``IK`` are computable.
-
-    Raises:
-        ValueError: ``the wheel layout is (nearly) singular ...`` with the singular values and
-            the condition number.
-    """
+    """Refuse a nearly singular ``IK`` (the two limits above on its singular values)."""
     sv = np.linalg.svd(ik, compute_uv=False)
     condition = float(sv[0] / sv[-1])
     lo, hi = LAYOUT_SINGULAR_VALUE_RANGE
@@ -104,11 +92,7 @@ def _check_conditioning(ik: FloatArray) -> None:
 
 
 class PerWheel:
-    """One :class:`Wheel` attribute of every wheel of an :class:`OmniRobot`, as a new array.
-
-    A class attribute ``name = PerWheel("attr")`` reads ``np.array([w.attr for w in wheels])``
-    (float64, shape ``(n,)`` or ``(n, 2)``) at each access, so callers may write to it.
-    """
+    """One :class:`Wheel` attribute of every wheel, as a new float64 array at each access."""
 
     def __init__(self, attr: str) -> None:
         self.attr = attr
@@ -189,8 +173,7 @@ class OmniRobot:
                 f"kinematics: singular values {np.linalg.svd(ik, compute_uv=False).tolist()})"
             )
         _check_conditioning(ik)
-        j = np.asarray(np.linalg.pinv(ik), dtype=np.float64)
-        j = _readonly(j)
+        j = _readonly(np.asarray(np.linalg.pinv(ik), dtype=np.float64))
         object.__setattr__(self, "IK", _readonly(ik))
         object.__setattr__(self, "J", j)
         object.__setattr__(self, "J_lv", j[:2])

@@ -115,19 +115,17 @@ class Wheel:
 
         Raises:
             ValueError: As the constructor, and on a roller angle that is not a finite real
-                number (the string ``"45"`` or ``True`` is refused, not converted), naming
-                ``roller_angle_deg``.
+                number (``"45"`` or ``True`` is refused), naming ``roller_angle_deg``.
         """
         deg = _scalar(roller_angle_deg, "roller_angle_deg")
         return cls(position_m, drive_direction, radius_m, math.radians(deg))
 
     def _roller_trig(self) -> tuple[float, float]:
-        """``(cos γ, |sin γ|)`` with roundoff-level values set to zero, and the sign of sin γ."""
+        """``(sign(sin γ) cos γ, |sin γ|)``, roundoff-level values made exact (0 and 1)."""
         c, s = math.cos(self.roller_angle_rad), math.sin(self.roller_angle_rad)
+        sign = 1.0 if s > 0.0 else -1.0
         c = 0.0 if abs(c) < _TRIG_ZERO else c
-        s = 1.0 if abs(abs(s) - 1.0) < _TRIG_ZERO else abs(s)
-        sign = 1.0 if math.sin(self.roller_angle_rad) > 0.0 else -1.0
-        return sign * c, s
+        return sign * c, 1.0 if abs(abs(s) - 1.0) < _TRIG_ZERO else abs(s)
 
     @property
     def constrained_direction(self) -> tuple[float, float]:
