@@ -49,14 +49,11 @@ os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
 numba: Any
 try:  # pragma: no cover - exercised by whichever environment the tests run in
     import numba
-
-    _HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
     numba = None
-    _HAVE_NUMBA = False
 
 #: Whether compiled kernels are used (numba importable and ``OMNI_GYM_JIT`` not ``"0"``).
-JIT_ENABLED: bool = _HAVE_NUMBA and os.environ.get("OMNI_GYM_JIT", "1") != "0"
+JIT_ENABLED: bool = numba is not None and os.environ.get("OMNI_GYM_JIT", "1") != "0"
 
 
 def drop_stale_caches(package: Path) -> bool:

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_gym.compiler import entry_point
-from omni_gym.delegation import ReadOut
+from omni_gym.delegation import Delegated, ReadOut
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.constants import (
     DT,
@@ -186,10 +186,7 @@ class BatchOmniPhysics:
         """The precomputed constants of the substep equations."""
         return self._constants
 
-    @property
-    def n_wheels(self) -> int:
-        """Wheels per robot ``n``."""
-        return self.robot.n_wheels
+    n_wheels = Delegated[int]("robot", "Wheels per robot ``n``.")
 
     def reset(
         self,

@@ -223,7 +223,7 @@ class PhysicsParams:
             )
         if self.chassis_box_m is not None:
             box = self.chassis_box_m
-            if isinstance(box, str) or not isinstance(box, tuple | list) or len(box) != 2:
+            if not isinstance(box, tuple | list) or len(box) != 2:
                 raise ValueError(
                     f"chassis_box_m must be a (half_length, half_width) pair, got {box!r}"
                 )
