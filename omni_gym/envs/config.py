@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.control.controller import PRIORITIES, Gains, Priority, check_gain
-from omni_gym.control.saturation import STRATEGIES, Strategy
+from omni_gym.control.controller import Gains, Priority, check_gain, task_order
+from omni_gym.control.saturation import Strategy
+from omni_gym.control.tasks import check_strategy
 from omni_gym.control.trajectories import TRAJECTORIES, Trajectory, make_trajectory
 from omni_gym.model.catalog import RobotDesign, robot_design
 from omni_gym.model.robot import OmniRobot
@@ -178,14 +179,8 @@ class EnvConfig:
         object.__setattr__(self, "trajectory_kwargs", dict(self.trajectory_kwargs))
         if self.trajectory != "random_curve" or "seed" in self.trajectory_kwargs:
             make_trajectory(self.trajectory, **self.trajectory_kwargs)  # validates the kwargs
-        if self.priority not in PRIORITIES:
-            raise ValueError(
-                f"unknown priority {self.priority!r}; valid priorities: {', '.join(PRIORITIES)}"
-            )
-        if self.strategy not in STRATEGIES:
-            raise ValueError(
-                f"unknown strategy {self.strategy!r}; valid strategies: {', '.join(STRATEGIES)}"
-            )
+        task_order(self.priority)  # validates the priority
+        check_strategy(self.strategy)
         for name in (
             "k_r",
             "k_phi",

@@ -8,18 +8,27 @@ import gymnasium as gym
 #: ``gym.make("omni_gym:ID")``.
 ENV_IDS = ("OmniTrack-v0", "OmniTrackSafe-v0", "OmniTrackResidual-v0")
 
+_ENTRY_POINTS = {
+    "OmniTrack-v0": "omni_gym.envs.omni_track:OmniTrackEnv",
+    "OmniTrackSafe-v0": "omni_gym.envs.omni_track:OmniTrackSafeEnv",
+    "OmniTrackResidual-v0": "omni_gym.envs.omni_track:OmniTrackResidualEnv",
+}
+
+#: The batched implementations, for
+#: ``gym.make_vec(ID, num_envs=N, vectorization_mode="vector_entry_point")``.
+_VECTOR_ENTRY_POINTS = {
+    "OmniTrack-v0": "omni_gym.envs.vector:OmniTrackVectorEnv",
+    "OmniTrackSafe-v0": "omni_gym.envs.vector:OmniTrackSafeVectorEnv",
+    "OmniTrackResidual-v0": "omni_gym.envs.vector:OmniTrackResidualVectorEnv",
+}
+
 
 def register_envs() -> None:
-    """Register the ids with Gymnasium (idempotent), each with its batched implementation.
-
-    ``OmniTrack<Kind>-v0`` is ``omni_track:OmniTrack<Kind>Env``, and for ``gym.make_vec(ID,
-    num_envs=N, vectorization_mode="vector_entry_point")`` ``vector:OmniTrack<Kind>VectorEnv``.
-    """
-    for env_id in ENV_IDS:
+    """Register the ids with Gymnasium (idempotent)."""
+    for env_id, entry_point in _ENTRY_POINTS.items():
         if env_id not in gym.registry:
-            name = env_id.removesuffix("-v0")
             gym.register(
                 id=env_id,
-                entry_point=f"omni_gym.envs.omni_track:{name}Env",
-                vector_entry_point=f"omni_gym.envs.vector:{name}VectorEnv",
+                entry_point=entry_point,
+                vector_entry_point=_VECTOR_ENTRY_POINTS[env_id],
             )
