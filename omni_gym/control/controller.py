@@ -142,6 +142,8 @@ class ControlOutput:
         result: The saturation result (``scales`` per task, ``capacities`` for ``paper``).
         e_r: Position error ``r_d − r_c`` in the world frame (m), eq. (16).
         e_phi: Heading error ``φ_d − φ`` wrapped to ``[−π, π)`` (rad), eq. (17).
+        bounds: The box ``(lo, hi)`` the command was certified in, (n,) each (``±q̇_max``
+            without per-wheel bounds).
     """
 
     wheel_speeds: FloatArray
@@ -304,7 +306,7 @@ class TrackingController:
         limit = self.robot.wheel_speed_limit_rad_s
         n = self.robot.n_wheels
         if bounds is None and current is None:  # the paper's limits: nothing to validate
-            box = np.empty((3, n))
+            box = np.zeros((3, n))  # r = 0: the box ±q̇_max around rest
             box[1], box[2] = -limit, limit
         else:
             box = checked_box(bounds, current, np.array([limit]), n)[0]  # validated first
