@@ -41,7 +41,6 @@ from omni_gym.control.tracking_math import (
     controller_terms,
 )
 from omni_gym.control.trajectories import ReferenceSample
-from omni_gym.delegation import Delegated
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
 
@@ -155,10 +154,15 @@ class ControlOutput:
     e_phi: float
     bounds: tuple[FloatArray, FloatArray] | None = None
 
-    scales = Delegated[FloatArray]("result", "Scale applied to each task (1 = fully executed).")
-    capacities = Delegated[FloatArray | None](
-        "result", "Task capacities of eq. (6) (``paper`` strategy only)."
-    )
+    @property
+    def scales(self) -> FloatArray:
+        """Scale applied to each task (1 = fully executed)."""
+        return self.result.scales
+
+    @property
+    def capacities(self) -> FloatArray | None:
+        """Task capacities of eq. (6) (``paper`` strategy only)."""
+        return self.result.capacities
 
 
 class TrackingController:

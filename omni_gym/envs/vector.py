@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from omni_gym.compiler import jit
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
+from omni_gym.delegation import Delegated
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.core import TrackingCore
 from omni_gym.envs.episode_start import reset_options
@@ -162,10 +163,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         self._all_were_reset = False  # whether every sub-env has been reset once
 
     # -------------------------------------------------------------------- properties
-    @property
-    def physics(self) -> BatchOmniPhysics:
-        """The batched physics of every sub-env's robot."""
-        return self.core.physics
+    physics = Delegated[BatchOmniPhysics]("core", "The batched physics of every sub-env's robot.")
 
     @property
     def safety_layer(self) -> SafetyLayer | None:
