@@ -21,7 +21,6 @@ from numpy.typing import NDArray
 from omni_gym.control.controller import Gains, Priority, TrackingController, task_order
 from omni_gym.control.references import reference_rows
 from omni_gym.control.saturation import Strategy
-from omni_gym.control.tasks import check_strategy
 from omni_gym.control.tracking_math import controller_operands, controller_terms
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
@@ -67,7 +66,6 @@ class ClassicalPolicy:
             raise TypeError(f"ClassicalPolicy needs an OmniTrack env, got {type(base).__name__}")
         cfg = base.config
         self.strategy: Strategy = strategy if strategy is not None else cfg.strategy
-        check_strategy(self.strategy)
         self.priority: Priority = priority if priority is not None else cfg.priority
         self.task_names = task_order(self.priority)
         self.gains = gains if gains is not None else cfg.gains()

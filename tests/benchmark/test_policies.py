@@ -62,6 +62,14 @@ def test_policy_rejects_bad_observations() -> None:
         ClassicalPolicy(gym.make("Pendulum-v1"))
 
 
+def test_policy_refuses_an_unknown_strategy_or_priority_by_name() -> None:
+    env = gym.make("OmniTrack-v0")
+    with pytest.raises(ValueError, match="unknown strategy 'fancy'; valid strategies: clip"):
+        ClassicalPolicy(env, strategy="fancy")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="unknown priority 'speed'; valid priorities: position"):
+        ClassicalPolicy(env, priority="speed")  # type: ignore[arg-type]
+
+
 @pytest.mark.parametrize(("strategy", "priority"), [("paper", "heading"), ("sns", "position")])
 def test_policy_from_the_observation_is_the_controller_at_the_true_state(
     strategy: str, priority: str

@@ -212,6 +212,19 @@ def test_scenario_table_lists_every_scenario() -> None:
     assert all(line.count("|") == n_cols for line in lines)
 
 
+def test_scenario_table_gives_each_scenarios_evaluation_seeds() -> None:
+    rows = scenario_table().splitlines()[2:]
+    assert "| 1000-1004 |" in rows[list(SCENARIOS).index("paper_circle")]
+    for s, row in zip(SCENARIOS.values(), rows, strict=True):
+        text = row.split("|")[3].strip()
+        if "-" in text:
+            first, last = map(int, text.split("-"))
+            seeds = tuple(range(first, last + 1))
+        else:
+            seeds = tuple(int(x) for x in text.split(", "))
+        assert seeds == s.eval_seeds, s.key
+
+
 def test_scenarios_and_metrics_modules_import_neither_gymnasium_nor_pymunk_at_top_level() -> None:
     root = Path(omni_gym.__file__).parent / "benchmark"
     for mod in ("metrics.py", "scenarios.py", "evaluation.py"):

@@ -399,6 +399,7 @@ def test_large_offsets_redraw_starts_that_would_hit_a_wall() -> None:
         ("rng", {}, r"snapshot entry 'rng' is not a state of a PCG64 generator .*\{\}"),
         ("rng", {"bit_generator": "PCG64"}, "snapshot entry 'rng' is not a state of a PCG64"),
         ("started", 1, "snapshot entry 'started' must be a bool, got 1"),
+        ("done", "no", "snapshot entry 'done' must be a bool, got 'no'"),
         ("last_info", None, "snapshot entry 'last_info' must be a dict, got None"),
         ("physics", b"junk", "episode state entry 'physics' is not a pickled physics"),
         ("physics", pickle.dumps(3), "entry 'physics' must be a pickled BatchOmniPhysics"),

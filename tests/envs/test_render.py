@@ -19,7 +19,7 @@ from gymnasium.error import DependencyNotInstalled
 from omni_gym.envs import drawing, painting
 from omni_gym.envs.drawing import speed_colour
 from omni_gym.envs.render import Renderer
-from omni_gym.envs.scene import REQUIRED_SCENE_KEYS
+from omni_gym.envs.scene import REQUIRED_SCENE_KEYS, History, SceneFrame
 
 REPO = Path(__file__).resolve().parents[2]
 LIMIT = 8.7
@@ -390,6 +390,15 @@ def test_history_is_capped_at_history_len() -> None:
     episode(r, 60)
     assert r.history_length == 25
     r.close()
+
+
+def test_a_full_history_drops_its_oldest_sample_and_keeps_the_order() -> None:
+    history = History(capacity=4, trail_capacity=3)
+    for k in range(7):
+        history.record(SceneFrame.parse(make_scene(step=k, e_pos=float(k), pose=(0.1 * k, 0, 0))))
+    assert history.count == 4 and history.trail_count == 3
+    np.testing.assert_array_equal(history.e_pos, [3.0, 4.0, 5.0, 6.0])
+    np.testing.assert_allclose(history.trail[:, 0], [0.4, 0.5, 0.6])
 
 
 def test_redrawing_a_step_replaces_its_sample_and_an_earlier_step_restarts() -> None:
