@@ -211,3 +211,16 @@ def test_reward_weights_scale_their_terms() -> None:
     for name, w in weights.items():
         assert t0[name] != 0.0
         assert t1[name] == pytest.approx(t0[name] * w / defaults[name], rel=1e-12), name
+
+
+def test_position_noise_moves_the_observed_position_and_not_the_heading() -> None:
+    """``pose_noise_std_m`` perturbs the sensed position only, ``heading_noise_std_rad`` φ only."""
+    quiet = OmniTrackEnv()
+    noisy = OmniTrackEnv(pose_noise_std_m=0.05)
+    a, _ = quiet.reset(seed=4)
+    b, _ = noisy.reset(seed=4)
+    for _ in range(5):
+        assert a[2] == b[2]  # the heading error: φ_d − φ, φ sensed without noise
+        assert np.abs(a[:2] - b[:2]).max() > 1e-4
+        a = quiet.step(np.full(3, 0.3, np.float32))[0]
+        b = noisy.step(np.full(3, 0.3, np.float32))[0]
