@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from omni_gym.model.robot import OmniRobot
+from omni_gym.sim.constants import chassis_response
 from omni_gym.sim.params import PhysicsParams
 from omni_gym.types import FloatArray
 
@@ -44,11 +45,7 @@ def reflected_inertia(robot: OmniRobot, params: PhysicsParams) -> tuple[FloatArr
     Returns:
         ``(A, C)``, each ``(n, n)``: ``τ = A q̈`` and ``F = C P q̈`` for a rolling acceleration.
     """
-    g = np.concatenate(
-        [np.asarray(robot.constrained_directions), np.asarray(robot.moment_arms)[:, None]], axis=1
-    )
-    m_inv = np.diag([1.0 / params.mass_kg, 1.0 / params.mass_kg, 1.0 / params.chassis_moment_kg_m2])
-    c = np.linalg.pinv(g @ m_inv @ g.T)
+    c = np.asarray(np.linalg.pinv(chassis_response(robot, params)[2]), dtype=np.float64)
     rim = np.asarray(robot.rim_factors, dtype=np.float64)
     a = params.wheel_inertia_kg_m2 * np.eye(robot.n_wheels) + rim[:, None] * c * rim[None, :]
     return a, c

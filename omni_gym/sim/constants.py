@@ -28,6 +28,8 @@ __all__ = [
     "PGS_SWEEPS",
     "KernelConstants",
     "TractionConstants",
+    "chassis_response",
+    "inverse_mass",
     "kernel_constants",
     "traction_constants",
 ]
@@ -124,7 +126,28 @@ def _frozen(a: ArrayLike) -> FloatArray:
     return out
 
 
-def _damping(robot: OmniRobot, params: PhysicsParams, moment: float) -> tuple[FloatArray, bool]:
+def inverse_mass(params: PhysicsParams) -> FloatArray:
+    """The chassis' ``M⁻¹ = diag(1/m, 1/m, 1/I)`` (3×3; 1/kg, 1/kg, 1/(kg·m²))."""
+    m = params.mass_kg
+    return np.diag([1.0 / m, 1.0 / m, 1.0 / params.chassis_moment_kg_m2])
+
+
+def chassis_response(
+    robot: OmniRobot, params: PhysicsParams
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``G`` (n×3, rows ``(a_i, p_i × a_i)``), ``M⁻¹ Gᵀ`` (3×n) and ``W = G M⁻¹ Gᵀ`` (n×n, 1/kg).
+
+    The one source of the chassis' response to forces along the wheels' constrained
+    directions, for the substep (:func:`traction_constants`) and for the available
+    acceleration (:func:`omni_gym.sim.accel.reflected_inertia`).
+    """
+    a = np.array(robot.constrained_directions, dtype=np.float64)
+    g = np.concatenate([a, np.array(robot.moment_arms)[:, None]], axis=1)
+    twist_response = inverse_mass(params) @ g.T
+    return g, twist_response, g @ twist_response
+
+
+def _damping(robot: OmniRobot, params: PhysicsParams) -> tuple[FloatArray, bool]:
     """The roller damping ``D`` of step 2, and whether it couples translation and rotation.
 
     Without free moment arms (``p_i × e_i = 0``) ``D`` is block-diagonal with ``D_ωω = 1``, and
@@ -138,8 +161,8 @@ def _damping(robot: OmniRobot, params: PhysicsParams, moment: float) -> tuple[Fl
         out[:2, :2] = np.linalg.inv(np.eye(2) + (h * cr / m) * (e.T @ e))
         return out, False
     rows = np.concatenate([e, f[:, None]], axis=1)
-    m_inv = np.diag([1.0 / m, 1.0 / m, 1.0 / moment])
-    return np.linalg.inv(np.eye(3) + h * cr * (m_inv @ (rows.T @ rows))), True
+    coupled = np.linalg.inv(np.eye(3) + h * cr * (inverse_mass(params) @ (rows.T @ rows)))
+    return np.asarray(coupled, dtype=np.float64), True
 
 
 def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConstants:
@@ -155,13 +178,9 @@ def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConst
     n, h, m = robot.n_wheels, params.substep_s, params.mass_kg
     moment = params.chassis_moment_kg_m2
     jw, kp = params.wheel_inertia_kg_m2, params.speed_loop_kp
-    a = np.array(robot.constrained_directions, dtype=np.float64)
     rim = np.array(robot.rim_factors, dtype=np.float64)
-    g = np.concatenate([a, np.array(robot.moment_arms)[:, None]], axis=1)
-    m_inv = np.diag([1.0 / m, 1.0 / m, 1.0 / moment])
-    twist_response = m_inv @ g.T
-    w = g @ twist_response
-    damping, couples = _damping(robot, params, moment)
+    g, twist_response, w = chassis_response(robot, params)
+    damping, couples = _damping(robot, params)
     beta = 1.0 + h * kp / jw
     c_lin = rim / (jw * beta)
     c_sat = rim / jw
@@ -180,7 +199,7 @@ def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConst
         substep_s=h,
         mass_kg=m,
         moment_kg_m2=moment,
-        directions=_frozen(a),
+        directions=_frozen(g[:, :2]),
         roller_directions=_frozen(robot.roller_directions),
         rim_factors=_frozen(rim),
         generalized_directions=_frozen(g),
