@@ -62,7 +62,6 @@ class TractionConstants:
         moment_kg_m2: Chassis moment ``I`` (kg·m², :attr:`PhysicsParams.chassis_moment_kg_m2`).
         directions: Constrained directions ``a_i`` (n×2): traction acts along them
             (the drive directions ``d_i`` for omni wheels).
-        roller_directions: Free roller directions ``e_i`` (n×2).
         rim_factors: ``ρ_i |sin γ_i|`` (n, m): the contact speed along ``a_i`` per rad/s of
             wheel speed (``ρ`` for omni wheels).
         generalized_directions: ``G`` (n×3), rows ``(a_i, p_i × a_i)``: contact speeds along
@@ -97,7 +96,6 @@ class TractionConstants:
     mass_kg: float
     moment_kg_m2: float
     directions: FloatArray = field(repr=False)
-    roller_directions: FloatArray = field(repr=False)
     rim_factors: FloatArray = field(repr=False)
     generalized_directions: FloatArray = field(repr=False)
     twist_response: FloatArray = field(repr=False)
@@ -200,7 +198,6 @@ def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConst
         mass_kg=m,
         moment_kg_m2=moment,
         directions=_frozen(g[:, :2]),
-        roller_directions=_frozen(robot.roller_directions),
         rim_factors=_frozen(rim),
         generalized_directions=_frozen(g),
         twist_response=_frozen(twist_response),
