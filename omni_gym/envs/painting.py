@@ -1,6 +1,6 @@
 """The pygame calls that paint a scene onto a surface: the arena, the robot, the telemetry.
 
-The functions take the pygame module (``pg``) and a surface from
+The functions take the pygame module (``pg``) and a surface of
 :class:`omni_gym.envs.render.Renderer`, which owns both. Text is optional: :class:`Fonts` drops
 a font that fails, so a frame is drawn without text rather than not at all.
 """
@@ -79,7 +79,9 @@ class Fonts:
         *,
         centred: bool = False,
     ) -> None:
-        """Blit ``text`` with its top-left (or centre) at ``pos``; never raises."""
+        """Blit ``text`` with its top-left (or centre) at ``pos``, if ``font``; never raises."""
+        if font is None:
+            return
         try:
             label = font.render(text, True, colour)
             surf.blit(label, label.get_rect(center=pos) if centred else pos)
@@ -150,13 +152,12 @@ def paint_panel(
     """The status text, the ``CLIPPED`` flag, the error plots and the wheel-speed plots."""
     flag = layout.flag
     pg.draw.rect(surf, RED if frame.clipped else FLAG_OFF, flag.tuple())
-    if fonts.main is not None:
-        x0, y0 = layout.text_origin
-        for i, line in enumerate(frame.status_lines()):
-            fonts.text(surf, fonts.main, line, (x0, y0 + i * fonts.line_h()))
-        if frame.clipped:
-            centre = (flag.x + flag.w // 2, flag.y + flag.h // 2)
-            fonts.text(surf, fonts.main, "CLIPPED", centre, (255, 255, 255), centred=True)
+    x0, y0 = layout.text_origin
+    for i, line in enumerate(frame.status_lines()):
+        fonts.text(surf, fonts.main, line, (x0, y0 + i * fonts.line_h()))
+    if frame.clipped:
+        centre = (flag.x + flag.w // 2, flag.y + flag.h // 2)
+        fonts.text(surf, fonts.main, "CLIPPED", centre, (255, 255, 255), centred=True)
 
     n = history.count
     _plot_series(pg, surf, fonts, layout.plot_epos, history.e_pos[:n], history.xs)
@@ -170,9 +171,8 @@ def _plot_series(
 ) -> None:
     finite = values[np.isfinite(values)]
     top = nice_ceil(max(float(finite.max()) if finite.size else 0.0, 1e-3))
-    if fonts.small is not None:
-        fonts.text(surf, fonts.small, f"{top:g}", (r.x - 32, r.y), AXIS)
-        fonts.text(surf, fonts.small, "0", (r.x - 32, r.y + r.h - 10), AXIS)
+    fonts.text(surf, fonts.small, f"{top:g}", (r.x - 32, r.y), AXIS)
+    fonts.text(surf, fonts.small, "0", (r.x - 32, r.y + r.h - 10), AXIS)
     if values.size < 2:
         return
     px = r.x + xs[: values.size] * (r.w - 1)
@@ -185,11 +185,9 @@ def _plot_wheel_traces(
     pg: Any, surf: Any, fonts: Fonts, r: Rect, history: History, limit: float
 ) -> None:
     m = history.count
-    if fonts.small is not None:
-        top = r.wheel_y(1.0 / WHEEL_PLOT_RANGE)
-        bottom = r.wheel_y(-1.0 / WHEEL_PLOT_RANGE)
-        fonts.text(surf, fonts.small, f"{limit:.1f}", (r.x - 32, top - 6), LIMIT)
-        fonts.text(surf, fonts.small, f"{-limit:.1f}", (r.x - 32, bottom - 6), LIMIT)
+    for sign in (1.0, -1.0):
+        y = r.wheel_y(sign / WHEEL_PLOT_RANGE) - 6
+        fonts.text(surf, fonts.small, f"{sign * limit:.1f}", (r.x - 32, y), LIMIT)
     if m < 1:
         return
     xs = r.x + history.xs[:m] * (r.w - 1)

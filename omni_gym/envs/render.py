@@ -1,16 +1,11 @@
 """The pygame surface and window that show the arena, the robot and its telemetry.
 
-A :class:`Renderer` turns the env's scene dict (SI units, world frame; see
-:meth:`omni_gym.envs.omni_track.OmniTrackEnv.scene`) into a frame: on the left a top-down view
-of the arena ``[-h, h]²`` (walls, grid, reference path and pose, trail, error vector, chassis,
-wheels coloured by measured ``|q̇_i| / q̇_max``), on the right a telemetry panel (status text,
-error and wheel-speed histories against ``±q̇_max``, per-wheel bars). :mod:`~omni_gym.envs.drawing`
-computes the geometry, :mod:`~omni_gym.envs.scene` checks the scene and keeps the history,
-:mod:`~omni_gym.envs.painting` paints; this module owns the surface, the window and the cached
-static layer (floor, grid, walls, reference path, plot frames).
-
-pygame is imported only when a :class:`Renderer` is built. ``"rgb_array"`` draws off-screen and
-runs headless; ``"human"`` opens a window ticked at ``fps``. Without fonts, frames have no text.
+A :class:`Renderer` turns the env's scene dict (:meth:`omni_gym.envs.omni_track.OmniTrackEnv.scene`)
+into a frame: a top-down view of the arena ``[-h, h]²`` (wheels coloured by measured
+``|q̇_i| / q̇_max``) beside a telemetry panel (status, error and wheel-speed histories).
+:mod:`~omni_gym.envs.drawing` computes the geometry, :mod:`~omni_gym.envs.scene` checks the scene
+and keeps the history, :mod:`~omni_gym.envs.painting` paints; this module owns the surface, the
+window and the cached static layer. pygame is imported only when a :class:`Renderer` is built.
 """
 
 from __future__ import annotations
@@ -130,9 +125,9 @@ class Renderer:
         self._history = History(history_len, trail_capacity=max(history_len, 4000))
         self._static: Any | None = None
         self._static_key: tuple[Any, ...] | None = None
-        main = self._fonts.main
-        line_h = main.get_linesize() if main is not None else None
-        self._layout = Layout.fit(width, height, line_h, self._fonts.small is not None)
+        fonts = self._fonts
+        line_h = fonts.line_h() if fonts.main is not None else None
+        self._layout = Layout.fit(width, height, line_h, fonts.small is not None)
 
     @property
     def history_length(self) -> int:
@@ -140,13 +135,10 @@ class Renderer:
         return self._history.count
 
     def arena_view(self, arena_half_size_m: float) -> ArenaView:
-        """World → pixel map of the arena view for an arena ``[-h, h]²``.
+        """The world → pixel map (:class:`~omni_gym.envs.drawing.ArenaView`) of arena ``[-h, h]²``.
 
         Args:
-            arena_half_size_m: Half side ``h`` of the arena in metres (positive).
-
-        Returns:
-            The :class:`omni_gym.envs.drawing.ArenaView` :meth:`draw` uses for that arena.
+            arena_half_size_m: Half side ``h`` of the arena in metres.
 
         Raises:
             ValueError: If ``arena_half_size_m`` is not finite and positive.
@@ -208,7 +200,7 @@ class Renderer:
 
     def _static_layer(self, view: ArenaView, ref_path: FloatArray, n: int) -> Any:
         """The floor, grid, walls, reference path and plot frames, redrawn when they change."""
-        key = (view.half_size_m, n, ref_path.shape, hash(ref_path.tobytes()))
+        key = (view.half_size_m, n, ref_path.shape, ref_path.tobytes())
         if self._static is not None and key == self._static_key:
             return self._static
         pg, lay, fonts = self._pg, self._layout, self._fonts
@@ -237,19 +229,17 @@ class Renderer:
         for r, title in titles:
             pg.draw.rect(surf, PLOT_BG, r.tuple())
             pg.draw.rect(surf, AXIS, r.tuple(), 1)
-            if fonts.main is not None:
-                fonts.text(surf, fonts.main, title, (lay.panel.x + 6, r.y - fonts.line_h()))
+            fonts.text(surf, fonts.main, title, (lay.panel.x + 6, r.y - fonts.line_h()))
         for r in (lay.plot_wheels, lay.plot_bars):
             for sign in (1.0, -1.0):
                 yl = r.wheel_y(sign / WHEEL_PLOT_RANGE)
                 pg.draw.line(surf, LIMIT, (r.x, yl), (r.x + r.w - 1, yl), 3)
             y0 = r.wheel_y(0.0)
             pg.draw.line(surf, AXIS, (r.x, y0), (r.x + r.w - 1, y0), 1)
-        if fonts.small is not None:
-            slot = lay.plot_bars.w / max(n, 1)
-            for i in range(n):
-                cx = round(lay.plot_bars.x + (i + 0.5) * slot)
-                fonts.text(surf, fonts.small, f"{i}", (cx - 3, lay.plot_bars.y + 2), AXIS)
+        slot = lay.plot_bars.w / max(n, 1)
+        for i in range(n):
+            cx = round(lay.plot_bars.x + (i + 0.5) * slot)
+            fonts.text(surf, fonts.small, f"{i}", (cx - 3, lay.plot_bars.y + 2), AXIS)
         self._static, self._static_key = surf, key
         return surf
 
