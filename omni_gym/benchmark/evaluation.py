@@ -3,16 +3,12 @@
 :func:`evaluate` runs one episode per evaluation seed of a
 :class:`~omni_gym.benchmark.scenarios.Scenario` and returns the per-episode metrics, their mean
 and standard deviation, and, on request, the trajectories (for plots like the paper's Fig. 2).
-A policy is a :class:`Predictor` (a stable-baselines3 model,
-:class:`~omni_gym.benchmark.policies.ClassicalPolicy`) or a callable that builds one from the env.
 
 Example:
     >>> from omni_gym.benchmark.policies import ClassicalPolicy
     >>> result = evaluate(ClassicalPolicy, "heading_error", "OmniTrack-v0", seeds=[0])
     >>> result.summary["peak_cmd_ratio"].mean <= 1.0
     True
-
-gymnasium is imported only when an env is made (via :meth:`Scenario.make_env`).
 """
 
 from __future__ import annotations
@@ -43,7 +39,8 @@ class Predictor(Protocol):
         ...
 
 
-#: A policy, or a factory that builds one from the env.
+#: A policy (a stable-baselines3 model, a ClassicalPolicy), or a factory that builds one from
+#: the env.
 PolicyLike = Predictor | Callable[[Any], Predictor]
 
 
@@ -119,10 +116,7 @@ def _predictor(policy: PolicyLike, env: Any) -> Predictor:
 
 
 def _check_seeds(seeds: Sequence[Any]) -> tuple[int, ...]:
-    """``seeds`` as Python ints; a float (``1.7`` or ``1.0``), bool, string or NaN is refused.
-
-    Not rounded: ``int(1.7)`` would run seed 1 without a word.
-    """
+    """``seeds`` as ints; a float (even ``1.0``: never rounded), bool, string or NaN is refused."""
     for s in seeds:
         if not is_integer(s) or s < 0:
             raise ValueError(f"evaluate's seeds must be non-negative integers, got {s!r}")
@@ -138,15 +132,15 @@ def run_episode(
     record: bool = False,
     scenario_key: str = "",
 ) -> tuple[EpisodeMetrics, EpisodeRecord | None]:
-    """Run one episode of ``predictor`` in ``env`` from ``env.reset(seed=seed)``.
+    """Run one episode of ``predictor`` in an ``OmniTrack`` env from ``env.reset(seed=seed)``.
 
     Args:
-        env: An ``OmniTrack`` env (possibly wrapped).
+        env: The env (possibly wrapped).
         predictor: The policy.
         seed: Reset seed.
         deterministic: Passed to ``predict``.
-        record: Also return the time series.
-        scenario_key: Stored in the record.
+        record: Also return the time series, as an :class:`EpisodeRecord` of ``scenario_key``.
+        scenario_key: The record's scenario.
     """
     base = env.unwrapped
     cfg = base.config

@@ -6,8 +6,8 @@ seeds it is evaluated on. It fixes the *task* (reference, starting state, sensor
 mismatch); the *agent* side (env id, priority, strategy, action scales) is chosen by whoever
 evaluates on it. A scenario never changes once published: a change gets a new ``version``.
 
-The published scenarios are data: ``scenarios.yaml`` beside this module, read once at import by
-:func:`load_scenarios` (the comments there say how each scenario's numbers were chosen).
+The published scenarios are data: ``scenarios.yaml``, read once at import by
+:func:`load_scenarios` (its comments say how each scenario's numbers were chosen).
 
 Example:
     >>> from omni_gym.benchmark.scenarios import get_scenario
@@ -16,8 +16,6 @@ Example:
     ('paper_circle-v0', (1000, 1001, 1002, 1003, 1004))
     >>> scenario.config().wheel_speed_limit_rad_s
     8.7
-
-The module imports gymnasium only inside :meth:`Scenario.make_env`.
 """
 
 from __future__ import annotations
@@ -34,7 +32,7 @@ from omni_gym.envs.config import EnvConfig
 
 #: The evaluation seeds shared by the default scenarios.
 DEFAULT_EVAL_SEEDS = (1000, 1001, 1002, 1003, 1004)
-#: The file the published scenarios are read from, beside this module.
+#: The file of the published scenarios, beside this module.
 SCENARIOS_FILE = "scenarios.yaml"
 
 
@@ -108,15 +106,12 @@ class Scenario:
         return EnvConfig.from_kwargs(**self.kwargs(**overrides))
 
     def make_env(self, env_id: str = "OmniTrackSafe-v0", **overrides: Any) -> Any:
-        """``gym.make(env_id, **kwargs)`` for this scenario.
+        """``gym.make(env_id, **kwargs)`` for this scenario (gymnasium is imported only here).
 
         Args:
             env_id: A registered ``OmniTrack`` id.
             **overrides: Env options on top of the scenario's (e.g. ``priority``, ``strategy``,
                 ``render_mode``).
-
-        Returns:
-            The env (a ``gymnasium.Env``).
         """
         import gymnasium as gym
 

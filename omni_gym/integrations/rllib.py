@@ -215,11 +215,7 @@ def env_creator(env_id: str) -> Any:
 
 
 def register_rllib_envs() -> tuple[str, ...]:
-    """Register an RLlib env creator for each id, under the id's name (idempotent).
-
-    Returns:
-        The registered names.
-    """
+    """Register an RLlib env creator for each id under the id's name, and return the names."""
     for env_id in ENV_IDS:
         register_env(env_id, env_creator(env_id))
     return ENV_IDS

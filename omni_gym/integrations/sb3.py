@@ -243,12 +243,10 @@ def make_sb3_vec_env(
         n_envs: Number of robots in the batch.
         seed: Seeds sub-env ``k`` with ``seed + k`` at the first reset (as SB3's
             ``make_vec_env``).
-        monitor: Wrap in ``VecMonitor`` so episode returns reach SB3's logger.
+        monitor: Wrap the :class:`OmniTrackSB3VecEnv` in ``VecMonitor`` so episode returns
+            reach SB3's logger.
         **kwargs: Options of the env (the fields of :class:`~omni_gym.envs.config.EnvConfig`,
             ``render_mode``).
-
-    Returns:
-        The ``VecEnv`` (a ``VecMonitor`` around :class:`OmniTrackSB3VecEnv` if ``monitor``).
     """
     env = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **kwargs)
     venv: VecEnv = OmniTrackSB3VecEnv(env)  # type: ignore[arg-type]
