@@ -216,6 +216,7 @@ def evaluate(
             integer (``1.7`` is refused, not run as seed 1).
     """
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    key = sc.key
     run_seeds = _check_seeds(tuple(seeds if seeds is not None else sc.eval_seeds))
     if not run_seeds:
         raise ValueError("evaluate needs at least one seed")
@@ -226,12 +227,7 @@ def evaluate(
         records: list[EpisodeRecord] = []
         for seed in run_seeds:
             metrics, rec = run_episode(
-                env,
-                predictor,
-                seed,
-                deterministic=deterministic,
-                record=record,
-                scenario_key=sc.key,
+                env, predictor, seed, deterministic=deterministic, record=record, scenario_key=key
             )
             episodes.append(metrics)
             if rec is not None:
@@ -240,7 +236,7 @@ def evaluate(
                 callback(seed, metrics)
     finally:
         env.close()
-    return EvaluationResult(sc.key, env_id, run_seeds, episodes, aggregate(episodes), records)
+    return EvaluationResult(key, env_id, run_seeds, episodes, aggregate(episodes), records)
 
 
 __all__ = [

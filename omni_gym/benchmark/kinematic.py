@@ -134,7 +134,8 @@ def simulate_kinematic(
         raise ValueError("plant and controller robot must have the same number of wheels")
     steps = round(duration_s / dt_s)
     limit = robot.wheel_speed_limit_rad_s
-    n, n_tasks = robot.n_wheels, len(controller.task_names)
+    names = controller.task_names
+    n, n_tasks = robot.n_wheels, len(names)
     poses = np.empty((steps + 1, 3))
     e_r = np.empty((steps + 1, 2))
     e_phi = np.empty(steps + 1)
@@ -161,19 +162,7 @@ def simulate_kinematic(
     v1 = np.asarray(0.5 * np.einsum("ti,ij,tj->t", e_r, k_r, e_r), dtype=np.float64)
     v2 = np.asarray(0.5 * controller.gains.K_phi * e_phi**2, dtype=np.float64)
     return KinematicRollout(
-        t,
-        poses,
-        e_r,
-        e_phi,
-        cmd,
-        applied,
-        twist,
-        ref_vel,
-        ref_rate,
-        scales,
-        controller.task_names,
-        v1,
-        v2,
+        t, poses, e_r, e_phi, cmd, applied, twist, ref_vel, ref_rate, scales, names, v1, v2
     )
 
 
