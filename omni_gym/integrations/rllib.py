@@ -1,27 +1,15 @@
 """The ``OmniTrack`` envs for RLlib: env creators on the native vector env (needs ``rllib``).
 
-:func:`register_rllib_envs` registers one RLlib env creator per id (``OmniTrack-v0``,
-``OmniTrackSafe-v0``, ``OmniTrackResidual-v0``, under the same names). With
-``gym_env_vectorize_mode="vector_entry_point"`` an env runner asks the creator for
-``num_envs_per_env_runner`` robots at once and gets one
-:class:`~omni_gym.envs.vector.OmniTrackVectorEnv` wrapped in :class:`EpisodeMetricsVectorEnv`;
-without it (RLlib's ``sync`` mode) it gets single envs.
+:func:`register_rllib_envs` registers one RLlib env creator per id, under the id's name. With
+``gym_env_vectorize_mode="vector_entry_point"`` an env runner gets
+``num_envs_per_env_runner`` robots as one :class:`~omni_gym.envs.vector.OmniTrackVectorEnv`
+wrapped in :class:`EpisodeMetricsVectorEnv`; without it (RLlib's ``sync`` mode), single envs.
+Usage and the training program: ``docs/rllib.md``.
 
 Why the wrapper: RLlib turns the batched ``info`` into one dict per robot per step and stores
 each, which with the full info costs more than the step itself. The wrapper reports only each
 finished episode's benchmark metrics (:func:`omni_gym.benchmark.metrics.episode_metrics`), which
 :class:`EpisodeMetricsCallback` logs to ``result["env_runners"]["omni_gym"]``.
-
-Example (RLlib's new API stack):
-    >>> from ray.rllib.algorithms.ppo import PPOConfig
-    >>> from omni_gym.integrations.rllib import EpisodeMetricsCallback, register_rllib_envs
-    >>> register_rllib_envs()
-    >>> config = (
-    ...     PPOConfig()
-    ...     .environment("OmniTrackSafe-v0")
-    ...     .env_runners(num_envs_per_env_runner=64, gym_env_vectorize_mode="vector_entry_point")
-    ...     .callbacks(EpisodeMetricsCallback)
-    ... )  # doctest: +SKIP
 """
 
 from __future__ import annotations

@@ -5,14 +5,8 @@
 ends is reset within the same ``step`` (its final observation goes to
 ``infos[i]["terminal_observation"]``, ``infos[i]["TimeLimit.truncated"]`` tells a time limit from
 a termination), ``seed()`` and ``set_options()`` apply at the next ``reset()``. With the same
-seeds and actions it reproduces ``DummyVecEnv`` over single envs bit for bit.
-
-Example:
-    >>> from omni_gym.integrations.sb3 import make_sb3_vec_env
-    >>> venv = make_sb3_vec_env("OmniTrack-v0", n_envs=4, seed=0)
-    >>> obs = venv.reset()
-    >>> obs.shape
-    (4, 23)
+seeds and actions it reproduces ``DummyVecEnv`` over single envs bit for bit. Usage:
+:func:`make_sb3_vec_env` (an example in ``README.md``).
 """
 
 from __future__ import annotations
