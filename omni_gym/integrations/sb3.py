@@ -5,14 +5,8 @@
 ends is reset within the same ``step`` (its final observation goes to
 ``infos[i]["terminal_observation"]``, ``infos[i]["TimeLimit.truncated"]`` tells a time limit from
 a termination), ``seed()`` and ``set_options()`` apply at the next ``reset()``. With the same
-seeds and actions it reproduces ``DummyVecEnv`` over single envs bit for bit.
-
-Example:
-    >>> from omni_gym.integrations.sb3 import make_sb3_vec_env
-    >>> venv = make_sb3_vec_env("OmniTrack-v0", n_envs=4, seed=0)
-    >>> obs = venv.reset()
-    >>> obs.shape
-    (4, 23)
+seeds and actions it reproduces ``DummyVecEnv`` over single envs bit for bit. Usage:
+:func:`make_sb3_vec_env` (an example in ``README.md``).
 """
 
 from __future__ import annotations
@@ -243,12 +237,10 @@ def make_sb3_vec_env(
         n_envs: Number of robots in the batch.
         seed: Seeds sub-env ``k`` with ``seed + k`` at the first reset (as SB3's
             ``make_vec_env``).
-        monitor: Wrap in ``VecMonitor`` so episode returns reach SB3's logger.
+        monitor: Wrap the :class:`OmniTrackSB3VecEnv` in ``VecMonitor`` so episode returns
+            reach SB3's logger.
         **kwargs: Options of the env (the fields of :class:`~omni_gym.envs.config.EnvConfig`,
             ``render_mode``).
-
-    Returns:
-        The ``VecEnv`` (a ``VecMonitor`` around :class:`OmniTrackSB3VecEnv` if ``monitor``).
     """
     env = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **kwargs)
     venv: VecEnv = OmniTrackSB3VecEnv(env)  # type: ignore[arg-type]
