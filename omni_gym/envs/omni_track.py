@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from omni_gym.control.safety import SafetyLayer
 from omni_gym.control.trajectories import Trajectory
+from omni_gym.delegation import Delegated
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.core import TrackingCore
 from omni_gym.envs.episode_start import reset_options
@@ -182,16 +183,11 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     _MODE: ClassVar[Mode] = "direct"
 
     def __init__(self, render_mode: str | None = None, **options: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}"
-            )
-        self.render_mode = render_mode
+        self._set_render_mode(render_mode)
         config = EnvConfig.from_kwargs(**options)
         self.core = core = TrackingCore(config, self._MODE, 1)
         self.observation_space, self.action_space = core.observation_space, core.action_space
         self._configured_trajectory = config.make_trajectory()
-        self._renderer: Any = None
         self._started = False
         self._done = False
         self._last_info: dict[str, Any] = {}
@@ -206,10 +202,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         """
         self.core.install_safety_layer(layer)
 
-    @property
-    def safety_layer(self) -> SafetyLayer | None:
-        """The installed safety layer, if any."""
-        return self.core.safety_layer
+    safety_layer = Delegated[SafetyLayer | None]("core", "The installed safety layer, if any.")
 
     @property
     def trajectory(self) -> Trajectory:
@@ -317,21 +310,11 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     def render(self) -> NDArray[np.uint8] | None:
         """Draw the arena, reference, robot and telemetry (see :mod:`omni_gym.envs.render`)."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        if self._renderer is None:
-            from omni_gym.envs.render import Renderer
-
-            self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
-        frame: NDArray[np.uint8] | None = self._renderer.draw(self.scene())
-        return frame
+        return self._frame()
 
     def close(self) -> None:
         """Release the renderer."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self.close_extras()
 
     def scene(self) -> dict[str, Any]:
         """What a renderer draws, in SI units (no pixels here).
@@ -384,13 +367,11 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
             raise ValueError("snapshot must be a dict returned by snapshot()")
         if snapshot.get("config") != self.config:
             raise ValueError("snapshot was taken in an env with another configuration")
-        if snapshot["mode"] != self.mode or _layer_key(snapshot["safety"]) != _layer_key(
-            self.safety_layer
-        ):
+        theirs, ours = _layer_key(snapshot["safety"]), _layer_key(self.safety_layer)
+        if snapshot["mode"] != self.mode or theirs != ours:
             raise ValueError(
-                f"snapshot was taken in mode {snapshot['mode']!r} with safety layer "
-                f"{_layer_key(snapshot['safety'])}, this env is in mode {self.mode!r} with "
-                f"{_layer_key(self.safety_layer)}"
+                f"snapshot was taken in mode {snapshot['mode']!r} with safety layer {theirs}, "
+                f"this env is in mode {self.mode!r} with {ours}"
             )
         for key, kind in (("started", bool), ("done", bool), ("last_info", dict)):
             if not isinstance(snapshot[key], kind):
@@ -412,11 +393,6 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         self._done = snapshot["done"]
         self._last_info = last_info
         generator.state = scratch.state
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
 
     # ------------------------------------------------------------------ internals
     def _check_action(self, action: Any) -> tuple[FloatArray, bool]:

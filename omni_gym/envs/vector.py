@@ -1,11 +1,8 @@
 """The ``OmniTrack`` environments batched: ``N`` robots in one core, stepped as one batch.
 
-:class:`OmniTrackVectorEnv` (and its ``Safe`` / ``Residual`` variants) is a native
-:class:`gymnasium.vector.VectorEnv` over a :class:`~omni_gym.envs.core.TrackingCore` of
-``num_envs`` robots, serving ``gym.make_vec(id, num_envs=N, vectorization_mode=
-"vector_entry_point")``. This module is the Gymnasium adapter: seeds and generators per sub-env,
-``reset_mask``, next-step autoreset, the batched ``info`` with its masks, attribute access. Robot
-``k`` follows, bit for bit, a single env reset with seed ``s + k`` (``tests/envs/test_vector.py``).
+The Gymnasium ``VectorEnv`` adapter of a :class:`~omni_gym.envs.core.TrackingCore` of
+``num_envs`` robots (``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``):
+per-sub-env seeds, ``reset_mask``, next-step autoreset, the batched ``info``, attribute access.
 """
 
 from __future__ import annotations
@@ -14,7 +11,6 @@ import math
 from collections.abc import Sequence
 from typing import Any, ClassVar, cast
 
-import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -46,18 +42,13 @@ RESET_MASK = "reset_mask"
 
 @jit
 def clip_actions(a: FloatArray, ignored: BoolArray, clipped: BoolArray) -> int:
-    """Clip every stepped row of the actions ``a`` ``(N, d)`` to ``[-1, 1]``, in one pass.
+    """Clip the rows of the actions ``a`` ``(N, d)`` to ``[-1, 1]`` in place, in one pass.
 
-    The rows of ``ignored`` (sub-envs being reset) become zeros, unchecked, with
-    ``clipped`` ``False``; in the others a NaN or infinite component is an error.
-
-    Args:
-        a: The actions, float64, changed in place.
-        ignored: The rows whose action is ignored ``(N,)``.
-        clipped: Out ``(N,)``: whether a component of the row lay outside ``[-1, 1]``.
+    The rows of ``ignored`` (sub-envs being reset) become zeros, unchecked. ``clipped`` ``(N,)``
+    receives whether a component of the row lay outside ``[-1, 1]``.
 
     Returns:
-        The first stepped row with a non-finite component (its row not changed), or ``-1``.
+        The first stepped row with a non-finite component (nothing changed then), or ``-1``.
     """
     for r in range(a.shape[0]):
         if not ignored[r]:
@@ -99,11 +90,10 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
 
     ## Seeding
 
-    ``reset(seed=s)`` seeds sub-env ``k`` with ``s + k``, as ``SyncVectorEnv`` does (a list
-    gives one seed per sub-env, ``None`` keeps the generators running). Sub-env ``k``'s
+    ``reset(seed=s)`` seeds sub-env ``k`` with ``s + k``, as ``SyncVectorEnv`` does: its
     generator (:attr:`np_randoms`) is ``gymnasium.utils.seeding.np_random(s + k)``, drawn in the
-    single env's order: curve seed, initial offset, sensor bias at a reset, one sensor-noise
-    vector per measurement.
+    single env's order (curve seed, initial offset, sensor bias at a reset, one sensor-noise
+    vector per measurement).
 
     ## Info
 
@@ -141,15 +131,10 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     _MODE: ClassVar[Mode] = "direct"
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **options: Any) -> None:
-        # First: gymnasium's __del__ closes an env whose construction raised.
-        self._renderer: Any = None
-        render_modes = type(self).metadata["render_modes"]
-        if render_mode is not None and render_mode not in render_modes:
-            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {render_modes}")
+        self._set_render_mode(render_mode)
         config = EnvConfig.from_kwargs(**options)
         self.core = core = TrackingCore(config, self._MODE, num_envs)
         self.metadata = dict(type(self).metadata)
-        self.render_mode = render_mode
         self.num_envs = n_envs = core.num_envs
         self.single_observation_space = core.observation_space
         self.single_action_space = core.action_space
@@ -179,10 +164,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         """Each sub-env's generator (the single env's ``np_random``); unseeded ones start now."""
         return tuple(self._rng(i) for i in range(self.num_envs))
 
-    @property
-    def trajectories(self) -> tuple[Trajectory | None, ...]:
-        """Each sub-env's current reference trajectory (None before its first reset)."""
-        return self.core.trajectories
+    trajectories = Delegated[tuple[Trajectory | None, ...]](
+        "core", "Each sub-env's current reference trajectory (None before its first reset)."
+    )
 
     @property
     def elapsed_steps(self) -> IntArray:
@@ -281,11 +265,10 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         self._obs = obs.copy()
         self._autoreset = terminated | truncated
 
-        mask_all = self._all_true
         info: dict[str, Any] = {}
-        self._put(info, "t", steps * self.dt, mask_all)
-        self._put(info, "e_pos", out.e_pos, mask_all)
-        self._put(info, "e_heading", out.e_heading, mask_all)
+        self._put(info, "t", steps * self.dt, None)
+        self._put(info, "e_pos", out.e_pos, None)
+        self._put(info, "e_heading", out.e_heading, None)
         if n_reset < self.num_envs:
             mask = active if n_reset else None
             rows_out = reset_rows if n_reset else None
@@ -311,36 +294,17 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                 for i in rows_out:
                     block[:, i] = 0.0
                 terms = dict(zip(REWARD_TERMS, block, strict=True))
-            self._put_dict(info, "reward_terms", terms, mask, None, rows_out is not None)
+            self._put(info, "reward_terms", terms, mask, None, rows_out is not None)
             if safety is not None:
                 names = np.empty(self.num_envs, dtype=object)
                 names.fill(safety["task_names"])
-                self._put_dict(info, "safety", {**safety, "task_names": names}, mask, rows_out)
+                self._put(info, "safety", {**safety, "task_names": names}, mask, rows_out)
         return obs, reward, terminated, truncated, info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """Draw sub-env 0 (see :mod:`.render`); a one-frame tuple in ``rgb_array`` mode."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        if self._renderer is None:
-            from omni_gym.envs.render import Renderer
-
-            self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
-        frame: NDArray[np.uint8] = self._renderer.draw(self.scene(0))
-        return (frame,)
-
-    def close_extras(self, **kwargs: Any) -> None:
-        """Release the renderer."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> dict[str, Any]:
-        """The pickled state: everything but the renderer (a window or a surface)."""
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
+        frame = self._frame()
+        return None if frame is None else (frame,)
 
     def scene(self, index: int = 0) -> dict[str, Any]:
         """What a renderer draws for sub-env ``index`` (the single env's ``scene()`` keys)."""
@@ -459,10 +423,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         return m
 
     def _check_actions(self, actions: Any, ignored: BoolArray) -> tuple[FloatArray, BoolArray]:
-        """The actions as a float64 ``(N, 3)`` copy in the box, and which rows were clipped.
-
-        The rows of ``ignored`` are zeros (not checked, not flagged).
-        """
+        """The actions, a float64 ``(N, 3)`` copy in the box (``ignored`` rows 0); clip flags."""
         n = self.num_envs
         try:
             raw = float_array(actions, "actions")  # real numbers only
@@ -487,10 +448,10 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
             )
         return a, clipped
 
-    def _shape_problem(self, actions: Any) -> str:
+    def _shape_problem(self, actions: Sequence[Any]) -> str:
         """Which sub-env's action is malformed in a ragged batch or one of other values."""
         n = self.num_envs
-        if isinstance(actions, Sequence) and len(actions) == n:
+        if len(actions) == n:
             for i, row in enumerate(actions):
                 try:
                     values = np.asarray(row)
@@ -500,7 +461,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                     return f"action of env {i} is not an array of numbers: {row!r}"
                 if values.shape != (3,):
                     return f"action of env {i} must have shape (3,), got {values.shape}"
-        count = len(actions) if isinstance(actions, Sequence) else "?"
+        count = len(actions)
         return f"actions must be ({n}, 3) numbers, one (v_x, v_y, omega) per env; got {count} rows"
 
     def _renderer_reset(self, idx: IntArray) -> None:
@@ -517,34 +478,23 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         rows_out: list[int] | None = None,
         fresh: bool = False,
     ) -> None:
-        """Add a batched value and its ``_key`` mask (``None``: all) to ``info``.
+        """Add a batched value (a dict: each entry) and its ``_key`` mask (None: all) to ``info``.
 
         ``rows_out`` are the masked-out rows as a list (an autoreset's few, each zeroed, or set
         to None, by an index), ``None`` if ``value`` is zero there already. The value is copied
         first unless it is ``fresh`` (of this step, held by nothing else).
         """
-        arr = value if fresh else np.array(value)  # the caller owns what it gets
-        if rows_out:
-            fill = None if arr.dtype == object else 0
-            for i in rows_out:
-                arr[i] = fill
+        if isinstance(value, dict):
+            arr: Any = {}
+            for name, entry in value.items():
+                self._put(arr, name, entry, mask, rows_out, fresh)
+        else:
+            arr = value if fresh else np.array(value)  # the caller owns what it gets
+            if rows_out:
+                fill = None if arr.dtype == object else 0
+                for i in rows_out:
+                    arr[i] = fill
         info[key] = arr
-        info["_" + key] = (self._all_true if mask is None else mask).copy()
-
-    def _put_dict(
-        self,
-        info: dict[str, Any],
-        key: str,
-        values: dict[str, Any],
-        mask: BoolArray | None,
-        rows_out: list[int] | None,
-        fresh: bool = False,
-    ) -> None:
-        """Add the dict ``values`` as :meth:`_put` adds each of its entries, with its mask."""
-        sub: dict[str, Any] = {}
-        for name, value in values.items():
-            self._put(sub, name, value, mask, rows_out, fresh)
-        info[key] = sub
         info["_" + key] = (self._all_true if mask is None else mask).copy()
 
 
@@ -568,8 +518,4 @@ class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
     _MODE: ClassVar[Mode] = "residual"
 
 
-__all__ = [
-    "OmniTrackResidualVectorEnv",
-    "OmniTrackSafeVectorEnv",
-    "OmniTrackVectorEnv",
-]
+__all__ = ["OmniTrackResidualVectorEnv", "OmniTrackSafeVectorEnv", "OmniTrackVectorEnv"]

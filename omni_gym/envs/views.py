@@ -1,12 +1,16 @@
 """What both env adapters read from their :class:`~omni_gym.envs.core.TrackingCore`.
 
 :class:`CoreAttributes` exposes the configuration and the models as read-only attributes of the
-env, each the core's attribute of the same name.
+env, each the core's attribute of the same name, and holds the renderer both envs draw with.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
 
 from omni_gym.control.controller import TrackingController
 from omni_gym.delegation import Delegated
@@ -23,9 +27,12 @@ __all__ = ["CoreAttributes"]
 
 
 class CoreAttributes:
-    """An env's configuration and models, read from its :class:`TrackingCore` (both envs)."""
+    """An env's configuration and models, read from its :class:`TrackingCore`, and its renderer."""
 
     core: TrackingCore
+    metadata: dict[str, Any]
+    render_mode: str | None
+    _renderer: Any
 
     config = Delegated[EnvConfig]("core", "The validated configuration.")
     mode = Delegated[Mode](
@@ -42,3 +49,36 @@ class CoreAttributes:
     controller = Delegated[TrackingController](
         "core", "The classical controller (the residual env's first tasks)."
     )
+
+    def _set_render_mode(self, render_mode: str | None) -> None:
+        """Check and set ``render_mode`` (no renderer yet: it is made at the first ``render``)."""
+        self._renderer = None  # first: gymnasium's __del__ closes an env whose __init__ raised
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}"
+            )
+        self.render_mode = render_mode
+
+    def _frame(self) -> NDArray[np.uint8] | None:
+        """Robot 0 drawn (see :mod:`.render`); None in ``human`` mode or without a render_mode."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from omni_gym.envs.render import Renderer
+
+            self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
+        frame: NDArray[np.uint8] | None = self._renderer.draw(self.core.scene(0, self.mode))
+        return frame
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Release the renderer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The pickled state: everything but the renderer (a window or a surface)."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
