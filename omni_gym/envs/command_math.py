@@ -25,32 +25,20 @@ from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, world_to_body
 from omni_gym.envs.wheel_box import full_boxes, wheel_box
 from omni_gym.types import FloatArray, IntArray
 
-#: Columns of the wheel operands of the safe and residual kernels (one row per wheel,
-#: :func:`command_operands`): the model robot's IK row, then the ``J_lv⁺`` row and the ``J_w⁺``
-#: entry of the twist split (the safety layer's in the safe env, the controller's in the
-#: residual env).
+#: Columns of the wheel operands of the safe and residual kernels (one row per wheel, made by
+#: ``TrackingCore._command_operands``): the model robot's IK row, then the ``J_lv⁺`` row and
+#: the ``J_w⁺`` entry of the twist split (the safety layer's in the safe env, the controller's in
+#: the residual env).
 W_IK_X, W_IK_Y, W_IK_W, W_PLV_X, W_PLV_Y, W_PW = range(6)
-#: Number of columns of the wheel operands.
-WHEEL_OPERANDS = 6
-#: Entries of the scalar operands (:func:`command_operands`): the action's scale
-#: ``(v_x, v_y, ω)``, the controller's ``K_r`` by rows and ``K_φ``, the twist split's priority
-#: (1.0: position first), and the layer's ``q̇_max``, strategy code and Neumaier flag.
+#: Entries of the scalar operands (likewise): the action's scale ``(v_x, v_y, ω)``, the
+#: controller's ``K_r`` by rows and ``K_φ``, the twist split's priority (1.0: position first),
+#: and the layer's ``q̇_max``, strategy code (NaN for ``sns``) and Neumaier flag (1.0 / 0.0).
 (
     K_SCALE_X, K_SCALE_Y, K_SCALE_W, K_R_XX, K_R_XY, K_R_YX, K_R_YY, K_PHI, K_POSITION_FIRST,
     K_LIMIT, K_STRATEGY, K_NEUMAIER,
 ) = range(12)  # fmt: skip
-#: Number of scalar operands.
-SCALAR_OPERANDS = 12
 
-__all__ = [
-    "SCALAR_OPERANDS",
-    "WHEEL_OPERANDS",
-    "command_operands",
-    "command_stacks",
-    "feedforward_rows",
-    "twist_wheel_commands",
-    "wheel_commands",
-]
+__all__ = ["command_stacks", "feedforward_rows", "twist_wheel_commands", "wheel_commands"]
 
 
 @jit
@@ -86,55 +74,6 @@ def feedforward_rows(rows: IntArray, ref: FloatArray, sensed: FloatArray, out: F
         out[b, 0], out[b, 1], out[b, 2] = fx, fy, ref[k, REF_RATE]
 
 
-def command_operands(
-    *,
-    scale: FloatArray,
-    ik: FloatArray,
-    plv: FloatArray,
-    pw: FloatArray,
-    k_r: FloatArray,
-    k_phi: float,
-    position_first: bool,
-    limit: float,
-    strategy: float,
-    neumaier: bool,
-) -> tuple[FloatArray, FloatArray]:
-    """The static operands of :func:`wheel_commands` (the safe and the residual env's).
-
-    Two arrays instead of a dozen values (a compiled call's dispatch grows with its arguments).
-    Every value is stored as it is (booleans as 1.0 / 0.0, the strategy code as a float).
-
-    Args:
-        scale: What an action of 1 commands, ``(v_x, v_y, ω)``.
-        ik: The model robot's inverse kinematics (n, 3).
-        plv: The twist split's ``J_lv⁺`` (n, 2).
-        pw: The twist split's ``J_w⁺`` as a vector (n,).
-        k_r: The controller's ``K_r`` (2, 2).
-        k_phi: The controller's ``K_φ``.
-        position_first: The twist split's priority.
-        limit: The layer's ``q̇_max``.
-        strategy: The layer's compiled strategy code (NaN for ``sns``, which has none).
-        neumaier: The layer's compensated sum.
-
-    Returns:
-        The wheel operands (n, WHEEL_OPERANDS), columns ``W_*``, and the scalar operands
-        (SCALAR_OPERANDS,), entries ``K_*``.
-    """
-    wheels = np.empty((ik.shape[0], WHEEL_OPERANDS))
-    wheels[:, W_IK_X : W_IK_W + 1] = ik
-    wheels[:, W_PLV_X : W_PLV_Y + 1] = plv
-    wheels[:, W_PW] = pw
-    scalars = np.empty(SCALAR_OPERANDS)
-    scalars[K_SCALE_X : K_SCALE_W + 1] = scale
-    scalars[K_R_XX : K_R_YY + 1] = np.asarray(k_r, dtype=np.float64).reshape(4)
-    scalars[K_PHI] = k_phi
-    scalars[K_POSITION_FIRST] = 1.0 if position_first else 0.0
-    scalars[K_LIMIT] = limit
-    scalars[K_STRATEGY] = strategy
-    scalars[K_NEUMAIER] = 1.0 if neumaier else 0.0
-    return wheels, scalars
-
-
 @jit_inline
 def command_stacks(
     residual: bool,
@@ -161,10 +100,9 @@ def command_stacks(
     Args:
         residual: The residual env's stacks (else the safe env's).
         action: Actions in ``[-1, 1]`` (B, 3).
-        wheel_ops: :func:`command_operands`' wheel operands (the model robot's IK, and the
-            twist split's or the controller's ``J_lv⁺``, ``J_w⁺``).
-        ops: :func:`command_operands`' scalar operands (the action's scale, the controller's
-            gains, the priority).
+        wheel_ops: The wheel operands, columns ``W_*`` (the model robot's IK, and the twist
+            split's or the controller's ``J_lv⁺``, ``J_w⁺``).
+        ops: The scalar operands, entries ``K_*``.
         rows: Each robot's current row of the flat references (B,).
         ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         sensed: The last sensed rows (the pose and its ``cos φ``, ``sin φ`` are read).
@@ -233,9 +171,8 @@ def wheel_commands(
     Args:
         residual: The residual env's commands (else the safe env's).
         action: Actions in ``[-1, 1]`` (B, 3).
-        wheel_ops: :func:`command_operands`' wheel operands.
-        ops: :func:`command_operands`' scalar operands (with the layer's ``q̇_max``, strategy
-            and sum).
+        wheel_ops: The wheel operands, columns ``W_*``.
+        ops: The scalar operands, entries ``K_*``.
         carriers: The layer's carrying tasks (K,), and ``projectors`` theirs (K, n, n)
             (:meth:`~omni_gym.control.safety.SafetyLayer.carrier_operands`).
         projectors: See ``carriers``.

@@ -1,20 +1,19 @@
 """The tracking task of ``N`` robots: the one core behind the single and the vector envs.
 
-:class:`TrackingCore` holds the robots, their physics (a batch; the single env's is a batch of
-one), references, safety layer, controller and per-step state. A step is four calls the envs
-make in order: :meth:`~TrackingCore.wheel_command` (``IK·twist``, or the safe and residual
-modes of the base :class:`~omni_gym.envs.certification.SafetyCommands`),
+A step is four calls the envs make in order: :meth:`~TrackingCore.wheel_command` (behind the
+safety layer every scaling strategy is one compiled call for the batch,
+:func:`~omni_gym.envs.command_math.wheel_commands`; ``sns`` is the single layer per robot),
 :meth:`~TrackingCore.advance` (physics, step counts), the vector env's autoreset
-(:meth:`~TrackingCore.restart`) and :meth:`~TrackingCore.sense` (one compiled kernel,
-:func:`~omni_gym.envs.step_math.post_step`). Both envs run the same code on the same arrays, so
-robot ``k`` of a batch and a single env seeded alike agree bit for bit. The envs own the
-generators and pass them in (``rngs``), one per robot concerned, drawn in the single env's order.
+(:meth:`~TrackingCore.restart`) and :meth:`~TrackingCore.sense`. Both envs run the same code on
+the same arrays, so robot ``k`` of a batch and a single env seeded alike agree bit for bit. The
+envs own the generators and pass them in (``rngs``), drawn in the single env's order.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import pickle
 from collections.abc import Mapping, Sequence
 from operator import itemgetter
@@ -25,11 +24,17 @@ import numpy as np
 from omni_gym.control.controller import TrackingController
 from omni_gym.control.references import REF_COLUMNS, reference_point, reference_positions
 from omni_gym.control.safety import SafetyLayer
+from omni_gym.control.safety_kernels import quiet_overflow
+from omni_gym.control.saturation import Task
 from omni_gym.control.tracking_math import controller_operands
 from omni_gym.control.trajectories import Trajectory
 from omni_gym.delegation import ReadOut
-from omni_gym.envs.certification import SafetyCommands
-from omni_gym.envs.command_math import twist_wheel_commands
+from omni_gym.envs.command_math import (
+    command_stacks,
+    feedforward_rows,
+    twist_wheel_commands,
+    wheel_commands,
+)
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.episode_start import Episode, Reference, ResetPlan
 from omni_gym.envs.spec import Mode, action_scales, env_spaces, physics_params
@@ -37,15 +42,17 @@ from omni_gym.envs.step_math import (
     S_COS,
     S_E_HEADING,
     S_E_POS,
+    S_PHI,
     S_POSITION,
     S_RATE,
     S_REWARD,
+    S_X,
     SENSED_ROWS,
     observe_start,
     post_step,
     step_constants,
 )
-from omni_gym.envs.wheel_box import accel_step
+from omni_gym.envs.wheel_box import accel_step, full_boxes, wheel_box
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.batch import BatchOmniPhysics, check_num_envs
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
@@ -58,6 +65,8 @@ __all__ = ["MAX_REFERENCE_BYTES", "Sensed", "TrackingCore"]
 MAX_REFERENCE_BYTES = 4 * 2**30
 
 _BOOL, _FLOAT32 = np.dtype(np.bool_), np.dtype(np.float32)
+#: The speed step of a velocity-only layer (no box).
+_NO_STEP = np.empty(0)
 
 
 @dataclasses.dataclass(slots=True)
@@ -93,7 +102,7 @@ class Sensed:
     )
 
 
-class TrackingCore(SafetyCommands):
+class TrackingCore:
     """``N`` robots tracking their references: physics, reference, step math (module doc).
 
     Args:
@@ -136,10 +145,14 @@ class TrackingCore(SafetyCommands):
         self.safety_layer: SafetyLayer | None = None
         if mode != "direct":
             self.safety_layer = SafetyLayer(self.model_robot, cfg.priority, cfg.strategy)
+        # The residual env's controller operands and task names.
         self._controller_operands = controller_operands(
             self.model_robot, self.controller.gains, cfg.priority == "position"
         )
         self._residual_names = (*self.controller.task_names, "residual")
+        # The layer the kernels' static operands were made for, and they (_command_operands).
+        self._operands_layer: SafetyLayer | None = None
+        self._operands: tuple[FloatArray, FloatArray]
         # a_i T per wheel with the option wheel_accel_limit_rad_s2, else None (velocity only).
         self.accel_step = accel_step(cfg, self.true_robot, self.physics_params, mode)
         self._noise = cfg.pose_noise_std_m > 0.0 or cfg.heading_noise_std_rad > 0.0
@@ -167,16 +180,10 @@ class TrackingCore(SafetyCommands):
         self.default_plan = ResetPlan.build(cfg, {}, self.physics_params, steps)
 
     # -------------------------------------------------------------------- read-outs
-    @property
-    def obs_dim(self) -> int:
-        """Length of one robot's observation."""
-        return self._obs_dim
-
-    @property
-    def sensor_noise(self) -> bool:
-        """Whether the sensor draws white noise (then :meth:`sense` needs the generators)."""
-        return self._noise
-
+    obs_dim = ReadOut[int]("_obs_dim", "Length of one robot's observation.", int)
+    sensor_noise = ReadOut[bool](
+        "_noise", "Whether the sensor draws white noise (then :meth:`sense` needs the rngs).", bool
+    )
     step_count = ReadOut[IntArray]("_step_count", "Steps of each robot's current episode (a copy).")
 
     def steps_of(self, i: int) -> int:
@@ -260,8 +267,7 @@ class TrackingCore(SafetyCommands):
     def restart(self, idx: IntArray, rngs: dict[int, np.random.Generator]) -> None:
         """New default episodes for robots ``idx`` (an autoreset; measured by :meth:`sense`).
 
-        The default plan's draws are not rewound on an error, as :meth:`draw_episodes`'s are
-        for a reset: the step of an autoreset has moved the physics already.
+        Its draws are not rewound on an error: the step of an autoreset has moved the physics.
         """
         plan = self.default_plan
         self.start_episodes(idx, [plan.draw(rngs[i]) for i in idx.tolist()])
@@ -310,7 +316,11 @@ class TrackingCore(SafetyCommands):
             cmd = np.empty((len(a), self._n))
             twist_wheel_commands(a, self._action_scale, self._ik_rows, cmd)
             return cmd, None
-        return self._wheel_command(a, skip)
+        layer = self.safety_layer
+        assert layer is not None
+        if layer.strategy != "sns":
+            return self._certify_compiled(a, layer)
+        return self._certify_sns(a, skip, layer)
 
     def advance(self, cmd: FloatArray, a: FloatArray, resetting: BoolArray | None) -> FloatArray:
         """Step the physics with ``cmd`` (resetting robots get zeros) and count the step.
@@ -462,16 +472,12 @@ class TrackingCore(SafetyCommands):
 
     # -------------------------------------------------------------------- internals
     def _bind_flat_views(self) -> None:
-        """The flat view of the references: row ``k·steps + t`` is robot ``k`` at step ``t``.
-
-        No robot's rows are known to hold a reference yet (``_installed``, kept by
-        :meth:`start_episodes` so that a reference shared with the last episode is copied once).
-        """
+        """The references' flat view (row ``k·steps + t``), no rows known to hold a reference."""
         self._flat_ref = self._ref.reshape(self.num_envs * self.ref_steps, REF_COLUMNS)
         self._installed: list[Reference | None] = [None] * self.num_envs
 
     def _compiled_constants(self) -> None:
-        """The constants of the step kernels, derived from the config, and their outputs' shapes."""
+        """The step kernels' constants, derived from the config, and their outputs' shapes."""
         n_envs = self.num_envs
         self._out_shapes = ((SENSED_ROWS, n_envs), (n_envs, self._obs_dim), (n_envs, self._n))
         self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
@@ -483,14 +489,163 @@ class TrackingCore(SafetyCommands):
             return self._no_noise
         return np.array([rng.normal(size=3) for rng in rngs]).reshape(-1, 3)
 
+    # -------------------------------------------------------------------- behind the layer
+    def _flat(self, idx: IntArray | None = None) -> IntArray:
+        """Each robot's current row of the flat references (all, or those of ``idx``)."""
+        if idx is None:
+            return self._row_base + self._step_count
+        return self._row_base[idx] + self._step_count[idx]
+
+    def _certify_compiled(
+        self, a: FloatArray, layer: SafetyLayer
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """The certificate of a scaling strategy in one compiled call, and its report."""
+        wheel_ops, ops = self._command_operands(layer)
+        safe = self.mode == "safe"
+        names = layer.task_names if safe else self._residual_names
+        n, step = self.num_envs, self.accel_step
+        qdot, scales = np.empty(self._out_shapes[2]), np.empty((n, len(names)))
+        correction, intervened = np.empty(n), np.empty(n, dtype=_BOOL)
+        box = np.empty((n, 3, 0 if step is None else self._n))
+        with quiet_overflow():  # a reused null context when compiled
+            bad = wheel_commands(
+                not safe, a, wheel_ops, ops, *layer.carrier_operands(), self._row_base,
+                self._step_count, self._flat_ref, self._sensed, self._wheels,
+                _NO_STEP if step is None else step, box, qdot, scales, correction, intervened,
+            )  # fmt: skip
+        if bad:  # a non-finite contribution: the layer's own checks name it
+            layer.certify_stacks(
+                layer.twist_contributions_batch(a * self._action_scale, self._feedforwards())
+                if safe
+                else self._residual_stacks(a, layer),
+                None if step is None else box,
+                full=None if step is None else full_boxes(box, layer.robot.wheel_speed_limit_rad_s),
+            )
+            raise AssertionError("the compiled certificate refused finite contributions")
+        return qdot, self._safety_info(
+            names, scales, correction, intervened, None if step is None else box
+        )
+
+    def _feedforwards(self) -> FloatArray:
+        """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
+        ff = np.empty((self.num_envs, 3))
+        feedforward_rows(self._flat(), self._flat_ref, self._sensed, ff)
+        return ff
+
+    def _command_operands(self, layer: SafetyLayer) -> tuple[FloatArray, FloatArray]:
+        """The kernels' static operands for ``layer`` in this mode, keyed by its identity.
+
+        A layer is replaced (``install_safety_layer``, ``set_attr``), never changed in place.
+        """
+        if layer is not self._operands_layer:
+            plv, pw, k_r, k_phi, position_first = self._controller_operands
+            if layer.strategy == "sns":  # no compiled certificate: only the stacks are made
+                limit, strategy, neumaier = layer.robot.wheel_speed_limit_rad_s, math.nan, False
+            else:
+                ops = layer.kernel_operands()
+                limit, strategy, neumaier = ops[3], float(ops[4]), ops[5]
+                if self.mode == "safe":
+                    plv, pw, position_first = ops[0], ops[1], ops[2]
+            scale = self._action_scale if self.mode == "safe" else self._residual_scale
+            # Two arrays instead of a dozen values (a compiled call's dispatch grows with its
+            # arguments): the wheel operands, columns command_math.W_*, and the scalar ones,
+            # entries K_* (booleans as 1.0 / 0.0, the strategy code as a float).
+            self._operands = (
+                np.column_stack((self._ik_rows, plv, pw)),
+                np.array(
+                    [
+                        *scale,
+                        *np.ravel(k_r),
+                        k_phi,
+                        float(position_first),
+                        limit,
+                        strategy,
+                        float(neumaier),
+                    ]
+                ),
+            )
+            self._operands_layer = layer
+        return self._operands
+
+    def _residual_stacks(self, a: FloatArray, layer: SafetyLayer) -> FloatArray:
+        """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
+        wheel_ops, ops = self._command_operands(layer)
+        q: FloatArray = command_stacks(
+            True, a, wheel_ops, ops, self._flat(), self._flat_ref, self._sensed
+        )
+        return q
+
+    def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
+        """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
+        x, y, phi = self._sensed[S_X : S_PHI + 1, i].tolist()
+        ref = reference_point(self._ref[i, int(self._step_count[i])])
+        r = self.model_robot
+        residual = Task(r.J, np.asarray(action) * self._residual_scale, "residual", r.IK)
+        return [*self.controller.tasks((x, y, phi), ref), residual]
+
+    def _certify_sns(
+        self, a: FloatArray, skip: BoolArray | None, layer: SafetyLayer
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """``sns``: the single layer per robot (no batched SNS exists), in its box if any."""
+        n = self.num_envs
+        kw: list[dict[str, Any]] = [{}] * n
+        box: FloatArray | None = None
+        if self.accel_step is not None:
+            limit = layer.robot.wheel_speed_limit_rad_s
+            box = wheel_box(self._wheels, self.accel_step, limit)
+            full = full_boxes(box, limit)  # velocity-only where the box is the whole ±q̇_max
+            kw = [
+                {} if full[b] else {"bounds": (box[b, 1], box[b, 2]), "current": box[b, 0]}
+                for b in range(n)
+            ]
+        safe = self.mode == "safe"
+        if safe:
+            # The layer's own robot and priority, as the single env's layer.certify uses them
+            # (a layer replaced with set_attr may differ from the config's).
+            scaled, ff = a * self._action_scale, self._feedforwards()
+        else:
+            q = self._residual_stacks(a, layer)
+        qdot, correction, intervened = np.zeros((n, self._n)), np.zeros(n), np.zeros(n, dtype=bool)
+        names: tuple[str, ...] = ()
+        scales: list[FloatArray] = []
+        for i in range(n):
+            if skip is not None and skip[i]:
+                scales.append(np.zeros(0))
+                continue
+            if safe:
+                qdot[i], report = layer.certify(scaled[i], ff[i], **kw[i])
+            else:
+                tasks = self._residual_tasks(i, a[i])
+                qdot[i], report = layer.certify_contributions(
+                    self._residual_names, q[i], tasks, **kw[i]
+                )
+            names = report.task_names
+            scales.append(report.scales)
+            correction[i] = report.correction_rad_s
+            intervened[i] = report.intervened
+        width = max(len(s) for s in scales)
+        scale_arr = np.zeros((n, width))
+        for i, s in enumerate(scales):
+            scale_arr[i, : len(s)] = s
+        return qdot, self._safety_info(names, scale_arr, correction, intervened, box)
+
+    @staticmethod
+    def _safety_info(
+        names: tuple[str, ...],
+        scales: FloatArray,
+        correction: FloatArray,
+        intervened: BoolArray,
+        box: FloatArray | None,
+    ) -> dict[str, Any]:
+        """The batched report, with the ``bounds`` ``(lo, hi)`` of the period's boxes if any."""
+        info = dict(task_names=names, scales=scales, intervened=intervened, correction=correction)
+        if box is not None:
+            info["bounds"] = box[:, 1:]
+        return info
+
 
 def _check_like(name: str, value: Any, current: Any) -> None:
-    """Check that an episode state's entry ``name`` is of the kind of the core's ``current``.
-
-    Raises:
-        ValueError: Naming ``name``, if an array's shape or dtype, a list's length or the
-            type differs.
-    """
+    """Refuse an episode state's entry unlike the core's (type, list length, array shape, dtype)."""
     arrays = isinstance(current, np.ndarray)
     if arrays:
         want = f"{current.dtype} array of shape {current.shape}"

@@ -10,8 +10,6 @@ bit. The layer's (the model robot's) ``q̇_max`` is the one used.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from omni_gym.compiler import jit
@@ -21,13 +19,7 @@ from omni_gym.sim.accel import wheel_accel_limit
 from omni_gym.sim.params import PhysicsParams
 from omni_gym.types import BoolArray, FloatArray
 
-__all__ = [
-    "accel_step",
-    "box_kwargs",
-    "full_boxes",
-    "wheel_box",
-    "with_bounds",
-]
+__all__ = ["accel_step", "full_boxes", "wheel_box"]
 
 
 def accel_step(
@@ -47,10 +39,8 @@ def accel_step(
             "wheel_accel_limit_rad_s2 needs the safety layer (OmniTrackSafe-v0 or "
             "OmniTrackResidual-v0); OmniTrack-v0 sends its twist to the actuators unfiltered"
         )
-    if option == "auto":
-        accel = wheel_accel_limit(robot, params)
-    else:
-        accel = np.full(robot.n_wheels, float(option))
+    auto = option == "auto"
+    accel = wheel_accel_limit(robot, params) if auto else np.full(robot.n_wheels, float(option))
     return accel * params.control_period_s
 
 
@@ -85,27 +75,3 @@ def full_boxes(box: FloatArray, limit: float) -> BoolArray:
             whole = whole and box[b, 1, i] == -limit and box[b, 2, i] == limit
         full[b] = whole
     return full
-
-
-def box_kwargs(box: FloatArray, full: BoolArray) -> list[dict[str, Any]]:
-    """Per robot, the certify keywords: none for a full box (velocity-only), else its box.
-
-    Args:
-        box: The boxes (N, 3, n) of :func:`wheel_box`.
-        full: :func:`full_boxes`.
-
-    Returns:
-        ``{}`` or ``{"bounds": (lo, hi), "current": r}`` per robot.
-    """
-    return [
-        {} if full[b] else {"bounds": (box[b, 1], box[b, 2]), "current": box[b, 0]}
-        for b in range(box.shape[0])
-    ]
-
-
-def with_bounds(
-    box: FloatArray, certified: tuple[FloatArray, dict[str, Any]]
-) -> tuple[FloatArray, dict[str, Any]]:
-    """The env's certificate with the boxes ``(lo, hi)`` (N, 2, n) in its report."""
-    certified[1]["bounds"] = box[:, 1:]
-    return certified
