@@ -40,9 +40,10 @@ def check_keys(given: Mapping[str, Any], valid: list[str] | tuple[str, ...], wha
 
 #: Longest episode accepted (steps): the reference of an episode is precomputed.
 MAX_EPISODE_STEPS = 1_000_000
-#: Accepted range of the controller's model scales (``model_wheel_radius_scale`` and
-#: ``model_wheel_distance_scale``).
+#: Accepted range of the controller's model scales (:data:`_MODEL_SCALES`).
 MODEL_SCALE_RANGE = (0.5, 2.0)
+_MODEL_SCALES = ("model_wheel_radius_scale", "model_wheel_distance_scale")
+_GAINS = ("k_r", "k_phi")
 #: Largest action scale accepted (m/s or rad/s): far beyond any wheeled robot, and small enough
 #: that a full-scale action's wheel commands and the safety layer's sums of them stay finite.
 MAX_ACTION_SCALE = 1e6
@@ -181,16 +182,9 @@ class EnvConfig:
             make_trajectory(self.trajectory, **self.trajectory_kwargs)  # validates the kwargs
         task_order(self.priority)  # validates the priority
         check_strategy(self.strategy)
-        for name in (
-            "k_r",
-            "k_phi",
-            "model_wheel_radius_scale",
-            "model_wheel_distance_scale",
-            *ACTION_SCALES,
-            "max_position_error_m",
-        ):
+        for name in (*_GAINS, *_MODEL_SCALES, *ACTION_SCALES, "max_position_error_m"):
             object.__setattr__(self, name, _finite(name, getattr(self, name), positive=True))
-        for name in ("k_r", "k_phi"):
+        for name in _GAINS:
             check_gain(name, getattr(self, name))
         for name in ACTION_SCALES:
             if getattr(self, name) > MAX_ACTION_SCALE:
@@ -214,7 +208,7 @@ class EnvConfig:
         if isinstance(self.robot, Mapping):
             object.__setattr__(self, "robot", dict(self.robot))
         robot_design(self.robot)  # validates the name or the layout
-        for name in ("model_wheel_radius_scale", "model_wheel_distance_scale"):
+        for name in _MODEL_SCALES:
             lo, hi = MODEL_SCALE_RANGE
             if not lo <= getattr(self, name) <= hi:
                 raise ValueError(
@@ -237,7 +231,7 @@ class EnvConfig:
                 f"{self.initial_heading_offset_rad!r}"
             )
         raw = self.lookahead_steps
-        if isinstance(raw, str | Mapping) or not isinstance(raw, tuple | list | np.ndarray):
+        if not isinstance(raw, tuple | list | np.ndarray):  # no str, mapping or set
             raise ValueError(
                 f"lookahead_steps must be a sequence of positive integers, got {raw!r}"
             )

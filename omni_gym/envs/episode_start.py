@@ -46,36 +46,6 @@ def reset_options(options: Any) -> dict[str, Any]:
     return dict(options or {})
 
 
-def episode_configs(cfg: EnvConfig, opts: dict[str, Any]) -> tuple[EnvConfig, EnvConfig]:
-    """The configs that ``reset`` options ask of one episode, validated before any draw.
-
-    Args:
-        cfg: The env's configuration.
-        opts: The reset options (see :data:`RESET_OPTIONS`).
-
-    Returns:
-        The config of the episode's reference and the one of its start (the offset ranges
-        replaced). The reference's ``trajectory_kwargs`` update the configured ones while the
-        trajectory stays the configured one (``{"trajectory_kwargs": {"radius_m": 0.5}}``
-        changes only the radius); another ``trajectory`` starts from its own defaults.
-
-    Raises:
-        ValueError: On an unknown option (naming the valid ones) or an invalid value.
-    """
-    check_keys(opts, RESET_OPTIONS, "reset option")
-    if "trajectory" in opts or "trajectory_kwargs" in opts:
-        name = opts.get("trajectory", cfg.trajectory)
-        given = opts.get("trajectory_kwargs", {})
-        update = name == cfg.trajectory and isinstance(given, Mapping)  # the config checks it
-        kwargs = {**cfg.trajectory_kwargs, **given} if update else given
-        cfg_t = cfg.replace(trajectory=name, trajectory_kwargs=kwargs)
-    else:
-        cfg_t = cfg
-    offsets = ("initial_position_offset_m", "initial_heading_offset_rad")
-    cfg_p = cfg.replace(**{k: opts[k] for k in offsets if k in opts})
-    return cfg_t, cfg_p
-
-
 #: Largest ``|φ|`` of a given start pose (rad): float64 resolves 1e-10 rad there, enough for
 #: any step's rotation; at 1e17 rad a step's rotation is lost entirely.
 MAX_START_HEADING_RAD = 1e6
@@ -179,8 +149,23 @@ class ResetPlan:
     def build(
         cls, cfg: EnvConfig, opts: dict[str, Any], params: PhysicsParams, steps: int
     ) -> ResetPlan:
-        """The plan of reset options ``opts`` (validated) for references of ``steps`` samples."""
-        cfg_t, cfg_p = episode_configs(cfg, opts)
+        """The plan of reset options ``opts`` for references of ``steps`` samples.
+
+        Raises:
+            ValueError: On an unknown option (naming the valid ones) or an invalid value.
+        """
+        check_keys(opts, RESET_OPTIONS, "reset option")
+        cfg_t = cfg
+        if "trajectory" in opts or "trajectory_kwargs" in opts:
+            # The kwargs given update the configured ones while the trajectory stays the
+            # configured one; another trajectory starts from its own defaults.
+            name = opts.get("trajectory", cfg.trajectory)
+            given = opts.get("trajectory_kwargs", {})
+            update = name == cfg.trajectory and isinstance(given, Mapping)  # the config checks it
+            kwargs = {**cfg.trajectory_kwargs, **given} if update else given
+            cfg_t = cfg.replace(trajectory=name, trajectory_kwargs=kwargs)
+        offsets = ("initial_position_offset_m", "initial_heading_offset_rad")
+        cfg_p = cfg.replace(**{k: opts[k] for k in offsets if k in opts})
         inner = params.arena_half_size_m - params.chassis_radius_m
         pose = given_start_pose(opts["initial_pose"], inner) if "initial_pose" in opts else None
         return cls(cfg_t, cfg_p, pose, steps, params.control_period_s, inner)
@@ -203,13 +188,8 @@ class ResetPlan:
             pose = self.initial_pose
         else:
             first = reference_point(ref.rows[0])
-            pose = draw_start_pose(
-                rng,
-                (float(first.position[0]), float(first.position[1])),
-                first.heading,
-                self.offset_config,
-                self.inner_m,
-            )
+            x0, y0 = first.position.tolist()
+            pose = draw_start_pose(rng, (x0, y0), first.heading, self.offset_config, self.inner_m)
         b = self.offset_config.pose_noise_bias_m
         bias = (float(rng.uniform(-b, b)), float(rng.uniform(-b, b))) if b > 0 else (0.0, 0.0)
         return ref, pose, bias
@@ -226,7 +206,6 @@ __all__ = [
     "Reference",
     "ResetPlan",
     "draw_start_pose",
-    "episode_configs",
     "given_start_pose",
     "reset_options",
 ]

@@ -1,11 +1,10 @@
 """The env's per-step math, written once as compiled kernels over a batch of robots.
 
-Both envs compute what follows the physics with these kernels through
-:class:`~omni_gym.envs.core.TrackingCore`: sensed pose, true errors, reward terms, observation.
-Each formula is one inlined function (:func:`omni_gym.compiler.jit_inline`) holding its loop
-over the robots; :func:`post_step` and :func:`observe_start` call them in turn. With
-``OMNI_GYM_JIT=0`` the same source runs interpreted with the same IEEE operations in the same
-order (no fast-math), so results depend neither on the switch nor on the batch size.
+Sensed pose, true errors, reward terms, observation: each formula is one inlined function
+(:func:`omni_gym.compiler.jit_inline`) holding its loop over the robots, called in turn by
+:func:`post_step` and :func:`observe_start`. With ``OMNI_GYM_JIT=0`` the same source runs
+interpreted with the same IEEE operations in the same order (no fast-math), so results depend
+neither on the switch nor on the batch size.
 
 ``math.hypot`` and ``**`` (C's ``pow``) are avoided: ``‖e_r‖`` is ``sqrt(ex·ex + ey·ey)`` and
 ``‖Δa‖²`` a sum of products, the operations of the first single env, whose numbers the
@@ -61,10 +60,7 @@ __all__ = [
 
 @jit_inline
 def world_to_body(c: float, s: float, x: float, y: float) -> tuple[float, float]:
-    """The world-frame vector ``(x, y)`` in the body frame at heading ``φ``: ``R(φ)ᵀ (x, y)``.
-
-    ``c``, ``s`` are ``cos φ``, ``sin φ``; the components are ``c·x + s·y`` and ``−s·x + c·y``.
-    """
+    """The world-frame ``(x, y)`` in the body frame at heading ``φ`` (``c, s = cos φ, sin φ``)."""
     return c * x + s * y, -s * x + c * y
 
 
@@ -123,12 +119,7 @@ def reward_rows(
     consts: FloatArray,
     sensed: FloatArray,
 ) -> None:
-    """Every robot's named reward terms and their sum, from its errors in ``sensed``.
-
-    ``(position, heading, clip, command_rate)``: ``w_p (1 − tanh(e_pos / s_p))``,
-    ``w_h (1 − tanh(|e_φ| / s_h))``, ``−w_c max_i(|q̇_cmd,i| − q̇_max)⁺ / q̇_max`` and
-    ``−w_r ‖a − a_prev‖² / 3`` (the env docstring's table), summed in that order.
-    """
+    """Every robot's reward terms (the env docstring's) and their sum, in that order."""
     for b in range(cmd.shape[0]):
         peak = abs(cmd[b, 0])
         for i in range(1, cmd.shape[1]):
@@ -166,11 +157,9 @@ def observe_rows(
 ) -> None:
     """Every robot's observation, robot ``b``'s into ``out[b]`` (the env docstring's table).
 
-    From the sensed pose in column ``b`` of ``sensed``, in the body frame: the errors at the
-    current reference point (row ``flat[b]``), the feed-forward velocities, the errors at each
-    look-ahead point ``flat[b] + points[j]``, the wheel speeds, the previous action and
-    ``(cos φ, sin φ)``; each scaled, cast to float32 and clipped to ``±consts[C_BOUND]``.
-    ``row`` is float64 scratch of the observation's length.
+    From the sensed pose in column ``b`` of ``sensed``, at the current reference point (row
+    ``flat[b]``) and the look-ahead points ``flat[b] + points[j]``; ``row`` is float64 scratch
+    of the observation's length.
     """
     for b in range(flat.shape[0]):
         k = flat[b]
@@ -280,16 +269,13 @@ def post_step(
         cmd: Wheel commands of the step (B, n).
         action: This step's actions (B, 3).
         prev: The previous actions (B, 3), for the command-rate term.
-        obs_prev: The previous actions the observations show (``action``, zero where a robot
-            was just reset).
+        obs_prev: The previous actions the observations show (zero where just reset).
         row_base: Row of each robot's first reference point in the flat references (B,).
-        steps: Each robot's step count (B,): its current reference point is at row
-            ``row_base + steps``.
+        steps: Each robot's step count (B,), its current point's row ``row_base + steps``.
         points: Offsets of the current and look-ahead points.
         ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
         consts: :func:`step_constants`.
-        wheel_rows: The physics' kernel constants' wheel rows
-            (:meth:`~omni_gym.sim.batch.BatchOmniPhysics.slip_operands`).
+        wheel_rows: The physics' wheel rows (:meth:`~.BatchOmniPhysics.slip_operands`).
         vel: The true world velocities (B, 3) (likewise).
         sensed: Out: ``(SENSED_ROWS, B)``, rows ``S_*``.
         terminated: Out: whether ``e_pos`` exceeds the termination error (B,), bool.
@@ -338,8 +324,6 @@ def step_constants(cfg: EnvConfig, limit_rad_s: float) -> FloatArray:
     consts[C_HEADING_SCALE] = HEADING_REWARD_SCALE_RAD
     consts[C_LIMIT] = limit_rad_s
     consts[C_MAX_ERROR] = cfg.max_position_error_m
-    consts[C_NOISE_POSITION], consts[C_NOISE_HEADING] = (
-        cfg.pose_noise_std_m,
-        cfg.heading_noise_std_rad,
-    )
+    consts[C_NOISE_POSITION] = cfg.pose_noise_std_m
+    consts[C_NOISE_HEADING] = cfg.heading_noise_std_rad
     return consts
