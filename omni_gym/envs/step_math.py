@@ -119,7 +119,12 @@ def reward_rows(
     consts: FloatArray,
     sensed: FloatArray,
 ) -> None:
-    """Every robot's reward terms (the env docstring's) and their sum, in that order."""
+    """Every robot's named reward terms and their sum, from its errors in ``sensed``.
+
+    ``(position, heading, clip, command_rate)``: ``w_p (1 − tanh(e_pos / s_p))``,
+    ``w_h (1 − tanh(|e_φ| / s_h))``, ``−w_c max_i(|q̇_cmd,i| − q̇_max)⁺ / q̇_max`` and
+    ``−w_r ‖a − a_prev‖² / 3``, summed in that order.
+    """
     for b in range(cmd.shape[0]):
         peak = abs(cmd[b, 0])
         for i in range(1, cmd.shape[1]):
