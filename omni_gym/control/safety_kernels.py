@@ -3,21 +3,13 @@
 Each strategy but ``sns`` (:mod:`omni_gym.control.sns`) is written here once, for any number of
 tasks ``T`` and wheels ``n``, over a batch of stacks of changes ``δ`` (B, T, n), highest priority
 first, each in a per-wheel box ``lo ≤ q̇ ≤ hi`` around a reference ``r`` (the current wheel
-speeds; derivations in :mod:`omni_gym.control.bounds`). The command is ``r + Σ_j s_j δ_j``:
-
-- ``clip``: ``r`` plus the plain sum of eq. (2), each wheel clipped into ``[lo_i, hi_i]``;
-- ``uniform``: one scale ``s = min(1, u/‖Σ δ_j‖_B)`` (Section I) in the box gauge ``‖·‖_B``;
-- ``paper``: the capacity cascade, ``s_j = σ(‖δ_j‖_B, c_j)`` (eqs. 3, 5) and
-  ``c_{j+1} = c_j − min(‖δ_j‖_B, c_j)`` (eq. 6), ``c_1 = u``;
-- ``margin``: task ``j`` gets the largest ``s_j ≤ 1`` with ``lo_i ≤ a_i + s_j δ_{j,i} ≤ hi_i`` on
-  every wheel (``a`` = the accumulated command, from ``r``).
-
-For the box ``±c_1`` around ``r = 0`` every weight of the gauge is exactly 1 and ``u = c_1``:
-the same IEEE operations as the velocity-only strategies of eqs. (2)-(8), so the same bits.
-With ``OMNI_GYM_JIT=0`` the same source runs interpreted (same bits: numba compiles without
-fast-math). The kernels do not validate (numba does not check bounds): callers pass C-contiguous
-float64 arrays of the documented shapes with at least one task and one wheel, finite changes and
-boxes ``lo ≤ r ≤ hi`` (:func:`omni_gym.control.bounds.checked_box`).
+speeds); the command is ``r + Σ_j s_j δ_j`` (the strategies in the box gauge ``‖·‖_B``, and
+their derivations: :mod:`omni_gym.control.bounds`). For the box ``±c_1`` around ``r = 0``
+every weight of the gauge is exactly 1 and ``u = c_1``: the same IEEE operations as the
+velocity-only strategies of eqs. (2)-(8), so the same bits. The kernels do not validate (numba
+does not check bounds): callers pass C-contiguous float64 arrays of the documented shapes with
+at least one task and one wheel, finite changes and boxes ``lo ≤ r ≤ hi``
+(:func:`omni_gym.control.bounds.checked_box`).
 """
 
 from __future__ import annotations
@@ -58,8 +50,7 @@ _COMPILED_QUIET = nullcontext()
 def quiet_overflow() -> AbstractContextManager[Any]:
     """A context for calling the kernels: interpreted, it silences numpy's overflow warnings.
 
-    Interpreted, the kernels compute on numpy scalars, which warn where a margin ratio or a plain
-    sum overflows to inf, as the kernels intend; compiled ones never warn.
+    Interpreted kernels warn where a margin ratio or a plain sum overflows to inf, as intended.
     """
     return _COMPILED_QUIET if JIT_ENABLED else np.errstate(over="ignore")
 
@@ -124,10 +115,7 @@ def _rooms(box: FloatArray, work: FloatArray) -> float:
 
 @jit_inline
 def _weights(unit: float, work: FloatArray) -> bool:
-    """``w_i = u/room_i`` (≥ 1; inf for a wheel without room); returns whether all are 1.
-
-    Where all are (the box ``±c`` around 0) the weights are not stored; :func:`_gauge` is told.
-    """
+    """``w_i = u/room_i`` (≥ 1; inf without room); returns whether all are 1 (then not stored)."""
     ones = True
     for i in range(work.shape[1]):
         if work[UP, i] != unit or work[DN, i] != unit:
@@ -145,8 +133,8 @@ def _weights(unit: float, work: FloatArray) -> bool:
 def _gauge(x: FloatArray, j: int, work: FloatArray, ones: bool) -> float:
     """``‖x_j‖_B = max_i (x_ji w⁺_i if x_ji > 0, −x_ji w⁻_i if x_ji < 0)``, in units of ``u``.
 
-    The Minkowski gauge of the box of changes ``[−L, U]``, times ``u``: a change fits the box iff
-    its gauge is ``≤ u``. With ``ones`` the products ``v·1`` are skipped: ``‖x_j‖∞``, bit for bit.
+    A change fits the box of changes ``[−L, U]`` iff its gauge is ``≤ u``; with ``ones`` the
+    products ``v·1`` are skipped: ``‖x_j‖∞``, bit for bit.
     """
     g = 0.0
     for i in range(x.shape[1]):
@@ -176,7 +164,7 @@ def _plain_sum(q: FloatArray, e: int, work: FloatArray) -> None:
 def _uniform(
     q: FloatArray, unit: float, ones: bool, box: FloatArray, qdot: FloatArray, work: FloatArray
 ) -> float:
-    """``uniform``: ``r + s Σ δ_j``, ``s = min(1, u/‖Σ δ_j‖_B)``; returns ``s``."""
+    """``uniform``: ``r + s Σ δ_j``, ``s = min(1, u/‖Σ δ_j‖_B)`` (Section I); returns ``s``."""
     n = q.shape[1]
     _plain_sum(q, 0, work)
     g = _gauge(work, ACC, work, ones)
@@ -210,7 +198,10 @@ def _uniform(
 def _paper(
     q: FloatArray, unit: float, ones: bool, box: FloatArray, out: StackOut, work: FloatArray
 ) -> None:
-    """``paper``: the capacity cascade of eqs. (5)-(6) in the box gauge; eq. (8) in the box."""
+    """``paper``: ``s_j = σ(‖δ_j‖_B, c_j)`` (eqs. 3, 5), ``c_{j+1} = c_j − min(‖δ_j‖_B, c_j)``.
+
+    The capacity cascade of eqs. (5)-(6) in the box gauge, ``c_1 = u``; eq. (8) in the box.
+    """
     qdot, scales, caps = out
     n = q.shape[1]
     for i in range(n):
@@ -237,11 +228,11 @@ def _paper(
 
 @jit_inline
 def _margin(q: FloatArray, box: FloatArray, out: StackOut, work: FloatArray) -> None:
-    """``margin``: prioritized scaling against every wheel's remaining room in the box.
+    """``margin``: the largest ``s_j ≤ 1`` with ``lo_i ≤ a_i + s_j δ_{j,i} ≤ hi_i`` per wheel.
 
-    The margins (``work[UP]``, ``work[DN]``) are updated in place rather than recomputed from
-    ``a``: each update then rounds no lower than the paper's capacity update, so the scales are
-    at least the paper's in floating point too (for the box ``±c_1``).
+    The rooms (``work[UP]``, ``work[DN]``) are updated in place, not recomputed from ``a``: each
+    update then rounds no lower than the paper's capacity update, so the scales are at least the
+    paper's in floating point too (for the box ``±c_1``).
     """
     qdot, scales, caps = out
     n = q.shape[1]
@@ -375,16 +366,11 @@ def report_compiled(
     correction: FloatArray,
     intervened: BoolArray,
 ) -> None:
-    """The safety layer's report of commands ``qdot`` (B, n) certified from stacks ``q``.
+    """The safety layer's report of commands ``qdot`` (B, n) certified from stacks ``q`` (B, T, n).
 
-    Args:
-        q: Contributions (B, T, n).
-        qdot: The certified commands (B, n).
-        limit: ``q̇_max``.
-        neumaier: Python ≥ 3.12's compensated ``sum``.
-        raw: Out: the unfiltered commands ``Σ_j q̇_j`` as Python's ``sum`` adds them (B, n).
-        correction: Out: ``‖qdot − raw‖∞`` (B,).
-        intervened: Out: ``correction > 1e-12 q̇_max`` (B,).
+    Writes the unfiltered commands ``raw = Σ_j q̇_j`` (B, n) as Python's ``sum`` adds them
+    (``neumaier``: Python ≥ 3.12's compensation), ``correction = ‖qdot − raw‖∞`` (B,) and
+    ``intervened = correction > 1e-12 limit`` (B,).
     """
     for b in range(q.shape[0]):
         correction[b] = _report_stack(q[b], qdot[b], neumaier, raw[b])
@@ -403,10 +389,7 @@ def certify_compiled(
     intervened: BoolArray,
     raw: FloatArray,
 ) -> bool:
-    """:func:`certify_stacks_compiled` of the contributions ``q`` in the box ``±q̇_max`` around 0.
-
-    The velocity-only certificate (eq. 8), in the envs' argument order; it checks that every
-    contribution is finite first, so that a caller that did not check them learns of a bad one.
+    """:func:`certify_stacks_compiled` of ``q`` in ``±limit`` around 0 (eq. 8), envs' order.
 
     Returns:
         Whether every contribution was finite; if not, nothing was written (the caller names
@@ -439,26 +422,13 @@ def certify_stacks_compiled(
 ) -> int:
     """The safety layer's certificate of stacks in per-wheel boxes, the full boxes velocity-only.
 
-    Row ``b`` with ``full[b]`` is certified in ``±limit`` around 0 (eq. 8); any other row in
-    ``box[b]``: the changes of its contributions from ``r = box[b, 0]`` (with ``moving``; else
-    the contributions themselves) saturated into ``[lo, hi]``; then :func:`report_compiled` of
-    the contributions. Row by row, so a row's bits do not depend on the batch it comes in.
-
-    Args:
-        q: Contributions (B, T, n), highest priority first.
-        box: ``r``, ``lo``, ``hi`` per stack (B, 3, n), ``lo ≤ r ≤ hi``.
-        full: The rows (B,) certified velocity-only.
-        moving: Whether the tasks carry ``r`` (their changes from it are scaled).
-        index: The carrying tasks below the top one (K,).
-        proj: Their projectors ``J_g⁺J_g`` (K, n, n).
-        limit: ``q̇_max``.
-        strategy: A :data:`COMPILED_STRATEGIES` code.
-        neumaier: Python ≥ 3.12's compensated ``sum``.
-        qdot: Out: certified commands (B, n).
-        scales: Out: per-task scales (B, T).
-        raw: Out: the unfiltered commands ``Σ_j q̇_j`` (B, n).
-        correction: Out: ``‖q̇ − Σ_j q̇_j‖∞`` (B,).
-        intervened: Out: ``correction > 1e-12 q̇_max`` (B,), bool.
+    Row ``b`` of the contributions ``q`` (B, T, n) with ``full[b]`` is certified in ``±limit``
+    around 0 (eq. 8); any other row in ``box[b]`` (``r``, ``lo``, ``hi``, ``lo ≤ r ≤ hi``): with
+    ``moving`` the changes from ``r`` (tasks ``index`` (K,) carrying ``proj`` (K, n, n) of it),
+    else the contributions themselves, saturated into ``[lo, hi]`` by ``strategy`` (a
+    :data:`COMPILED_STRATEGIES` code) into ``qdot`` (B, n) and ``scales`` (B, T); then
+    :func:`report_compiled` of the contributions. Row by row: a row's bits do not depend on its
+    batch.
 
     Returns:
         0 when certified; 1 if a contribution was not finite, 2 if a change from the current
@@ -491,15 +461,10 @@ def certify_stacks_compiled(
 def reference_changes_compiled(
     q: FloatArray, current: FloatArray, index: IntArray, proj: FloatArray, out: FloatArray
 ) -> None:
-    """The tasks' changes from the current speeds (``bounds.reference_changes``), row by row.
+    """The tasks' changes (B, T, n) from the current speeds ``r`` (B, n), row by row, into ``out``.
 
-    Args:
-        q: Contributions (B, T, n).
-        current: The current speeds ``r`` (B, n).
-        index: The carrying tasks ``k`` below the top one (K,).
-        proj: Their projectors ``J_g⁺J_g`` (K, n, n).
-        out: Destination (B, T, n): ``q`` minus ``J_g⁺J_g r`` at each ``k``, minus the rest of
-            ``r`` at task 0.
+    ``bounds.reference_changes``: ``q`` minus ``proj[c] r`` at task ``index[c]``, minus the rest
+    of ``r`` at task 0.
     """
     n = q.shape[2]
     for b in range(q.shape[0]):
@@ -526,17 +491,11 @@ def twist_tasks_compiled(
     position_first: bool,
     out: FloatArray,
 ) -> None:
-    """The safety layer's four twist tasks (:mod:`omni_gym.control.safety`) into ``out``.
+    """The safety layer's four twist tasks (B, 4, n) into ``out``, in the rows of ``task_rows``.
 
-    In the rows of the tracking law (:func:`~omni_gym.control.tracking_math.task_rows`).
-
-    Args:
-        command: Commanded body twists ``(v_x, v_y, ω)`` (B, 3).
-        feedforward: Feed-forward body twists (B, 3).
-        plv: ``J_lv⁺`` (n, 2).
-        pw: ``J_w⁺`` as a vector (n,).
-        position_first: Position tasks first (eqs. 30-33 order), else heading first (36-39).
-        out: Destination (B, 4, n).
+    ``command`` and ``feedforward`` are body twists ``(v_x, v_y, ω)`` (B, 3); ``plv`` is ``J_lv⁺``
+    (n, 2), ``pw`` ``J_w⁺`` as a vector (n,); position tasks first (eqs. 30-33) or heading first
+    (36-39).
     """
     pos, head = task_rows(position_first)
     for b in range(command.shape[0]):
