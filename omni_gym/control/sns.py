@@ -99,20 +99,18 @@ def saturate_sns(
     be stacked, since the second one has no null space left to act in; they are merged into one
     level whose target is their sum, keeping their priority inside the level: the lowest sub-task
     is scaled first, and a higher one only when even dropping the lower ones is infeasible.
-    Scales are reported per original task; a zero target counts as fully executed unless its
-    level was dropped. A scale ``s_k`` means ``J_k q̇ = s_k ẋ_k``; a level that cannot hold even
-    ``s = 0`` given the higher levels is dropped (scale 0, it does not constrain the lower
-    levels), and so is one left without any freedom by them (``J_k P_{k−1} = 0``).
+    A scale ``s_k`` means ``J_k q̇ = s_k ẋ_k``, a zero target's is 1. A level that cannot hold even
+    ``s = 0`` given the higher levels is dropped (scales 0, it does not constrain the lower
+    levels); one they leave no freedom (``J_k P_{k−1} = 0``) executes only its zero targets.
 
     Args:
-        tasks: A validated stack, highest priority first, all with the same number of joints.
+        tasks: A validated stack, highest priority first.
         budget: The velocity budget ``c_1`` (every joint's limit), ``≥ 0``.
-        consistent: ``Π``, the orthogonal projector onto the consistent wheel speeds
-            (:func:`consistent_projector`), the first level's ``P_0``; None for ``P_0 = I``.
-        box: Per-joint box bounds (:mod:`omni_gym.control.bounds`): rows ``r`` (the current
-            speeds), ``lo``, ``hi`` (3, n), ``lo ≤ r ≤ hi``, within ``±budget``; None for
-            ``±budget`` around 0. Each task's change from ``r`` is scaled: level ``k`` aims at
-            ``J_k r`` plus its sub-tasks' changes, the first sub-task's being ``ẋ − J_k r``.
+        consistent: ``Π`` (:func:`consistent_projector`), the first level's ``P_0``; None for
+            ``P_0 = I``.
+        box: Rows ``r`` (the current speeds), ``lo``, ``hi`` (3, n), ``lo ≤ r ≤ hi`` within
+            ``±budget`` (:mod:`omni_gym.control.bounds`); None for ``±budget`` around 0. Level
+            ``k`` aims at ``J_k r`` plus its sub-tasks' changes, the first one ``ẋ − J_k r``.
 
     Returns:
         The command (``‖qdot‖∞ ≤ budget``, inside the box) and one scale per task; no
@@ -164,14 +162,9 @@ def saturate_sns(
 
 
 def consistent_projector(ik: FloatArray) -> FloatArray | None:
-    """``Π = IK IK⁺``, the projector onto the consistent wheel speeds; None where ``Π = I``.
+    """``Π = IK IK⁺`` (n×n, symmetric), the projector onto the consistent wheel speeds.
 
-    Args:
-        ik: A validated inverse kinematics (n×k), finite.
-
-    Returns:
-        None if ``IK`` has rank n (every wheel-speed vector is consistent: ``Π = I`` exactly,
-        e.g. three omni wheels), else the symmetric ``Π`` (n×n).
+    None where a validated ``ik`` (n×k) has rank n (``Π = I`` exactly, e.g. three omni wheels).
     """
     pinv, rank = pinv_rank(ik, max(ik.shape) * float(np.finfo(np.float64).eps), relative=True)
     if rank >= ik.shape[0]:
@@ -183,9 +176,8 @@ def consistent_projector(ik: FloatArray) -> FloatArray | None:
 def _sns_target(target: FloatArray, e: int) -> tuple[FloatArray, int]:
     """A target in units of ``2^e``, and its extra exponent ``shift``.
 
-    A target beyond ``2^_SNS_SPAN`` budgets is stored as ``target·2^-(e+shift)`` (``shift > 0``)
-    instead, so that the scale factor SNS computes for it stays a normal float; the scale it
-    reports is that factor times ``2^-shift``, below ``2^-_SNS_SPAN`` anyway.
+    A target beyond ``2^_SNS_SPAN`` budgets is stored as ``target·2^-(e+shift)`` instead, so its
+    scale factor stays a normal float; the scale reported is that factor times ``2^-shift``.
     """
     shift = max(0, math.frexp(float(np.abs(target).max()))[1] - e - _SNS_SPAN)
     return np.ldexp(target, -(e + shift)), shift
@@ -198,10 +190,9 @@ def _sns_group(
     q_prev: FloatArray,
     lim: _Limits,
 ) -> tuple[FloatArray, list[float]] | None:
-    """One SNS level of sub-tasks sharing its Jacobian, scaled lowest sub-task first.
+    """One SNS level of sub-tasks sharing its Jacobian: command and per-sub-task scales, or None.
 
-    ``targets`` are :func:`_sns_target`'s, by priority; ``offset`` is the level's current value
-    ``J_k r`` (with a box). Returns the command after the level and one scale per sub-task, or
+    ``targets`` are :func:`_sns_target`'s, by priority; ``offset`` is ``J_k r`` (with a box).
     None if the level is infeasible even with every sub-task dropped.
     """
     zero = np.zeros_like(targets[0][0])
@@ -234,10 +225,8 @@ def _sns_level(
 
     Target ``x_fixed + s·x_scaled``, ``s ∈ [0, 1]`` as large as possible (the iteration of the
     module docstring). The rank is compared with that of the unsaturated ``J_k P_{k−1}`` (``m_k``
-    in the paper when the level is full rank). The joint limits are the box ``[lo_i, hi_i]``.
-
-    Returns:
-        The command and the scale, or None if no saturation set admits an ``s ∈ [0, 1]``.
+    in the paper when the level is full rank). Returns the command and the scale, or None if no
+    saturation set admits an ``s ∈ [0, 1]``.
     """
     n = q_prev.size
     saturated = np.zeros(n, dtype=bool)
@@ -272,12 +261,9 @@ def _sns_level(
 def _sns_projection(
     level: _Level, saturated: BoolArray, q_null: FloatArray, q_prev: FloatArray
 ) -> tuple[FloatArray, FloatArray, int]:
-    """Projection pieces of one SNS iteration.
+    """``(J_k P̄_k)⁺``, the shift that puts the saturated joints at ``q̇_N``, ``rank(J_k P̄_k)``.
 
-    Returns:
-        ``(J_k P̄_k)⁺`` with ``P̄_k = (I − ((I − W_k) P_{k−1})⁺) P_{k−1}``, the motion in the null
-        space of the higher levels that puts the saturated joints at ``q̇_N``, and the rank of
-        ``J_k P̄_k``.
+    ``P̄_k = (I − ((I − W_k) P_{k−1})⁺) P_{k−1}``; the shift moves in the higher levels' null space.
     """
     p = level.projector
     if not saturated.any():
@@ -303,9 +289,7 @@ def _task_scaling_factor(
     Generalizes the paper's getTaskScalingFactor: the most critical joint is the unsaturated
     joint, among those over the limit at ``s = 1``, whose bound on ``s`` is smallest; a joint that
     ``s`` cannot move but is over the limit makes the set infeasible and is the most critical.
-
-    Returns:
-        ``(s, feasible, critical)``, ``critical = -1`` if no joint can be saturated.
+    Returns ``(s, feasible, critical)``, ``critical = -1`` if no joint can be saturated.
     """
     lo, hi = -math.inf, math.inf
     critical, critical_bound = -1, math.inf
