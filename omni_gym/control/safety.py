@@ -63,8 +63,6 @@ _NEUMAIER_SUM = sys.version_info >= (3, 12)
 #: A batch's certificate (:meth:`SafetyLayer.certify_stacks`): ``qdot`` (B, n), ``scales``
 #: (B, T), the raw sums (B, n), ``correction`` (B,) and ``intervened`` (B,).
 CertifiedStacks = tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]
-#: :meth:`SafetyLayer.kernel_operands`.
-TwistKernelOperands = tuple[FloatArray, FloatArray, bool, float, int, bool]
 
 
 @dataclass(frozen=True)
@@ -147,11 +145,11 @@ class SafetyLayer:
         self._pw_row = np.ascontiguousarray(robot.J_w_pinv[:, 0], dtype=np.float64)
         self._carrier_operands = carrier_arrays(self.carriers(), robot.n_wheels)
 
-    def kernel_operands(self) -> TwistKernelOperands:
-        """What a compiled caller passes for this layer's twist split and velocity-only certificate.
+    def kernel_operands(self) -> tuple[FloatArray, FloatArray, bool, float, int, bool]:
+        """The operands of ``twist_tasks_compiled`` and ``certify_compiled`` for this layer.
 
         ``(J_lv⁺ (n, 2), J_w⁺ as a vector (n,), position first, q̇_max, strategy code,
-        Neumaier sum)``, the operands of ``twist_tasks_compiled`` and ``certify_compiled``.
+        Neumaier sum)``.
 
         Raises:
             ValueError: For ``sns``, which the kernels do not implement.
@@ -167,10 +165,16 @@ class SafetyLayer:
         self, command: ArrayLike, feedforward: ArrayLike = (0.0, 0.0, 0.0)
     ) -> FloatArray:
         """The four tasks' joint contributions (4×n) of a twist command, by priority."""
-        cmd = _check_twist("command", command)
-        ff = _check_twist("feedforward", feedforward)
-        q: FloatArray = self._twist_rows(np.array([cmd]), np.array([ff]))[0]
+        q: FloatArray = self._twist(command, feedforward)[2][0]
         return q
+
+    def _twist(
+        self, command: ArrayLike, feedforward: ArrayLike
+    ) -> tuple[list[float], list[float], FloatArray]:
+        """The validated twists and their four tasks (1, 4, n)."""
+        cmd = finite_vector(command, 3, "command")
+        ff = finite_vector(feedforward, 3, "feedforward")
+        return cmd, ff, self._twist_rows(np.array([cmd]), np.array([ff]))
 
     def twist_contributions_batch(self, commands: ArrayLike, feedforwards: ArrayLike) -> FloatArray:
         """:meth:`twist_contributions` of a batch of twists (B, 3) each: (B, 4, n), row by row.
@@ -206,9 +210,8 @@ class SafetyLayer:
     ) -> tuple[FloatArray, SafetyReport]:
         """Certify a body-twist command.
 
-        With ``bounds`` and ``current``, the first position and the first heading task carry
-        their quantity's current value (the top one also any inconsistent rest), the extra tasks
-        are pure changes.
+        With ``current``, the first position and heading tasks carry their quantity's current
+        value (the top one also any inconsistent rest); the extra tasks are pure changes.
 
         Args:
             command: Commanded body twist ``(v_x, v_y, ω)`` (m/s, m/s, rad/s).
@@ -226,11 +229,9 @@ class SafetyLayer:
         Raises:
             ValueError: On a command or feed-forward that is not 3 finite numbers, extra
                 contributions of the wrong size, a missing SNS task, contributions that overflow
-                float64, or bad bounds; the layer keeps no state, so nothing changes.
+                float64, or bad bounds; nothing changes (the layer keeps no state).
         """
-        cmd = _check_twist("command", command)
-        ff = _check_twist("feedforward", feedforward)
-        q = self._twist_rows(np.array([cmd]), np.array([ff]))
+        cmd, ff, q = self._twist(command, feedforward)
         names = self.task_names
         if extra:
             n = q.shape[2]
@@ -257,8 +258,7 @@ class SafetyLayer:
     ) -> tuple[FloatArray, BatchSafetyReport]:
         """:meth:`certify` of a batch of twists (B, 3), one compiled call (``sns``: row by row).
 
-        ``commands`` and ``feedforwards`` are (B, 3); ``bounds`` (each) and ``current`` (n,) or
-        (B, n).
+        ``bounds`` (each) and ``current`` are (n,) or (B, n).
 
         Returns:
             The certified wheel speeds (B, n) and the report; row ``b`` equals
@@ -341,9 +341,8 @@ class SafetyLayer:
     ) -> CertifiedStacks:
         """The certificate of stacks of contributions, batched, for the scaling strategies.
 
-        What the other ``certify`` methods run for every strategy but ``sns``, and what the
-        batched envs call: one compiled call for the whole batch, row by row (a row's bits do
-        not depend on its batch).
+        What the other ``certify`` methods run for every strategy but ``sns``, and the batched
+        envs call: one compiled call, row by row (a row's bits do not depend on its batch).
 
         Args:
             q: The stacks (B, T, n), highest priority first; with ``moving`` the first four rows
@@ -359,11 +358,10 @@ class SafetyLayer:
             ``(qdot (B, n), scales (B, T), raw (B, n), correction (B,), intervened (B,))``.
 
         Raises:
-            ValueError: For ``sns``; on ``q`` that is not a non-empty (B, T, n) array of real
-                numbers, a box that is not a valid (B, 3, n) box (naming the row and wheel),
-                moving stacks of fewer than four tasks, ``full`` that is not a (B,) bool array,
-                or non-finite contributions or changes from the current speeds (naming the flat
-                task row ``b·T + t``). Nothing changes.
+            ValueError: For ``sns``; on ``q`` not a non-empty (B, T, n) real array, an invalid
+                box (naming row and wheel), moving stacks of fewer than four tasks, ``full`` not
+                a (B,) bool array, or non-finite contributions or changes from the current
+                speeds (naming the flat task row ``b·T + t``). Nothing changes.
         """
         if self.strategy == "sns":
             raise ValueError("certify_stacks is for the scaling strategies; sns certifies per row")
@@ -433,11 +431,7 @@ class SafetyLayer:
         return box
 
     def carriers(self) -> list[tuple[int, FloatArray]]:
-        """Which task carries which part of the current speeds (:func:`reference_changes`).
-
-        Task 2 (the first task of the second quantity) carries that quantity's current value,
-        ``J_w⁺J_w r`` position-first or ``J_lv⁺J_lv r`` heading-first; task 0 the rest.
-        """
+        """Which task carries which part of the current speeds (:func:`twist_task_carriers`)."""
         return twist_task_carriers(self.robot, self._position_first)
 
     def carrier_operands(self) -> tuple[IntArray, FloatArray]:
@@ -454,25 +448,23 @@ class SafetyLayer:
     ) -> tuple[FloatArray, SafetyReport]:
         """Saturation and report of one stack ``q`` (1, T, n) in ``box`` (None: ``±q̇_max``).
 
-        ``sns`` saturates the ``tasks`` (numpy), the other strategies the contributions; the
-        report is the same kernel for every strategy.
+        ``sns`` saturates the ``tasks`` (numpy), the others the contributions; one report kernel.
         """
-        _, n_tasks, n = q.shape
+        n = q.shape[2]
         if self.strategy != "sns":
             qdot, scales, raw, correction, intervened = self._stacks(
                 q, None if box is None else box[None], moving, None
             )
         else:
             assert tasks is not None  # certify builds them, certify_contributions demands them
-            qdot, scales, raw = np.empty((1, n)), np.empty((1, n_tasks)), np.empty((1, n))
-            correction, intervened = np.empty(1), np.empty(1, dtype=np.bool_)
+            raw, correction, intervened = np.empty((1, n)), np.empty(1), np.empty(1, np.bool_)
             lo_hi = None if box is None else (box[1], box[2])
             r = box[0] if moving and box is not None else None
             with quiet_overflow():
                 result = saturate(
                     list(tasks), self._limit, "sns", ik=self.robot.IK, bounds=lo_hi, current=r
                 )
-                qdot[0], scales[0] = result.qdot, result.scales
+                qdot, scales = result.qdot[None], result.scales[None]
                 report_compiled(q, qdot, self._limit, _NEUMAIER_SUM, raw, correction, intervened)
         lo, hi = (
             (np.full(n, -self._limit), np.full(n, self._limit)) if box is None else (box[1], box[2])
@@ -482,9 +474,7 @@ class SafetyLayer:
         )
         return qdot[0], report
 
-    def _twist_tasks(
-        self, cmd: tuple[float, float, float], ff: tuple[float, float, float]
-    ) -> list[Task]:
+    def _twist_tasks(self, cmd: list[float], ff: list[float]) -> list[Task]:
         """The four twist tasks with their Jacobians (for ``sns``), by priority."""
         r = self.robot
         by_name = {
@@ -500,8 +490,3 @@ def _require_task(name: str, task: Task | None) -> Task:
     if task is None:
         raise ValueError(f"the sns strategy needs a Task (with its Jacobian) for {name!r}")
     return task
-
-
-def _check_twist(name: str, twist: ArrayLike) -> tuple[float, float, float]:
-    vx, vy, w = finite_vector(twist, 3, name)
-    return vx, vy, w
