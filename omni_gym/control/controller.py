@@ -10,7 +10,7 @@ maps wheel speeds to the velocity in the body frame ⟨B⟩ (eq. 9), so the robo
 vector rotated into its own frame: ``q̇_lv = J_lv⁺ R(φ)ᵀ (ṙ_d + K_r e_r)``. Then eq. (34) still
 holds with ``e_r`` in the world frame, because ``R(φ)`` is orthogonal.
 
-The tasks are saturated by any strategy of :mod:`omni_gym.control.saturation`; the law is
+Saturated by any strategy of :mod:`omni_gym.control.saturation`; the law is
 :mod:`omni_gym.control.tracking_math` on a batch of one.
 """
 
@@ -59,21 +59,13 @@ MAX_GAIN_PER_S = 1e6
 
 
 def check_gain(name: str, gain: float) -> None:
-    """Refuse a gain (1/s, already finite and positive) above :data:`MAX_GAIN_PER_S`.
-
-    Raises:
-        ValueError: If ``gain`` exceeds :data:`MAX_GAIN_PER_S`, naming ``name`` and the value.
-    """
+    """``ValueError`` naming ``name`` if ``gain`` (1/s) exceeds :data:`MAX_GAIN_PER_S`."""
     if gain > MAX_GAIN_PER_S:
         raise ValueError(f"{name} must be at most {MAX_GAIN_PER_S:g} 1/s (a gain), got {gain!r}")
 
 
 def task_order(priority: Priority) -> tuple[str, ...]:
-    """Task names by decreasing priority for a priority choice.
-
-    Raises:
-        ValueError: On an unknown priority.
-    """
+    """Task names by decreasing priority for a priority choice; ``ValueError`` if unknown."""
     if priority == "position":
         return POSITION_FIRST
     if priority == "heading":
@@ -91,8 +83,8 @@ class Gains:
         K_phi: Heading gain ``K_φ > 0`` (1/s).
 
     Raises:
-        ValueError: If ``K_r`` is not symmetric positive definite or ``K_phi`` is not positive,
-            or either exceeds :data:`MAX_GAIN_PER_S` (``K_r``: its largest eigenvalue).
+        ValueError: If either is not as described or exceeds :data:`MAX_GAIN_PER_S` (``K_r``:
+            its largest eigenvalue).
     """
 
     K_r: FloatArray | float = 1.0
@@ -142,8 +134,7 @@ class ControlOutput:
         result: The saturation result (``scales`` per task, ``capacities`` for ``paper``).
         e_r: Position error ``r_d − r_c`` in the world frame (m), eq. (16).
         e_phi: Heading error ``φ_d − φ`` wrapped to ``[−π, π)`` (rad), eq. (17).
-        bounds: The box ``(lo, hi)`` the command was certified in, (n,) each (``±q̇_max``
-            without per-wheel bounds).
+        bounds: The box ``(lo, hi)`` the command was certified in, (n,) each.
     """
 
     wheel_speeds: FloatArray
@@ -200,8 +191,7 @@ class TrackingController:
 
     def errors(self, pose: Sequence[float], ref: ReferenceSample) -> tuple[FloatArray, float]:
         """Position error (world frame, eq. 16) and wrapped heading error (eq. 17)."""
-        terms = self._terms(pose, ref)
-        return terms.e_r[0], float(terms.e_phi[0])
+        return _errors(self._terms(pose, ref))
 
     def contributions(
         self, pose: Sequence[float], ref: ReferenceSample
@@ -212,7 +202,7 @@ class TrackingController:
             ``(contributions (4×n), e_r, e_phi)``.
         """
         terms = self._terms(pose, ref)
-        return self._contributions_of(terms), terms.e_r[0], float(terms.e_phi[0])
+        return self._contributions_of(terms), *_errors(terms)
 
     def tasks(self, pose: Sequence[float], ref: ReferenceSample) -> list[Task]:
         """The four tasks as :class:`~omni_gym.control.saturation.Task` objects, by priority.
@@ -242,9 +232,14 @@ class TrackingController:
 
     def _terms(self, pose: Sequence[float], ref: ReferenceSample) -> ControllerTerms:
         """The law's terms of one robot (:func:`~.tracking_math.controller_terms`)."""
-        x, y, phi = _check_pose(pose)
+        p = np.asarray(pose, dtype=np.float64)
+        if p.shape != (3,):
+            raise ValueError(f"pose must be (x, y, phi), got shape {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"pose has NaN or infinite entries: {p.tolist()}")
+        phi = float(p[2])
         return controller_terms(
-            np.array([[x, y, phi]]),
+            np.array([p]),
             (np.array([math.cos(phi)]), np.array([math.sin(phi)])),
             np.zeros(1, dtype=np.intp),
             reference_rows(
@@ -269,16 +264,13 @@ class TrackingController:
         Args:
             pose: Measured ``(x, y, φ)`` in the world frame (m, m, rad).
             ref: The reference at the current time.
-            bounds: The wheels' box ``(lo, hi)`` this period, each (n,),
-                ``−q̇_max ≤ lo ≤ hi ≤ q̇_max`` (:mod:`omni_gym.control.bounds`); None for
-                ``±q̇_max`` (the paper).
-            current: The current wheel speeds (n,), inside the bounds: each task's change from
-                them is scaled, the first position and heading tasks carrying their quantity's
-                current value. None for zero.
+            bounds: The wheels' box ``(lo, hi)`` this period, each (n,), as in
+                :func:`~omni_gym.control.saturation.saturate`; None for ``±q̇_max`` (the paper).
+            current: The current wheel speeds (n,), inside the bounds, from which each task's
+                change is scaled; None for zero.
 
         Returns:
-            The command ``q̇_d`` of eq. (5) (or of the chosen strategy) with its diagnostics,
-            and the box it was certified against.
+            The command ``q̇_d`` of eq. (5) (or of the chosen strategy) with its diagnostics.
 
         Raises:
             ValueError: On a bad pose, or bad bounds or current speeds (naming the value).
@@ -302,14 +294,8 @@ class TrackingController:
             current: As in :meth:`compute`.
         """
         contributions = self._contributions_of(terms)
-        e_r, e_phi = terms.e_r[0], float(terms.e_phi[0])
         limit = self.robot.wheel_speed_limit_rad_s
-        n = self.robot.n_wheels
-        if bounds is None and current is None:  # the paper's limits: nothing to validate
-            box = np.zeros((3, n))  # r = 0: the box ±q̇_max around rest
-            box[1], box[2] = -limit, limit
-        else:
-            box = checked_box(bounds, current, np.array([limit]), n)[0]  # validated first
+        box = checked_box(bounds, current, np.array([limit]), self.robot.n_wheels)[0]
         if self.strategy == "sns":
             tasks = self._tasks_of(terms)
             result = saturate(tasks, limit, "sns", ik=self.robot.IK, bounds=bounds, current=current)
@@ -322,14 +308,9 @@ class TrackingController:
                 changes, limit, self.strategy, bounds=bounds, current=box[0]
             )
         return ControlOutput(
-            result.qdot, self.task_names, contributions, result, e_r, e_phi, (box[1], box[2])
+            result.qdot, self.task_names, contributions, result, *_errors(terms), (box[1], box[2])
         )
 
 
-def _check_pose(pose: Sequence[float] | ArrayLike) -> tuple[float, float, float]:
-    p = np.asarray(pose, dtype=np.float64)
-    if p.shape != (3,):
-        raise ValueError(f"pose must be (x, y, phi), got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError(f"pose has NaN or infinite entries: {p.tolist()}")
-    return float(p[0]), float(p[1]), float(p[2])
+def _errors(terms: ControllerTerms) -> tuple[FloatArray, float]:
+    return terms.e_r[0], float(terms.e_phi[0])
