@@ -59,14 +59,11 @@ __all__ = [
     "sigma",
 ]
 
-#: The strategies that report capacities.
-_CAPACITY_STRATEGIES = ("paper", "margin")
-
 
 def sigma(x: float, c: float) -> float:
     """Scale factor ``σ(x, c)`` of eq. (3), with ``σ(x, 0) = 0`` for every ``x`` (eq. 4).
 
-    ``x·σ(x, c)`` is ``x`` clipped to ``[-c, c]``; note ``σ(0, c) = 0`` (eq. 3, first case).
+    ``x·σ(x, c)`` is ``x`` clipped to ``[-c, c]``.
 
     Args:
         x: The value to scale, e.g. a task's ``‖q̇_j‖∞``.
@@ -90,9 +87,7 @@ def sigma(x: float, c: float) -> float:
     ax = abs(x)
     if ax == 0.0:
         return 0.0
-    if ax < c:
-        return 1.0
-    return c / ax
+    return 1.0 if ax < c else c / ax
 
 
 def saturate(
@@ -107,30 +102,25 @@ def saturate(
 ) -> SaturationResult:
     """Saturate a stack of tasks, ordered by decreasing priority.
 
-    For every strategy but ``sns`` this is :func:`saturate_contributions` applied to the
-    contributions ``q̇_j = J_j⁺ ẋ_j``; ``sns`` is :func:`omni_gym.control.sns.saturate_sns`. For a
-    robot with more wheels than three, pass its inverse kinematics ``ik``: SNS then moves only
-    within the consistent wheel speeds ``range(IK)``, never in the wheels' null space. The other
-    strategies return consistent speeds whenever the contributions are (the robot's tasks are).
+    For every strategy but ``sns`` this is :func:`saturate_contributions` of the contributions
+    ``q̇_j = J_j⁺ ẋ_j``; ``sns`` is :func:`omni_gym.control.sns.saturate_sns`.
 
     Args:
         tasks: The tasks, highest priority first; all with the same number of joints.
         qdot_max: Wheel-speed limit ``q̇_max > 0``.
         strategy: One of :data:`STRATEGIES`.
         c1: Velocity budget ``c_1`` of eq. (6), ``0 ≤ c1 ≤ qdot_max``; default ``qdot_max``.
-        ik: The robot's inverse kinematics (n×3, e.g.
-            :attr:`~omni_gym.model.robot.OmniRobot.IK`), used by ``sns`` only; None (the
-            default) counts every joint velocity as consistent (a manipulator, or three wheels,
-            where it makes no difference).
+        ik: The robot's inverse kinematics (n×3, :attr:`~omni_gym.model.robot.OmniRobot.IK`),
+            for ``sns`` on more than three wheels: it then moves only within the consistent
+            speeds ``range(IK)``, never in the wheels' null space. None: every joint velocity
+            counts as consistent (a manipulator, or three wheels).
         bounds: Per-wheel bounds ``(lo, hi)``, each (n,), ``−qdot_max ≤ lo ≤ hi ≤ qdot_max``
-            (:mod:`omni_gym.control.bounds`); None (the default) for ``±c1``. Not with ``c1``.
-        current: The current wheel speeds ``r`` (n,) inside the bounds: the strategies scale
-            each task's change from them, the first task of each group carrying its quantity's
-            current value (:func:`omni_gym.control.bounds.reference_changes`). None for zero.
+            (:mod:`omni_gym.control.bounds`); None for ``±c1``. Not with ``c1``.
+        current: The current wheel speeds ``r`` (n,) inside the bounds, from which each task's
+            change is scaled (:func:`omni_gym.control.bounds.reference_changes`); None for zero.
 
     Returns:
-        The command, ``‖qdot‖∞ ≤ c1`` (in ``[lo, hi]`` with bounds) for every strategy, and the
-        per-task scales.
+        The command (``‖qdot‖∞ ≤ c1``, in ``[lo, hi]`` with bounds) and the per-task scales.
 
     Raises:
         ValueError: On an empty stack, tasks of different sizes, a bad limit, budget, strategy
@@ -170,8 +160,7 @@ def saturate_contributions(
     ``paper`` follows eqs. (5)-(6): ``s_j = σ(‖q̇_j‖∞, c_j)``, ``c_{j+1} = c_j − min(‖q̇_j‖∞, c_j)``
     (equal to eq. (6), and exactly 0 after a scaled task). A task with an all-zero contribution is
     reported with scale 1 (nothing to execute), although eq. (3) gives ``σ(0, c) = 0``; the command
-    is the same either way. With per-wheel ``bounds`` the rows are changes ``δ_j`` from the
-    ``current`` wheel speeds ``r``, and the command is ``r + Σ_j s_j δ_j`` in ``[lo, hi]``.
+    is the same either way. With ``bounds`` the command is ``r + Σ_j s_j δ_j`` in ``[lo, hi]``.
 
     Args:
         qdots: Contributions (N, n), highest priority first (changes from ``current``).
@@ -183,8 +172,8 @@ def saturate_contributions(
         current: The wheel speeds ``r`` (n,) the changes start from; None for zero.
 
     Returns:
-        The command, ``‖qdot‖∞ ≤ c1 ≤ qdot_max`` for every strategy (eq. 8; in ``[lo, hi]``
-        with bounds), and the scales.
+        The command, ``‖qdot‖∞ ≤ c1 ≤ qdot_max`` (eq. 8; in ``[lo, hi]`` with bounds), and the
+        scales.
 
     Raises:
         ValueError: On a non-(N, n) or non-finite ``qdots``, a bad limit, budget, strategy,
@@ -214,13 +203,11 @@ def saturate_batch(
     bounds: tuple[ArrayLike, ArrayLike] | None = None,
     current: ArrayLike | None = None,
 ) -> BatchSaturationResult:
-    """Saturate a batch of task stacks at once, vectorized over the batch.
+    """Saturate a batch of task stacks (B, N, n) at once, vectorized over the batch.
 
     Row ``b`` equals ``saturate_contributions(qdots[b], qdot_max[b], strategy, c1=c1[b])`` (or
     with ``bounds=(lo[b], hi[b]), current=current[b]``): both run the one compiled kernel.
-
-    ``qdots`` is (B, N, n); ``qdot_max`` and ``c1`` are scalars or (B,); ``bounds`` (each) and
-    ``current`` (n,) or (B, n).
+    ``qdot_max`` and ``c1`` are scalars or (B,); ``bounds`` (each) and ``current`` (n,) or (B, n).
 
     Returns:
         Commands (B, n), scales (B, N), and for ``paper``/``margin`` capacities (B, N).
@@ -345,7 +332,7 @@ def _saturate_kernel(q: FloatArray, box: FloatArray, strategy: Strategy) -> Batc
         code = COMPILED_STRATEGIES[strategy]
         saturate_compiled(np.ascontiguousarray(q), box, code, qdot, scales, caps)
     return BatchSaturationResult(
-        qdot, scales, caps if strategy in _CAPACITY_STRATEGIES else None, strategy
+        qdot, scales, caps if strategy in ("paper", "margin") else None, strategy
     )
 
 
