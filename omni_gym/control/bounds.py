@@ -12,10 +12,9 @@ one of eqs. (2)-(8), bit for bit (same operations).
 
 **Which task carries the current speeds.** Consecutive tasks that share a Jacobian form a
 group; the first task of each lower group carries its quantity's current value,
-``δ = q̇_j − J_g⁺J_g r``, and the top task the rest of ``r``, so that ``r + Σ δ_j = Σ q̇_j``
-(eq. 2 when nothing saturates). Dropping a lower task keeps its quantity at its current value.
-On a robot with more than three wheels the part of ``r`` no twist produces (wheel fighting)
-goes to the top task, which removes it at full scale (:func:`reference_changes`).
+``δ = q̇_j − J_g⁺J_g r``, and the top task the rest of ``r`` (on more than three wheels also the
+part no twist produces, wheel fighting, which it removes at full scale), so that
+``r + Σ δ_j = Σ q̇_j``. Dropping a lower task keeps its quantity at its current value.
 
 **Per strategy** (the command stays in the box, eq. (8); a task's scale depends only on the
 higher tasks; eq. (2) when nothing saturates):
@@ -36,7 +35,7 @@ tight box ``paper`` then scales the feed-forward and drops the rest. ``sns`` mer
 into one level, and ``uniform`` and ``clip`` see only the total.
 
 This module validates the bounds and builds the changes; the strategies are the kernels of
-:mod:`omni_gym.control.safety_kernels` and :mod:`omni_gym.control.sns`. Pure numpy.
+:mod:`omni_gym.control.safety_kernels` and :mod:`omni_gym.control.sns`.
 """
 
 from __future__ import annotations
@@ -142,8 +141,8 @@ def reference_changes(
             one: it carries ``J_g⁺J_g r``; task 0 carries the rest of ``r``.
 
     Returns:
-        The changes ``δ_j`` (B, T, n); ``r + Σ_j δ_j = Σ_j q̇_j`` up to roundoff. Compiled, row by
-        row: a stack's changes do not depend on the batch it comes in.
+        The changes ``δ_j`` (B, T, n); ``r + Σ_j δ_j = Σ_j q̇_j`` up to roundoff. Row by row: a
+        stack's changes do not depend on its batch.
     """
     rows, _, n = q.shape
     delta = np.empty((rows, q.shape[1], n))
@@ -164,11 +163,7 @@ def carrier_arrays(
 
 
 def group_carriers(tasks: Sequence[Task]) -> list[tuple[int, FloatArray]]:
-    """The carriers of :func:`reference_changes` for a task stack: each lower group's first task.
-
-    Groups are consecutive tasks with an identical Jacobian; the first task of group ``g > 1``
-    carries ``J_g⁺J_g r``.
-    """
+    """The carriers of :func:`reference_changes` for a task stack: each lower group's first task."""
     return [
         (g[0], tasks[g[0]].pinv @ tasks[g[0]].jacobian) for g in shared_jacobian_groups(tasks)[1:]
     ]
@@ -177,7 +172,7 @@ def group_carriers(tasks: Sequence[Task]) -> list[tuple[int, FloatArray]]:
 def twist_task_carriers(robot: OmniRobot, position_first: bool) -> list[tuple[int, FloatArray]]:
     """The carriers of the four position and heading tasks (eqs. 30-33 or 36-39 order).
 
-    Task 2, the first task of the second quantity, carries its current value, ``J_w⁺J_w r``
-    position-first or ``J_lv⁺J_lv r`` heading-first; task 0 carries the rest of ``r``.
+    Task 2, the first of the second quantity, carries ``J_w⁺J_w r`` position-first or
+    ``J_lv⁺J_lv r`` heading-first; task 0 the rest of ``r``.
     """
     return [(2, robot.J_w_pinv @ robot.J_w if position_first else robot.J_lv_pinv @ robot.J_lv)]

@@ -36,14 +36,7 @@ REF_COLUMNS = 6
 def reference_rows(
     position: FloatArray, velocity: FloatArray, heading: FloatArray, rate: FloatArray
 ) -> FloatArray:
-    """Sampled references as rows of the references array (R, REF_COLUMNS).
-
-    Args:
-        position: ``r_d`` (R, 2), world frame.
-        velocity: ``ṙ_d`` (R, 2), world frame.
-        heading: ``φ_d`` (R,).
-        rate: ``φ̇_d`` (R,).
-    """
+    """References ``r_d``, ``ṙ_d`` (R, 2), ``φ_d``, ``φ̇_d`` (R,) as rows (R, REF_COLUMNS)."""
     rows = np.empty((len(heading), REF_COLUMNS))
     rows[:, REF_X : REF_Y + 1] = position
     rows[:, REF_VX : REF_VY + 1] = velocity
@@ -67,12 +60,7 @@ def reference_positions(rows: FloatArray) -> FloatArray:
 
 @jit_inline
 def reference_columns(ref: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Views of the columns of references (R, REF_COLUMNS), for the kernels' formulas.
-
-    Returns:
-        Positions ``r_d`` (R, 2), velocities ``ṙ_d`` (R, 2), headings ``φ_d`` (R,) and heading
-        rates ``φ̇_d`` (R,).
-    """
+    """Views ``r_d``, ``ṙ_d`` (R, 2), ``φ_d``, ``φ̇_d`` (R,) of references (R, REF_COLUMNS)."""
     return (
         ref[:, REF_X : REF_Y + 1],
         ref[:, REF_VX : REF_VY + 1],

@@ -1,8 +1,7 @@
 """Prioritized velocity tasks and the results of saturating them (Section I, eq. 1).
 
-The data types shared by the saturation strategies (:mod:`omni_gym.control.saturation`), their
-compiled kernels (:mod:`omni_gym.control.safety_kernels`) and SNS (:mod:`omni_gym.control.sns`),
-with the input checks they share. Pure numpy.
+The data types and input checks shared by the saturation strategies
+(:mod:`omni_gym.control.saturation`, :mod:`omni_gym.control.sns`).
 """
 
 from __future__ import annotations
@@ -54,13 +53,12 @@ class Task:
         target: Task-space velocity target ``ẋ`` (m,); a scalar is accepted when ``m = 1``.
         name: Used in error messages and diagnostics.
         jacobian_pinv: Precomputed right pseudo-inverse ``J⁺`` (n×m), eq. (22), so that building a
-            task every control step does not cost a decomposition. Trusted: only its shape and
-            finiteness are checked, it must satisfy ``J J⁺ = I`` (the Moore-Penrose inverse, e.g.
-            :attr:`omni_gym.model.robot.OmniRobot.J_lv_pinv`).
+            task every control step costs no decomposition. Trusted (only its shape and
+            finiteness are checked): the Moore-Penrose inverse, e.g. ``OmniRobot.J_lv_pinv``.
 
     Raises:
-        ValueError: On inconsistent shapes, NaN or infinite entries, or (without ``jacobian_pinv``)
-            a rank-deficient Jacobian; the message names the task and the problem.
+        ValueError: Naming the task, on inconsistent shapes, NaN or infinite entries, or (without
+            ``jacobian_pinv``) a rank-deficient Jacobian.
 
     Example:
         >>> task = Task(np.array([[1.0, 0.0, 0.0]]), 2.0, "x")
@@ -205,9 +203,9 @@ def checked_contributions(qdots: ArrayLike) -> FloatArray:
 
 
 def pinv_rank(matrix: FloatArray, tol: float, *, relative: bool = False) -> tuple[FloatArray, int]:
-    """Moore-Penrose pseudo-inverse and rank from one SVD.
+    """Moore-Penrose pseudo-inverse and rank from one SVD; singular values ``≤ tol`` count as zero.
 
-    Singular values ``≤ tol`` (times the largest one if ``relative``) count as zero.
+    ``relative``: ``tol`` times the largest singular value.
     """
     u, sv, vt = np.linalg.svd(matrix, full_matrices=False)
     if relative:

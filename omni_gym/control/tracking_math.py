@@ -8,10 +8,8 @@ joint contributions
 
 (the body-frame rotation of :mod:`omni_gym.control.controller`'s docstring), ordered
 position-first (eqs. 30-33) or heading-first (eqs. 36-39) by :func:`task_rows`, the one
-priority rule the safety layer's twist tasks share. The matrix-vector products are rounded as
-``np.matmul`` rounds them through OpenBLAS, which fuses multiply-adds
-(:func:`~omni_gym.compiler.blas_dot2`): the first controller's products were numpy's, and the
-leaderboard records its numbers.
+priority rule the safety layer's twist tasks share. The products round as ``np.matmul`` does,
+as in the leaderboard's numbers (:func:`~omni_gym.compiler.blas_dot2`, ``docs/architecture.md``).
 """
 
 from __future__ import annotations
@@ -57,7 +55,7 @@ TWO_PI = 2.0 * math.pi
 def wrap_angle(angle: float) -> float:
     """``angle`` wrapped to ``[−π, π)``: ``(angle + π) mod 2π − π`` (the heading error, eq. 17).
 
-    The float ``%`` is CPython's in both runs (numba reproduces it: C's ``fmod``, then a
+    Compiled or not, the float ``%`` is CPython's (numba reproduces it: C's ``fmod``, then a
     negative remainder gets ``+ 2π`` and a zero one is ``+0.0``).
     """
     return (angle + math.pi) % TWO_PI - math.pi
@@ -74,10 +72,10 @@ def wrap_angles(angle: FloatArray) -> FloatArray:
 
 @jit_inline
 def task_rows(position_first: bool) -> tuple[int, int]:
-    """The rows of a stack of four tasks that the position and the heading pair start at.
+    """The rows the position and the heading pair start at in a stack of four tasks.
 
-    Position first (eqs. 30-33): rows 0, 1 and 2, 3; heading first (eqs. 36-39): the other way
-    round. Each pair is its feed-forward, then the rest (feedback, or the command beyond it).
+    Position first (eqs. 30-33): 0 and 2; heading first (eqs. 36-39): 2 and 0. Each pair is its
+    feed-forward, then the rest (feedback, or the command beyond it).
     """
     return (0, 2) if position_first else (2, 0)
 
@@ -129,12 +127,8 @@ def controller_terms(
 ) -> ControllerTerms:
     """The tracking law's errors, task targets and contributions for a batch (one call).
 
-    Args:
-        pose: Measured poses ``(x, y, φ)`` (B, 3).
-        cos_sin: ``cos φ`` and ``sin φ`` (B,) each.
-        rows: Each robot's row in the references (B,).
-        ref: References (R, REF_COLUMNS) (:mod:`~omni_gym.control.references`).
-        operands: :func:`controller_operands` of the robot and the gains.
+    Robot ``b`` at pose ``(x, y, φ)`` (B, 3), with ``cos φ`` and ``sin φ`` (B,) each, tracks row
+    ``rows[b]`` of the references ``ref`` (R, REF_COLUMNS).
     """
     b, n = pose.shape[0], operands[0].shape[0]
     terms = ControllerTerms(
@@ -156,24 +150,11 @@ def controller_contributions(
     position_first: bool = True,
     cos_sin: tuple[FloatArray, FloatArray] | None = None,
 ) -> FloatArray:
-    """The tracking law's four tasks for a batch of robots, eqs. (30)-(33) or (36)-(39).
+    """The tracking law's four tasks (B, 4, n) for a batch, eqs. (30)-(33) or (36)-(39).
 
-    :func:`controller_terms` (robot ``b`` at reference row ``b``) by :func:`controller_task_rows`.
-
-    Args:
-        pose: Measured poses ``(x, y, φ)``, (B, 3).
-        ref_position: ``r_d`` (B, 2), world frame.
-        ref_velocity: ``ṙ_d`` (B, 2), world frame.
-        ref_heading: ``φ_d`` (B,).
-        ref_rate: ``φ̇_d`` (B,).
-        robot: The robot model the controller assumes.
-        gains: ``K_r`` and ``K_φ``.
-        position_first: Eqs. (30)-(33) order, else (36)-(39).
-        cos_sin: ``cos φ`` and ``sin φ`` if already computed (else ``math.cos``, ``math.sin``
-            of each heading, the C library's, as the compiled kernels compute them).
-
-    Returns:
-        Contributions (B, 4, n).
+    :func:`controller_terms` (robot ``b`` at pose ``pose[b]`` tracking reference ``b``, world
+    frame) by :func:`controller_task_rows`. ``cos_sin`` are the headings' cosines and sines if
+    already computed (else ``math.cos``, ``math.sin`` of each, as the compiled kernels do).
     """
     b = pose.shape[0]
     if cos_sin is None:
@@ -202,10 +183,9 @@ def controller_rows(
     q_pos: FloatArray,
     q_head: FloatArray,
 ) -> None:
-    """The tracking law of every robot of a batch (:func:`controller_terms`' outputs).
+    """The tracking law of every robot of a batch into :func:`controller_terms`' outputs.
 
-    Robot ``b`` reads row ``rows[b]`` of the references ``ref`` (R, REF_COLUMNS); ``R(φ)ᵀ`` has
-    rows ``(cos φ, sin φ)`` and ``(−sin φ, cos φ)``.
+    ``R(φ)ᵀ`` has rows ``(cos φ, sin φ)`` and ``(−sin φ, cos φ)``.
     """
     plv, pw, k_r, k_phi = operands[0], operands[1], operands[2], operands[3]
     for b in range(pose.shape[0]):
@@ -233,10 +213,7 @@ def controller_rows(
 def controller_task_rows(
     q_pos: FloatArray, q_head: FloatArray, position_first: bool, out: FloatArray
 ) -> None:
-    """The four tasks of every robot into ``out[b, 0:4]`` by :func:`task_rows` (eqs. 30-39).
-
-    ``q_pos`` and ``q_head`` (B, 2, n) are :class:`ControllerTerms`' contributions.
-    """
+    """Contributions ``q_pos``, ``q_head`` (B, 2, n) into ``out`` (B, 4, n) by :func:`task_rows`."""
     pos, head = task_rows(position_first)
     for b in range(out.shape[0]):
         for i in range(out.shape[2]):

@@ -112,16 +112,14 @@ def _linear_heading(heading: float, rate: float, t: FloatArray) -> tuple[FloatAr
 class Trajectory(ABC):
     """A reference trajectory: position and heading with analytic first derivatives.
 
-    The concrete trajectories are dataclasses of their parameters. :meth:`__post_init__`
-    checks each: a point (a name in ``POINTS``) must be two finite numbers, a name in
-    ``POSITIVE`` positive, every other number finite. Each is stored as floats.
+    The concrete trajectories are dataclasses of their parameters, which :meth:`__post_init__`
+    stores as floats: two finite numbers in ``POINTS``, positive in ``POSITIVE``, else finite.
     """
 
     #: Registry name, used by :func:`make_trajectory` and env configs.
     name: ClassVar[str] = ""
-    #: The parameters that are points ``(x, y)`` in the world frame (m).
+    #: The parameters that are points ``(x, y)`` in the world frame (m), and those positive.
     POINTS: ClassVar[tuple[str, ...]] = ()
-    #: The parameters that must be positive.
     POSITIVE: ClassVar[tuple[str, ...]] = ()
 
     def __post_init__(self) -> None:
@@ -429,8 +427,7 @@ def make_trajectory(name: str, **kwargs: Any) -> Trajectory:
     """Build a trajectory by its registry name.
 
     Args:
-        name: One of ``circle``, ``circle_rotating``, ``figure_eight``, ``fixed_point``,
-            ``random_curve``, ``rounded_square``.
+        name: A key of :data:`TRAJECTORIES`.
         **kwargs: Constructor arguments of that trajectory.
 
     Raises:
