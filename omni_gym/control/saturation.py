@@ -127,8 +127,7 @@ def saturate(
             or ``ik``.
     """
     check_strategy(strategy)
-    limit = _check_qdot_max(qdot_max)
-    budget = _check_c1(c1, limit)
+    budget = _check_budget(qdot_max, c1)
     _check_tasks(tasks)
     n = tasks[0].n_joints
     box = _single_box(budget, c1, bounds, current, n)
@@ -188,8 +187,7 @@ def saturate_contributions(
         [0.5, 1.0]
     """
     _check_scaling_strategy(strategy)
-    limit = _check_qdot_max(qdot_max)
-    budget = _check_c1(c1, limit)
+    budget = _check_budget(qdot_max, c1)
     q = checked_contributions(qdots)
     return _saturate_stack(q, _single_box(budget, c1, bounds, current, q.shape[1]), strategy)
 
@@ -243,13 +241,10 @@ def _check_scaling_strategy(strategy: str) -> None:
         )
 
 
-def _check_qdot_max(qdot_max: float) -> float:
+def _check_budget(qdot_max: float, c1: float | None) -> float:
+    """The budget ``c_1`` of eq. (6), ``0 ≤ c_1 ≤ q̇_max`` (default ``q̇_max``), both checked."""
     check_positive(qdot_max=qdot_max)  # a real number: not a string, not a bool
-    return float(qdot_max)
-
-
-def _check_c1(c1: float | None, limit: float) -> float:
-    """Budget ``c_1`` of eq. (6): ``0 ≤ c_1 ≤ q̇_max``."""
+    limit = float(qdot_max)
     if c1 is None:
         return limit
     if not is_real_number(c1):
