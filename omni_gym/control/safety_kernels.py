@@ -306,18 +306,6 @@ def _python_sum(q: FloatArray, i: int, neumaier: bool) -> float:
     return total
 
 
-@jit_inline
-def _report_stack(q: FloatArray, qdot: FloatArray, neumaier: bool, raw: FloatArray) -> float:
-    """The unfiltered command ``Σ_j q̇_j`` into ``raw``; returns ``‖qdot − raw‖∞``."""
-    worst = 0.0
-    for i in range(q.shape[1]):
-        raw[i] = _python_sum(q, i, neumaier)
-        gap = abs(qdot[i] - raw[i])
-        if i == 0 or gap > worst:
-            worst = gap
-    return worst
-
-
 @jit
 def saturate_compiled(
     q: FloatArray,
@@ -373,8 +361,15 @@ def report_compiled(
     ``intervened = correction > 1e-12 limit`` (B,).
     """
     for b in range(q.shape[0]):
-        correction[b] = _report_stack(q[b], qdot[b], neumaier, raw[b])
-        intervened[b] = correction[b] > 1e-12 * limit
+        qb = q[b]
+        worst = 0.0
+        for i in range(qb.shape[1]):
+            raw[b, i] = _python_sum(qb, i, neumaier)
+            gap = abs(qdot[b, i] - raw[b, i])
+            if i == 0 or gap > worst:
+                worst = gap
+        correction[b] = worst
+        intervened[b] = worst > 1e-12 * limit
 
 
 @jit
