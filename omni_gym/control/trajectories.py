@@ -119,7 +119,7 @@ class Trajectory(ABC):
     #: Registry name, used by :func:`make_trajectory` and env configs.
     name: ClassVar[str] = ""
     #: The parameters that are points ``(x, y)`` in the world frame (m), and those positive.
-    POINTS: ClassVar[tuple[str, ...]] = ()
+    POINTS: ClassVar[tuple[str, ...]] = ("center",)
     POSITIVE: ClassVar[tuple[str, ...]] = ()
 
     def __post_init__(self) -> None:
@@ -198,7 +198,6 @@ class Circle(Trajectory):
     """
 
     name = "circle"
-    POINTS = ("center",)
     POSITIVE = ("radius_m",)
 
     radius_m: float = 1.0
@@ -242,7 +241,6 @@ class FigureEight(Trajectory):
     """
 
     name = "figure_eight"
-    POINTS = ("center",)
     POSITIVE = ("amplitude_m",)
 
     amplitude_m: float = 1.0
@@ -286,12 +284,10 @@ class RandomCurve(Trajectory):
     """A seeded random smooth curve: a sum of sinusoids in x, y and heading.
 
     Each coordinate is ``Σ_k a_k sin(ω_k t + ψ_k)`` with ``n_harmonics`` random frequencies in
-    ``[0.5, 1.5]·base_frequency_rad_s``. Amplitudes are then rescaled so that the peak speed is
-    ``peak_speed_m_s`` and the peak heading rate ``peak_heading_rate_rad_s`` (both bounds hold
-    exactly up to the sampling of the scan), which keeps eqs. (28)-(29) controllable. If the
-    curve would then leave the square ``[−max_extent_m, max_extent_m]²`` around its centre within
-    ``extent_horizon_s``, its x-y amplitudes shrink until it does not (and the peak speed with
-    them), so it fits in the arena.
+    ``[0.5, 1.5]·base_frequency_rad_s``, the amplitudes rescaled to the requested peaks (up to
+    the sampling of the scan), which keeps eqs. (28)-(29) controllable; a curve that would leave
+    the square ``[−max_extent_m, max_extent_m]²`` around its centre within ``extent_horizon_s``
+    shrinks in x-y (and in speed) to fit the arena.
 
     Args:
         seed: Seed of the curve's shape; the same seed gives the same curve.
@@ -379,7 +375,6 @@ class RoundedSquare(Trajectory):
     """
 
     name = "rounded_square"
-    POINTS = ("center",)
     POSITIVE = ("half_side_m", "corner_radius_m")
 
     half_side_m: float = 1.0
