@@ -52,13 +52,9 @@ substeps of ``h = T/S``, each the following sequence (every constant comes from
    and resolves the contacts (:mod:`omni_gym.sim.world`); a period in which the chassis provably
    cannot reach a wall (travel ``≤ (|v_x| + |v_y| + μ g T) T``: the traction bounds the
    acceleration by ``μ g``, and an isotropic damping that does not couple only brakes; for other
-   dampings the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) runs in one
-   call (:func:`omni_gym.sim.periods.free_periods`), integrated between its substeps with the
-   float operations of pymunk's integrator for a free body (``x += v h``, then
-   ``v += (0 + F/m) h``), bit for bit.
-
-Compiled by numba (:mod:`omni_gym.compiler`), same bits interpreted; dot products run left to
-right (``a₀r₀ + a₁r₁ + …``), never through BLAS.
+   dampings the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) is integrated
+   here with the float operations of pymunk's free-body integrator (``x += v h``, then
+   ``v += (0 + F/m) h``), bit for bit. Dot products run left to right, never through BLAS.
 """
 
 from __future__ import annotations
@@ -203,10 +199,9 @@ def gauss_seidel_solve(
             c_excl = wc[W_GX, i] * vbx + wc[W_GY, i] * vby + wc[W_GW, i] * vw - wmat[i, i] * li
             new = (rho * ti - c_excl) / wc[W_DIAG_LIN, i]
             torque = work[WORK_M, i] - kp * (ti - cw * new)
-            if torque > tmax:
-                new = (rho * (q[r, i] + dtj * tmax) - c_excl) / wc[W_DIAG_SAT, i]
-            elif torque < -tmax:
-                new = (rho * (q[r, i] - dtj * tmax) - c_excl) / wc[W_DIAG_SAT, i]
+            if abs(torque) > tmax:  # the saturated motor's predictor q ± h τ_max / J_w
+                q_sat = q[r, i] + dtj * math.copysign(tmax, torque)
+                new = (rho * q_sat - c_excl) / wc[W_DIAG_SAT, i]
             new = max(-lmax, min(lmax, new))
             delta = new - li
             if delta != 0.0:
@@ -218,12 +213,9 @@ def gauss_seidel_solve(
         li, cw, cs = work[WORK_LAM, i], wc[W_CW, i], wc[W_CS, i]
         q_lin = work[WORK_T, i] - cw * li
         torque = work[WORK_M, i] - kp * q_lin
-        if torque > tmax:
-            work[WORK_QN, i] = q[r, i] + dtj * tmax - cs * li
-            sat[i] = 1
-        elif torque < -tmax:
-            work[WORK_QN, i] = q[r, i] - dtj * tmax - cs * li
-            sat[i] = -1
+        if abs(torque) > tmax:
+            work[WORK_QN, i] = q[r, i] + dtj * math.copysign(tmax, torque) - cs * li
+            sat[i] = 1 if torque > 0.0 else -1
         else:
             work[WORK_QN, i] = q_lin
             sat[i] = 0
@@ -239,10 +231,7 @@ def traction_substeps(args: SubstepArgs) -> bool:
 
     Args:
         args: The operands as one tuple (:data:`SubstepArgs`), described at
-            :func:`_substeps_of`.
-
-    Returns:
-        As :func:`_substeps_of`.
+            :func:`_substeps_of`, which gives the result.
     """
     n = args[5].shape[1]  # the wheel speeds' width
     if n == UNROLLED_WHEEL_COUNTS[0]:
@@ -261,10 +250,6 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
     back (:func:`omni_gym.sim.periods.free_periods`). Without, they are near a wall and take one
     substep whose force goes to ``forces`` (:func:`omni_gym.sim.periods.walled_substep`).
 
-    Step 6a's wheel states: ``0`` rolling with its motor linear, ``±1`` rolling with its motor
-    at ``±τ_max``, ``±2`` sliding with ``λ_i = ±λ_max`` (a sliding wheel that rolls again takes
-    the motor mode it has at that impulse).
-
     The loops over the robots and the substeps, the active sets and the dot products are in
     here, not in helpers: each inlined call binds its arrays anew (``docs/architecture.md``,
     "Hot loops inside the helper"), which per substep would cost half its time under
@@ -273,30 +258,16 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
 
     Args:
         args: ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces,
-            count, integrate)``, one tuple (the callers' operands, passed on as they are):
-
-        k: The robots' kernel constants.
-        rows: The robots.
-        slots: Their force records (read only without ``integrate``).
-        pos: Poses ``(N, 3)``; written back for ``rows`` with ``integrate``.
-        vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``; likewise.
-        q: Wheel speeds ``(N, n)`` (rad/s); the rows of ``rows`` are updated in place.
-        yi: PI integrator states ``(N, n)`` (N·m); likewise.
-        u: The clipped commands ``ū`` ``(N, n)`` (rad/s).
-        st: Wheel states of step 6 ``(N, n)``, carried from substep to substep (zero at a
-            period's start), updated.
-        lam: Last impulses ``(N, n)``, the Gauss-Seidel warm start (zero at a period's start),
-            updated.
-        sat: Scratch ``(n,)``: each motor's saturation sign (the last substep's, after).
-        work: Scratch ``(WORK_ROWS, n)``; after the call it holds the last robot's last substep.
-        saturated: ``(N,)``; entry ``r`` adds the wheel-substeps with the motor at ``±τ_max``.
-        forces: Out without ``integrate``: the last substep's force ``(F_x, F_y)`` (N, world
-            frame) and torque (N·m) of step 9 of robot ``rows[j]`` in record ``slots[j]``.
-        count: Substeps to run (``≥ 1``).
-        integrate: Write back the pose and velocity after the substeps (integrated as a free
-            body), not the force.
-        n: Wheels per robot (the arrays' width), a constant where
-            :func:`traction_substeps` knows it.
+            count, integrate)``: the kernel constants; the robots and their force records
+            (``forces[slots[j]]``, ``(F_x, F_y, τ)``, written without ``integrate``); the state
+            ``(N, ·)`` (:data:`~omni_gym.sim.periods.RobotState`), updated for ``rows``; the
+            clipped commands ``ū``; the wheel states of step 6 (:func:`first_state`; a sliding
+            wheel that rolls again takes the motor mode it has at that impulse) and the last
+            impulses (the Gauss-Seidel warm start), both carried between substeps and zero at a
+            period's start; scratch ``(n,)`` for each motor's saturation sign and ``(WORK_ROWS,
+            n)``; ``saturated`` ``(N,)``, adding the wheel-substeps at ``±τ_max``; the substeps
+            to run (``≥ 1``); whether to integrate.
+        n: Wheels per robot, a constant where :func:`traction_substeps` knows it.
 
     Returns:
         With ``integrate``, whether every robot's pose and velocity stayed finite (the robots
