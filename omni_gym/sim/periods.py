@@ -91,15 +91,15 @@ def free_periods(
     Args:
         k: The robots' kernel constants (called through :func:`~omni_gym.compiler.entry_point`).
         cmd: Commanded wheel speeds ``(N, n)`` (rad/s).
-        state: The robots' state (:data:`RobotState`), updated for the free robots.
-        u: Out: the clipped commands ``(N, n)``.
-        clipped: Out: whether the actuator clipped a wheel ``(N,)``.
-        walled: Out: whether the robot may reach a wall (it is left for pymunk) ``(N,)``.
-        contact: Out: cleared (the walled period sets it) ``(N,)``.
+        state: Updated for the free robots.
+        u: Out: the clipped commands.
+        clipped: Out: whether the actuator clipped a wheel.
+        walled: Out: whether the robot may reach a wall (it is left for pymunk).
+        contact: Out: cleared (the walled period sets it).
         backup: Out ``(N, 6 + 2n)``: the state before the period, for :func:`restore_backup`.
         contact_free_fast_path: ``False`` leaves every robot for pymunk.
-        saturated: Out ``(N,)``: the free period's wheel-substeps with the motor at ``±τ_max``
-            (cleared for every robot; :func:`walled_substep` adds the walled ones').
+        saturated: Out: the free period's wheel-substeps with the motor at ``±τ_max``
+            (:func:`walled_substep` adds the walled ones').
 
     Returns:
         The number of robots left for pymunk (``≥ 0``); :data:`STEP_DIVERGED` if some free
@@ -117,35 +117,30 @@ def free_periods(
     substeps = int(s[SUBSTEPS])
     free = np.empty(cmd.shape[0], dtype=np.int64)
     n_free = 0
-    n_walled = 0
     for r in range(cmd.shape[0]):
         for j in range(3):
             backup[r, j] = pos[r, j]
             backup[r, 3 + j] = vel[r, j]
-        for i in range(n):
-            backup[r, 6 + i] = q[r, i]
-            backup[r, 6 + n + i] = yi[r, i]
         contact[r] = False
         saturated[r] = 0.0
         any_clip = False
         for i in range(n):
+            backup[r, 6 + i] = q[r, i]
+            backup[r, 6 + n + i] = yi[r, i]
             v = cmd[r, i]
             ui = lim if v > lim else (-lim if v < -lim else v)
             any_clip = any_clip or ui != v
             u[r, i] = ui
         clipped[r] = any_clip
-        px, py = pos[r, 0], pos[r, 1]
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
         if s[SPIN_WEIGHT] == 0.0:
             reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
         else:
             speed = math.sqrt(vx * vx + vy * vy + s[SPIN_WEIGHT] * w * w)
             reach = (speed + s[SPIN_ACCEL_BOUND] * period) * period
-        near = max(abs(px), abs(py)) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
+        near = max(abs(pos[r, 0]), abs(pos[r, 1])) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
         walled[r] = near or not contact_free_fast_path
-        if walled[r]:
-            n_walled += 1
-        else:
+        if not walled[r]:
             free[n_free] = r
             n_free += 1
     # Every robot's backup is taken before any robot moves, so a divergence restores all.
@@ -158,7 +153,7 @@ def free_periods(
          backup[:0], substeps, True)
     ):  # fmt: skip
         return STEP_DIVERGED
-    return n_walled
+    return len(cmd) - n_free
 
 
 @jit
@@ -192,25 +187,11 @@ def place_rows(
 ) -> int:
     """Place robots ``rows`` (a reset), in one call, if every row is valid.
 
-    First every row is checked, in order, for a finite pose, a finite twist, finite wheel
-    speeds (if ``check_speeds``) and a chassis clear of the walls (``|x|, |y| ≤ limit``); on
-    the first problem nothing changes. Then each robot ``rows[j]`` gets its pose, the world
-    velocity of its body twist and its wheel speeds; its motor loops, flags and step count are
-    cleared. A repeated robot takes its last row.
-
-    Args:
-        rows: The robots ``(k,)``.
-        poses: ``(k, 3)`` poses ``(x, y, φ)``.
-        twists: ``(k, 3)`` body twists ``(ᴮv_x, ᴮv_y, ω)``.
-        speeds: ``(k, n)`` wheel speeds.
-        state: The robots' state (:data:`RobotState`), written (integrators zeroed).
-        u: Clipped commands ``(N, n)``, zeroed.
-        clipped: ``(N,)``, cleared.
-        saturated: ``(N,)``, zeroed.
-        contact: ``(N,)``, cleared.
-        steps: Control periods since the reset ``(N,)``, zeroed.
-        limit: The largest ``|x|`` and ``|y|`` of a chassis clear of the walls (m).
-        check_speeds: Whether ``speeds`` are the caller's (checked) or derived (not).
+    First every row ``j`` is checked, in order, for a finite pose ``(x, y, φ)``, body twist and
+    wheel speeds (these if ``check_speeds``: the caller's, not derived) and a chassis clear of
+    the walls (``|x|, |y| ≤ limit``); on the first problem nothing changes. Then robot
+    ``rows[j]`` gets its pose, the world velocity of its twist and its wheel speeds; its
+    integrators, ``u``, flags and step count are zeroed. A repeated robot takes its last row.
 
     Returns:
         :data:`PLACED`, or ``PLACE_PROBLEMS * j + p`` for the first row ``j`` with problem
@@ -275,23 +256,9 @@ def walled_substep(
     and flags the chassis within the contact tolerance of a wall; driving computes steps 1-8
     and the force of step 9, which pymunk then integrates with the contacts.
 
-    Args:
-        k: The robots' kernel constants, as :func:`free_periods` takes them.
-        rows: The robots.
-        slots: Their records in pymunk's body order.
-        records: The state records of ``pymunk.batch``, one row per body.
-        offsets: Where position, angle, velocity and angular velocity start in a record.
-        state: The robots' state (:data:`RobotState`): a read overwrites the poses and
-            velocities of ``rows``, a drive updates their wheel speeds and integrators.
-        u: Clipped commands ``(N, n)``.
-        st: Wheel states ``(N, n)`` carried between the substeps of a period, updated.
-        lam: Last impulses ``(N, n)`` (the Gauss-Seidel warm start), updated.
-        forces: Out: pymunk's force records, ``(F_x, F_y, τ)`` of robot ``rows[j]`` in record
-            ``slots[j]``.
-        saturated: ``(N,)``, adds the substep's wheels with the motor at ``±τ_max``.
-        contact: Set by a read where a chassis is within the contact tolerance of a wall.
-        read: Read ``records`` back first (they hold the substep pymunk just took).
-        drive: Compute the forces of the next substep.
+    The operands are those of :func:`~omni_gym.sim.traction.traction_substeps`, with pymunk's
+    state ``records`` (one row per body, ``slots[j]`` that of robot ``rows[j]``) and their field
+    ``offsets`` (:class:`~omni_gym.sim.world.MemberIndex`).
 
     Returns:
         Whether every force is finite (``True`` without ``drive``).
@@ -346,9 +313,8 @@ def slip_rows(
         pos: Poses ``(N, 3)``.
         vel: World velocities ``(N, 3)``.
         q: Wheel speeds ``(N, n)``.
-        trig: ``cos φ`` and ``sin φ`` of every true heading as rows ``(2, N)``, where the
-            caller has them already (``math.cos`` and ``math.sin`` of ``pos[:, 2]``, to the
-            bit), or ``(0, N)``: computed here.
+        trig: ``cos φ`` and ``sin φ`` of every heading as rows ``(2, N)``, where the caller
+            has them already (to the bit those of ``pos[:, 2]``), or ``(0, N)``: computed here.
         out: Out ``(N, n)``.
     """
     n = q.shape[1]
@@ -358,8 +324,7 @@ def slip_rows(
         else:
             ca, sa = math.cos(pos[r, 2]), math.sin(pos[r, 2])
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
-        bx = ca * vx + sa * vy
-        by = ca * vy - sa * vx
+        bx, by = ca * vx + sa * vy, ca * vy - sa * vx
         for i in range(n):
             contact = wheels[W_GX, i] * bx + wheels[W_GY, i] * by + wheels[W_GW, i] * w
             out[r, i] = wheels[W_RIM, i] * q[r, i] - contact
