@@ -170,11 +170,10 @@ class BatchOmniPhysics:
         """The constants, recomputed (by the same code, so to the same bits) after unpickling."""
         self._constants = traction_constants(self.robot, self.params)
         self._kernel = kernel_constants(self.robot, self.params)
-        # The denominator of the torque-saturated share.
         self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
         self._rest_speeds: list[float] = (self.robot.IK @ np.asarray(_AT_REST)).tolist()
         self._free_limit = float(self._kernel.scalars[FREE_LIMIT])
-        # The compiled entries, found at their first call (their argument types never change).
+        # The compiled entries, found at their first call.
         self._free_periods: Callable[..., int] | None = None
         self._walled_substep: Callable[..., bool] | None = None
         self._place_rows: Callable[..., int] | None = None
@@ -201,10 +200,9 @@ class BatchOmniPhysics:
             indices: The robots to reset, ``k`` integers in ``[0, N)`` (a repeated index takes
                 its last row).
             poses: ``(k, 3)`` poses ``(x, y, φ)``; every chassis must lie inside the arena.
-            twist_body: ``(k, 3)`` initial body twists ``(ᴮv_x, ᴮv_y, ω)``; default at rest.
-                The chassis' outline may move at most :data:`MAX_START_TRAVEL` of its bounding
-                radius per substep (10 m/s for the paper's robot; pymunk stops an 8 m/s impact
-                within one substep's travel of the wall).
+            twist_body: ``(k, 3)`` initial body twists ``(ᴮv_x, ᴮv_y, ω)``; default at rest. The
+                chassis' outline may move at most :data:`MAX_START_TRAVEL` of its bounding radius
+                per substep (10 m/s for the paper's robot).
             wheel_speeds: ``(k, n)`` initial wheel speeds; default the rolling (no-slip) speeds
                 of the twists, ``IK @ twist``.
 
@@ -255,11 +253,9 @@ class BatchOmniPhysics:
     def _check_start_speeds(self, idx: IntArray, tw: FloatArray) -> None:
         """``ValueError`` naming the first finite twist whose substep travel is too long.
 
-        The chassis' outline may travel at most a fifth of the bounding radius ``r_b`` in a
-        substep: pymunk moves the pose before it resolves a contact, so a faster chassis would
-        end a substep deep in a wall, or beyond it. The outline moves at ``‖ᴮv‖`` for a round
-        chassis (a spin does not move a circle's outline) and at up to ``‖ᴮv‖ + |ω| r_b`` for
-        a box. The wheels never drive the chassis that fast; only a start can.
+        pymunk moves the pose before it resolves a contact, so a faster chassis would end a
+        substep deep in a wall, or beyond it. The outline moves at ``‖ᴮv‖`` (circle) or up to
+        ``‖ᴮv‖ + |ω| r_b`` (box); the wheels never drive the chassis that fast, only a start can.
         """
         rb = self.params.chassis_bounding_radius_m
         most = MAX_START_TRAVEL * rb / self.params.substep_s
@@ -326,11 +322,7 @@ class BatchOmniPhysics:
         self._steps = self._steps + 1
 
     def _walled_period(self, u: FloatArray, contact: BoolArray, saturated: FloatArray) -> bool:
-        """The period of the robots near a wall, substep by substep through pymunk.
-
-        Returns:
-            Whether every force stayed finite.
-        """
+        """The period of the robots near a wall, through pymunk; whether every force is finite."""
         world, k = self._world, self._kernel
         rows, slots, offsets, records, forces = world.index()
         st = np.zeros(self._q.shape, dtype=np.int64)
@@ -399,11 +391,10 @@ class BatchOmniPhysics:
         return slip
 
     def slip_operands(self) -> tuple[FloatArray, FloatArray]:
-        """What a compiled reader needs besides the poses and wheel speeds for the slip.
+        """The kernel's wheel rows and the world velocities ``(N, 3)``, for a compiled slip reader.
 
-        The kernel constants' wheel rows and the world velocities ``(N, 3)`` (the state
-        itself, not a copy: read it, never write it), the operands of
-        :func:`~omni_gym.sim.periods.slip_rows`, which gives :attr:`wheel_slip_m_s`.
+        The operands of :func:`~omni_gym.sim.periods.slip_rows` besides the poses and wheel
+        speeds; the velocities are the state itself, not a copy: read it, never write it.
         """
         return self._kernel.wheels, self._vel
 
@@ -421,8 +412,7 @@ class BatchOmniPhysics:
     def torque_saturated_share(self) -> FloatArray:
         """Per robot, the share of wheel-substeps of the last period with the motor at ``±τ_max``.
 
-        Counted in the compiled substep (:func:`~omni_gym.sim.periods.free_periods`,
-        :func:`~omni_gym.sim.periods.walled_substep`), in ``[0, 1]``; 0 before any step.
+        In ``[0, 1]``; 0 before any step.
         """
         return self._saturated / self._wheel_substeps
 
@@ -438,10 +428,7 @@ class BatchOmniPhysics:
         return self._world
 
     def extract(self, index: int) -> BatchOmniPhysics:
-        """A batch of one in robot ``index``'s state (a copy, not a view).
-
-        Stepping it with the same commands continues robot ``index``'s trajectory exactly, its
-        pymunk contact cache included.
+        """A batch of one in robot ``index``'s state, its pymunk contact cache included (a copy).
 
         Raises:
             ValueError: If ``index`` is out of range.
