@@ -1,12 +1,9 @@
 """The pymunk world of a batch: one space, the arena's walls, the chassis of robots near a wall.
 
-pymunk is the rigid-body engine and contact solver (DESIGN.md, "Physics"). Every robot that may
-touch a wall in a control period has its chassis in one shared ``Space`` (the chassis filtered
-from each other, so robots never collide), stepped once per substep for all of them, their
-state moved in bulk through ``pymunk.batch``; a robot that provably cannot reach a wall leaves
-the space (with its contact history) and the compiled kernel integrates it
-(:mod:`omni_gym.sim.traction`). A chassis touches only the static walls, of infinite mass, so
-a robot's motion does not depend on which other robots share the space (tested).
+pymunk is the rigid-body engine and contact solver (DESIGN.md, "Physics"; the period's steps are
+in ``docs/architecture.md``). The chassis are filtered from each other and touch only the
+static walls, of infinite mass, so a robot's motion does not depend on which other robots share
+the space (tested).
 
 pymunk's positional correction is off (:data:`COLLISION_BIAS`): its per-body bias velocity is
 lost by pickling, and it is not needed, since the traction is a force, which pymunk applies
@@ -55,11 +52,7 @@ _INDEX = _STATE | pmb.BodyFields.BODY_ID
 
 @functools.cache
 def _state_layout() -> tuple[int, tuple[int, int, int, int]]:
-    """pymunk.batch's state record: its stride and where its four fields (:data:`_FIELDS`) start.
-
-    Checked once: the force records must be ``(F_x, F_y, τ)``, and the re-index's read
-    (:data:`_INDEX`) must give the state records alike, with the body id as its one integer.
-    """
+    """pymunk.batch's state record: its stride and where its four fields start (checked once)."""
     flayout = pmb.get_body_layout(_FORCES)
     if (flayout[pmb.BodyFields.FORCE], flayout[pmb.BodyFields.TORQUE]) != ((0, 2), (2, 1)):
         raise RuntimeError("pymunk.batch's force layout is not (F_x, F_y, torque)")
@@ -74,10 +67,7 @@ def _state_layout() -> tuple[int, tuple[int, int, int, int]]:
 def add_arena_walls(
     space: pymunk.Space, half_size_m: float, centre: tuple[float, float] = (0.0, 0.0)
 ) -> None:
-    """Add the four static walls of a square arena (inner faces at ``centre ± half_size_m``).
-
-    Thick segments (:data:`WALL_RADIUS_M`), inelastic, so a robot cannot tunnel through them.
-    """
+    """Add the four static, inelastic walls of a square arena (inner faces at ``centre ± h``)."""
     cx, cy = centre
     o = half_size_m + WALL_RADIUS_M  # wall centre lines
     corners = ((cx - o, cy - o), (cx + o, cy - o), (cx + o, cy + o), (cx - o, cy + o))
@@ -95,11 +85,9 @@ class MemberIndex(NamedTuple):
         robots: The robots whose chassis are in the space, in pymunk's body order.
         slots: Each one's record in that order.
         offsets: Where position, angle, velocity and angular velocity start in a state record.
-        states: The state records :meth:`ArenaWorld.run_period` reads, one per body: a view of
-            pymunk's own array, made anew when the members change (the array then holds each
-            later read of the same bodies in place).
-        forces: The records :meth:`ArenaWorld.run_period` applies: ``(F_x, F_y, τ)`` of the body
-            in each slot.
+        states: The state records :meth:`ArenaWorld.run_period` reads, one per body (a view of
+            pymunk's own array, which holds each later read of the same bodies in place).
+        forces: The records it applies: ``(F_x, F_y, τ)`` of the body in each slot.
     """
 
     robots: IntArray
@@ -143,7 +131,8 @@ class ArenaWorld:
 
     def index(self) -> MemberIndex:
         """The members and their records, re-indexed first if a release changed the bodies."""
-        self._fresh()
+        if self._stale:
+            self._reindex()
         return self._index
 
     @property
@@ -155,15 +144,12 @@ class ArenaWorld:
         """Make the members the robots ``walled``, re-indexing once if they (or a release) changed.
 
         The members that are not ``walled`` leave first (with their contact history), then
-        the chassis of the new ones join with their state from the arrays, each in robot order.
-
-        Args:
-            walled: Whether each robot may reach a wall this period ``(N,)``.
-            pos: Poses ``(N, 3)``.
-            vel: World velocities ``(N, 3)``.
+        the chassis of the new ones join with their state from ``pos`` and ``vel`` ``(N, 3)``,
+        each in robot order.
         """
         if walled.tobytes() == self._member.tobytes():  # costs less than an array comparison
-            self._fresh()  # after a release
+            if self._stale:  # after a release
+                self._reindex()
             return
         change = np.flatnonzero(walled != self._member)  # the whole batch in one array operation
         member = self._member[change]
@@ -197,8 +183,8 @@ class ArenaWorld:
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history).
 
-        Robots that are not members (or repeated) are skipped. The space is re-indexed when it
-        is next needed (so a reset and the next step's :meth:`follow` re-index once).
+        Non-members are skipped. The space is re-indexed when next needed (so a reset and the
+        next step's :meth:`follow` re-index once).
         """
         if self._count and self._remove(robots.tolist()):  # (no members: nothing to take out)
             self._stale = True
@@ -206,9 +192,9 @@ class ArenaWorld:
     def _remove(self, robots: list[int]) -> bool:
         """Take the chassis of the members ``robots`` out of the space; whether there were any.
 
-        Each chassis becomes a spare, for the next robot that joins: out of the space, a body
-        keeps nothing that the join does not set (pymunk clears the forces after each step, and
-        the contact history leaves with the shape), so any spare serves any robot.
+        Each becomes a spare for any robot that joins: out of the space, a body keeps nothing
+        the join does not set (pymunk clears the forces after each step, and the contact
+        history leaves with the shape).
         """
         changed = False
         bodies = self._bodies
@@ -235,8 +221,7 @@ class ArenaWorld:
         and drives the next step, the last only reads (``drive=False``).
 
         Returns:
-            ``False`` as soon as a call of ``substep`` returns it (a non-finite force), else
-            ``True``.
+            ``False`` as soon as a call of ``substep`` returns it (a non-finite force).
         """
         if not substep(*args, False, True):
             return False
@@ -273,19 +258,13 @@ class ArenaWorld:
         self._stride, offsets = _state_layout()
         self._offsets = np.array(offsets, dtype=np.int64)
 
-    def _fresh(self) -> None:
-        """Re-index if a :meth:`release` changed the bodies since the last index."""
-        if self._stale:
-            self._reindex()
-
     def _reindex(self) -> None:
         """Map pymunk's body order (which adding and removing change) to robot indices."""
         self._stale = False
         robot_of_id = self._robot_of_id  # the members' bodies only
         self._count = len(robot_of_id)
-        # pymunk's own arrays, which get_space_bodies may reallocate: they grow only while too
-        # short, so after this read the float array holds every later read of the same bodies'
-        # records in place, and one view of it serves them.
+        # pymunk's own arrays grow only while too short, so after this read the float array
+        # holds every later read of the same bodies' records in place: one view serves them.
         out = self._state_out
         out.clear()
         pmb.get_space_bodies(self.space, _INDEX, out)
@@ -293,8 +272,7 @@ class ArenaWorld:
         order = memoryview(out.int_buf()).cast("P").tolist()
         slots = [slot for slot, i in enumerate(order) if i in robot_of_id]
         robots = [robot_of_id[order[slot]] for slot in slots]
-        # One record per body; the buffer only grows.
-        bodies = len(order)
+        bodies = len(order)  # one force record per body; the buffer only grows
         if bodies > len(self._force_buffer):
             self._force_buffer = np.zeros((2 * bodies, 3))
             self._forces_in.set_float_buf(self._force_buffer)
@@ -309,12 +287,7 @@ class ArenaWorld:
         )
 
     def __getstate__(self) -> dict[str, Any]:
-        return {
-            "space": self.space,
-            "bodies": self._bodies,
-            "member": self._member,
-            "params": self._params,
-        }
+        return dict(space=self.space, bodies=self._bodies, member=self._member, params=self._params)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.space = state["space"]
