@@ -1,21 +1,9 @@
-"""numba, where installed: the switch and the decorator the compiled kernels share.
+"""numba, where installed: the switch and the decorators the compiled kernels share.
 
-The compiled kernels perform the same IEEE operations in the same order as the interpreted code:
-numba compiles without fast-math, so LLVM may neither reorder nor fuse them, and ``math``
-functions call the same C library as CPython's (tested bit for bit; the rules are in
-``docs/architecture.md``). numba is optional: without it, or with ``OMNI_GYM_JIT=0`` set before
-``omni_gym`` is imported, everything runs interpreted (same numbers, slower). Compiled code is
-cached next to the source; numba checks a cached function against its own file only, so the
-caches of the whole package are dropped whenever any of its sources changed
-(:func:`drop_stale_caches`).
-
-The one fused operation is explicit: :func:`fma`, with which :func:`blas_dot2` and
-:func:`blas_dot3` round a short dot product as ``np.matmul`` does through OpenBLAS.
-
-A call of a compiled kernel from Python first types every argument (numba's dispatcher), about
-two thirds of a walled substep's call (:meth:`omni_gym.sim.batch.BatchOmniPhysics.step`);
-:func:`entry_point` resolves it once. The caller must pass arguments of exactly those types to
-the entry point ever after (dtypes, dimensions, layouts and flags): it does not check them.
+Compiled and interpreted code give the same bits (the rules are in ``docs/architecture.md``,
+"One source per formula" and "No implicit fused multiply-add"); ``math`` functions call the
+same C library as CPython's. numba is optional: without it, or with ``OMNI_GYM_JIT=0`` set
+before ``omni_gym`` is imported, everything runs interpreted (same numbers, slower).
 """
 
 from __future__ import annotations
@@ -59,10 +47,10 @@ JIT_ENABLED: bool = numba is not None and os.environ.get("OMNI_GYM_JIT", "1") !=
 def drop_stale_caches(package: Path) -> bool:
     """Delete the numba caches under ``package`` if any of its sources changed since the last call.
 
-    The sources are recorded by the path, size and modification time of every ``.py`` file
-    (what numba records of one), digested into :data:`SOURCES_STAMP` in the package's
-    ``__pycache__``. A package whose ``__pycache__`` cannot be written (a read-only install,
-    where numba caches elsewhere or in memory) is left alone.
+    numba checks a cached function against its own file only. The sources are recorded by the
+    path, size and modification time of every ``.py`` file (what numba records of one),
+    digested into :data:`SOURCES_STAMP` in the package's ``__pycache__``. A package whose
+    ``__pycache__`` cannot be written (a read-only install) is left alone.
 
     Args:
         package: The package's folder.
@@ -97,12 +85,7 @@ if JIT_ENABLED:
 
 
 def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-    """Compile with numba without fast-math, cached on disk where numba finds a writable place.
-
-    Without one (a read-only install and no writable cache directory) numba refuses
-    ``cache=True`` when the function is decorated; the function is then compiled in memory at
-    its first call in every process instead.
-    """
+    """Compile with numba without fast-math, cached on disk, else (no writable place) in memory."""
 
     def compile_(func: Callable[..., Any]) -> Callable[..., Any]:
         if not JIT_ENABLED:
@@ -119,10 +102,8 @@ def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., An
 
 #: numba's compiler without fast-math (no reordering, no FMA), cached on disk; or the identity.
 jit = _compiler()
-#: :data:`jit` for helpers that compiled callers inline (numba's ``inline="always"``): a call
-#: between compiled functions passes every array as a reference-counted struct, which costs
-#: more than a short helper's arithmetic (``docs/architecture.md``, "Hot loops inside the
-#: helper"). Python calls one as it calls any kernel.
+#: :data:`jit` for helpers that compiled callers inline (numba's ``inline="always"``; see
+#: ``docs/architecture.md``, "Hot loops inside the helper"). Python calls one as any kernel.
 jit_inline = _compiler(inline="always")
 
 
@@ -130,10 +111,8 @@ def fma(a: float, b: float, c: float) -> float:
     """``a·b + c`` with one rounding (IEEE 754 fusedMultiplyAdd), in Python floats.
 
     Interpreted, the exact value is formed with :class:`fractions.Fraction` and rounded once
-    (to nearest, ties to even); compiled kernels call LLVM's ``llvm.fma.f64`` instead (the
-    hardware instruction, or the C library's correctly rounded ``fma``), which gives the same
-    bits. Non-finite operands follow IEEE: an infinite or NaN product is ``a·b + c``; a finite
-    product plus an infinite or NaN ``c`` is ``c``. An exact zero from non-zero terms is ``+0``.
+    (to nearest, ties to even); compiled kernels call LLVM's ``llvm.fma.f64``, the same bits.
+    Non-finite operands follow IEEE; an exact zero from non-zero terms is ``+0``.
     """
     a, b, c = float(a), float(b), float(c)
     if not (math.isfinite(a) and math.isfinite(b)) or a == 0.0 or b == 0.0:
@@ -202,12 +181,14 @@ def blas_dot3(a0: float, a1: float, a2: float, x0: float, x1: float, x2: float) 
 def entry_point(kernel: Callable[..., Any], args: Sequence[Any]) -> Callable[..., Any]:
     """The compiled entry of ``kernel`` for the types of ``args`` (or ``kernel`` interpreted).
 
+    A call of a compiled kernel from Python first types every argument (numba's dispatcher),
+    about two thirds of a walled substep's call; the entry skips that. The caller must pass
+    arguments of exactly those types (dtypes, dimensions, layouts and flags) ever after: the
+    entry does not check them.
+
     Args:
         kernel: A kernel decorated with :data:`omni_gym.compiler.jit`.
         args: Arguments of the types the entry will be called with.
-
-    Returns:
-        A callable taking such arguments and returning what ``kernel`` returns.
     """
     if not JIT_ENABLED:
         return kernel

@@ -71,12 +71,12 @@ class ReadOut(Generic[_T]):
 
 
 class Delegated(ReadOut[_T]):
-    """A read-only attribute: the attribute of the same name of ``getattr(obj, via)``.
+    """A read-only attribute: the attribute of the same name of ``getattr(obj, source)``.
 
     Args:
-        via: The name of the attribute that holds the other object.
+        source: The name of the attribute that holds the other object.
         doc: The attribute's docstring.
-        convert: Applied to the other object's value (default: the value as it is).
+        read: Applied to the other object's value (default: the value as it is).
 
     Example:
         >>> class Car:
@@ -90,9 +90,6 @@ class Delegated(ReadOut[_T]):
         ...
         AttributeError: power_kw is read-only: it is engine.power_kw, set where that is made
     """
-
-    def __init__(self, via: str, doc: str, convert: Callable[[Any], _T] | None = None) -> None:
-        super().__init__(via, doc, convert)
 
     def _value(self, held: Any) -> Any:
         value = getattr(held, self._name)

@@ -106,6 +106,7 @@ _BUILDERS = {"paper3": _paper3, "omni4": _omni4, "mecanum4": _mecanum4}
 #: The named robots, in the order of the tables.
 ROBOT_NAMES: tuple[str, ...] = tuple(_BUILDERS)
 
+#: A wheel mapping's keys: the arguments of :meth:`Wheel.from_degrees`.
 _WHEEL_KEYS = ("position_m", "drive_direction", "radius_m", "roller_angle_deg")
 _LAYOUT_KEYS = ("wheels", "wheel_speed_limit_rad_s", "chassis_radius_m", "chassis_box_m", "name")
 
@@ -125,11 +126,8 @@ def _wheel(index: int, spec: Any) -> Wheel:
     missing = [k for k in ("position_m", "drive_direction", "radius_m") if k not in spec]
     if missing:
         raise ValueError(f"robot wheel {index} lacks {', '.join(missing)}")
-    deg = spec.get("roller_angle_deg", 90.0)
     try:
-        return Wheel.from_degrees(
-            spec["position_m"], spec["drive_direction"], spec["radius_m"], deg
-        )
+        return Wheel.from_degrees(**{key: spec[key] for key in _WHEEL_KEYS if key in spec})
     except (TypeError, ValueError) as exc:
         raise ValueError(f"robot wheel {index}: {exc}") from exc
 
@@ -140,8 +138,7 @@ def _layout(spec: Mapping[str, Any]) -> RobotDesign:
     if not isinstance(raw, list | tuple) or not raw:
         raise ValueError(f"robot 'wheels' must be a non-empty list of wheel mappings, got {raw!r}")
     wheels = tuple(_wheel(i, w) for i, w in enumerate(raw))
-    limit = spec.get("wheel_speed_limit_rad_s", PAPER_WHEEL_SPEED_LIMIT_RAD_S)
-    robot = OmniRobot(wheels, limit)
+    robot = OmniRobot(wheels, spec.get("wheel_speed_limit_rad_s", PAPER_WHEEL_SPEED_LIMIT_RAD_S))
     physics = {key: spec[key] for key in ("chassis_radius_m", "chassis_box_m") if key in spec}
     if len(physics) == 2:
         raise ValueError("a robot has either chassis_radius_m (a circle) or chassis_box_m (a box)")

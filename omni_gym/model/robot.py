@@ -189,10 +189,9 @@ class OmniRobot:
         wheel_radius_m: float = PAPER_WHEEL_RADIUS_M,
         wheel_speed_limit_rad_s: float = PAPER_WHEEL_SPEED_LIMIT_RAD_S,
     ) -> OmniRobot:
-        """Omni wheels on a circle, each driving tangentially (the paper's kind of robot).
+        """Omni wheels at ``b (cos α_i, sin α_i)``, driving along ``d_i = (sin α_i, −cos α_i)``.
 
-        Wheel ``i`` sits at ``b (cos α_i, sin α_i)`` with drive direction
-        ``d_i = (sin α_i, −cos α_i)``, so ``ρ·q̇_i = d_i · ᴮv − b·ω`` (up to roundoff in ``b``).
+        The paper's kind of robot: ``ρ·q̇_i = d_i · ᴮv − b·ω`` (up to roundoff in ``b``).
 
         Args:
             wheel_angles_rad: Angle ``α_i`` of each wheel around the centre (body frame,
@@ -255,11 +254,10 @@ class OmniRobot:
         """Wheel speeds (rad/s) that realise a body twist without slip.
 
         Args:
-            twist: ``(v_x, v_y, ω)`` in the body frame (m/s, m/s, rad/s); a leading batch axis is
-                allowed, shape ``(..., 3)``.
+            twist: ``(v_x, v_y, ω)`` in the body frame (m/s, m/s, rad/s), shape ``(..., 3)``.
 
         Returns:
-            Wheel speeds of shape ``(..., n)``.
+            Wheel speeds, shape ``(..., n)``.
         """
         t = np.asarray(twist, dtype=np.float64)
         if t.shape[-1:] != (3,):

@@ -44,7 +44,7 @@ _UNIT_RTOL = 1e-9
 
 
 def _scalar(value: Any, name: str) -> float:
-    """A numeric field as a float, or ``ValueError`` naming it (strings and bools refused)."""
+    """A finite real number as a float, or ``ValueError`` naming it (strings and bools refused)."""
     if not is_real_number(value) or not math.isfinite(value):
         raise ValueError(f"wheel {name} must be a finite number, got {value!r}")
     return float(value)
@@ -104,14 +104,9 @@ class Wheel:
         radius_m: Any,
         roller_angle_deg: Any = 90.0,
     ) -> Wheel:
-        """The wheel of a layout mapping, whose roller angle is in degrees (``90``: omni).
+        """The wheel of a layout mapping: the constructor's arguments, the roller angle in degrees.
 
-        Args:
-            position_m: Contact point ``p_i`` in the body frame (m).
-            drive_direction: Unit drive direction ``d_i``.
-            radius_m: Wheel radius (m).
-            roller_angle_deg: Roller angle ``γ_i`` in degrees (``math.radians(90)`` is
-                :data:`OMNI_ROLLER_ANGLE_RAD` to the bit).
+        ``math.radians(90)``, an omni wheel, is :data:`OMNI_ROLLER_ANGLE_RAD` to the bit.
 
         Raises:
             ValueError: As the constructor, and on a roller angle that is not a finite real

@@ -1,10 +1,8 @@
 """Physical parameters of the simulated omni robot: the paper's motor data and our choices.
 
-:class:`PhysicsParams` holds everything :class:`omni_gym.sim.physics.OmniPhysics` needs besides the
-wheel geometry (:class:`omni_gym.model.robot.OmniRobot`): chassis mass and size, wheel inertia, the
-motor's torque limit and speed loop, friction, the arena and the time step. The defaults
-derive from the paper's Section V (8 kg, three 90 W / 24 V motors with a 1:5.6 gear) and the
-stated assumptions where the paper gives no figure.
+Everything the physics needs besides the wheel geometry (:class:`~omni_gym.model.robot.OmniRobot`).
+The defaults derive from the paper's Section V (8 kg, three 90 W / 24 V motors with a 1:5.6 gear)
+and the stated assumptions where the paper gives no figure.
 """
 
 from __future__ import annotations
@@ -76,9 +74,6 @@ def motor_torque_limit_from_rating(
         nominal_speed_fraction: Nominal speed as a fraction of the no-load speed, an assumption.
         gear_efficiency: Gear efficiency in ``(0, 1]``, an assumption.
 
-    Returns:
-        The torque limit at the wheel axle (N·m).
-
     Raises:
         ValueError: On non-finite or non-positive inputs, or a fraction/efficiency above 1.
     """
@@ -117,9 +112,6 @@ def wheel_inertia_from_parts(
         wheel_radius_m: Wheel radius ρ (m), paper: 0.05 m.
         rotor_inertia_kg_m2: Motor rotor inertia (kg·m²).
         gear_ratio: Motor revolutions per wheel revolution, paper: 5.6.
-
-    Returns:
-        The wheel-side inertia (kg·m²).
 
     Raises:
         ValueError: On non-finite or non-positive inputs.

@@ -136,11 +136,9 @@ class OmniPhysics:
         """Place the robot and clear the motor loops and the pymunk contact history.
 
         Args:
-            pose: ``(x, y, φ)`` in the world frame (m, m, rad); the chassis must lie inside the
-                arena.
+            pose: ``(x, y, φ)`` (m, m, rad); the chassis must lie inside the arena.
             twist_body: Initial body twist ``(ᴮv_x, ᴮv_y, ω)`` (m/s, m/s, rad/s).
-            wheel_speeds: Initial wheel speeds (rad/s); default: the rolling (no-slip) speeds of
-                ``twist_body``, ``IK @ twist``.
+            wheel_speeds: Initial wheel speeds (rad/s); default the rolling speeds ``IK @ twist``.
 
         Raises:
             ValueError: On wrong shapes, non-finite values or a pose that overlaps a wall.
@@ -158,8 +156,7 @@ class OmniPhysics:
         """Advance one control period with a wheel-speed command.
 
         Args:
-            wheel_cmd: Commanded wheel speeds (rad/s), shape ``(n,)``. The actuator clips each to
-                ``±q̇_max`` (see :attr:`last_applied_cmd`, :attr:`last_clipped`).
+            wheel_cmd: Commanded wheel speeds ``(n,)`` (rad/s), clipped to ``±q̇_max``.
 
         Raises:
             ValueError: On a wrong shape or non-finite entries, or if the simulation diverges;
@@ -185,7 +182,7 @@ class OmniPhysics:
         vx, vy = self._batch.velocity_world[0].tolist()
         return (vx, vy)
 
-    # Robot 0 of the batch's read-out of the same name.
+    # Row 0 of the batch's read-out of the same name.
     angular_velocity = Delegated(
         "batch", "Chassis angular velocity ``ω`` (rad/s, counter-clockwise positive).", _float0
     )
