@@ -1,9 +1,8 @@
 """One omni robot in a walled arena: a batch of one of :mod:`omni_gym.sim.batch`.
 
-SI units; frames and signs as in :mod:`omni_gym.model.robot`; the motor, traction and damping
-equations in :mod:`omni_gym.sim.traction`, the walls and contacts in :mod:`omni_gym.sim.world`.
-State: chassis pose ``(x, y, φ)`` and world velocity ``(v_x, v_y, ω)``; wheel speeds ``q̇_i``
-(what the encoders measure); the PI integral torques ``y_i = k_i ∫ e_i dt`` of the speed loops.
+SI units; frames and signs as in :mod:`omni_gym.model.robot`. State: chassis pose ``(x, y, φ)``
+and world velocity ``(v_x, v_y, ω)``; wheel speeds ``q̇_i`` (what the encoders measure); the PI
+integral torques ``y_i = k_i ∫ e_i dt`` of the speed loops.
 """
 
 from __future__ import annotations

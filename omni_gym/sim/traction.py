@@ -250,11 +250,9 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
     back (:func:`omni_gym.sim.periods.free_periods`). Without, they are near a wall and take one
     substep whose force goes to ``forces`` (:func:`omni_gym.sim.periods.walled_substep`).
 
-    The loops over the robots and the substeps, the active sets and the dot products are in
-    here, not in helpers: each inlined call binds its arrays anew (``docs/architecture.md``,
-    "Hot loops inside the helper"), which per substep would cost half its time under
-    saturating commands. For the same reason the count of saturated wheel-substeps is a local
-    integer, added to ``saturated`` once (the same float: a sum of ones is exact).
+    Every loop and solve is written out here, not in helpers (``docs/architecture.md``, "Hot
+    loops inside the helper": per substep they would cost half its time under saturating
+    commands); likewise the saturated wheel-substeps are a local count, added once (exact).
 
     Args:
         args: ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces,
@@ -333,7 +331,6 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
                         tau = work[WORK_M, i] - kp * work[WORK_QN, i]
                         st[r, i] = first_state(work[WORK_LAM, i], tau, lmax, tmax)
             # Step 6a: active sets, from the previous substep's pattern or the first guess above.
-            # (Written out here, not as a helper: an inlined helper binds its arrays at every call.)
             settled = solved
             if not solved and s[ACTIVE_SET] != 0.0:
                 for i in range(n):
