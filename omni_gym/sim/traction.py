@@ -256,16 +256,31 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
 
     Args:
         args: ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces,
-            count, integrate)``: the kernel constants; the robots and their force records
-            (``forces[slots[j]]``, ``(F_x, F_y, τ)``, written without ``integrate``); the state
-            ``(N, ·)`` (:data:`~omni_gym.sim.periods.RobotState`), updated for ``rows``; the
-            clipped commands ``ū``; the wheel states of step 6 (:func:`first_state`; a sliding
-            wheel that rolls again takes the motor mode it has at that impulse) and the last
-            impulses (the Gauss-Seidel warm start), both carried between substeps and zero at a
-            period's start; scratch ``(n,)`` for each motor's saturation sign and ``(WORK_ROWS,
-            n)``; ``saturated`` ``(N,)``, adding the wheel-substeps at ``±τ_max``; the substeps
-            to run (``≥ 1``); whether to integrate.
-        n: Wheels per robot, a constant where :func:`traction_substeps` knows it.
+            count, integrate)``, one tuple (the callers' operands, passed on as they are):
+
+        k: The robots' kernel constants.
+        rows: The robots.
+        slots: Their force records (read only without ``integrate``).
+        pos: Poses ``(N, 3)``; written back for ``rows`` with ``integrate``.
+        vel: World velocities ``(v_x, v_y, ω)``, ``(N, 3)``; likewise.
+        q: Wheel speeds ``(N, n)`` (rad/s); the rows of ``rows`` are updated in place.
+        yi: PI integrator states ``(N, n)`` (N·m); likewise.
+        u: The clipped commands ``ū`` ``(N, n)`` (rad/s).
+        st: Wheel states of step 6 ``(N, n)`` (:func:`first_state`'s codes; a sliding wheel
+            that rolls again takes the motor mode it has at that impulse), carried from substep
+            to substep (zero at a period's start), updated.
+        lam: Last impulses ``(N, n)``, the Gauss-Seidel warm start (zero at a period's start),
+            updated.
+        sat: Scratch ``(n,)``: each motor's saturation sign (the last substep's, after).
+        work: Scratch ``(WORK_ROWS, n)``; after the call it holds the last robot's last substep.
+        saturated: ``(N,)``; entry ``r`` adds the wheel-substeps with the motor at ``±τ_max``.
+        forces: Out without ``integrate``: the last substep's force ``(F_x, F_y)`` (N, world
+            frame) and torque (N·m) of step 9 of robot ``rows[j]`` in record ``slots[j]``.
+        count: Substeps to run (``≥ 1``).
+        integrate: Write back the pose and velocity after the substeps (integrated as a free
+            body), not the force.
+        n: Wheels per robot (the arrays' width), a constant where
+            :func:`traction_substeps` knows it.
 
     Returns:
         With ``integrate``, whether every robot's pose and velocity stayed finite (the robots
