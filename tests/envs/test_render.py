@@ -1,4 +1,4 @@
-"""Tests of omni_gym.envs.render on synthetic scenes (the env is only used by one guarded test)."""
+"""Tests of omni_gym.envs.render on synthetic scenes, and of the envs' rendering of theirs."""
 
 from __future__ import annotations
 
@@ -657,6 +657,42 @@ def test_env_rgb_array_render_changes_after_stepping() -> None:
         assert np.any(later != first)
     finally:
         env.close()
+
+
+@pytest.mark.parametrize(
+    ("env_id", "mode"),
+    [
+        ("OmniTrack-v0", "direct"),
+        ("OmniTrackSafe-v0", "safe"),
+        ("OmniTrackResidual-v0", "residual"),
+    ],
+)
+def test_each_env_renders_its_own_scene_with_its_mode(env_id: str, mode: str) -> None:
+    import gymnasium as gym
+
+    import omni_gym  # noqa: F401  (registers the ids)
+
+    single = gym.make(env_id, render_mode="rgb_array")
+    batch = gym.make_vec(
+        env_id, num_envs=2, vectorization_mode="vector_entry_point", render_mode="rgb_array"
+    )
+    try:
+        single.reset(seed=4)
+        batch.reset(seed=4)
+        action = np.array([0.5, -0.2, 0.3], dtype=np.float32)
+        single.step(action)
+        batch.step(np.stack([action, action]))
+        frames = (single.render(), batch.render()[0])
+        scenes = (single.unwrapped.scene(), batch.unwrapped.scene(0))
+    finally:
+        single.close()
+        batch.close()
+    for frame, scene in zip(frames, scenes, strict=True):
+        assert scene["mode"] == mode
+        renderer = Renderer("rgb_array")
+        expected = renderer.draw(scene)  # a first frame, as the env's renderer drew
+        renderer.close()
+        np.testing.assert_array_equal(frame, expected)
 
 
 def test_every_named_robot_renders_its_chassis_and_wheels() -> None:
