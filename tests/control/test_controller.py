@@ -126,9 +126,10 @@ def test_bad_configuration_and_pose_raise() -> None:
     with pytest.raises(ValueError, match="unknown priority 'speed'"):
         TrackingController(ROBOT, priority="speed")  # type: ignore[arg-type]
     ctrl = TrackingController(ROBOT)
-    with pytest.raises(ValueError, match="NaN"):
-        ctrl.compute((0.0, float("nan"), 0.0), ref())
-    with pytest.raises(ValueError, match="pose"):
+    for bad in (float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="pose has NaN or infinite entries"):
+            ctrl.compute((0.0, bad, 0.0), ref())
+    with pytest.raises(ValueError, match=r"pose must be \(x, y, phi\), got shape \(2,\)"):
         ctrl.compute((0.0, 0.0), ref())
 
 
