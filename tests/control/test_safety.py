@@ -264,6 +264,19 @@ def test_extra_tasks_rank_below_the_four_twist_tasks(strategy: str) -> None:
             layer.certify(cmd, ff, [("residual", ROBOT.IK @ residual, None)])
 
 
+@pytest.mark.parametrize("method", ["certify", "twist_contributions"])
+def test_a_bad_twist_is_refused_naming_the_command_or_the_feedforward(method: str) -> None:
+    layer = SafetyLayer(ROBOT, "heading", "paper")
+    call = getattr(layer, method)
+    good, nan = [0.1, 0.0, 0.2], [0.1, float("nan"), 0.2]
+    with pytest.raises(ValueError, match=r"^command must be finite \(no NaN or inf\)"):
+        call(nan, good)
+    with pytest.raises(ValueError, match=r"^feedforward must be finite \(no NaN or inf\)"):
+        call(good, nan)
+    with pytest.raises(ValueError, match=r"^feedforward must have shape \(3,\), got shape \(2,\)"):
+        call(good, [0.0, 0.0])
+
+
 def test_batched_twist_split_equals_the_formulas_row_by_row() -> None:
     layer = SafetyLayer(ROBOT, "heading", "paper")
     rng = np.random.default_rng(5)
