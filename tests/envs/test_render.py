@@ -173,6 +173,22 @@ def test_frame_is_a_copy_not_a_view_of_the_surface() -> None:
     np.testing.assert_array_equal(kept, second)
 
 
+def test_a_new_reference_path_of_the_same_shape_is_redrawn() -> None:
+    """The static layer (floor, walls, reference path) is cached by the path's values, not its
+    shape: another circle of as many points is drawn, as a fresh renderer draws it."""
+    s = np.linspace(0.0, 2.0 * math.pi, 200)
+    small = make_scene()
+    large = make_scene(ref_path=2.0 * np.stack([np.cos(s), np.sin(s)], axis=1))
+    r = Renderer("rgb_array")
+    try:
+        first, second = r.draw(small), r.draw(large)  # the same step: one history sample
+    finally:
+        r.close()
+    assert first is not None and second is not None
+    assert np.any(first != second)
+    np.testing.assert_array_equal(second, draw_once(large))
+
+
 def test_frame_changes_when_the_pose_moves() -> None:
     r = Renderer("rgb_array")
     view = r.arena_view(3.0)
