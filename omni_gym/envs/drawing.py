@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import Any, Final, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -66,19 +66,14 @@ def speed_colour(ratio: float) -> Colour:
 def nice_ceil(x: float) -> float:
     """Smallest number of the form {1, 2, 5}·10^k that is ≥ ``x`` (``x > 0``)."""
     k = math.floor(math.log10(x))
-    for m in (1.0, 2.0, 5.0, 10.0):
-        v = m * 10.0**k
-        if v >= x * (1.0 - 1e-12):
-            return v
-    return 10.0 ** (k + 1)  # pragma: no cover - the loop always returns
+    for m in (1.0, 2.0, 5.0):
+        if m * 10.0**k >= x * (1.0 - 1e-12):
+            return m * 10.0**k
+    return 10.0 * 10.0**k
 
 
 def checked_half_size(arena_half_size_m: float) -> float:
-    """The arena's half side ``h``, refused unless finite and positive.
-
-    Raises:
-        ValueError: Naming ``arena_half_size_m``.
-    """
+    """The arena's half side ``h``; a ValueError naming it unless finite and positive."""
     if not (math.isfinite(arena_half_size_m) and arena_half_size_m > 0):
         raise ValueError(f"arena_half_size_m must be positive, got {arena_half_size_m}")
     return arena_half_size_m
@@ -125,24 +120,14 @@ class ArenaView:
         u, v = self.to_pixel((x, y))
         return round(float(u)), round(float(v))
 
-    def grid(self) -> tuple[float, int]:
-        """The metric grid: spacing (1-2-5, about eight cells per side) and lines per side."""
-        step = nice_ceil(self.half_size_m / 4.0)
-        return step, math.floor(self.half_size_m / step)
 
-
-@dataclass(frozen=True)
-class Rect:
-    """A pixel rectangle: top-left corner, width and height."""
+class Rect(NamedTuple):
+    """A pixel rectangle, as pygame takes it: top-left corner, width and height."""
 
     x: int
     y: int
     w: int
     h: int
-
-    def tuple(self) -> tuple[int, int, int, int]:
-        """``(x, y, w, h)``, as pygame takes it."""
-        return (self.x, self.y, self.w, self.h)
 
     def wheel_y(self, fraction: float) -> int:
         """Row of ``fraction`` of a wheel plot's half range (1 = top, −1 = bottom)."""
@@ -206,11 +191,6 @@ class Layout:
             (px, pad),
             *plots,
         )
-
-    def arena_view(self, arena_half_size_m: float) -> ArenaView:
-        """The arena view for an arena ``[-h, h]²`` (``h`` checked by :func:`checked_half_size`)."""
-        h = checked_half_size(arena_half_size_m)
-        return ArenaView(self.arena.x, self.arena.y, self.arena.w, self.arena_margin, h)
 
 
 def finite_runs(points: FloatArray) -> list[FloatArray]:
@@ -284,17 +264,13 @@ def wheel_outlines(
     d_world = wheel_directions @ rot.T
     e_world = roller_directions @ rot.T
     out = []
+    signs = ((1, 1), (1, -1), (-1, -1), (-1, 1))
     for i, rho in enumerate(wheel_radii):
         d = d_world[i]
         n = np.array([-d[1], d[0]])
         half_len = max(float(rho), MIN_WHEEL_HALF_PX[0] / px_per_m)
         half_w = max(0.5 * WHEEL_WIDTH_PER_RADIUS * float(rho), MIN_WHEEL_HALF_PX[1] / px_per_m)
-        corners = np.array(
-            [
-                centres[i] + sa * half_len * d + sb * half_w * n
-                for sa, sb in ((1, 1), (1, -1), (-1, -1), (-1, 1))
-            ]
-        )
+        corners = np.array([centres[i] + a * half_len * d + b * half_w * n for a, b in signs])
         e = e_world[i]
         lo_v, hi_v = _slab(0.0, float(e @ n), half_w)
         rollers = []

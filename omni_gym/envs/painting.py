@@ -12,32 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.envs.drawing import (
-    AXIS,
-    CHASSIS,
-    FLAG_OFF,
-    LIMIT,
-    OUTLINE,
-    PLOT_BG,
-    RED,
-    REF,
-    TEXT,
-    TRAIL,
-    WHEEL_PLOT_RANGE,
-    WHEEL_TRACE,
-    ArenaView,
-    Colour,
-    Layout,
-    Rect,
-    chassis_corners,
-    finite_runs,
-    heading_arrow,
-    mix,
-    nice_ceil,
-    speed_colour,
-    true_runs,
-    wheel_outlines,
-)
+from omni_gym.envs import drawing
 from omni_gym.envs.scene import History, SceneFrame
 from omni_gym.types import FloatArray
 
@@ -47,7 +22,7 @@ def load_font(pg: Any, size: int) -> Any | None:
     try:
         pg.font.init()
         font = pg.font.Font(None, size)
-        font.render("0", True, TEXT)
+        font.render("0", True, drawing.TEXT)
     except Exception:  # pygame.font may be missing, or SDL_ttf may fail without fonts
         return None
     return font
@@ -75,7 +50,7 @@ class Fonts:
         font: Any,
         text: str,
         pos: tuple[int, int],
-        colour: Colour = TEXT,
+        colour: drawing.Colour = drawing.TEXT,
         *,
         centred: bool = False,
     ) -> None:
@@ -96,41 +71,41 @@ def _pixels(points: FloatArray) -> list[list[int]]:
     return out
 
 
-def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history: History) -> None:
+def paint_arena(
+    pg: Any, surf: Any, view: drawing.ArenaView, frame: SceneFrame, history: History
+) -> None:
     """The trail, the error vector, the reference marker, the chassis and its wheels."""
     s = view.px_per_m
     pose, ref_pose, size = frame.pose, frame.ref_pose, frame.size_m
-    for run in finite_runs(view.to_pixel(history.trail[: history.trail_count])):
-        pg.draw.lines(surf, TRAIL, False, _pixels(run), 1)
+    for run in drawing.finite_runs(view.to_pixel(history.trail[: history.trail_count])):
+        pg.draw.lines(surf, drawing.TRAIL, False, _pixels(run), 1)
 
     ref_ok = bool(np.all(np.isfinite(ref_pose)))
     pose_ok = bool(np.all(np.isfinite(pose)))
     if ref_ok and pose_ok:
-        pg.draw.line(
-            surf, AXIS, view.point(pose[0], pose[1]), view.point(ref_pose[0], ref_pose[1]), 1
-        )
+        pg.draw.line(surf, drawing.AXIS, view.point(*pose[:2]), view.point(*ref_pose[:2]), 1)
     if ref_ok:
         r_px = max(5, round(0.4 * size * s))
-        ref_centre = view.point(float(ref_pose[0]), float(ref_pose[1]))
-        pg.draw.circle(surf, REF, ref_centre, r_px, 2)
-        tip, head = heading_arrow(ref_pose, r_px, s)
-        pg.draw.line(surf, REF, ref_centre, view.point(*tip), 2)
-        pg.draw.polygon(surf, REF, _pixels(view.to_pixel(head)))
+        ref_centre = view.point(*ref_pose[:2])
+        pg.draw.circle(surf, drawing.REF, ref_centre, r_px, 2)
+        tip, head = drawing.heading_arrow(ref_pose, r_px, s)
+        pg.draw.line(surf, drawing.REF, ref_centre, view.point(*tip), 2)
+        pg.draw.polygon(surf, drawing.REF, _pixels(view.to_pixel(head)))
     if not pose_ok:
         return
     x, y, phi = (float(v) for v in pose)
     centre = view.point(x, y)
     if frame.chassis_box is None:
         r_px = max(4, round(frame.radius * s))
-        pg.draw.circle(surf, CHASSIS, centre, r_px)
-        pg.draw.circle(surf, OUTLINE, centre, r_px, 2)
+        pg.draw.circle(surf, drawing.CHASSIS, centre, r_px)
+        pg.draw.circle(surf, drawing.OUTLINE, centre, r_px, 2)
     else:
-        box = _pixels(view.to_pixel(chassis_corners(pose, frame.chassis_box)))
-        pg.draw.polygon(surf, CHASSIS, box)
-        pg.draw.polygon(surf, OUTLINE, box, 2)
+        box = _pixels(view.to_pixel(drawing.chassis_corners(pose, frame.chassis_box)))
+        pg.draw.polygon(surf, drawing.CHASSIS, box)
+        pg.draw.polygon(surf, drawing.OUTLINE, box, 2)
     heading = view.point(x + size * math.cos(phi), y + size * math.sin(phi))
-    pg.draw.line(surf, OUTLINE, centre, heading, 3)
-    wheels = wheel_outlines(
+    pg.draw.line(surf, drawing.OUTLINE, centre, heading, 3)
+    wheels = drawing.wheel_outlines(
         pose,
         frame.wheel_positions,
         frame.wheel_directions,
@@ -140,20 +115,27 @@ def paint_arena(pg: Any, surf: Any, view: ArenaView, frame: SceneFrame, history:
     )
     for (corners, rollers), speed in zip(wheels, frame.measured, strict=True):
         px = _pixels(view.to_pixel(corners))
-        pg.draw.polygon(surf, speed_colour(abs(float(speed)) / frame.limit), px)
+        pg.draw.polygon(surf, drawing.speed_colour(abs(float(speed)) / frame.limit), px)
         for a, b in rollers:
-            pg.draw.line(surf, OUTLINE, view.point(*a), view.point(*b), 1)
-        pg.draw.polygon(surf, OUTLINE, px, 1)
+            pg.draw.line(surf, drawing.OUTLINE, view.point(*a), view.point(*b), 1)
+        pg.draw.polygon(surf, drawing.OUTLINE, px, 1)
 
 
 def paint_panel(
-    pg: Any, surf: Any, layout: Layout, fonts: Fonts, frame: SceneFrame, history: History
+    pg: Any, surf: Any, layout: drawing.Layout, fonts: Fonts, frame: SceneFrame, history: History
 ) -> None:
     """The status text, the ``CLIPPED`` flag, the error plots and the wheel-speed plots."""
     flag = layout.flag
-    pg.draw.rect(surf, RED if frame.clipped else FLAG_OFF, flag.tuple())
+    pg.draw.rect(surf, drawing.RED if frame.clipped else drawing.FLAG_OFF, flag)
     x0, y0 = layout.text_origin
-    for i, line in enumerate(frame.status_lines()):
+    status = (
+        f"t = {frame.t:7.2f} s" + ("" if frame.step is None else f"   step {frame.step}"),
+        f"e_pos = {frame.e_pos:.4f} m",
+        f"e_heading = {frame.e_heading:+.4f} rad ({math.degrees(frame.e_heading):+.1f} deg)",
+        f"mode: {frame.mode}",
+        f"wheel limit = +/-{frame.limit:.2f} rad/s",
+    )
+    for i, line in enumerate(status):
         fonts.text(surf, fonts.main, line, (x0, y0 + i * fonts.line_h()))
     if frame.clipped:
         centre = (flag.x + flag.w // 2, flag.y + flag.h // 2)
@@ -167,50 +149,51 @@ def paint_panel(
 
 
 def _plot_series(
-    pg: Any, surf: Any, fonts: Fonts, r: Rect, values: FloatArray, xs: FloatArray
+    pg: Any, surf: Any, fonts: Fonts, r: drawing.Rect, values: FloatArray, xs: FloatArray
 ) -> None:
     finite = values[np.isfinite(values)]
-    top = nice_ceil(max(float(finite.max()) if finite.size else 0.0, 1e-3))
-    fonts.text(surf, fonts.small, f"{top:g}", (r.x - 32, r.y), AXIS)
-    fonts.text(surf, fonts.small, "0", (r.x - 32, r.y + r.h - 10), AXIS)
+    top = drawing.nice_ceil(max(float(finite.max()) if finite.size else 0.0, 1e-3))
+    fonts.text(surf, fonts.small, f"{top:g}", (r.x - 32, r.y), drawing.AXIS)
+    fonts.text(surf, fonts.small, "0", (r.x - 32, r.y + r.h - 10), drawing.AXIS)
     if values.size < 2:
         return
     px = r.x + xs[: values.size] * (r.w - 1)
     ys = r.y + r.h - 1 - np.clip(values / top, 0.0, 1.0) * (r.h - 2)
-    for run in finite_runs(np.stack([px, ys], axis=1)):
-        pg.draw.lines(surf, TEXT, False, _pixels(run), 1)
+    for run in drawing.finite_runs(np.stack([px, ys], axis=1)):
+        pg.draw.lines(surf, drawing.TEXT, False, _pixels(run), 1)
 
 
 def _plot_wheel_traces(
-    pg: Any, surf: Any, fonts: Fonts, r: Rect, history: History, limit: float
+    pg: Any, surf: Any, fonts: Fonts, r: drawing.Rect, history: History, limit: float
 ) -> None:
     m = history.count
     for sign in (1.0, -1.0):
-        y = r.wheel_y(sign / WHEEL_PLOT_RANGE) - 6
-        fonts.text(surf, fonts.small, f"{sign * limit:.1f}", (r.x - 32, y), LIMIT)
+        y = r.wheel_y(sign / drawing.WHEEL_PLOT_RANGE) - 6
+        fonts.text(surf, fonts.small, f"{sign * limit:.1f}", (r.x - 32, y), drawing.LIMIT)
     if m < 1:
         return
     xs = r.x + history.xs[:m] * (r.w - 1)
     # clipping events as a red strip along the bottom edge
-    for a, b in true_runs(history.clipped[:m]):
+    for a, b in drawing.true_runs(history.clipped[:m]):
         x0, x1 = round(xs[a]), round(xs[b - 1])
-        pg.draw.rect(surf, RED, (x0, r.y + r.h - 5, max(2, x1 - x0 + 1), 4))
+        pg.draw.rect(surf, drawing.RED, (x0, r.y + r.h - 5, max(2, x1 - x0 + 1), 4))
     if m < 2:
         return
     for i in range(history.n_wheels):
-        colour = WHEEL_TRACE[i % len(WHEEL_TRACE)]
+        colour = drawing.WHEEL_TRACE[i % len(drawing.WHEEL_TRACE)]
+        pale = drawing.mix(colour, drawing.PLOT_BG, 0.55)
         for speeds, trace_colour, width in (
-            (history.commanded[:m, i], mix(colour, PLOT_BG, 0.55), 1),  # command: thin, pale
+            (history.commanded[:m, i], pale, 1),  # command: thin, pale
             (history.measured[:m, i], colour, 2),
         ):
             pts = np.stack([xs, r.wheel_rows(speeds, limit)], axis=1)
             pts[~np.isfinite(speeds)] = np.nan
-            for run in finite_runs(pts):
+            for run in drawing.finite_runs(pts):
                 pg.draw.lines(surf, trace_colour, False, _pixels(run), width)
 
 
 def _plot_wheel_bars(
-    pg: Any, surf: Any, r: Rect, measured: FloatArray, commanded: FloatArray, limit: float
+    pg: Any, surf: Any, r: drawing.Rect, measured: FloatArray, commanded: FloatArray, limit: float
 ) -> None:
     n = len(measured)
     if n == 0:
@@ -226,12 +209,12 @@ def _plot_wheel_bars(
         x0 = round(cx - bar_w / 2)
         if math.isfinite(meas_rows[i]):
             ym = round(float(meas_rows[i]))
-            colour = speed_colour(abs(float(measured[i])) / limit)
+            colour = drawing.speed_colour(abs(float(measured[i])) / limit)
             pg.draw.rect(surf, colour, (x0, min(ym, y0), bar_w, abs(ym - y0) + 1))
         if math.isfinite(cmd_rows[i]):
             yc = round(float(cmd_rows[i]))
             x_lo, x_hi = round(cx - tick_w / 2), round(cx + tick_w / 2)
-            pg.draw.line(surf, OUTLINE, (x_lo, yc), (x_hi, yc), 3)
+            pg.draw.line(surf, drawing.OUTLINE, (x_lo, yc), (x_hi, yc), 3)
 
 
 __all__ = ["Fonts", "load_font", "paint_arena", "paint_panel"]

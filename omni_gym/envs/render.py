@@ -10,6 +10,7 @@ window and the cached static layer. pygame is imported only when a :class:`Rende
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from collections.abc import Mapping
@@ -18,21 +19,7 @@ from typing import Any, Final
 import numpy as np
 from gymnasium.error import DependencyNotInstalled
 
-from omni_gym.envs.drawing import (
-    AXIS,
-    FLOOR,
-    GRID,
-    LIMIT,
-    MIN_SIZE_PX,
-    PANEL,
-    PLOT_BG,
-    REF,
-    WALL,
-    WHEEL_PLOT_RANGE,
-    ArenaView,
-    Layout,
-    finite_runs,
-)
+from omni_gym.envs import drawing
 from omni_gym.envs.painting import Fonts, paint_arena, paint_panel
 from omni_gym.envs.scene import History, SceneFrame
 from omni_gym.types import FloatArray, Frame
@@ -71,7 +58,7 @@ class Renderer:
 
     Raises:
         ValueError: On an unknown mode, a non-positive ``fps`` or ``history_len``, or a frame
-            smaller than :data:`MIN_SIZE_PX`.
+            smaller than :data:`~omni_gym.envs.drawing.MIN_SIZE_PX`.
         gymnasium.error.DependencyNotInstalled: If pygame is not installed.
         RuntimeError: In ``human`` mode, if no display is available.
 
@@ -101,8 +88,10 @@ class Renderer:
         if history_len < 2:
             raise ValueError(f"history_len must be at least 2, got {history_len}")
         width, height = (int(size[0]), int(size[1]))
-        if width < MIN_SIZE_PX[0] or height < MIN_SIZE_PX[1]:
-            raise ValueError(f"size must be at least {MIN_SIZE_PX} pixels, got {tuple(size)}")
+        if width < drawing.MIN_SIZE_PX[0] or height < drawing.MIN_SIZE_PX[1]:
+            raise ValueError(
+                f"size must be at least {drawing.MIN_SIZE_PX} pixels, got {tuple(size)}"
+            )
         self.render_mode = render_mode
         self.fps = fps
         self.size = (width, height)
@@ -121,29 +110,25 @@ class Renderer:
             pg.display.set_caption("omni_gym")
             self._clock = pg.time.Clock()
         self._surface: Any | None = pg.Surface(self.size, 0, 24, _RGB24_MASKS)
-        self._fonts = Fonts(pg, height)
         self._history = History(history_len, trail_capacity=max(history_len, 4000))
-        self._static: Any | None = None
-        self._static_key: tuple[Any, ...] | None = None
-        fonts = self._fonts
+        self._static: tuple[tuple[Any, ...], Any] | None = None
+        fonts = self._fonts = Fonts(pg, height)
         line_h = fonts.line_h() if fonts.main is not None else None
-        self._layout = Layout.fit(width, height, line_h, fonts.small is not None)
+        self._layout = drawing.Layout.fit(width, height, line_h, fonts.small is not None)
 
     @property
     def history_length(self) -> int:
         """Samples currently in the time-series history."""
         return self._history.count
 
-    def arena_view(self, arena_half_size_m: float) -> ArenaView:
-        """The world → pixel map (:class:`~omni_gym.envs.drawing.ArenaView`) of arena ``[-h, h]²``.
-
-        Args:
-            arena_half_size_m: Half side ``h`` of the arena in metres.
+    def arena_view(self, arena_half_size_m: float) -> drawing.ArenaView:
+        """The world → pixel map of the arena ``[-h, h]²``, ``h = arena_half_size_m`` (m).
 
         Raises:
             ValueError: If ``arena_half_size_m`` is not finite and positive.
         """
-        return self._layout.arena_view(arena_half_size_m)
+        h, lay = drawing.checked_half_size(arena_half_size_m), self._layout
+        return drawing.ArenaView(lay.arena.x, lay.arena.y, lay.arena.w, lay.arena_margin, h)
 
     def reset(self) -> None:
         """Clear the error and wheel-speed history (a new episode starts)."""
@@ -198,27 +183,28 @@ class Renderer:
         self._surface = None
         self._static = None
 
-    def _static_layer(self, view: ArenaView, ref_path: FloatArray, n: int) -> Any:
+    def _static_layer(self, view: drawing.ArenaView, ref_path: FloatArray, n: int) -> Any:
         """The floor, grid, walls, reference path and plot frames, redrawn when they change."""
         key = (view.half_size_m, n, ref_path.shape, ref_path.tobytes())
-        if self._static is not None and key == self._static_key:
-            return self._static
+        if self._static is not None and key == self._static[0]:
+            return self._static[1]
         pg, lay, fonts = self._pg, self._layout, self._fonts
         surf = pg.Surface(self.size, 0, 24, _RGB24_MASKS)
-        surf.fill(PANEL)
-        pg.draw.rect(surf, FLOOR, lay.arena.tuple())
+        surf.fill(drawing.PANEL)
+        pg.draw.rect(surf, drawing.FLOOR, lay.arena)
         h = view.half_size_m
-        step, k = view.grid()
+        step = drawing.nice_ceil(h / 4.0)  # a 1-2-5 spacing, about eight cells per side
+        k = math.floor(h / step)
         for g in (i * step for i in range(-k, k + 1)):
-            pg.draw.line(surf, GRID, view.point(g, -h), view.point(g, h), 1)
-            pg.draw.line(surf, GRID, view.point(-h, g), view.point(h, g), 1)
+            pg.draw.line(surf, drawing.GRID, view.point(g, -h), view.point(g, h), 1)
+            pg.draw.line(surf, drawing.GRID, view.point(-h, g), view.point(h, g), 1)
         lo, hi = view.point(-h, h), view.point(h, -h)
-        pg.draw.rect(surf, WALL, (lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1]), 3)
+        pg.draw.rect(surf, drawing.WALL, (lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1]), 3)
         if fonts.small is not None:
             pos = (lo[0] + 6, hi[1] - 6 - fonts.small.get_linesize())
-            fonts.text(surf, fonts.small, f"grid {step:g} m", pos, AXIS)
-        for run in finite_runs(view.to_pixel(ref_path)):
-            pg.draw.lines(surf, REF, False, np.rint(run).astype(int).tolist(), 2)
+            fonts.text(surf, fonts.small, f"grid {step:g} m", pos, drawing.AXIS)
+        for run in drawing.finite_runs(view.to_pixel(ref_path)):
+            pg.draw.lines(surf, drawing.REF, False, np.rint(run).astype(int).tolist(), 2)
 
         titles = (
             (lay.plot_epos, "position error e_pos [m]"),
@@ -227,20 +213,20 @@ class Renderer:
             (lay.plot_bars, "wheels now: measured bar, command tick"),
         )
         for r, title in titles:
-            pg.draw.rect(surf, PLOT_BG, r.tuple())
-            pg.draw.rect(surf, AXIS, r.tuple(), 1)
+            pg.draw.rect(surf, drawing.PLOT_BG, r)
+            pg.draw.rect(surf, drawing.AXIS, r, 1)
             fonts.text(surf, fonts.main, title, (lay.panel.x + 6, r.y - fonts.line_h()))
         for r in (lay.plot_wheels, lay.plot_bars):
             for sign in (1.0, -1.0):
-                yl = r.wheel_y(sign / WHEEL_PLOT_RANGE)
-                pg.draw.line(surf, LIMIT, (r.x, yl), (r.x + r.w - 1, yl), 3)
+                yl = r.wheel_y(sign / drawing.WHEEL_PLOT_RANGE)
+                pg.draw.line(surf, drawing.LIMIT, (r.x, yl), (r.x + r.w - 1, yl), 3)
             y0 = r.wheel_y(0.0)
-            pg.draw.line(surf, AXIS, (r.x, y0), (r.x + r.w - 1, y0), 1)
+            pg.draw.line(surf, drawing.AXIS, (r.x, y0), (r.x + r.w - 1, y0), 1)
         slot = lay.plot_bars.w / max(n, 1)
         for i in range(n):
             cx = round(lay.plot_bars.x + (i + 0.5) * slot)
-            fonts.text(surf, fonts.small, f"{i}", (cx - 3, lay.plot_bars.y + 2), AXIS)
-        self._static, self._static_key = surf, key
+            fonts.text(surf, fonts.small, f"{i}", (cx - 3, lay.plot_bars.y + 2), drawing.AXIS)
+        self._static = (key, surf)
         return surf
 
 

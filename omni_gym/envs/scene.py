@@ -7,14 +7,16 @@ A scene is a dict in SI units, world frame (x right, y up, angles counter-clockw
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import Any, Final, TypeVar
 
 import numpy as np
 
 from omni_gym.envs.drawing import checked_half_size
 from omni_gym.types import FloatArray
+
+_T = TypeVar("_T")
 
 #: Scene keys a renderer cannot do without; the others have neutral defaults.
 REQUIRED_SCENE_KEYS: Final = (
@@ -32,24 +34,33 @@ REQUIRED_SCENE_KEYS: Final = (
 )
 
 
+def _floats(value: Any) -> FloatArray:
+    """``value`` as a float64 array."""
+    return np.asarray(value, dtype=np.float64)
+
+
+def _entry(
+    scene: Mapping[str, Any], key: str, convert: Callable[[Any], _T], default: Any = None
+) -> _T:
+    """``convert(scene[key])`` (``default`` if absent); a value that is not numbers is refused."""
+    value = scene.get(key, default)
+    try:
+        return convert(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"scene[{key!r}] must be numbers, got {value!r}") from exc
+
+
 def _vector(scene: Mapping[str, Any], key: str, length: int) -> FloatArray:
-    value = np.asarray(scene[key], dtype=np.float64).reshape(-1)
+    """``scene[key]`` flattened, refused unless it has ``length`` entries."""
+    value = _entry(scene, key, _floats).reshape(-1)
     if value.shape != (length,):
         raise ValueError(f"scene[{key!r}] must have {length} entries, got shape {value.shape}")
     return value
 
 
-def _floats(scene: Mapping[str, Any], key: str) -> FloatArray:
-    """``scene[key]`` as a float array; a value that is not numbers is refused by its key."""
-    try:
-        return np.asarray(scene[key], dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"scene[{key!r}] must be numbers, got {scene[key]!r}") from exc
-
-
 def _directions(scene: Mapping[str, Any], key: str, n: int) -> FloatArray:
     """Unit vectors ``(n, 2)`` of ``scene[key]``, refused unless finite and non-zero."""
-    value = _floats(scene, key)
+    value = _entry(scene, key, _floats)
     if value.shape != (n, 2):
         raise ValueError(f"scene[{key!r}] must be ({n}, 2), one per wheel, got {value.shape}")
     norm = np.hypot(value[:, 0], value[:, 1])
@@ -63,7 +74,7 @@ def _box(scene: Mapping[str, Any]) -> tuple[float, float] | None:
     """``scene["chassis_box_m"]``: None or absent (a circle), or two finite positive half-sides."""
     if scene.get("chassis_box_m") is None:
         return None
-    box = _floats(scene, "chassis_box_m").reshape(-1)
+    box = _entry(scene, "chassis_box_m", _floats).reshape(-1)
     if box.shape != (2,) or not (np.all(np.isfinite(box)) and np.all(box > 0.0)):
         raise ValueError(
             "scene['chassis_box_m'] must be None or (half_length, half_width) > 0, "
@@ -111,17 +122,17 @@ class SceneFrame:
         """Check a scene and convert its values.
 
         Raises:
-            ValueError: If a required key is missing or has the wrong shape, a wheel's position
-                or direction is not finite (or a direction is zero), or the limit, chassis
-                radius, box, wheel radii or arena size are not positive; the message names the
-                key.
+            ValueError: If a required key is missing, a value is not numbers or has the wrong
+                shape, a wheel's position or direction is not finite (or a direction is zero),
+                or the limit, chassis radius, box, wheel radii or arena size are not positive;
+                the message names the key.
         """
         missing = [k for k in REQUIRED_SCENE_KEYS if k not in scene]
         if missing:
             raise ValueError(f"scene is missing keys {missing}; required: {REQUIRED_SCENE_KEYS}")
         pose = _vector(scene, "pose", 3)
         ref_pose = _vector(scene, "ref_pose", 3)
-        wheel_pos = _floats(scene, "wheel_positions")
+        wheel_pos = _entry(scene, "wheel_positions", _floats)
         if wheel_pos.ndim != 2 or wheel_pos.shape[1] != 2:
             raise ValueError(f"scene['wheel_positions'] must be (n, 2), got {wheel_pos.shape}")
         if not np.all(np.isfinite(wheel_pos)):
@@ -129,27 +140,31 @@ class SceneFrame:
         n = wheel_pos.shape[0]
         directions = _directions(scene, "wheel_directions", n)
         rollers = _directions(scene, "roller_directions", n)
-        radii = _floats(scene, "wheel_radii").reshape(-1)
-        if radii.shape != (n,):
-            raise ValueError(f"scene['wheel_radii'] must have {n} entries, got shape {radii.shape}")
+        radii = _vector(scene, "wheel_radii", n)
         if not (np.all(np.isfinite(radii)) and np.all(radii > 0.0)):
             raise ValueError(f"scene['wheel_radii'] must be positive, got {radii.tolist()}")
         box = _box(scene)
         measured = _vector(scene, "wheel_measured", n)
-        cmd_raw = scene.get("wheel_cmd")
-        commanded = np.full(n, np.nan) if cmd_raw is None else _vector(scene, "wheel_cmd", n)
-        limit = float(scene["wheel_limit"])
-        radius = float(scene["chassis_radius_m"])
-        half_size = checked_half_size(float(scene["arena_half_size_m"]))
+        commanded = (
+            np.full(n, np.nan) if scene.get("wheel_cmd") is None else _vector(scene, "wheel_cmd", n)
+        )
+        limit = _entry(scene, "wheel_limit", float)
+        radius = _entry(scene, "chassis_radius_m", float)
+        half_size = checked_half_size(_entry(scene, "arena_half_size_m", float))
         if not (math.isfinite(limit) and limit > 0 and math.isfinite(radius) and radius > 0):
             raise ValueError(
                 f"wheel_limit and chassis_radius_m must be positive, got {limit} and {radius}"
+            )
+        ref_path = _entry(scene, "ref_path", _floats)
+        if ref_path.size % 2:
+            raise ValueError(
+                f"scene['ref_path'] must be (k, 2) points; cannot reshape {ref_path.shape}"
             )
         step = scene.get("step")
         return cls(
             pose=pose,
             ref_pose=ref_pose,
-            ref_path=np.asarray(scene["ref_path"], dtype=np.float64).reshape(-1, 2),
+            ref_path=ref_path.reshape(-1, 2),
             wheel_positions=wheel_pos,
             wheel_directions=directions,
             roller_directions=rollers,
@@ -160,22 +175,12 @@ class SceneFrame:
             radius=radius,
             chassis_box=box,
             arena_half_size_m=half_size,
-            e_pos=float(scene.get("e_pos", 0.0)),
-            e_heading=float(scene.get("e_heading", 0.0)),
+            e_pos=_entry(scene, "e_pos", float, 0.0),
+            e_heading=_entry(scene, "e_heading", float, 0.0),
             clipped=bool(scene.get("clipped", False)),
-            t=float(scene.get("t", 0.0)),
-            step=None if step is None else int(step),
+            t=_entry(scene, "t", float, 0.0),
+            step=None if step is None else _entry(scene, "step", int),
             mode=scene.get("mode", "-"),
-        )
-
-    def status_lines(self) -> tuple[str, ...]:
-        """The panel's text: time and step, errors, mode, wheel limit."""
-        return (
-            f"t = {self.t:7.2f} s" + ("" if self.step is None else f"   step {self.step}"),
-            f"e_pos = {self.e_pos:.4f} m",
-            f"e_heading = {self.e_heading:+.4f} rad ({math.degrees(self.e_heading):+.1f} deg)",
-            f"mode: {self.mode}",
-            f"wheel limit = +/-{self.limit:.2f} rad/s",
         )
 
 
@@ -214,17 +219,14 @@ class History:
 
     def record(self, frame: SceneFrame) -> None:
         """Add a scene: the same ``step`` again replaces it, a lower one starts anew."""
-        n, step, last = frame.n_wheels, frame.step, self.last_step
-        if self.n_wheels != n:
+        n, step = frame.n_wheels, frame.step
+        last = self.last_step if self.n_wheels == n else None
+        if self.n_wheels != n or (step is not None and last is not None and step < last):
             self.clear(n)
-            last = self.last_step = None
-        if step is not None:
-            if last is not None and step < last:
-                self.clear(n)
-            elif last is not None and step == last:  # drop the sample it replaces
-                self.count = max(self.count - 1, 0)
-                self.trail_count = max(self.trail_count - 1, 0)
-            self.last_step = step
+        elif step is not None and step == last:  # drop the sample it replaces
+            self.count -= 1
+            self.trail_count -= 1
+        self.last_step = last if step is None else step
         series = (self.e_pos, self.e_heading, self.clipped, self.measured, self.commanded)
         sample = (frame.e_pos, abs(frame.e_heading), frame.clipped, frame.measured, frame.commanded)
         self.count = _push(series, sample, self.count, self.capacity)
