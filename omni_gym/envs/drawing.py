@@ -261,24 +261,21 @@ def wheel_outlines(
     """
     rot = rotation(float(pose[2]))
     centres = pose[:2] + wheel_positions @ rot.T
-    d_world = wheel_directions @ rot.T
-    e_world = roller_directions @ rot.T
+    d_world, e_world = wheel_directions @ rot.T, roller_directions @ rot.T
     out = []
     signs = ((1, 1), (1, -1), (-1, -1), (-1, 1))
-    for i, rho in enumerate(wheel_radii):
-        d = d_world[i]
+    for centre, d, e, rho in zip(centres, d_world, e_world, wheel_radii, strict=True):
         n = np.array([-d[1], d[0]])
         half_len = max(float(rho), MIN_WHEEL_HALF_PX[0] / px_per_m)
         half_w = max(0.5 * WHEEL_WIDTH_PER_RADIUS * float(rho), MIN_WHEEL_HALF_PX[1] / px_per_m)
-        corners = np.array([centres[i] + a * half_len * d + b * half_w * n for a, b in signs])
-        e = e_world[i]
+        corners = np.array([centre + a * half_len * d + b * half_w * n for a, b in signs])
         lo_v, hi_v = _slab(0.0, float(e @ n), half_w)
         rollers = []
         for station in ROLLER_STATIONS:
             # the line station·L·d + s·e, clipped to the rectangle |u| ≤ L, |v| ≤ W
             lo_u, hi_u = _slab(station * half_len, float(e @ d), half_len)
             lo, hi = max(lo_u, lo_v), min(hi_u, hi_v)
-            base = centres[i] + station * half_len * d
+            base = centre + station * half_len * d
             rollers.append([base + lo * e, base + hi * e])
         out.append((corners, np.array(rollers)))
     return out

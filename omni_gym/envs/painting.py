@@ -155,8 +155,6 @@ def _plot_series(
     top = drawing.nice_ceil(max(float(finite.max()) if finite.size else 0.0, 1e-3))
     fonts.text(surf, fonts.small, f"{top:g}", (r.x - 32, r.y), drawing.AXIS)
     fonts.text(surf, fonts.small, "0", (r.x - 32, r.y + r.h - 10), drawing.AXIS)
-    if values.size < 2:
-        return
     px = r.x + xs[: values.size] * (r.w - 1)
     ys = r.y + r.h - 1 - np.clip(values / top, 0.0, 1.0) * (r.h - 2)
     for run in drawing.finite_runs(np.stack([px, ys], axis=1)):
@@ -170,15 +168,11 @@ def _plot_wheel_traces(
     for sign in (1.0, -1.0):
         y = r.wheel_y(sign / drawing.WHEEL_PLOT_RANGE) - 6
         fonts.text(surf, fonts.small, f"{sign * limit:.1f}", (r.x - 32, y), drawing.LIMIT)
-    if m < 1:
-        return
     xs = r.x + history.xs[:m] * (r.w - 1)
     # clipping events as a red strip along the bottom edge
     for a, b in drawing.true_runs(history.clipped[:m]):
         x0, x1 = round(xs[a]), round(xs[b - 1])
         pg.draw.rect(surf, drawing.RED, (x0, r.y + r.h - 5, max(2, x1 - x0 + 1), 4))
-    if m < 2:
-        return
     for i in range(history.n_wheels):
         colour = drawing.WHEEL_TRACE[i % len(drawing.WHEEL_TRACE)]
         pale = drawing.mix(colour, drawing.PLOT_BG, 0.55)
@@ -196,9 +190,7 @@ def _plot_wheel_bars(
     pg: Any, surf: Any, r: drawing.Rect, measured: FloatArray, commanded: FloatArray, limit: float
 ) -> None:
     n = len(measured)
-    if n == 0:
-        return
-    slot = r.w / n
+    slot = r.w / max(n, 1)
     bar_w = max(3, round(slot * 0.45))
     tick_w = round(bar_w * 1.6)
     y0 = r.wheel_y(0.0)

@@ -70,19 +70,6 @@ def _directions(scene: Mapping[str, Any], key: str, n: int) -> FloatArray:
     return out
 
 
-def _box(scene: Mapping[str, Any]) -> tuple[float, float] | None:
-    """``scene["chassis_box_m"]``: None or absent (a circle), or two finite positive half-sides."""
-    if scene.get("chassis_box_m") is None:
-        return None
-    box = _entry(scene, "chassis_box_m", _floats).reshape(-1)
-    if box.shape != (2,) or not (np.all(np.isfinite(box)) and np.all(box > 0.0)):
-        raise ValueError(
-            "scene['chassis_box_m'] must be None or (half_length, half_width) > 0, "
-            f"got {scene['chassis_box_m']!r}"
-        )
-    return float(box[0]), float(box[1])
-
-
 @dataclass(frozen=True)
 class SceneFrame:
     """A checked, converted scene dict (its keys: :meth:`omni_gym.envs.render.Renderer.draw`)."""
@@ -143,7 +130,15 @@ class SceneFrame:
         radii = _vector(scene, "wheel_radii", n)
         if not (np.all(np.isfinite(radii)) and np.all(radii > 0.0)):
             raise ValueError(f"scene['wheel_radii'] must be positive, got {radii.tolist()}")
-        box = _box(scene)
+        box = None  # a circle, unless two finite positive half-sides
+        if scene.get("chassis_box_m") is not None:
+            sides = _entry(scene, "chassis_box_m", _floats).reshape(-1)
+            if sides.shape != (2,) or not (np.all(np.isfinite(sides)) and np.all(sides > 0.0)):
+                raise ValueError(
+                    "scene['chassis_box_m'] must be None or (half_length, half_width) > 0, "
+                    f"got {scene['chassis_box_m']!r}"
+                )
+            box = (float(sides[0]), float(sides[1]))
         measured = _vector(scene, "wheel_measured", n)
         commanded = (
             np.full(n, np.nan) if scene.get("wheel_cmd") is None else _vector(scene, "wheel_cmd", n)
@@ -195,14 +190,14 @@ class History:
     def __init__(self, capacity: int, trail_capacity: int) -> None:
         self.capacity = capacity
         self.trail_capacity = trail_capacity
-        self.last_step: int | None = None
         #: Abscissae in [0, 1] of the time-series samples.
         self.xs = np.linspace(0.0, 1.0, capacity)
         self.clear(0)
 
     def clear(self, n_wheels: int) -> None:
-        """Empty every buffer, sized for ``n_wheels`` wheels."""
+        """Empty every buffer, sized for ``n_wheels`` wheels, and forget the last step."""
         self.n_wheels = n_wheels
+        self.last_step: int | None = None
         self.count = 0
         self.trail_count = 0
         self.e_pos = np.zeros(self.capacity)
@@ -215,7 +210,6 @@ class History:
     def reset(self) -> None:
         """A new episode: empty, forgetting the last step."""
         self.clear(self.n_wheels)
-        self.last_step = None
 
     def record(self, frame: SceneFrame) -> None:
         """Add a scene: the same ``step`` again replaces it, a lower one starts anew."""

@@ -1,16 +1,10 @@
-"""What both env adapters read from their :class:`~omni_gym.envs.core.TrackingCore`.
-
-:class:`CoreAttributes` exposes the configuration and the models as read-only attributes of the
-env, each the core's attribute of the same name, and holds the renderer both envs draw with.
-"""
+"""What both env adapters share: their core's read-only attributes, the renderer they draw with."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
-import numpy as np
-from numpy.typing import NDArray
 
 from omni_gym.control.controller import TrackingController
 from omni_gym.delegation import Delegated
@@ -18,6 +12,7 @@ from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.spec import Mode
 from omni_gym.model.robot import OmniRobot
 from omni_gym.sim.physics import PhysicsParams
+from omni_gym.types import Frame
 
 if TYPE_CHECKING:
     from omni_gym.envs.core import TrackingCore
@@ -59,7 +54,7 @@ class CoreAttributes:
             )
         self.render_mode = render_mode
 
-    def _frame(self) -> NDArray[np.uint8] | None:
+    def _frame(self) -> Frame | None:
         """Robot 0 drawn (see :mod:`.render`); None in ``human`` mode or without a render_mode."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
@@ -68,7 +63,7 @@ class CoreAttributes:
             from omni_gym.envs.render import Renderer
 
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
-        frame: NDArray[np.uint8] | None = self._renderer.draw(self.core.scene(0, self.mode))
+        frame: Frame | None = self._renderer.draw(self.core.scene(0, self.mode))
         return frame
 
     def close_extras(self, **kwargs: Any) -> None:

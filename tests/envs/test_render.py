@@ -540,6 +540,43 @@ def test_malformed_scene_raises_value_error(overrides: dict[str, Any], match: st
     r.close()
 
 
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("pose", {"x": 0.0}),
+        ("ref_pose", ("north", 0.0, 0.0)),
+        ("ref_path", "circle"),
+        ("wheel_positions", {"front": (0.2, 0.0)}),
+        ("wheel_directions", "tangential"),
+        ("wheel_measured", [object()] * 3),
+        ("wheel_cmd", {"cmd": 1.0}),
+        ("wheel_limit", "fast"),
+        ("wheel_limit", [LIMIT, LIMIT]),
+        ("chassis_radius_m", None),
+        ("arena_half_size_m", "large"),
+        ("e_pos", "far"),
+        ("e_heading", None),
+        ("t", "now"),
+        ("step", "first"),
+    ],
+)
+def test_an_entry_that_is_not_numbers_raises_value_error_naming_it(key: str, value: Any) -> None:
+    """Every numeric entry is refused with a ValueError naming its key, not numpy's or float()'s
+    TypeError or anonymous ValueError."""
+    r = Renderer("rgb_array")
+    with pytest.raises(ValueError, match=rf"^scene\['{key}'\] must be numbers, got "):
+        r.draw(make_scene(**{key: value}))
+    assert r.history_length == 0
+    r.close()
+
+
+def test_a_reference_path_of_an_odd_number_of_values_is_refused_naming_it() -> None:
+    r = Renderer("rgb_array")
+    with pytest.raises(ValueError, match=r"^scene\['ref_path'\] must be \(k, 2\) points"):
+        r.draw(make_scene(ref_path=np.zeros(5)))
+    r.close()
+
+
 def test_missing_scene_key_raises_value_error_naming_it() -> None:
     scene = make_scene()
     del scene["ref_path"]
