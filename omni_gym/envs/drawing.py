@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Final, NamedTuple
+from typing import TYPE_CHECKING, Any, Final, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_gym.types import FloatArray
+
+if TYPE_CHECKING:
+    from omni_gym.envs.scene import SceneFrame
 
 Colour = tuple[int, int, int]
 
@@ -230,41 +233,30 @@ def _slab(offset: float, slope: float, bound: float) -> tuple[float, float]:
     return (a, b) if a <= b else (b, a)
 
 
-def wheel_outlines(
-    pose: FloatArray,
-    wheel_positions: FloatArray,
-    wheel_directions: FloatArray,
-    roller_directions: FloatArray,
-    wheel_radii: FloatArray,
-    px_per_m: float,
-) -> list[tuple[FloatArray, FloatArray]]:
+def wheel_outlines(frame: SceneFrame, px_per_m: float) -> list[tuple[FloatArray, FloatArray]]:
     """Each wheel's rectangle and roller lines in the world frame.
 
-    The rectangle is centred on the contact point ``p_i``, with the radius ``ρ_i`` as its
-    half-length along the drive direction ``d_i``. The roller lines run along the free direction
-    ``e_i``, which is what one sees from above: across the tyre for an omni wheel (the seams
-    between its rollers), and for a 45° mecanum wheel the axes of the top rollers (the mirror
-    image of the ground rollers' axes, so that the standard layout shows an X).
+    The roller lines run along the free direction ``e_i``, which is what one sees from above:
+    across the tyre for an omni wheel (the seams between its rollers), and for a 45° mecanum
+    wheel the axes of the top rollers (the mirror image of the ground rollers' axes, so that the
+    standard layout shows an X).
 
     Args:
-        pose: ``(x, y, φ)`` of the robot (finite).
-        wheel_positions: ``p_i`` (n×2, body frame, m).
-        wheel_directions: ``d_i`` (n×2, body frame, unit).
-        roller_directions: ``e_i`` (n×2, body frame, unit).
-        wheel_radii: ``ρ_i`` (n, m).
+        frame: The scene, its pose finite: the wheels' body-frame positions ``p_i``, drive
+            directions ``d_i``, roller directions ``e_i`` and radii ``ρ_i``.
         px_per_m: The view's scale, for the smallest drawn size.
 
     Returns:
-        Per wheel, in world coordinates (m): the tyre's corners ``(4, 2)``, ``±ρ`` along the
-        drive direction and ``±0.4 ρ`` across it (at least :data:`MIN_WHEEL_HALF_PX`), and the
-        roller lines ``(k, 2, 2)``, segments inside it along ``e_i``.
+        Per wheel, in world coordinates (m): the tyre's corners ``(4, 2)`` around the contact
+        point ``p_i``, ``±ρ_i`` along the drive direction ``d_i`` and ``±0.4 ρ_i`` across it (at
+        least :data:`MIN_WHEEL_HALF_PX`), and the roller lines ``(k, 2, 2)`` inside it.
     """
-    rot = rotation(float(pose[2]))
-    centres = pose[:2] + wheel_positions @ rot.T
-    d_world, e_world = wheel_directions @ rot.T, roller_directions @ rot.T
+    rot = rotation(float(frame.pose[2]))
+    centres = frame.pose[:2] + frame.wheel_positions @ rot.T
+    d_world, e_world = frame.wheel_directions @ rot.T, frame.roller_directions @ rot.T
     out = []
     signs = ((1, 1), (1, -1), (-1, -1), (-1, 1))
-    for centre, d, e, rho in zip(centres, d_world, e_world, wheel_radii, strict=True):
+    for centre, d, e, rho in zip(centres, d_world, e_world, frame.wheel_radii, strict=True):
         n = np.array([-d[1], d[0]])
         half_len = max(float(rho), MIN_WHEEL_HALF_PX[0] / px_per_m)
         half_w = max(0.5 * WHEEL_WIDTH_PER_RADIUS * float(rho), MIN_WHEEL_HALF_PX[1] / px_per_m)

@@ -105,14 +105,7 @@ def paint_arena(
         pg.draw.polygon(surf, drawing.OUTLINE, box, 2)
     heading = view.point(x + size * math.cos(phi), y + size * math.sin(phi))
     pg.draw.line(surf, drawing.OUTLINE, centre, heading, 3)
-    wheels = drawing.wheel_outlines(
-        pose,
-        frame.wheel_positions,
-        frame.wheel_directions,
-        frame.roller_directions,
-        frame.wheel_radii,
-        s,
-    )
+    wheels = drawing.wheel_outlines(frame, s)
     for (corners, rollers), speed in zip(wheels, frame.measured, strict=True):
         px = _pixels(view.to_pixel(corners))
         pg.draw.polygon(surf, drawing.speed_colour(abs(float(speed)) / frame.limit), px)
