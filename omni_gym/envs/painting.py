@@ -138,7 +138,7 @@ def paint_panel(
     _plot_series(pg, surf, fonts, layout.plot_epos, history.e_pos[:n], history.xs)
     _plot_series(pg, surf, fonts, layout.plot_ehead, history.e_heading[:n], history.xs)
     _plot_wheel_traces(pg, surf, fonts, layout.plot_wheels, history, frame.limit)
-    _plot_wheel_bars(pg, surf, layout.plot_bars, frame.measured, frame.commanded, frame.limit)
+    _plot_wheel_bars(pg, surf, layout.plot_bars, frame)
 
 
 def _plot_series(
@@ -179,16 +179,15 @@ def _plot_wheel_traces(
                 pg.draw.lines(surf, trace_colour, False, _pixels(run), width)
 
 
-def _plot_wheel_bars(
-    pg: Any, surf: Any, r: drawing.Rect, measured: FloatArray, commanded: FloatArray, limit: float
-) -> None:
+def _plot_wheel_bars(pg: Any, surf: Any, r: drawing.Rect, frame: SceneFrame) -> None:
+    measured, limit = frame.measured, frame.limit
     n = len(measured)
     slot = r.w / max(n, 1)
     bar_w = max(3, round(slot * 0.45))
     tick_w = round(bar_w * 1.6)
     y0 = r.wheel_y(0.0)
     meas_rows = r.wheel_rows(measured, limit)
-    cmd_rows = r.wheel_rows(commanded, limit)
+    cmd_rows = r.wheel_rows(frame.commanded, limit)
     for i in range(n):
         cx = r.x + (i + 0.5) * slot
         x0 = round(cx - bar_w / 2)

@@ -152,9 +152,7 @@ class SceneFrame:
             )
         ref_path = _entry(scene, "ref_path", _floats)
         if ref_path.size % 2:
-            raise ValueError(
-                f"scene['ref_path'] must be (k, 2) points; cannot reshape {ref_path.shape}"
-            )
+            raise ValueError(f"scene['ref_path'] must reshape to (k, 2), got {ref_path.shape}")
         step = scene.get("step")
         return cls(
             pose=pose,

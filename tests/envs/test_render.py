@@ -572,7 +572,9 @@ def test_an_entry_that_is_not_numbers_raises_value_error_naming_it(key: str, val
 
 def test_a_reference_path_of_an_odd_number_of_values_is_refused_naming_it() -> None:
     r = Renderer("rgb_array")
-    with pytest.raises(ValueError, match=r"^scene\['ref_path'\] must be \(k, 2\) points"):
+    with pytest.raises(
+        ValueError, match=r"^scene\['ref_path'\] must reshape to \(k, 2\), got \(5,\)$"
+    ):
         r.draw(make_scene(ref_path=np.zeros(5)))
     r.close()
 
