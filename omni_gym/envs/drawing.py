@@ -86,12 +86,8 @@ def checked_half_size(arena_half_size_m: float) -> float:
 class ArenaView:
     """World → pixel map of the square arena view (the only place the pixel scale lives).
 
-    Args:
-        left: Pixel column of the view's left edge.
-        top: Pixel row of the view's top edge.
-        side: Side of the square view in pixels.
-        margin: Pixels between the view's edge and the arena walls.
-        half_size_m: Half side ``h`` of the arena ``[-h, h]²`` in metres.
+    ``left``, ``top`` and ``side`` place the view in the frame (pixels), ``margin`` is the pixels
+    between its edge and the walls, ``half_size_m`` the half side ``h`` of the arena ``[-h, h]²``.
     """
 
     left: int

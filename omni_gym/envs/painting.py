@@ -29,12 +29,7 @@ def load_font(pg: Any, size: int) -> Any | None:
 
 
 class Fonts:
-    """The frame's two fonts (either may be None: no text of that size).
-
-    Args:
-        pg: The pygame module.
-        height: Frame height in pixels (the fonts scale with it).
-    """
+    """The frame's two fonts, sized for a frame ``height`` pixels high (None: no text that size)."""
 
     def __init__(self, pg: Any, height: int) -> None:
         self.main = load_font(pg, max(12, min(18, height // 34)))
