@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_gym.types import FloatArray
+
+if TYPE_CHECKING:
+    from omni_gym.envs.scene import SceneFrame
 
 Colour = tuple[int, int, int]
 
@@ -66,19 +69,14 @@ def speed_colour(ratio: float) -> Colour:
 def nice_ceil(x: float) -> float:
     """Smallest number of the form {1, 2, 5}·10^k that is ≥ ``x`` (``x > 0``)."""
     k = math.floor(math.log10(x))
-    for m in (1.0, 2.0, 5.0, 10.0):
-        v = m * 10.0**k
-        if v >= x * (1.0 - 1e-12):
-            return v
-    return 10.0 ** (k + 1)  # pragma: no cover - the loop always returns
+    for m in (1.0, 2.0, 5.0):
+        if m * 10.0**k >= x * (1.0 - 1e-12):
+            return m * 10.0**k
+    return 10.0 * 10.0**k
 
 
 def checked_half_size(arena_half_size_m: float) -> float:
-    """The arena's half side ``h``, refused unless finite and positive.
-
-    Raises:
-        ValueError: Naming ``arena_half_size_m``.
-    """
+    """The arena's half side ``h``; a ValueError naming it unless finite and positive."""
     if not (math.isfinite(arena_half_size_m) and arena_half_size_m > 0):
         raise ValueError(f"arena_half_size_m must be positive, got {arena_half_size_m}")
     return arena_half_size_m
@@ -88,12 +86,8 @@ def checked_half_size(arena_half_size_m: float) -> float:
 class ArenaView:
     """World → pixel map of the square arena view (the only place the pixel scale lives).
 
-    Args:
-        left: Pixel column of the view's left edge.
-        top: Pixel row of the view's top edge.
-        side: Side of the square view in pixels.
-        margin: Pixels between the view's edge and the arena walls.
-        half_size_m: Half side ``h`` of the arena ``[-h, h]²`` in metres.
+    ``left``, ``top`` and ``side`` place the view in the frame (pixels), ``margin`` is the pixels
+    between its edge and the walls, ``half_size_m`` the half side ``h`` of the arena ``[-h, h]²``.
     """
 
     left: int
@@ -125,24 +119,14 @@ class ArenaView:
         u, v = self.to_pixel((x, y))
         return round(float(u)), round(float(v))
 
-    def grid(self) -> tuple[float, int]:
-        """The metric grid: spacing (1-2-5, about eight cells per side) and lines per side."""
-        step = nice_ceil(self.half_size_m / 4.0)
-        return step, math.floor(self.half_size_m / step)
 
-
-@dataclass(frozen=True)
-class Rect:
-    """A pixel rectangle: top-left corner, width and height."""
+class Rect(NamedTuple):
+    """A pixel rectangle, as pygame takes it: top-left corner, width and height."""
 
     x: int
     y: int
     w: int
     h: int
-
-    def tuple(self) -> tuple[int, int, int, int]:
-        """``(x, y, w, h)``, as pygame takes it."""
-        return (self.x, self.y, self.w, self.h)
 
     def wheel_y(self, fraction: float) -> int:
         """Row of ``fraction`` of a wheel plot's half range (1 = top, −1 = bottom)."""
@@ -207,11 +191,6 @@ class Layout:
             *plots,
         )
 
-    def arena_view(self, arena_half_size_m: float) -> ArenaView:
-        """The arena view for an arena ``[-h, h]²`` (``h`` checked by :func:`checked_half_size`)."""
-        h = checked_half_size(arena_half_size_m)
-        return ArenaView(self.arena.x, self.arena.y, self.arena.w, self.arena_margin, h)
-
 
 def finite_runs(points: FloatArray) -> list[FloatArray]:
     """Split a polyline ``(K, 2)`` at non-finite points into runs of at least two points."""
@@ -250,59 +229,41 @@ def _slab(offset: float, slope: float, bound: float) -> tuple[float, float]:
     return (a, b) if a <= b else (b, a)
 
 
-def wheel_outlines(
-    pose: FloatArray,
-    wheel_positions: FloatArray,
-    wheel_directions: FloatArray,
-    roller_directions: FloatArray,
-    wheel_radii: FloatArray,
-    px_per_m: float,
-) -> list[tuple[FloatArray, FloatArray]]:
+def wheel_outlines(frame: SceneFrame, px_per_m: float) -> list[tuple[FloatArray, FloatArray]]:
     """Each wheel's rectangle and roller lines in the world frame.
 
-    The rectangle is centred on the contact point ``p_i``, with the radius ``ρ_i`` as its
-    half-length along the drive direction ``d_i``. The roller lines run along the free direction
-    ``e_i``, which is what one sees from above: across the tyre for an omni wheel (the seams
-    between its rollers), and for a 45° mecanum wheel the axes of the top rollers (the mirror
-    image of the ground rollers' axes, so that the standard layout shows an X).
+    The roller lines run along the free direction ``e_i``, which is what one sees from above:
+    across the tyre for an omni wheel (the seams between its rollers), and for a 45° mecanum
+    wheel the axes of the top rollers (the mirror image of the ground rollers' axes, so that the
+    standard layout shows an X).
 
     Args:
-        pose: ``(x, y, φ)`` of the robot (finite).
-        wheel_positions: ``p_i`` (n×2, body frame, m).
-        wheel_directions: ``d_i`` (n×2, body frame, unit).
-        roller_directions: ``e_i`` (n×2, body frame, unit).
-        wheel_radii: ``ρ_i`` (n, m).
+        frame: The scene, its pose finite: the wheels' body-frame positions ``p_i``, drive
+            directions ``d_i``, roller directions ``e_i`` and radii ``ρ_i``.
         px_per_m: The view's scale, for the smallest drawn size.
 
     Returns:
-        Per wheel, in world coordinates (m): the tyre's corners ``(4, 2)``, ``±ρ`` along the
-        drive direction and ``±0.4 ρ`` across it (at least :data:`MIN_WHEEL_HALF_PX`), and the
-        roller lines ``(k, 2, 2)``, segments inside it along ``e_i``.
+        Per wheel, in world coordinates (m): the tyre's corners ``(4, 2)`` around the contact
+        point ``p_i``, ``±ρ_i`` along the drive direction ``d_i`` and ``±0.4 ρ_i`` across it (at
+        least :data:`MIN_WHEEL_HALF_PX`), and the roller lines ``(k, 2, 2)`` inside it.
     """
-    rot = rotation(float(pose[2]))
-    centres = pose[:2] + wheel_positions @ rot.T
-    d_world = wheel_directions @ rot.T
-    e_world = roller_directions @ rot.T
+    rot = rotation(float(frame.pose[2]))
+    centres = frame.pose[:2] + frame.wheel_positions @ rot.T
+    d_world, e_world = frame.wheel_directions @ rot.T, frame.roller_directions @ rot.T
     out = []
-    for i, rho in enumerate(wheel_radii):
-        d = d_world[i]
+    signs = ((1, 1), (1, -1), (-1, -1), (-1, 1))
+    for centre, d, e, rho in zip(centres, d_world, e_world, frame.wheel_radii, strict=True):
         n = np.array([-d[1], d[0]])
         half_len = max(float(rho), MIN_WHEEL_HALF_PX[0] / px_per_m)
         half_w = max(0.5 * WHEEL_WIDTH_PER_RADIUS * float(rho), MIN_WHEEL_HALF_PX[1] / px_per_m)
-        corners = np.array(
-            [
-                centres[i] + sa * half_len * d + sb * half_w * n
-                for sa, sb in ((1, 1), (1, -1), (-1, -1), (-1, 1))
-            ]
-        )
-        e = e_world[i]
+        corners = np.array([centre + a * half_len * d + b * half_w * n for a, b in signs])
         lo_v, hi_v = _slab(0.0, float(e @ n), half_w)
         rollers = []
         for station in ROLLER_STATIONS:
             # the line station·L·d + s·e, clipped to the rectangle |u| ≤ L, |v| ≤ W
             lo_u, hi_u = _slab(station * half_len, float(e @ d), half_len)
             lo, hi = max(lo_u, lo_v), min(hi_u, hi_v)
-            base = centres[i] + station * half_len * d
+            base = centre + station * half_len * d
             rollers.append([base + lo * e, base + hi * e])
         out.append((corners, np.array(rollers)))
     return out
