@@ -39,8 +39,7 @@ class Predictor(Protocol):
         ...
 
 
-#: A policy (a stable-baselines3 model, a ClassicalPolicy), or a factory that builds one from
-#: the env.
+#: A policy (a stable-baselines3 model, a ClassicalPolicy) or a factory ``env -> policy``.
 PolicyLike = Predictor | Callable[[Any], Predictor]
 
 
@@ -113,14 +112,6 @@ def _predictor(policy: PolicyLike, env: Any) -> Predictor:
             raise TypeError(f"the policy factory returned {type(built).__name__} without predict")
         return built
     raise TypeError(f"a policy needs a predict method, got {type(policy).__name__}")
-
-
-def _check_seeds(seeds: Sequence[Any]) -> tuple[int, ...]:
-    """``seeds`` as ints; a float (even ``1.0``: never rounded), bool, string or NaN is refused."""
-    for s in seeds:
-        if not is_integer(s) or s < 0:
-            raise ValueError(f"evaluate's seeds must be non-negative integers, got {s!r}")
-    return tuple(int(s) for s in seeds)
 
 
 def run_episode(
@@ -217,9 +208,13 @@ def evaluate(
     """
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
     key = sc.key
-    run_seeds = _check_seeds(tuple(seeds if seeds is not None else sc.eval_seeds))
+    run_seeds = tuple(seeds if seeds is not None else sc.eval_seeds)
+    for s in run_seeds:
+        if not is_integer(s) or s < 0:  # a float, even 1.0, is never rounded
+            raise ValueError(f"evaluate's seeds must be non-negative integers, got {s!r}")
     if not run_seeds:
         raise ValueError("evaluate needs at least one seed")
+    run_seeds = tuple(int(s) for s in run_seeds)
     env = sc.make_env(env_id, **dict(env_kwargs or {}))
     try:
         predictor = _predictor(policy, env)

@@ -21,6 +21,7 @@ Example:
 from __future__ import annotations
 
 import copy
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from importlib import resources
@@ -73,16 +74,17 @@ class Scenario:
                 f"scenario {self.name!r}: give episode_steps as the scenario field, "
                 "not inside env_kwargs"
             )
-        seeds = tuple(self.eval_seeds)
+        seeds: tuple[Any, ...] = tuple(self.eval_seeds)
         if not seeds or not all(
-            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds
+            not isinstance(s, bool) and isinstance(s, numbers.Integral) and int(s) >= 0
+            for s in seeds
         ):
             raise ValueError(
                 f"eval_seeds of {self.name!r} must be non-negative integers, got {seeds!r}"
             )
         if len(set(seeds)) != len(seeds):
             raise ValueError(f"eval_seeds of {self.name!r} repeat a seed: {seeds!r}")
-        object.__setattr__(self, "eval_seeds", seeds)
+        object.__setattr__(self, "eval_seeds", tuple(int(s) for s in seeds))
         object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
         try:
             EnvConfig.from_kwargs(**self.kwargs())

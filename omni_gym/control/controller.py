@@ -51,10 +51,9 @@ PRIORITIES: tuple[Priority, ...] = get_args(Priority)
 POSITION_FIRST = ("position_ff", "position_fb", "heading_ff", "heading_fb")
 #: Task names in the order of eqs. (36)-(39) (heading first).
 HEADING_FIRST = ("heading_ff", "heading_fb", "position_ff", "position_fb")
-#: Largest gain accepted (1/s), for ``K_φ`` and the largest eigenvalue of ``K_r``: a gain is the
-#: inverse of its error's time constant, and 1e6 1/s (a microsecond) is far faster than any
-#: control period of a wheeled robot, while an error of a few metres or radians times it keeps
-#: the tasks' wheel speeds and the saturation's sums of them finite (``K_r = 1e308`` overflows).
+#: Largest gain accepted (1/s), for ``K_φ`` and the largest eigenvalue of ``K_r``: 1e6 1/s (a
+#: time constant of a microsecond) is far faster than any wheeled robot's control period, and keeps
+#: the tasks' wheel speeds and their sums finite (``K_r = 1e308`` overflows).
 MAX_GAIN_PER_S = 1e6
 
 
@@ -66,10 +65,8 @@ def check_gain(name: str, gain: float) -> None:
 
 def task_order(priority: Priority) -> tuple[str, ...]:
     """Task names by decreasing priority for a priority choice; ``ValueError`` if unknown."""
-    if priority == "position":
-        return POSITION_FIRST
-    if priority == "heading":
-        return HEADING_FIRST
+    if priority in PRIORITIES:
+        return POSITION_FIRST if priority == "position" else HEADING_FIRST
     raise ValueError(f"unknown priority {priority!r}; valid priorities: {', '.join(PRIORITIES)}")
 
 

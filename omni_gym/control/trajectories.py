@@ -5,8 +5,6 @@ A reference gives, at time ``t``, the desired position ``r_d`` (world frame, m),
 tracking law (23)-(25) needs. Every trajectory can report its peak feed-forward wheel speeds
 against the feasibility conditions (28)-(29), which require each feed-forward term alone to stay
 below half the wheel-speed limit.
-
-Pure numpy: no pymunk, no gymnasium.
 """
 
 from __future__ import annotations
@@ -22,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
-from omni_gym.validation import is_integer
+from omni_gym.validation import is_integer, is_real_number
 
 
 @dataclass(frozen=True)
@@ -87,6 +85,8 @@ class FeasibilityReport:
 
 
 def _check_finite(name: str, value: float) -> float:
+    if not is_real_number(value):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
     v = float(value)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {value}")
@@ -347,10 +347,9 @@ class RandomCurve(Trajectory):
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         arg = self._freq[:, :, None] * t[None, None, :] + self._phase[:, :, None]
-        value = np.sum(self._amp[:, :, None] * np.sin(arg), axis=1)
-        # Start the curve at the centre offset: subtract the value at t = 0.
+        # Minus the value at t = 0: the curve starts at its centre.
         value0 = np.sum(self._amp * np.sin(self._phase), axis=1)
-        value = value - value0[:, None]
+        value = np.sum(self._amp[:, :, None] * np.sin(arg), axis=1) - value0[:, None]
         rate = self._derivatives(self._amp, t)
         pos = np.stack([self.center[0] + value[0], self.center[1] + value[1]], axis=1)
         return pos, np.stack([rate[0], rate[1]], axis=1), value[2], rate[2]
@@ -364,7 +363,7 @@ class RoundedSquare(Trajectory):
     straight sides of length ``2(h − r_c)`` and four arcs, counter-clockwise from the middle of
     the right side, arc length ``s = v t`` (one lap ``8(h − r_c) + 2π r_c``). On the sides the
     reference has no acceleration, on the corners ``v²/r_c``, switched on and off at once: a
-    step the wheels can follow only as fast as their acceleration allows (issue 11).
+    step the wheels can follow only as fast as their acceleration allows.
 
     Args:
         half_side_m: Half the side ``h``.
@@ -428,12 +427,11 @@ def make_trajectory(name: str, **kwargs: Any) -> Trajectory:
     Raises:
         ValueError: On an unknown name or an argument the trajectory does not take.
     """
-    try:
-        cls = TRAJECTORIES[name]
-    except KeyError:
+    if name not in TRAJECTORIES:
         raise ValueError(
             f"unknown trajectory {name!r}; valid trajectories: {', '.join(TRAJECTORIES)}"
-        ) from None
+        )
+    cls = TRAJECTORIES[name]
     params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
     unknown = sorted(set(kwargs) - set(params))
     if unknown:

@@ -65,6 +65,18 @@ def test_scenario_refuses_bad_options_naming_them() -> None:
         Scenario("x", "v0", "d", {"pose_noise_std_m": -1.0})
 
 
+def test_scenario_eval_seeds_take_numpy_integers_as_python_ints() -> None:
+    scenario = Scenario("x", "v0", "d", {}, eval_seeds=(np.int64(3), np.uint8(4), 5))
+    assert scenario.eval_seeds == (3, 4, 5)
+    assert all(type(seed) is int for seed in scenario.eval_seeds)
+
+
+@pytest.mark.parametrize("bad", [True, np.bool_(True), 3.0, -1, np.int64(-2), "3"])
+def test_scenario_eval_seeds_refuse_bools_floats_and_negatives(bad) -> None:
+    with pytest.raises(ValueError, match=r"eval_seeds of 'x' must be non-negative integers"):
+        Scenario("x", "v0", "d", {}, eval_seeds=(1, bad))
+
+
 def test_load_scenarios_reads_sequences_as_tuples_and_defaults_the_rest() -> None:
     text = "a: {version: v1, description: d, env_kwargs: {initial_position_offset_m: [0.1, 0.2]}}"
     scenario = load_scenarios(text)["a"]

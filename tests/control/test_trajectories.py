@@ -129,6 +129,22 @@ def test_bad_parameters_raise(factory, match: str) -> None:
         factory()
 
 
+@pytest.mark.parametrize(
+    ("factory", "match"),
+    [
+        (lambda: Circle(radius_m=True), r"radius_m must be a real number, got True"),
+        (lambda: Circle(phase_rad="1.5"), r"phase_rad must be a real number, got '1\.5'"),
+        (lambda: FixedPoint((0.0, np.bool_(False))), r"position\[1\] must be a real number"),
+        (lambda: RoundedSquare(speed_m_s="0.2"), r"speed_m_s must be a real number"),
+        (lambda: RandomCurve(peak_speed_m_s=True), r"peak_speed_m_s must be a real number"),
+        (lambda: Circle().sample("1.0"), r"t must be a real number"),
+    ],
+)
+def test_bool_and_string_parameters_are_refused_naming_them(factory, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        factory()
+
+
 @pytest.mark.parametrize("cls", [Circle, RotatingCircle, FigureEight, FixedPoint, RoundedSquare])
 def test_point_parameters_are_declared_and_stored_as_float_pairs(cls) -> None:
     points = [f.name for f in dataclasses.fields(cls) if f.type == "tuple[float, float]"]
