@@ -123,15 +123,10 @@ def run_episode(
     record: bool = False,
     scenario_key: str = "",
 ) -> tuple[EpisodeMetrics, EpisodeRecord | None]:
-    """Run one episode of ``predictor`` in an ``OmniTrack`` env from ``env.reset(seed=seed)``.
+    """Run one episode of ``predictor`` in an ``OmniTrack`` env (or a wrapper) from its reset.
 
-    Args:
-        env: The env (possibly wrapped).
-        predictor: The policy.
-        seed: Reset seed.
-        deterministic: Passed to ``predict``.
-        record: Also return the time series, as an :class:`EpisodeRecord` of ``scenario_key``.
-        scenario_key: The record's scenario.
+    ``env.reset(seed=seed)`` starts it, ``deterministic`` is passed to ``predict``, and with
+    ``record`` the time series is returned too, as an :class:`EpisodeRecord` of ``scenario_key``.
     """
     base = env.unwrapped
     cfg = base.config

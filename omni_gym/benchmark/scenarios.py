@@ -185,11 +185,7 @@ def get_scenario(name: str) -> Scenario:
 
 
 def scenario_table(names: tuple[str, ...] | list[str] | None = None) -> str:
-    """The scenarios as a Markdown table (for the README).
-
-    Args:
-        names: Scenario names in row order (default: all).
-    """
+    """The scenarios ``names`` in row order (default: all) as a Markdown table (for the README)."""
     lines = ["| scenario | steps | seeds | what it tests | env options |", "|---|---|---|---|---|"]
     for s in (get_scenario(n) for n in (names if names is not None else list(SCENARIOS))):
         options = ", ".join(f"`{k}={_fmt(v)}`" for k, v in s.env_kwargs.items())

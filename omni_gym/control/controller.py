@@ -193,11 +193,7 @@ class TrackingController:
     def contributions(
         self, pose: Sequence[float], ref: ReferenceSample
     ) -> tuple[FloatArray, FloatArray, float]:
-        """The tasks' joint contributions in priority order, eqs. (30)-(33) or (36)-(39).
-
-        Returns:
-            ``(contributions (4×n), e_r, e_phi)``.
-        """
+        """The tasks' contributions (4×n) by priority, eqs. (30)-(33) or (36)-(39), e_r, e_phi."""
         terms = self._terms(pose, ref)
         return self._contributions_of(terms), *_errors(terms)
 

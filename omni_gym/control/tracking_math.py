@@ -74,7 +74,7 @@ def wrap_angles(angle: FloatArray) -> FloatArray:
 def task_rows(position_first: bool) -> tuple[int, int]:
     """The rows the position and the heading pair start at in a stack of four tasks.
 
-    Position first (eqs. 30-33): 0 and 2; heading first (eqs. 36-39): 2 and 0. Each pair is its
+    Position first (eqs. 30-33): 0 and 2; heading first (eqs. 36-39): 2 and 0; each pair is its
     feed-forward, then the rest (feedback, or the command beyond it).
     """
     return (0, 2) if position_first else (2, 0)
@@ -148,18 +148,16 @@ def controller_contributions(
     robot: OmniRobot,
     gains: Gains,
     position_first: bool = True,
-    cos_sin: tuple[FloatArray, FloatArray] | None = None,
 ) -> FloatArray:
     """The tracking law's four tasks (B, 4, n) for a batch, eqs. (30)-(33) or (36)-(39).
 
     :func:`controller_terms` (robot ``b`` at pose ``pose[b]`` tracking reference ``b``, world
-    frame) by :func:`controller_task_rows`. ``cos_sin`` are the headings' cosines and sines if
-    already computed (else ``math.cos``, ``math.sin`` of each, as the compiled kernels do).
+    frame, headings' cosines and sines by ``math.cos``, ``math.sin`` as the compiled kernels
+    compute them) by :func:`controller_task_rows`.
     """
     b = pose.shape[0]
-    if cos_sin is None:
-        phi = pose[:, 2].tolist()
-        cos_sin = np.array([math.cos(p) for p in phi]), np.array([math.sin(p) for p in phi])
+    phi = pose[:, 2].tolist()
+    cos_sin = np.array([math.cos(p) for p in phi]), np.array([math.sin(p) for p in phi])
     ref = reference_rows(ref_position, ref_velocity, ref_heading, ref_rate)
     operands = controller_operands(robot, gains, position_first)
     terms = controller_terms(pose, cos_sin, np.arange(b), ref, operands)
