@@ -26,13 +26,12 @@ Definitions (``e_k`` the true error after step ``k``, ``t_k`` its time):
   when the infos carry no ``wheel_slip``.
 - ``torque_sat_frac``: mean over the steps of ``info["torque_saturated"]``, the share of the
   period's wheel-substeps with the motor at ``±τ_max``; NaN when the infos carry none.
-- ``direction_error_rad``: how the motors distort the direction of a commanded change (issue
-  11). At step ``k ≥ 1`` the command asks the wheels to change by ``δc_k = q̇_cmd,k − q̇_k−1``
-  (``q̇`` the measured speeds, ``info["wheel_measured"]``) and they change by
-  ``δm_k = q̇_k − q̇_k−1``; the metric is the mean angle ``arccos(δc·δm / (‖δc‖ ‖δm‖))`` over the
-  steps in which the command changes (``‖q̇_cmd,k − q̇_cmd,k−1‖ >``
-  :data:`COMMAND_CHANGE_THRESHOLD_RAD_S`) and both changes exceed that threshold; NaN when no
-  step qualifies or the infos carry no ``wheel_measured``.
+- ``direction_error_rad``: how the motors distort the direction of a commanded change. At step
+  ``k ≥ 1`` the command asks the wheels to change by ``δc_k = q̇_cmd,k − q̇_k−1`` (``q̇`` the
+  measured speeds, ``info["wheel_measured"]``) and they change by ``δm_k = q̇_k − q̇_k−1``; the
+  metric is the mean angle ``arccos(δc·δm / (‖δc‖ ‖δm‖))`` over the steps in which the command
+  changes (``‖q̇_cmd,k − q̇_cmd,k−1‖ >`` :data:`COMMAND_CHANGE_THRESHOLD_RAD_S`) and both changes
+  exceed that threshold; NaN when no step qualifies or the infos carry no ``wheel_measured``.
 - ``episode_return``: sum of the rewards; ``length``: number of steps; ``terminated``: the episode
   ended early (position error past ``max_position_error_m``).
 
