@@ -113,7 +113,7 @@ class Trajectory(ABC):
     """A reference trajectory: position and heading with analytic first derivatives.
 
     The concrete trajectories are dataclasses of their parameters, which :meth:`__post_init__`
-    stores as floats: two finite numbers in ``POINTS``, positive in ``POSITIVE``, else finite.
+    stores as floats: finite reals (no bool or string), two in ``POINTS``, positive in ``POSITIVE``.
     """
 
     #: Registry name, used by :func:`make_trajectory` and env configs.
