@@ -39,8 +39,7 @@ class Predictor(Protocol):
         ...
 
 
-#: A policy (a stable-baselines3 model, a ClassicalPolicy), or a factory that builds one from
-#: the env.
+#: A policy (a stable-baselines3 model, a ClassicalPolicy) or a factory ``env -> policy``.
 PolicyLike = Predictor | Callable[[Any], Predictor]
 
 
@@ -115,14 +114,6 @@ def _predictor(policy: PolicyLike, env: Any) -> Predictor:
     raise TypeError(f"a policy needs a predict method, got {type(policy).__name__}")
 
 
-def _check_seeds(seeds: Sequence[Any]) -> tuple[int, ...]:
-    """``seeds`` as ints; a float (even ``1.0``: never rounded), bool, string or NaN is refused."""
-    for s in seeds:
-        if not is_integer(s) or s < 0:
-            raise ValueError(f"evaluate's seeds must be non-negative integers, got {s!r}")
-    return tuple(int(s) for s in seeds)
-
-
 def run_episode(
     env: Any,
     predictor: Predictor,
@@ -132,15 +123,10 @@ def run_episode(
     record: bool = False,
     scenario_key: str = "",
 ) -> tuple[EpisodeMetrics, EpisodeRecord | None]:
-    """Run one episode of ``predictor`` in an ``OmniTrack`` env from ``env.reset(seed=seed)``.
+    """Run one episode of ``predictor`` in an ``OmniTrack`` env (or a wrapper) from its reset.
 
-    Args:
-        env: The env (possibly wrapped).
-        predictor: The policy.
-        seed: Reset seed.
-        deterministic: Passed to ``predict``.
-        record: Also return the time series, as an :class:`EpisodeRecord` of ``scenario_key``.
-        scenario_key: The record's scenario.
+    ``env.reset(seed=seed)`` starts it, ``deterministic`` is passed to ``predict``, and with
+    ``record`` the time series is returned too, as an :class:`EpisodeRecord` of ``scenario_key``.
     """
     base = env.unwrapped
     cfg = base.config
@@ -217,9 +203,13 @@ def evaluate(
     """
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
     key = sc.key
-    run_seeds = _check_seeds(tuple(seeds if seeds is not None else sc.eval_seeds))
+    run_seeds = tuple(seeds if seeds is not None else sc.eval_seeds)
+    for s in run_seeds:
+        if not is_integer(s) or s < 0:  # a float, even 1.0, is never rounded
+            raise ValueError(f"evaluate's seeds must be non-negative integers, got {s!r}")
     if not run_seeds:
         raise ValueError("evaluate needs at least one seed")
+    run_seeds = tuple(int(s) for s in run_seeds)
     env = sc.make_env(env_id, **dict(env_kwargs or {}))
     try:
         predictor = _predictor(policy, env)
