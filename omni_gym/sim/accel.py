@@ -1,8 +1,8 @@
 """The wheels' available acceleration ``a_i`` from the motors, the inertias and the traction.
 
 In one control period ``T`` wheel ``i`` reaches the speeds
-``[max(−q̇_max, q̇_i − a_i T), min(q̇_max, q̇_i + a_i T)]`` (issue 11), for wheels that roll (the
-traction substep of :mod:`omni_gym.sim.traction`, in continuous time).
+``[max(−q̇_max, q̇_i − a_i T), min(q̇_max, q̇_i + a_i T)]``, for wheels that roll (the traction
+substep of :mod:`omni_gym.sim.traction`, in continuous time).
 
 **Dynamics.** With ``ξ = (ᴮv, ω)``, ``G`` (n×3, rows ``g_i = (a_i, p_i × a_i)``), the rim
 factors ``P = diag(ρ_i')``, ``M = diag(m, m, I)`` and the wheel-ground forces ``F`` along
@@ -36,14 +36,9 @@ __all__ = ["reflected_inertia", "wheel_accel_limit", "wheel_accel_parts"]
 
 
 def reflected_inertia(robot: OmniRobot, params: PhysicsParams) -> tuple[FloatArray, FloatArray]:
-    """The matrices ``A = J_w I + P C P`` (kg·m²) and ``C = (G M⁻¹ Gᵀ)⁺`` (kg) of the module.
+    """``(A, C)``, ``A = J_w I + P C P`` (kg·m²) and ``C = (G M⁻¹ Gᵀ)⁺`` (kg), each ``(n, n)``.
 
-    Args:
-        robot: The wheel geometry.
-        params: The chassis mass and moment and the wheel inertia.
-
-    Returns:
-        ``(A, C)``, each ``(n, n)``: ``τ = A q̈`` and ``F = C P q̈`` for a rolling acceleration.
+    For a rolling acceleration ``τ = A q̈`` and ``F = C P q̈`` (module docstring).
     """
     c = np.asarray(np.linalg.pinv(chassis_response(robot, params)[2]), dtype=np.float64)
     rim = np.asarray(robot.rim_factors, dtype=np.float64)
@@ -54,13 +49,7 @@ def reflected_inertia(robot: OmniRobot, params: PhysicsParams) -> tuple[FloatArr
 def wheel_accel_parts(robot: OmniRobot, params: PhysicsParams) -> tuple[float, float]:
     """The torque-limited and the traction-limited available acceleration (rad/s²).
 
-    Args:
-        robot: The wheel geometry.
-        params: The physical parameters.
-
-    Returns:
-        ``(τ_max / max_i Σ_j |A_ij|, min_i μ N_i / Σ_j |C_ij| ρ_j')``; the available
-        acceleration is the smaller.
+    ``(τ_max / max_i Σ_j |A_ij|, min_i μ N_i / Σ_j |C_ij| ρ_j')``; the available one is the smaller.
     """
     a, c = reflected_inertia(robot, params)
     rim = np.asarray(robot.rim_factors, dtype=np.float64)
@@ -73,12 +62,7 @@ def wheel_accel_parts(robot: OmniRobot, params: PhysicsParams) -> tuple[float, f
 def wheel_accel_limit(robot: OmniRobot, params: PhysicsParams) -> FloatArray:
     """Each wheel's available acceleration ``a_i`` (rad/s², shape ``(n,)``), see the module.
 
-    Args:
-        robot: The wheel geometry.
-        params: The physical parameters.
-
-    Returns:
-        ``a_i = min(torque limit, traction limit)`` of :func:`wheel_accel_parts`, the same for
-        every wheel (the largest uniform box every point of which the robot can drive).
+    The smaller of :func:`wheel_accel_parts`, the same for every wheel (the largest uniform box
+    every point of which the robot can drive).
     """
     return np.full(robot.n_wheels, min(wheel_accel_parts(robot, params)))

@@ -19,28 +19,9 @@ from numpy.typing import ArrayLike
 from omni_gym.compiler import entry_point
 from omni_gym.delegation import Delegated, ReadOut
 from omni_gym.model.robot import OmniRobot
-from omni_gym.sim.constants import (
-    DT,
-    FREE_LIMIT,
-    SUBSTEPS,
-    TractionConstants,
-    kernel_constants,
-    traction_constants,
-)
+from omni_gym.sim import constants as kc
+from omni_gym.sim import periods
 from omni_gym.sim.params import PhysicsParams
-from omni_gym.sim.periods import (
-    PLACE_IN_WALL,
-    PLACE_PROBLEMS,
-    PLACED,
-    STEP_BAD_COMMAND,
-    STEP_DIVERGED,
-    RobotState,
-    free_periods,
-    place_rows,
-    restore_backup,
-    slip_rows,
-    walled_substep,
-)
 from omni_gym.sim.world import ArenaWorld
 from omni_gym.types import BoolArray, FloatArray, IntArray
 from omni_gym.validation import float_array, is_integer
@@ -132,14 +113,11 @@ class BatchOmniPhysics:
             i for i, p in enumerate(robot.wheel_positions) if not params.chassis_contains(*p)
         ]
         if outside:
-            shape = (
-                f"chassis_radius_m {params.chassis_radius_m}"
-                if params.chassis_box_m is None
-                else f"chassis_box_m {params.chassis_box_m}"
-            )
+            shape = "chassis_radius_m" if params.chassis_box_m is None else "chassis_box_m"
             raise ValueError(
                 f"wheel {outside[0]} at {tuple(robot.wheel_positions[outside[0]].tolist())} lies "
-                f"outside the chassis ({shape}): the wheels must lie inside the chassis"
+                f"outside the chassis ({shape} {getattr(params, shape)}): the wheels must lie "
+                "inside the chassis"
             )
         self.num_envs = nenv = check_num_envs(num_envs)
         self.robot = robot
@@ -163,16 +141,15 @@ class BatchOmniPhysics:
         self._saturated = np.zeros(nenv)  # wheel-substeps at ±τ_max in the last period
         self._contact = np.zeros(nenv, dtype=bool)
         self._steps = np.zeros(nenv, dtype=np.int64)
-        c = self._constants
-        self._world = ArenaWorld(params, c.mass_kg, c.moment_kg_m2, nenv)
+        self._world = ArenaWorld(params, nenv)
 
     def _derive(self) -> None:
         """The constants, recomputed (by the same code, so to the same bits) after unpickling."""
-        self._constants = traction_constants(self.robot, self.params)
-        self._kernel = kernel_constants(self.robot, self.params)
-        self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[SUBSTEPS]))
+        self._constants = kc.traction_constants(self.robot, self.params)
+        self._kernel = kc.kernel_constants(self.robot, self.params)
+        self._wheel_substeps = float(self.robot.n_wheels * int(self._kernel.scalars[kc.SUBSTEPS]))
         self._rest_speeds: list[float] = (self.robot.IK @ np.asarray(_AT_REST)).tolist()
-        self._free_limit = float(self._kernel.scalars[FREE_LIMIT])
+        self._free_limit = float(self._kernel.scalars[kc.FREE_LIMIT])
         # The compiled entries, found at their first call.
         self._free_periods: Callable[..., int] | None = None
         self._walled_substep: Callable[..., bool] | None = None
@@ -181,7 +158,7 @@ class BatchOmniPhysics:
     # --- public API ---------------------------------------------------------------------------
 
     @property
-    def constants(self) -> TractionConstants:
+    def constants(self) -> kc.TractionConstants:
         """The precomputed constants of the substep equations."""
         return self._constants
 
@@ -233,20 +210,20 @@ class BatchOmniPhysics:
         )  # fmt: skip
         place = self._place_rows
         if place is None:  # every operand is a C-contiguous array of a fixed dtype and rank
-            place = self._place_rows = entry_point(place_rows, args)
+            place = self._place_rows = entry_point(periods.place_rows, args)
         placed = place(*args)
-        if placed != PLACED:
-            j, problem = divmod(placed, PLACE_PROBLEMS)
-            if problem != PLACE_IN_WALL:  # PLACE_BAD_POSE, PLACE_BAD_TWIST, PLACE_BAD_SPEEDS
-                name, rows = (("pose", p), ("twist_body", tw), ("wheel_speeds", qs))[problem]
-                what = f"{name} must be finite (no NaN or inf), got {rows[j].tolist()}"
-            else:
+        if placed != periods.PLACED:
+            j, problem = divmod(placed, periods.PLACE_PROBLEMS)
+            if problem == periods.PLACE_IN_WALL:
                 x, y = p[j, :2].tolist()
                 what = (
                     f"pose {(x, y)} puts the chassis (bounding radius "
                     f"{self.params.chassis_bounding_radius_m} m) into a wall; |x| and |y| "
                     f"must be at most {lim} m"
                 )
+            else:  # PLACE_BAD_POSE, PLACE_BAD_TWIST, PLACE_BAD_SPEEDS
+                name, rows = (("pose", p), ("twist_body", tw), ("wheel_speeds", qs))[problem]
+                what = f"{name} must be finite (no NaN or inf), got {rows[j].tolist()}"
             raise ValueError(f"env {int(idx[j])}: {what}")
         self._world.release(idx)  # no contact history survives a reset
 
@@ -300,19 +277,19 @@ class BatchOmniPhysics:
         )  # fmt: skip
         free = self._free_periods
         if free is None:
-            free = self._free_periods = entry_point(free_periods, args)
+            free = self._free_periods = entry_point(periods.free_periods, args)
         try:
             status = free(*args)
             if status > 0 or (status == 0 and world.occupied):
                 world.follow(walled, self._pos, self._vel)  # the walled robots, and only they
             if status > 0 and not self._walled_period(u, contact, saturated):
-                status = STEP_DIVERGED
+                status = periods.STEP_DIVERGED
         except (ValueError, ArithmeticError) as exc:  # interpreted: math.cos(inf) and the like
             self._diverged(exc)
-        if status <= STEP_BAD_COMMAND:  # checked before anything changed
-            bad = STEP_BAD_COMMAND - status
+        if status <= periods.STEP_BAD_COMMAND:  # checked before anything changed
+            bad = periods.STEP_BAD_COMMAND - status
             raise ValueError(f"wheel_cmd of env {bad} has NaN or infinite values")
-        if status == STEP_DIVERGED:
+        if status == periods.STEP_DIVERGED:
             self._diverged(None)
         self._u_next, self._u = self._u, u
         self._clipped_next, self._clipped = self._clipped, clipped
@@ -331,14 +308,14 @@ class BatchOmniPhysics:
         args = (k, rows, slots, records, offsets, state, u, st, lam, forces, saturated, contact)
         call = self._walled_substep
         if call is None:
-            call = self._walled_substep = entry_point(walled_substep, (*args, False, True))
-        return world.run_period(float(k.scalars[DT]), int(k.scalars[SUBSTEPS]), call, args)
+            call = self._walled_substep = entry_point(periods.walled_substep, (*args, False, True))
+        return world.run_period(float(k.scalars[kc.DT]), int(k.scalars[kc.SUBSTEPS]), call, args)
 
     def _diverged(self, exc: BaseException | None) -> None:
         """Restore the state from before the period and raise (a diverging simulation)."""
         bad = [i for i in range(self.num_envs) if not np.isfinite(self._pos[i]).all()]
         first = bad[0] if bad else 0
-        restore_backup(self._backup, self._state())
+        periods.restore_backup(self._backup, self._state())
         self._world.release(self._world.index().robots)
         raise ValueError(
             f"the simulation of env {first} diverged (non-finite state) from the state "
@@ -346,7 +323,7 @@ class BatchOmniPhysics:
             f"{tuple(self._vel[first].tolist())}; it is unchanged"
         ) from exc
 
-    def _state(self) -> RobotState:
+    def _state(self) -> periods.RobotState:
         """The state arrays, as the kernels take them."""
         return self._pos, self._vel, self._q, self._yi
 
@@ -387,7 +364,7 @@ class BatchOmniPhysics:
         """
         slip = np.empty_like(self._q)
         no_trig = np.empty((0, self.num_envs))  # slip_rows computes cos φ, sin φ itself
-        slip_rows(self._kernel.wheels, self._pos, self._vel, self._q, no_trig, slip)
+        periods.slip_rows(self._kernel.wheels, self._pos, self._vel, self._q, no_trig, slip)
         return slip
 
     def slip_operands(self) -> tuple[FloatArray, FloatArray]:

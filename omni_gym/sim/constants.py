@@ -50,10 +50,7 @@ CONTACT_TOLERANCE_M = 1e-3
 
 @dataclass(frozen=True)
 class TractionConstants:
-    """Constants of the per-substep equations (module docstring), in the body frame.
-
-    Everything the substep needs, computed once by :func:`traction_constants`; arrays are
-    read-only float64, so a batched implementation can use them directly.
+    """Constants of the substep equations, in the body frame; arrays are read-only float64.
 
     Attributes:
         n_wheels: Number of wheels ``n``.
@@ -119,6 +116,7 @@ class TractionConstants:
 
 
 def _frozen(a: ArrayLike) -> FloatArray:
+    """``a`` as a new read-only float64 array."""
     out = np.array(a, dtype=np.float64)
     out.setflags(write=False)
     return out
@@ -135,9 +133,7 @@ def chassis_response(
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``G`` (n×3, rows ``(a_i, p_i × a_i)``), ``M⁻¹ Gᵀ`` (3×n) and ``W = G M⁻¹ Gᵀ`` (n×n, 1/kg).
 
-    The one source of the chassis' response to forces along the wheels' constrained
-    directions, for the substep (:func:`traction_constants`) and for the available
-    acceleration (:func:`omni_gym.sim.accel.reflected_inertia`).
+    The one source of these for the substep and :func:`omni_gym.sim.accel.reflected_inertia`.
     """
     a = np.array(robot.constrained_directions, dtype=np.float64)
     g = np.concatenate([a, np.array(robot.moment_arms)[:, None]], axis=1)
@@ -148,8 +144,7 @@ def chassis_response(
 def _damping(robot: OmniRobot, params: PhysicsParams) -> tuple[FloatArray, bool]:
     """The roller damping ``D`` of step 2, and whether it couples translation and rotation.
 
-    Without free moment arms (``p_i × e_i = 0``) ``D`` is block-diagonal with ``D_ωω = 1``, and
-    its linear block is the 2×2 inverse ``(I₂ + (h c_r/m) Σ e_i e_iᵀ)⁻¹`` alone.
+    Without free moment arms (``p_i × e_i = 0``) ``D`` is ``(I₂ + (h c_r/m) Σ e_i e_iᵀ)⁻¹ ⊕ 1``.
     """
     h, m, cr = params.substep_s, params.mass_kg, params.roller_damping_n_s_m
     e = np.array(robot.roller_directions, dtype=np.float64)
@@ -164,15 +159,7 @@ def _damping(robot: OmniRobot, params: PhysicsParams) -> tuple[FloatArray, bool]
 
 
 def traction_constants(robot: OmniRobot, params: PhysicsParams) -> TractionConstants:
-    """Precompute the constants of the substep equations for a robot and parameters.
-
-    Args:
-        robot: Wheel geometry.
-        params: Physical parameters.
-
-    Returns:
-        The constants; see :class:`TractionConstants`.
-    """
+    """The constants of the substep equations of a robot and parameters."""
     n, h, m = robot.n_wheels, params.substep_s, params.mass_kg
     moment = params.chassis_moment_kg_m2
     jw, kp = params.wheel_inertia_kg_m2, params.speed_loop_kp
@@ -274,15 +261,7 @@ class KernelConstants(NamedTuple):
 
 @functools.lru_cache(maxsize=64)
 def kernel_constants(robot: OmniRobot, params: PhysicsParams) -> KernelConstants:
-    """The compiled kernel's constants of a robot and parameters (computed once per pair).
-
-    Args:
-        robot: Wheel geometry and the actuator limit.
-        params: Physical parameters.
-
-    Returns:
-        The record; its arrays are read-only.
-    """
+    """The compiled kernel's read-only constants of a robot and parameters (cached per pair)."""
     c = traction_constants(robot, params)
     s = np.zeros(N_SCALARS)
     dm = c.damping_matrix

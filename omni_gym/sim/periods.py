@@ -12,26 +12,8 @@ import math
 import numpy as np
 
 from omni_gym.compiler import jit, jit_inline
-from omni_gym.sim.constants import (
-    ACCEL_BOUND,
-    BOX_A,
-    BOX_C,
-    CHASSIS_BOX,
-    CONTACT_LIMIT,
-    CONTACT_MARGIN,
-    FREE_LIMIT,
-    PERIOD,
-    QDOT_MAX,
-    SPIN_ACCEL_BOUND,
-    SPIN_WEIGHT,
-    SUBSTEPS,
-    W_GW,
-    W_GX,
-    W_GY,
-    W_RIM,
-    WALL_LIMIT,
-    KernelConstants,
-)
+from omni_gym.sim import constants as kc
+from omni_gym.sim.constants import KernelConstants
 from omni_gym.sim.traction import WORK_ROWS, traction_substeps
 from omni_gym.types import BoolArray, FloatArray, IntArray
 
@@ -83,10 +65,9 @@ def free_periods(
     contact_free_fast_path: bool,
     saturated: FloatArray,
 ) -> int:
-    """The start of one control period of every robot, and the whole period of the free ones.
+    """Every robot's actuator clip and contact-free test, and the whole period of the free ones.
 
-    For every robot: the actuator clip (into ``u``), the contact-free test, and for a robot that
-    cannot reach a wall the whole period (``S`` substeps) with pymunk's free-body integration.
+    A robot that cannot reach a wall runs its ``S`` substeps with pymunk's free-body integration.
 
     Args:
         k: The robots' kernel constants (called through :func:`~omni_gym.compiler.entry_point`).
@@ -113,8 +94,8 @@ def free_periods(
         for i in range(n):
             if not math.isfinite(cmd[r, i]):
                 return STEP_BAD_COMMAND - r
-    lim, period = s[QDOT_MAX], s[PERIOD]
-    substeps = int(s[SUBSTEPS])
+    lim, period = s[kc.QDOT_MAX], s[kc.PERIOD]
+    substeps = int(s[kc.SUBSTEPS])
     free = np.empty(cmd.shape[0], dtype=np.int64)
     n_free = 0
     for r in range(cmd.shape[0]):
@@ -133,13 +114,13 @@ def free_periods(
             u[r, i] = ui
         clipped[r] = any_clip
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
-        if s[SPIN_WEIGHT] == 0.0:
-            reach = (abs(vx) + abs(vy) + s[ACCEL_BOUND] * period) * period
+        if s[kc.SPIN_WEIGHT] == 0.0:
+            reach = (abs(vx) + abs(vy) + s[kc.ACCEL_BOUND] * period) * period
         else:
-            speed = math.sqrt(vx * vx + vy * vy + s[SPIN_WEIGHT] * w * w)
-            reach = (speed + s[SPIN_ACCEL_BOUND] * period) * period
-        near = max(abs(pos[r, 0]), abs(pos[r, 1])) + reach + s[CONTACT_MARGIN] >= s[FREE_LIMIT]
-        walled[r] = near or not contact_free_fast_path
+            speed = math.sqrt(vx * vx + vy * vy + s[kc.SPIN_WEIGHT] * w * w)
+            reach = (speed + s[kc.SPIN_ACCEL_BOUND] * period) * period
+        near = max(abs(pos[r, 0]), abs(pos[r, 1])) + reach + s[kc.CONTACT_MARGIN]
+        walled[r] = near >= s[kc.FREE_LIMIT] or not contact_free_fast_path
         if not walled[r]:
             free[n_free] = r
             n_free += 1
@@ -187,11 +168,11 @@ def place_rows(
 ) -> int:
     """Place robots ``rows`` (a reset), in one call, if every row is valid.
 
-    First every row ``j`` is checked, in order, for a finite pose ``(x, y, φ)``, body twist and
-    wheel speeds (these if ``check_speeds``: the caller's, not derived) and a chassis clear of
-    the walls (``|x|, |y| ≤ limit``); on the first problem nothing changes. Then robot
-    ``rows[j]`` gets its pose, the world velocity of its twist and its wheel speeds; its
-    integrators, ``u``, flags and step count are zeroed. A repeated robot takes its last row.
+    Every row ``j`` is checked, in order, for a finite pose ``(x, y, φ)``, body twist and wheel
+    speeds (these if ``check_speeds``) and a chassis clear of the walls (``|x|, |y| ≤ limit``);
+    on the first problem nothing changes. Then robot ``rows[j]`` gets its pose, the world
+    velocity of its twist and its wheel speeds, and zeroed integrators, ``u``, flags and step
+    count. A repeated robot takes its last row.
 
     Returns:
         :data:`PLACED`, or ``PLACE_PROBLEMS * j + p`` for the first row ``j`` with problem
@@ -250,15 +231,13 @@ def walled_substep(
 ) -> bool:
     """One substep of the robots ``rows`` near a wall: pymunk's last read back, the next driven.
 
-    Each step of :meth:`~omni_gym.sim.world.ArenaWorld.run_period` lies between two calls: the
-    first call of a period only drives (``read=False``), the last only reads (``drive=False``),
-    so a substep costs one compiled call. Reading copies pymunk's state records into the arrays
-    and flags the chassis within the contact tolerance of a wall; driving computes steps 1-8
-    and the force of step 9, which pymunk then integrates with the contacts.
-
-    The operands are those of :func:`~omni_gym.sim.traction.traction_substeps`, with pymunk's
-    state ``records`` (one row per body, ``slots[j]`` that of robot ``rows[j]``) and their field
-    ``offsets`` (:class:`~omni_gym.sim.world.MemberIndex`).
+    Each step of :meth:`~omni_gym.sim.world.ArenaWorld.run_period` lies between two calls (the
+    first only drives, ``read=False``; the last only reads, ``drive=False``). Reading copies
+    pymunk's state records into the arrays and flags the chassis within the contact tolerance
+    of a wall; driving computes steps 1-8 and the force of step 9. The operands are those of
+    :func:`~omni_gym.sim.traction.traction_substeps`, with pymunk's state ``records`` (one row
+    per body, ``slots[j]`` that of robot ``rows[j]``) and their field ``offsets``
+    (:class:`~omni_gym.sim.world.MemberIndex`).
 
     Returns:
         Whether every force is finite (``True`` without ``drive``).
@@ -266,7 +245,7 @@ def walled_substep(
     s = k.scalars
     pos, vel, q, yi = state
     if read:
-        climit, box = s[CONTACT_LIMIT], s[CHASSIS_BOX] != 0.0
+        climit, box = s[kc.CONTACT_LIMIT], s[kc.CHASSIS_BOX] != 0.0
         p, a, v, w = offsets[0], offsets[1], offsets[2], offsets[3]
         for j in range(rows.shape[0]):
             r, o = rows[j], slots[j]
@@ -276,17 +255,16 @@ def walled_substep(
             if box:
                 # The box's extent along the world axes at heading φ.
                 c, sn = abs(math.cos(phi)), abs(math.sin(phi))
-                ex = s[BOX_A] * c + s[BOX_C] * sn
-                ey = s[BOX_A] * sn + s[BOX_C] * c
-                if abs(x) + ex > s[WALL_LIMIT] or abs(y) + ey > s[WALL_LIMIT]:
+                ex = s[kc.BOX_A] * c + s[kc.BOX_C] * sn
+                ey = s[kc.BOX_A] * sn + s[kc.BOX_C] * c
+                if abs(x) + ex > s[kc.WALL_LIMIT] or abs(y) + ey > s[kc.WALL_LIMIT]:
                     contact[r] = True
             elif abs(x) > climit or abs(y) > climit:
                 contact[r] = True
     if not drive:
         return True
-    n = q.shape[1]
-    sat = np.zeros(n, dtype=np.int64)
-    work = np.zeros((WORK_ROWS, n))
+    sat = np.zeros(q.shape[1], dtype=np.int64)
+    work = np.zeros((WORK_ROWS, q.shape[1]))
     finite: bool = traction_substeps(
         (k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces, 1, False)
     )
@@ -304,7 +282,6 @@ def slip_rows(
 ) -> None:
     """Every wheel's slip ``ρ_i' q̇_i − g_i · ξ`` (m/s, step 4 without the predictor) into ``out``.
 
-    A rolling wheel's is zero up to roundoff, a sliding one's is its speed over the floor.
     Inlined by the envs' post-step kernel; :attr:`BatchOmniPhysics.wheel_slip_m_s` calls it.
 
     Args:
@@ -326,5 +303,5 @@ def slip_rows(
         vx, vy, w = vel[r, 0], vel[r, 1], vel[r, 2]
         bx, by = ca * vx + sa * vy, ca * vy - sa * vx
         for i in range(n):
-            contact = wheels[W_GX, i] * bx + wheels[W_GY, i] * by + wheels[W_GW, i] * w
-            out[r, i] = wheels[W_RIM, i] * q[r, i] - contact
+            contact = wheels[kc.W_GX, i] * bx + wheels[kc.W_GY, i] * by + wheels[kc.W_GW, i] * w
+            out[r, i] = wheels[kc.W_RIM, i] * q[r, i] - contact

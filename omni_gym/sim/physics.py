@@ -51,6 +51,7 @@ class PhysicsState:
 
 
 def _row0(value: FloatArray) -> FloatArray:
+    """Row 0 of a batch's read-out."""
     row: FloatArray = value[0]
     return row
 
@@ -182,32 +183,20 @@ class OmniPhysics:
         return (vx, vy)
 
     # Row 0 of the batch's read-out of the same name.
-    angular_velocity = Delegated(
-        "batch", "Chassis angular velocity ``ω`` (rad/s, counter-clockwise positive).", _float0
-    )
+    angular_velocity = Delegated("batch", "Angular velocity ``ω`` (rad/s, CCW positive).", _float0)
     twist_body = Delegated("batch", "Body twist ``(ᴮv_x, ᴮv_y, ω)`` (m/s, m/s, rad/s).", _row0)
-    wheel_speeds = Delegated(
-        "batch", "Measured (encoder) wheel speeds ``q̇_i`` (rad/s), shape ``(n,)``.", _row0
-    )
+    wheel_speeds = Delegated("batch", "Measured (encoder) wheel speeds ``q̇_i`` (rad/s).", _row0)
     wheel_slip_m_s = Delegated(
-        "batch",
-        "Slip ``ρ q̇_i − (d_i·ᴮv − b ω)`` of each wheel (m/s); positive: rim runs ahead.",
-        _row0,
+        "batch", "Slip ``ρ_i' q̇_i − g_i · ξ`` of each wheel (m/s); positive: rim runs ahead.", _row0
     )
     torque_saturated_share = Delegated(
         "batch", "Share of wheel-substeps of the last period with the motor at ``±τ_max``.", _float0
     )
-    integral_torques_nm = Delegated(
-        "batch", "PI integrator states ``y_i`` (N·m), shape ``(n,)``.", _row0
-    )
+    integral_torques_nm = Delegated("batch", "PI integrator states ``y_i`` (N·m).", _row0)
     last_applied_cmd = Delegated(
-        "batch",
-        "The last command after the actuator's clip to ``±q̇_max`` (rad/s), shape ``(n,)``.",
-        _row0,
+        "batch", "The last command after the actuator's clip to ``±q̇_max`` (rad/s).", _row0
     )
-    last_clipped = Delegated(
-        "batch", "Whether the actuator clipped any wheel of the last command.", _bool0
-    )
+    last_clipped = Delegated("batch", "Whether the actuator clipped a wheel last step.", _bool0)
     wall_contact = Delegated(
         "batch", "Whether the chassis touched a wall (within 1 mm) during the last step.", _bool0
     )
@@ -234,9 +223,3 @@ class OmniPhysics:
         if state.robot != self.robot or state.params != self.params:
             raise ValueError("state belongs to a simulation with another robot or parameters")
         self._batch.restore(state.blob)
-
-    def __getstate__(self) -> dict[str, BatchOmniPhysics]:
-        return {"batch": self._batch}
-
-    def __setstate__(self, state: dict[str, BatchOmniPhysics]) -> None:
-        self._batch = state["batch"]

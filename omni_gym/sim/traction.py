@@ -2,59 +2,51 @@
 
 One control period ``T`` of a robot: the actuator clips the command,
 ``ū_i = clip(u_i, ±q̇_max)`` (the saturation of the paper), held for the period. Then ``S``
-substeps of ``h = T/S``, each the following sequence (every constant comes from
+substeps of ``h = T/S``, each as follows (the constants come from
 :func:`omni_gym.sim.constants.kernel_constants`, addressed by name):
 
 1. Body-frame velocity ``ᴮv = R(φ)ᵀ v``; ``ξ = (ᴮv, ω)``.
-2. Roller damping, implicit: ``ξ ← D ξ`` with ``D = (I₃ + h M⁻¹ c_r Σ_i E_iᵀ E_i)⁻¹``,
-   ``E_i = (e_i, p_i × e_i)``
-   (``c_r`` = :attr:`~omni_gym.sim.params.PhysicsParams.roller_damping_n_s_m`,
-   ``e_i`` the free roller direction of wheel ``i``). For omni wheels driving tangentially
-   ``p_i × e_i = 0``: only ``ᴮv`` is damped, by the 2×2 block.
+2. Roller damping, implicit: ``ξ ← D ξ``, ``D = (I₃ + h M⁻¹ c_r Σ_i E_iᵀ E_i)⁻¹``,
+   ``E_i = (e_i, p_i × e_i)`` (``c_r`` =
+   :attr:`~omni_gym.sim.params.PhysicsParams.roller_damping_n_s_m`, ``e_i`` the free roller
+   direction). For omni wheels driving tangentially ``p_i × e_i = 0``: only ``ᴮv`` is damped.
 3. Motor drive ``m_i = k_p ū_i + y_i`` (N·m) and implicit predictor
    ``q̃_i = (q̇_i + h m_i / J_w) / β``, ``β = 1 + h k_p / J_w``: the wheel speed at the end of the
-   substep with the P term taken backward-Euler (so the loop is stable for any ``h``) and no
-   traction yet.
-4. Slip ``s_i = ρ_i' q̃_i − g_i · ξ`` along the wheel's constrained direction ``a_i`` (m/s, rim
-   ahead of the contact point), with ``g_i = (a_i, p_i × a_i)`` and the rim factor
-   ``ρ_i' = ρ_i |sin γ_i|`` (:mod:`omni_gym.model.wheel`; for the paper's robot
-   ``s_i = ρ q̃_i − (d_i·ᴮv − b ω)``).
-5. Wheel-ground impulses ``λ = K⁻¹ s`` (N·s, along ``a_i``; positive pushes the chassis along
-   ``+a_i`` and brakes the wheel), ``K = diag(ρ_i'²/(J_w β)) + G M⁻¹ Gᵀ``, ``G`` the ``n×3``
-   matrix with rows ``g_i`` and ``M = diag(m, m, I)``: the impulse that makes every slip zero
-   at the end of the substep, coupling the wheels through the chassis. The wheels then reach
-   ``q̇⁺_i = q̃_i − (ρ_i'/(J_w β)) λ_i`` with motor torque ``τ_i = m_i − k_p q̇⁺_i``.
+   substep without traction, the P term backward-Euler (stable for any ``h``).
+4. Slip ``s_i = ρ_i' q̃_i − g_i · ξ`` along the constrained direction ``a_i`` (m/s, rim ahead of
+   the contact point), ``g_i = (a_i, p_i × a_i)``, rim factor ``ρ_i' = ρ_i |sin γ_i|``
+   (:mod:`omni_gym.model.wheel`; for the paper's robot ``s_i = ρ q̃_i − (d_i·ᴮv − b ω)``).
+5. Wheel-ground impulses ``λ = K⁻¹ s`` (N·s along ``a_i``; positive pushes the chassis along
+   ``+a_i`` and brakes the wheel), ``K = diag(ρ_i'²/(J_w β)) + G M⁻¹ Gᵀ``, ``G`` (n×3) with rows
+   ``g_i``, ``M = diag(m, m, I)``: the impulse that zeroes every slip at the end of the substep.
+   Then ``q̇⁺_i = q̃_i − (ρ_i'/(J_w β)) λ_i`` and the motor torque is ``τ_i = m_i − k_p q̇⁺_i``.
 6. If every ``|τ_i| ≤ τ_max`` and every ``|λ_i| ≤ λ_max = μ N_i h`` (Coulomb, ``N_i = m g/n``),
-   step 5 is the exact solution (the common case). Otherwise:
+   step 5 is exact (the common case). Otherwise:
 
-   a. Active sets (in :func:`traction_substeps`). Each wheel rolls with its motor linear, rolls with
-      its motor at ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal ``ρ_i'²/J_w``), or
-      slides with ``λ_i = ±λ_max``. For a given pattern the impulses are one linear solve with a
-      precomputed inverse ``A_P⁻¹`` (3ⁿ patterns); the pattern is corrected wheel by wheel (a
-      motor past its limit saturates, a saturated one whose linear torque is back inside is
-      released, a rolling wheel needing more than ``λ_max`` slides, a sliding wheel whose rim no
-      longer runs ahead in the impulse's direction rolls again) until it agrees with its own
-      solution, which is then exact. The first guess is the previous substep's pattern, so one
-      solve is the usual cost.
-   b. If the pattern does not settle within ``2n + 2`` solves, or the robot has more than
+   a. Active sets (in :func:`traction_substeps`). Each wheel rolls with its motor linear, rolls
+      with its motor at ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal
+      ``ρ_i'²/J_w``), or slides with ``λ_i = ±λ_max``; a pattern is one solve with a precomputed
+      ``A_P⁻¹`` (3ⁿ patterns). The pattern, first the previous substep's, is corrected wheel by
+      wheel (a motor past its limit saturates, a saturated one whose linear torque is back
+      inside is released, a rolling wheel needing more than ``λ_max`` slides, a sliding wheel
+      whose rim no longer runs ahead in the impulse's direction rolls) until it agrees with its
+      own solution, which is then exact.
+   b. If it does not settle within ``2n + 2`` solves, or the robot has more than
       :data:`~omni_gym.sim.constants.MAX_ACTIVE_SET_WHEELS` wheels: projected Gauss-Seidel
-      (:func:`gauss_seidel_solve`, :data:`~omni_gym.sim.constants.PGS_SWEEPS` sweeps), each wheel
-      solved exactly for its own ``λ_i`` given the others and projected onto
-      ``[−λ_max, λ_max]``.
+      (:func:`gauss_seidel_solve`).
 
-   Either way ``|λ_i| ≤ λ_max`` holds exactly, so a wheel pushes the chassis with at most
-   ``μ N_i``, and the motors' torques stay within ``±τ_max``.
+   Either way ``|λ_i| ≤ λ_max`` (a wheel pushes with at most ``μ N_i``) and ``|τ_i| ≤ τ_max``.
 7. Chassis ``(ᴮv, ω) += M⁻¹ Gᵀ λ``; wheels ``q̇_i ← q̇⁺_i``.
 8. PI integrator with anti-windup: ``y_i += h k_i (ū_i − q̇⁺_i)`` unless the motor saturated in
    the direction of the error (conditional integration), then ``|y_i| ≤ τ_max``.
-9. The substep's velocity change, in the world frame, becomes a force
-   ``F = m (R(φ) ᴮv⁺ − v) / h`` and torque ``(I/h)(ω⁺ − ω)``. Near a wall pymunk integrates it
-   and resolves the contacts (:mod:`omni_gym.sim.world`); a period in which the chassis provably
-   cannot reach a wall (travel ``≤ (|v_x| + |v_y| + μ g T) T``: the traction bounds the
-   acceleration by ``μ g``, and an isotropic damping that does not couple only brakes; for other
-   dampings the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) is integrated
-   here with the float operations of pymunk's free-body integrator (``x += v h``, then
-   ``v += (0 + F/m) h``), bit for bit. Dot products run left to right, never through BLAS.
+9. The velocity change becomes a world-frame force ``F = m (R(φ) ᴮv⁺ − v) / h`` and torque
+   ``(I/h)(ω⁺ − ω)``. Near a wall pymunk integrates them and resolves the contacts
+   (:mod:`omni_gym.sim.world`); a period in which the chassis provably cannot reach a wall
+   (travel ``≤ (|v_x| + |v_y| + μ g T) T``: traction bounds the acceleration by ``μ g``, and an
+   isotropic uncoupled damping only brakes; other dampings use the energy bound of
+   :func:`~omni_gym.sim.constants.kernel_constants`) is integrated here with the float
+   operations of pymunk's free-body integrator (``x += v h``, then ``v += (0 + F/m) h``), bit
+   for bit. Dot products run left to right, never through BLAS.
 """
 
 from __future__ import annotations
@@ -62,44 +54,8 @@ from __future__ import annotations
 import math
 
 from omni_gym.compiler import jit_inline
-from omni_gym.sim.constants import (
-    ACTIVE_SET,
-    D00,
-    D01,
-    D02,
-    D10,
-    D11,
-    D12,
-    D20,
-    D21,
-    D22,
-    DAMP_COUPLED,
-    DQ,
-    DT,
-    DTJ,
-    I_INV,
-    IB,
-    IH,
-    KIDT,
-    KP,
-    LMAX,
-    M_INV,
-    MH,
-    PGS_SWEEPS,
-    TMAX,
-    W_AW,
-    W_AX,
-    W_AY,
-    W_CS,
-    W_CW,
-    W_DIAG_LIN,
-    W_DIAG_SAT,
-    W_GW,
-    W_GX,
-    W_GY,
-    W_RIM,
-    KernelConstants,
-)
+from omni_gym.sim import constants as kc
+from omni_gym.sim.constants import KernelConstants
 from omni_gym.types import FloatArray, IntArray
 
 __all__ = [
@@ -139,8 +95,7 @@ def _dot(a: FloatArray, i: int, b: FloatArray, j: int, n: int) -> float:
 def first_state(lam: float, tau: float, lmax: float, tmax: float) -> int:
     """A wheel's state from a violated unconstrained solve (step 6a's first guess).
 
-    A motor past its limit saturates first (that lowers the impulse it needs); only then does a
-    wheel whose impulse still exceeds the Coulomb bound slide.
+    A motor past its limit saturates first (lowering the impulse it needs), before sliding.
 
     Returns:
         ``±1`` motor at ``±τ_max``, ``±2`` sliding with ``λ = ±λ_max``, ``0`` rolling linearly.
@@ -183,34 +138,36 @@ def gauss_seidel_solve(
         n: Wheels per robot.
     """
     s, wc, wmat = k.scalars, k.wheels, k.wmat
-    dtj, ib = s[DTJ], s[IB]
-    kp, lmax, tmax = s[KP], s[LMAX], s[TMAX]
+    dtj, ib = s[kc.DTJ], s[kc.IB]
+    kp, lmax, tmax = s[kc.KP], s[kc.LMAX], s[kc.TMAX]
     for i in range(n):
         work[WORK_T, i] = (q[r, i] + dtj * work[WORK_M, i]) * ib
         work[WORK_LAM, i] = max(-lmax, min(lmax, work[WORK_LAM, i]))
-    vbx = bx + _dot(wc, W_AX, work, WORK_LAM, n)
-    vby = by + _dot(wc, W_AY, work, WORK_LAM, n)
-    vw = w + _dot(wc, W_AW, work, WORK_LAM, n)
-    for _ in range(PGS_SWEEPS):
+    vbx = bx + _dot(wc, kc.W_AX, work, WORK_LAM, n)
+    vby = by + _dot(wc, kc.W_AY, work, WORK_LAM, n)
+    vw = w + _dot(wc, kc.W_AW, work, WORK_LAM, n)
+    for _ in range(kc.PGS_SWEEPS):
         for i in range(n):
             li, ti = work[WORK_LAM, i], work[WORK_T, i]
-            rho, cw = wc[W_RIM, i], wc[W_CW, i]
+            rho, cw = wc[kc.W_RIM, i], wc[kc.W_CW, i]
             # Contact speed without wheel i's own impulse.
-            c_excl = wc[W_GX, i] * vbx + wc[W_GY, i] * vby + wc[W_GW, i] * vw - wmat[i, i] * li
-            new = (rho * ti - c_excl) / wc[W_DIAG_LIN, i]
+            c_excl = (
+                wc[kc.W_GX, i] * vbx + wc[kc.W_GY, i] * vby + wc[kc.W_GW, i] * vw - wmat[i, i] * li
+            )
+            new = (rho * ti - c_excl) / wc[kc.W_DIAG_LIN, i]
             torque = work[WORK_M, i] - kp * (ti - cw * new)
             if abs(torque) > tmax:  # the saturated motor's predictor q ± h τ_max / J_w
                 q_sat = q[r, i] + dtj * math.copysign(tmax, torque)
-                new = (rho * q_sat - c_excl) / wc[W_DIAG_SAT, i]
+                new = (rho * q_sat - c_excl) / wc[kc.W_DIAG_SAT, i]
             new = max(-lmax, min(lmax, new))
             delta = new - li
             if delta != 0.0:
-                vbx += wc[W_AX, i] * delta
-                vby += wc[W_AY, i] * delta
-                vw += wc[W_AW, i] * delta
+                vbx += wc[kc.W_AX, i] * delta
+                vby += wc[kc.W_AY, i] * delta
+                vw += wc[kc.W_AW, i] * delta
                 work[WORK_LAM, i] = new
     for i in range(n):
-        li, cw, cs = work[WORK_LAM, i], wc[W_CW, i], wc[W_CS, i]
+        li, cw, cs = work[WORK_LAM, i], wc[kc.W_CW, i], wc[kc.W_CS, i]
         q_lin = work[WORK_T, i] - cw * li
         torque = work[WORK_M, i] - kp * q_lin
         if abs(torque) > tmax:
@@ -223,15 +180,11 @@ def gauss_seidel_solve(
 
 @jit_inline
 def traction_substeps(args: SubstepArgs) -> bool:
-    """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
+    """:func:`_substeps_of`, with ``n`` a constant for :data:`UNROLLED_WHEEL_COUNTS`.
 
-    :func:`_substeps_of` with the wheel count ``n`` as a constant for the catalog's robots
-    (:data:`UNROLLED_WHEEL_COUNTS`), so that the compiler unrolls every loop over the wheels
-    (about a fifth of a free period's time); the bits do not depend on it.
-
-    Args:
-        args: The operands as one tuple (:data:`SubstepArgs`), described at
-            :func:`_substeps_of`, which gives the result.
+    The compiler then unrolls every loop over the wheels (about a fifth of a free period's
+    time); the bits do not depend on it. ``args`` (:data:`SubstepArgs`) and the result are
+    described at :func:`_substeps_of`.
     """
     n = args[5].shape[1]  # the wheel speeds' width
     if n == UNROLLED_WHEEL_COUNTS[0]:
@@ -246,17 +199,14 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
     """Steps 1-8 and the force of step 9 for robots ``rows``, ``count`` substeps each.
 
     With ``integrate`` the robots cannot reach a wall: their whole period runs here, integrated
-    between substeps as pymunk integrates a free body, and their pose and velocity are written
-    back (:func:`omni_gym.sim.periods.free_periods`). Without, they are near a wall and take one
-    substep whose force goes to ``forces`` (:func:`omni_gym.sim.periods.walled_substep`).
-
+    as pymunk integrates a free body (:func:`omni_gym.sim.periods.free_periods`). Without, they
+    take one substep whose force goes to ``forces`` (:func:`omni_gym.sim.periods.walled_substep`).
     Every loop and solve is written out here, not in helpers (``docs/architecture.md``, "Hot
-    loops inside the helper": per substep they would cost half its time under saturating
-    commands); likewise the saturated wheel-substeps are a local count, added once (exact).
+    loops inside the helper": they would cost half a substep's time under saturating commands).
 
     Args:
         args: ``(k, rows, slots, pos, vel, q, yi, u, st, lam, sat, work, saturated, forces,
-            count, integrate)``, one tuple (the callers' operands, passed on as they are):
+            count, integrate)``, one tuple:
 
         k: The robots' kernel constants.
         rows: The robots.
@@ -291,10 +241,10 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
         args
     )
     s, wc = k.scalars, k.wheels
-    dtj, ib = s[DTJ], s[IB]
-    kp, kidt, lmax, tmax = s[KP], s[KIDT], s[LMAX], s[TMAX]
-    dt, m_inv, i_inv = s[DT], s[M_INV], s[I_INV]
-    dq, mh, ih = s[DQ], s[MH], s[IH]
+    dtj, ib = s[kc.DTJ], s[kc.IB]
+    kp, kidt, lmax, tmax = s[kc.KP], s[kc.KIDT], s[kc.LMAX], s[kc.TMAX]
+    dt, m_inv, i_inv = s[kc.DT], s[kc.M_INV], s[kc.I_INV]
+    dq, mh, ih = s[kc.DQ], s[kc.MH], s[kc.IH]
     kinv, ops, wmat = k.kinv, k.ops, k.wmat
     finite = True
     for j in range(rows.shape[0]):
@@ -308,34 +258,33 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
         for _ in range(count):
             ca, sa = math.cos(a), math.sin(a)
             bx, by, bw = ca * vx + sa * vy, ca * vy - sa * vx, w
-            if s[DAMP_COUPLED] == 0.0:
-                bx, by = s[D00] * bx + s[D01] * by, s[D10] * bx + s[D11] * by
+            if s[kc.DAMP_COUPLED] == 0.0:
+                bx, by = s[kc.D00] * bx + s[kc.D01] * by, s[kc.D10] * bx + s[kc.D11] * by
             else:
                 bx, by, bw = (
-                    s[D00] * bx + s[D01] * by + s[D02] * w,
-                    s[D10] * bx + s[D11] * by + s[D12] * w,
-                    s[D20] * bx + s[D21] * by + s[D22] * w,
+                    s[kc.D00] * bx + s[kc.D01] * by + s[kc.D02] * w,
+                    s[kc.D10] * bx + s[kc.D11] * by + s[kc.D12] * w,
+                    s[kc.D20] * bx + s[kc.D21] * by + s[kc.D22] * w,
                 )
             all_rolling = True
             for i in range(n):
                 mi = kp * u[r, i] + yi[r, i]
                 ti = (q[r, i] + dtj * mi) * ib
-                ci = wc[W_GX, i] * bx + wc[W_GY, i] * by + wc[W_GW, i] * bw
+                ci = wc[kc.W_GX, i] * bx + wc[kc.W_GY, i] * by + wc[kc.W_GW, i] * bw
                 work[WORK_M, i] = mi
                 work[WORK_T, i] = ti
                 work[WORK_CC, i] = ci
-                work[WORK_R, i] = wc[W_RIM, i] * ti - ci
+                work[WORK_R, i] = wc[kc.W_RIM, i] * ti - ci
                 sat[i] = 0
                 if st[r, i] != 0:
                     all_rolling = False
-            solved = False
+            solved = all_rolling
             if all_rolling:
-                solved = True
                 for i in range(n):
                     li = kinv[i, 0] * work[WORK_R, 0]
                     for m in range(1, n):
                         li += kinv[i, m] * work[WORK_R, m]
-                    qn = work[WORK_T, i] - wc[W_CW, i] * li
+                    qn = work[WORK_T, i] - wc[kc.W_CW, i] * li
                     tau = work[WORK_M, i] - kp * qn
                     work[WORK_LAM, i] = li
                     work[WORK_QN, i] = qn
@@ -347,7 +296,7 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
                         st[r, i] = first_state(work[WORK_LAM, i], tau, lmax, tmax)
             # Step 6a: active sets, from the previous substep's pattern or the first guess above.
             settled = solved
-            if not solved and s[ACTIVE_SET] != 0.0:
+            if not solved and s[kc.ACTIVE_SET] != 0.0:
                 for i in range(n):
                     work[WORK_QP, i] = q[r, i] + dq  # saturated-motor predictors q̂_i
                     work[WORK_QM, i] = q[r, i] - dq
@@ -360,7 +309,7 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
                         si = st[r, i]
                         if -1 <= si <= 1:  # the predictor of the wheel's motor mode
                             row = WORK_T if si == 0 else (WORK_QP if si > 0 else WORK_QM)
-                            work[WORK_R, i] = wc[W_RIM, i] * work[row, i] - work[WORK_CC, i]
+                            work[WORK_R, i] = wc[kc.W_RIM, i] * work[row, i] - work[WORK_CC, i]
                         else:
                             work[WORK_R, i] = lmax if si > 0 else -lmax
                     for i in range(n):
@@ -372,7 +321,7 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
                     for i in range(n):
                         si, li = st[r, i], work[WORK_LAM_TRY, i]
                         ti, mi = work[WORK_T, i], work[WORK_M, i]
-                        rho, cw, cs = wc[W_RIM, i], wc[W_CW, i], wc[W_CS, i]
+                        rho, cw, cs = wc[kc.W_RIM, i], wc[kc.W_CW, i], wc[kc.W_CS, i]
                         if si == 0:
                             ni = ti - cw * li
                             gi = 0
@@ -417,12 +366,12 @@ def _substeps_of(args: SubstepArgs, n: int) -> bool:
                     st[r, i] = (2 if li > 0.0 else -2) if abs(li) >= lmax else sat[i]
             # Step 7's M⁻¹ Gᵀ λ, its three dot products left to right in one loop.
             l0 = work[WORK_LAM, 0]
-            dbx, dby, dbw = wc[W_AX, 0] * l0, wc[W_AY, 0] * l0, wc[W_AW, 0] * l0
+            dbx, dby, dbw = wc[kc.W_AX, 0] * l0, wc[kc.W_AY, 0] * l0, wc[kc.W_AW, 0] * l0
             for i in range(1, n):
                 li = work[WORK_LAM, i]
-                dbx += wc[W_AX, i] * li
-                dby += wc[W_AY, i] * li
-                dbw += wc[W_AW, i] * li
+                dbx += wc[kc.W_AX, i] * li
+                dby += wc[kc.W_AY, i] * li
+                dbw += wc[kc.W_AW, i] * li
             bx += dbx
             by += dby
             nw = bw + dbw

@@ -1,9 +1,8 @@
 """The pymunk world of a batch: one space, the arena's walls, the chassis of robots near a wall.
 
-pymunk is the rigid-body engine and contact solver (DESIGN.md, "Physics"; the period's steps are
-in ``docs/architecture.md``). The chassis are filtered from each other and touch only the
-static walls, of infinite mass, so a robot's motion does not depend on which other robots share
-the space (tested).
+pymunk is the rigid-body engine and contact solver (DESIGN.md, "Physics"). The chassis are
+filtered from each other and touch only the static walls, of infinite mass, so a robot's motion
+does not depend on which other robots share the space.
 
 pymunk's positional correction is off (:data:`COLLISION_BIAS`): its per-body bias velocity is
 lost by pickling, and it is not needed, since the traction is a force, which pymunk applies
@@ -105,21 +104,18 @@ class ArenaWorld:
     reset (:meth:`release`); while a member, its state in the space equals the arrays' bit for bit.
 
     Args:
-        params: The arena size and the chassis shape (a circle, or a box: a pymunk ``Poly``).
-        mass_kg: Chassis mass.
-        moment_kg_m2: Chassis moment of inertia.
+        params: The arena, the chassis' shape (a circle, or a box: a pymunk ``Poly``) and mass.
         num_envs: Number of robots ``N``.
     """
 
-    def __init__(
-        self, params: PhysicsParams, mass_kg: float, moment_kg_m2: float, num_envs: int
-    ) -> None:
+    def __init__(self, params: PhysicsParams, num_envs: int) -> None:
         space = pymunk.Space()  # not threaded: one solver thread, deterministic
         space.gravity = (0.0, 0.0)
         space.collision_bias = COLLISION_BIAS
         add_arena_walls(space, params.arena_half_size_m)
         self.space = space
-        self._params = (params.chassis_radius_m, params.chassis_box_m, mass_kg, moment_kg_m2)
+        mass, moment = params.mass_kg, params.chassis_moment_kg_m2
+        self._params = (params.chassis_radius_m, params.chassis_box_m, mass, moment)
         # The chassis of each member (None for the others), and of none, out of the space.
         self._bodies: list[pymunk.Body | None] = [None] * num_envs
         self._spare: list[pymunk.Body] = []
@@ -143,9 +139,8 @@ class ArenaWorld:
     def follow(self, walled: BoolArray, pos: FloatArray, vel: FloatArray) -> None:
         """Make the members the robots ``walled``, re-indexing once if they (or a release) changed.
 
-        The members that are not ``walled`` leave first (with their contact history), then
-        the chassis of the new ones join with their state from ``pos`` and ``vel`` ``(N, 3)``,
-        each in robot order.
+        The members not ``walled`` leave first (with their contact history), then the new ones
+        join with their state from ``pos`` and ``vel`` ``(N, 3)``, each in robot order.
         """
         if walled.tobytes() == self._member.tobytes():  # costs less than an array comparison
             if self._stale:  # after a release
@@ -183,8 +178,7 @@ class ArenaWorld:
     def release(self, robots: IntArray) -> None:
         """Take the chassis of ``robots`` out of the space (with their contact history).
 
-        Non-members are skipped. The space is re-indexed when next needed (so a reset and the
-        next step's :meth:`follow` re-index once).
+        Non-members are skipped; the space is re-indexed when next needed.
         """
         if self._count and self._remove(robots.tolist()):  # (no members: nothing to take out)
             self._stale = True
@@ -192,9 +186,8 @@ class ArenaWorld:
     def _remove(self, robots: list[int]) -> bool:
         """Take the chassis of the members ``robots`` out of the space; whether there were any.
 
-        Each becomes a spare for any robot that joins: out of the space, a body keeps nothing
-        the join does not set (pymunk clears the forces after each step, and the contact
-        history leaves with the shape).
+        Each becomes a spare for any robot that joins: out of the space, a body keeps nothing the
+        join does not set (pymunk clears the forces, the contact history leaves with the shape).
         """
         changed = False
         bodies = self._bodies
