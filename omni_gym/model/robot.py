@@ -47,11 +47,7 @@ LAYOUT_SINGULAR_VALUE_RANGE = (1e-100, 1e100)
 def right_pinv(matrix: ArrayLike) -> FloatArray:
     """Right pseudo-inverse ``A⁺ = Aᵀ (A Aᵀ)⁻¹`` of a full-row-rank matrix, eq. (22).
 
-    Args:
-        matrix: A ``p×n`` matrix with ``p ≤ n`` and full row rank.
-
-    Returns:
-        The ``n×p`` matrix ``A⁺`` with ``A A⁺ = I_p``.
+    ``A`` is p×n with ``p ≤ n``; ``A⁺`` is n×p with ``A A⁺ = I_p``.
 
     Raises:
         ValueError: If the matrix is not 2-D, not finite, wider than tall in the wrong way, or

@@ -154,8 +154,7 @@ class Wheel:
         """``p_i × e_i`` (m): the contact speed along ``e_i`` per unit body rotation rate.
 
         Zero for an omni wheel driving tangentially (``e_i ∥ p_i``); an arm below 1e-12 m is
-        roundoff of that and is returned as exactly zero, so that the roller damping of such a
-        robot does not couple its translation and rotation (:mod:`omni_gym.sim.constants`).
+        returned as exactly zero, so that such a robot's roller damping does not couple.
         """
         (px, py), (ex, ey) = self.position_m, self.free_direction
         arm = px * ey - py * ex

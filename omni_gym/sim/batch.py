@@ -231,8 +231,7 @@ class BatchOmniPhysics:
         """``ValueError`` naming the first finite twist whose substep travel is too long.
 
         pymunk moves the pose before it resolves a contact, so a faster chassis would end a
-        substep deep in a wall, or beyond it. The outline moves at ``‖ᴮv‖`` (circle) or up to
-        ``‖ᴮv‖ + |ω| r_b`` (box); the wheels never drive the chassis that fast, only a start can.
+        substep deep in a wall, or beyond it; the wheels never drive it that fast.
         """
         rb = self.params.chassis_bounding_radius_m
         most = MAX_START_TRAVEL * rb / self.params.substep_s
@@ -329,17 +328,13 @@ class BatchOmniPhysics:
 
     # --- read-outs (fresh copies, never views of the state) -----------------------------------
 
-    poses = ReadOut[FloatArray](
-        "_pos", "``(x, y, φ)`` of every robot, (N, 3); φ unwrapped (not folded to ±π)."
-    )
+    poses = ReadOut[FloatArray]("_pos", "``(x, y, φ)`` of every robot, (N, 3); φ not folded to ±π.")
 
     velocity_world = ReadOut[FloatArray](
         "_vel", "World-frame linear velocities ``(v_x, v_y)``, (N, 2).", lambda v: v[:, :2].copy()
     )
     angular_velocity = ReadOut[FloatArray](
-        "_vel",
-        "Angular velocities ``ω`` (rad/s, counter-clockwise positive), (N,).",
-        lambda v: v[:, 2].copy(),
+        "_vel", "Angular velocities ``ω`` (rad/s, CCW positive), (N,).", lambda v: v[:, 2].copy()
     )
 
     @property
@@ -357,10 +352,9 @@ class BatchOmniPhysics:
 
     @property
     def wheel_slip_m_s(self) -> FloatArray:
-        """Slip of every wheel (m/s), (N, n); positive: rim ahead of the floor.
+        """Slip ``ρ_i' q̇_i − g_i · ξ`` of every wheel (m/s), (N, n); positive: rim ahead of floor.
 
-        ``ρ_i' q̇_i − g_i · ξ``, at the contact, along the wheel's constrained direction (for the
-        paper's robot ``ρ q̇_i − (d_i·ᴮv − b ω)``).
+        At the contact, along the constrained direction (the paper's ``ρ q̇_i − (d_i·ᴮv − b ω)``).
         """
         slip = np.empty_like(self._q)
         no_trig = np.empty((0, self.num_envs))  # slip_rows computes cos φ, sin φ itself
@@ -387,10 +381,7 @@ class BatchOmniPhysics:
 
     @property
     def torque_saturated_share(self) -> FloatArray:
-        """Per robot, the share of wheel-substeps of the last period with the motor at ``±τ_max``.
-
-        In ``[0, 1]``; 0 before any step.
-        """
+        """Per robot, the share in ``[0, 1]`` of the last period's wheel-substeps at ``±τ_max``."""
         return self._saturated / self._wheel_substeps
 
     wall_contact = ReadOut[BoolArray](

@@ -34,7 +34,7 @@ __all__ = [
     "traction_constants",
 ]
 
-#: Gauss-Seidel sweeps of the fallback traction solve (step 6b of :mod:`omni_gym.sim.physics`).
+#: Gauss-Seidel sweeps of the fallback traction solve (step 6b of :mod:`omni_gym.sim.traction`).
 PGS_SWEEPS = 4
 #: Robots with more wheels skip the active-set solve (it precomputes 3ⁿ matrices) for step 6b.
 MAX_ACTIVE_SET_WHEELS = 6
@@ -57,10 +57,9 @@ class TractionConstants:
         substep_s: Substep ``h`` (s).
         mass_kg: ``m`` (kg).
         moment_kg_m2: Chassis moment ``I`` (kg·m², :attr:`PhysicsParams.chassis_moment_kg_m2`).
-        directions: Constrained directions ``a_i`` (n×2): traction acts along them
-            (the drive directions ``d_i`` for omni wheels).
-        rim_factors: ``ρ_i |sin γ_i|`` (n, m): the contact speed along ``a_i`` per rad/s of
-            wheel speed (``ρ`` for omni wheels).
+        directions: Constrained directions ``a_i`` (n×2), along which traction acts (``d_i``
+            for omni wheels).
+        rim_factors: ``ρ_i' = ρ_i |sin γ_i|`` (n, m): contact speed along ``a_i`` per rad/s.
         generalized_directions: ``G`` (n×3), rows ``(a_i, p_i × a_i)``: contact speeds along
             ``a_i`` are ``G ξ`` (rows ``(d_i, −b)`` for the paper's robot).
         twist_response: ``M⁻¹ Gᵀ`` (3×n): the chassis twist change per unit impulse (1/kg, …).
@@ -69,8 +68,8 @@ class TractionConstants:
         damping_couples: Whether ``D`` couples translation and rotation (some ``p_i × e_i ≠ 0``).
         beta: ``β = 1 + h k_p / J_w`` of the implicit P term.
         drive_gain_rad_s_per_nm: ``h / J_w`` (rad/s per N·m).
-        wheel_compliance_linear: ``c_i = ρ_i' / (J_w β)`` (n) with ``ρ_i'`` the rim factor:
-            wheel-speed change per unit impulse with the motor in its linear range.
+        wheel_compliance_linear: ``c_i = ρ_i' / (J_w β)`` (n): wheel-speed change per unit
+            impulse with the motor in its linear range.
         wheel_compliance_saturated: ``ρ_i' / J_w`` (n): the same with the torque saturated.
         effective_mass_matrix: ``K = diag(ρ_i' c_i) + W`` (n×n): slip change per unit impulse.
         effective_mass_inverse: ``K⁻¹`` (n×n, N·s per m/s).
@@ -229,23 +228,15 @@ class KernelConstants(NamedTuple):
     """What the compiled kernels read, as a record of arrays (numba passes it by reference).
 
     Attributes:
-        scalars: The scalars, by the names above: substeps ``S``, substep ``h`` (``DT``), the
-            damping matrix ``D`` (``D00`` … ``D22``) and whether it couples translation and
-            rotation (``DAMP_COUPLED``, 1.0 or 0.0), ``h/J_w`` (``DTJ``), ``1/β`` (``IB``),
-            ``h τ_max / J_w`` (``DQ``), ``k_p``, ``h k_i`` (``KIDT``), ``λ_max``, ``τ_max``,
-            ``m/h`` (``MH``), ``I/h`` (``IH``), ``1/m``, ``1/I``, ``q̇_max``, the period ``T``,
-            the acceleration bound ``μ g``, for a damping that couples or is anisotropic ``I/m``
-            (``SPIN_WEIGHT``, else 0) and the bound on the growth of ``√(|v|² + (I/m) ω²)``
-            (``SPIN_ACCEL_BOUND``), the contact margin, the free limit (``arena half size −
-            chassis bounding radius``), the contact limit of a circular chassis (that minus the
-            contact tolerance), whether the chassis is a box (``CHASSIS_BOX``) with half-extents
-            ``BOX_A``, ``BOX_C`` and the limit of its extremes (``WALL_LIMIT``, arena half size
-            minus the contact tolerance), and whether active-set tables exist (``ACTIVE_SET``).
-        wheels: Per-wheel rows ``(11, n)``: the rows of ``G`` (``W_GX``, ``W_GY``, ``W_GW``:
-            ``a_i`` and ``p_i × a_i``), the rim factor ``ρ_i'`` (``W_RIM``), the compliances
-            ``ρ_i'/(J_w β)`` (``W_CW``) and ``ρ_i'/J_w`` (``W_CS``), the twist response ``M⁻¹ Gᵀ``
-            (``W_AX``, ``W_AY``, ``W_AW``) and the diagonals ``K_ii`` (``W_DIAG_LIN``) and
-            ``ρ_i'²/J_w + W_ii`` (``W_DIAG_SAT``).
+        scalars: The scalars by the names above, each set by :func:`kernel_constants`: ``S``,
+            ``h`` (``DT``), ``D`` (``D00`` … ``D22``) and whether it couples (``DAMP_COUPLED``),
+            the substep's products (``DTJ`` ``h/J_w``, ``IB`` ``1/β``, ``DQ`` ``h τ_max / J_w``,
+            ``KIDT`` ``h k_i``, ``MH`` ``m/h``, ``IH`` ``I/h``, …), the free-period test's
+            bounds (``SPIN_WEIGHT`` ``I/m`` for a coupled or anisotropic damping, else 0), the
+            wall limits and the flags ``CHASSIS_BOX`` and ``ACTIVE_SET`` (1.0 or 0.0).
+        wheels: Per-wheel rows ``(11, n)`` by the ``W_`` names: ``G`` (``W_GX`` … ``W_GW``),
+            ``ρ_i'``, ``ρ_i'/(J_w β)`` (``W_CW``), ``ρ_i'/J_w`` (``W_CS``), ``M⁻¹ Gᵀ`` (``W_AX``
+            … ``W_AW``), ``K_ii`` and ``ρ_i'²/J_w + W_ii``.
         kinv: ``K⁻¹`` ``(n, n)``.
         wmat: ``W = G M⁻¹ Gᵀ`` ``(n, n)``.
         ops: The active-set inverses ``A_P⁻¹`` ``(3ⁿ, n, n)`` (a single zero matrix without

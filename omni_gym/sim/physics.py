@@ -51,7 +51,6 @@ class PhysicsState:
 
 
 def _row0(value: FloatArray) -> FloatArray:
-    """Row 0 of a batch's read-out."""
     row: FloatArray = value[0]
     return row
 
@@ -99,9 +98,7 @@ class OmniPhysics:
     @classmethod
     def from_batch(cls, batch: BatchOmniPhysics, index: int) -> OmniPhysics:
         """A single robot in the state of robot ``index`` of ``batch`` (a copy, not a view)."""
-        out = cls.__new__(cls)
-        out._batch = batch.extract(index)
-        return out
+        return cls.view(batch.extract(index))
 
     @classmethod
     def view(cls, batch: BatchOmniPhysics) -> OmniPhysics:
@@ -118,9 +115,7 @@ class OmniPhysics:
 
     robot = Delegated[OmniRobot]("_batch", "The robot's kinematics.")
     params = Delegated[PhysicsParams]("_batch", "The physical parameters.")
-    constants = Delegated[TractionConstants](
-        "_batch", "The precomputed constants of the substep equations."
-    )
+    constants = Delegated[TractionConstants]("_batch", "The substep equations' constants.")
 
     @property
     def batch(self) -> BatchOmniPhysics:

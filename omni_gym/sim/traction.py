@@ -1,8 +1,7 @@
 """The motor and traction substep of every robot, compiled once for any number of wheels.
 
-One control period ``T`` of a robot: the actuator clips the command,
-``ū_i = clip(u_i, ±q̇_max)`` (the saturation of the paper), held for the period. Then ``S``
-substeps of ``h = T/S``, each as follows (the constants come from
+A control period ``T`` holds the clipped command ``ū_i = clip(u_i, ±q̇_max)`` (the saturation of
+the paper) over ``S`` substeps of ``h = T/S``, each as follows (the constants come from
 :func:`omni_gym.sim.constants.kernel_constants`, addressed by name):
 
 1. Body-frame velocity ``ᴮv = R(φ)ᵀ v``; ``ξ = (ᴮv, ω)``.
@@ -23,14 +22,13 @@ substeps of ``h = T/S``, each as follows (the constants come from
 6. If every ``|τ_i| ≤ τ_max`` and every ``|λ_i| ≤ λ_max = μ N_i h`` (Coulomb, ``N_i = m g/n``),
    step 5 is exact (the common case). Otherwise:
 
-   a. Active sets (in :func:`traction_substeps`). Each wheel rolls with its motor linear, rolls
-      with its motor at ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal
-      ``ρ_i'²/J_w``), or slides with ``λ_i = ±λ_max``; a pattern is one solve with a precomputed
-      ``A_P⁻¹`` (3ⁿ patterns). The pattern, first the previous substep's, is corrected wheel by
-      wheel (a motor past its limit saturates, a saturated one whose linear torque is back
-      inside is released, a rolling wheel needing more than ``λ_max`` slides, a sliding wheel
-      whose rim no longer runs ahead in the impulse's direction rolls) until it agrees with its
-      own solution, which is then exact.
+   a. Active sets (in :func:`traction_substeps`): each wheel rolls with its motor linear or at
+      ``±τ_max`` (predictor ``q̂_i = q̇_i ± h τ_max / J_w``, diagonal ``ρ_i'²/J_w``), or slides
+      with ``λ_i = ±λ_max``; a pattern is one solve with a precomputed ``A_P⁻¹`` (3ⁿ patterns).
+      From the previous substep's, the pattern is corrected wheel by wheel (a motor past its
+      limit saturates, one whose linear torque is back inside is released, a rolling wheel
+      needing more than ``λ_max`` slides, a sliding one whose rim no longer runs ahead in the
+      impulse's direction rolls) until it agrees with its own solution, which is then exact.
    b. If it does not settle within ``2n + 2`` solves, or the robot has more than
       :data:`~omni_gym.sim.constants.MAX_ACTIVE_SET_WHEELS` wheels: projected Gauss-Seidel
       (:func:`gauss_seidel_solve`).
@@ -39,14 +37,13 @@ substeps of ``h = T/S``, each as follows (the constants come from
 7. Chassis ``(ᴮv, ω) += M⁻¹ Gᵀ λ``; wheels ``q̇_i ← q̇⁺_i``.
 8. PI integrator with anti-windup: ``y_i += h k_i (ū_i − q̇⁺_i)`` unless the motor saturated in
    the direction of the error (conditional integration), then ``|y_i| ≤ τ_max``.
-9. The velocity change becomes a world-frame force ``F = m (R(φ) ᴮv⁺ − v) / h`` and torque
-   ``(I/h)(ω⁺ − ω)``. Near a wall pymunk integrates them and resolves the contacts
-   (:mod:`omni_gym.sim.world`); a period in which the chassis provably cannot reach a wall
-   (travel ``≤ (|v_x| + |v_y| + μ g T) T``: traction bounds the acceleration by ``μ g``, and an
-   isotropic uncoupled damping only brakes; other dampings use the energy bound of
-   :func:`~omni_gym.sim.constants.kernel_constants`) is integrated here with the float
-   operations of pymunk's free-body integrator (``x += v h``, then ``v += (0 + F/m) h``), bit
-   for bit. Dot products run left to right, never through BLAS.
+9. The world-frame force ``F = m (R(φ) ᴮv⁺ − v) / h`` and torque ``(I/h)(ω⁺ − ω)``. Near a wall
+   pymunk integrates them with the contacts (:mod:`omni_gym.sim.world`). A period in which the
+   chassis provably cannot reach a wall (travel ``≤ (|v_x| + |v_y| + μ g T) T``: the traction
+   bounds the acceleration by ``μ g``, an isotropic uncoupled damping only brakes; other
+   dampings take the energy bound of :func:`~omni_gym.sim.constants.kernel_constants`) runs
+   here with the float operations of pymunk's free-body integrator (``x += v h``, then
+   ``v += (0 + F/m) h``), bit for bit. Dot products run left to right, never through BLAS.
 """
 
 from __future__ import annotations

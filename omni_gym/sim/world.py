@@ -50,7 +50,7 @@ _INDEX = _STATE | pmb.BodyFields.BODY_ID
 
 
 @functools.cache
-def _state_layout() -> tuple[int, tuple[int, int, int, int]]:
+def _state_layout() -> tuple[int, tuple[int, ...]]:
     """pymunk.batch's state record: its stride and where its four fields start (checked once)."""
     flayout = pmb.get_body_layout(_FORCES)
     if (flayout[pmb.BodyFields.FORCE], flayout[pmb.BodyFields.TORQUE]) != ((0, 2), (2, 1)):
@@ -59,8 +59,7 @@ def _state_layout() -> tuple[int, tuple[int, int, int, int]]:
     alike = [ilayout[f] for f in _FIELDS] == [slayout[f] for f in _FIELDS]
     if not alike or (ilayout.float_stride, ilayout.int_stride) != (slayout.float_stride, 1):
         raise RuntimeError("pymunk.batch's records with body ids differ from those without")
-    p, a, v, w = (slayout[f][0] for f in _FIELDS)
-    return slayout.float_stride, (p, a, v, w)
+    return slayout.float_stride, tuple(slayout[f][0] for f in _FIELDS)
 
 
 def add_arena_walls(
