@@ -98,9 +98,7 @@ class OmniPhysics:
     @classmethod
     def from_batch(cls, batch: BatchOmniPhysics, index: int) -> OmniPhysics:
         """A single robot in the state of robot ``index`` of ``batch`` (a copy, not a view)."""
-        out = cls.__new__(cls)
-        out._batch = batch.extract(index)
-        return out
+        return cls.view(batch.extract(index))
 
     @classmethod
     def view(cls, batch: BatchOmniPhysics) -> OmniPhysics:
@@ -117,9 +115,7 @@ class OmniPhysics:
 
     robot = Delegated[OmniRobot]("_batch", "The robot's kinematics.")
     params = Delegated[PhysicsParams]("_batch", "The physical parameters.")
-    constants = Delegated[TractionConstants](
-        "_batch", "The precomputed constants of the substep equations."
-    )
+    constants = Delegated[TractionConstants]("_batch", "The substep equations' constants.")
 
     @property
     def batch(self) -> BatchOmniPhysics:
@@ -182,32 +178,20 @@ class OmniPhysics:
         return (vx, vy)
 
     # Row 0 of the batch's read-out of the same name.
-    angular_velocity = Delegated(
-        "batch", "Chassis angular velocity ``ω`` (rad/s, counter-clockwise positive).", _float0
-    )
+    angular_velocity = Delegated("batch", "Angular velocity ``ω`` (rad/s, CCW positive).", _float0)
     twist_body = Delegated("batch", "Body twist ``(ᴮv_x, ᴮv_y, ω)`` (m/s, m/s, rad/s).", _row0)
-    wheel_speeds = Delegated(
-        "batch", "Measured (encoder) wheel speeds ``q̇_i`` (rad/s), shape ``(n,)``.", _row0
-    )
+    wheel_speeds = Delegated("batch", "Measured (encoder) wheel speeds ``q̇_i`` (rad/s).", _row0)
     wheel_slip_m_s = Delegated(
-        "batch",
-        "Slip ``ρ q̇_i − (d_i·ᴮv − b ω)`` of each wheel (m/s); positive: rim runs ahead.",
-        _row0,
+        "batch", "Slip ``ρ_i' q̇_i − g_i · ξ`` of each wheel (m/s); positive: rim runs ahead.", _row0
     )
     torque_saturated_share = Delegated(
         "batch", "Share of wheel-substeps of the last period with the motor at ``±τ_max``.", _float0
     )
-    integral_torques_nm = Delegated(
-        "batch", "PI integrator states ``y_i`` (N·m), shape ``(n,)``.", _row0
-    )
+    integral_torques_nm = Delegated("batch", "PI integrator states ``y_i`` (N·m).", _row0)
     last_applied_cmd = Delegated(
-        "batch",
-        "The last command after the actuator's clip to ``±q̇_max`` (rad/s), shape ``(n,)``.",
-        _row0,
+        "batch", "The last command after the actuator's clip to ``±q̇_max`` (rad/s).", _row0
     )
-    last_clipped = Delegated(
-        "batch", "Whether the actuator clipped any wheel of the last command.", _bool0
-    )
+    last_clipped = Delegated("batch", "Whether the actuator clipped a wheel last step.", _bool0)
     wall_contact = Delegated(
         "batch", "Whether the chassis touched a wall (within 1 mm) during the last step.", _bool0
     )
@@ -234,9 +218,3 @@ class OmniPhysics:
         if state.robot != self.robot or state.params != self.params:
             raise ValueError("state belongs to a simulation with another robot or parameters")
         self._batch.restore(state.blob)
-
-    def __getstate__(self) -> dict[str, BatchOmniPhysics]:
-        return {"batch": self._batch}
-
-    def __setstate__(self, state: dict[str, BatchOmniPhysics]) -> None:
-        self._batch = state["batch"]
