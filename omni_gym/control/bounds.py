@@ -1,23 +1,20 @@
-"""Per-wheel box bounds: every saturation strategy with limits ``lo ≤ q̇ ≤ hi`` (issue 11).
+"""Per-wheel box bounds: every saturation strategy with limits ``lo ≤ q̇ ≤ hi``.
 
 **The box.** In one control period ``T`` a wheel reaches only
 ``[lo_i, hi_i] = [max(−q̇_max, q̇_i − a_i T), min(q̇_max, q̇_i + a_i T)]`` around its current speed
 ``r_i`` (``a_i`` its available acceleration). Zero need not lie in the box, so the strategies
 scale each task's *change* ``δ_j`` from ``r``: ``q̇ = r + Σ_j s_j δ_j``, ``s_j ∈ [0, 1]``, in the
-box of changes ``[−L, U]``, ``L = r − lo ≥ 0``, ``U = hi − r ≥ 0``. This is the setting of the
-acceleration-level SNS of Flacco, De Luca and Khatib ("Control of redundant robots under hard
-joint constraints: Saturation in the null space", IEEE T-RO 31(3), 2015, Sec. V), with
-``δ = q̈ T``. With ``r = 0`` and ``[lo, hi] = [−c_1, c_1]`` every formula is the velocity-only
-one of eqs. (2)-(8), bit for bit (same operations).
+box of changes ``[−L, U]``, ``L = r − lo``, ``U = hi − r``: the acceleration-level SNS setting of
+Flacco, De Luca and Khatib (IEEE T-RO 31(3), 2015, Sec. V), ``δ = q̈ T``. With ``r = 0`` and
+``[lo, hi] = [−c_1, c_1]`` every formula is the velocity-only one of eqs. (2)-(8), bit for bit.
 
 **Which task carries the current speeds.** Consecutive tasks that share a Jacobian form a
 group; the first task of each lower group carries its quantity's current value,
 ``δ = q̇_j − J_g⁺J_g r``, and the top task the rest of ``r`` (on more than three wheels also the
-part no twist produces, wheel fighting, which it removes at full scale), so that
-``r + Σ δ_j = Σ q̇_j``. Dropping a lower task keeps its quantity at its current value.
+wheel fighting, which it removes at full scale), so that ``r + Σ δ_j = Σ q̇_j``. Dropping a
+lower task keeps its quantity at its current value.
 
-**Per strategy** (the command stays in the box, eq. (8); a task's scale depends only on the
-higher tasks; eq. (2) when nothing saturates):
+**Per strategy** (the command stays in the box, eq. (8); eq. (2) when nothing saturates):
 
 - ``clip``: ``clip(r + Σ δ_j, lo, hi)``, no priorities.
 - ``uniform``: the largest ``s ≤ 1`` with ``r + s Σ δ_j`` in the box; keeps the direction.
@@ -26,16 +23,12 @@ higher tasks; eq. (2) when nothing saturates):
   so the paper's proof (eqs. 5-8) carries over with ``‖·‖_B`` for ``‖·‖∞`` and ``c_1 = u``.
 - ``margin``: task ``j`` gets the largest ``s_j ≤ 1`` with ``lo_i ≤ a_i + s_j δ_{j,i} ≤ hi_i`` on
   every wheel (``a`` accumulated from ``r``); its scales are never below the paper's (up to an
-  ulp: the gauge rounds twice; exactly for ``±c_1``).
+  ulp; exactly for ``±c_1``).
 - ``sns``: the acceleration-level SNS with its box (:mod:`omni_gym.control.sns`).
 
-What it costs: ``paper`` and ``margin`` measure the tasks one by one, so in steady tracking the
-feed-forward's change back and the feedback's forth nearly cancel yet both are spent; in a
-tight box ``paper`` then scales the feed-forward and drops the rest. ``sns`` merges the two
-into one level, and ``uniform`` and ``clip`` see only the total.
-
-This module validates the bounds and builds the changes; the strategies are the kernels of
-:mod:`omni_gym.control.safety_kernels` and :mod:`omni_gym.control.sns`.
+In steady tracking the feed-forward's change and the feedback's nearly cancel, yet ``paper`` and
+``margin`` spend capacity on both: in a tight box ``paper`` scales the feed-forward and drops
+the rest. This module validates the bounds and builds the changes.
 """
 
 from __future__ import annotations
@@ -132,7 +125,7 @@ def checked_box(
 def reference_changes(
     q: FloatArray, current: FloatArray, carriers: Sequence[tuple[int, FloatArray]]
 ) -> FloatArray:
-    """The tasks' changes from the current speeds ``r``: ``q̇_j`` minus the part ``r`` they carry.
+    """The tasks' changes from the current speeds ``r``: ``q̇_j`` minus the part of ``r`` they carry.
 
     Args:
         q: Contributions ``q̇_j`` (B, T, n), highest priority first.
@@ -141,8 +134,7 @@ def reference_changes(
             one: it carries ``J_g⁺J_g r``; task 0 carries the rest of ``r``.
 
     Returns:
-        The changes ``δ_j`` (B, T, n); ``r + Σ_j δ_j = Σ_j q̇_j`` up to roundoff. Row by row: a
-        stack's changes do not depend on its batch.
+        The changes ``δ_j`` (B, T, n); ``r + Σ_j δ_j = Σ_j q̇_j`` up to roundoff.
     """
     rows, _, n = q.shape
     delta = np.empty((rows, q.shape[1], n))

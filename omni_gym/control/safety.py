@@ -1,25 +1,21 @@
-"""The safety layer: a learned policy's high-level command filtered by the capacity cascade.
+"""The safety layer: a learned policy's body-twist command filtered by the capacity cascade.
 
-A commanded body twist ``(v_x, v_y, ω)`` is split into prioritized tasks, in the spirit of
-eqs. (30)-(33) / (36)-(39): the reference feed-forward of each quantity first, then the part of
-the command beyond it (the policy's "correction")::
+A command ``(v_x, v_y, ω)`` is split into prioritized tasks, as in eqs. (30)-(33) / (36)-(39):
+each quantity's reference feed-forward first, then the rest of the command (the correction)::
 
     position_ff  = J_lv⁺ ᴮṙ_d          position_cmd = J_lv⁺ (v_cmd − ᴮṙ_d)
     heading_ff   = J_w⁺ φ̇_d            heading_cmd  = J_w⁺ (ω_cmd − φ̇_d)
 
 ordered position-first or heading-first, and saturated by a strategy of
-:mod:`omni_gym.control.saturation` (default ``paper``, eqs. 5-6): the result obeys
-``‖q̇‖∞ ≤ q̇_max`` (eq. 8) and a lower-priority task never takes capacity from a higher one.
-``clip``, ``uniform`` and ``sns`` pass unchanged (eq. 2) every command whose wheel speeds fit;
-``paper`` one whose tasks fit one after the other by their ∞-norms (eq. 6), ``margin`` wheel by
-wheel. So ``paper`` and ``margin`` can scale a command that fits only because its tasks partly
-cancel on a wheel (e.g. position ``(0.289, 0.205)`` m/s with rotation ``0.719`` rad/s and no
-feed-forward: the wheels need 6.97 rad/s < 8.7, yet ``paper`` scales the rotation to 0.57).
+:mod:`omni_gym.control.saturation` (default ``paper``, eqs. 5-6): ``‖q̇‖∞ ≤ q̇_max`` (eq. 8) and a
+lower-priority task never takes capacity from a higher one. ``clip``, ``uniform`` and ``sns``
+pass unchanged (eq. 2) every command whose wheel speeds fit; ``paper`` only one whose tasks fit
+one after the other by their ∞-norms (eq. 6), ``margin`` wheel by wheel, so these two may scale
+a command that fits only because its tasks partly cancel on a wheel.
 
-With ``bounds=(lo, hi)`` (the wheels' reachable box this period, issue 11) and the ``current``
-speeds, each task's change from the current speeds is scaled (:mod:`omni_gym.control.bounds`);
-without, the box is ``±q̇_max`` and the results are bit for bit the velocity-only layer's.
-:class:`~omni_gym.envs.wrappers.SafetyWrapper` installs the layer in any ``OmniTrack`` env.
+With ``bounds=(lo, hi)`` (the wheels' reachable box this period) and the ``current`` speeds,
+each task's change from the current speeds is scaled (:mod:`omni_gym.control.bounds`); without,
+the box is ``±q̇_max``. :class:`~omni_gym.envs.wrappers.SafetyWrapper` installs the layer in an env.
 """
 
 from __future__ import annotations
@@ -91,11 +87,7 @@ class SafetyReport:
 
 @dataclass(frozen=True)
 class BatchSafetyReport:
-    """What the safety layer did to a batch of commands; row ``b`` is one :class:`SafetyReport`.
-
-    One ``task_names`` for every row; ``scales`` (B, T); ``raw_wheel_cmd``, ``wheel_cmd`` and
-    each of ``bounds`` (B, n); ``correction_rad_s`` and ``intervened`` (B,).
-    """
+    """What the safety layer did to a batch of commands; row ``b`` is one :class:`SafetyReport`."""
 
     task_names: tuple[str, ...]
     scales: FloatArray
@@ -146,10 +138,9 @@ class SafetyLayer:
         self._carrier_operands = carrier_arrays(self.carriers(), robot.n_wheels)
 
     def kernel_operands(self) -> tuple[FloatArray, FloatArray, bool, float, int, bool]:
-        """The operands of ``twist_tasks_compiled`` and ``certify_compiled`` for this layer.
+        """``(J_lv⁺ (n, 2), J_w⁺ (n,), position first, q̇_max, strategy code, Neumaier sum)``.
 
-        ``(J_lv⁺ (n, 2), J_w⁺ as a vector (n,), position first, q̇_max, strategy code,
-        Neumaier sum)``.
+        The operands of ``twist_tasks_compiled`` and ``certify_compiled`` for this layer.
 
         Raises:
             ValueError: For ``sns``, which the kernels do not implement.
@@ -177,7 +168,7 @@ class SafetyLayer:
         return cmd, ff, self._twist_rows(np.array([cmd]), np.array([ff]))
 
     def twist_contributions_batch(self, commands: ArrayLike, feedforwards: ArrayLike) -> FloatArray:
-        """:meth:`twist_contributions` of a batch of twists (B, 3) each: (B, 4, n), row by row.
+        """:meth:`twist_contributions` of a batch of twists (B, 3) each: (B, 4, n).
 
         Raises:
             ValueError: Unless both are finite arrays of the same shape (B, 3).
@@ -210,18 +201,16 @@ class SafetyLayer:
     ) -> tuple[FloatArray, SafetyReport]:
         """Certify a body-twist command.
 
-        With ``current``, the first position and heading tasks carry their quantity's current
-        value (the top one also any inconsistent rest); the extra tasks are pure changes.
-
         Args:
             command: Commanded body twist ``(v_x, v_y, ω)`` (m/s, m/s, rad/s).
-            feedforward: The reference feed-forward twist in the body frame; the part of the
-                command beyond it gets the lower priority within each quantity.
+            feedforward: The reference feed-forward twist in the body frame (higher priority
+                than the rest of the command within each quantity).
             extra: Further tasks below the four, each ``(name, contribution (n,), task)``;
                 ``task`` (with its Jacobian) is needed for ``sns`` only.
             bounds: Per-wheel ``(lo, hi)``, each (n,), ``−q̇_max ≤ lo ≤ hi ≤ q̇_max``; None for
                 ``±q̇_max`` (the paper).
-            current: The current wheel speeds (n,), inside the bounds; None for zero.
+            current: The current wheel speeds (n,), inside the bounds; None for zero. The
+                first position and heading tasks carry them (:meth:`carriers`).
 
         Returns:
             The certified wheel speeds and the report.
@@ -229,7 +218,7 @@ class SafetyLayer:
         Raises:
             ValueError: On a command or feed-forward that is not 3 finite numbers, extra
                 contributions of the wrong size, a missing SNS task, contributions that overflow
-                float64, or bad bounds; nothing changes (the layer keeps no state).
+                float64, or bad bounds.
         """
         cmd, ff, q = self._twist(command, feedforward)
         names = self.task_names
@@ -245,7 +234,12 @@ class SafetyLayer:
         box = self._box(bounds, current)
         tasks = None
         if self.strategy == "sns":
-            tasks = self._twist_tasks(cmd, ff) + [_require_task(n, t) for n, _, t in extra]
+            for name, _, task in extra:
+                if task is None:
+                    raise ValueError(
+                        f"the sns strategy needs a Task (with its Jacobian) for {name!r}"
+                    )
+            tasks = self._twist_tasks(cmd, ff) + [t for _, _, t in extra if t is not None]
         return self._certify(names, q, tasks, box, current is not None)
 
     def certify_batch(
@@ -256,9 +250,7 @@ class SafetyLayer:
         bounds: tuple[ArrayLike, ArrayLike] | None = None,
         current: ArrayLike | None = None,
     ) -> tuple[FloatArray, BatchSafetyReport]:
-        """:meth:`certify` of a batch of twists (B, 3), one compiled call (``sns``: row by row).
-
-        ``bounds`` (each) and ``current`` are (n,) or (B, n).
+        """:meth:`certify` of twists (B, 3); ``bounds`` (each) and ``current`` (n,) or (B, n).
 
         Returns:
             The certified wheel speeds (B, n) and the report; row ``b`` equals
@@ -266,7 +258,7 @@ class SafetyLayer:
 
         Raises:
             ValueError: As :meth:`twist_contributions_batch`, or on bad bounds (naming the row
-                and wheel); nothing changes.
+                and wheel).
         """
         q = self.twist_contributions_batch(commands, feedforwards)
         rows, n_tasks, n = q.shape
@@ -304,10 +296,9 @@ class SafetyLayer:
     ) -> tuple[FloatArray, SafetyReport]:
         """Certify arbitrary prioritized joint contributions (N×n); ``tasks`` for ``sns``.
 
-        ``bounds`` and ``current`` as in :meth:`certify`. With ``current`` the first four rows
-        must be the four tasks of this layer's priority (the controller's, in the order of
-        :func:`~omni_gym.control.controller.task_order`): they carry the current speeds as in
-        :meth:`certify` (:meth:`carriers`); further rows are pure changes.
+        ``bounds`` and ``current`` as in :meth:`certify`; with ``current`` the first four rows
+        must be this layer's four tasks in the order of
+        :func:`~omni_gym.control.controller.task_order` (they carry the current speeds).
 
         Raises:
             ValueError: On contributions that are not a finite non-empty (N, n) array with one
@@ -339,10 +330,7 @@ class SafetyLayer:
         moving: bool = True,
         full: BoolArray | None = None,
     ) -> CertifiedStacks:
-        """The certificate of stacks of contributions, batched, for the scaling strategies.
-
-        What the other ``certify`` methods run for every strategy but ``sns``, and the batched
-        envs call: one compiled call, row by row (a row's bits do not depend on its batch).
+        """The certificate of stacks of contributions for the scaling strategies, one compiled call.
 
         Args:
             q: The stacks (B, T, n), highest priority first; with ``moving`` the first four rows
@@ -351,8 +339,8 @@ class SafetyLayer:
                 for ``±q̇_max`` on every row (velocity only, eq. 8).
             moving: Whether the tasks carry the current speeds ``r`` (each task's change from
                 them is scaled); otherwise the changes are from zero.
-            full: Rows (B,) certified velocity-only although they have a box: an env gives a
-                robot whose box is the whole ``±q̇_max`` the paper's certificate. None: no row.
+            full: Rows (B,) certified velocity-only (``±q̇_max``) although they have a box;
+                None: no row.
 
         Returns:
             ``(qdot (B, n), scales (B, T), raw (B, n), correction (B,), intervened (B,))``.
@@ -361,7 +349,7 @@ class SafetyLayer:
             ValueError: For ``sns``; on ``q`` not a non-empty (B, T, n) real array, an invalid
                 box (naming row and wheel), moving stacks of fewer than four tasks, ``full`` not
                 a (B,) bool array, or non-finite contributions or changes from the current
-                speeds (naming the flat task row ``b·T + t``). Nothing changes.
+                speeds (naming the flat task row ``b·T + t``).
         """
         if self.strategy == "sns":
             raise ValueError("certify_stacks is for the scaling strategies; sns certifies per row")
@@ -446,10 +434,7 @@ class SafetyLayer:
         box: FloatArray | None,
         moving: bool,
     ) -> tuple[FloatArray, SafetyReport]:
-        """Saturation and report of one stack ``q`` (1, T, n) in ``box`` (None: ``±q̇_max``).
-
-        ``sns`` saturates the ``tasks`` (numpy), the others the contributions; one report kernel.
-        """
+        """Saturation and report of one stack ``q`` (1, T, n) in ``box`` (None: ``±q̇_max``)."""
         n = q.shape[2]
         if self.strategy != "sns":
             qdot, scales, raw, correction, intervened = self._stacks(
@@ -484,9 +469,3 @@ class SafetyLayer:
             "heading_cmd": Task(r.J_w, np.array([cmd[2] - ff[2]]), "heading_cmd", r.J_w_pinv),
         }
         return [by_name[name] for name in self.task_names]
-
-
-def _require_task(name: str, task: Task | None) -> Task:
-    if task is None:
-        raise ValueError(f"the sns strategy needs a Task (with its Jacobian) for {name!r}")
-    return task

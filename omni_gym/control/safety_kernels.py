@@ -1,15 +1,12 @@
 """The saturation strategies and the safety layer's certificate, compiled with numba.
 
-Each strategy but ``sns`` (:mod:`omni_gym.control.sns`) is written here once, for any number of
-tasks ``T`` and wheels ``n``, over a batch of stacks of changes ``δ`` (B, T, n), highest priority
-first, each in a per-wheel box ``lo ≤ q̇ ≤ hi`` around a reference ``r`` (the current wheel
-speeds); the command is ``r + Σ_j s_j δ_j`` (the strategies in the box gauge ``‖·‖_B``, and
-their derivations: :mod:`omni_gym.control.bounds`). For the box ``±c_1`` around ``r = 0``
-every weight of the gauge is exactly 1 and ``u = c_1``: the same IEEE operations as the
-velocity-only strategies of eqs. (2)-(8), so the same bits. The kernels do not validate (numba
-does not check bounds): callers pass C-contiguous float64 arrays of the documented shapes with
-at least one task and one wheel, finite changes and boxes ``lo ≤ r ≤ hi``
-(:func:`omni_gym.control.bounds.checked_box`).
+Every strategy but ``sns`` (:mod:`omni_gym.control.sns`), for any ``T`` tasks and ``n`` wheels,
+over stacks of changes ``δ`` (B, T, n), highest priority first, each in a per-wheel box
+``lo ≤ q̇ ≤ hi`` around the current speeds ``r``: the command is ``r + Σ_j s_j δ_j``
+(derivations: :mod:`omni_gym.control.bounds`). For the box ``±c_1`` around ``r = 0`` these are
+the IEEE operations of eqs. (2)-(8), so the same bits. The kernels do not validate: callers pass
+C-contiguous float64 arrays of the documented shapes, with at least one task and one wheel,
+finite changes and boxes ``lo ≤ r ≤ hi`` (:func:`omni_gym.control.bounds.checked_box`).
 """
 
 from __future__ import annotations
@@ -43,15 +40,12 @@ COMPILED_STRATEGIES = {"clip": CLIP, "uniform": UNIFORM, "paper": PAPER, "margin
 StackOut = tuple[FloatArray, FloatArray, FloatArray]
 
 
-#: Compiled kernels need no context; one reusable null context costs less than a new one per call.
+#: One reusable null context costs less than a new one per call.
 _COMPILED_QUIET = nullcontext()
 
 
 def quiet_overflow() -> AbstractContextManager[Any]:
-    """A context for calling the kernels: interpreted, it silences numpy's overflow warnings.
-
-    Interpreted kernels warn where a margin ratio or a plain sum overflows to inf, as intended.
-    """
+    """A context for calling the kernels: interpreted, it silences their intended overflows."""
     return _COMPILED_QUIET if JIT_ENABLED else np.errstate(over="ignore")
 
 
@@ -131,10 +125,9 @@ def _weights(unit: float, work: FloatArray) -> bool:
 
 @jit_inline
 def _gauge(x: FloatArray, j: int, work: FloatArray, ones: bool) -> float:
-    """``‖x_j‖_B = max_i (x_ji w⁺_i if x_ji > 0, −x_ji w⁻_i if x_ji < 0)``, in units of ``u``.
+    """``‖x_j‖_B = max_i (x_ji w⁺_i if x_ji > 0, −x_ji w⁻_i if x_ji < 0)``; ``‖x_j‖∞`` if ``ones``.
 
-    A change fits the box of changes ``[−L, U]`` iff its gauge is ``≤ u``; with ``ones`` the
-    products ``v·1`` are skipped: ``‖x_j‖∞``, bit for bit.
+    A change fits the box of changes ``[−L, U]`` iff its gauge is ``≤ u``.
     """
     g = 0.0
     for i in range(x.shape[1]):
@@ -230,9 +223,8 @@ def _paper(
 def _margin(q: FloatArray, box: FloatArray, out: StackOut, work: FloatArray) -> None:
     """``margin``: the largest ``s_j ≤ 1`` with ``lo_i ≤ a_i + s_j δ_{j,i} ≤ hi_i`` per wheel.
 
-    The rooms (``work[UP]``, ``work[DN]``) are updated in place, not recomputed from ``a``: each
-    update then rounds no lower than the paper's capacity update, so the scales are at least the
-    paper's in floating point too (for the box ``±c_1``).
+    The rooms are updated in place, not recomputed from ``a``, so that each update rounds no
+    lower than the paper's capacity update: the scales are at least the paper's for ``±c_1``.
     """
     qdot, scales, caps = out
     n = q.shape[1]
@@ -323,9 +315,9 @@ def saturate_compiled(
         strategy: A :data:`COMPILED_STRATEGIES` code.
         qdot: Out: commands (B, n).
         scales: Out: per-task scales (B, T).
-        caps: Out: ``paper``: the capacities ``c_j`` of eq. (6) in units of the box's largest
-            room (``c_1`` for the box ``±c_1`` around 0); ``margin``: the smallest wheel room left
-            before each task; NaN for ``clip`` and ``uniform`` (B, T).
+        caps: Out (B, T): ``paper``: the capacities ``c_j`` of eq. (6) in units of the box's
+            largest room; ``margin``: the smallest wheel room left before each task; NaN for
+            ``clip`` and ``uniform``.
     """
     work = np.empty((5, q.shape[2]))
     for b in range(q.shape[0]):
@@ -337,10 +329,7 @@ def symmetric_box(c1: FloatArray, n: int) -> FloatArray:
     """The box ``±c_1`` around ``r = 0`` of every row, (B, 3, n): the velocity-only limits."""
     box = np.empty((c1.shape[0], 3, n))
     for b in range(c1.shape[0]):
-        for i in range(n):
-            box[b, 0, i] = 0.0
-            box[b, 1, i] = -c1[b]
-            box[b, 2, i] = c1[b]
+        box[b, 0], box[b, 1], box[b, 2] = 0.0, -c1[b], c1[b]
     return box
 
 
@@ -356,9 +345,8 @@ def report_compiled(
 ) -> None:
     """The safety layer's report of commands ``qdot`` (B, n) certified from stacks ``q`` (B, T, n).
 
-    Writes the unfiltered commands ``raw = Σ_j q̇_j`` (B, n) as Python's ``sum`` adds them
-    (``neumaier``: Python ≥ 3.12's compensation), ``correction = ‖qdot − raw‖∞`` (B,) and
-    ``intervened = correction > 1e-12 limit`` (B,).
+    Writes ``raw = Σ_j q̇_j`` (B, n) as Python's ``sum`` adds them (``neumaier``: 3.12's),
+    ``correction = ‖qdot − raw‖∞`` (B,) and ``intervened = correction > 1e-12 limit`` (B,).
     """
     for b in range(q.shape[0]):
         qb = q[b]
@@ -387,8 +375,7 @@ def certify_compiled(
     """:func:`certify_stacks_compiled` of ``q`` in ``±limit`` around 0 (eq. 8), envs' order.
 
     Returns:
-        Whether every contribution was finite; if not, nothing was written (the caller names
-        the bad value with the layer's own checks, :meth:`SafetyLayer.certify_stacks`).
+        Whether every contribution was finite; if not, nothing was written.
     """
     rows, n = q.shape[0], q.shape[2]
     bad = certify_stacks_compiled(
@@ -418,16 +405,14 @@ def certify_stacks_compiled(
     """The safety layer's certificate of stacks in per-wheel boxes, the full boxes velocity-only.
 
     Row ``b`` of the contributions ``q`` (B, T, n) with ``full[b]`` is certified in ``±limit``
-    around 0 (eq. 8); any other row in ``box[b]`` (``r``, ``lo``, ``hi``, ``lo ≤ r ≤ hi``): with
-    ``moving`` the changes from ``r`` (tasks ``index`` (K,) carrying ``proj`` (K, n, n) of it),
-    else the contributions themselves, saturated into ``[lo, hi]`` by ``strategy`` (a
-    :data:`COMPILED_STRATEGIES` code) into ``qdot`` (B, n) and ``scales`` (B, T); then
-    :func:`report_compiled` of the contributions. Row by row: a row's bits do not depend on its
-    batch.
+    around 0 (eq. 8), any other in ``box[b]`` (``r``, ``lo``, ``hi``): with ``moving`` its changes
+    from ``r`` (tasks ``index`` (K,) carrying ``proj`` (K, n, n) of it), else the contributions,
+    are saturated by ``strategy`` into ``qdot`` (B, n) and ``scales`` (B, T); then
+    :func:`report_compiled`. Row by row: a row's bits do not depend on its batch.
 
     Returns:
         0 when certified; 1 if a contribution was not finite, 2 if a change from the current
-        speeds of a row not ``full`` was not (then nothing was certified; the caller names it).
+        speeds of a row not ``full`` was not (then nothing was certified).
     """
     rows, tasks, n = q.shape
     for b in range(rows):
@@ -456,10 +441,9 @@ def certify_stacks_compiled(
 def reference_changes_compiled(
     q: FloatArray, current: FloatArray, index: IntArray, proj: FloatArray, out: FloatArray
 ) -> None:
-    """The tasks' changes (B, T, n) from the current speeds ``r`` (B, n), row by row, into ``out``.
+    """``bounds.reference_changes`` of ``q`` from ``r = current`` (B, n) into ``out`` (B, T, n).
 
-    ``bounds.reference_changes``: ``q`` minus ``proj[c] r`` at task ``index[c]``, minus the rest
-    of ``r`` at task 0.
+    ``q`` minus ``proj[c] r`` at task ``index[c]``, minus the rest of ``r`` at task 0.
     """
     n = q.shape[2]
     for b in range(q.shape[0]):
@@ -488,9 +472,8 @@ def twist_tasks_compiled(
 ) -> None:
     """The safety layer's four twist tasks (B, 4, n) into ``out``, in the rows of ``task_rows``.
 
-    ``command`` and ``feedforward`` are body twists ``(v_x, v_y, ω)`` (B, 3); ``plv`` is ``J_lv⁺``
-    (n, 2), ``pw`` ``J_w⁺`` as a vector (n,); position tasks first (eqs. 30-33) or heading first
-    (36-39).
+    Of body twists ``command`` and ``feedforward`` (B, 3), with ``plv = J_lv⁺`` (n, 2) and
+    ``pw = J_w⁺`` (n,); position tasks first (eqs. 30-33) or heading first (36-39).
     """
     pos, head = task_rows(position_first)
     for b in range(command.shape[0]):

@@ -1,25 +1,21 @@
 """Saturation strategies for prioritized joint-velocity tasks, Section II of the paper.
 
-A *task* is a joint-velocity contribution ``q̇_j`` (n wheels); tasks are ordered by decreasing
-priority (task 0 first). Without saturation the command is the plain sum of eq. (2),
-``q̇_d = Σ_j q̇_j``; a strategy replaces it by a command with ``‖q̇_d‖∞ ≤ c_1 ≤ q̇_max`` (eq. 8)
-and reports, per task, the scale it actually applied (1 = fully executed):
+Tasks are joint-velocity contributions ``q̇_j`` (n wheels) by decreasing priority. A strategy
+replaces the plain sum ``Σ_j q̇_j`` of eq. (2) by a command with ``‖q̇‖∞ ≤ c_1 ≤ q̇_max`` (eq. 8;
+``c1`` the budget of eq. 6, default ``q̇_max``) and reports each task's scale (1 = in full):
 
-- ``clip``: plain sum, each wheel clipped to ``±c_1`` (a bare actuator); the only strategy that
-  corrupts the direction of the command.
+- ``clip``: plain sum, each wheel clipped to ``±c_1``; the only one that corrupts the direction.
 - ``uniform``: plain sum scaled by ``min(1, c_1/‖Σ q̇_j‖∞)``, one scale for every task (Section I).
 - ``paper``: the capacity cascade of eqs. (3)-(6), exactly as written.
-- ``margin``: prioritized scaling against each wheel's *remaining* margin instead of an ∞-norm
-  capacity; it keeps the headroom ``paper`` throws away, and its scales are never below the paper's.
-- ``sns``: Saturation in the Null Space (Flacco, De Luca, Khatib 2012/2015), multi-task, with task
+- ``margin``: prioritized scaling against each wheel's remaining margin instead of an ∞-norm
+  capacity; its scales are never below the paper's.
+- ``sns``: Saturation in the Null Space (Flacco, De Luca, Khatib 2012/2015), with task
   scaling; it needs task Jacobians (:mod:`omni_gym.control.sns`).
 
-``c_1`` (argument ``c1``, default ``q̇_max``) is the velocity budget of eq. (6). All strategies
-are positively homogeneous, ``f(λq̇, λc_1) = λ f(q̇, c_1)``, which the implementation exploits
-(with exact power-of-two factors) to stay finite for every finite input. Every strategy also
-takes per-wheel box bounds around the current wheel speeds (``bounds=``, ``current=``,
-:mod:`omni_gym.control.bounds`). This module validates and dispatches; the arithmetic is
-:mod:`omni_gym.control.safety_kernels` and :mod:`omni_gym.control.sns`.
+All are positively homogeneous, ``f(λq̇, λc_1) = λ f(q̇, c_1)``, which exact power-of-two scaling
+uses to stay finite for every finite input. Every strategy also takes per-wheel box bounds
+around the current speeds (:mod:`omni_gym.control.bounds`). This module validates and
+dispatches; the arithmetic is in :mod:`omni_gym.control.safety_kernels` and ``sns``.
 """
 
 from __future__ import annotations
@@ -63,8 +59,6 @@ __all__ = [
 def sigma(x: float, c: float) -> float:
     """Scale factor ``σ(x, c)`` of eq. (3), with ``σ(x, 0) = 0`` for every ``x`` (eq. 4).
 
-    ``x·σ(x, c)`` is ``x`` clipped to ``[-c, c]``.
-
     Args:
         x: The value to scale, e.g. a task's ``‖q̇_j‖∞``.
         c: Its capacity, ``c ≥ 0``.
@@ -100,10 +94,7 @@ def saturate(
     bounds: tuple[ArrayLike, ArrayLike] | None = None,
     current: ArrayLike | None = None,
 ) -> SaturationResult:
-    """Saturate a stack of tasks, ordered by decreasing priority.
-
-    For every strategy but ``sns`` this is :func:`saturate_contributions` of the contributions
-    ``q̇_j = J_j⁺ ẋ_j``; ``sns`` is :func:`omni_gym.control.sns.saturate_sns`.
+    """Saturate a stack of tasks: :func:`saturate_contributions` of ``q̇_j = J_j⁺ ẋ_j``, or SNS.
 
     Args:
         tasks: The tasks, highest priority first; all with the same number of joints.
@@ -111,13 +102,12 @@ def saturate(
         strategy: One of :data:`STRATEGIES`.
         c1: Velocity budget ``c_1`` of eq. (6), ``0 ≤ c1 ≤ qdot_max``; default ``qdot_max``.
         ik: The robot's inverse kinematics (n×3, :attr:`~omni_gym.model.robot.OmniRobot.IK`),
-            for ``sns`` on more than three wheels: it then moves only within the consistent
-            speeds ``range(IK)``, never in the wheels' null space. None: every joint velocity
-            counts as consistent (a manipulator, or three wheels).
+            for ``sns`` on more than three wheels: it then moves only within ``range(IK)``.
+            None: every joint velocity counts as consistent (a manipulator, or three wheels).
         bounds: Per-wheel bounds ``(lo, hi)``, each (n,), ``−qdot_max ≤ lo ≤ hi ≤ qdot_max``
             (:mod:`omni_gym.control.bounds`); None for ``±c1``. Not with ``c1``.
         current: The current wheel speeds ``r`` (n,) inside the bounds, from which each task's
-            change is scaled (:func:`omni_gym.control.bounds.reference_changes`); None for zero.
+            change is scaled; None for zero.
 
     Returns:
         The command (``‖qdot‖∞ ≤ c1``, in ``[lo, hi]`` with bounds) and the per-task scales.
@@ -157,15 +147,13 @@ def saturate_contributions(
     """Saturate joint contributions ``q̇_j``, ordered by decreasing priority (eqs. 2-8).
 
     ``paper`` follows eqs. (5)-(6): ``s_j = σ(‖q̇_j‖∞, c_j)``, ``c_{j+1} = c_j − min(‖q̇_j‖∞, c_j)``
-    (equal to eq. (6), and exactly 0 after a scaled task). A task with an all-zero contribution is
-    reported with scale 1 (nothing to execute), although eq. (3) gives ``σ(0, c) = 0``; the command
-    is the same either way. With ``bounds`` the command is ``r + Σ_j s_j δ_j`` in ``[lo, hi]``.
+    (exactly 0 after a scaled task). An all-zero task is reported with scale 1, although eq. (3)
+    gives ``σ(0, c) = 0``; the command is the same either way.
 
     Args:
         qdots: Contributions (N, n), highest priority first (changes from ``current``).
         qdot_max: Wheel-speed limit ``q̇_max > 0``.
-        strategy: Any of :data:`STRATEGIES` but ``sns`` (which needs Jacobians, use
-            :func:`saturate`).
+        strategy: Any of :data:`STRATEGIES` but ``sns`` (use :func:`saturate`).
         c1: Velocity budget ``c_1`` of eq. (6), ``0 ≤ c1 ≤ qdot_max``; default ``qdot_max``.
         bounds: ``(lo, hi)`` as in :func:`saturate`.
         current: The wheel speeds ``r`` (n,) the changes start from; None for zero.
@@ -201,11 +189,11 @@ def saturate_batch(
     bounds: tuple[ArrayLike, ArrayLike] | None = None,
     current: ArrayLike | None = None,
 ) -> BatchSaturationResult:
-    """Saturate a batch of task stacks (B, N, n) at once, vectorized over the batch.
+    """Saturate a batch of task stacks (B, N, n) in one compiled call.
 
     Row ``b`` equals ``saturate_contributions(qdots[b], qdot_max[b], strategy, c1=c1[b])`` (or
-    with ``bounds=(lo[b], hi[b]), current=current[b]``): both run the one compiled kernel.
-    ``qdot_max`` and ``c1`` are scalars or (B,); ``bounds`` (each) and ``current`` (n,) or (B, n).
+    with ``bounds=(lo[b], hi[b]), current=current[b]``). ``qdot_max`` and ``c1`` are scalars or
+    (B,); ``bounds`` (each) and ``current`` (n,) or (B, n).
 
     Returns:
         Commands (B, n), scales (B, N), and for ``paper``/``margin`` capacities (B, N).
@@ -320,7 +308,7 @@ def _check_tasks(tasks: Sequence[Task]) -> None:
 
 
 def _saturate_kernel(q: FloatArray, box: FloatArray, strategy: Strategy) -> BatchSaturationResult:
-    """:func:`~omni_gym.control.safety_kernels.saturate_compiled` of finite stacks ``q``."""
+    """``saturate_compiled`` of finite stacks ``q``."""
     rows, tasks, n = q.shape
     qdot, scales, caps = np.empty((rows, n)), np.empty((rows, tasks)), np.empty((rows, tasks))
     with quiet_overflow():

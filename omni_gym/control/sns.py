@@ -4,25 +4,19 @@ The multi-task velocity-level algorithm of Flacco, De Luca and Khatib, "Control 
 robots under hard joint constraints: Saturation in the null space", IEEE T-RO 31(3), 2015
 (single-task version: ICRA 2012). Level ``k`` (Jacobian ``J_k``, projector ``P_{k−1}`` onto the
 motions the higher levels leave free) iterates: compute its command with the saturated joints
-removed from the projector and held at their limits by motion the higher levels leave free;
-stop if no joint exceeds its limit; else record the task scale factor this saturation set
-allows (keeping the best), saturate the most critical joint, and stop with the best scale once
-the rank of ``J_k P̄_k`` drops. The next level uses the augmented projector ``P_k``. A level
-whose ``J_k P_{k−1}`` is rank deficient is executed in the least-squares sense.
+removed from the projector and held at their limits; stop if no joint exceeds its limit; else
+keep the best task scale factor this saturation set allows, saturate the most critical joint,
+and stop once the rank of ``J_k P̄_k`` drops. The next level uses the augmented projector
+``P_k``. A rank-deficient ``J_k P_{k−1}`` is executed in the least-squares sense.
 
-**Wheels are not joints.** A wheeled robot has three degrees of freedom, its body twist ``t``;
-the wheel speeds it can roll with are the *consistent* ones, ``q̇ = IK t``. With ``n > 3`` wheels
-the rest of wheel space, ``ker IKᵀ``, moves no task and no body: it is wheels fighting each other
-(slip). So SNS for wheels is SNS on the twist, with least-norm solutions in the metric of the
-wheel speeds (``‖t‖²_M = ‖IK t‖²``). ``t ↦ IK t`` is an isometry onto ``range(IK)``, so this is
-exactly wheel-space SNS started from ``P_0 = Π = IK IK⁺`` instead of ``P_0 = I``: every
-``(J_k P̄)⁺`` has its columns in ``range(Π)``, and the command is consistent by construction
-(up to roundoff). That is how it is implemented (:func:`consistent_projector`). For three
-wheels ``Π = I`` exactly, and the code takes ``P_0 = I`` itself (not the rounded ``IK IK⁺``).
-Without ``IK`` every joint velocity counts as consistent: the manipulator case.
-
-Pure numpy (SVDs of small matrices); :func:`omni_gym.control.saturation.saturate` validates the
-stack and calls :func:`saturate_sns`.
+**Wheels are not joints.** The wheel speeds a robot can roll with are the consistent ones,
+``q̇ = IK t`` (``t`` the body twist); with ``n > 3`` wheels the rest, ``ker IKᵀ``, is wheels
+fighting each other. So SNS for wheels is SNS on the twist, least-norm in the metric of the
+wheel speeds: since ``t ↦ IK t`` is an isometry onto ``range(IK)``, that is wheel-space SNS
+started from ``P_0 = Π = IK IK⁺`` (:func:`consistent_projector`) instead of ``I``, consistent
+by construction. For three wheels ``Π = I`` exactly, and the code takes ``P_0 = I`` itself.
+Without ``IK`` every joint velocity counts as consistent: the manipulator case. Pure numpy;
+:func:`omni_gym.control.saturation.saturate` validates the stack and calls :func:`saturate_sns`.
 """
 
 from __future__ import annotations
@@ -95,13 +89,11 @@ def saturate_sns(
 ) -> SaturationResult:
     """Multi-task SNS with task scaling, shared-Jacobian tasks merged into one level each.
 
-    Consecutive tasks with an identical Jacobian (feedforward and feedback of one quantity) cannot
-    be stacked, since the second one has no null space left to act in; they are merged into one
-    level whose target is their sum, keeping their priority inside the level: the lowest sub-task
-    is scaled first, and a higher one only when even dropping the lower ones is infeasible.
-    A scale ``s_k`` means ``J_k q̇ = s_k ẋ_k``, a zero target's is 1. A level that cannot hold even
-    ``s = 0`` given the higher levels is dropped (scales 0, it does not constrain the lower
-    levels); one they leave no freedom (``J_k P_{k−1} = 0``) executes only its zero targets.
+    Consecutive tasks with one Jacobian (feed-forward and feedback of a quantity) are one level
+    whose target is their sum: the lowest sub-task is scaled first, a higher one only when even
+    dropping the lower ones is infeasible. A scale ``s_k`` means ``J_k q̇ = s_k ẋ_k`` (1 for a
+    zero target). A level infeasible even at ``s = 0`` is dropped (scales 0); one the higher
+    levels leave no freedom (``J_k P_{k−1} = 0``) executes only its zero targets.
 
     Args:
         tasks: A validated stack, highest priority first.
@@ -109,12 +101,11 @@ def saturate_sns(
         consistent: ``Π`` (:func:`consistent_projector`), the first level's ``P_0``; None for
             ``P_0 = I``.
         box: Rows ``r`` (the current speeds), ``lo``, ``hi`` (3, n), ``lo ≤ r ≤ hi`` within
-            ``±budget`` (:mod:`omni_gym.control.bounds`); None for ``±budget`` around 0. Level
-            ``k`` aims at ``J_k r`` plus its sub-tasks' changes, the first one ``ẋ − J_k r``.
+            ``±budget``; None for ``±budget`` around 0. Level ``k`` aims at ``J_k r`` plus its
+            sub-tasks' changes, the first one ``ẋ − J_k r``.
 
     Returns:
-        The command (``‖qdot‖∞ ≤ budget``, inside the box) and one scale per task; no
-        capacities.
+        The command (``‖qdot‖∞ ≤ budget``, inside the box) and one scale per task.
     """
     n = tasks[0].n_joints
     # Work in units of 2^e, the budget's binade (exact scaling), so that c is about 1.
@@ -174,10 +165,9 @@ def consistent_projector(ik: FloatArray) -> FloatArray | None:
 
 
 def _sns_target(target: FloatArray, e: int) -> tuple[FloatArray, int]:
-    """A target in units of ``2^e``, and its extra exponent ``shift``.
+    """``target`` in units of ``2^(e+shift)``, and ``shift``: 0 unless beyond ``2^_SNS_SPAN``.
 
-    A target beyond ``2^_SNS_SPAN`` budgets is stored as ``target·2^-(e+shift)`` instead, so its
-    scale factor stays a normal float; the scale reported is that factor times ``2^-shift``.
+    So its scale factor stays a normal float; the scale reported is that factor times ``2^-shift``.
     """
     shift = max(0, math.frexp(float(np.abs(target).max()))[1] - e - _SNS_SPAN)
     return np.ldexp(target, -(e + shift)), shift
@@ -190,10 +180,9 @@ def _sns_group(
     q_prev: FloatArray,
     lim: _Limits,
 ) -> tuple[FloatArray, list[float]] | None:
-    """One SNS level of sub-tasks sharing its Jacobian: command and per-sub-task scales, or None.
+    """One SNS level of sub-tasks: command and their scales, or None if infeasible even without.
 
     ``targets`` are :func:`_sns_target`'s, by priority; ``offset`` is ``J_k r`` (with a box).
-    None if the level is infeasible even with every sub-task dropped.
     """
     zero = np.zeros_like(targets[0][0])
     start = zero if offset is None else offset
@@ -221,12 +210,10 @@ def _sns_group(
 def _sns_level(
     level: _Level, x_fixed: FloatArray, x_scaled: FloatArray, q_prev: FloatArray, lim: _Limits
 ) -> tuple[FloatArray, float] | None:
-    """SNS iteration of one priority level k, T-RO 2015 (multi-task algorithm, velocity level).
+    """SNS iteration of one level k (T-RO 2015): target ``x_fixed + s·x_scaled``, largest ``s ≤ 1``.
 
-    Target ``x_fixed + s·x_scaled``, ``s ∈ [0, 1]`` as large as possible (the iteration of the
-    module docstring). The rank is compared with that of the unsaturated ``J_k P_{k−1}`` (``m_k``
-    in the paper when the level is full rank). Returns the command and the scale, or None if no
-    saturation set admits an ``s ∈ [0, 1]``.
+    The rank is compared with that of the unsaturated ``J_k P_{k−1}`` (``m_k`` in the paper at
+    full rank). Returns the command and ``s``, or None if no saturation set admits ``s ∈ [0, 1]``.
     """
     n = q_prev.size
     saturated = np.zeros(n, dtype=bool)
@@ -286,10 +273,10 @@ def _task_scaling_factor(
 ) -> tuple[float, bool, int]:
     """Largest ``s ∈ [0, 1]`` with ``lo_i ≤ a_i s + b_i ≤ hi_i`` on every joint; the critical one.
 
-    Generalizes the paper's getTaskScalingFactor: the most critical joint is the unsaturated
-    joint, among those over the limit at ``s = 1``, whose bound on ``s`` is smallest; a joint that
-    ``s`` cannot move but is over the limit makes the set infeasible and is the most critical.
-    Returns ``(s, feasible, critical)``, ``critical = -1`` if no joint can be saturated.
+    The paper's getTaskScalingFactor: the critical joint is the unsaturated one over the limit
+    at ``s = 1`` with the smallest bound on ``s`` (one that ``s`` cannot move makes the set
+    infeasible and is the most critical). Returns ``(s, feasible, critical)``, ``critical = -1``
+    if none can be saturated.
     """
     lo, hi = -math.inf, math.inf
     critical, critical_bound = -1, math.inf

@@ -1,8 +1,4 @@
-"""Prioritized velocity tasks and the results of saturating them (Section I, eq. 1).
-
-The data types and input checks shared by the saturation strategies
-(:mod:`omni_gym.control.saturation`, :mod:`omni_gym.control.sns`).
-"""
+"""Prioritized velocity tasks, the results of saturating them (Section I, eq. 1), shared checks."""
 
 from __future__ import annotations
 
@@ -52,9 +48,8 @@ class Task:
         jacobian: Task Jacobian ``J`` (m×n), full row rank, ``m ≤ n``.
         target: Task-space velocity target ``ẋ`` (m,); a scalar is accepted when ``m = 1``.
         name: Used in error messages and diagnostics.
-        jacobian_pinv: Precomputed right pseudo-inverse ``J⁺`` (n×m), eq. (22), so that building a
-            task every control step costs no decomposition. Trusted (only its shape and
-            finiteness are checked): the Moore-Penrose inverse, e.g. ``OmniRobot.J_lv_pinv``.
+        jacobian_pinv: Precomputed right pseudo-inverse ``J⁺`` (n×m), eq. (22), e.g.
+            ``OmniRobot.J_lv_pinv``; trusted (only its shape and finiteness are checked).
 
     Raises:
         ValueError: Naming the task, on inconsistent shapes, NaN or infinite entries, or (without
@@ -94,24 +89,20 @@ class Task:
         check_finite(target, f"{label}: target")
         object.__setattr__(self, "jacobian", jac)
         object.__setattr__(self, "target", target)
-        object.__setattr__(self, "_pinv", self._checked_pinv(label, jac))
-
-    def _checked_pinv(self, label: str, jac: FloatArray) -> FloatArray:
-        m, n = jac.shape
         if self.jacobian_pinv is None:
             pinv, rank = pinv_rank(jac, max(m, n) * float(np.finfo(np.float64).eps), relative=True)
             if rank < m:
                 raise ValueError(f"{label}: jacobian {jac.shape} is rank deficient (rank {rank})")
-            return pinv
-        pinv = float_array(self.jacobian_pinv, f"{label}: jacobian_pinv")
-        if pinv.shape != (n, m):
-            raise ValueError(
-                f"{label}: jacobian_pinv must have shape ({n}, {m}) for jacobian {jac.shape}, "
-                f"got {pinv.shape}"
-            )
-        check_finite(pinv, f"{label}: jacobian_pinv")
-        object.__setattr__(self, "jacobian_pinv", pinv)
-        return pinv
+        else:
+            pinv = float_array(self.jacobian_pinv, f"{label}: jacobian_pinv")
+            if pinv.shape != (n, m):
+                raise ValueError(
+                    f"{label}: jacobian_pinv must have shape ({n}, {m}) for jacobian {jac.shape}, "
+                    f"got {pinv.shape}"
+                )
+            check_finite(pinv, f"{label}: jacobian_pinv")
+            object.__setattr__(self, "jacobian_pinv", pinv)
+        object.__setattr__(self, "_pinv", pinv)
 
     @property
     def n_joints(self) -> int:
@@ -145,11 +136,10 @@ class SaturationResult(_StrategyOutput):
 
     Attributes:
         qdot: Commanded joint (wheel) speeds (n,).
-        scales: Scale applied to each task (N,), 1 = fully executed. ``clip`` applies no per-task
-            scale and reports ones: its distortion shows in ``qdot`` differing from the plain sum.
+        scales: Scale applied to each task (N,), 1 = fully executed; ``clip`` reports ones.
         capacities: ``paper``: the capacities ``c_j`` of eq. (6). ``margin``: the smallest wheel
             margin ``min_i (c_1 − |a_i|)`` left before task ``j`` (``a`` = accumulated command),
-            which is never below the paper's ``c_j``. ``None`` for the other strategies.
+            never below the paper's ``c_j``. ``None`` for the other strategies.
         strategy: The strategy that produced this result.
     """
 
@@ -161,10 +151,7 @@ class SaturationResult(_StrategyOutput):
 
 @dataclass(frozen=True, eq=False)
 class BatchSaturationResult(_StrategyOutput):
-    """Saturated commands of a batch of task stacks; row ``b`` is one :class:`SaturationResult`.
-
-    ``qdot`` is (B, n), ``scales`` and ``capacities`` (``paper`` and ``margin``; else None) (B, N).
-    """
+    """Saturated commands of a batch of task stacks; row ``b`` is one :class:`SaturationResult`."""
 
     @property
     def saturated(self) -> BoolArray:
@@ -203,10 +190,7 @@ def checked_contributions(qdots: ArrayLike) -> FloatArray:
 
 
 def pinv_rank(matrix: FloatArray, tol: float, *, relative: bool = False) -> tuple[FloatArray, int]:
-    """Moore-Penrose pseudo-inverse and rank from one SVD; singular values ``≤ tol`` count as zero.
-
-    ``relative``: ``tol`` times the largest singular value.
-    """
+    """Pseudo-inverse and rank from one SVD; singular values ``≤ tol`` (× σ_1 if relative) are 0."""
     u, sv, vt = np.linalg.svd(matrix, full_matrices=False)
     if relative:
         tol *= float(sv[0]) if sv.size else 0.0
