@@ -78,10 +78,10 @@ def checked_box(
 
     Args:
         bounds: ``(lo, hi)``, each (n,) or (B, n), with ``−limit ≤ lo ≤ hi ≤ limit``; None for
-            the velocity-only box ``±limit``.
+            ``±limit``.
         current: The wheel speeds ``r`` the changes start from, (n,) or (B, n), inside the box;
             None for zero (which must then lie in the box).
-        limit: Each row's wheel-speed limit ``q̇_max`` (or budget ``c_1``), (B,), validated.
+        limit: Each row's validated wheel-speed limit ``q̇_max`` (or budget ``c_1``), (B,).
         n: Number of wheels.
 
     Raises:
@@ -164,7 +164,6 @@ def group_carriers(tasks: Sequence[Task]) -> list[tuple[int, FloatArray]]:
 def twist_task_carriers(robot: OmniRobot, position_first: bool) -> list[tuple[int, FloatArray]]:
     """The carriers of the four position and heading tasks (eqs. 30-33 or 36-39 order).
 
-    Task 2, the first of the second quantity, carries ``J_w⁺J_w r`` position-first or
-    ``J_lv⁺J_lv r`` heading-first; task 0 the rest of ``r``.
+    Task 2 carries ``J_w⁺J_w r`` position-first, ``J_lv⁺J_lv r`` heading-first.
     """
     return [(2, robot.J_w_pinv @ robot.J_w if position_first else robot.J_lv_pinv @ robot.J_lv)]

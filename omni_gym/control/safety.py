@@ -104,8 +104,7 @@ class SafetyLayer:
     Args:
         robot: The robot model the layer assumes (Jacobians and ``q̇_max``).
         priority: ``"position"`` or ``"heading"`` first.
-        strategy: Saturation strategy (``paper`` by default; ``clip`` is the unsafe baseline
-            that keeps the bound but not the priorities).
+        strategy: Saturation strategy (``clip`` keeps the bound but not the priorities).
 
     Raises:
         ValueError: If ``robot`` is not an :class:`OmniRobot`, or on an unknown strategy or
@@ -337,10 +336,9 @@ class SafetyLayer:
                 of each are this layer's tasks (:meth:`carriers`).
             box: The boxes ``(r, lo, hi)`` (B, 3, n), ``−q̇_max ≤ lo ≤ r ≤ hi ≤ q̇_max``; None
                 for ``±q̇_max`` on every row (velocity only, eq. 8).
-            moving: Whether the tasks carry the current speeds ``r`` (each task's change from
-                them is scaled); otherwise the changes are from zero.
-            full: Rows (B,) certified velocity-only (``±q̇_max``) although they have a box;
-                None: no row.
+            moving: Whether each task's change from the current speeds ``r`` is scaled (the
+                tasks carry ``r``); otherwise the changes are from zero.
+            full: Rows (B,) certified in ``±q̇_max`` although they have a box; None: no row.
 
         Returns:
             ``(qdot (B, n), scales (B, T), raw (B, n), correction (B,), intervened (B,))``.

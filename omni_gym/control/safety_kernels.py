@@ -109,17 +109,14 @@ def _rooms(box: FloatArray, work: FloatArray) -> float:
 
 @jit_inline
 def _weights(unit: float, work: FloatArray) -> bool:
-    """``w_i = u/room_i`` (≥ 1; inf without room); returns whether all are 1 (then not stored)."""
+    """``w_i = u/room_i`` (≥ 1; inf without room); returns whether all are 1."""
     ones = True
     for i in range(work.shape[1]):
-        if work[UP, i] != unit or work[DN, i] != unit:
+        up, dn = work[UP, i], work[DN, i]
+        if up != unit or dn != unit:
             ones = False
-            break
-    if not ones:
-        for i in range(work.shape[1]):
-            up, dn = work[UP, i], work[DN, i]
-            work[W_UP, i] = 1.0 if up == unit else (unit / up if up > 0.0 else math.inf)
-            work[W_DN, i] = 1.0 if dn == unit else (unit / dn if dn > 0.0 else math.inf)
+        work[W_UP, i] = 1.0 if up == unit else (unit / up if up > 0.0 else math.inf)
+        work[W_DN, i] = 1.0 if dn == unit else (unit / dn if dn > 0.0 else math.inf)
     return ones
 
 

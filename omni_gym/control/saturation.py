@@ -59,12 +59,8 @@ __all__ = [
 def sigma(x: float, c: float) -> float:
     """Scale factor ``σ(x, c)`` of eq. (3), with ``σ(x, 0) = 0`` for every ``x`` (eq. 4).
 
-    Args:
-        x: The value to scale, e.g. a task's ``‖q̇_j‖∞``.
-        c: Its capacity, ``c ≥ 0``.
-
     Returns:
-        0 if ``x = 0``; 1 if ``0 < |x| < c``; ``c/|x|`` otherwise.
+        0 if ``x = 0``; 1 if ``0 < |x| < c``; ``c/|x|`` otherwise (``c ≥ 0`` the capacity).
 
     Raises:
         ValueError: If an argument is not finite or ``c < 0``.
@@ -144,23 +140,16 @@ def saturate_contributions(
     bounds: tuple[ArrayLike, ArrayLike] | None = None,
     current: ArrayLike | None = None,
 ) -> SaturationResult:
-    """Saturate joint contributions ``q̇_j``, ordered by decreasing priority (eqs. 2-8).
+    """Saturate joint contributions ``q̇_j`` (N, n), by decreasing priority (eqs. 2-8).
 
-    ``paper`` follows eqs. (5)-(6): ``s_j = σ(‖q̇_j‖∞, c_j)``, ``c_{j+1} = c_j − min(‖q̇_j‖∞, c_j)``
-    (exactly 0 after a scaled task). An all-zero task is reported with scale 1, although eq. (3)
-    gives ``σ(0, c) = 0``; the command is the same either way.
-
-    Args:
-        qdots: Contributions (N, n), highest priority first (changes from ``current``).
-        qdot_max: Wheel-speed limit ``q̇_max > 0``.
-        strategy: Any of :data:`STRATEGIES` but ``sns`` (use :func:`saturate`).
-        c1: Velocity budget ``c_1`` of eq. (6), ``0 ≤ c1 ≤ qdot_max``; default ``qdot_max``.
-        bounds: ``(lo, hi)`` as in :func:`saturate`.
-        current: The wheel speeds ``r`` (n,) the changes start from; None for zero.
+    The arguments are :func:`saturate`'s (``c1`` the budget of eq. (6)), the contributions being
+    the changes from ``current`` (``sns`` needs :func:`saturate`). ``paper`` follows eqs. (5)-(6):
+    ``s_j = σ(‖q̇_j‖∞, c_j)``, ``c_{j+1} = c_j − min(‖q̇_j‖∞, c_j)`` (equal to eq. (6), and exactly
+    0 after a scaled task). An all-zero task is reported with scale 1, although eq. (3) gives
+    ``σ(0, c) = 0``; the command is the same.
 
     Returns:
-        The command, ``‖qdot‖∞ ≤ c1 ≤ qdot_max`` (eq. 8; in ``[lo, hi]`` with bounds), and the
-        scales.
+        The command, ``‖qdot‖∞ ≤ c1`` (eq. 8; in ``[lo, hi]`` with bounds), and the scales.
 
     Raises:
         ValueError: On a non-(N, n) or non-finite ``qdots``, a bad limit, budget, strategy,
@@ -216,7 +205,16 @@ def saturate_batch(
             f"qdot_max must be a finite positive number, got {float(limit[bad])} (row {bad})"
         )
     _check_c1_or_bounds(c1, bounds)
-    budget = limit if c1 is None else _batch_budget(c1, limit)
+    budget = limit
+    if c1 is not None:
+        budget = _batch_parameter(c1, q.shape[0], "c1")
+        ok = np.isfinite(budget) & (budget >= 0.0) & (budget <= limit)
+        if not ok.all():
+            bad = int(np.argmin(ok))
+            raise ValueError(
+                f"c1 must satisfy 0 <= c1 <= qdot_max (eq. 6), got c1={float(budget[bad])} with "
+                f"qdot_max={float(limit[bad])} (row {bad})"
+            )
     return _saturate_kernel(q, checked_box(bounds, current, budget, q.shape[2]), strategy)
 
 
@@ -278,18 +276,6 @@ def _batch_parameter(value: float | ArrayLike, rows: int, name: str) -> FloatArr
     if arr.shape != (rows,):
         raise ValueError(f"{name} must be a scalar or have shape ({rows},), got {arr.shape}")
     return arr
-
-
-def _batch_budget(c1: float | ArrayLike, limit: FloatArray) -> FloatArray:
-    budget = _batch_parameter(c1, limit.shape[0], "c1")
-    ok = np.isfinite(budget) & (budget >= 0.0) & (budget <= limit)
-    if not ok.all():
-        bad = int(np.argmin(ok))
-        raise ValueError(
-            f"c1 must satisfy 0 <= c1 <= qdot_max (eq. 6), got c1={float(budget[bad])} with "
-            f"qdot_max={float(limit[bad])} (row {bad})"
-        )
-    return budget
 
 
 def _check_tasks(tasks: Sequence[Task]) -> None:

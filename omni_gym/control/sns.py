@@ -122,12 +122,8 @@ def saturate_sns(
     top = consistent is None  # P_0 = I: the top level needs no projection
     for group in shared_jacobian_groups(tasks):
         jac = tasks[group[0]].jacobian
-        level = _Level(
-            jac,
-            projector,
-            tasks[group[0]].pinv if top else None,
-            _RANK_RTOL * float(np.linalg.norm(jac)),  # Frobenius: no SVD, within √m of ‖J‖₂
-        )
+        rank_tol = _RANK_RTOL * float(np.linalg.norm(jac))  # Frobenius: no SVD, ≤ √m ‖J‖₂
+        level = _Level(jac, projector, tasks[group[0]].pinv if top else None, rank_tol)
         changes = [tasks[k].target for k in group]
         offset = None
         if box is not None:
