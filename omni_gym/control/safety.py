@@ -56,8 +56,7 @@ from omni_gym.validation import finite_vector, float_array
 #: Python ≥ 3.12's ``sum`` compensates its rounding; the report's raw sum adds as it does.
 _NEUMAIER_SUM = sys.version_info >= (3, 12)
 
-#: A batch's certificate (:meth:`SafetyLayer.certify_stacks`): ``qdot`` (B, n), ``scales``
-#: (B, T), the raw sums (B, n), ``correction`` (B,) and ``intervened`` (B,).
+#: What :meth:`SafetyLayer.certify_stacks` returns: ``(qdot, scales, raw, correction, intervened)``.
 CertifiedStacks = tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]
 
 

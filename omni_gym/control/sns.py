@@ -189,9 +189,7 @@ def _sns_group(
     for pos in range(len(active) - 1, -1, -1):
         if any(targets[k][1] > 0 for k in active[:pos]):
             continue  # a target beyond 2^_SNS_SPAN budgets cannot be met in full
-        fixed = start
-        for k in active[:pos]:
-            fixed = fixed + targets[k][0]
+        fixed = sum((targets[k][0] for k in active[:pos]), start)  # in priority order
         x_scaled, shift = targets[active[pos]]
         solved = _sns_level(level, fixed, x_scaled, q_prev, lim)
         if solved is not None:
