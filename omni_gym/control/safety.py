@@ -98,12 +98,9 @@ class BatchSafetyReport:
 
 
 class SafetyLayer:
-    """Filters body-twist commands into wheel speeds that never exceed the limit.
+    """Filters body-twist commands into wheel speeds that never exceed the robot's limit.
 
-    Args:
-        robot: The robot model the layer assumes (Jacobians and ``q̇_max``).
-        priority: ``"position"`` or ``"heading"`` first.
-        strategy: Saturation strategy (``clip`` keeps the bound but not the priorities).
+    ``clip`` keeps the bound but not the priorities.
 
     Raises:
         ValueError: If ``robot`` is not an :class:`OmniRobot`, or on an unknown strategy or

@@ -97,9 +97,8 @@ def saturate(
         qdot_max: Wheel-speed limit ``q̇_max > 0``.
         strategy: One of :data:`STRATEGIES`.
         c1: Velocity budget ``c_1`` of eq. (6), ``0 ≤ c1 ≤ qdot_max``; default ``qdot_max``.
-        ik: The robot's inverse kinematics (n×3, :attr:`~omni_gym.model.robot.OmniRobot.IK`),
-            for ``sns`` on more than three wheels: it then moves only within ``range(IK)``.
-            None: every joint velocity counts as consistent (a manipulator, or three wheels).
+        ik: The robot's inverse kinematics (n×3, :attr:`~omni_gym.model.robot.OmniRobot.IK`):
+            ``sns`` then moves only within ``range(IK)``; None: every joint velocity does.
         bounds: Per-wheel bounds ``(lo, hi)``, each (n,), ``−qdot_max ≤ lo ≤ hi ≤ qdot_max``
             (:mod:`omni_gym.control.bounds`); None for ``±c1``. Not with ``c1``.
         current: The current wheel speeds ``r`` (n,) inside the bounds, from which each task's

@@ -98,8 +98,7 @@ def saturate_sns(
     Args:
         tasks: A validated stack, highest priority first.
         budget: The velocity budget ``c_1`` (every joint's limit), ``≥ 0``.
-        consistent: ``Π`` (:func:`consistent_projector`), the first level's ``P_0``; None for
-            ``P_0 = I``.
+        consistent: ``Π`` (:func:`consistent_projector`), the first ``P_0``; None for ``I``.
         box: Rows ``r`` (the current speeds), ``lo``, ``hi`` (3, n), ``lo ≤ r ≤ hi`` within
             ``±budget``; None for ``±budget`` around 0. Level ``k`` aims at ``J_k r`` plus its
             sub-tasks' changes, the first one ``ẋ − J_k r``.
