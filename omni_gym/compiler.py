@@ -1,13 +1,13 @@
 """numba, where installed: the switch and the decorators the compiled kernels share.
 
-Compiled and interpreted code give the same bits (the rules are in ``docs/architecture.md``,
-"One source per formula" and "No implicit fused multiply-add"); ``math`` functions call the
-same C library as CPython's. numba is optional: without it, or with ``OMNI_GYM_JIT=0`` set
-before ``omni_gym`` is imported, everything runs interpreted (same numbers, slower).
+Compiled and interpreted code give the same bits (``docs/architecture.md``, "One source per
+formula" and "No implicit fused multiply-add"; ``math`` calls CPython's C library). Without
+numba, or with ``OMNI_GYM_JIT=0`` set before ``omni_gym`` is imported, all runs interpreted.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 import os
@@ -47,13 +47,10 @@ JIT_ENABLED: bool = numba is not None and os.environ.get("OMNI_GYM_JIT", "1") !=
 def drop_stale_caches(package: Path) -> bool:
     """Delete the numba caches under ``package`` if any of its sources changed since the last call.
 
-    numba checks a cached function against its own file only. The sources are recorded by the
-    path, size and modification time of every ``.py`` file (what numba records of one),
-    digested into :data:`SOURCES_STAMP` in the package's ``__pycache__``. A package whose
-    ``__pycache__`` cannot be written (a read-only install) is left alone.
-
-    Args:
-        package: The package's folder.
+    numba checks a cached function against its own file only. The path, size and modification
+    time of every ``.py`` file (what numba records of one) are digested into
+    :data:`SOURCES_STAMP` in the package's ``__pycache__``; a package whose ``__pycache__``
+    cannot be written (a read-only install) is left alone.
 
     Returns:
         Whether caches were dropped (the digest differed or none was recorded).
@@ -63,11 +60,9 @@ def drop_stale_caches(package: Path) -> bool:
         st = path.stat()
         digest.update(f"{path.relative_to(package)}:{st.st_size}:{st.st_mtime_ns};".encode())
     stamp = package / "__pycache__" / SOURCES_STAMP
-    try:
+    with contextlib.suppress(OSError):  # first run, or no cache folder yet (no bytecode)
         if stamp.read_text() == digest.hexdigest():
             return False
-    except OSError:
-        pass  # first run, or no cache folder yet (Python may not write bytecode)
     try:
         stamp.parent.mkdir(exist_ok=True)
         if not os.access(stamp.parent, os.W_OK):
@@ -90,7 +85,6 @@ def _compiler(**options: Any) -> Callable[[Callable[..., Any]], Callable[..., An
     def compile_(func: Callable[..., Any]) -> Callable[..., Any]:
         if not JIT_ENABLED:
             return func
-        compiled: Callable[..., Any]
         try:
             compiled = numba.njit(cache=True, fastmath=False, **options)(func)
         except RuntimeError:  # "cannot cache function ...: no locator available"
@@ -160,10 +154,9 @@ if JIT_ENABLED:
 def blas_dot2(a0: float, a1: float, x0: float, x1: float) -> float:
     """``a0·x0 + a1·x1`` rounded as ``np.matmul`` of a row of two by a column (OpenBLAS's gemv).
 
-    The second product, then the first fused onto it, added to a zeroed output (so an exact
-    zero is ``+0``): ``0 + fma(a0, x0, a1·x1)``. Found and checked against numpy 2.4's
-    scipy-openblas 0.3.31 (its Haswell kernels, an x86-64 CPU with FMA); the tests compare it
-    with ``np.matmul`` wherever they run, so another BLAS that rounds otherwise shows up there.
+    ``0 + fma(a0, x0, a1·x1)``: the second product, the first fused onto it, added to a zeroed
+    output (so an exact zero is ``+0``). Found on numpy 2.4's scipy-openblas 0.3.31 (Haswell
+    kernels, x86-64 with FMA); the tests compare it with ``np.matmul`` wherever they run.
     """
     return 0.0 + fma(a0, x0, a1 * x1)
 
@@ -181,10 +174,9 @@ def blas_dot3(a0: float, a1: float, a2: float, x0: float, x1: float, x2: float) 
 def entry_point(kernel: Callable[..., Any], args: Sequence[Any]) -> Callable[..., Any]:
     """The compiled entry of ``kernel`` for the types of ``args`` (or ``kernel`` interpreted).
 
-    A call of a compiled kernel from Python first types every argument (numba's dispatcher),
-    about two thirds of a walled substep's call; the entry skips that. The caller must pass
-    arguments of exactly those types (dtypes, dimensions, layouts and flags) ever after: the
-    entry does not check them.
+    It skips the dispatcher's typing of every argument (two thirds of a walled substep's call)
+    and checks nothing: the caller must pass arguments of exactly those types (dtypes,
+    dimensions, layouts and flags) ever after.
 
     Args:
         kernel: A kernel decorated with :data:`omni_gym.compiler.jit`.
