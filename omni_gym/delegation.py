@@ -77,18 +77,6 @@ class Delegated(ReadOut[_T]):
         source: The name of the attribute that holds the other object.
         doc: The attribute's docstring.
         read: Applied to the other object's value (default: the value as it is).
-
-    Example:
-        >>> class Car:
-        ...     def __init__(self) -> None:
-        ...         self.engine = type("Engine", (), {"power_kw": 90.0})()
-        ...     power_kw = Delegated[float]("engine", "The engine's power (kW).")
-        >>> Car().power_kw
-        90.0
-        >>> Car().power_kw = 1.0
-        Traceback (most recent call last):
-        ...
-        AttributeError: power_kw is read-only: it is engine.power_kw, set where that is made
     """
 
     def _value(self, held: Any) -> Any:
