@@ -1,17 +1,11 @@
-"""The array type aliases shared by the package, defined once.
-
-Float64 inside (SI units, radians), float32 at the observation boundary (Gymnasium's and
-stable-baselines3's convention), uint8 for rendered frames.
-"""
-
-from __future__ import annotations
+"""The array type aliases shared by the package: float64 inside, in SI units and radians."""
 
 import numpy as np
 from numpy.typing import NDArray
 
-#: Any float64 array: states, wheel speeds, Jacobians (the package computes in float64).
+#: Any float64 array: states, wheel speeds, Jacobians.
 FloatArray = NDArray[np.float64]
-#: Float32 arrays at the observation boundary.
+#: Float32 arrays at the observation boundary (Gymnasium's and stable-baselines3's convention).
 Float32Array = NDArray[np.float32]
 #: One observation, float32.
 ObsArray = NDArray[np.float32]

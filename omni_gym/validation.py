@@ -18,9 +18,7 @@ def is_integer(value: object) -> TypeGuard[int | np.integer[Any]]:
 
 def is_real_number(value: object) -> bool:
     """A Python or numpy integer or float, not a bool (a real scalar a user may pass)."""
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool | np.bool_
-    )
+    return is_integer(value) or isinstance(value, float | np.floating)
 
 
 def all_real(value: object) -> bool:
@@ -93,7 +91,6 @@ def finite_vector(value: ArrayLike, size: int, name: str) -> list[float]:
     if arr.shape != (size,):
         raise ValueError(f"{name} must have shape ({size},), got shape {arr.shape}")
     out: list[float] = arr.tolist()
-    for v in out:
-        if not math.isfinite(v):
-            raise ValueError(f"{name} must be finite (no NaN or inf), got {out}")
+    if not all(map(math.isfinite, out)):
+        raise ValueError(f"{name} must be finite (no NaN or inf), got {out}")
     return out
