@@ -1,18 +1,17 @@
 """The batched ``OmniTrack`` envs as a stable-baselines3 ``VecEnv`` (needs the ``train`` extra).
 
-:class:`OmniTrackSB3VecEnv` wraps an :class:`~omni_gym.envs.vector.OmniTrackVectorEnv` so that
-``PPO("MlpPolicy", venv)`` trains on all robots at once, with SB3's semantics: a sub-env that
-ends is reset within the same ``step`` (its final observation goes to
-``infos[i]["terminal_observation"]``, ``infos[i]["TimeLimit.truncated"]`` tells a time limit from
-a termination), ``seed()`` and ``set_options()`` apply at the next ``reset()``. With the same
-seeds and actions it reproduces ``DummyVecEnv`` over single envs bit for bit. Usage:
-:func:`make_sb3_vec_env` (an example in ``README.md``).
+:class:`OmniTrackSB3VecEnv` lets ``PPO("MlpPolicy", venv)`` train on all robots at once with
+SB3's semantics: a sub-env that ends is reset in the same ``step`` (its final observation in
+``infos[i]["terminal_observation"]``, ``infos[i]["TimeLimit.truncated"]`` telling a time limit
+from a termination); ``seed()`` and ``set_options()`` apply at the next ``reset()``. It
+reproduces ``DummyVecEnv`` over single envs bit for bit, given the same seeds and actions.
+Usage: :func:`make_sb3_vec_env`.
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -56,19 +55,15 @@ class OmniTrackSB3VecEnv(VecEnv):
         groups: dict[str, tuple[dict[str, Any], list[int]]] = {}
         for i, opts in enumerate(self._options):
             groups.setdefault(repr(sorted(opts.items())), (opts, []))[1].append(i)
-        obs: NDArray[np.float32] | None = None
         for opts, members in groups.values():
             options = dict(opts)
             if len(groups) > 1:
-                mask = np.zeros(self.num_envs, dtype=bool)
-                mask[members] = True
-                options["reset_mask"] = mask
+                options["reset_mask"] = np.isin(np.arange(self.num_envs), members)
             obs, info = self.venv.reset(seed=seeds, options=options)
-            for i, d in zip(members, _split_info(info, self.num_envs, members), strict=True):
+            for i, d in zip(members, _split_info(info, members), strict=True):
                 self.reset_infos[i] = d
         self._reset_seeds()
         self._reset_options()
-        assert obs is not None
         return obs
 
     def step_async(self, actions: NDArray[Any]) -> None:
@@ -82,7 +77,7 @@ class OmniTrackSB3VecEnv(VecEnv):
         actions, self._actions = self._actions, None
         obs, rewards, terminated, truncated, info = self.venv.step(actions)
         dones = terminated | truncated
-        infos = _split_info(info, self.num_envs)
+        infos = _split_info(info, list(range(self.num_envs)))
         for d, time_limit in zip(infos, (truncated & ~terminated).tolist(), strict=True):
             d["TimeLimit.truncated"] = time_limit
         if dones.any():
@@ -91,7 +86,7 @@ class OmniTrackSB3VecEnv(VecEnv):
                 infos[i]["terminal_observation"] = obs[i].copy()
             reset_obs, reset_info = self.venv.reset(options={"reset_mask": dones})
             obs[dones] = reset_obs[dones]
-            for i, d in zip(ended, _split_info(reset_info, self.num_envs, ended), strict=True):
+            for i, d in zip(ended, _split_info(reset_info, ended), strict=True):
                 self.reset_infos[i] = d
         return obs, rewards.astype(np.float32), dones, infos
 
@@ -184,39 +179,34 @@ class OmniTrackSB3VecEnv(VecEnv):
     def _reset_some(
         self, idx: list[int], seed: int | None = None, options: dict[str, Any] | None = None
     ) -> list[tuple[NDArray[np.float32], dict[str, Any]]]:
-        mask = np.zeros(self.num_envs, dtype=bool)
-        mask[idx] = True
+        mask = np.isin(np.arange(self.num_envs), idx)
         seeds: list[int | None] = [seed] * self.num_envs
         obs, info = self.venv.reset(seed=seeds, options={**(options or {}), "reset_mask": mask})
-        infos = _split_info(info, self.num_envs, idx)
-        return [(obs[i], d) for i, d in zip(idx, infos, strict=True)]
+        return [(obs[i], d) for i, d in zip(idx, _split_info(info, idx), strict=True)]
 
 
-def _split_info(
-    info: dict[str, Any], n: int, rows: Iterable[int] | None = None
-) -> list[dict[str, Any]]:
-    """Gymnasium's batched info (arrays and ``_key`` masks) as one dict per sub-env."""
-    wanted = list(range(n)) if rows is None else [int(i) for i in rows]
-    out: list[dict[str, Any]] = [{} for _ in wanted]
+def _split_info(info: dict[str, Any], rows: list[int]) -> list[dict[str, Any]]:
+    """Gymnasium's batched info (arrays and ``_key`` masks) as one dict per sub-env of ``rows``."""
+    out: list[dict[str, Any]] = [{} for _ in rows]
     for key, value in info.items():
         if key.startswith("_"):
             continue
         mask = info.get("_" + key)
         if isinstance(value, dict):
-            items: Any = _split_info(value, n, wanted)
-            picked: Sequence[int] = range(len(wanted))  # subs: already in the order of wanted
+            items: Any = _split_info(value, rows)
+            picked: Sequence[int] = range(len(rows))  # subs: already in the order of rows
         else:
             arr = np.asarray(value)
             # Python scalars for 1-D numeric values, row views for the rest (as a single env's
             # info holds them).
             items = arr.tolist() if arr.ndim == 1 and arr.dtype != object else list(arr)
-            picked = wanted
+            picked = rows
         if mask is None or mask.all():  # every sub-env has the key: no per-env mask lookups
             for d, j in zip(out, picked, strict=True):
                 d[key] = items[j]
             continue
         present = mask.tolist()
-        for d, i, j in zip(out, wanted, picked, strict=True):
+        for d, i, j in zip(out, rows, picked, strict=True):
             if present[i]:
                 d[key] = items[j]
     return out
