@@ -1,10 +1,8 @@
 """The ``OmniTrack`` envs for RLlib: env creators on the native vector env (needs ``rllib``).
 
-:func:`register_rllib_envs` registers one RLlib env creator per id, under the id's name. With
-``gym_env_vectorize_mode="vector_entry_point"`` an env runner gets
-``num_envs_per_env_runner`` robots as one :class:`~omni_gym.envs.vector.OmniTrackVectorEnv`
-wrapped in :class:`EpisodeMetricsVectorEnv`; without it (RLlib's ``sync`` mode), single envs.
-Usage and the training program: ``docs/rllib.md``.
+With ``gym_env_vectorize_mode="vector_entry_point"`` an env runner gets its
+``num_envs_per_env_runner`` robots as one :class:`~omni_gym.envs.vector.OmniTrackVectorEnv` in
+:class:`EpisodeMetricsVectorEnv`; in RLlib's ``sync`` mode, single envs. See ``docs/rllib.md``.
 
 Why the wrapper: RLlib turns the batched ``info`` into one dict per robot per step and stores
 each, which with the full info costs more than the step itself. The wrapper reports only each
@@ -77,14 +75,13 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
         self._priority: str = base.config.priority
         self._limit = base.config.wheel_limit
         self._safe = base.safety_layer is not None
-        n = base.num_envs
         # The batched step infos since the oldest ongoing episode began; record j is step
         # number ``self._first + j``.
         self._records: list[dict[str, Any]] = []
         self._rewards: list[FloatArray] = []
         self._first = 0
-        self._start = np.zeros(n, dtype=np.int64)  # step number of each episode's first step
-        self._ended = np.zeros(n, dtype=bool)  # ended at the last step: autoreset at this one
+        self._start = np.zeros(self.num_envs, dtype=np.int64)  # each episode's first step number
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # ended last step: autoreset at this one
         self._clock = 0  # step number of the next step
 
     @property
