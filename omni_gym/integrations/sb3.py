@@ -213,12 +213,7 @@ def _split_info(info: dict[str, Any], rows: list[int]) -> list[dict[str, Any]]:
 
 
 def make_sb3_vec_env(
-    env_id: str,
-    n_envs: int,
-    seed: int | None = None,
-    *,
-    monitor: bool = True,
-    **kwargs: Any,
+    env_id: str, n_envs: int, seed: int | None = None, *, monitor: bool = True, **kwargs: Any
 ) -> VecEnv:
     """A batched ``OmniTrack`` env ready for stable-baselines3.
 
