@@ -104,7 +104,6 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         """Step every robot; robots whose episode ended report its metrics."""
         obs, reward, terminated, truncated, info = self.env.step(actions)
-        now = self._clock
         self._clock += 1
         # A robot reset by this step (next-step autoreset) begins its episode at the next one.
         self._start[self._ended] = self._clock
@@ -115,21 +114,20 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
         ended: BoolArray = np.asarray(terminated | truncated, dtype=bool)
         out: dict[str, Any] = dict(info) if self.info_mode == "full" else {}
         if ended.any():
-            out[METRICS_KEY], out["_" + METRICS_KEY] = self._metrics(ended, terminated, now)
+            out[METRICS_KEY], out["_" + METRICS_KEY] = self._metrics(ended, terminated)
         self._ended = ended
         self._trim()
         return obs, reward, terminated, truncated, out
 
     def _metrics(
-        self, ended: BoolArray, terminated: Any, now: int
+        self, ended: BoolArray, terminated: Any
     ) -> tuple[dict[str, FloatArray], BoolArray]:
-        """The metrics of the episodes that ended at step ``now``, one row per robot."""
+        """The metrics of the episodes that ended at the last recorded step, one row per robot."""
         values = {name: np.zeros(self.num_envs) for name in METRIC_NAMES}
-        hi = now - self._first + 1
         for k in np.flatnonzero(ended).tolist():
             lo = int(self._start[k]) - self._first
-            infos = [self._row_info(rec, k) for rec in self._records[lo:hi]]
-            rewards = [float(r[k]) for r in self._rewards[lo:hi]]
+            infos = [self._row_info(rec, k) for rec in self._records[lo:]]
+            rewards = [float(r[k]) for r in self._rewards[lo:]]
             m = episode_metrics(
                 infos,
                 rewards,
