@@ -107,8 +107,6 @@ class OmniTrackSB3VecEnv(VecEnv):
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """The single env's attribute ``attr_name`` of each sub-env in ``indices``."""
-        if attr_name == "render_mode":
-            return [self.venv.render_mode for _ in self._indices(indices)]
         values = self.venv.get_attr(attr_name)
         return [values[i] for i in self._indices(indices)]
 
