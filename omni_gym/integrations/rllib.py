@@ -1,10 +1,8 @@
 """The ``OmniTrack`` envs for RLlib: env creators on the native vector env (needs ``rllib``).
 
-:func:`register_rllib_envs` registers one RLlib env creator per id, under the id's name. With
-``gym_env_vectorize_mode="vector_entry_point"`` an env runner gets
-``num_envs_per_env_runner`` robots as one :class:`~omni_gym.envs.vector.OmniTrackVectorEnv`
-wrapped in :class:`EpisodeMetricsVectorEnv`; without it (RLlib's ``sync`` mode), single envs.
-Usage and the training program: ``docs/rllib.md``.
+With ``gym_env_vectorize_mode="vector_entry_point"`` an env runner gets its
+``num_envs_per_env_runner`` robots as one :class:`~omni_gym.envs.vector.OmniTrackVectorEnv` in
+:class:`EpisodeMetricsVectorEnv`; in RLlib's ``sync`` mode, single envs. See ``docs/rllib.md``.
 
 Why the wrapper: RLlib turns the batched ``info`` into one dict per robot per step and stores
 each, which with the full info costs more than the step itself. The wrapper reports only each
@@ -77,14 +75,13 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
         self._priority: str = base.config.priority
         self._limit = base.config.wheel_limit
         self._safe = base.safety_layer is not None
-        n = base.num_envs
         # The batched step infos since the oldest ongoing episode began; record j is step
         # number ``self._first + j``.
         self._records: list[dict[str, Any]] = []
         self._rewards: list[FloatArray] = []
         self._first = 0
-        self._start = np.zeros(n, dtype=np.int64)  # step number of each episode's first step
-        self._ended = np.zeros(n, dtype=bool)  # ended at the last step: autoreset at this one
+        self._start = np.zeros(self.num_envs, dtype=np.int64)  # each episode's first step number
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # ended last step: autoreset at this one
         self._clock = 0  # step number of the next step
 
     @property
@@ -107,7 +104,6 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         """Step every robot; robots whose episode ended report its metrics."""
         obs, reward, terminated, truncated, info = self.env.step(actions)
-        now = self._clock
         self._clock += 1
         # A robot reset by this step (next-step autoreset) begins its episode at the next one.
         self._start[self._ended] = self._clock
@@ -118,21 +114,20 @@ class EpisodeMetricsVectorEnv(VectorWrapper):
         ended: BoolArray = np.asarray(terminated | truncated, dtype=bool)
         out: dict[str, Any] = dict(info) if self.info_mode == "full" else {}
         if ended.any():
-            out[METRICS_KEY], out["_" + METRICS_KEY] = self._metrics(ended, terminated, now)
+            out[METRICS_KEY], out["_" + METRICS_KEY] = self._metrics(ended, terminated)
         self._ended = ended
         self._trim()
         return obs, reward, terminated, truncated, out
 
     def _metrics(
-        self, ended: BoolArray, terminated: Any, now: int
+        self, ended: BoolArray, terminated: Any
     ) -> tuple[dict[str, FloatArray], BoolArray]:
-        """The metrics of the episodes that ended at step ``now``, one row per robot."""
+        """The metrics of the episodes that ended at the last recorded step, one row per robot."""
         values = {name: np.zeros(self.num_envs) for name in METRIC_NAMES}
-        hi = now - self._first + 1
         for k in np.flatnonzero(ended).tolist():
             lo = int(self._start[k]) - self._first
-            infos = [self._row_info(rec, k) for rec in self._records[lo:hi]]
-            rewards = [float(r[k]) for r in self._rewards[lo:hi]]
+            infos = [self._row_info(rec, k) for rec in self._records[lo:]]
+            rewards = [float(r[k]) for r in self._rewards[lo:]]
             m = episode_metrics(
                 infos,
                 rewards,
