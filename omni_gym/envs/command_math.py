@@ -2,9 +2,7 @@
 
 ``OmniTrack-v0``'s ``IK·twist`` (:func:`twist_wheel_commands`), and the safe and residual envs'
 stacks of contributions (:func:`command_stacks`) certified by the layer in the same call
-(:func:`wheel_commands`). A compiled call's dispatch grows with its arguments and costs more than
-the arithmetic of a few robots, so each env's command is one call where it can be. With
-``OMNI_GYM_JIT=0`` the same source runs interpreted, same bits.
+(:func:`wheel_commands`): a call's dispatch costs more than a few robots' arithmetic.
 """
 
 from __future__ import annotations
@@ -25,10 +23,9 @@ from omni_gym.envs.step_math import S_COS, S_PHI, S_SIN, S_X, world_to_body
 from omni_gym.envs.wheel_box import full_boxes, wheel_box
 from omni_gym.types import FloatArray, IntArray
 
-#: Columns of the wheel operands of the safe and residual kernels (one row per wheel, made by
-#: ``TrackingCore._command_operands``): the model robot's IK row, then the ``J_lv⁺`` row and
-#: the ``J_w⁺`` entry of the twist split (the safety layer's in the safe env, the controller's in
-#: the residual env).
+#: Columns of the wheel operands of the safe and residual kernels (one row per wheel): the model
+#: robot's IK row, the ``J_lv⁺`` row and the ``J_w⁺`` entry of the twist split (the safety
+#: layer's in the safe env, the controller's in the residual env).
 W_IK_X, W_IK_Y, W_IK_W, W_PLV_X, W_PLV_Y, W_PW = range(6)
 #: Entries of the scalar operands (likewise): the action's scale ``(v_x, v_y, ω)``, the
 #: controller's ``K_r`` by rows and ``K_φ``, the twist split's priority (1.0: position first),
@@ -45,9 +42,7 @@ __all__ = ["command_stacks", "feedforward_rows", "twist_wheel_commands", "wheel_
 def twist_wheel_commands(
     action: FloatArray, scale: FloatArray, ik: FloatArray, out: FloatArray
 ) -> None:
-    """``OmniTrack-v0``'s wheel commands: ``IK · (a ⊙ scale)`` per robot, into ``out`` (B, n).
-
-    Each wheel's dot product is summed left to right (the actuators clip it later).
+    """``OmniTrack-v0``'s wheel commands: ``IK · (a ⊙ scale)`` summed left to right, per robot.
 
     Args:
         action: Actions in ``[-1, 1]`` (B, 3).
@@ -63,10 +58,9 @@ def twist_wheel_commands(
 
 @jit_inline
 def feedforward_rows(rows: IntArray, ref: FloatArray, sensed: FloatArray, out: FloatArray) -> None:
-    """Every robot's feed-forward twist, robot ``b``'s into ``out[b]``.
+    """Every robot's feed-forward twist into ``out[b]``: at its point ``rows[b]`` of ``ref``.
 
-    Its reference velocity at its current point (row ``rows[b]`` of the flat references
-    ``ref``) in the body frame of its sensed heading, and the reference heading rate there.
+    The reference velocity in the body frame of the sensed heading, and the heading rate.
     """
     for b in range(out.shape[0]):
         k = rows[b]
@@ -86,22 +80,17 @@ def command_stacks(
 ) -> FloatArray:
     """The safe or residual env's stacks of contributions, highest priority first.
 
-    ``OmniTrackSafe-v0``'s (B, 4, n): each robot's commanded twist ``a ⊙ scale`` and
-    feed-forward twist (:func:`feedforward_rows`) split by the layer
-    (:func:`~omni_gym.control.safety_kernels.twist_tasks_compiled`, with the layer's ``J_lv⁺``,
-    ``J_w⁺`` and priority in the operands).
-
-    ``OmniTrackResidual-v0``'s (B, 5, n): the tracking law at each robot's sensed pose and
-    current reference point (:func:`~omni_gym.control.tracking_math.controller_rows`), its
-    tasks by priority (:func:`~omni_gym.control.tracking_math.controller_task_rows`), then the
-    residual's contribution ``IK (a ⊙ scale)`` at the lowest priority, rounded as ``np.matmul``
-    rounds it (:func:`~omni_gym.compiler.blas_dot3`).
+    ``OmniTrackSafe-v0``'s (B, 4, n): the commanded twist ``a ⊙ scale`` and the feed-forward
+    (:func:`feedforward_rows`) split by the layer
+    (:func:`~omni_gym.control.safety_kernels.twist_tasks_compiled`).
+    ``OmniTrackResidual-v0``'s (B, 5, n): the tracking law's tasks by priority at the sensed
+    pose (:func:`~omni_gym.control.tracking_math.controller_rows`, ``controller_task_rows``),
+    then the residual ``IK (a ⊙ scale)``, rounded as ``np.matmul`` rounds it (``blas_dot3``).
 
     Args:
         residual: The residual env's stacks (else the safe env's).
         action: Actions in ``[-1, 1]`` (B, 3).
-        wheel_ops: The wheel operands, columns ``W_*`` (the model robot's IK, and the twist
-            split's or the controller's ``J_lv⁺``, ``J_w⁺``).
+        wheel_ops: The wheel operands, columns ``W_*``.
         ops: The scalar operands, entries ``K_*``.
         rows: Each robot's current row of the flat references (B,).
         ref: Flat references (R, REF_COLUMNS), columns ``REF_*``.
@@ -173,9 +162,9 @@ def wheel_commands(
         action: Actions in ``[-1, 1]`` (B, 3).
         wheel_ops: The wheel operands, columns ``W_*``.
         ops: The scalar operands, entries ``K_*``.
-        carriers: The layer's carrying tasks (K,), and ``projectors`` theirs (K, n, n)
-            (:meth:`~omni_gym.control.safety.SafetyLayer.carrier_operands`).
-        projectors: See ``carriers``.
+        carriers: The layer's carrying tasks (K,) (``SafetyLayer.carrier_operands``).
+        projectors: Their projectors (K, n, n) (likewise).
+
         row_base: Row of each robot's first reference point in the flat references (B,).
         steps: Each robot's step count (B,).
         ref: Flat references (R, REF_COLUMNS).

@@ -1,7 +1,6 @@
-"""Typed, validated configuration of the environments.
+"""Typed, validated configuration of the environments: every option is an EnvConfig field.
 
-Every option is a field of :class:`EnvConfig`; an unknown key is an error that lists the valid
-ones (``ValueError: unknown option 'stratgy'; valid options: ...``). Pure Python and numpy.
+An unknown key is an error that lists the valid ones (``unknown option 'stratgy'; valid ...``).
 """
 
 from __future__ import annotations
@@ -135,12 +134,12 @@ class EnvConfig:
         lookahead_steps: Future reference samples in the observation, in steps ahead.
         reward_weights: Weights of the reward terms.
         physics: Overrides of :class:`omni_gym.sim.physics.PhysicsParams` fields.
-        wheel_accel_limit_rad_s2: The wheels' available acceleration ``a_i`` (rad/s², issue 11):
-            ``None`` (default) for velocity limits only (the paper), ``"auto"`` for the value
-            derived from the physics (:func:`omni_gym.sim.accel.wheel_accel_limit`), or a
-            positive number. With it the safety layer (safe and residual modes) certifies against
-            the box ``[max(−q̇_max, r_i − a_i T), min(q̇_max, r_i + a_i T)]`` around the measured
-            wheel speeds ``r`` (clipped to ``±q̇_max``).
+        wheel_accel_limit_rad_s2: The wheels' available acceleration ``a_i`` (rad/s²): ``None``
+            (default) for velocity limits only (the paper), ``"auto"`` for the physics' own
+            (:func:`omni_gym.sim.accel.wheel_accel_limit`), or a positive number. With it the
+            safety layer (safe and residual modes) certifies in the box
+            ``[max(−q̇_max, r_i − a_i T), min(q̇_max, r_i + a_i T)]`` around the measured wheel
+            speeds ``r`` (clipped to ``±q̇_max``; :mod:`omni_gym.envs.wheel_box`).
     """
 
     robot: str | Mapping[str, Any] = "paper3"

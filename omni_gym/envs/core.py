@@ -1,12 +1,10 @@
 """The tracking task of ``N`` robots: the one core behind the single and the vector envs.
 
-A step is four calls the envs make in order: :meth:`~TrackingCore.wheel_command` (behind the
-safety layer every scaling strategy is one compiled call for the batch,
-:func:`~omni_gym.envs.command_math.wheel_commands`; ``sns`` is the single layer per robot),
-:meth:`~TrackingCore.advance` (physics, step counts), the vector env's autoreset
-(:meth:`~TrackingCore.restart`) and :meth:`~TrackingCore.sense`. Both envs run the same code on
-the same arrays, so robot ``k`` of a batch and a single env seeded alike agree bit for bit. The
-envs own the generators and pass them in (``rngs``), drawn in the single env's order.
+A step is four calls the envs make in order: :meth:`~TrackingCore.wheel_command` (one compiled
+call behind a layer of a scaling strategy; ``sns`` is the single layer per robot),
+:meth:`~TrackingCore.advance`, the vector env's autoreset (:meth:`~TrackingCore.restart`) and
+:meth:`~TrackingCore.sense`. Both envs run this code on the same arrays, so robot ``k`` of a
+batch and a single env seeded alike agree bit for bit. The envs own the generators (``rngs``).
 """
 
 from __future__ import annotations
@@ -67,6 +65,8 @@ MAX_REFERENCE_BYTES = 4 * 2**30
 _BOOL, _FLOAT32 = np.dtype(np.bool_), np.dtype(np.float32)
 #: The speed step of a velocity-only layer (no box).
 _NO_STEP = np.empty(0)
+#: A certificate's commands and report: q̇, task names, scales, corrections, interventions, box.
+_Report = tuple[FloatArray, tuple[str, ...], FloatArray, FloatArray, BoolArray, FloatArray | None]
 
 
 @dataclasses.dataclass(slots=True)
@@ -134,7 +134,6 @@ class TrackingCore:
         self.dt = self.physics_params.control_period_s
         self._n = n = self.true_robot.n_wheels
         self._limit = self.true_robot.wheel_speed_limit_rad_s
-        self._look = np.asarray(cfg.lookahead_steps, dtype=np.int64)
         self.observation_space, self.action_space = env_spaces(cfg, n)
         self._obs_dim = self.observation_space.shape[0]
         self._action_scale, self._residual_scale = action_scales(cfg)
@@ -248,7 +247,8 @@ class TrackingCore:
     def start_episodes(self, idx: IntArray, episodes: list[Episode]) -> None:
         """Install drawn episodes in robots ``idx`` and place them (no measurement yet)."""
         poses = np.empty((len(idx), 3))
-        for j, i in enumerate(idx.tolist()):
+        has_cmd = self._has_cmd = self._has_cmd.copy()
+        for j, i in enumerate(idx.tolist()):  # an autoreset's one or two: cheaper than masks
             ref, pose, bias = episodes[j]
             self._trajectories[i] = ref.trajectory
             if self._installed[i] is not ref:  # a plan's shared reference may be in place
@@ -256,21 +256,17 @@ class TrackingCore:
                 self._installed[i] = ref
             poses[j] = pose
             self._bias[i] = bias
-        self.physics.reset(idx, poses)
-        steps, prev = self._step_count, self._prev_action
-        has_cmd = self._has_cmd = self._has_cmd.copy()
-        for i in idx.tolist():  # an autoreset's one or two robots: cheaper than three masks
-            steps[i] = 0
-            prev[i] = 0.0
+            self._step_count[i] = 0
+            self._prev_action[i] = 0.0
             has_cmd[i] = False
+        self.physics.reset(idx, poses)
 
     def restart(self, idx: IntArray, rngs: dict[int, np.random.Generator]) -> None:
         """New default episodes for robots ``idx`` (an autoreset; measured by :meth:`sense`).
 
         Its draws are not rewound on an error: the step of an autoreset has moved the physics.
         """
-        plan = self.default_plan
-        self.start_episodes(idx, [plan.draw(rngs[i]) for i in idx.tolist()])
+        self.start_episodes(idx, [self.default_plan.draw(rngs[i]) for i in idx.tolist()])
 
     def observe_started(self, idx: IntArray, rngs: Sequence[np.random.Generator]) -> ObsBatch:
         """Sense robots ``idx`` just placed: their errors, measurement and observations.
@@ -309,8 +305,8 @@ class TrackingCore:
 
         Returns:
             The wheel commands (N, n) and, behind the safety layer, its batched report
-            (``task_names``, one tuple for every robot, and the arrays ``scales``,
-            ``intervened``, ``correction``).
+            (``task_names``, one tuple for every robot, the arrays ``scales``, ``intervened``,
+            ``correction``, and with a box its ``bounds`` ``(lo, hi)``).
         """
         if self.mode == "direct":
             cmd = np.empty((len(a), self._n))
@@ -319,8 +315,13 @@ class TrackingCore:
         layer = self.safety_layer
         assert layer is not None
         if layer.strategy != "sns":
-            return self._certify_compiled(a, layer)
-        return self._certify_sns(a, skip, layer)
+            qdot, names, scales, correction, intervened, box = self._certify_compiled(a, layer)
+        else:
+            qdot, names, scales, correction, intervened, box = self._certify_sns(a, skip, layer)
+        info = dict(task_names=names, scales=scales, intervened=intervened, correction=correction)
+        if box is not None:
+            info["bounds"] = box[:, 1:]
+        return qdot, info
 
     def advance(self, cmd: FloatArray, a: FloatArray, resetting: BoolArray | None) -> FloatArray:
         """Step the physics with ``cmd`` (resetting robots get zeros) and count the step.
@@ -480,7 +481,7 @@ class TrackingCore:
         """The step kernels' constants, derived from the config, and their outputs' shapes."""
         n_envs = self.num_envs
         self._out_shapes = ((SENSED_ROWS, n_envs), (n_envs, self._obs_dim), (n_envs, self._n))
-        self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
+        self._points_row = np.array([0, *self.config.lookahead_steps], dtype=np.int64)
         self._consts = step_constants(self.config, self._limit)
 
     def _noise_draws(self, rngs: Sequence[np.random.Generator]) -> FloatArray:
@@ -496,10 +497,8 @@ class TrackingCore:
             return self._row_base + self._step_count
         return self._row_base[idx] + self._step_count[idx]
 
-    def _certify_compiled(
-        self, a: FloatArray, layer: SafetyLayer
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """The certificate of a scaling strategy in one compiled call, and its report."""
+    def _certify_compiled(self, a: FloatArray, layer: SafetyLayer) -> _Report:
+        """The certificate of a scaling strategy in one compiled call."""
         wheel_ops, ops = self._command_operands(layer)
         safe = self.mode == "safe"
         names = layer.task_names if safe else self._residual_names
@@ -522,9 +521,7 @@ class TrackingCore:
                 full=None if step is None else full_boxes(box, layer.robot.wheel_speed_limit_rad_s),
             )
             raise AssertionError("the compiled certificate refused finite contributions")
-        return qdot, self._safety_info(
-            names, scales, correction, intervened, None if step is None else box
-        )
+        return qdot, names, scales, correction, intervened, None if step is None else box
 
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
@@ -550,19 +547,10 @@ class TrackingCore:
             # Two arrays instead of a dozen values (a compiled call's dispatch grows with its
             # arguments): the wheel operands, columns command_math.W_*, and the scalar ones,
             # entries K_* (booleans as 1.0 / 0.0, the strategy code as a float).
+            scalars = [*scale, *np.ravel(k_r), k_phi, position_first, limit, strategy, neumaier]
             self._operands = (
                 np.column_stack((self._ik_rows, plv, pw)),
-                np.array(
-                    [
-                        *scale,
-                        *np.ravel(k_r),
-                        k_phi,
-                        float(position_first),
-                        limit,
-                        strategy,
-                        float(neumaier),
-                    ]
-                ),
+                np.array(scalars, dtype=np.float64),
             )
             self._operands_layer = layer
         return self._operands
@@ -575,17 +563,7 @@ class TrackingCore:
         )
         return q
 
-    def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
-        """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
-        x, y, phi = self._sensed[S_X : S_PHI + 1, i].tolist()
-        ref = reference_point(self._ref[i, int(self._step_count[i])])
-        r = self.model_robot
-        residual = Task(r.J, np.asarray(action) * self._residual_scale, "residual", r.IK)
-        return [*self.controller.tasks((x, y, phi), ref), residual]
-
-    def _certify_sns(
-        self, a: FloatArray, skip: BoolArray | None, layer: SafetyLayer
-    ) -> tuple[FloatArray, dict[str, Any]]:
+    def _certify_sns(self, a: FloatArray, skip: BoolArray | None, layer: SafetyLayer) -> _Report:
         """``sns``: the single layer per robot (no batched SNS exists), in its box if any."""
         n = self.num_envs
         kw: list[dict[str, Any]] = [{}] * n
@@ -605,6 +583,7 @@ class TrackingCore:
             scaled, ff = a * self._action_scale, self._feedforwards()
         else:
             q = self._residual_stacks(a, layer)
+            r = self.model_robot
         qdot, correction, intervened = np.zeros((n, self._n)), np.zeros(n), np.zeros(n, dtype=bool)
         names: tuple[str, ...] = ()
         scales: list[FloatArray] = []
@@ -614,8 +593,11 @@ class TrackingCore:
                 continue
             if safe:
                 qdot[i], report = layer.certify(scaled[i], ff[i], **kw[i])
-            else:
-                tasks = self._residual_tasks(i, a[i])
+            else:  # the controller's four tasks and the residual, as the single env builds them
+                x, y, phi = self._sensed[S_X : S_PHI + 1, i].tolist()
+                ref = reference_point(self._ref[i, int(self._step_count[i])])
+                residual = Task(r.J, np.asarray(a[i]) * self._residual_scale, "residual", r.IK)
+                tasks = [*self.controller.tasks((x, y, phi), ref), residual]
                 qdot[i], report = layer.certify_contributions(
                     self._residual_names, q[i], tasks, **kw[i]
                 )
@@ -627,21 +609,7 @@ class TrackingCore:
         scale_arr = np.zeros((n, width))
         for i, s in enumerate(scales):
             scale_arr[i, : len(s)] = s
-        return qdot, self._safety_info(names, scale_arr, correction, intervened, box)
-
-    @staticmethod
-    def _safety_info(
-        names: tuple[str, ...],
-        scales: FloatArray,
-        correction: FloatArray,
-        intervened: BoolArray,
-        box: FloatArray | None,
-    ) -> dict[str, Any]:
-        """The batched report, with the ``bounds`` ``(lo, hi)`` of the period's boxes if any."""
-        info = dict(task_names=names, scales=scales, intervened=intervened, correction=correction)
-        if box is not None:
-            info["bounds"] = box[:, 1:]
-        return info
+        return qdot, names, scale_arr, correction, intervened, box
 
 
 def _check_like(name: str, value: Any, current: Any) -> None:
@@ -662,6 +630,7 @@ def _check_like(name: str, value: Any, current: Any) -> None:
 
 
 #: The attributes of :meth:`TrackingCore.episode_state`.
+
 _EPISODE_STATE = (
     "_ref",
     "_trajectories",

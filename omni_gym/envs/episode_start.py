@@ -1,8 +1,4 @@
-"""Where an episode starts: the draw shared by the single and the batched environments.
-
-Both envs draw their episodes through :class:`ResetPlan` with the same generator state, so
-robot ``k`` of a batch starts exactly where a single env seeded alike starts.
-"""
+"""Where an episode starts: :class:`ResetPlan`, the draw the single and the batched envs share."""
 
 from __future__ import annotations
 
@@ -52,15 +48,11 @@ MAX_START_HEADING_RAD = 1e6
 
 
 def given_start_pose(value: Any, inner_m: float) -> Pose:
-    """A start pose given in the reset options, validated.
-
-    Args:
-        value: ``options["initial_pose"]``, ``(x, y, φ)``.
-        inner_m: Largest ``|x|`` and ``|y|`` of the chassis centre inside the arena (m).
+    """``options["initial_pose"]`` ``(x, y, φ)`` validated, ``inner_m`` the arena's inner half size.
 
     Raises:
-        ValueError: If it is not three finite real numbers (a bool among them is refused, not
-            read as 1.0: :func:`~omni_gym.validation.finite_vector`), has a heading beyond
+        ValueError: If it is not three finite real numbers (no bool:
+            :func:`~omni_gym.validation.finite_vector`), has a heading beyond
             :data:`MAX_START_HEADING_RAD`, or puts the chassis into a wall.
     """
     x, y, phi = finite_vector(value, 3, "initial_pose")  # no bool, string or complex
@@ -85,10 +77,9 @@ def draw_start_pose(
 ) -> Pose:
     """A random start around the reference's first sample.
 
-    Draws the distance from ``cfg.initial_position_offset_m`` and a uniform direction; a start
-    that would put the chassis into a wall is drawn again (up to :data:`START_DRAWS` times), so
-    the start is uniform over the offsets that fit in the arena. Then the heading error's
-    magnitude from ``cfg.initial_heading_offset_rad`` and its sign.
+    The distance from ``cfg.initial_position_offset_m`` and a uniform direction, drawn again
+    (up to :data:`START_DRAWS` times) while the chassis would be in a wall; then the heading
+    error's magnitude from ``cfg.initial_heading_offset_rad`` and its sign.
 
     Args:
         rng: The env's generator (advanced by the draws).
@@ -132,9 +123,8 @@ class Reference:
 class ResetPlan:
     """What ``reset`` options ask of an episode, validated before any random draw (single or batch).
 
-    The draws of :meth:`draw` are the single env's, in its order: the curve seed, the initial
-    offset (distance, direction, heading magnitude, sign), the sensor bias. A reference that does
-    not depend on the curve seed is sampled once and shared.
+    :meth:`draw` draws, in this order: the curve seed, the initial offset (distance, direction,
+    heading magnitude, sign), the sensor bias. A reference independent of the seed is shared.
     """
 
     trajectory_config: EnvConfig

@@ -1,9 +1,7 @@
-"""The ``OmniTrack`` family of Gymnasium environments (single robot): a batch of one.
+"""The ``OmniTrack`` Gymnasium environments of one robot: a :class:`~.core.TrackingCore` of one.
 
-:class:`OmniTrackEnv` is the Gymnasium ``Env`` adapter of a
-:class:`~omni_gym.envs.core.TrackingCore` of one robot: it owns the generator (``np_random``),
-checks the action, ends episodes (no autoreset) and reports a scalar ``info``; the core computes
-the step as the vector env's does.
+The env owns the generator (``np_random``), checks the action, ends episodes (no autoreset)
+and reports a scalar ``info``; the core computes the step as the vector env's does.
 """
 
 from __future__ import annotations
@@ -69,36 +67,28 @@ _POSITION, _HEADING, _CLIP, _RATE = REWARD_TERMS
 class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     """An omni-directional robot tracks a position-and-heading reference under wheel saturation.
 
-    By default the robot is the paper's three-wheel Volksbot omni (ρ = 0.05 m, wheels at 0°,
-    120°, 240°, q̇_max = 8.7 rad/s); ``robot="omni4"`` (four omni wheels, X layout),
-    ``robot="mecanum4"`` (four mecanum wheels on a box chassis) or a layout mapping choose
-    another (:mod:`omni_gym.model.catalog`). It is simulated in pymunk (:mod:`omni_gym.sim`):
-    chassis dynamics, PI wheel-speed loops with torque limits, wheel-floor traction bounded by
-    friction, arena walls. Every motor clips its commanded speed to ``±q̇_max``: that saturation
-    is what the benchmark is about.
+    The paper's three-wheel Volksbot omni by default (ρ = 0.05 m, wheels at 0°, 120°, 240°,
+    q̇_max = 8.7 rad/s), or ``robot="omni4"``, ``"mecanum4"`` or a layout mapping
+    (:mod:`omni_gym.model.catalog`), in pymunk (:mod:`omni_gym.sim`): PI wheel-speed loops with
+    torque limits, friction-bounded traction, walls. Every motor clips its commanded speed to
+    ``±q̇_max``: that saturation is what the benchmark is about.
 
     ## Action Space
 
     ``Box(-1, 1, (3,), float32)``: a body-frame twist ``(v_x, v_y, ω)`` scaled by
     ``max_linear_speed_m_s`` (default 1.5 m/s) and ``max_angular_speed_rad_s`` (default 2π
-    rad/s), about three times what the wheels can deliver (≈ 0.5 m/s, ≈ 2.2 rad/s), so that
-    saturation is real. What reaches the wheels depends on the id:
-
-    - ``OmniTrack-v0``: ``IK·twist`` (the pseudo-inverse of ``J``); the actuators clip each
-      wheel.
-    - ``OmniTrackSafe-v0``: the safety layer (:mod:`omni_gym.control.safety`), tasks by
-      priority through the strategy.
-    - ``OmniTrackResidual-v0``: the classical controller's four tasks first, the action as a
-      residual twist (scaled by ``residual_*``) at the lowest priority.
-
-    NaN or infinite components raise ``ValueError``; finite out-of-range actions are clipped to
-    the box and flagged in ``info["action_clipped"]``.
+    rad/s), about three times what the wheels deliver (≈ 0.5 m/s, ≈ 2.2 rad/s). It reaches the
+    wheels as ``IK·twist`` (the pseudo-inverse of ``J``; the actuators clip each wheel) on
+    ``OmniTrack-v0``, through the safety layer on ``OmniTrackSafe-v0``
+    (:class:`OmniTrackSafeEnv`), as a residual task on ``OmniTrackResidual-v0``
+    (:class:`OmniTrackResidualEnv`). NaN or infinite components raise ``ValueError``; finite
+    out-of-range actions are clipped and flagged in ``info["action_clipped"]``.
 
     ## Observation Space
 
     ``Box(-10, 10, (11 + 3L + n,), float32)`` with ``L = len(lookahead_steps)`` (default 3) and
-    ``n`` wheels (3 for the default robot), 23 by default. Everything is computed from the
-    *measured* pose (sensor noise included) and expressed in the body frame:
+    ``n`` wheels, 23 by default; from the *measured* pose (sensor noise included), in the body
+    frame, each component clipped to ±10 (never reached before termination):
 
     | index | meaning | unit / normalisation |
     |---|---|---|
@@ -111,32 +101,27 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     | next 3 | previous action | as the action |
     | last 2 | ``cos φ``, ``sin φ`` of the measured heading | – |
 
-    Components are clipped to ±10 (never reached before termination).
-
     ## Rewards
 
-    The reward is the sum of the named terms in ``info["reward_terms"]``:
+    The sum of the terms in ``info["reward_terms"]`` (default weights ``(1.0, 0.5, 1.0, 0.05)``):
 
     - ``position``: ``w_p (1 − tanh(‖e_r‖ / 0.5 m))`` with the true position error,
     - ``heading``: ``w_h (1 − tanh(|e_φ| / 0.5 rad))``,
     - ``clip``: ``−w_c max_i(|q̇_cmd,i| − q̇_max)⁺ / q̇_max``, the actuator's clipping,
     - ``command_rate``: ``−w_r ‖a_t − a_{t−1}‖² / 3``.
 
-    Default weights ``(1.0, 0.5, 1.0, 0.05)``; staying on the reference earns up to 1.5 a step,
-    which termination forfeits. Only the ``clip`` term is unbounded below (on ``OmniTrack-v0``,
-    full-scale actions cost 5.3 to 6.6 a step, uniformly random ones about 2.7 on average): a
-    policy that clips that hard could gain by terminating early, one that stops clipping cannot.
-    Behind the safety layer (``OmniTrackSafe-v0``, ``OmniTrackResidual-v0``) the ``clip`` term
-    is always 0. The leaderboard ranks by the metrics, not by the return.
+    Tracking earns up to 1.5 a step, which termination forfeits; only ``clip`` is unbounded below
+    (full-scale actions cost 5.3 to 6.6 a step on ``OmniTrack-v0``), and is 0 behind the safety
+    layer. The leaderboard ranks by the metrics, not by the return.
 
     ## Starting State
 
-    The reference starts at ``t = 0``; the robot starts at rest at a distance drawn from
+    At rest, at a distance from the reference's ``t = 0`` point drawn from
     ``initial_position_offset_m`` (uniform direction) and a heading error drawn from
-    ``initial_heading_offset_rad`` (random sign), or at ``options["initial_pose"]``. A drawn
-    start that would put the chassis into a wall is drawn again, so the start is uniform over
-    the offsets that fit; a range with none that fits raises ``ValueError`` at ``reset``. A
-    failed ``reset`` changes nothing, the generator included.
+    ``initial_heading_offset_rad`` (random sign), or at ``options["initial_pose"]``. A start
+    inside a wall is drawn again (uniform over the offsets that fit); a range where none fits
+    raises ``ValueError`` at ``reset``. A failed ``reset`` changes nothing, the generator
+    included.
 
     ## Episode End
 
@@ -147,23 +132,22 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     Every step: ``t`` (s), ``e_pos`` (m), ``e_heading`` (rad), ``wheel_cmd`` (what reached the
     actuators, rad/s), ``wheel_applied`` (after the actuator's clip), ``wheel_measured``,
-    ``wheel_slip`` (m/s per wheel: the rim speed ahead of the floor at the contact, along the
-    wheel's constrained direction; zero while a wheel rolls), ``torque_saturated`` (the share
-    of wheel-substeps of the period with the motor at ``±τ_max``, in ``[0, 1]``),
-    ``clipped`` (the actuator clipped), ``wall_contact``, ``cost`` (1.0 when the actuator
-    clipped or the robot touched a wall, else 0.0), ``action_clipped``, ``reward_terms``, and
-    behind the safety layer ``safety`` (``scales`` per task, ``task_names``, ``intervened``,
-    ``correction`` = ``‖q̇_cert − q̇_raw‖∞`` in rad/s; with ``wheel_accel_limit_rad_s2`` also
-    ``bounds``, the box ``(lo, hi)`` the command was certified against, which holds
-    ``wheel_cmd``).
+    ``wheel_slip`` (m/s per wheel: the rim speed ahead of the floor along the wheel's
+    constrained direction; zero while it rolls), ``torque_saturated`` (the share of the
+    period's wheel-substeps at ``±τ_max``), ``clipped`` (the actuator clipped),
+    ``wall_contact``, ``cost`` (1.0 if clipped or touching a wall, else 0.0),
+    ``action_clipped``, ``reward_terms``, and behind the safety layer ``safety`` (``scales``
+    per task, ``task_names``, ``intervened``, ``correction`` = ``‖q̇_cert − q̇_raw‖∞`` in rad/s;
+    with ``wheel_accel_limit_rad_s2`` also ``bounds``, the box ``(lo, hi)`` the command was
+    certified against, which holds ``wheel_cmd``). ``reset`` gives ``t``, ``e_pos``,
+    ``e_heading``.
 
     ## Arguments
 
-    Every field of :class:`omni_gym.envs.config.EnvConfig` is a keyword argument (robot,
-    trajectory, priority, strategy, gains, episode length, initial offset, sensor noise, model
-    mismatch, physics parameters, ...); an unknown one raises ``ValueError`` listing the valid
-    ones.
-    ``render_mode`` is ``None``, ``"rgb_array"`` or ``"human"``.
+    ``render_mode`` (``None``, ``"rgb_array"`` or ``"human"``) and every field of
+    :class:`omni_gym.envs.config.EnvConfig` as a keyword (robot, trajectory, priority, strategy,
+    gains, episode length, offsets, sensor noise, model mismatch, physics, ...); an unknown one
+    raises ``ValueError`` listing the valid ones.
 
     ## Version History
 
@@ -194,12 +178,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     # ------------------------------------------------------------------ configuration hooks
     def install_safety_layer(self, layer: SafetyLayer) -> None:
-        """Certify every later action by ``layer`` (see :class:`.wrappers.SafetyWrapper`).
-
-        Raises:
-            ValueError: As :meth:`TrackingCore.install_safety_layer
-                <omni_gym.envs.core.TrackingCore.install_safety_layer>`.
-        """
+        """Certify every later action by ``layer`` (see ``TrackingCore.install_safety_layer``)."""
         self.core.install_safety_layer(layer)
 
     safety_layer = Delegated[SafetyLayer | None]("core", "The installed safety layer, if any.")
@@ -224,15 +203,14 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         Args:
             seed: Seeds the env's ``np_random`` (initial offset, sensor noise, random curves).
             options: For this episode only: ``trajectory`` (a name) and ``trajectory_kwargs``
-                (which update the configured kwargs of the configured trajectory; another
-                trajectory starts from its defaults), ``initial_pose`` ``(x, y, φ)``, or the
-                ranges ``initial_position_offset_m`` and ``initial_heading_offset_rad``.
-                Unknown keys raise ``ValueError``.
+                (updating the configured ones for the configured trajectory; another starts
+                from its defaults), ``initial_pose`` ``(x, y, φ)``, or the ranges
+                ``initial_position_offset_m`` and ``initial_heading_offset_rad``. Unknown keys
+                raise ``ValueError``.
         """
         core = self.core
         plan = core.plan(reset_options(options))
-        # A failed reset leaves the env as it was: draw_episodes rewinds the generator it drew
-        # from, and a seed's new generator is dropped here.
+        # A failed reset changes nothing: draw_episodes rewinds its generator; a new one is dropped.
         saved_rng, saved_seed = self._np_random, self._np_random_seed
         try:
             super().reset(seed=seed)
@@ -244,11 +222,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         obs = core.observe_started(_ONLY, (self.np_random,))[0]
         self._started = True
         self._done = False
-        self._last_info = {
-            "t": 0.0,
-            "e_pos": float(core.e_pos[0]),
-            "e_heading": float(core.e_heading[0]),
-        }
+        e_pos, e_heading = float(core.e_pos[0]), float(core.e_heading[0])
+        self._last_info = {"t": 0.0, "e_pos": e_pos, "e_heading": e_heading}
         if self._renderer is not None:
             self._renderer.reset()
         if self.render_mode == "human":
@@ -333,8 +308,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     def snapshot(self) -> dict[str, Any]:
         """Full state of the episode (physics, reference, RNG, counters).
 
-        ``snapshot()["physics"]`` is the physics' pickle (bytes, so two snapshots compare
-        equal exactly when the physical states do); ``"step_count"`` the episode's steps.
+        ``"physics"`` is the physics' pickle (bytes: equal exactly when the physical states
+        are); ``"step_count"`` the episode's steps.
         """
         return {
             **self.core.episode_state(),
@@ -351,16 +326,14 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     def restore(self, snapshot: dict[str, Any]) -> None:
         """Return to a state from :meth:`snapshot`; the continuation is bit-identical.
 
-        Call it on the unwrapped env. A fresh env from ``gym.make`` needs one ``reset()``
-        through its wrappers first: gymnasium's ``OrderEnforcing`` wrapper refuses a ``step``
-        before the first ``reset``, and a restore does not pass through it.
+        Call it on the unwrapped env; a fresh env from ``gym.make`` needs one ``reset()``
+        through its wrappers first (``OrderEnforcing`` refuses a ``step`` before it).
 
         Raises:
             ValueError: If the snapshot comes from an env with another configuration, mode or
-                safety layer (e.g. taken before a :class:`~omni_gym.envs.wrappers.SafetyWrapper` was
-                installed), or has an entry that no snapshot of this env has (naming it); every
-                entry is checked, and the generator's state tried on a scratch generator,
-                before anything changes, so nothing is changed then.
+                safety layer (e.g. taken before a :class:`~omni_gym.envs.wrappers.SafetyWrapper`
+                was installed), or has an entry no snapshot of this env has (naming it);
+                nothing is changed then.
         """
         keys = ("physics", "config", "mode", "safety", "started", "done", "last_info", "rng")
         if not isinstance(snapshot, Mapping) or any(key not in snapshot for key in keys):
@@ -410,10 +383,10 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 class OmniTrackSafeEnv(OmniTrackEnv):
     """``OmniTrack`` with the safety layer between the action and the wheels.
 
-    The action twist is split into the reference feed-forward and the policy's correction of
-    each quantity, ordered by ``priority`` and saturated by ``strategy`` (default ``paper``):
-    no wheel is ever commanded past ``q̇_max``, and a lower-priority task never takes capacity
-    from a higher one. See :class:`OmniTrackEnv` for spaces, reward and info.
+    The twist is split into the reference feed-forward and the policy's correction of each
+    quantity, ordered by ``priority`` and saturated by ``strategy`` (default ``paper``): no wheel
+    is commanded past ``q̇_max``, and a lower-priority task never takes capacity from a higher
+    one. Spaces, reward and info: :class:`OmniTrackEnv`.
     """
 
     _MODE: ClassVar[Mode] = "safe"
@@ -422,16 +395,16 @@ class OmniTrackSafeEnv(OmniTrackEnv):
 class OmniTrackResidualEnv(OmniTrackEnv):
     """``OmniTrack`` where the action is a residual on top of the classical controller.
 
-    The controller's four tasks (eqs. 30-33 or 36-39) keep their priorities; the action,
-    scaled by ``residual_linear_speed_m_s`` / ``residual_angular_speed_rad_s``, enters as the
-    lowest-priority fifth task, so a zero action reproduces the classical controller and no
-    residual can corrupt it. See :class:`OmniTrackEnv` for spaces, reward and info.
+    The controller's four tasks (eqs. 30-33 or 36-39) keep their priorities; the action, scaled
+    by ``residual_linear_speed_m_s`` / ``residual_angular_speed_rad_s``, is the lowest-priority
+    fifth task, so a zero action reproduces the classical controller and no residual can corrupt
+    it; it gets the wheel capacity the higher tasks leave. With ``strategy="sns"`` on a
+    three-wheel robot SNS drops it (scale 0) while the position and heading tasks (rank 3
+    together) are both executed; when a higher level is dropped, it solves the residual in the
+    least-squares sense in the freedom left (:mod:`omni_gym.control.sns`). Spaces, reward and
+    info: :class:`OmniTrackEnv`.
 
-    With ``strategy="sns"`` on a three-wheel robot the position and heading tasks together have
-    rank 3, so while both are executed SNS drops the fifth task (scale 0); when a higher level
-    is dropped, the residual is solved in the least-squares sense in the freedom left
-    (:mod:`omni_gym.control.sns`). The scaling strategies give it what wheel capacity the higher
-    tasks leave.
+
     """
 
     _MODE: ClassVar[Mode] = "residual"

@@ -1,14 +1,11 @@
 """The env's per-step math, written once as compiled kernels over a batch of robots.
 
 Sensed pose, true errors, reward terms, observation: each formula is one inlined function
-(:func:`omni_gym.compiler.jit_inline`) holding its loop over the robots, called in turn by
-:func:`post_step` and :func:`observe_start`. With ``OMNI_GYM_JIT=0`` the same source runs
-interpreted with the same IEEE operations in the same order (no fast-math), so results depend
-neither on the switch nor on the batch size.
-
-``math.hypot`` and ``**`` (C's ``pow``) are avoided: ``‖e_r‖`` is ``sqrt(ex·ex + ey·ey)`` and
-``‖Δa‖²`` a sum of products, the operations of the first single env, whose numbers the
-leaderboard records.
+holding its loop over the robots, called by :func:`post_step` and :func:`observe_start`; with
+``OMNI_GYM_JIT=0`` the same IEEE operations run in the same order, so results depend neither on
+the switch nor on the batch size. ``math.hypot`` and ``**`` are avoided (``‖e_r‖`` is
+``sqrt(ex·ex + ey·ey)``, ``‖Δa‖²`` a sum of products): the first single env's operations,
+whose numbers the leaderboard records.
 """
 
 from __future__ import annotations
@@ -72,11 +69,10 @@ def measure_rows(
     consts: FloatArray,
     sensed: FloatArray,
 ) -> None:
-    """Every robot's sensed pose: true pose, plus white noise, plus the episode's bias.
+    """Every robot's sensed pose (true pose, white noise, the episode's bias), ``cos φ``, ``sin φ``.
 
-    ``noise`` holds standard-normal draws ``(B, 3)`` (scaled here by the position and heading
-    standard deviations of ``consts``), or is ``(0, 3)`` for a noise-free sensor. Writes robot
-    ``b``'s pose and ``(cos φ, sin φ)`` of its sensed heading to column ``b`` of ``sensed``.
+    ``noise``: standard-normal draws ``(B, 3)`` (scaled by the standard deviations of
+    ``consts``), or ``(0, 3)`` for none. Robot ``b``'s go to column ``b`` of ``sensed``.
     """
     for b in range(poses.shape[0]):
         mx, my, mphi = poses[b, 0], poses[b, 1], poses[b, 2]
@@ -100,10 +96,7 @@ def errors_rows(
     ref_heading: FloatArray,
     sensed: FloatArray,
 ) -> None:
-    """Every robot's true errors ``‖r_d − r‖`` and ``wrap(φ_d − φ)``, robot ``b``'s in column ``b``.
-
-    ``flat[b]`` is the row of robot ``b``'s current reference point in the flat reference arrays.
-    """
+    """Every robot's true errors ``‖r_d − r‖``, ``wrap(φ_d − φ)`` at its point ``flat[b]``."""
     for b in range(flat.shape[0]):
         k = flat[b]
         ex, ey = ref_pos[k, 0] - poses[b, 0], ref_pos[k, 1] - poses[b, 1]
@@ -162,9 +155,7 @@ def observe_rows(
 ) -> None:
     """Every robot's observation, robot ``b``'s into ``out[b]`` (the env docstring's table).
 
-    From the sensed pose in column ``b`` of ``sensed``, at the current reference point (row
-    ``flat[b]``) and the look-ahead points ``flat[b] + points[j]``; ``row`` is float64 scratch
-    of the observation's length.
+    From its sensed pose at the points ``flat[b] + points[j]``; ``row`` is float64 scratch.
     """
     for b in range(flat.shape[0]):
         k = flat[b]
@@ -306,14 +297,10 @@ def post_step(
 
 
 def step_constants(cfg: EnvConfig, limit_rad_s: float) -> FloatArray:
-    """The ``consts`` of the kernels (entries ``C_*``).
+    """The ``consts`` of the kernels (entries ``C_*``) for ``cfg`` and ``q̇_max`` ``limit_rad_s``.
 
     The observation's reciprocals are formed as the first single env formed them
     (``1 / scale``, then products), so its numbers stay those of the leaderboard.
-
-    Args:
-        cfg: The configuration: action scales, reward weights, termination error, noise.
-        limit_rad_s: The wheel-speed limit ``q̇_max``.
     """
     w = cfg.reward_weights
     consts = np.empty(16)

@@ -1,8 +1,6 @@
-"""The ``OmniTrack`` environments batched: ``N`` robots in one core, stepped as one batch.
+"""The ``OmniTrack`` environments batched: a :class:`~.core.TrackingCore` of ``N`` robots.
 
-The Gymnasium ``VectorEnv`` adapter of a :class:`~omni_gym.envs.core.TrackingCore` of
-``num_envs`` robots (``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``):
-per-sub-env seeds, ``reset_mask``, next-step autoreset, the batched ``info``, attribute access.
+Per-sub-env seeds, ``reset_mask``, next-step autoreset, the batched ``info``, attribute access.
 """
 
 from __future__ import annotations
@@ -42,10 +40,9 @@ RESET_MASK = "reset_mask"
 
 @jit
 def clip_actions(a: FloatArray, ignored: BoolArray, clipped: BoolArray) -> int:
-    """Clip the rows of the actions ``a`` ``(N, d)`` to ``[-1, 1]`` in place, in one pass.
+    """Clip the actions ``a`` ``(N, d)`` to ``[-1, 1]`` in place; ``ignored`` rows become zeros.
 
-    The rows of ``ignored`` (sub-envs being reset) become zeros, unchecked. ``clipped`` ``(N,)``
-    receives whether a component of the row lay outside ``[-1, 1]``.
+    ``clipped`` ``(N,)`` receives whether a component of the row lay outside ``[-1, 1]``.
 
     Returns:
         The first stepped row with a non-finite component (nothing changed then), or ``-1``.
@@ -73,42 +70,27 @@ def clip_actions(a: FloatArray, ignored: BoolArray, clipped: BoolArray) -> int:
 class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[Any]]):
     """``num_envs`` copies of ``OmniTrack-v0`` simulated and computed as one batch.
 
-    Each sub-environment ``k`` is the single :class:`~omni_gym.envs.omni_track.OmniTrackEnv`
-    (same spaces, reward, info, options; see its docstring), and with the same seed and
-    actions it follows the same trajectory to the last bit. ``single_observation_space`` /
-    ``single_action_space`` are the single env's Boxes, ``observation_space`` and
-    ``action_space`` those with a leading axis ``N``.
+    Sub-env ``k`` is the single :class:`~omni_gym.envs.omni_track.OmniTrackEnv` (its spaces,
+    reward, info keys and options), and with the same seed and actions it follows the same
+    trajectory to the last bit. ``single_observation_space`` / ``single_action_space`` are the
+    single env's, ``observation_space`` / ``action_space`` those with a leading axis ``N``; the
+    info is Gymnasium's dict of batched arrays, each key ``k`` with a mask ``_k`` of the
+    sub-envs that report it (nested dicts for ``reward_terms`` and ``safety``).
 
-    ## Autoreset (``AutoresetMode.NEXT_STEP``)
+    Autoreset (``AutoresetMode.NEXT_STEP``): when sub-env ``k`` terminates or truncates at step
+    ``t``, step ``t`` returns its final observation, reward and flags; at step ``t + 1`` its
+    action is ignored (not even validated), it is reset (its generator continues) and returns
+    its reset observation, reward 0, ``terminated = truncated = False`` and the reset's info
+    (``t``, ``e_pos``, ``e_heading``; the step-only keys masked out).
 
-    When sub-env ``k`` terminates or truncates at step ``t``, step ``t`` returns its final
-    observation, reward and ``terminated``/``truncated``. At step ``t + 1`` its action is ignored
-    (not even validated), it is reset (without a new seed: its generator continues) and that
-    step returns its reset observation with reward 0, ``terminated = truncated = False`` and
-    the reset's info (``t``, ``e_pos``, ``e_heading``; the step-only keys are masked out). Its
-    neighbours are not disturbed.
+    Seeding: ``reset(seed=s)`` seeds sub-env ``k`` with ``s + k`` as ``SyncVectorEnv`` does
+    (:attr:`np_randoms`: ``gymnasium.utils.seeding.np_random(s + k)``), drawn in the single
+    env's order (curve seed, initial offset, sensor bias, one sensor-noise vector per measurement).
 
-    ## Seeding
-
-    ``reset(seed=s)`` seeds sub-env ``k`` with ``s + k``, as ``SyncVectorEnv`` does: its
-    generator (:attr:`np_randoms`) is ``gymnasium.utils.seeding.np_random(s + k)``, drawn in the
-    single env's order (curve seed, initial offset, sensor bias at a reset, one sensor-noise
-    vector per measurement).
-
-    ## Info
-
-    As Gymnasium's vector envs give it: a dict of arrays with a leading batch axis, each key
-    ``k`` with a boolean mask ``_k`` of the sub-envs that report it, nested dicts for
-    ``reward_terms`` and ``safety``; the keys are the single env's.
-
-    ## Arguments
-
-    ``num_envs`` and every keyword of the single env (the fields of
-    :class:`~omni_gym.envs.config.EnvConfig`, validated the same way; :meth:`reset` adds
-    ``reset_mask``). ``render_mode="rgb_array"`` renders sub-env 0 (:meth:`render` returns a
-    one-frame tuple); ``"human"`` is not supported. A batch whose references would take more
-    than :data:`~omni_gym.envs.core.MAX_REFERENCE_BYTES` (``episode_steps`` times ``num_envs``
-    too large) is refused with a ``ValueError``.
+    Arguments: ``num_envs`` and the single env's keywords (:meth:`reset` adds ``reset_mask``);
+    ``render_mode="rgb_array"`` renders sub-env 0 as a one-frame tuple (no ``"human"``). A
+    batch whose references would exceed :data:`~omni_gym.envs.core.MAX_REFERENCE_BYTES` is
+    refused with a ``ValueError``.
 
     Example:
         >>> import gymnasium as gym
@@ -181,14 +163,12 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
 
         Args:
             seed: ``s`` seeds sub-env ``k`` with ``s + k``; a list (or a 1-D integer array) gives
-                each its seed (``None`` entries keep the generator); ``None`` keeps every
-                generator.
-            options: The single env's reset options (applied to every reset sub-env) and
+                each its seed (``None``: keep the generator); ``None`` keeps every generator.
+            options: The single env's reset options (for every reset sub-env) and
                 ``reset_mask``, a bool array of shape ``(num_envs,)``.
 
         Returns:
-            The observations of all sub-envs (the others' are their latest) and the reset
-            sub-envs' info.
+            Every sub-env's observation (the others' latest) and the reset sub-envs' info.
 
         Raises:
             ValueError: On a bad seed list, mask or option; nothing is reset then.
@@ -332,9 +312,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """Each sub-env's ``name`` called with the arguments, or its value if not callable.
 
-        As ``SyncVectorEnv.call``: one entry per sub-env. The values are :meth:`get_attr`'s,
-        ``scene`` is each sub-env's :meth:`scene`; a value shared by the batch (a method of the
-        batch acts on every sub-env) is called once and its result is every entry.
+        As ``SyncVectorEnv.call``, on :meth:`get_attr`'s values (``scene``: each sub-env's
+        :meth:`scene`); a value shared by the batch is called once, its result every entry.
 
         Raises:
             AttributeError: If neither the single env nor this batch has the attribute.
@@ -480,9 +459,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     ) -> None:
         """Add a batched value (a dict: each entry) and its ``_key`` mask (None: all) to ``info``.
 
-        ``rows_out`` are the masked-out rows as a list (an autoreset's few, each zeroed, or set
-        to None, by an index), ``None`` if ``value`` is zero there already. The value is copied
-        first unless it is ``fresh`` (of this step, held by nothing else).
+        ``rows_out``: the masked-out rows to zero (or set to None), ``None`` if ``value`` is zero
+        there already. The value is copied unless ``fresh`` (of this step, held by nothing else).
         """
         if isinstance(value, dict):
             arr: Any = {}
@@ -510,9 +488,7 @@ class OmniTrackSafeVectorEnv(OmniTrackVectorEnv):
 class OmniTrackResidualVectorEnv(OmniTrackVectorEnv):
     """``OmniTrackResidual-v0`` batched (:class:`~omni_gym.envs.omni_track.OmniTrackResidualEnv`).
 
-    The controller's four tasks (eqs. 30-33 or 36-39,
-    :func:`~omni_gym.control.tracking_math.controller_rows`) are computed for all sub-envs at
-    once; the residual is the lowest-priority fifth task.
+    The controller's four tasks (eqs. 30-33 or 36-39) are computed for all sub-envs at once.
     """
 
     _MODE: ClassVar[Mode] = "residual"

@@ -1,11 +1,11 @@
 """The wheels' reachable box of a control period, as the safety layer certifies in it.
 
-With the option ``wheel_accel_limit_rad_s2`` (issue 11) each wheel reaches in one period ``T``
-only ``[lo_i, hi_i] = [max(−q̇_max, r_i − a_i T), min(q̇_max, r_i + a_i T)]`` around its
-measured speed ``r_i``, clipped to ``±q̇_max`` first so that ``lo ≤ r ≤ hi`` always holds. A robot
-whose box is the whole ``±q̇_max`` on every wheel (:func:`full_boxes`) is certified
-velocity-only, the paper, so a huge acceleration limit gives the velocity-only results bit for
-bit. The layer's (the model robot's) ``q̇_max`` is the one used.
+With the option ``wheel_accel_limit_rad_s2`` each wheel reaches in one period ``T`` only
+``[lo_i, hi_i] = [max(−q̇_max, r_i − a_i T), min(q̇_max, r_i + a_i T)]`` around its measured
+speed ``r_i``, clipped to ``±q̇_max`` first so that ``lo ≤ r ≤ hi``. A robot whose box is the
+whole ``±q̇_max`` on every wheel (:func:`full_boxes`) is certified velocity-only, the paper, so a
+huge acceleration limit gives the velocity-only results bit for bit. The layer's (the model
+robot's) ``q̇_max`` is the one used.
 """
 
 from __future__ import annotations
@@ -46,11 +46,7 @@ def accel_step(
 
 @jit
 def wheel_box(speeds: FloatArray, step: FloatArray, limit: float) -> FloatArray:
-    """The boxes ``(r, lo, hi)`` (N, 3, n) around the measured ``speeds`` (N, n), see the module.
-
-    ``r = clip(speeds, ±limit)``, ``lo = max(−limit, r − step)``, ``hi = min(limit, r + step)``
-    per wheel; compiled, one pass over the batch.
-    """
+    """The boxes ``(r, lo, hi)`` (N, 3, n) around the measured ``speeds`` (N, n), see the module."""
     rows, n = speeds.shape
     box = np.empty((rows, 3, n))
     for b in range(rows):
