@@ -164,7 +164,6 @@ def wheel_commands(
         ops: The scalar operands, entries ``K_*``.
         carriers: The layer's carrying tasks (K,) (``SafetyLayer.carrier_operands``).
         projectors: Their projectors (K, n, n) (likewise).
-
         row_base: Row of each robot's first reference point in the flat references (B,).
         steps: Each robot's step count (B,).
         ref: Flat references (R, REF_COLUMNS).

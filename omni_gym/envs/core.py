@@ -73,9 +73,8 @@ _Report = tuple[FloatArray, tuple[str, ...], FloatArray, FloatArray, BoolArray, 
 class Sensed:
     """What :meth:`TrackingCore.sense` reports of a step, every array with the batch axis.
 
-    ``rows`` is the kernel's ``sensed`` array (rows ``step_math.S_*``); ``e_pos``,
-    ``e_heading``, ``terms`` (in the order of :data:`~omni_gym.envs.spec.REWARD_TERMS`) and
-    ``reward`` are views of it, taken when read.
+    ``rows`` is the kernel's ``sensed`` array (rows ``step_math.S_*``), of which ``e_pos``,
+    ``e_heading``, ``terms`` (order of ``spec.REWARD_TERMS``) and ``reward`` are views.
     """
 
     terminated: BoolArray
@@ -391,14 +390,12 @@ class TrackingCore:
         """What a renderer draws for robot ``i`` (keys of ``OmniTrackEnv.scene``)."""
         k = int(self._step_count[i])
         pose = self._poses[i]
-        started = self._trajectories[i] is not None
         point = reference_point(self._ref[i, k])
+        path = reference_positions(self._ref[i, : self.config.episode_steps + 1])
         return {
             "pose": (float(pose[0]), float(pose[1]), float(pose[2])),
             "ref_pose": (float(point.position[0]), float(point.position[1]), point.heading),
-            "ref_path": reference_positions(self._ref[i, : self.config.episode_steps + 1]).copy()
-            if started
-            else np.zeros((0, 2)),
+            "ref_path": path.copy() if self._trajectories[i] is not None else np.zeros((0, 2)),
             "wheel_positions": self.true_robot.wheel_positions,
             "wheel_directions": self.true_robot.wheel_directions,
             "roller_directions": self.true_robot.roller_directions,
@@ -418,10 +415,9 @@ class TrackingCore:
         }
 
     def episode_state(self) -> dict[str, Any]:
-        """A copy of everything that changes during episodes.
+        """Deep copies of everything that changes during episodes, the physics as its pickle.
 
-        ``"physics"`` is the physics' pickle (bytes: equal for equal physical states); the
-        rest are deep copies of the per-robot arrays and trajectories.
+        ``"physics"`` is bytes, equal for equal physical states.
         """
         state = copy.deepcopy({name: getattr(self, name) for name in _EPISODE_STATE})
         state["physics"] = pickle.dumps(self.physics)
@@ -431,9 +427,9 @@ class TrackingCore:
         """Return to an :meth:`episode_state` (copied, so it can be loaded again).
 
         Raises:
-            ValueError: If ``state`` lacks an entry or has one that is not this core's kind
-                (the physics' pickle of another physics, an array of another shape or dtype),
-                naming it; nothing is changed then.
+            ValueError: If ``state`` lacks an entry or has one unlike this core's (another
+                physics' pickle, an array of another shape or dtype), naming it; nothing is
+                changed then.
         """
         missing = [name for name in ("physics", *_EPISODE_STATE) if name not in state]
         if missing:
@@ -454,17 +450,13 @@ class TrackingCore:
         values = {name: copy.deepcopy(state[name]) for name in _EPISODE_STATE}
         for name, value in values.items():
             _check_like(name, value, getattr(self, name))
-        for name, value in values.items():
-            setattr(self, name, value)
+        self.__dict__.update(values)
         self.physics = physics
         self._bind_flat_views()
 
     def __getstate__(self) -> dict[str, Any]:
         # The views would unpickle as copies, detached from the references they view.
-        state = self.__dict__.copy()
-        for name in _REFERENCE_VIEWS:
-            del state[name]
-        return state
+        return {k: v for k, v in self.__dict__.items() if k not in _REFERENCE_VIEWS}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
@@ -530,10 +522,7 @@ class TrackingCore:
         return ff
 
     def _command_operands(self, layer: SafetyLayer) -> tuple[FloatArray, FloatArray]:
-        """The kernels' static operands for ``layer`` in this mode, keyed by its identity.
-
-        A layer is replaced (``install_safety_layer``, ``set_attr``), never changed in place.
-        """
+        """The kernels' static operands for ``layer`` (replaced, never changed in place)."""
         if layer is not self._operands_layer:
             plv, pw, k_r, k_phi, position_first = self._controller_operands
             if layer.strategy == "sns":  # no compiled certificate: only the stacks are made
@@ -557,10 +546,8 @@ class TrackingCore:
 
     def _residual_stacks(self, a: FloatArray, layer: SafetyLayer) -> FloatArray:
         """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
-        wheel_ops, ops = self._command_operands(layer)
-        q: FloatArray = command_stacks(
-            True, a, wheel_ops, ops, self._flat(), self._flat_ref, self._sensed
-        )
+        ops = self._command_operands(layer)
+        q: FloatArray = command_stacks(True, a, *ops, self._flat(), self._flat_ref, self._sensed)
         return q
 
     def _certify_sns(self, a: FloatArray, skip: BoolArray | None, layer: SafetyLayer) -> _Report:
@@ -630,7 +617,6 @@ def _check_like(name: str, value: Any, current: Any) -> None:
 
 
 #: The attributes of :meth:`TrackingCore.episode_state`.
-
 _EPISODE_STATE = (
     "_ref",
     "_trajectories",
@@ -645,6 +631,5 @@ _EPISODE_STATE = (
     "_last_clipped",
 )
 
-#: Views of the references and what their rows were copied from (rebound after unpickling and
-#: loading).
+#: Views of the references and what their rows were copied from (rebound by unpickle and load).
 _REFERENCE_VIEWS = ("_flat_ref", "_installed")

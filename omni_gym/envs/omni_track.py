@@ -362,8 +362,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 f"generator ({err!s}), got {snapshot['rng']!r}"
             ) from None
         self.core.load_episode_state(dict(snapshot))  # checks all its entries first
-        self._started = snapshot["started"]
-        self._done = snapshot["done"]
+        self._started, self._done = snapshot["started"], snapshot["done"]
         self._last_info = last_info
         generator.state = scratch.state
 
@@ -403,8 +402,6 @@ class OmniTrackResidualEnv(OmniTrackEnv):
     together) are both executed; when a higher level is dropped, it solves the residual in the
     least-squares sense in the freedom left (:mod:`omni_gym.control.sns`). Spaces, reward and
     info: :class:`OmniTrackEnv`.
-
-
     """
 
     _MODE: ClassVar[Mode] = "residual"
