@@ -107,9 +107,7 @@ def command_stacks(
         feedforward_rows(rows, ref, sensed, feedforward)
         twist_tasks_compiled(command, feedforward, plv, pw, position_first, q)
         return q
-    k_r = np.empty((2, 2))
-    k_r[0, 0], k_r[0, 1] = ops[K_R_XX], ops[K_R_XY]
-    k_r[1, 0], k_r[1, 1] = ops[K_R_YX], ops[K_R_YY]
+    k_r = ops[K_R_XX : K_R_YY + 1].reshape(2, 2)
     controller = (plv, pw, k_r, float(ops[K_PHI]), position_first)
     e_r, e_phi, body, heading = np.empty((b, 2)), np.empty(b), np.empty((b, 2, 2)), np.empty((b, 2))
     q_pos, q_head, q = np.empty((b, 2, n)), np.empty((b, 2, n)), np.empty((b, 5, n))

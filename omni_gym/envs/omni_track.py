@@ -116,12 +116,10 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
 
     ## Starting State
 
-    At rest, at a distance from the reference's ``t = 0`` point drawn from
-    ``initial_position_offset_m`` (uniform direction) and a heading error drawn from
-    ``initial_heading_offset_rad`` (random sign), or at ``options["initial_pose"]``. A start
-    inside a wall is drawn again (uniform over the offsets that fit); a range where none fits
-    raises ``ValueError`` at ``reset``. A failed ``reset`` changes nothing, the generator
-    included.
+    At rest, ``initial_position_offset_m`` from the reference's ``t = 0`` point (uniform
+    direction) with a heading error from ``initial_heading_offset_rad`` (random sign), or at
+    ``options["initial_pose"]``; a start inside a wall is drawn again, and a range where none
+    fits raises ``ValueError``. A failed ``reset`` changes nothing, the generator included.
 
     ## Episode End
 
@@ -145,9 +143,8 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
     ## Arguments
 
     ``render_mode`` (``None``, ``"rgb_array"`` or ``"human"``) and every field of
-    :class:`omni_gym.envs.config.EnvConfig` as a keyword (robot, trajectory, priority, strategy,
-    gains, episode length, offsets, sensor noise, model mismatch, physics, ...); an unknown one
-    raises ``ValueError`` listing the valid ones.
+    :class:`omni_gym.envs.config.EnvConfig` as a keyword; an unknown one raises ``ValueError``
+    listing the valid ones.
 
     ## Version History
 
