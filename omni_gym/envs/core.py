@@ -1,12 +1,10 @@
 """The tracking task of ``N`` robots: the one core behind the single and the vector envs.
 
-A step is four calls the envs make in order: :meth:`~TrackingCore.wheel_command` (behind the
-safety layer every scaling strategy is one compiled call for the batch,
-:func:`~omni_gym.envs.command_math.wheel_commands`; ``sns`` is the single layer per robot),
-:meth:`~TrackingCore.advance` (physics, step counts), the vector env's autoreset
-(:meth:`~TrackingCore.restart`) and :meth:`~TrackingCore.sense`. Both envs run the same code on
-the same arrays, so robot ``k`` of a batch and a single env seeded alike agree bit for bit. The
-envs own the generators and pass them in (``rngs``), drawn in the single env's order.
+A step is four calls the envs make in order: :meth:`~TrackingCore.wheel_command` (one compiled
+call behind a layer of a scaling strategy; ``sns`` is the single layer per robot),
+:meth:`~TrackingCore.advance`, the vector env's autoreset (:meth:`~TrackingCore.restart`) and
+:meth:`~TrackingCore.sense`. Both envs run this code on the same arrays, so robot ``k`` of a
+batch and a single env seeded alike agree bit for bit. The envs own the generators (``rngs``).
 """
 
 from __future__ import annotations
@@ -67,15 +65,16 @@ MAX_REFERENCE_BYTES = 4 * 2**30
 _BOOL, _FLOAT32 = np.dtype(np.bool_), np.dtype(np.float32)
 #: The speed step of a velocity-only layer (no box).
 _NO_STEP = np.empty(0)
+#: A certificate's commands and report: q̇, task names, scales, corrections, interventions, box.
+_Report = tuple[FloatArray, tuple[str, ...], FloatArray, FloatArray, BoolArray, FloatArray | None]
 
 
 @dataclasses.dataclass(slots=True)
 class Sensed:
     """What :meth:`TrackingCore.sense` reports of a step, every array with the batch axis.
 
-    ``rows`` is the kernel's ``sensed`` array (rows ``step_math.S_*``); ``e_pos``,
-    ``e_heading``, ``terms`` (in the order of :data:`~omni_gym.envs.spec.REWARD_TERMS`) and
-    ``reward`` are views of it, taken when read.
+    ``rows`` is the kernel's ``sensed`` array (rows ``step_math.S_*``), of which ``e_pos``,
+    ``e_heading``, ``terms`` (order of ``spec.REWARD_TERMS``) and ``reward`` are views.
     """
 
     terminated: BoolArray
@@ -134,7 +133,6 @@ class TrackingCore:
         self.dt = self.physics_params.control_period_s
         self._n = n = self.true_robot.n_wheels
         self._limit = self.true_robot.wheel_speed_limit_rad_s
-        self._look = np.asarray(cfg.lookahead_steps, dtype=np.int64)
         self.observation_space, self.action_space = env_spaces(cfg, n)
         self._obs_dim = self.observation_space.shape[0]
         self._action_scale, self._residual_scale = action_scales(cfg)
@@ -248,7 +246,8 @@ class TrackingCore:
     def start_episodes(self, idx: IntArray, episodes: list[Episode]) -> None:
         """Install drawn episodes in robots ``idx`` and place them (no measurement yet)."""
         poses = np.empty((len(idx), 3))
-        for j, i in enumerate(idx.tolist()):
+        has_cmd = self._has_cmd = self._has_cmd.copy()
+        for j, i in enumerate(idx.tolist()):  # an autoreset's one or two: cheaper than masks
             ref, pose, bias = episodes[j]
             self._trajectories[i] = ref.trajectory
             if self._installed[i] is not ref:  # a plan's shared reference may be in place
@@ -256,21 +255,17 @@ class TrackingCore:
                 self._installed[i] = ref
             poses[j] = pose
             self._bias[i] = bias
-        self.physics.reset(idx, poses)
-        steps, prev = self._step_count, self._prev_action
-        has_cmd = self._has_cmd = self._has_cmd.copy()
-        for i in idx.tolist():  # an autoreset's one or two robots: cheaper than three masks
-            steps[i] = 0
-            prev[i] = 0.0
+            self._step_count[i] = 0
+            self._prev_action[i] = 0.0
             has_cmd[i] = False
+        self.physics.reset(idx, poses)
 
     def restart(self, idx: IntArray, rngs: dict[int, np.random.Generator]) -> None:
         """New default episodes for robots ``idx`` (an autoreset; measured by :meth:`sense`).
 
         Its draws are not rewound on an error: the step of an autoreset has moved the physics.
         """
-        plan = self.default_plan
-        self.start_episodes(idx, [plan.draw(rngs[i]) for i in idx.tolist()])
+        self.start_episodes(idx, [self.default_plan.draw(rngs[i]) for i in idx.tolist()])
 
     def observe_started(self, idx: IntArray, rngs: Sequence[np.random.Generator]) -> ObsBatch:
         """Sense robots ``idx`` just placed: their errors, measurement and observations.
@@ -309,8 +304,8 @@ class TrackingCore:
 
         Returns:
             The wheel commands (N, n) and, behind the safety layer, its batched report
-            (``task_names``, one tuple for every robot, and the arrays ``scales``,
-            ``intervened``, ``correction``).
+            (``task_names``, one tuple for every robot, the arrays ``scales``, ``intervened``,
+            ``correction``, and with a box its ``bounds`` ``(lo, hi)``).
         """
         if self.mode == "direct":
             cmd = np.empty((len(a), self._n))
@@ -319,8 +314,13 @@ class TrackingCore:
         layer = self.safety_layer
         assert layer is not None
         if layer.strategy != "sns":
-            return self._certify_compiled(a, layer)
-        return self._certify_sns(a, skip, layer)
+            qdot, names, scales, correction, intervened, box = self._certify_compiled(a, layer)
+        else:
+            qdot, names, scales, correction, intervened, box = self._certify_sns(a, skip, layer)
+        info = dict(task_names=names, scales=scales, intervened=intervened, correction=correction)
+        if box is not None:
+            info["bounds"] = box[:, 1:]
+        return qdot, info
 
     def advance(self, cmd: FloatArray, a: FloatArray, resetting: BoolArray | None) -> FloatArray:
         """Step the physics with ``cmd`` (resetting robots get zeros) and count the step.
@@ -390,14 +390,12 @@ class TrackingCore:
         """What a renderer draws for robot ``i`` (keys of ``OmniTrackEnv.scene``)."""
         k = int(self._step_count[i])
         pose = self._poses[i]
-        started = self._trajectories[i] is not None
         point = reference_point(self._ref[i, k])
+        path = reference_positions(self._ref[i, : self.config.episode_steps + 1])
         return {
             "pose": (float(pose[0]), float(pose[1]), float(pose[2])),
             "ref_pose": (float(point.position[0]), float(point.position[1]), point.heading),
-            "ref_path": reference_positions(self._ref[i, : self.config.episode_steps + 1]).copy()
-            if started
-            else np.zeros((0, 2)),
+            "ref_path": path.copy() if self._trajectories[i] is not None else np.zeros((0, 2)),
             "wheel_positions": self.true_robot.wheel_positions,
             "wheel_directions": self.true_robot.wheel_directions,
             "roller_directions": self.true_robot.roller_directions,
@@ -417,10 +415,9 @@ class TrackingCore:
         }
 
     def episode_state(self) -> dict[str, Any]:
-        """A copy of everything that changes during episodes.
+        """Deep copies of everything that changes during episodes, the physics as its pickle.
 
-        ``"physics"`` is the physics' pickle (bytes: equal for equal physical states); the
-        rest are deep copies of the per-robot arrays and trajectories.
+        ``"physics"`` is bytes, equal for equal physical states.
         """
         state = copy.deepcopy({name: getattr(self, name) for name in _EPISODE_STATE})
         state["physics"] = pickle.dumps(self.physics)
@@ -430,9 +427,9 @@ class TrackingCore:
         """Return to an :meth:`episode_state` (copied, so it can be loaded again).
 
         Raises:
-            ValueError: If ``state`` lacks an entry or has one that is not this core's kind
-                (the physics' pickle of another physics, an array of another shape or dtype),
-                naming it; nothing is changed then.
+            ValueError: If ``state`` lacks an entry or has one unlike this core's (another
+                physics' pickle, an array of another shape or dtype), naming it; nothing is
+                changed then.
         """
         missing = [name for name in ("physics", *_EPISODE_STATE) if name not in state]
         if missing:
@@ -453,17 +450,13 @@ class TrackingCore:
         values = {name: copy.deepcopy(state[name]) for name in _EPISODE_STATE}
         for name, value in values.items():
             _check_like(name, value, getattr(self, name))
-        for name, value in values.items():
-            setattr(self, name, value)
+        self.__dict__.update(values)
         self.physics = physics
         self._bind_flat_views()
 
     def __getstate__(self) -> dict[str, Any]:
         # The views would unpickle as copies, detached from the references they view.
-        state = self.__dict__.copy()
-        for name in _REFERENCE_VIEWS:
-            del state[name]
-        return state
+        return {k: v for k, v in self.__dict__.items() if k not in _REFERENCE_VIEWS}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
@@ -480,7 +473,7 @@ class TrackingCore:
         """The step kernels' constants, derived from the config, and their outputs' shapes."""
         n_envs = self.num_envs
         self._out_shapes = ((SENSED_ROWS, n_envs), (n_envs, self._obs_dim), (n_envs, self._n))
-        self._points_row = np.concatenate([[0], self._look]).astype(np.int64)
+        self._points_row = np.array([0, *self.config.lookahead_steps], dtype=np.int64)
         self._consts = step_constants(self.config, self._limit)
 
     def _noise_draws(self, rngs: Sequence[np.random.Generator]) -> FloatArray:
@@ -496,10 +489,8 @@ class TrackingCore:
             return self._row_base + self._step_count
         return self._row_base[idx] + self._step_count[idx]
 
-    def _certify_compiled(
-        self, a: FloatArray, layer: SafetyLayer
-    ) -> tuple[FloatArray, dict[str, Any]]:
-        """The certificate of a scaling strategy in one compiled call, and its report."""
+    def _certify_compiled(self, a: FloatArray, layer: SafetyLayer) -> _Report:
+        """The certificate of a scaling strategy in one compiled call."""
         wheel_ops, ops = self._command_operands(layer)
         safe = self.mode == "safe"
         names = layer.task_names if safe else self._residual_names
@@ -522,9 +513,7 @@ class TrackingCore:
                 full=None if step is None else full_boxes(box, layer.robot.wheel_speed_limit_rad_s),
             )
             raise AssertionError("the compiled certificate refused finite contributions")
-        return qdot, self._safety_info(
-            names, scales, correction, intervened, None if step is None else box
-        )
+        return qdot, names, scales, correction, intervened, None if step is None else box
 
     def _feedforwards(self) -> FloatArray:
         """Every robot's feed-forward twist (B, 3), the rows the safe kernel computes."""
@@ -533,10 +522,7 @@ class TrackingCore:
         return ff
 
     def _command_operands(self, layer: SafetyLayer) -> tuple[FloatArray, FloatArray]:
-        """The kernels' static operands for ``layer`` in this mode, keyed by its identity.
-
-        A layer is replaced (``install_safety_layer``, ``set_attr``), never changed in place.
-        """
+        """The kernels' static operands for ``layer`` (replaced, never changed in place)."""
         if layer is not self._operands_layer:
             plv, pw, k_r, k_phi, position_first = self._controller_operands
             if layer.strategy == "sns":  # no compiled certificate: only the stacks are made
@@ -550,42 +536,21 @@ class TrackingCore:
             # Two arrays instead of a dozen values (a compiled call's dispatch grows with its
             # arguments): the wheel operands, columns command_math.W_*, and the scalar ones,
             # entries K_* (booleans as 1.0 / 0.0, the strategy code as a float).
+            scalars = [*scale, *np.ravel(k_r), k_phi, position_first, limit, strategy, neumaier]
             self._operands = (
                 np.column_stack((self._ik_rows, plv, pw)),
-                np.array(
-                    [
-                        *scale,
-                        *np.ravel(k_r),
-                        k_phi,
-                        float(position_first),
-                        limit,
-                        strategy,
-                        float(neumaier),
-                    ]
-                ),
+                np.array(scalars, dtype=np.float64),
             )
             self._operands_layer = layer
         return self._operands
 
     def _residual_stacks(self, a: FloatArray, layer: SafetyLayer) -> FloatArray:
         """The residual env's stacks (B, 5, n): the controller's four tasks and the residual."""
-        wheel_ops, ops = self._command_operands(layer)
-        q: FloatArray = command_stacks(
-            True, a, wheel_ops, ops, self._flat(), self._flat_ref, self._sensed
-        )
+        ops = self._command_operands(layer)
+        q: FloatArray = command_stacks(True, a, *ops, self._flat(), self._flat_ref, self._sensed)
         return q
 
-    def _residual_tasks(self, i: int, action: FloatArray) -> list[Task]:
-        """The residual env's five SNS tasks of sub-env ``i`` (as the single env builds them)."""
-        x, y, phi = self._sensed[S_X : S_PHI + 1, i].tolist()
-        ref = reference_point(self._ref[i, int(self._step_count[i])])
-        r = self.model_robot
-        residual = Task(r.J, np.asarray(action) * self._residual_scale, "residual", r.IK)
-        return [*self.controller.tasks((x, y, phi), ref), residual]
-
-    def _certify_sns(
-        self, a: FloatArray, skip: BoolArray | None, layer: SafetyLayer
-    ) -> tuple[FloatArray, dict[str, Any]]:
+    def _certify_sns(self, a: FloatArray, skip: BoolArray | None, layer: SafetyLayer) -> _Report:
         """``sns``: the single layer per robot (no batched SNS exists), in its box if any."""
         n = self.num_envs
         kw: list[dict[str, Any]] = [{}] * n
@@ -605,6 +570,7 @@ class TrackingCore:
             scaled, ff = a * self._action_scale, self._feedforwards()
         else:
             q = self._residual_stacks(a, layer)
+            r = self.model_robot
         qdot, correction, intervened = np.zeros((n, self._n)), np.zeros(n), np.zeros(n, dtype=bool)
         names: tuple[str, ...] = ()
         scales: list[FloatArray] = []
@@ -614,8 +580,11 @@ class TrackingCore:
                 continue
             if safe:
                 qdot[i], report = layer.certify(scaled[i], ff[i], **kw[i])
-            else:
-                tasks = self._residual_tasks(i, a[i])
+            else:  # the controller's four tasks and the residual, as the single env builds them
+                x, y, phi = self._sensed[S_X : S_PHI + 1, i].tolist()
+                ref = reference_point(self._ref[i, int(self._step_count[i])])
+                residual = Task(r.J, np.asarray(a[i]) * self._residual_scale, "residual", r.IK)
+                tasks = [*self.controller.tasks((x, y, phi), ref), residual]
                 qdot[i], report = layer.certify_contributions(
                     self._residual_names, q[i], tasks, **kw[i]
                 )
@@ -627,21 +596,7 @@ class TrackingCore:
         scale_arr = np.zeros((n, width))
         for i, s in enumerate(scales):
             scale_arr[i, : len(s)] = s
-        return qdot, self._safety_info(names, scale_arr, correction, intervened, box)
-
-    @staticmethod
-    def _safety_info(
-        names: tuple[str, ...],
-        scales: FloatArray,
-        correction: FloatArray,
-        intervened: BoolArray,
-        box: FloatArray | None,
-    ) -> dict[str, Any]:
-        """The batched report, with the ``bounds`` ``(lo, hi)`` of the period's boxes if any."""
-        info = dict(task_names=names, scales=scales, intervened=intervened, correction=correction)
-        if box is not None:
-            info["bounds"] = box[:, 1:]
-        return info
+        return qdot, names, scale_arr, correction, intervened, box
 
 
 def _check_like(name: str, value: Any, current: Any) -> None:
@@ -676,6 +631,5 @@ _EPISODE_STATE = (
     "_last_clipped",
 )
 
-#: Views of the references and what their rows were copied from (rebound after unpickling and
-#: loading).
+#: Views of the references and what their rows were copied from (rebound by unpickle and load).
 _REFERENCE_VIEWS = ("_flat_ref", "_installed")
