@@ -81,7 +81,9 @@ class KinematicRollout:
         real = np.stack([c * vx - s * vy, s * vx + c * vy], axis=1) - self.ref_velocity
         want = self.e_r[:-1] @ np.asarray(k_r).T
         cross = want[:, 0] * real[:, 1] - want[:, 1] * real[:, 0]
-        return np.asarray(np.abs(np.arctan2(cross, np.sum(want * real, axis=1))))
+        dot = np.sum(want * real, axis=1)
+        # math.atan2, not np.arctan2: numpy's AVX-512 arctan2 rounds otherwise than libm's.
+        return np.abs([math.atan2(y, x) for y, x in zip(cross.tolist(), dot.tolist(), strict=True)])
 
 
 def se2_step(pose: Sequence[float], twist_body: Sequence[float], dt: float) -> FloatArray:

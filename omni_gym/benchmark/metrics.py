@@ -245,7 +245,9 @@ def direction_error(infos: Sequence[Mapping[str, Any]]) -> float:
         return math.nan
     a, d = asked[use], done[use]
     cos = np.sum(a * d, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(d, axis=1))
-    return float(np.mean(np.arccos(np.clip(cos, -1.0, 1.0))))
+    # math.acos, not np.arccos: numpy's AVX-512 arccos rounds otherwise than libm's, which made
+    # the last bits of the leaderboard depend on the CPU.
+    return float(np.mean([math.acos(c) for c in np.clip(cos, -1.0, 1.0).tolist()]))
 
 
 def aggregate(episodes: Sequence[EpisodeMetrics]) -> dict[str, MeanStd]:

@@ -154,3 +154,23 @@ def test_comparison_table_and_main(capsys: pytest.CaptureFixture[str]) -> None:
     assert table.splitlines()[0].startswith("| strategy | priority | rms_pos_m")
     assert main(["--duration", "2", "--dt", "0.05"]) == 0
     assert "| sns | heading |" in capsys.readouterr().out
+
+
+def test_feedback_direction_error_has_libm_bits_on_every_cpu() -> None:
+    """Each angle is libm's ``atan2`` of the cross and dot products, bit for bit.
+
+    numpy's ``arctan2`` takes a SIMD path on AVX-512 CPUs that rounds some values otherwise.
+    """
+    k_r = Gains(1.0, 2.0).K_r_matrix
+    roll = run("position", "clip")
+    got = roll.position_feedback_direction_error(k_r)
+    want = roll.e_r[:-1] @ np.asarray(k_r).T
+    c, s = np.cos(roll.pose[:-1, 2]), np.sin(roll.pose[:-1, 2])
+    vx, vy = roll.twist_applied[:, 0], roll.twist_applied[:, 1]
+    real_x = c * vx - s * vy - roll.ref_velocity[:, 0]
+    real_y = s * vx + c * vy - roll.ref_velocity[:, 1]
+    expected = [
+        abs(math.atan2(w[0] * ry - w[1] * rx, w[0] * rx + w[1] * ry))
+        for w, rx, ry in zip(want.tolist(), real_x.tolist(), real_y.tolist(), strict=True)
+    ]
+    assert got.tolist() == expected

@@ -218,3 +218,22 @@ def test_direction_error_is_the_angle_between_asked_and_realised_changes() -> No
     assert direction_error(infos) == pytest.approx(expected, rel=1e-12)
     assert np.isnan(direction_error(infos[:1]))
     assert np.isnan(direction_error([{"wheel_cmd": np.zeros(3)}] * 3))
+
+
+def test_direction_error_has_libm_bits_on_every_cpu() -> None:
+    """Each step's angle is libm's ``acos`` of its cosine, bit for bit.
+
+    numpy's ``arccos`` takes a SIMD path on AVX-512 CPUs that rounds about one value in ten
+    otherwise; the leaderboard's numbers must not depend on the CPU that computed them. Each
+    episode here has one counted step, so its metric is that step's angle.
+    """
+    from omni_gym.benchmark.metrics import direction_error
+
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        m0, c1, m1 = rng.uniform(-5.0, 5.0, 3), rng.uniform(-5.0, 5.0, 3), rng.uniform(-5.0, 5.0, 3)
+        infos = [{"wheel_cmd": m0, "wheel_measured": m0}, {"wheel_cmd": c1, "wheel_measured": m1}]
+        asked, done = (c1 - m0).tolist(), (m1 - m0).tolist()
+        dot = asked[0] * done[0] + asked[1] * done[1] + asked[2] * done[2]
+        norms = math.sqrt(sum(x * x for x in asked)) * math.sqrt(sum(x * x for x in done))
+        assert direction_error(infos) == math.acos(min(1.0, max(-1.0, dot / norms)))
