@@ -21,7 +21,6 @@ Example:
 from __future__ import annotations
 
 import copy
-import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from importlib import resources
@@ -30,6 +29,7 @@ from typing import Any
 import yaml
 
 from omni_gym.envs.config import EnvConfig
+from omni_gym.validation import is_integer
 
 #: The evaluation seeds shared by the default scenarios.
 DEFAULT_EVAL_SEEDS = (1000, 1001, 1002, 1003, 1004)
@@ -75,10 +75,7 @@ class Scenario:
                 "not inside env_kwargs"
             )
         seeds: tuple[Any, ...] = tuple(self.eval_seeds)
-        if not seeds or not all(
-            not isinstance(s, bool) and isinstance(s, numbers.Integral) and int(s) >= 0
-            for s in seeds
-        ):
+        if not seeds or not all(is_integer(s) and s >= 0 for s in seeds):
             raise ValueError(
                 f"eval_seeds of {self.name!r} must be non-negative integers, got {seeds!r}"
             )
