@@ -2,7 +2,8 @@
 
 Every figure is a ratio against a reference measured in the same run, side by side, so that
 the shared, noisy machines still give comparable numbers. Each measurement is repeated
-``--rounds`` times, interleaved with its reference, and the median is kept. Rates are env steps
+``--rounds`` times, interleaved with its reference; a row shows the two medians and the median
+of the rounds' own ratios (:func:`omni_gym.bench.measure.paired`). Rates are env steps
 per second (a batched step of ``N`` robots counts ``N``), with next-step autoresets included.
 
 Sections (``--only`` picks some):
@@ -49,7 +50,6 @@ import argparse
 import functools
 import json
 import platform
-import statistics
 import subprocess
 import sys
 import time
@@ -63,11 +63,13 @@ import numpy as np
 import omni_gym  # noqa: F401  (registers the ids)
 from omni_gym.bench.measure import (
     Budget,
+    Comparison,
     Row,
     compare,
     make_batched,
     make_sync,
     median_rate,
+    paired,
     row,
     vector_rate,
 )
@@ -100,22 +102,20 @@ def bench_single(budget: Budget) -> list[Row]:
     rows = []
     for env_id in ENV_IDS:
         candidate = median_rate(functools.partial(gym.make, env_id), steps)
-        rate, ref_rate = compare(candidate, reference, rounds)
         rows.append(
             row(
                 "single",
                 env_id,
                 REFERENCE_ENV_ID,
-                rate,
-                ref_rate,
+                *compare(candidate, reference, rounds),
                 at_least=1.5,
             )
         )
     return rows
 
 
-def batched_against_sync(budget: Budget, env_id: str, n: int, **kwargs: Any) -> tuple[float, float]:
-    """Median env steps per second of the batched env and of ``SyncVectorEnv``, side by side."""
+def batched_against_sync(budget: Budget, env_id: str, n: int, **kwargs: Any) -> Comparison:
+    """Env steps per second of the batched env against ``SyncVectorEnv``, side by side."""
     batched = vector_rate(make_batched(env_id, n, **kwargs), budget.batched_steps(n))
     sync_env = make_sync(env_id, n, **kwargs)
     try:
@@ -133,16 +133,13 @@ def bench_vector(budget: Budget) -> list[Row]:
     rows = []
     for env_id, n in cases:
         print(f"  vector {env_id} N={n}", file=sys.stderr, flush=True)
-        rate, ref_rate = batched_against_sync(budget, env_id, n)
-        is_target = n == TARGET_N
         rows.append(
             row(
                 "vector",
                 f"{env_id} batched N={n}",
                 f"SyncVectorEnv N={n}",
-                rate,
-                ref_rate,
-                at_least=30 if is_target else None,
+                *batched_against_sync(budget, env_id, n),
+                at_least=30 if n == TARGET_N else None,
             )
         )
     return rows
@@ -158,14 +155,12 @@ def bench_robots(budget: Budget) -> list[Row]:
     rows = []
     for robot, goal in ROBOT_TARGETS.items():
         print(f"  robots {robot} N={n}", file=sys.stderr, flush=True)
-        rate, ref_rate = batched_against_sync(budget, "OmniTrack-v0", n, robot=robot)
         rows.append(
             row(
                 "robots",
                 f"OmniTrack-v0 robot={robot} batched N={n}",
                 f"SyncVectorEnv N={n}",
-                rate,
-                ref_rate,
+                *batched_against_sync(budget, "OmniTrack-v0", n, robot=robot),
                 at_least=goal,
             )
         )
@@ -189,16 +184,13 @@ def bench_bare(budget: Budget) -> list[Row]:
         def bare(robot: Any = robot, params: Any = params, n: int = n, steps: int = steps) -> float:
             return bare_physics_rate(robot, params, n, steps)
 
-        rate, ref_rate = compare(batched, bare, budget.rounds)
-        is_target = n == TARGET_N
         rows.append(
             row(
                 "bare",
                 f"OmniTrack-v0 batched N={n}",
                 f"bare pymunk N={n}",
-                rate,
-                ref_rate,
-                at_least=0.7 if is_target else None,
+                *compare(batched, bare, budget.rounds),
+                at_least=0.7 if n == TARGET_N else None,
             )
         )
     return rows
@@ -224,8 +216,8 @@ def bench_safety(budget: Budget) -> list[Row]:
             make_batched("OmniTrackSafe-v0", n, strategy=strategy, wheel_accel_limit_rad_s2=accel),
             steps,
         )
-        rate, ref_rate = compare(safe, plain, budget.rounds)
-        overhead = 100.0 * (ref_rate / rate - 1.0)
+        rate, ref_rate, ratio = compare(safe, plain, budget.rounds)
+        overhead = 100.0 * (1.0 / ratio - 1.0)  # the median round's overhead
         target = "" if goal is None else f"<= {goal:g} %"
         rows.append(
             row(
@@ -327,15 +319,12 @@ def bench_drift(budget: Budget) -> list[Row]:
     print(f"  drift N={n}", file=sys.stderr, flush=True)
     drift_rates(n, steps, start, seed=100)  # warm-up: compiles or loads the walled kernels too
     runs = [drift_rates(n, steps, start, seed=k) for k in range(budget.rounds)]
-    whole = statistics.median(r[0] for r in runs)
-    first = statistics.median(r[1] for r in runs)
     return [
         row(
             "drift",
             f"OmniTrack-v0 batched N={n}, {steps} steps from reset, 8 action rows repeated",
             f"its first {start} steps",
-            whole,
-            first,
+            *paired([r[0] for r in runs], [r[1] for r in runs]),
             at_least=0.6,
         )
     ]
@@ -357,14 +346,12 @@ def bench_wheels(budget: Budget) -> list[Row]:
     def rate(robot: OmniRobot) -> Callable[[], float]:
         return functools.partial(physics_rate, robot, PhysicsParams(), n, steps, 1.5)
 
-    four_rate, three_rate = compare(rate(four), rate(three), budget.rounds)
     return [
         row(
             "wheels",
             f"BatchOmniPhysics N={n}, four omni wheels (X)",
             f"BatchOmniPhysics N={n}, the paper's three wheels",
-            four_rate,
-            three_rate,
+            *compare(rate(four), rate(three), budget.rounds),
         )
     ]
 

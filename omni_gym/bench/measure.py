@@ -1,29 +1,33 @@
-"""The measuring of the throughput benchmark: budgets, rates, side-by-side medians, result rows.
+"""The measuring of the throughput benchmark: budgets, rates, side-by-side ratios, result rows.
 
 Every section of :mod:`omni_gym.bench.main` measures a candidate and its reference with these,
-alternately within each round, and keeps the medians (:func:`compare`,
-:func:`interleaved_medians`).
+alternately within each round. A row's ratio is the median of the rounds' own ratios
+(:func:`paired`): each round's two measurements run one after the other, so a slower spell of
+a shared machine slows both, where a ratio of separate medians could pair a fast round of one
+with a slow round of the other.
 """
 
 from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
 
 __all__ = [
     "Budget",
+    "Comparison",
     "Row",
     "compare",
-    "interleaved_medians",
+    "interleaved_rounds",
     "make_batched",
     "make_sync",
     "median_rate",
+    "paired",
     "row",
     "steps_per_second",
     "vector_rate",
@@ -31,6 +35,33 @@ __all__ = [
 
 #: One result row of ``results/bench.json``.
 Row = dict[str, Any]
+
+
+class Comparison(NamedTuple):
+    """A candidate against its reference over the rounds of one run (:func:`paired`)."""
+
+    value: float
+    """The candidate's median rate."""
+    reference_value: float
+    """The reference's median rate."""
+    ratio: float
+    """The median of the rounds' ratios ``value_k / reference_value_k``."""
+
+
+def paired(values: Sequence[float], references: Sequence[float]) -> Comparison:
+    """The medians of ``values`` and ``references`` and the median of their ratios, round by round.
+
+    Raises:
+        ValueError: If the two have other lengths or none.
+    """
+    if len(values) != len(references) or not values:
+        raise ValueError(
+            f"paired needs one reference per value, got {len(values)} and {len(references)}"
+        )
+    ratios = [v / r for v, r in zip(values, references, strict=True)]
+    return Comparison(
+        statistics.median(values), statistics.median(references), statistics.median(ratios)
+    )
 
 
 @dataclass(frozen=True)
@@ -116,13 +147,13 @@ def vector_rate(envs: gym.vector.VectorEnv[Any, Any, Any], steps: int) -> Callab
 
 def compare(
     candidate: Callable[[], float], reference: Callable[[], float], rounds: int
-) -> tuple[float, float]:
-    """Median rates of a candidate and its reference, measured alternately."""
+) -> Comparison:
+    """A candidate against its reference, measured one after the other in each round."""
     cand, ref = [], []
     for _ in range(rounds):
         ref.append(reference())
         cand.append(candidate())
-    return statistics.median(cand), statistics.median(ref)
+    return paired(cand, ref)
 
 
 def row(
@@ -131,20 +162,23 @@ def row(
     reference: str,
     value: float,
     reference_value: float,
+    ratio: float | None = None,
     *,
     unit: str = "steps/s",
-    ratio: float | None = None,
     target: str = "",
     met: bool | None = None,
     at_least: float | None = None,
 ) -> Row:
     """One result row: a measurement against its reference (``ratio`` defaults to their ratio).
 
-    ``at_least=k`` sets the usual target, ``value >= k · reference_value`` (``target`` reads
-    ``">= k"``, ``met`` is computed); otherwise ``target`` and ``met`` are as given.
+    A :class:`Comparison` unpacks into ``value, reference_value, ratio``. ``at_least=k`` sets
+    the usual target, ``ratio >= k`` (``target`` reads ``">= k"``, ``met`` is computed);
+    otherwise ``target`` and ``met`` are as given.
     """
+    if ratio is None:
+        ratio = value / reference_value
     if at_least is not None:
-        target, met = f">= {at_least:g}", bool(value >= at_least * reference_value)
+        target, met = f">= {at_least:g}", bool(ratio >= at_least)
     out: Row = {
         "section": section,
         "name": name,
@@ -152,7 +186,7 @@ def row(
         "value": value,
         "reference_value": reference_value,
         "unit": unit,
-        "ratio": value / reference_value if ratio is None else ratio,
+        "ratio": ratio,
         "target": target,
         "met": met,
     }
@@ -172,10 +206,11 @@ def make_sync(env_id: str, n: int, **kwargs: Any) -> gym.vector.VectorEnv[Any, A
     return gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs)
 
 
-def interleaved_medians(runs: dict[str, Callable[[], float]], rounds: int) -> dict[str, float]:
-    """Each measurement's median over ``rounds`` rounds, run in turn within each round.
+def interleaved_rounds(runs: dict[str, Callable[[], float]], rounds: int) -> dict[str, list[float]]:
+    """Each measurement's rates over ``rounds`` rounds, run in turn within each round.
 
     A first round that nobody keeps warms up what the first runs pay once (imports, caches).
+    Two lists of the result pair round by round (:func:`paired`).
     """
     for measure in runs.values():
         measure()
@@ -183,4 +218,4 @@ def interleaved_medians(runs: dict[str, Callable[[], float]], rounds: int) -> di
     for _ in range(rounds):
         for name, measure in runs.items():
             rates[name].append(measure())
-    return {name: statistics.median(values) for name, values in rates.items()}
+    return rates

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_gym.bench.measure import Budget, Row, interleaved_medians, row
+from omni_gym.bench.measure import Budget, Row, interleaved_rounds, paired, row
 
 __all__ = ["SB3_SETTINGS", "bench_sb3", "null_vec_env"]
 
@@ -105,20 +105,20 @@ def bench_sb3(budget: Budget) -> list[Row]:
                 single_envs, batch_size, n_epochs,
             )  # fmt: skip
         print(f"  sb3 ({setting}): {', '.join(runs)}", file=sys.stderr, flush=True)
-        rate = interleaved_medians(runs, budget.rounds)
+        rate = interleaved_rounds(runs, budget.rounds)
         label = f"PPO ({setting}) on OmniTrackSB3VecEnv ({batched_envs} robots)"
         dummy_name = f"PPO ({setting}) on DummyVecEnv ({single_envs} envs)"
         rows.append(
-            row("sb3", label, dummy_name, rate["batched"], rate["dummy"],
+            row("sb3", label, dummy_name, *paired(rate["batched"], rate["dummy"]),
                 at_least=3 if has_target else None)
         )  # fmt: skip
         if has_target:
             subproc_name = f"PPO ({setting}) on SubprocVecEnv ({single_envs} envs)"
-            rows.append(row("sb3", label, subproc_name, rate["batched"], rate["subproc"]))
+            rows.append(row("sb3", label, subproc_name, *paired(rate["batched"], rate["subproc"])))
         # The ceiling: PPO alone (an env that costs nothing), against the same DummyVecEnv
         # measurements. No env can make PPO train faster than this, so it bounds the ratio.
         null_name = f"PPO ({setting}) on a zero-cost VecEnv ({batched_envs} envs, the ceiling)"
-        rows.append(row("sb3", null_name, dummy_name, rate["null"], rate["dummy"]))
+        rows.append(row("sb3", null_name, dummy_name, *paired(rate["null"], rate["dummy"])))
     return rows
 
 
