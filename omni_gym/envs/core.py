@@ -13,7 +13,7 @@ import copy
 import dataclasses
 import math
 import pickle
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from operator import itemgetter
 from typing import Any
 
@@ -423,17 +423,30 @@ class TrackingCore:
         state["physics"] = pickle.dumps(self.physics)
         return state
 
-    def load_episode_state(self, state: Mapping[str, Any]) -> None:
+    def load_episode_state(
+        self, state: Mapping[str, Any], others: Collection[str] = (), live: bool = False
+    ) -> None:
         """Return to an :meth:`episode_state` (copied, so it can be loaded again).
 
+        Args:
+            state: The entries of :meth:`episode_state`, and perhaps some of ``others``.
+            others: The caller's own keys ``state`` may hold (not read here).
+            live: Whether the episodes go on (a step advances them), so a step count must be
+                below ``episode_steps`` (the kernels read the references ahead of it).
+
         Raises:
-            ValueError: If ``state`` lacks an entry or has one unlike this core's (another
-                physics' pickle, an array of another shape or dtype), naming it; nothing is
-                changed then.
+            ValueError: If ``state`` lacks an entry, has an unknown one, or has one unlike this
+                core's (another physics' pickle, an array of another shape or dtype, a step
+                count outside ``[0, episode_steps]``, NaN or inf in a float array), naming it;
+                nothing is changed then.
         """
-        missing = [name for name in ("physics", *_EPISODE_STATE) if name not in state]
+        known = ("physics", *_EPISODE_STATE)
+        missing = [name for name in known if name not in state]
         if missing:
             raise ValueError(f"episode state lacks {missing}")
+        unknown = [key for key in state if key not in known and key not in others]
+        if unknown:
+            raise ValueError(f"episode state has unknown entries {unknown}")
         # Everything is built and checked before the first assignment.
         physics_type = type(self.physics)
         try:
@@ -450,6 +463,16 @@ class TrackingCore:
         values = {name: copy.deepcopy(state[name]) for name in _EPISODE_STATE}
         for name, value in values.items():
             _check_like(name, value, getattr(self, name))
+            # The sensed pose and errors (not the rewards: huge weights may overflow them).
+            rows = value[: S_E_HEADING + 1] if name == "_sensed" else value
+            if isinstance(value, np.ndarray) and not np.isfinite(rows).all():
+                raise ValueError(f"episode state entry {name!r} must be finite (no NaN or inf)")
+        top, steps = self.config.episode_steps - live, values["_step_count"]
+        if steps.min() < 0 or steps.max() > top:
+            raise ValueError(
+                f"episode state entry '_step_count' must be in [0, {top}]"
+                f"{' (episodes going on)' if live else ''}, got {steps.tolist()}"
+            )
         self.__dict__.update(values)
         self.physics = physics
         self._bind_flat_views()

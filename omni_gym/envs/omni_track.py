@@ -329,8 +329,9 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
         Raises:
             ValueError: If the snapshot comes from an env with another configuration, mode or
                 safety layer (e.g. taken before a :class:`~omni_gym.envs.wrappers.SafetyWrapper`
-                was installed), or has an entry no snapshot of this env has (naming it);
-                nothing is changed then.
+                was installed), has an entry no snapshot of this env has, or one out of range
+                (a step count outside the episode, NaN or inf; naming it); nothing is changed
+                then.
         """
         keys = ("physics", "config", "mode", "safety", "started", "done", "last_info", "rng")
         if not isinstance(snapshot, Mapping) or any(key not in snapshot for key in keys):
@@ -358,7 +359,9 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 f"snapshot entry 'rng' is not a state of a {type(generator).__name__} "
                 f"generator ({err!s}), got {snapshot['rng']!r}"
             ) from None
-        self.core.load_episode_state(dict(snapshot))  # checks all its entries first
+        live = snapshot["started"] and not snapshot["done"]
+        # It checks all its entries first.
+        self.core.load_episode_state(dict(snapshot), (*keys, "step_count"), live)
         self._started, self._done = snapshot["started"], snapshot["done"]
         self._last_info = last_info
         generator.state = scratch.state

@@ -406,6 +406,15 @@ def test_large_offsets_redraw_starts_that_would_hit_a_wall() -> None:
         ("_step_count", np.zeros(2, dtype=np.int64), "entry '_step_count' must be a int64 array"),
         ("_poses", [[0.0, 0.0, 0.0]], r"entry '_poses' must be a float64 array of shape \(1, 3\)"),
         ("_trajectories", [], "entry '_trajectories' must be a list of 1 entries"),
+        # Out of range: 10**6 made the kernels read past the references (a segfault), -5 ran
+        # another episode; at 400 a going-on episode would read one row past its table.
+        ("_step_count", np.array([10**6]), r"'_step_count' must be in \[0, 399\].*\[1000000\]"),
+        ("_step_count", np.array([-5]), r"'_step_count' must be in \[0, 399\] \(episodes going"),
+        ("_step_count", np.array([400]), r"'_step_count' must be in \[0, 399\].*got \[400\]"),
+        ("_ref", lambda v: np.where(v == v.max(), np.nan, v), "'_ref' must be finite"),
+        ("_sensed", lambda v: np.full_like(v, np.nan), "'_sensed' must be finite"),
+        ("_poses", np.array([[0.0, np.inf, 0.0]]), "'_poses' must be finite"),
+        ("bogus", 1, r"episode state has unknown entries \['bogus'\]"),
     ],
 )
 def test_a_refused_restore_leaves_the_env_continuing_as_an_untouched_copy(
@@ -420,7 +429,7 @@ def test_a_refused_restore_leaves_the_env_continuing_as_an_untouched_copy(
     for _ in range(5):
         env.step(rng.uniform(-1, 1, 3))
     untouched = copy.deepcopy(env)
-    snap[entry] = bad
+    snap[entry] = bad(snap[entry]) if callable(bad) else bad
     with pytest.raises(ValueError, match=message):
         env.restore(snap)
     assert env.core.steps_of(0) == untouched.core.steps_of(0) == 10
@@ -428,6 +437,16 @@ def test_a_refused_restore_leaves_the_env_continuing_as_an_untouched_copy(
         got, want = env.step(a), untouched.step(a)
         assert got[0].tobytes() == want[0].tobytes() and got[1:4] == want[1:4]
         assert got[4]["wheel_cmd"].tobytes() == want[4]["wheel_cmd"].tobytes()
+
+
+def test_restore_accepts_every_step_count_of_the_episode() -> None:
+    env = gym.make("OmniTrack-v0", episode_steps=3).unwrapped
+    env.reset(seed=0)
+    snaps = [env.snapshot()] + [(env.step(np.zeros(3)), env.snapshot())[1] for _ in range(3)]
+    assert snaps[-1]["done"] and snaps[-1]["step_count"] == 3  # truncated: 3 is accepted
+    for snap in snaps:
+        env.restore(snap)
+        assert env.core.steps_of(0) == snap["step_count"]
 
 
 def test_mode_is_read_only_and_follows_an_installed_layer() -> None:
