@@ -5,6 +5,7 @@ Per-sub-env seeds, ``reset_mask``, next-step autoreset, the batched ``info``, at
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from typing import Any, ClassVar, cast
@@ -21,7 +22,7 @@ from omni_gym.control.trajectories import Trajectory
 from omni_gym.delegation import Delegated
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.core import TrackingCore
-from omni_gym.envs.episode_start import reset_options
+from omni_gym.envs.episode_start import Episode, reset_options
 from omni_gym.envs.spec import REWARD_TERMS, Mode
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.batch import BatchOmniPhysics
@@ -34,6 +35,8 @@ StepResult = tuple[ObsBatch, FloatArray, BoolArray, BoolArray, dict[str, Any]]
 #: (a sequence, or a 1-D integer array), or ``None``.
 Seeds = int | np.integer[Any] | Sequence[int | None] | NDArray[np.integer[Any]] | None
 
+#: Generators by sub-env.
+_Rngs = dict[int, np.random.Generator]
 #: ``reset`` option that picks the sub-environments to reset (as in ``SyncVectorEnv``).
 RESET_MASK = "reset_mask"
 
@@ -173,20 +176,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         Raises:
             ValueError: On a bad seed list, mask or option; nothing is reset then.
         """
-        seeds = self._seed_list(seed)
-        opts = reset_options(options)
-        mask = opts.pop(RESET_MASK, None)
-        if mask is None:
-            idx = np.arange(self.num_envs, dtype=np.int64)
-        else:
-            idx = np.flatnonzero(self._check_mask(mask)).astype(np.int64)
+        idx, fresh, rngs, episodes = self._draw(seed, options, dry=False)
         core = self.core
-        plan = core.plan(opts)
-        # New generators are made, and every episode drawn, before anything changes: a failed
-        # reset leaves every sub-env (its generator included) as it was.
-        fresh = {i: seeding.np_random(seeds[i])[0] for i in idx.tolist() if seeds[i] is not None}
-        rngs = {i: fresh[i] if i in fresh else self._rng(i) for i in idx.tolist()}
-        episodes = core.draw_episodes(idx, plan, rngs)
         for i, rng in fresh.items():
             self._rngs[i] = rng
         core.start_episodes(idx, episodes)
@@ -203,6 +194,17 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         for key, value in (("t", 0.0), ("e_pos", core.e_pos), ("e_heading", core.e_heading)):
             self._put(info, key, np.where(mask_out, value, 0.0), mask_out)
         return self._obs.copy(), info
+
+    def check_reset(self, *, seed: Seeds = None, options: dict[str, Any] | None = None) -> None:
+        """Raise what :meth:`reset` with these arguments would raise, and change nothing.
+
+        The episodes are drawn on copies of the generators, so a start that cannot be drawn
+        is found too (the SB3 adapter checks every group of options before it resets one).
+
+        Raises:
+            ValueError: As :meth:`reset`.
+        """
+        self._draw(seed, options, dry=True)
 
     def step(self, actions: Any) -> StepResult:
         """Advance every sub-env one control period (next-step autoreset, see the class doc).
@@ -360,6 +362,29 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         if rng is None:
             rng = self._rngs[i] = seeding.np_random()[0]
         return rng
+
+    def _draw(
+        self, seed: Seeds, options: dict[str, Any] | None, dry: bool
+    ) -> tuple[IntArray, _Rngs, _Rngs, list[Episode]]:
+        """:meth:`reset`'s sub-envs, new generators, generators and drawn episodes.
+
+        New generators are made, and every episode drawn, before anything changes: a failed
+        reset leaves every sub-env (its generator included) as it was. ``dry``: the draws
+        advance copies of the generators.
+        """
+        seeds = self._seed_list(seed)
+        opts = reset_options(options)
+        mask = opts.pop(RESET_MASK, None)
+        if mask is None:
+            idx = np.arange(self.num_envs, dtype=np.int64)
+        else:
+            idx = np.flatnonzero(self._check_mask(mask)).astype(np.int64)
+        plan = self.core.plan(opts)
+        fresh = {i: seeding.np_random(seeds[i])[0] for i in idx.tolist() if seeds[i] is not None}
+        rngs = {i: fresh[i] if i in fresh else self._rng(i) for i in idx.tolist()}
+        if dry:
+            rngs = copy.deepcopy(rngs)
+        return idx, fresh, rngs, self.core.draw_episodes(idx, plan, rngs)
 
     def _seed_list(self, seed: Seeds) -> list[int | None]:
         n = self.num_envs

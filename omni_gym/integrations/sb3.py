@@ -50,15 +50,24 @@ class OmniTrackSB3VecEnv(VecEnv):
         super().__init__(base.num_envs, base.single_observation_space, base.single_action_space)
 
     def reset(self) -> NDArray[np.float32]:
-        """Reset every sub-env with the pending seeds and options (then forget them)."""
+        """Reset every sub-env with the pending seeds and options (then forget them).
+
+        Raises:
+            ValueError: On a bad seed or option (of any sub-env); nothing is reset then, and
+                the pending seeds and options are kept.
+        """
         seeds = list(self._seeds)
         groups: dict[str, tuple[dict[str, Any], list[int]]] = {}
         for i, opts in enumerate(self._options):
             groups.setdefault(repr(sorted(opts.items())), (opts, []))[1].append(i)
+        calls = []
         for opts, members in groups.values():
             options = dict(opts)
-            if len(groups) > 1:
+            if len(groups) > 1:  # all or nothing: every group is checked before one is reset
                 options["reset_mask"] = np.isin(np.arange(self.num_envs), members)
+                self.venv.check_reset(seed=seeds, options=options)
+            calls.append((options, members))
+        for options, members in calls:
             obs, info = self.venv.reset(seed=seeds, options=options)
             for i, d in zip(members, _split_info(info, members), strict=True):
                 self.reset_infos[i] = d

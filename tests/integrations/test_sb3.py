@@ -126,6 +126,35 @@ def test_seed_makes_resets_reproducible() -> None:
     assert b.env_method("scene", indices=[1])[0]["pose"] == (0.5, 0.0, 0.0)
 
 
+@pytest.mark.parametrize(
+    ("bad", "message"),
+    [  # a bad option, and a start that cannot be drawn (found by drawing)
+        ({"bogus": 1}, "unknown reset option 'bogus'"),
+        ({"initial_position_offset_m": (5.0, 6.0)}, "no start inside the arena"),
+    ],
+)
+def test_a_failed_reset_with_options_per_env_resets_no_sub_env(bad: Any, message: str) -> None:
+    venv, twin = (make_sb3_vec_env("OmniTrack-v0", 3, seed=1, monitor=False) for _ in range(2))
+    rng = np.random.default_rng(0)
+    for v in (venv, twin):
+        v.reset()
+    for a in rng.uniform(-1, 1, (5, 3, 3)).astype(np.float32):
+        venv.step(a), twin.step(a)
+    venv.set_options([{"initial_pose": (0.0, 0.0, 0.0)}, bad, {}])
+    with pytest.raises(ValueError, match=message):  # sub-env 0 was reset before
+        venv.reset()
+    assert venv.venv.elapsed_steps.tolist() == [5, 5, 5]
+    for a in rng.uniform(-1, 1, (5, 3, 3)).astype(np.float32):
+        (*got, got_infos), (*want, want_infos) = venv.step(a), twin.step(a)
+        for x, y in zip(got, want, strict=True):
+            np.testing.assert_array_equal(x, y)
+        for d, e in zip(got_infos, want_infos, strict=True):
+            assert_same(d, e)
+    for v in (venv, twin):  # the generators were not advanced either
+        v.set_options([{"initial_pose": (0.0, 0.0, 0.0)}, {}, {}])
+    assert_same(venv.reset(), twin.reset())
+
+
 def test_attributes_methods_and_wrapping() -> None:
     venv = make_sb3_vec_env("OmniTrack-v0", 3, seed=0, monitor=False)
     assert isinstance(venv, OmniTrackSB3VecEnv)
