@@ -37,6 +37,11 @@ Seeds = int | np.integer[Any] | Sequence[int | None] | NDArray[np.integer[Any]] 
 
 #: Generators by sub-env.
 _Rngs = dict[int, np.random.Generator]
+#: Attributes :meth:`OmniTrackVectorEnv.set_attr` refuses: the batch is built for them.
+_FIXED = frozenset(
+    ("num_envs", "observation_space", "action_space", "single_observation_space",
+     "single_action_space"),
+)  # fmt: skip
 #: ``reset`` option that picks the sub-environments to reset (as in ``SyncVectorEnv``).
 RESET_MASK = "reset_mask"
 
@@ -334,12 +339,15 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
 
         Raises:
             AttributeError: On a name the env does not have, or a read-only one (``dt``,
-                ``config``, ``mode``, the robots, ...).
-            ValueError: If a shared attribute gets different values per sub-env, or on a bad
-                ``safety_layer`` (:meth:`.core.TrackingCore.install_safety_layer`).
+                ``config``, ``mode``, the robots, ``num_envs``, the spaces, ...).
+            ValueError: If a shared attribute gets different values per sub-env, on a bad
+                ``safety_layer`` (:meth:`.core.TrackingCore.install_safety_layer`), or on a
+                ``render_mode`` not in ``metadata["render_modes"]`` (nor ``None``).
         """
         if not hasattr(self, name):
             raise AttributeError(f"{type(self).__name__} has no attribute {name!r} to set")
+        if name in _FIXED:
+            raise AttributeError(f"{name} is read-only")
         if name == "np_random":
             gens = list(values) if isinstance(values, list | tuple) else [values] * self.num_envs
             if len(gens) != self.num_envs or not all(
@@ -354,6 +362,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                     f"{name!r} is shared by the whole batch; give one value, not one per env"
                 )
             values = values[0]
+        modes = self.metadata["render_modes"]
+        if name == "render_mode" and not (values is None or values in modes):
+            raise ValueError(f"unknown render_mode {values!r}; valid: {modes}")
         setattr(self, name, values)
 
     # -------------------------------------------------------------------- internals

@@ -669,6 +669,36 @@ def test_set_attr_refuses_unknown_and_read_only_names_and_a_bad_layer() -> None:
     assert envs.safety_layer is layer and envs.dt == 0.05
 
 
+@pytest.mark.parametrize(
+    "name",
+    ["num_envs", "observation_space", "action_space", "single_observation_space",
+     "single_action_space"],
+)  # fmt: skip
+def test_set_attr_refuses_what_the_batch_is_built_for(name: str) -> None:
+    envs, twin = make_batched("OmniTrack-v0", 3), make_batched("OmniTrack-v0", 3)
+    envs.reset(seed=0)
+    with pytest.raises(AttributeError, match=f"^{name} is read-only$"):
+        envs.set_attr(name, 7)  # num_envs=7 made every later step and reset fail
+    assert envs.num_envs == 3 and envs.observation_space == twin.observation_space
+    assert envs.get_attr(name) == twin.get_attr(name)
+    envs.step(np.zeros((3, 3)))
+    assert envs.reset(seed=0)[0].tobytes() == twin.reset(seed=0)[0].tobytes()
+
+
+def test_set_attr_checks_render_mode_as_the_constructor_does() -> None:
+    envs = make_batched("OmniTrack-v0", 2)
+    for bad in ("human", "bogus"):  # "human" opened a window at render()
+        with pytest.raises(
+            ValueError, match=rf"unknown render_mode '{bad}'; valid: \['rgb_array'\]"
+        ):
+            envs.set_attr("render_mode", bad)
+    assert envs.render_mode is None
+    envs.set_attr("render_mode", "rgb_array")
+    assert envs.render_mode == "rgb_array"
+    envs.set_attr("render_mode", None)
+    assert envs.render_mode is None
+
+
 @pytest.mark.parametrize("value", ["direct", "bogus"])
 def test_set_attr_refuses_mode_as_it_refuses_config_and_steps_stay_certified(value: str) -> None:
     envs = make_batched("OmniTrackSafe-v0", 2, **SHORT)
