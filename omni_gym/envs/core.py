@@ -211,7 +211,9 @@ class TrackingCore:
 
         Raises:
             ValueError: If ``layer`` is not a :class:`SafetyLayer` (``None`` included: a layer
-                is replaced, never removed) or its robot has another number of wheels.
+                is replaced, never removed), its robot has another number of wheels, or, on a
+                residual core, its priority is not the config's (the controller's tasks come in
+                the config's order; make the env with the priority instead).
         """
         if not isinstance(layer, SafetyLayer):
             raise ValueError(f"the safety layer must be a SafetyLayer, got {type(layer).__name__}")
@@ -219,6 +221,12 @@ class TrackingCore:
             raise ValueError(
                 f"the safety layer's robot has {layer.robot.n_wheels} wheels, the env's has "
                 f"{self._n}"
+            )
+        if self.mode == "residual" and layer.priority != self.config.priority:
+            raise ValueError(
+                f"a residual env's safety layer must have its priority {self.config.priority!r} "
+                f"(its controller's tasks come in that order), got {layer.priority!r}; make the "
+                f"env with priority={layer.priority!r} instead"
             )
         self.safety_layer = layer
         if self.mode == "direct":

@@ -24,8 +24,14 @@ class SafetyWrapper(gym.Wrapper[Any, Any, Any, Any]):
 
     Args:
         env: An ``OmniTrack-v0`` env (or a wrapper around one).
-        priority: Task priority (default: the env's configured priority).
+        priority: Task priority (default: the env's configured priority; a residual env
+            takes only its own, the order of its controller's tasks).
         strategy: Saturation strategy (default: the env's configured strategy).
+
+    Raises:
+        TypeError: If ``env`` is not an ``OmniTrack`` env.
+        ValueError: On a bad ``priority`` or ``strategy``, or another ``priority`` than a
+            residual env's (:meth:`~omni_gym.envs.core.TrackingCore.install_safety_layer`).
 
     Example:
         >>> import gymnasium as gym

@@ -669,6 +669,15 @@ def test_set_attr_refuses_unknown_and_read_only_names_and_a_bad_layer() -> None:
     assert envs.safety_layer is layer and envs.dt == 0.05
 
 
+def test_a_residual_batch_refuses_a_layer_of_another_priority() -> None:
+    envs = make_batched("OmniTrackResidual-v0", 2, **SHORT)
+    layer = envs.safety_layer
+    heading = SafetyLayer(envs.model_robot, "heading", "paper")
+    with pytest.raises(ValueError, match=r"must have its priority 'position' .*got 'heading'"):
+        envs.set_attr("safety_layer", heading)  # was ignored: the kernels take the config's
+    assert envs.safety_layer is layer
+
+
 @pytest.mark.parametrize(
     "name",
     ["num_envs", "observation_space", "action_space", "single_observation_space",
