@@ -123,6 +123,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **options: Any) -> None:
         self._set_render_mode(render_mode)
         config = EnvConfig.from_kwargs(**options)
+        config.make_trajectory()  # checks a random_curve's kwargs without a seed, as the single env
         self.core = core = TrackingCore(config, self._MODE, num_envs)
         self.metadata = dict(type(self).metadata)
         self.num_envs = n_envs = core.num_envs

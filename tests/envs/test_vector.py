@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 import sys
 from typing import Any
 
@@ -667,6 +668,14 @@ def test_set_attr_refuses_unknown_and_read_only_names_and_a_bad_layer() -> None:
     with pytest.raises(ValueError, match="the safety layer's robot has 4 wheels, the env's has 3"):
         envs.set_attr("safety_layer", four)
     assert envs.safety_layer is layer and envs.dt == 0.05
+
+
+def test_random_curve_kwargs_are_refused_at_construction_as_by_the_single_env() -> None:
+    kwargs: dict[str, Any] = {"trajectory": "random_curve", "trajectory_kwargs": {"n_harmonics": 0}}
+    with pytest.raises(ValueError, match="n_harmonics") as single:
+        gym.make("OmniTrack-v0", **kwargs)
+    with pytest.raises(ValueError, match=f"^{re.escape(str(single.value))}$"):  # was at reset
+        make_batched("OmniTrack-v0", 2, **kwargs)
 
 
 def test_a_residual_batch_refuses_a_layer_of_another_priority() -> None:
