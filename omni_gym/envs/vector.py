@@ -27,7 +27,7 @@ from omni_gym.envs.spec import REWARD_TERMS, Mode
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
-from omni_gym.validation import float_array, is_integer
+from omni_gym.validation import all_real, float_array, is_integer
 
 #: What :meth:`OmniTrackVectorEnv.step` returns.
 StepResult = tuple[ObsBatch, FloatArray, BoolArray, BoolArray, dict[str, Any]]
@@ -451,11 +451,11 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         fresh = isinstance(actions, list | tuple) or not (
             raw is actions or np.may_share_memory(raw, actions)
         )
-        a = np.ascontiguousarray(raw) if fresh else np.array(raw, order="C")
-        if a.shape != (n, 3):
+        if raw.shape != (n, 3):  # the user's shape (ascontiguousarray makes a scalar 1-D)
             raise ValueError(
-                f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {a.shape}"
+                f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {raw.shape}"
             )
+        a = np.ascontiguousarray(raw) if fresh else np.array(raw, order="C")
         clipped = np.empty(n, dtype=bool)
         bad = clip_actions(a, ignored, clipped)
         if bad >= 0:
@@ -473,7 +473,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                     values = np.asarray(row)
                 except (TypeError, ValueError):
                     values = np.asarray(None)
-                if values.dtype.kind not in "iuf":
+                if values.dtype.kind not in "iuf" or not all_real(row):  # a bool among ints
                     return f"action of env {i} is not an array of numbers: {row!r}"
                 if values.shape != (3,):
                     return f"action of env {i} must have shape (3,), got {values.shape}"

@@ -154,9 +154,12 @@ class OmniTrackSB3VecEnv(VecEnv):
 
         Raises:
             AttributeError: For another method name.
+            TypeError: If ``get_wrapper_attr`` is not given exactly the attribute's name.
         """
         idx = self._indices(indices)
         if method_name == "get_wrapper_attr":
+            if len(method_args) != 1 or method_kwargs:
+                raise TypeError("get_wrapper_attr takes one argument, the attribute's name")
             return self.get_attr(method_args[0], idx)
         if method_name == "scene":
             return [self.venv.scene(i) for i in idx]

@@ -388,6 +388,10 @@ def test_wrong_shapes_raise_clear_errors() -> None:
         envs.step(ragged)
     with pytest.raises(ValueError, match=r"action of env 0 is not an array of numbers"):
         envs.step([["a", "b", "c"], [0, 0, 0], [0, 0, 0]])
+    with pytest.raises(ValueError, match=r"action of env 1 is not .*numbers: \[0, True, 0\]"):
+        envs.step([[0, 0, 0], [0, True, 0], [0, 0, 0]])  # was: "got 3 rows"
+    with pytest.raises(ValueError, match=r"actions must have shape \(3, 3\).*got \(\)$"):
+        envs.step(0.5)  # was: "got (1,)"
 
 
 def test_out_of_range_actions_are_clipped_and_flagged() -> None:

@@ -172,6 +172,8 @@ def test_attributes_methods_and_wrapping() -> None:
         venv.set_attr("render_mode", None, indices=[0])
     with pytest.raises(AttributeError, match="supported: get_wrapper_attr"):
         venv.env_method("seed", 1)
+    with pytest.raises(TypeError, match="get_wrapper_attr takes one argument, the attribute's"):
+        venv.env_method("get_wrapper_attr")  # was: IndexError
     obs, info = venv.env_method("reset", seed=5, indices=[2])[0]
     single = gym.make("OmniTrack-v0")
     expected, _ = single.reset(seed=5)
