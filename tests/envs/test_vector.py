@@ -674,6 +674,22 @@ def test_set_attr_refuses_unknown_and_read_only_names_and_a_bad_layer() -> None:
     assert envs.safety_layer is layer and envs.dt == 0.05
 
 
+def test_check_reset_raises_what_reset_would_and_changes_nothing() -> None:
+    envs, twin = (make_batched("OmniTrack-v0", 3, trajectory="random_curve") for _ in range(2))
+    for e in (envs, twin):
+        e.reset(seed=1)
+    mask = np.array([False, True, True])
+    far = {"initial_position_offset_m": (5.0, 6.0), "reset_mask": mask}  # found by drawing
+    with pytest.raises(ValueError, match="no start inside the arena"):
+        envs.check_reset(options=far)
+    with pytest.raises(ValueError, match="unknown reset option 'bogus'"):
+        envs.check_reset(seed=4, options={"bogus": 1})
+    envs.check_reset(options={"reset_mask": mask})  # valid: draws on copies only
+    a = np.zeros((3, 3))
+    assert envs.step(a)[0].tobytes() == twin.step(a)[0].tobytes()
+    assert envs.reset()[0].tobytes() == twin.reset()[0].tobytes()
+
+
 def test_random_curve_kwargs_are_refused_at_construction_as_by_the_single_env() -> None:
     kwargs: dict[str, Any] = {"trajectory": "random_curve", "trajectory_kwargs": {"n_harmonics": 0}}
     with pytest.raises(ValueError, match="n_harmonics") as single:
