@@ -359,8 +359,7 @@ class OmniTrackEnv(CoreAttributes, gym.Env[ObsArray, ObsArray]):
                 f"snapshot entry 'rng' is not a state of a {type(generator).__name__} "
                 f"generator ({err!s}), got {snapshot['rng']!r}"
             ) from None
-        live = snapshot["started"] and not snapshot["done"]
-        # It checks all its entries first.
+        live = snapshot["started"] and not snapshot["done"]  # the core checks all its entries
         self.core.load_episode_state(dict(snapshot), (*keys, "step_count"), live)
         self._started, self._done = snapshot["started"], snapshot["done"]
         self._last_info = last_info

@@ -38,10 +38,8 @@ Seeds = int | np.integer[Any] | Sequence[int | None] | NDArray[np.integer[Any]] 
 #: Generators by sub-env.
 _Rngs = dict[int, np.random.Generator]
 #: Attributes :meth:`OmniTrackVectorEnv.set_attr` refuses: the batch is built for them.
-_FIXED = frozenset(
-    ("num_envs", "observation_space", "action_space", "single_observation_space",
-     "single_action_space"),
-)  # fmt: skip
+_FIXED = ("num_envs", "observation_space", "action_space", "single_observation_space",
+          "single_action_space")  # fmt: skip
 #: ``reset`` option that picks the sub-environments to reset (as in ``SyncVectorEnv``).
 RESET_MASK = "reset_mask"
 
