@@ -5,6 +5,7 @@ Per-sub-env seeds, ``reset_mask``, next-step autoreset, the batched ``info``, at
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from typing import Any, ClassVar, cast
@@ -21,12 +22,12 @@ from omni_gym.control.trajectories import Trajectory
 from omni_gym.delegation import Delegated
 from omni_gym.envs.config import EnvConfig
 from omni_gym.envs.core import TrackingCore
-from omni_gym.envs.episode_start import reset_options
+from omni_gym.envs.episode_start import Episode, reset_options
 from omni_gym.envs.spec import REWARD_TERMS, Mode
 from omni_gym.envs.views import CoreAttributes
 from omni_gym.sim.batch import BatchOmniPhysics
 from omni_gym.types import BoolArray, FloatArray, IntArray, ObsBatch
-from omni_gym.validation import float_array, is_integer
+from omni_gym.validation import all_real, float_array, is_integer
 
 #: What :meth:`OmniTrackVectorEnv.step` returns.
 StepResult = tuple[ObsBatch, FloatArray, BoolArray, BoolArray, dict[str, Any]]
@@ -34,6 +35,11 @@ StepResult = tuple[ObsBatch, FloatArray, BoolArray, BoolArray, dict[str, Any]]
 #: (a sequence, or a 1-D integer array), or ``None``.
 Seeds = int | np.integer[Any] | Sequence[int | None] | NDArray[np.integer[Any]] | None
 
+#: Generators by sub-env.
+_Rngs = dict[int, np.random.Generator]
+#: Attributes :meth:`OmniTrackVectorEnv.set_attr` refuses: the batch is built for them.
+_FIXED = ("num_envs", "observation_space", "action_space", "single_observation_space",
+          "single_action_space")  # fmt: skip
 #: ``reset`` option that picks the sub-environments to reset (as in ``SyncVectorEnv``).
 RESET_MASK = "reset_mask"
 
@@ -115,6 +121,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **options: Any) -> None:
         self._set_render_mode(render_mode)
         config = EnvConfig.from_kwargs(**options)
+        config.make_trajectory()  # checks a random_curve's kwargs without a seed, as the single env
         self.core = core = TrackingCore(config, self._MODE, num_envs)
         self.metadata = dict(type(self).metadata)
         self.num_envs = n_envs = core.num_envs
@@ -173,20 +180,8 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         Raises:
             ValueError: On a bad seed list, mask or option; nothing is reset then.
         """
-        seeds = self._seed_list(seed)
-        opts = reset_options(options)
-        mask = opts.pop(RESET_MASK, None)
-        if mask is None:
-            idx = np.arange(self.num_envs, dtype=np.int64)
-        else:
-            idx = np.flatnonzero(self._check_mask(mask)).astype(np.int64)
+        idx, fresh, rngs, episodes = self._draw(seed, options, dry=False)
         core = self.core
-        plan = core.plan(opts)
-        # New generators are made, and every episode drawn, before anything changes: a failed
-        # reset leaves every sub-env (its generator included) as it was.
-        fresh = {i: seeding.np_random(seeds[i])[0] for i in idx.tolist() if seeds[i] is not None}
-        rngs = {i: fresh[i] if i in fresh else self._rng(i) for i in idx.tolist()}
-        episodes = core.draw_episodes(idx, plan, rngs)
         for i, rng in fresh.items():
             self._rngs[i] = rng
         core.start_episodes(idx, episodes)
@@ -203,6 +198,17 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         for key, value in (("t", 0.0), ("e_pos", core.e_pos), ("e_heading", core.e_heading)):
             self._put(info, key, np.where(mask_out, value, 0.0), mask_out)
         return self._obs.copy(), info
+
+    def check_reset(self, *, seed: Seeds = None, options: dict[str, Any] | None = None) -> None:
+        """Raise what :meth:`reset` with these arguments would raise, and change nothing.
+
+        The episodes are drawn on copies of the generators, so a start that cannot be drawn
+        is found too (the SB3 adapter checks every group of options before it resets one).
+
+        Raises:
+            ValueError: As :meth:`reset`.
+        """
+        self._draw(seed, options, dry=True)
 
     def step(self, actions: Any) -> StepResult:
         """Advance every sub-env one control period (next-step autoreset, see the class doc).
@@ -332,12 +338,15 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
 
         Raises:
             AttributeError: On a name the env does not have, or a read-only one (``dt``,
-                ``config``, ``mode``, the robots, ...).
-            ValueError: If a shared attribute gets different values per sub-env, or on a bad
-                ``safety_layer`` (:meth:`.core.TrackingCore.install_safety_layer`).
+                ``config``, ``mode``, the robots, ``num_envs``, the spaces, ...).
+            ValueError: If a shared attribute gets different values per sub-env, on a bad
+                ``safety_layer`` (:meth:`.core.TrackingCore.install_safety_layer`), or on a
+                ``render_mode`` not in ``metadata["render_modes"]`` (nor ``None``).
         """
         if not hasattr(self, name):
             raise AttributeError(f"{type(self).__name__} has no attribute {name!r} to set")
+        if name in _FIXED:
+            raise AttributeError(f"{name} is read-only")
         if name == "np_random":
             gens = list(values) if isinstance(values, list | tuple) else [values] * self.num_envs
             if len(gens) != self.num_envs or not all(
@@ -352,6 +361,9 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                     f"{name!r} is shared by the whole batch; give one value, not one per env"
                 )
             values = values[0]
+        modes = self.metadata["render_modes"]
+        if name == "render_mode" and not (values is None or values in modes):
+            raise ValueError(f"unknown render_mode {values!r}; valid: {modes}")
         setattr(self, name, values)
 
     # -------------------------------------------------------------------- internals
@@ -360,6 +372,29 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         if rng is None:
             rng = self._rngs[i] = seeding.np_random()[0]
         return rng
+
+    def _draw(
+        self, seed: Seeds, options: dict[str, Any] | None, dry: bool
+    ) -> tuple[IntArray, _Rngs, _Rngs, list[Episode]]:
+        """:meth:`reset`'s sub-envs, new generators, generators and drawn episodes.
+
+        New generators are made, and every episode drawn, before anything changes: a failed
+        reset leaves every sub-env (its generator included) as it was. ``dry``: the draws
+        advance copies of the generators.
+        """
+        seeds = self._seed_list(seed)
+        opts = reset_options(options)
+        mask = opts.pop(RESET_MASK, None)
+        if mask is None:
+            idx = np.arange(self.num_envs, dtype=np.int64)
+        else:
+            idx = np.flatnonzero(self._check_mask(mask)).astype(np.int64)
+        plan = self.core.plan(opts)
+        fresh = {i: seeding.np_random(seeds[i])[0] for i in idx.tolist() if seeds[i] is not None}
+        rngs = {i: fresh[i] if i in fresh else self._rng(i) for i in idx.tolist()}
+        if dry:
+            rngs = copy.deepcopy(rngs)
+        return idx, fresh, rngs, self.core.draw_episodes(idx, plan, rngs)
 
     def _seed_list(self, seed: Seeds) -> list[int | None]:
         n = self.num_envs
@@ -414,11 +449,11 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
         fresh = isinstance(actions, list | tuple) or not (
             raw is actions or np.may_share_memory(raw, actions)
         )
-        a = np.ascontiguousarray(raw) if fresh else np.array(raw, order="C")
-        if a.shape != (n, 3):
+        if raw.shape != (n, 3):  # the user's shape (ascontiguousarray makes a scalar 1-D)
             raise ValueError(
-                f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {a.shape}"
+                f"actions must have shape ({n}, 3), one (v_x, v_y, omega) per env; got {raw.shape}"
             )
+        a = np.ascontiguousarray(raw) if fresh else np.array(raw, order="C")
         clipped = np.empty(n, dtype=bool)
         bad = clip_actions(a, ignored, clipped)
         if bad >= 0:
@@ -436,7 +471,7 @@ class OmniTrackVectorEnv(CoreAttributes, VectorEnv[ObsBatch, ObsBatch, NDArray[A
                     values = np.asarray(row)
                 except (TypeError, ValueError):
                     values = np.asarray(None)
-                if values.dtype.kind not in "iuf":
+                if values.dtype.kind not in "iuf" or not all_real(row):  # a bool among ints
                     return f"action of env {i} is not an array of numbers: {row!r}"
                 if values.shape != (3,):
                     return f"action of env {i} must have shape (3,), got {values.shape}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 import sys
 from typing import Any
 
@@ -387,6 +388,10 @@ def test_wrong_shapes_raise_clear_errors() -> None:
         envs.step(ragged)
     with pytest.raises(ValueError, match=r"action of env 0 is not an array of numbers"):
         envs.step([["a", "b", "c"], [0, 0, 0], [0, 0, 0]])
+    with pytest.raises(ValueError, match=r"action of env 1 is not .*numbers: \[0, True, 0\]"):
+        envs.step([[0, 0, 0], [0, True, 0], [0, 0, 0]])  # was: "got 3 rows"
+    with pytest.raises(ValueError, match=r"actions must have shape \(3, 3\).*got \(\)$"):
+        envs.step(0.5)  # was: "got (1,)"
 
 
 def test_out_of_range_actions_are_clipped_and_flagged() -> None:
@@ -667,6 +672,69 @@ def test_set_attr_refuses_unknown_and_read_only_names_and_a_bad_layer() -> None:
     with pytest.raises(ValueError, match="the safety layer's robot has 4 wheels, the env's has 3"):
         envs.set_attr("safety_layer", four)
     assert envs.safety_layer is layer and envs.dt == 0.05
+
+
+def test_check_reset_raises_what_reset_would_and_changes_nothing() -> None:
+    envs, twin = (make_batched("OmniTrack-v0", 3, trajectory="random_curve") for _ in range(2))
+    for e in (envs, twin):
+        e.reset(seed=1)
+    mask = np.array([False, True, True])
+    far = {"initial_position_offset_m": (5.0, 6.0), "reset_mask": mask}  # found by drawing
+    with pytest.raises(ValueError, match="no start inside the arena"):
+        envs.check_reset(options=far)
+    with pytest.raises(ValueError, match="unknown reset option 'bogus'"):
+        envs.check_reset(seed=4, options={"bogus": 1})
+    envs.check_reset(options={"reset_mask": mask})  # valid: draws on copies only
+    a = np.zeros((3, 3))
+    assert envs.step(a)[0].tobytes() == twin.step(a)[0].tobytes()
+    assert envs.reset()[0].tobytes() == twin.reset()[0].tobytes()
+
+
+def test_random_curve_kwargs_are_refused_at_construction_as_by_the_single_env() -> None:
+    kwargs: dict[str, Any] = {"trajectory": "random_curve", "trajectory_kwargs": {"n_harmonics": 0}}
+    with pytest.raises(ValueError, match="n_harmonics") as single:
+        gym.make("OmniTrack-v0", **kwargs)
+    with pytest.raises(ValueError, match=f"^{re.escape(str(single.value))}$"):  # was at reset
+        make_batched("OmniTrack-v0", 2, **kwargs)
+
+
+def test_a_residual_batch_refuses_a_layer_of_another_priority() -> None:
+    envs = make_batched("OmniTrackResidual-v0", 2, **SHORT)
+    layer = envs.safety_layer
+    heading = SafetyLayer(envs.model_robot, "heading", "paper")
+    with pytest.raises(ValueError, match=r"must have its priority 'position' .*got 'heading'"):
+        envs.set_attr("safety_layer", heading)  # was ignored: the kernels take the config's
+    assert envs.safety_layer is layer
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["num_envs", "observation_space", "action_space", "single_observation_space",
+     "single_action_space"],
+)  # fmt: skip
+def test_set_attr_refuses_what_the_batch_is_built_for(name: str) -> None:
+    envs, twin = make_batched("OmniTrack-v0", 3), make_batched("OmniTrack-v0", 3)
+    envs.reset(seed=0)
+    with pytest.raises(AttributeError, match=f"^{name} is read-only$"):
+        envs.set_attr(name, 7)  # num_envs=7 made every later step and reset fail
+    assert envs.num_envs == 3 and envs.observation_space == twin.observation_space
+    assert envs.get_attr(name) == twin.get_attr(name)
+    envs.step(np.zeros((3, 3)))
+    assert envs.reset(seed=0)[0].tobytes() == twin.reset(seed=0)[0].tobytes()
+
+
+def test_set_attr_checks_render_mode_as_the_constructor_does() -> None:
+    envs = make_batched("OmniTrack-v0", 2)
+    for bad in ("human", "bogus"):  # "human" opened a window at render()
+        with pytest.raises(
+            ValueError, match=rf"unknown render_mode '{bad}'; valid: \['rgb_array'\]"
+        ):
+            envs.set_attr("render_mode", bad)
+    assert envs.render_mode is None
+    envs.set_attr("render_mode", "rgb_array")
+    assert envs.render_mode == "rgb_array"
+    envs.set_attr("render_mode", None)
+    assert envs.render_mode is None
 
 
 @pytest.mark.parametrize("value", ["direct", "bogus"])
