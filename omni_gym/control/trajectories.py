@@ -22,6 +22,10 @@ from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
 from omni_gym.validation import is_integer, is_real_number
 
+#: Most sinusoids per coordinate of a :class:`RandomCurve` (the defaults use 3; building one
+#: scans 12001 instants per harmonic, under half a second for 100, minutes for thousands).
+MAX_HARMONICS = 100
+
 
 @dataclass(frozen=True)
 class ReferenceSample:
@@ -100,7 +104,11 @@ def _check_positive(name: str, value: float) -> float:
     return v
 
 
-def _check_point(name: str, point: tuple[float, float]) -> tuple[float, float]:
+def _check_point(name: str, point: object) -> tuple[float, float]:
+    if not (isinstance(point, list | tuple) and len(point) == 2) and not (
+        isinstance(point, np.ndarray) and point.shape == (2,)
+    ):
+        raise ValueError(f"{name} must be 2 finite numbers (x, y), got {point!r}")
     return (_check_finite(f"{name}[0]", point[0]), _check_finite(f"{name}[1]", point[1]))
 
 
@@ -293,7 +301,7 @@ class RandomCurve(Trajectory):
         seed: Seed of the curve's shape; the same seed gives the same curve.
         peak_speed_m_s: Largest ``‖ṙ_d‖`` over ``extent_horizon_s``.
         peak_heading_rate_rad_s: Largest ``|φ̇_d|``.
-        n_harmonics: Sinusoids per coordinate.
+        n_harmonics: Sinusoids per coordinate, at most :data:`MAX_HARMONICS`.
         base_frequency_rad_s: Typical angular frequency of the harmonics.
         center: Offset of the curve in the world frame.
         max_extent_m: Half-width of the square the curve stays in.
@@ -315,8 +323,10 @@ class RandomCurve(Trajectory):
     ) -> None:
         if not is_integer(seed) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        if isinstance(n_harmonics, bool) or not isinstance(n_harmonics, int) or n_harmonics < 1:
-            raise ValueError(f"n_harmonics must be a positive integer, got {n_harmonics!r}")
+        if not is_integer(n_harmonics) or not 1 <= n_harmonics <= MAX_HARMONICS:
+            raise ValueError(
+                f"n_harmonics must be an integer in [1, {MAX_HARMONICS}], got {n_harmonics!r}"
+            )
         self.seed = int(seed)
         self.peak_speed_m_s = _check_positive("peak_speed_m_s", peak_speed_m_s)
         self.peak_heading_rate_rad_s = _check_finite(

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from omni_gym.control.trajectories import (
+    MAX_HARMONICS,
     TRAJECTORIES,
     Circle,
     FigureEight,
@@ -153,6 +154,28 @@ def test_point_parameters_are_declared_and_stored_as_float_pairs(cls) -> None:
     for name in points:
         value = getattr(traj, name)
         assert value == (1.0, 2.5) and all(type(v) is float for v in value)
+
+
+@pytest.mark.parametrize("point", [(1,), (1, 2, 3), 1.0, None, "12", np.zeros(3), np.zeros((2, 2))])
+def test_points_that_are_not_pairs_are_refused_naming_them(point) -> None:
+    with pytest.raises(ValueError, match=r"^center must be 2 finite numbers \(x, y\), got "):
+        Circle(center=point)
+    with pytest.raises(ValueError, match=r"^position must be 2 finite numbers \(x, y\), got "):
+        FixedPoint(position=point)
+    with pytest.raises(ValueError, match=r"^center must be 2 finite numbers \(x, y\), got "):
+        make_trajectory("random_curve", center=point)
+
+
+def test_n_harmonics_takes_numpy_integers_and_is_bounded() -> None:
+    t = np.linspace(0.0, 50.0, 101)
+    a, b = RandomCurve(n_harmonics=np.int64(4)), RandomCurve(n_harmonics=4)
+    np.testing.assert_array_equal(a.sample_many(t).position, b.sample_many(t).position)
+    RandomCurve(n_harmonics=MAX_HARMONICS)
+    for bad in (0, MAX_HARMONICS + 1, 10**9, True, 2.0):
+        with pytest.raises(
+            ValueError, match=rf"n_harmonics must be an integer in \[1, 100\], got {bad!r}"
+        ):
+            RandomCurve(n_harmonics=bad)
 
 
 def test_bad_times_raise() -> None:
