@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 from numpy.typing import ArrayLike
 
 from omni_gym.types import BoolArray, FloatArray
@@ -40,9 +41,33 @@ def check_strategy(strategy: str) -> None:
         )
 
 
+def _frozen(arr: FloatArray) -> FloatArray:
+    """``arr`` if its data is read-only all the way down (as ``OmniRobot.J_lv``), else a copy.
+
+    A caller's later writes must not change a validated task. The read-only copy keeps the
+    strides, since matmul's rounding depends on the layout (a row view of ``Q.T``).
+    """
+    base: object = arr
+    while isinstance(base, np.ndarray) and not base.flags.writeable:
+        if base.base is None:
+            return arr
+        base = base.base  # a view: its data belongs to (and can be written through) its base
+    out = arr.copy()
+    if out.strides != arr.strides and all(s >= 0 and s % arr.itemsize == 0 for s in arr.strides):
+        # copy the memory arr spans (strides >= 0: from its first element on), view it as arr
+        last = sum((d - 1) * s for d, s in zip(arr.shape, arr.strides, strict=True))
+        span = as_strided(arr, (last // arr.itemsize + 1,), (arr.itemsize,)).copy()
+        out = as_strided(span, arr.shape, arr.strides)
+    out.setflags(write=False)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Task:
     """A prioritized velocity task ``J q̇ = ẋ`` (Section I, eq. 1).
+
+    The task keeps read-only copies of the arrays (the robot's read-only ones as they are), so
+    later writes to the caller's arrays do not change it.
 
     Args:
         jacobian: Task Jacobian ``J`` (m×n), full row rank, ``m ≤ n``.
@@ -87,12 +112,13 @@ class Task:
             )
         check_finite(jac, f"{label}: jacobian")
         check_finite(target, f"{label}: target")
-        object.__setattr__(self, "jacobian", jac)
-        object.__setattr__(self, "target", target)
+        object.__setattr__(self, "jacobian", _frozen(jac))
+        object.__setattr__(self, "target", _frozen(target))
         if self.jacobian_pinv is None:
             pinv, rank = pinv_rank(jac, max(m, n) * float(np.finfo(np.float64).eps), relative=True)
             if rank < m:
                 raise ValueError(f"{label}: jacobian {jac.shape} is rank deficient (rank {rank})")
+            pinv.setflags(write=False)  # computed here: no one else holds it
         else:
             pinv = float_array(self.jacobian_pinv, f"{label}: jacobian_pinv")
             if pinv.shape != (n, m):
@@ -101,6 +127,7 @@ class Task:
                     f"got {pinv.shape}"
                 )
             check_finite(pinv, f"{label}: jacobian_pinv")
+            pinv = _frozen(pinv)
             object.__setattr__(self, "jacobian_pinv", pinv)
         object.__setattr__(self, "_pinv", pinv)
 

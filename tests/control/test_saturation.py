@@ -375,6 +375,36 @@ def test_task_qdot_is_pinv_times_target(robot: OmniRobot) -> None:
     assert Task(robot.J_w, 0.5).target.shape == (1,)
 
 
+def test_task_keeps_read_only_copies_of_the_callers_arrays(robot: OmniRobot) -> None:
+    jac, target, pinv = np.array([[1.0, 0.0, 0.0]]), np.array([2.0]), np.array([[1.0], [0], [0]])
+    given, computed = Task(jac, target, "given", pinv), Task(jac, target, "computed")
+    jac[0, 0], target[0], pinv[0, 0] = 5.0, math.nan, 7.0  # a loop reusing its buffers
+    for task in (given, computed):
+        assert task.jacobian.tolist() == [[1.0, 0.0, 0.0]] and task.qdot.tolist() == [2.0, 0, 0]
+        for arr in (task.jacobian, task.target, task.pinv):
+            with pytest.raises(ValueError, match="read-only"):
+                arr[0] = 0.0
+    assert jac.flags.writeable and target.flags.writeable  # the caller's arrays stay theirs
+    shared = Task(robot.J_lv, [0.1, 0.2], "p", robot.J_lv_pinv)  # read-only: not copied
+    assert shared.jacobian is robot.J_lv and shared.jacobian_pinv is robot.J_lv_pinv
+    view = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))[0].T[:2]
+    assert Task(view, [1.0, 2.0]).jacobian.strides == view.strides  # matmul rounds by layout
+
+
+def test_tasks_built_from_one_reused_buffer_equal_fresh_ones(robot: OmniRobot) -> None:
+    def build(reuse: bool) -> list[Task]:
+        buf, tasks = np.empty((1, 3)), []
+        for row, target in ((robot.J_w[0], 3.0), (robot.J_lv[0], 1.0)):
+            buf[0] = row
+            tasks.append(Task(buf if reuse else buf.copy(), target, f"t{len(tasks)}"))
+        return tasks
+
+    for strategy in ("paper", "sns"):
+        fresh, reused = (saturate(build(r), 8.7, strategy, current=[1, -1, 0.5]) for r in (0, 1))
+        assert fresh.qdot.tobytes() == reused.qdot.tobytes()
+        assert fresh.scales.tobytes() == reused.scales.tobytes()
+
+
 @property_of(task_stacks(), budgets())
 def test_saturate_equals_saturate_contributions_of_task_qdots(
     tasks: list[Task], budget: Budget
