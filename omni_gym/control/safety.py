@@ -212,8 +212,8 @@ class SafetyLayer:
 
         Raises:
             ValueError: On a command or feed-forward that is not 3 finite numbers, extra
-                contributions of the wrong size, a missing SNS task, contributions that overflow
-                float64, or bad bounds.
+                contributions of the wrong size or not finite, a missing SNS task,
+                contributions that overflow float64, or bad bounds.
         """
         cmd, ff, q = self._twist(command, feedforward)
         names = self.task_names
@@ -224,6 +224,7 @@ class SafetyLayer:
                 raise ValueError(
                     f"extra contributions must have shape ({len(extra)}, {n}), got {rows.shape}"
                 )
+            check_finite_rows(rows, "extra contributions")
             q = np.concatenate([q, rows[None]], axis=1)
             names = names + tuple(name for name, _, _ in extra)
         box = self._box(bounds, current)
@@ -297,8 +298,9 @@ class SafetyLayer:
 
         Raises:
             ValueError: On contributions that are not a finite non-empty (N, n) array with one
-                row per name and one column per wheel, ``sns`` without ``tasks``, fewer than
-                four rows with ``current``, or bad bounds.
+                row per name and one column per wheel, ``sns`` without ``tasks``, ``tasks`` that
+                are not one Task per name on the robot's wheels, fewer than four rows with
+                ``current``, or bad bounds.
         """
         if self.strategy == "sns" and tasks is None:
             raise ValueError("the sns strategy needs the tasks with their Jacobians")
@@ -309,6 +311,8 @@ class SafetyLayer:
                 f"contributions must have one row per name and one column per wheel, "
                 f"({len(names)}, {self.robot.n_wheels}), got {q.shape}"
             )
+        if tasks is not None:
+            self._check_tasks(names, tasks)
         if current is not None and q.shape[0] < 4:
             raise ValueError(
                 f"with current wheel speeds the first four contributions must be the layer's "
@@ -316,6 +320,16 @@ class SafetyLayer:
             )
         box = self._box(bounds, current)
         return self._certify(names, np.ascontiguousarray(q[None]), tasks, box, current is not None)
+
+    def _check_tasks(self, names: tuple[str, ...], tasks: Sequence[Task]) -> None:
+        """``ValueError`` unless ``tasks`` are one Task per name on this robot's wheels."""
+        if len(tasks) != len(names):
+            raise ValueError(f"tasks must be one Task per name ({len(names)}), got {len(tasks)}")
+        n = self.robot.n_wheels
+        for k, task in enumerate(tasks):
+            if not isinstance(task, Task) or task.n_joints != n:
+                got = f"{task.n_joints} joints" if isinstance(task, Task) else type(task).__name__
+                raise ValueError(f"tasks[{k}] must be a Task on the robot's {n} wheels, got {got}")
 
     def certify_stacks(
         self,

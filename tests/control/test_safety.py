@@ -389,3 +389,23 @@ def test_a_change_from_the_current_speeds_that_overflows_is_named() -> None:
             [*layer.task_names], q, bounds=(np.full(3, -1e308), np.full(3, 1e308)),
             current=np.array([-1e308, 1e308, 0.0]),
         )  # fmt: skip
+
+
+@pytest.mark.parametrize("strategy", ["paper", "sns"])
+def test_every_strategy_refuses_non_finite_extras_and_tasks_that_do_not_match(
+    strategy: str,
+) -> None:
+    layer = SafetyLayer(ROBOT, "position", strategy)  # type: ignore[arg-type]
+    task = Task([[1.0, 0.0, 0.0]], 1.0, "a")
+    with pytest.raises(ValueError, match=r"extra contributions\[0\] has NaN"):
+        layer.certify([1.0, 0.0, 0.0], extra=[("e", np.array([np.nan, 0.0, 0.0]), task)])
+    for tasks, match in (
+        ([task], r"tasks must be one Task per name \(2\), got 1"),
+        (
+            [task, Task([[1.0, 0.0, 0.0, 0.0]], 1.0)],
+            r"tasks\[1\] must be a Task on the robot's 3 wheels, got 4 joints",
+        ),
+        ([task, 5], r"tasks\[1\] must be a Task on the robot's 3 wheels, got int"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            layer.certify_contributions(["a", "b"], np.ones((2, 3)), tasks)
