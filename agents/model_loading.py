@@ -12,7 +12,7 @@ import gymnasium as gym
 from agents.agent_config import AgentConfig
 from agents.config_checks import ConfigError
 from agents.paths import resolve_path
-from agents.sb3_introspection import algo_class
+from agents.sb3_introspection import ALGOS, algo_class
 from agents.yaml_io import read_yaml
 
 #: Env options that belong to the *agent* (its interface and its safety layer / base
@@ -81,14 +81,38 @@ def model_files(path: str | Path) -> tuple[Path, Path | None]:
     return zip_path, cfg_path
 
 
-def saved_spaces(zip_path: Path) -> tuple[Any, Any]:
-    """The observation and action spaces stored in an SB3 zip, without building the model."""
+def _saved_data(zip_path: Path) -> dict[str, Any]:
     from stable_baselines3.common.save_util import load_from_zip_file
 
     data, _, _ = load_from_zip_file(zip_path, load_data=True, device="cpu")
     if data is None or "observation_space" not in data:
         raise ValueError(f"{zip_path} is not a stable-baselines3 model (no observation space)")
+    return data
+
+
+def saved_spaces(zip_path: Path) -> tuple[Any, Any]:
+    """The observation and action spaces stored in an SB3 zip, without building the model."""
+    data = _saved_data(zip_path)
     return data["observation_space"], data["action_space"]
+
+
+def check_algo(zip_path: Path, algo: str) -> None:
+    """Refuse a zip whose stored policy class is not one of ``algo``'s policies.
+
+    Raises:
+        ValueError: Naming the algorithm whose policy the zip holds (``... is a PPO model,
+            not SAC``).
+    """
+    policy = _saved_data(zip_path).get("policy_class")
+
+    def fits(name: str) -> bool:
+        return isinstance(policy, type) and issubclass(
+            policy, tuple(algo_class(name).policy_aliases.values())
+        )
+
+    if isinstance(policy, type) and not fits(algo):
+        saved = next((name for name in ALGOS if fits(name)), policy.__name__)
+        raise ValueError(f"{zip_path} is a {saved} model, not {algo}")
 
 
 def check_spaces(zip_path: Path, env: gym.Env[Any, Any]) -> None:
@@ -135,8 +159,8 @@ def load_model(
 
     Raises:
         FileNotFoundError: No model there.
-        ValueError: Unknown algorithm, an ``algo`` that contradicts ``config.yaml``, or spaces
-            that do not match ``env``.
+        ValueError: Unknown algorithm, an ``algo`` that contradicts ``config.yaml`` or the
+            zip's policy (:func:`check_algo`), or spaces that do not match ``env``.
     """
     zip_path, cfg_path = model_files(path)
     env_id, env_kwargs = BARE_MODEL_ENV_ID, {}
@@ -153,6 +177,7 @@ def load_model(
         env_id, env_kwargs = cfg.env_id, dict(cfg.env_kwargs)
     if algo is None:
         raise ConfigError(f"no config.yaml next to {zip_path}: pass the algorithm (PPO/SAC/TD3)")
+    check_algo(zip_path, algo)
     if env is not None:
         check_spaces(zip_path, env)
     model = algo_class(algo).load(zip_path, device="cpu")
@@ -164,6 +189,7 @@ __all__ = [
     "BARE_MODEL_ENV_ID",
     "INTERFACE_KEYS",
     "LoadedModel",
+    "check_algo",
     "check_spaces",
     "load_model",
     "model_files",

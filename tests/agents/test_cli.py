@@ -305,6 +305,26 @@ def test_algo_contradicting_the_models_config_is_refused_naming_both(
     assert load_model("models/ppo_safe", algo="ppo").algo == "PPO"  # agreeing: fine
 
 
+def test_a_model_loaded_as_another_algo_is_refused_naming_both(
+    tmp_path: Path, repo_root: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bare = tmp_path / "ppo.zip"
+    shutil.copyfile(repo_root / "models" / "ppo_safe" / "model.zip", bare)
+    assert evaluate.main(["--model", str(bare), "--algo", "SAC", *CLASSICAL[2:]]) == 2
+    _one_line_error(capsys.readouterr().err, f"{bare} is a PPO model, not SAC")
+    folder = tmp_path / "says_sac"  # a config.yaml naming another algo than its zip
+    folder.mkdir()
+    shutil.copyfile(bare, folder / "model.zip")
+    (folder / "config.yaml").write_text("algo: SAC\nenv_id: OmniTrackSafe-v0\n")
+    with pytest.raises(ValueError, match=r"model\.zip is a PPO model, not SAC$"):
+        load_model(folder)
+    sac = tmp_path / "sac.zip"
+    shutil.copyfile(repo_root / "models" / "sac_safe" / "model.zip", sac)
+    with pytest.raises(ValueError, match=r"sac\.zip is a SAC model, not TD3$"):
+        load_model(sac, algo="TD3")
+    assert load_model(repo_root / "models" / "sac_safe").algo == "SAC"
+
+
 # --- 4. the env of a bare .zip ----------------------------------------------------------------
 
 
