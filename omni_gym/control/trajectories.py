@@ -25,6 +25,8 @@ from omni_gym.validation import is_integer, is_real_number
 #: Most sinusoids per coordinate of a :class:`RandomCurve` (the defaults use 3; building one
 #: scans 12001 instants per harmonic, under half a second for 100, minutes for thousands).
 MAX_HARMONICS = 100
+#: The instants at which a new trajectory's reference is checked to be finite (s).
+_CHECK_TIMES = np.linspace(0.0, 600.0, 241)
 
 
 @dataclass(frozen=True)
@@ -122,6 +124,7 @@ class Trajectory(ABC):
 
     The concrete trajectories are dataclasses of their parameters, which :meth:`__post_init__`
     stores as floats: finite reals (no bool or string), two in ``POINTS``, positive in ``POSITIVE``.
+    Parameters whose reference overflows float64 within 600 s are refused (``ValueError``).
     """
 
     #: Registry name, used by :func:`make_trajectory` and env configs.
@@ -140,6 +143,17 @@ class Trajectory(ABC):
             else:
                 value = _check_finite(f.name, value)
             setattr(self, f.name, value)
+        self._check_reference(repr(self))
+
+    def _check_reference(self, params: str) -> None:
+        """``ValueError`` naming ``params`` if the reference overflows float64 within 600 s."""
+        with np.errstate(over="ignore", invalid="ignore"):  # the overflow is the error
+            finite = all(np.isfinite(a).all() for a in self._evaluate(_CHECK_TIMES))
+        if not finite:
+            raise ValueError(
+                f"{params} gives a reference that is not finite (its parameters' products "
+                "overflow float64)"
+            )
 
     @abstractmethod
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -310,6 +324,7 @@ class RandomCurve(Trajectory):
 
     name = "random_curve"
 
+    @np.errstate(over="ignore", invalid="ignore")  # an overflow is refused by _check_reference
     def __init__(
         self,
         seed: int = 0,
@@ -350,6 +365,11 @@ class RandomCurve(Trajectory):
         peak = float(np.max(np.abs(self._evaluate(scan)[0] - np.asarray(self.center))))
         if peak > extent:
             amp[:2] *= extent / peak
+        self._check_reference(
+            f"random_curve(seed={seed!r}, peak_speed_m_s={peak_speed_m_s!r}, "
+            f"peak_heading_rate_rad_s={peak_heading_rate_rad_s!r}, "
+            f"base_frequency_rad_s={base_frequency_rad_s!r}, center={center!r})"
+        )
 
     def _derivatives(self, amp: FloatArray, t: FloatArray) -> FloatArray:
         arg = self._freq[:, :, None] * t[None, None, :] + self._phase[:, :, None]

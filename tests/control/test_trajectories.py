@@ -1,4 +1,5 @@
 import dataclasses
+import warnings
 
 import numpy as np
 import pytest
@@ -176,6 +177,22 @@ def test_n_harmonics_takes_numpy_integers_and_is_bounded() -> None:
             ValueError, match=rf"n_harmonics must be an integer in \[1, 100\], got {bad!r}"
         ):
             RandomCurve(n_harmonics=bad)
+
+
+@pytest.mark.parametrize(
+    ("factory", "match"),
+    [
+        (lambda: Circle(radius_m=1e200, angular_speed_rad_s=1e200), r"^Circle\(radius_m=1e\+200, "),
+        (lambda: FigureEight(amplitude_m=1e308, center=(1e308, 0.0)), r"amplitude_m=1e\+308"),
+        (lambda: RoundedSquare(half_side_m=1e308), r"^RoundedSquare\(half_side_m=1e\+308"),
+        (lambda: RandomCurve(peak_speed_m_s=1e308), r"^random_curve\(seed=0, peak_speed_m_s=1e\+3"),
+    ],
+)
+def test_parameters_whose_reference_overflows_are_refused_naming_them(factory, match) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way to the error either
+        with pytest.raises(ValueError, match=match + r".* gives a reference that is not finite"):
+            factory()
 
 
 def test_bad_times_raise() -> None:
