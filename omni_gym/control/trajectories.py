@@ -22,6 +22,12 @@ from omni_gym.model.robot import OmniRobot
 from omni_gym.types import FloatArray
 from omni_gym.validation import is_integer, is_real_number
 
+#: Most sinusoids per coordinate of a :class:`RandomCurve` (the defaults use 3; building one
+#: scans 12001 instants per harmonic, under half a second for 100, minutes for thousands).
+MAX_HARMONICS = 100
+#: The instants at which a new trajectory's reference is checked to be finite (s).
+_CHECK_TIMES = np.linspace(0.0, 600.0, 241)
+
 
 @dataclass(frozen=True)
 class ReferenceSample:
@@ -100,7 +106,11 @@ def _check_positive(name: str, value: float) -> float:
     return v
 
 
-def _check_point(name: str, point: tuple[float, float]) -> tuple[float, float]:
+def _check_point(name: str, point: object) -> tuple[float, float]:
+    if not (isinstance(point, list | tuple) and len(point) == 2) and not (
+        isinstance(point, np.ndarray) and point.shape == (2,)
+    ):
+        raise ValueError(f"{name} must be 2 finite numbers (x, y), got {point!r}")
     return (_check_finite(f"{name}[0]", point[0]), _check_finite(f"{name}[1]", point[1]))
 
 
@@ -114,6 +124,7 @@ class Trajectory(ABC):
 
     The concrete trajectories are dataclasses of their parameters, which :meth:`__post_init__`
     stores as floats: finite reals (no bool or string), two in ``POINTS``, positive in ``POSITIVE``.
+    Parameters whose reference overflows float64 within 600 s are refused (``ValueError``).
     """
 
     #: Registry name, used by :func:`make_trajectory` and env configs.
@@ -132,6 +143,17 @@ class Trajectory(ABC):
             else:
                 value = _check_finite(f.name, value)
             setattr(self, f.name, value)
+        self._check_reference(repr(self))
+
+    def _check_reference(self, params: str) -> None:
+        """``ValueError`` naming ``params`` if the reference overflows float64 within 600 s."""
+        with np.errstate(over="ignore", invalid="ignore"):  # the overflow is the error
+            finite = all(np.isfinite(a).all() for a in self._evaluate(_CHECK_TIMES))
+        if not finite:
+            raise ValueError(
+                f"{params} gives a reference that is not finite (its parameters' products "
+                "overflow float64)"
+            )
 
     @abstractmethod
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -293,7 +315,7 @@ class RandomCurve(Trajectory):
         seed: Seed of the curve's shape; the same seed gives the same curve.
         peak_speed_m_s: Largest ``‖ṙ_d‖`` over ``extent_horizon_s``.
         peak_heading_rate_rad_s: Largest ``|φ̇_d|``.
-        n_harmonics: Sinusoids per coordinate.
+        n_harmonics: Sinusoids per coordinate, at most :data:`MAX_HARMONICS`.
         base_frequency_rad_s: Typical angular frequency of the harmonics.
         center: Offset of the curve in the world frame.
         max_extent_m: Half-width of the square the curve stays in.
@@ -302,6 +324,7 @@ class RandomCurve(Trajectory):
 
     name = "random_curve"
 
+    @np.errstate(over="ignore", invalid="ignore")  # an overflow is refused by _check_reference
     def __init__(
         self,
         seed: int = 0,
@@ -315,8 +338,10 @@ class RandomCurve(Trajectory):
     ) -> None:
         if not is_integer(seed) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        if isinstance(n_harmonics, bool) or not isinstance(n_harmonics, int) or n_harmonics < 1:
-            raise ValueError(f"n_harmonics must be a positive integer, got {n_harmonics!r}")
+        if not is_integer(n_harmonics) or not 1 <= n_harmonics <= MAX_HARMONICS:
+            raise ValueError(
+                f"n_harmonics must be an integer in [1, {MAX_HARMONICS}], got {n_harmonics!r}"
+            )
         self.seed = int(seed)
         self.peak_speed_m_s = _check_positive("peak_speed_m_s", peak_speed_m_s)
         self.peak_heading_rate_rad_s = _check_finite(
@@ -340,6 +365,11 @@ class RandomCurve(Trajectory):
         peak = float(np.max(np.abs(self._evaluate(scan)[0] - np.asarray(self.center))))
         if peak > extent:
             amp[:2] *= extent / peak
+        self._check_reference(
+            f"random_curve(seed={seed!r}, peak_speed_m_s={peak_speed_m_s!r}, "
+            f"peak_heading_rate_rad_s={peak_heading_rate_rad_s!r}, "
+            f"base_frequency_rad_s={base_frequency_rad_s!r}, center={center!r})"
+        )
 
     def _derivatives(self, amp: FloatArray, t: FloatArray) -> FloatArray:
         arg = self._freq[:, :, None] * t[None, None, :] + self._phase[:, :, None]
