@@ -13,7 +13,7 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -198,11 +198,14 @@ def evaluate(
         callback: Called as ``callback(seed, metrics)`` after each episode (progress bars).
 
     Raises:
-        ValueError: On an unknown scenario or env option, or a seed that is not a non-negative
-            integer (``1.7`` is refused, not run as seed 1).
+        ValueError: On an unknown scenario or env option, seeds that are not a sequence, or a
+            seed that is not a non-negative integer (``1.7`` is refused, not run as seed 1).
     """
-    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    sc = scenario if isinstance(scenario, Scenario) else get_scenario(scenario)
     key = sc.key
+    given: object = seeds  # checked as what a caller may pass, not as annotated
+    if given is not None and (isinstance(given, str) or not isinstance(given, Iterable)):
+        raise ValueError(f"evaluate's seeds must be a sequence of integers, got {given!r}")
     run_seeds = tuple(seeds if seeds is not None else sc.eval_seeds)
     for s in run_seeds:
         if not is_integer(s) or s < 0:  # a float, even 1.0, is never rounded

@@ -171,8 +171,11 @@ def get_scenario(name: str) -> Scenario:
     """A scenario by name (``"paper_circle"``) or by key (``"paper_circle-v0"``).
 
     Raises:
-        ValueError: On an unknown name or version, listing the valid names.
+        ValueError: On an unknown name or version, listing the valid names, or a name that is
+            not a string.
     """
+    if not isinstance(name, str):
+        raise ValueError(f"a scenario name must be a string, got {name!r}")
     base, _, version = name.partition("-")
     scenario = SCENARIOS.get(base)
     if scenario is None or (version and version != scenario.version):

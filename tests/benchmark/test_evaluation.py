@@ -78,3 +78,14 @@ def test_evaluate_takes_numpy_integer_seeds_as_ints() -> None:
     res = evaluate(ClassicalPolicy, SHORT, "OmniTrack-v0", seeds=np.array([4], dtype=np.int32))
     assert res.seeds == (4,) and type(res.seeds[0]) is int
     assert res.episodes == evaluate(ClassicalPolicy, SHORT, "OmniTrack-v0", seeds=[4]).episodes
+
+
+@pytest.mark.parametrize(("seeds", "shown"), [(5, "5"), ("12", "'12'"), (1.5, "1.5")])
+def test_evaluate_refuses_seeds_that_are_not_a_sequence(seeds: object, shown: str) -> None:
+    with pytest.raises(ValueError, match=rf"seeds must be a sequence of integers, got {shown}$"):
+        evaluate(ClassicalPolicy, SHORT, "OmniTrack-v0", seeds=seeds)  # type: ignore[arg-type]
+
+
+def test_evaluate_refuses_a_scenario_that_is_neither_a_scenario_nor_a_name() -> None:
+    with pytest.raises(ValueError, match=r"a scenario name must be a string, got None$"):
+        evaluate(ClassicalPolicy, None, "OmniTrack-v0")  # type: ignore[arg-type]

@@ -1,5 +1,6 @@
 import ast
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +51,11 @@ def test_get_scenario_by_name_and_key_and_refuses_unknown_names() -> None:
         get_scenario("paper_circl")
     with pytest.raises(ValueError, match="unknown scenario 'paper_circle-v9'"):
         get_scenario("paper_circle-v9")
+    for bad in (None, 3, ("paper_circle",)):
+        with pytest.raises(
+            ValueError, match=re.escape(f"a scenario name must be a string, got {bad!r}")
+        ):
+            get_scenario(bad)  # type: ignore[arg-type]
 
 
 def test_scenario_refuses_bad_options_naming_them() -> None:
